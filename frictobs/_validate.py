@@ -1,0 +1,79 @@
+"""Input checks shared by the public functions: shapes, finiteness, numbers."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError, NonFiniteError, ShapeError
+
+__all__ = ["as_matrix", "as_vector", "as_finite", "as_positive"]
+
+
+def _describe(value: Any) -> str:
+    arr = np.asarray(value, dtype=object)
+    return f"shape {arr.shape}" if arr.ndim else f"scalar {value!r}"
+
+
+def as_matrix(name: str, value: Any, shape: tuple[int | None, int | None]) -> np.ndarray:
+    """Return ``value`` as a finite float matrix of the given shape (None: any size).
+
+    A 1-D input is accepted where one of the dimensions is 1 (a row or a column).
+    """
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be a numeric matrix, received {value!r} ({exc})") from None
+    rows, cols = shape
+    if arr.ndim == 0:
+        arr = arr.reshape(1, 1)
+    if arr.ndim == 1:
+        if cols == 1 and rows != 1:
+            arr = arr.reshape(-1, 1)
+        else:
+            arr = arr.reshape(1, -1)
+    if arr.ndim != 2:
+        raise ShapeError(f"{name} must be a matrix, received an array of {_describe(value)}")
+    want = f"({'n' if rows is None else rows}, {'any' if cols is None else cols})"
+    if (rows is not None and arr.shape[0] != rows) or (cols is not None and arr.shape[1] != cols):
+        raise ShapeError(f"{name} must have shape {want}, received shape {arr.shape}")
+    if arr.size == 0:
+        raise ShapeError(f"{name} is empty (shape {arr.shape})")
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"{name} has non-finite entries (NaN or inf): {arr.tolist()}")
+    return arr
+
+
+def as_vector(name: str, value: Any, length: int | None = None) -> np.ndarray:
+    """Return ``value`` as a finite 1-D float array (of the given length)."""
+    try:
+        arr = np.array(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a list of numbers, received {value!r}") from None
+    if length is not None and arr.size != length:
+        raise ShapeError(f"{name} must have {length} entries, received {arr.size}: {arr.tolist()}")
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"{name} has non-finite entries (NaN or inf): {arr.tolist()}")
+    return arr
+
+
+def as_finite(name: str, value: Any) -> float:
+    """Return ``value`` as a finite float."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, received {value!r}") from None
+    if not math.isfinite(x):
+        raise NonFiniteError(f"{name} must be finite, received {x}")
+    return x
+
+
+def as_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a finite positive (or non-negative) float."""
+    x = as_finite(name, value)
+    if x < 0 or (x == 0 and not allow_zero):
+        need = "non-negative" if allow_zero else "positive"
+        raise InputError(f"{name} must be {need}, received {x}")
+    return x

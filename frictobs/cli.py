@@ -1,0 +1,73 @@
+"""The ``frictobs`` command: a thin layer over the public API.
+
+Each sub-command lives in ``frictobs.commands.<name>`` with two functions,
+``add_arguments(parser)`` and ``run(args) -> int``; heavy modules are imported inside
+``run`` so that ``frictobs --help`` stays fast. Errors of the library
+(:class:`frictobs.errors.FrictobsError`) become one line on stderr and the exit code of
+the error class: 2 for bad input or usage, 1 when no design satisfies the request or a
+check fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from .errors import FrictobsError
+
+__all__ = ["main", "build_parser"]
+
+#: (name, one-line help) of every sub-command, in the order ``--help`` lists them.
+COMMANDS: tuple[tuple[str, str], ...] = (
+    ("synthesize", "design certified L, k (max decay rate) and N for a plant"),
+    ("verify", "decide Theorem 1 (and 2) for given gains"),
+    ("friction", "sector constant lambda of a friction model"),
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors (exit code 2)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    parser = _Parser(
+        prog="frictobs",
+        description="Certified observer-based friction compensation for position-only machines.",
+    )
+    parser.add_argument("--version", action="version", version=f"frictobs {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, help_text in COMMANDS:
+        module = importlib.import_module(f"frictobs.commands.{name}")
+        p = sub.add_parser(name, help=help_text, description=(module.__doc__ or help_text).strip())
+        module.add_arguments(p)
+        p.set_defaults(_module=module)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args._module.run(args))
+    except FrictobsError as exc:
+        msg = " ".join(str(exc).split())
+        sys.stderr.write(f"frictobs {args.command}: error: {msg}\n")
+        return exc.exit_code
+    except KeyboardInterrupt:
+        sys.stderr.write("frictobs: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

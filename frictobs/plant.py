@@ -1,0 +1,253 @@
+"""Frictional plants of the paper's class (eq. 9) and the 1-DOF arm preset (eq. 27).
+
+    x' = A x - B F(E x) + B u,    y = C x,
+
+with x in R^n, one input u, m outputs y and one friction element F acting on the velocity
+v = E x. A :class:`Plant` is validated when built: shapes, finite entries, (A, B)
+controllable and (C, A) observable (the standing assumptions of section III).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._validate import as_finite, as_matrix, as_positive
+from .errors import FrictobsError, PlantFileError, ShapeError, StructureError
+from .friction import TABLE_I, FrictionModel, StribeckBranch
+
+__all__ = [
+    "Plant",
+    "rotating_arm",
+    "is_controllable",
+    "is_observable",
+    "load_plant",
+    "ARM_INERTIA",
+]
+
+#: Inertia of the paper's arm, J [kg m^2/rad] (section V.A).
+ARM_INERTIA = 0.026
+
+
+def _pbh_defect(A: np.ndarray, B: np.ndarray) -> float:
+    """Smallest relative singular value of [A - s I, B] over the eigenvalues s of A (PBH)."""
+    n = A.shape[0]
+    scale = max(np.linalg.norm(A, 2), np.linalg.norm(B, 2), 1e-300)
+    worst = math.inf
+    for s in np.linalg.eigvals(A):
+        sv = np.linalg.svd(np.hstack([A - s * np.eye(n), B]), compute_uv=False)
+        worst = min(worst, sv[-1] / scale if sv.size >= n else 0.0)
+    return worst
+
+
+def is_controllable(A: Any, B: Any, *, rtol: float = 1e-9) -> bool:
+    """PBH test: rank [A - s I, B] = n at every eigenvalue s of A (relative tolerance)."""
+    A, B = np.asarray(A, float), np.asarray(B, float)
+    return _pbh_defect(A, B) > rtol
+
+
+def is_observable(C: Any, A: Any, *, rtol: float = 1e-9) -> bool:
+    """(C, A) observable, i.e. (A', C') controllable."""
+    A, C = np.asarray(A, float), np.asarray(C, float)
+    return _pbh_defect(A.T, C.T) > rtol
+
+
+@dataclass(frozen=True, eq=False)
+class Plant:
+    """A frictional plant of eq. (9).
+
+    Parameters
+    ----------
+    A : (n, n) array
+        Linear dynamics (viscous friction that A holds is *not* repeated in ``friction``).
+    B : (n, 1) array
+        Input (and friction) direction.
+    C : (m, n) array
+        Measured outputs, y = C x.
+    E : (1, n) array
+        Friction velocity, v = E x [rad/s].
+    friction : FrictionModel, optional
+        The friction element F (eq. 1); needed for lambda and simulation, not for
+        verification with an explicit lambda.
+    name : str
+        Label used in reports.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    E: np.ndarray
+    friction: FrictionModel | None = None
+    name: str = "plant"
+    _lam: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        A = as_matrix("A", self.A, (None, None))
+        n = A.shape[0]
+        if A.shape != (n, n):
+            raise ShapeError(f"A must be square, received shape {A.shape}")
+        B = as_matrix("B", self.B, (n, 1))
+        C = as_matrix("C", self.C, (None, n))
+        E = as_matrix("E", self.E, (1, n))
+        for name, value in (("A", A), ("B", B), ("C", C), ("E", E)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        if self.friction is not None and not isinstance(self.friction, FrictionModel):
+            raise PlantFileError(f"friction must be a FrictionModel, received {self.friction!r}")
+        if not is_controllable(A, B):
+            raise StructureError(
+                f"(A, B) of {self.name!r} is not controllable; the paper's class needs a "
+                "controllable pair (section III). Check A and B."
+            )
+        if not is_observable(C, A):
+            raise StructureError(
+                f"(C, A) of {self.name!r} is not observable from y = C x with C = {C.tolist()}; "
+                "measure another state or check C and A."
+            )
+
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return self.A.shape[0]
+
+    @property
+    def m(self) -> int:
+        """Number of measured outputs."""
+        return self.C.shape[0]
+
+    @property
+    def sector_constant(self) -> float:
+        """lambda of the friction element (eq. 5, closed form) [N m s/rad]."""
+        if self.friction is None:
+            raise PlantFileError(
+                f"plant {self.name!r} has no friction model; give lambda explicitly (--lambda)"
+            )
+        return self.friction.sector_constant()
+
+    def resolve_lambda(self, lam: float | None) -> float:
+        """``lam`` if given (checked finite), else the friction model's sector constant."""
+        return self.sector_constant if lam is None else as_finite("lambda", lam)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON description in the plant-file layout."""
+        out: dict[str, Any] = {
+            "name": self.name,
+            "A": self.A.tolist(),
+            "B": self.B.tolist(),
+            "C": self.C.tolist(),
+            "E": self.E.tolist(),
+        }
+        if self.friction is not None:
+            out["friction"] = self.friction.to_dict()
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, source: str = "plant description") -> Plant:
+        """Build a plant from the plant-file layout (see the README)."""
+        if not isinstance(data, dict):
+            raise PlantFileError(f"{source} must be a table, received {type(data).__name__}")
+        missing = [k for k in ("A", "B", "C", "E") if k not in data]
+        if missing:
+            raise PlantFileError(f"{source} lacks {', '.join(missing)} (needs A, B, C and E)")
+        unknown = set(data) - {"A", "B", "C", "E", "friction", "name"}
+        if unknown:
+            raise PlantFileError(f"{source}: unknown key(s) {sorted(unknown)}")
+        friction = None
+        if "friction" in data:
+            try:
+                friction = FrictionModel.from_dict(data["friction"])
+            except (TypeError, ValueError) as exc:
+                raise type(exc)(f"{source}: {exc}") from None
+        try:
+            return cls(
+                A=data["A"], B=data["B"], C=data["C"], E=data["E"],
+                friction=friction, name=str(data.get("name", Path(source).stem)),
+            )
+        except FrictobsError as exc:
+            raise type(exc)(f"{source}: {exc}") from None
+
+    def to_toml(self) -> str:
+        """The plant as a plant file (TOML text)."""
+        return _to_toml(self.to_dict())
+
+
+def load_plant(path: str | Path) -> Plant:
+    """Read a plant file (TOML with A, B, C, E and a ``[friction]`` table)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise PlantFileError(f"cannot read plant file {str(path)!r}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise PlantFileError(f"plant file {str(path)!r} is not valid TOML: {exc}") from None
+    return Plant.from_dict(data, source=str(path))
+
+
+def rotating_arm(
+    *, inertia: float = ARM_INERTIA, friction: FrictionModel = TABLE_I, viscous_in_A: float | None = None
+) -> Plant:
+    """The paper's 1-DOF rotating arm (eq. 27) with Table I friction.
+
+    A = [[0, 1], [0, -Fv/J]], B = [0, 1/J]', C = [1, 0] (position), E = [0, 1] (velocity).
+    As in section V.B, ``Fv = min(Fv+, Fv-)`` (= Fv-) goes into A and each branch keeps the
+    rest, (Fv+ - Fv-) v for the positive one.
+
+    Parameters
+    ----------
+    inertia : float
+        J [kg m^2/rad].
+    friction : FrictionModel
+        Friction with each branch's *full* viscous coefficient (default Table I).
+    viscous_in_A : float, optional
+        Viscous coefficient placed in A [N m s/rad]; default ``min(Fv+, Fv-)``.
+    """
+    J = as_positive("inertia", inertia)
+    fv = min(friction.positive.Fv, friction.negative.Fv) if viscous_in_A is None else viscous_in_A
+    fv = as_finite("viscous_in_A", fv)
+
+    def rest(b: StribeckBranch) -> StribeckBranch:
+        return StribeckBranch(Fs=b.Fs, Fc=b.Fc, vs=b.vs, delta=b.delta, Fv=b.Fv - fv, form=b.form)
+
+    return Plant(
+        A=[[0.0, 1.0], [0.0, -fv / J]],
+        B=[[0.0], [1.0 / J]],
+        C=[[1.0, 0.0]],
+        E=[[0.0, 1.0]],
+        friction=FrictionModel(rest(friction.positive), rest(friction.negative)),
+        name="1-DOF rotating arm (eq. 27, Table I)",
+    )
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v))
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} to TOML")
+
+
+def _to_toml(data: dict[str, Any], prefix: str = "") -> str:
+    """Minimal TOML writer for nested tables of numbers, strings and lists."""
+    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for k, v in data.items():
+        if isinstance(v, dict):
+            name = f"{prefix}{k}"
+            scalars = {kk: vv for kk, vv in v.items() if not isinstance(vv, dict)}
+            lines.append("")
+            lines.append(f"[{name}]")
+            lines.extend(f"{kk} = {_toml_value(vv)}" for kk, vv in scalars.items())
+            nested = {kk: vv for kk, vv in v.items() if isinstance(vv, dict)}
+            if nested:
+                lines.append(_to_toml(nested, prefix=f"{name}.").lstrip("\n"))
+    return "\n".join(lines).strip("\n") + "\n"
