@@ -9,6 +9,8 @@ closed-loop simulation of the paper's experiment.
 
 from __future__ import annotations
 
+from .certificate import Certificate, check_certificate
+from .design import Design, Limits, load_design
 from .errors import (
     AssumptionError,
     CertificateError,
@@ -23,12 +25,11 @@ from .errors import (
 )
 from .friction import TABLE_I, FrictionModel, StribeckBranch
 from .plant import Plant, load_plant, rotating_arm
-from .certificate import Certificate, check_certificate
-from .design import Design, Limits, load_design
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "TABLE_I",
     "AssumptionError",
     "Certificate",
     "CertificateError",
@@ -45,7 +46,6 @@ __all__ = [
     "ShapeError",
     "StribeckBranch",
     "StructureError",
-    "TABLE_I",
     "__version__",
     "check_certificate",
     "load_design",

@@ -9,7 +9,7 @@ import numpy as np
 
 from .errors import InputError, NonFiniteError, ShapeError
 
-__all__ = ["as_matrix", "as_vector", "as_finite", "as_positive"]
+__all__ = ["as_finite", "as_matrix", "as_positive", "as_vector"]
 
 
 def _describe(value: Any) -> str:
@@ -30,10 +30,7 @@ def as_matrix(name: str, value: Any, shape: tuple[int | None, int | None]) -> np
     if arr.ndim == 0:
         arr = arr.reshape(1, 1)
     if arr.ndim == 1:
-        if cols == 1 and rows != 1:
-            arr = arr.reshape(-1, 1)
-        else:
-            arr = arr.reshape(1, -1)
+        arr = arr.reshape(-1, 1) if cols == 1 and rows != 1 else arr.reshape(1, -1)
     if arr.ndim != 2:
         raise ShapeError(f"{name} must be a matrix, received an array of {_describe(value)}")
     want = f"({'n' if rows is None else rows}, {'any' if cols is None else cols})"

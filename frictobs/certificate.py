@@ -23,16 +23,16 @@ from typing import Any
 
 import numpy as np
 
-from .spr import spr_report
 from .plant import is_controllable, is_observable
+from .spr import spr_report
 
 __all__ = [
     "Certificate",
-    "Check",
     "CertificateReport",
+    "Check",
+    "check_certificate",
     "observer_matrices",
     "repair_equality",
-    "check_certificate",
 ]
 
 
@@ -67,7 +67,12 @@ class Check:
     requirement: str
 
     def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "passed": self.passed, "value": self.value, "requirement": self.requirement}
+        return {
+            "name": self.name,
+            "passed": self.passed,
+            "value": self.value,
+            "requirement": self.requirement,
+        }
 
 
 @dataclass(frozen=True)
@@ -124,7 +129,7 @@ def check_certificate(
     k: np.ndarray,
     cert: Certificate,
     *,
-    rtol: float = 1e-9,
+    rtol: float = 1e-12,
 ) -> CertificateReport:
     """Re-check a certificate from L, k, lambda and P alone (numpy only).
 
@@ -139,7 +144,9 @@ def check_certificate(
     cert : Certificate
         P and beta to check.
     rtol : float
-        Relative margin that strict inequalities must clear.
+        Relative margin that strict inequalities must clear. Forming Q and computing its
+        eigenvalues in double precision errs by at most a small multiple of
+        n * eps * |P| |M| (eps = 2.2e-16); 1e-12 clears that bound a hundredfold for n <= 6.
     """
     M, H = observer_matrices(A, B, C, E, lam, L, k)
     n = A.shape[0]
@@ -167,6 +174,11 @@ def check_certificate(
         Check("beta [1/s]", beta > 0, beta, "> 0"),
         Check("(M, B) controllable", is_controllable(M, B), float(is_controllable(M, B)), "true"),
         Check("(H, M) observable", is_observable(H, M), float(is_observable(H, M)), "true"),
-        Check("T(s - beta) SPR (frequency domain)", spr.is_spr, spr.min_weighted_re, "SPR: " + (spr.reason or "ok")),
+        Check(
+            "T(s - beta) SPR (frequency domain)",
+            spr.is_spr,
+            spr.min_weighted_re,
+            "SPR: " + (spr.reason or "ok"),
+        ),
     )
     return CertificateReport(checks)

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 from .errors import FrictobsError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["build_parser", "main"]
 
 #: (name, one-line help) of every sub-command, in the order ``--help`` lists them.
 COMMANDS: tuple[tuple[str, str], ...] = (

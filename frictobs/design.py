@@ -21,7 +21,7 @@ from .certificate import Certificate, CertificateReport, Check, check_certificat
 from .errors import InputError, PlantFileError
 from .plant import Plant
 
-__all__ = ["Limits", "Design", "DesignReport", "hurwitz_check", "load_design"]
+__all__ = ["Design", "DesignReport", "Limits", "hurwitz_check", "load_design"]
 
 
 @dataclass(frozen=True)
@@ -189,7 +189,9 @@ class Design:
             L=as_matrix("L", data["L"], (n, m)),
             k=as_vector("k", data["k"], m),
             N=None if N is None else as_matrix("N", N, (1, n)),
-            certificate=Certificate(P=as_matrix("P", data["P"], (n, n)), beta=as_finite("beta", data["beta"])),
+            certificate=Certificate(
+                P=as_matrix("P", data["P"], (n, n)), beta=as_finite("beta", data["beta"])
+            ),
             limits=Limits(max_pole_radius=lim.get("max_pole_radius"), max_k=lim.get("max_k")),
             binding=str(data.get("binding", "none")),
             beta_sup=float(data.get("beta_sup", float("nan"))),

@@ -10,16 +10,16 @@ turns any of them into a one-line message and an exit code: 2 for bad input
 from __future__ import annotations
 
 __all__ = [
-    "FrictobsError",
-    "InputError",
-    "ShapeError",
-    "NonFiniteError",
-    "StructureError",
     "AssumptionError",
-    "PlantFileError",
-    "DataError",
-    "InfeasibleError",
     "CertificateError",
+    "DataError",
+    "FrictobsError",
+    "InfeasibleError",
+    "InputError",
+    "NonFiniteError",
+    "PlantFileError",
+    "ShapeError",
+    "StructureError",
 ]
 
 

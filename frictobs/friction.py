@@ -29,11 +29,11 @@ from ._validate import as_finite, as_positive
 from .errors import AssumptionError, InputError
 
 __all__ = [
-    "StribeckBranch",
+    "TABLE_I",
     "FrictionModel",
+    "StribeckBranch",
     "rho_exponential",
     "sigma_rational",
-    "TABLE_I",
 ]
 
 Form = Literal["exp", "rational"]
@@ -209,8 +209,11 @@ class FrictionModel:
         v_hat = np.asarray(v_hat, dtype=float)
         u_lin = np.asarray(u_lin, dtype=float)
         at_zero = np.clip(u_lin, -self.negative.Fs, self.positive.Fs)
-        return np.where(v_hat > 0, self.positive.magnitude(v_hat),
-                        np.where(v_hat < 0, -self.negative.magnitude(v_hat), at_zero))
+        return np.where(
+            v_hat > 0,
+            self.positive.magnitude(v_hat),
+            np.where(v_hat < 0, -self.negative.magnitude(v_hat), at_zero),
+        )
 
     # -- incremental sector constant (eq. 5) ---------------------------------------------
     def sector_constant(self, *, method: Literal["closed-form", "numeric"] = "closed-form") -> float:
@@ -297,7 +300,9 @@ def numeric_sector_constant(model: FrictionModel) -> float:
         h = 1e-7 * max(hi, branch.vs)
         res = minimize_scalar(
             lambda x, b=branch, h=h: float((b.magnitude(x + h) - b.magnitude(x)) / h),
-            bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * branch.vs},
+            bounds=(lo, hi),
+            method="bounded",
+            options={"xatol": 1e-12 * branch.vs},
         )
         if res.success:
             best = min(best, float(res.fun))

@@ -22,12 +22,12 @@ from .errors import FrictobsError, PlantFileError, ShapeError, StructureError
 from .friction import TABLE_I, FrictionModel, StribeckBranch
 
 __all__ = [
+    "ARM_INERTIA",
     "Plant",
-    "rotating_arm",
     "is_controllable",
     "is_observable",
     "load_plant",
-    "ARM_INERTIA",
+    "rotating_arm",
 ]
 
 #: Inertia of the paper's arm, J [kg m^2/rad] (section V.A).
@@ -165,8 +165,12 @@ class Plant:
                 raise type(exc)(f"{source}: {exc}") from None
         try:
             return cls(
-                A=data["A"], B=data["B"], C=data["C"], E=data["E"],
-                friction=friction, name=str(data.get("name", Path(source).stem)),
+                A=data["A"],
+                B=data["B"],
+                C=data["C"],
+                E=data["E"],
+                friction=friction,
+                name=str(data.get("name", Path(source).stem)),
             )
         except FrictobsError as exc:
             raise type(exc)(f"{source}: {exc}") from None

@@ -21,7 +21,7 @@ import scipy.linalg as sla
 
 from .plant import is_controllable, is_observable
 
-__all__ = ["SPRReport", "spr_report", "re_transfer", "max_spr_decay_rate", "transfer_coefficients"]
+__all__ = ["SPRReport", "max_spr_decay_rate", "re_transfer", "spr_report", "transfer_coefficients"]
 
 
 @dataclass(frozen=True)
@@ -79,10 +79,9 @@ def re_transfer(M: np.ndarray, B: np.ndarray, H: np.ndarray, omega: np.ndarray) 
     """Re T(jw) for an array of frequencies w [rad/s]."""
     n = M.shape[0]
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
-    out = np.empty(omega.shape)
-    for i, w in enumerate(omega):
-        out[i] = np.real(H @ np.linalg.solve(1j * w * np.eye(n) - M, B)).item()
-    return out
+    stack = 1j * omega[:, None, None] * np.eye(n)[None] - M[None]
+    rhs = np.broadcast_to(B.astype(complex), (omega.size, n, 1))
+    return np.real(H @ np.linalg.solve(stack, rhs))[:, 0, 0]
 
 
 def transfer_coefficients(M: np.ndarray, B: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Any
 
-__all__ = ["add_plant_argument", "load_plant_arg", "print_json", "finite_float"]
+__all__ = ["add_plant_argument", "finite_float", "load_plant_arg", "print_json"]
 
 
 def finite_float(text: str) -> float:
@@ -24,7 +24,9 @@ def finite_float(text: str) -> float:
 
 def add_plant_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--plant", metavar="FILE", default=None,
+        "--plant",
+        metavar="FILE",
+        default=None,
         help="plant file (TOML with A, B, C, E and [friction]); default: the paper's 1-DOF arm",
     )
 

@@ -1,0 +1,172 @@
+"""Design certified gains: L and k with maximal decay rate (KYP LMIs, Theorem 1) and N by
+pole placement (Theorem 2), re-verified with numpy independently of the solver.
+
+Without --plant the paper's 1-DOF arm (eq. 27, Table I) is used. Exit code 0 with a
+verified design, 1 when no design satisfies the limits (the message says which limit and
+what SPR needs), 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ._common import add_plant_argument, finite_float, load_plant_arg, print_json
+
+__all__ = ["add_arguments", "format_design", "run"]
+
+DEFAULT_RADIUS = 100.0
+DEFAULT_K = 1000.0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_plant_argument(parser)
+    parser.add_argument(
+        "--lambda",
+        dest="lam",
+        type=finite_float,
+        metavar="LAM",
+        default=None,
+        help="sector constant lambda of eq. (5) [N m s/rad]; default: that of the plant's friction model",
+    )
+    parser.add_argument(
+        "--max-pole-radius",
+        type=finite_float,
+        metavar="R",
+        default=DEFAULT_RADIUS,
+        help=f"observer poles inside |s| < R [rad/s] (default {DEFAULT_RADIUS:g})",
+    )
+    parser.add_argument(
+        "--max-k",
+        type=finite_float,
+        metavar="K",
+        default=DEFAULT_K,
+        help=f"bound |k| <= K on the weighting of eq. (10) (default {DEFAULT_K:g})",
+    )
+    parser.add_argument(
+        "--poles",
+        type=complex,
+        nargs="+",
+        metavar="P",
+        default=None,
+        help="closed-loop poles of A + B N [rad/s], e.g. -20 -24 or -10+5j -10-5j "
+        "(default: -R/5 * (1, 1.2, 1.4, ...))",
+    )
+    parser.add_argument(
+        "--decay-fraction",
+        type=finite_float,
+        metavar="F",
+        default=1.0,
+        help="design at this fraction of the maximal decay rate: below 1 trades speed for a "
+        "smaller alpha (default 1)",
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+
+
+def _fmt_poles(z) -> str:
+    import numpy as np
+
+    out = []
+    for v in np.sort_complex(np.asarray(z)):
+        if abs(v.imag) < 1e-9 * max(abs(v), 1.0):
+            out.append(f"{v.real:.5g}")
+        elif v.imag > 0:
+            out.append(f"{v.real:.5g} ± {v.imag:.4g}j")
+    return ", ".join(out)
+
+
+def _vec(x) -> str:
+    import numpy as np
+
+    return "[" + ", ".join(f"{v:.6g}" for v in np.ravel(x)) + "]"
+
+
+def format_design(design, *, lam_note: str, defaults: list[str]) -> str:
+    """The readable summary of a design."""
+    import numpy as np
+
+    p = design.plant
+    lim = design.limits
+    report = design.verify()
+    lines = [
+        f"frictobs synthesize: {p.name} (n = {p.n} states, m = {p.m} output{'s' if p.m > 1 else ''})",
+        f"  lambda       {design.lam:.6g} N m s/rad ({lam_note})",
+        "  limits       observer poles |s| < "
+        + ("none" if lim.max_pole_radius is None else f"{lim.max_pole_radius:g} rad/s")
+        + ", |k| <= "
+        + ("none" if lim.max_k is None else f"{lim.max_k:g}")
+        + (f"   (defaults: {', '.join(defaults)})" if defaults else ""),
+        f"  binding      {design.binding}",
+        f"  decay rate   beta  = {design.beta:.6g} 1/s   (LMI supremum under the limits"
+        f" < {design.beta_sup:.6g}; within {100 * (1 - design.beta / design.beta_sup):.2f} %)",
+        f"  overshoot    alpha = {design.alpha:.4g}   |e(t)| <= alpha |e(0)| exp(-beta t)  (eq. 15)",
+        f"  observer     k = {_vec(design.k)}   L = {_vec(design.L)}"
+        + ("" if p.m == 1 else f" (rows of {p.m})"),
+        f"               poles of M = A - L C - lambda B H: {_fmt_poles(design.observer_poles)}",
+        f"  feedback     N = {_vec(design.N)}   poles of A + B N: {_fmt_poles(design.controller_poles)}",
+        "  P            " + np.array2string(design.certificate.P, precision=6, prefix="               "),
+        f"  verification (numpy, independent of the solver): {'PASSED' if report.passed else 'FAILED'}",
+    ]
+    for c in report.checks:
+        lines.append(f"    [{'ok' if c.passed else 'FAIL'}] {c.name}: {c.value:.4g} (needs {c.requirement})")
+    info = design.info
+    lines.append(
+        f"  solver       {info['solver'].title()} via cvxpy, {info['path']} path: {info['solves']} solves, "
+        f"{info['solve_seconds'] * 1e3:.0f} ms solving, {info['total_seconds'] * 1e3:.0f} ms in all"
+    )
+    if design.alpha > 100 and design.info.get("decay_fraction", 1.0) == 1.0:
+        lines.append(
+            "  note         alpha is large at the maximal decay rate; --decay-fraction 0.9 trades 10 % of "
+            "beta for a better conditioned certificate"
+        )
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..errors import CertificateError
+    from ..synthesis import synthesize
+
+    plant = load_plant_arg(args.plant)
+    defaults = []
+    if args.max_pole_radius == DEFAULT_RADIUS:
+        defaults.append(f"--max-pole-radius {DEFAULT_RADIUS:g}")
+    if args.max_k == DEFAULT_K:
+        defaults.append(f"--max-k {DEFAULT_K:g}")
+    if args.poles is None:
+        defaults.append("--poles -R/5*(1, 1.2, ...)")
+    model_lam = None if plant.friction is None else plant.sector_constant
+    warning = None
+    if args.lam is None:
+        lam_note = "sector constant of the plant's friction model"
+    else:
+        lam_note = "given by --lambda"
+        if model_lam is not None:
+            lam_note += f"; friction model: {model_lam:.6g}"
+            if args.lam > model_lam + 1e-12 * abs(model_lam):
+                warning = (
+                    f"frictobs synthesize: warning: --lambda {args.lam:g} is above the friction model's "
+                    f"sector constant {model_lam:.6g}; the certificate holds only for friction whose slope never "
+                    f"drops below {args.lam:g}"
+                )
+    design = synthesize(
+        plant,
+        lam=args.lam,
+        max_pole_radius=args.max_pole_radius,
+        max_k=args.max_k,
+        poles=args.poles,
+        decay_fraction=args.decay_fraction,
+    )
+    report = design.verify()
+    if not report.passed:  # synthesize never returns such a design; refuse to print one anyway
+        raise CertificateError("design failed its re-check: " + "; ".join(report.failures))
+    if warning:
+        import sys
+
+        sys.stderr.write(warning + "\n")
+    if args.json:
+        out = design.to_dict()
+        out["lambda_source"] = "argument" if args.lam is not None else "friction model"
+        out["defaults_used"] = defaults
+        print_json(out)
+    else:
+        print(format_design(design, lam_note=lam_note, defaults=defaults))
+    return 0

@@ -1,0 +1,133 @@
+"""Solving the LMIs of :mod:`frictobs.lmi` at a given decay rate, along three paths.
+
+* ``"direct"`` (default): cvxpy compiles the problem once; since beta enters the conic data
+  affinely, A(beta) = A0 + beta A1 is formed from two compilations and every bisection step
+  calls Clarabel through cvxpy's ``solve_via_data``/``unpack_results`` at solver speed.
+* ``"dpp"``: beta is a cvxpy ``Parameter``; ``problem.solve`` re-applies it (DPP cache).
+* ``"rebuild"``: the problem is built and compiled again at every step (the baseline).
+
+A failed solve (``SolverError``, or a ``PanicException`` from Clarabel's Rust core, which
+derives from ``BaseException``) is "not certified at this beta", never a crash.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from .lmi import LMIProblem, ScaledData, build_lmi
+
+__all__ = ["PATHS", "LMISolver", "SolverPoint"]
+
+Path = Literal["direct", "dpp", "rebuild"]
+PATHS: tuple[str, ...] = ("direct", "dpp", "rebuild")
+
+
+@dataclass(frozen=True, eq=False)
+class SolverPoint:
+    """Values of the LMI variables at a solve that the solver called (nearly) optimal."""
+
+    P: np.ndarray
+    Y: np.ndarray
+    t: float
+    kappa: np.ndarray
+    status: str
+
+
+def _solver_failure(exc: BaseException) -> bool:
+    """True for errors that mean "this solve failed" (solver errors, Rust panics)."""
+    return not isinstance(exc, (KeyboardInterrupt, SystemExit, GeneratorExit))
+
+
+class LMISolver:
+    """Feasibility of the Theorem 1 LMIs at a decay rate beta, one compilation per instance.
+
+    Parameters
+    ----------
+    data : ScaledData
+        Problem data in internal units.
+    path : {"direct", "dpp", "rebuild"}
+        How each solve is carried out (see the module docstring).
+    solver : str
+        cvxpy solver name; ``"CLARABEL"`` (default) or ``"SCS"`` for comparison.
+    """
+
+    def __init__(self, data: ScaledData, *, path: Path = "direct", solver: str = "CLARABEL") -> None:
+        import cvxpy as cp
+
+        if path not in PATHS:
+            raise ValueError(f"path must be one of {PATHS}, received {path!r}")
+        self.data = data
+        self.path = path
+        self.solver = solver
+        self.solves = 0
+        self.failures = 0
+        self.solve_seconds = 0.0
+        self._cp = cp
+        self._lmi: LMIProblem | None = None
+        if path in ("direct", "dpp"):
+            self._lmi = build_lmi(data)
+        if path == "direct":
+            lmi = self._lmi
+            lmi.beta.value = 0.0
+            d0, self._chain, self._inverse = lmi.problem.get_problem_data(solver, solver_opts=self._opts())
+            lmi.beta.value = 1.0
+            d1, _, _ = lmi.problem.get_problem_data(solver, solver_opts=self._opts())
+            self._data0 = d0
+            self._A0 = d0["A"]
+            self._A1 = d1["A"] - d0["A"]
+
+    def _opts(self) -> dict:
+        if self.solver == "CLARABEL":
+            return {}
+        if self.solver == "SCS":
+            return {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 20000}
+        return {}
+
+    def solve(self, beta: float) -> SolverPoint | None:
+        """Solve at decay rate ``beta`` (internal units); None when not (nearly) optimal."""
+        cp = self._cp
+        self.solves += 1
+        start = time.perf_counter()
+        try:
+            with warnings.catch_warnings():
+                # "Solution may be inaccurate": the independent re-check decides, not the status
+                warnings.simplefilter("ignore", UserWarning)
+                lmi = self._run(beta)
+        except BaseException as exc:
+            if not _solver_failure(exc):
+                raise
+            self.failures += 1
+            return None
+        finally:
+            self.solve_seconds += time.perf_counter() - start
+        status = lmi.problem.status
+        if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or lmi.P.value is None:
+            return None
+        return SolverPoint(
+            P=np.array(lmi.P.value, dtype=float),
+            Y=np.array(lmi.Y.value, dtype=float),
+            t=float(lmi.t.value),
+            kappa=np.array(lmi.kappa.value, dtype=float).ravel(),
+            status=status,
+        )
+
+    def _run(self, beta: float) -> LMIProblem:
+        if self.path == "direct":
+            lmi = self._lmi
+            data = dict(self._data0)
+            data["A"] = self._A0 + beta * self._A1
+            raw = self._chain.solve_via_data(lmi.problem, data, False, False, self._opts())
+            lmi.problem.unpack_results(raw, self._chain, self._inverse)
+        elif self.path == "dpp":
+            lmi = self._lmi
+            lmi.beta.value = beta
+            lmi.problem.solve(solver=self.solver, **self._opts())
+        else:
+            lmi = build_lmi(self.data, beta=beta)
+            lmi.problem.solve(solver=self.solver, **self._opts())
+        return lmi
