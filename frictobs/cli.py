@@ -24,6 +24,7 @@ COMMANDS: tuple[tuple[str, str], ...] = (
     ("synthesize", "design certified L, k (max decay rate) and N for a plant"),
     ("verify", "decide Theorem 1 (and 2) for given gains"),
     ("friction", "sector constant lambda of a friction model"),
+    ("fit", "identify friction (eq. 31) from constant-velocity data, write a plant file"),
 )
 
 

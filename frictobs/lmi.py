@@ -27,9 +27,13 @@ __all__ = ["LMIProblem", "ScaledData", "build_lmi", "recover", "scale_problem"]
 
 #: Margin of the strict LMIs in internal units (P >= I there).
 EPS = 1e-9
-#: The decay LMI is solved at beta (1 + BETA_MARGIN) + EPS: the reported beta then holds with
-#: the margin 2 BETA_MARGIN beta P, which scales with P however ill-conditioned P is.
+#: The decay LMI is solved at beta (1 + BETA_MARGIN) + ABS_MARGIN (internal units, where the
+#: time scale w0 is 1): the reported beta then holds with the margin
+#: 2 (BETA_MARGIN beta + ABS_MARGIN) P, which scales with P however ill-conditioned P is.
 BETA_MARGIN = 1e-4
+ABS_MARGIN = 1e-5
+#: The limits are imposed 1e-5 tighter than asked, so that they hold strictly after recovery.
+LIMIT_MARGIN = 1e-5
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,11 +81,16 @@ def scale_problem(
     *,
     radius: float | None,
     k_max: float | None,
+    state_scale: np.ndarray | None = None,
 ) -> ScaledData:
-    """Scale the plant for the solver; ``radius`` [rad/s] and ``k_max`` in user units."""
+    """Scale the plant for the solver; ``radius`` [rad/s] and ``k_max`` in user units.
+
+    ``state_scale`` (the diagonal of D, x = D z) defaults to a balancing of the augmented
+    system matrix; :func:`equilibrating_scale` gives a better one from a first certificate.
+    """
     Abar = A - lam * B @ E
     w0 = float(radius) if radius else max(float(np.linalg.norm(Abar, 2)), 1.0)
-    d = _balance(Abar / w0, B, C, E)
+    d = _balance(Abar / w0, B, C, E) if state_scale is None else np.asarray(state_scale, dtype=float)
     Dinv = 1.0 / d
     As = (Dinv[:, None] * Abar * d[None, :]) / w0
     Bs = Dinv[:, None] * B
@@ -109,6 +118,16 @@ def scale_problem(
         radius=None if radius is None else float(radius) / w0,
         k_max=kmax_s,
     )
+
+
+def equilibrating_scale(P: np.ndarray) -> np.ndarray:
+    """State scaling D = diag(P)^(-1/2) that makes a certificate P unit-diagonal (Jacobi).
+
+    The certificates of one plant change slowly along the bisection, so the scaling taken
+    from the first one keeps the solver's P well conditioned up to the supremum.
+    """
+    d = 1.0 / np.sqrt(np.diag(P))
+    return d / np.exp(np.mean(np.log(d)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,15 +163,15 @@ def build_lmi(data: ScaledData, *, beta: float | None = None, eps: float = EPS) 
     cons = [
         P >> I,
         t * Es - kappa @ Cs == Bs.T @ P,
-        PM + PM.T + 2 * (1 + BETA_MARGIN) * b * P << -eps * I,
+        PM + PM.T + 2 * ((1 + BETA_MARGIN) * b + ABS_MARGIN) * P << -eps * I,
         t >= 0,
     ]
     if data.radius is not None:
-        r = data.radius
+        r = data.radius * (1 - LIMIT_MARGIN)
         cons.append(cp.bmat([[-r * P, PM.T], [PM, -r * P]]) << -eps * np.eye(2 * n))
     if data.k_max is not None:
         # |k_i| <= k_max in user units; k_user = kappa_s * Sy * e_scale / t
-        bound = data.k_max / (data.out_scale * data.e_scale)
+        bound = data.k_max * (1 - LIMIT_MARGIN) / (data.out_scale * data.e_scale)
         cons.append(cp.abs(kappa) <= cp.multiply(bound[None, :], cp.reshape(t, (1, 1), order="C")))
     # among the feasible points, the best conditioned P: cond(P) <= gamma, alpha = sqrt(gamma)
     gamma = cp.Variable(name="gamma")

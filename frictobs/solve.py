@@ -67,6 +67,8 @@ class LMISolver:
         self.solves = 0
         self.failures = 0
         self.solve_seconds = 0.0
+        #: status of the last solve: a cvxpy status string, or "error" when the solver raised
+        self.last_status = ""
         self._cp = cp
         self._lmi: LMIProblem | None = None
         if path in ("direct", "dpp"):
@@ -102,10 +104,12 @@ class LMISolver:
             if not _solver_failure(exc):
                 raise
             self.failures += 1
+            self.last_status = "error"
             return None
         finally:
             self.solve_seconds += time.perf_counter() - start
         status = lmi.problem.status
+        self.last_status = status
         if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or lmi.P.value is None:
             return None
         return SolverPoint(

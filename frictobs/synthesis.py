@@ -25,7 +25,7 @@ from .certificate import Certificate, check_certificate, observer_matrices, repa
 from .design import Design, Limits, hurwitz_check
 from .errors import CertificateError, InfeasibleError, InputError
 from .feedback import default_poles, place
-from .lmi import ScaledData, recover, scale_problem
+from .lmi import ScaledData, equilibrating_scale, recover, scale_problem
 from .plant import Plant
 from .solve import LMISolver
 
@@ -40,26 +40,34 @@ DEFAULT_MAX_K = 1000.0
 class _Search:
     """One bisection problem: solve, recover, re-check, at decay rates in user units."""
 
-    def __init__(self, plant: Plant, lam: float, limits: Limits, *, path: str, solver: str) -> None:
+    def __init__(
+        self, plant: Plant, lam: float, limits: Limits, *, path: str, solver: str, state_scale=None
+    ) -> None:
         self.plant = plant
         self.lam = lam
         self.limits = limits
         self.data: ScaledData = scale_problem(
-            plant.A, plant.B, plant.C, plant.E, lam, radius=limits.max_pole_radius, k_max=limits.max_k
+            plant.A, plant.B, plant.C, plant.E, lam, radius=limits.max_pole_radius, k_max=limits.max_k,
+            state_scale=state_scale,
         )
         self.solver = LMISolver(self.data, path=path, solver=solver)  # type: ignore[arg-type]
         self._fallback: LMISolver | None = None
         self.retries = 0
+        self.max_retries = 3
 
     def attempt(self, beta: float) -> tuple[np.ndarray, np.ndarray, Certificate] | None:
         """Gains and certificate at decay rate ``beta`` [1/s], or None if not certified.
 
-        A point that fails is tried once more on a freshly compiled problem: interior-point
-        solvers fail now and then near the feasibility boundary, and a spurious failure
-        would end the bisection early.
+        A point that fails for another reason than an infeasibility certificate of the solver
+        (an error, an inaccurate status, or a point that fails the re-check) is tried once
+        more on a freshly compiled problem, at most ``max_retries`` times per search:
+        interior-point solvers fail now and then near the feasibility boundary, and a spurious
+        failure would end the bisection early. Any remaining failure counts as "not certified
+        at this beta", which can only make the reported decay rate smaller.
         """
         found = self._certify(self.solver, beta)
-        if found is None and self.solver.path != "rebuild":
+        retry = self.solver.last_status not in ("infeasible", "infeasible_inaccurate")
+        if found is None and retry and self.solver.path != "rebuild" and self.retries < self.max_retries:
             if self._fallback is None:
                 self._fallback = LMISolver(self.data, path="rebuild", solver=self.solver.solver)
             self.retries += 1
@@ -86,12 +94,12 @@ class _Search:
 
 
 def _within_limits(limits: Limits, L: np.ndarray, k: np.ndarray, plant: Plant, lam: float) -> bool:
-    """Re-check the limits on the recovered gains (with the LMI margins, they hold strictly)."""
-    if limits.max_k is not None and np.max(np.abs(k)) > limits.max_k * (1 + 1e-6):
+    """Re-check the limits on the recovered gains: |k_i| <= k_max and |eig M| < r, strictly."""
+    if limits.max_k is not None and np.max(np.abs(k)) > limits.max_k:
         return False
     if limits.max_pole_radius is not None:
         M, _ = observer_matrices(plant.A, plant.B, plant.C, plant.E, lam, L, k)
-        if np.max(np.abs(np.linalg.eigvals(M))) >= limits.max_pole_radius * (1 + 1e-6):
+        if np.max(np.abs(np.linalg.eigvals(M))) >= limits.max_pole_radius:
             return False
     return True
 
@@ -127,12 +135,12 @@ def _bisect(search: _Search, *, rtol: float, upper: float | None) -> tuple[float
 
 
 def _start(search: _Search) -> tuple[float, Any]:
-    """A first certified point at a small positive decay rate (1e-3 w0, else 1e-6 w0).
+    """A first certified point at a small positive decay rate (1e-2 w0, else 1e-4 w0).
 
     beta = 0 is not tried: there the LMI has no margin that scales with P, and the best
     conditioned point sits on the SPR boundary itself.
     """
-    for fraction in (1e-3, 1e-6):
+    for fraction in (1e-2, 1e-4):
         beta = fraction * search.data.w0
         best = search.attempt(beta)
         if best is not None:
@@ -140,9 +148,11 @@ def _start(search: _Search) -> tuple[float, Any]:
     return 0.0, None
 
 
-def _one_shot(plant: Plant, lam: float, limits: Limits, beta: float | None, solver: str) -> bool:
+def _one_shot(
+    plant: Plant, lam: float, limits: Limits, beta: float | None, solver: str, state_scale=None
+) -> bool:
     """Feasibility of a single problem at ``beta`` (None: at a small start value)."""
-    search = _Search(plant, lam, limits, path="rebuild", solver=solver)
+    search = _Search(plant, lam, limits, path="rebuild", solver=solver, state_scale=state_scale)
     if beta is None:
         return _start(search)[1] is not None
     return search.attempt(beta) is not None
@@ -202,17 +212,17 @@ def _diagnose(plant: Plant, lam: float, limits: Limits, solver: str) -> str:
     return "; ".join(msgs)
 
 
-def _binding(plant: Plant, lam: float, limits: Limits, beta_hi: float, solver: str) -> str:
+def _binding(plant: Plant, lam: float, limits: Limits, beta_hi: float, solver: str, scale) -> str:
     """Which limit is active: relaxing it by 10 % admits a decay rate 1 % above the bracket."""
     trial = beta_hi * 1.01
     active = []
     if limits.max_pole_radius is not None:
         relaxed = Limits(limits.max_pole_radius * 1.1, limits.max_k)
-        if _one_shot(plant, lam, relaxed, trial, solver):
+        if _one_shot(plant, lam, relaxed, trial, solver, scale):
             active.append("max_pole_radius")
     if limits.max_k is not None:
         relaxed = Limits(limits.max_pole_radius, limits.max_k * 1.1)
-        if _one_shot(plant, lam, relaxed, trial, solver):
+        if _one_shot(plant, lam, relaxed, trial, solver, scale):
             active.append("max_k")
     return {0: "none", 1: active[0] if active else "none"}.get(len(active), "both")
 
@@ -229,7 +239,12 @@ def max_decay_rate(
 ) -> tuple[float, float]:
     """Bracket (beta_lo, beta_hi) of the supremal certified decay rate [1/s] under the limits."""
     lam = plant.resolve_lambda(lam)
-    search = _Search(plant, lam, Limits(max_pole_radius, max_k), path=path, solver=solver)
+    limits = Limits(max_pole_radius, max_k)
+    _, first = _start(_Search(plant, lam, limits, path="rebuild", solver=solver))
+    if first is None:
+        raise InfeasibleError(_diagnose(plant, lam, limits, solver))
+    scale = equilibrating_scale(first[2].P)
+    search = _Search(plant, lam, limits, path=path, solver=solver, state_scale=scale)
     lo, hi, best = _bisect(search, rtol=rtol, upper=max_pole_radius)
     if best is None:
         raise InfeasibleError(_diagnose(plant, lam, Limits(max_pole_radius, max_k), solver))
@@ -331,7 +346,13 @@ def synthesize(
         )
 
     start = time.perf_counter()
-    search = _Search(plant, lam, limits, path=path, solver=solver)
+    # a first certificate from a balanced scaling fixes the state scaling of the bisection
+    probe = _Search(plant, lam, limits, path="rebuild", solver=solver)
+    _, first = _start(probe)
+    if first is None:
+        raise InfeasibleError(_diagnose(plant, lam, limits, solver))
+    scale = equilibrating_scale(first[2].P)
+    search = _Search(plant, lam, limits, path=path, solver=solver, state_scale=scale)
     compile_s = time.perf_counter() - start
     lo, hi, best = _bisect(search, rtol=rtol, upper=max_pole_radius)
     if best is None:
@@ -352,7 +373,7 @@ def synthesize(
             + "; ".join(report.failures)
             + ". Try a smaller decay_fraction or wider limits."
         )
-    which = _binding(plant, lam, limits, hi, solver) if binding else "not computed"
+    which = _binding(plant, lam, limits, hi, solver, scale) if binding else "not computed"
     info = {
         "path": path,
         "solver": solver,
