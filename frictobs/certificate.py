@@ -130,6 +130,7 @@ def check_certificate(
     cert: Certificate,
     *,
     rtol: float = 1e-12,
+    quick: bool = False,
 ) -> CertificateReport:
     """Re-check a certificate from L, k, lambda and P alone (numpy only).
 
@@ -143,6 +144,10 @@ def check_certificate(
         Observer gain and weighting (eq. 10, 12).
     cert : Certificate
         P and beta to check.
+    quick : bool
+        Only the Lyapunov checks (P > 0, Q_beta > 0, B'P = H, beta > 0), which alone prove
+        eq. (15) through eq. (19)-(22); skips the frequency-domain and minimality
+        cross-checks (used inside the bisection; final designs get the full check).
     rtol : float
         Relative margin that strict inequalities must clear. Forming Q and computing its
         eigenvalues in double precision errs by at most a small multiple of
@@ -160,7 +165,6 @@ def check_certificate(
     Q = -(P @ M + M.T @ P + 2.0 * beta * P)
     evQ = np.linalg.eigvalsh(0.5 * (Q + Q.T))
     qscale = max(np.linalg.norm(P @ M, 2), pscale * abs(beta), 1e-300)
-    spr = spr_report(M + beta * np.eye(n), B, H)
     checks = (
         Check("P symmetric (relative asymmetry)", asym <= 1e-8, asym, "<= 1e-8"),
         Check("B'P = H (relative residual)", residual <= 1e-10, residual, "<= 1e-10"),
@@ -172,8 +176,14 @@ def check_certificate(
             f"> {rtol:g}",
         ),
         Check("beta [1/s]", beta > 0, beta, "> 0"),
-        Check("(M, B) controllable", is_controllable(M, B), float(is_controllable(M, B)), "true"),
-        Check("(H, M) observable", is_observable(H, M), float(is_observable(H, M)), "true"),
+    )
+    if quick:
+        return CertificateReport(checks)
+    spr = spr_report(M + beta * np.eye(n), B, H)
+    ctrb, obsv = is_controllable(M, B), is_observable(H, M)
+    checks += (
+        Check("(M, B) controllable", ctrb, float(ctrb), "true"),
+        Check("(H, M) observable", obsv, float(obsv), "true"),
         Check(
             "T(s - beta) SPR (frequency domain)",
             spr.is_spr,

@@ -19,7 +19,7 @@ normalised) so that the numbers the solver sees are of order one; beta is a cvxp
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,6 +34,9 @@ BETA_MARGIN = 1e-4
 ABS_MARGIN = 1e-5
 #: The limits are imposed 1e-5 tighter than asked, so that they hold strictly after recovery.
 LIMIT_MARGIN = 1e-5
+#: A disk more than 1e4 times wider than the plant's own time scale cannot bind; it is left out
+#: of the LMI (where it only hurts the numerics) and checked on the recovered gains instead.
+INACTIVE_RADIUS = 1e4
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,7 +92,10 @@ def scale_problem(
     system matrix; :func:`equilibrating_scale` gives a better one from a first certificate.
     """
     Abar = A - lam * B @ E
-    w0 = float(radius) if radius else max(float(np.linalg.norm(Abar, 2)), 1.0)
+    # time scale: the pole radius, or the plant's own speed when that is slower
+    w0 = max(float(np.linalg.norm(Abar, 2)), 1e-6)
+    if radius:
+        w0 = min(float(radius), w0)
     d = _balance(Abar / w0, B, C, E) if state_scale is None else np.asarray(state_scale, dtype=float)
     Dinv = 1.0 / d
     As = (Dinv[:, None] * Abar * d[None, :]) / w0
@@ -141,43 +147,83 @@ class LMIProblem:
     kappa: object
     beta: object  # cp.Parameter, internal units (beta / w0)
     data: ScaledData
+    params: dict = field(default_factory=dict)  # data Parameters of a parametric problem
 
 
-def build_lmi(data: ScaledData, *, beta: float | None = None, eps: float = EPS) -> LMIProblem:
+def _structure(data: ScaledData) -> tuple[int, int, bool, bool]:
+    """(n, m, disk imposed, k bound imposed): what fixes the shape of the cvxpy problem."""
+    disk = data.radius is not None and data.radius <= INACTIVE_RADIUS
+    return data.Abar.shape[0], data.C.shape[0], disk, data.k_max is not None
+
+
+def _leaves(data: ScaledData) -> dict[str, np.ndarray]:
+    """Numerical values of every data leaf of the problem (internal units)."""
+    n, m, disk, kb = _structure(data)
+    out = {"Abar": data.Abar, "Bt": data.B.T, "C": data.C, "E": data.E}
+    if disk:
+        r = data.radius * (1 - LIMIT_MARGIN)
+        out["Abar_r"] = data.Abar / r
+        out["C_r"] = data.C / r
+    if kb:
+        # |k_i| <= k_max in user units; k_user = kappa_s * Sy * e_scale / t
+        out["kbound"] = (data.k_max * (1 - LIMIT_MARGIN) / (data.out_scale * data.e_scale))[None, :]
+    return out
+
+
+def build_lmi(
+    data: ScaledData, *, beta: float | None = None, parametric: bool = False, eps: float = EPS
+) -> LMIProblem:
     """Pose the LMIs of the module docstring in cvxpy (pure: builds, does not solve).
 
     ``beta=None`` makes the decay rate a DPP ``Parameter`` (compile once, solve many);
     a number builds a problem with that constant (the rebuild-every-time baseline).
+    ``parametric=True`` makes the plant data Parameters too, so that a new scaling (or a
+    new plant of the same size) re-uses the compiled problem: see :func:`set_data`.
     """
     import cvxpy as cp
 
-    As, Bs, Cs, Es = data.Abar, data.B, data.C, data.E
-    n, m = As.shape[0], Cs.shape[0]
+    values = _leaves(data)
+    if parametric:
+        leaf = {k: cp.Parameter(v.shape, name=k, value=v) for k, v in values.items()}
+    else:
+        leaf = dict(values)
+    n, m, disk, kb = _structure(data)
     P = cp.Variable((n, n), symmetric=True, name="P")
     Y = cp.Variable((n, m), name="Yt")
     t = cp.Variable(name="t")
     kappa = cp.Variable((1, m), name="kappa")
     b = cp.Parameter(nonneg=True, name="beta") if beta is None else float(beta)
     I = np.eye(n)
-    PM = P @ As - Y @ Cs
+    PM = P @ leaf["Abar"] - Y @ leaf["C"]
     cons = [
         P >> I,
-        t * Es - kappa @ Cs == Bs.T @ P,
+        t * leaf["E"] - kappa @ leaf["C"] == leaf["Bt"] @ P,
         PM + PM.T + 2 * ((1 + BETA_MARGIN) * b + ABS_MARGIN) * P << -eps * I,
         t >= 0,
     ]
-    if data.radius is not None:
-        r = data.radius * (1 - LIMIT_MARGIN)
-        cons.append(cp.bmat([[-r * P, PM.T], [PM, -r * P]]) << -eps * np.eye(2 * n))
-    if data.k_max is not None:
-        # |k_i| <= k_max in user units; k_user = kappa_s * Sy * e_scale / t
-        bound = data.k_max * (1 - LIMIT_MARGIN) / (data.out_scale * data.e_scale)
-        cons.append(cp.abs(kappa) <= cp.multiply(bound[None, :], cp.reshape(t, (1, 1), order="C")))
+    if disk:
+        # |eig M| < r  <=>  [[-r P, (PM)'], [PM, -r P]] < 0; divided by r to keep entries O(1)
+        PMr = P @ leaf["Abar_r"] - Y @ leaf["C_r"]
+        cons.append(cp.bmat([[-P, PMr.T], [PMr, -P]]) << -eps * np.eye(2 * n))
+    if kb:
+        cons.append(cp.abs(kappa) <= cp.multiply(leaf["kbound"], cp.reshape(t, (1, 1), order="C")))
     # among the feasible points, the best conditioned P: cond(P) <= gamma, alpha = sqrt(gamma)
     gamma = cp.Variable(name="gamma")
     cons.append(P << gamma * I)
     prob = cp.Problem(cp.Minimize(gamma), cons)
-    return LMIProblem(prob, P, Y, t, kappa, b, data)
+    params = {k: v for k, v in leaf.items() if parametric}
+    return LMIProblem(prob, P, Y, t, kappa, b, data, params)
+
+
+def set_data(lmi: LMIProblem, data: ScaledData) -> LMIProblem:
+    """Put new data (same structure) into a parametric problem; returns the updated handle."""
+    if not lmi.params:
+        raise ValueError("set_data needs a problem built with parametric=True")
+    if _structure(data) != _structure(lmi.data):
+        raise ValueError(f"structure {_structure(data)} differs from the compiled {_structure(lmi.data)}")
+    for k, v in _leaves(data).items():
+        lmi.params[k].value = v
+    return LMIProblem(lmi.problem, lmi.P, lmi.Y, lmi.t, lmi.kappa, lmi.beta, data, lmi.params)
 
 
 def recover(

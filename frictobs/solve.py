@@ -19,7 +19,7 @@ from typing import Literal
 
 import numpy as np
 
-from .lmi import LMIProblem, ScaledData, build_lmi
+from .lmi import LMIProblem, ScaledData, build_lmi, set_data
 
 __all__ = ["PATHS", "LMISolver", "SolverPoint"]
 
@@ -43,6 +43,35 @@ def _solver_failure(exc: BaseException) -> bool:
     return not isinstance(exc, (KeyboardInterrupt, SystemExit, GeneratorExit))
 
 
+class LMICache:
+    """Compiled parametric LMI problems, one per structure (n, m, limits imposed, solver).
+
+    Pass one to :func:`frictobs.synthesis.synthesize` (``cache=``) when designing for many
+    plants of the same size, e.g. in a gain search: the cvxpy compilation (about 40 ms) is
+    then paid once per structure instead of once per synthesis. The cache is an explicit
+    object, not module state; do not share one between threads.
+    """
+
+    def __init__(self) -> None:
+        self._problems: dict[tuple, LMIProblem] = {}
+        self.hits = 0
+        self.misses = 0
+
+    def get(self, data: ScaledData, solver: str) -> LMIProblem:
+        """A parametric problem for ``data``'s structure, holding ``data``'s values."""
+        from .lmi import _structure
+
+        key = (*_structure(data), solver)
+        lmi = self._problems.get(key)
+        if lmi is None:
+            self.misses += 1
+            lmi = build_lmi(data, parametric=True)
+            self._problems[key] = lmi
+            return lmi
+        self.hits += 1
+        return set_data(lmi, data)
+
+
 class LMISolver:
     """Feasibility of the Theorem 1 LMIs at a decay rate beta, one compilation per instance.
 
@@ -54,9 +83,18 @@ class LMISolver:
         How each solve is carried out (see the module docstring).
     solver : str
         cvxpy solver name; ``"CLARABEL"`` (default) or ``"SCS"`` for comparison.
+    cache : LMICache, optional
+        Re-use compiled problems across solvers of the same structure.
     """
 
-    def __init__(self, data: ScaledData, *, path: Path = "direct", solver: str = "CLARABEL") -> None:
+    def __init__(
+        self,
+        data: ScaledData,
+        *,
+        path: Path = "direct",
+        solver: str = "CLARABEL",
+        cache: LMICache | None = None,
+    ) -> None:
         import cvxpy as cp
 
         if path not in PATHS:
@@ -72,16 +110,31 @@ class LMISolver:
         self._cp = cp
         self._lmi: LMIProblem | None = None
         if path in ("direct", "dpp"):
-            self._lmi = build_lmi(data)
-        if path == "direct":
-            lmi = self._lmi
-            lmi.beta.value = 0.0
-            d0, self._chain, self._inverse = lmi.problem.get_problem_data(solver, solver_opts=self._opts())
-            lmi.beta.value = 1.0
-            d1, _, _ = lmi.problem.get_problem_data(solver, solver_opts=self._opts())
-            self._data0 = d0
-            self._A0 = d0["A"]
-            self._A1 = d1["A"] - d0["A"]
+            self._lmi = build_lmi(data, parametric=True) if cache is None else cache.get(data, solver)
+        self.compiles = 0
+        self._prepare()
+
+    def _prepare(self) -> None:
+        """For the direct path: the conic data A(beta) = A0 + beta A1 of the current data."""
+        if self.path != "direct":
+            return
+        lmi = self._lmi
+        lmi.beta.value = 0.0
+        d0, self._chain, self._inverse = lmi.problem.get_problem_data(self.solver, solver_opts=self._opts())
+        lmi.beta.value = 1.0
+        d1, _, _ = lmi.problem.get_problem_data(self.solver, solver_opts=self._opts())
+        self.compiles += 1
+        self._data0 = d0
+        self._A0 = d0["A"]
+        self._A1 = d1["A"] - d0["A"]
+
+    def set_data(self, data: ScaledData) -> None:
+        """New problem data of the same structure (e.g. a better scaling): no recompilation
+        on the compile-once paths, only new parameter values."""
+        self.data = data
+        if self._lmi is not None:
+            self._lmi = set_data(self._lmi, data)
+        self._prepare()
 
     def _opts(self) -> dict:
         if self.solver == "CLARABEL":

@@ -27,7 +27,7 @@ from .errors import CertificateError, InfeasibleError, InputError
 from .feedback import default_poles, place
 from .lmi import ScaledData, equilibrating_scale, recover, scale_problem
 from .plant import Plant
-from .solve import LMISolver
+from .solve import LMICache, LMISolver
 
 __all__ = ["DEFAULT_MAX_K", "DEFAULT_MAX_POLE_RADIUS", "max_decay_rate", "synthesize"]
 
@@ -41,19 +41,44 @@ class _Search:
     """One bisection problem: solve, recover, re-check, at decay rates in user units."""
 
     def __init__(
-        self, plant: Plant, lam: float, limits: Limits, *, path: str, solver: str, state_scale=None
+        self,
+        plant: Plant,
+        lam: float,
+        limits: Limits,
+        *,
+        path: str,
+        solver: str,
+        state_scale=None,
+        cache: LMICache | None = None,
     ) -> None:
         self.plant = plant
         self.lam = lam
         self.limits = limits
         self.data: ScaledData = scale_problem(
-            plant.A, plant.B, plant.C, plant.E, lam, radius=limits.max_pole_radius, k_max=limits.max_k,
+            plant.A,
+            plant.B,
+            plant.C,
+            plant.E,
+            lam,
+            radius=limits.max_pole_radius,
+            k_max=limits.max_k,
             state_scale=state_scale,
         )
-        self.solver = LMISolver(self.data, path=path, solver=solver)  # type: ignore[arg-type]
+        self.solver = LMISolver(self.data, path=path, solver=solver, cache=cache)  # type: ignore[arg-type]
+        self._state_scale = state_scale
         self._fallback: LMISolver | None = None
         self.retries = 0
         self.max_retries = 3
+
+    def rescale(self, state_scale: np.ndarray) -> None:
+        """Switch to another state scaling (same compiled problem on compile-once paths)."""
+        p, lim = self.plant, self.limits
+        self.data = scale_problem(
+            p.A, p.B, p.C, p.E, self.lam, radius=lim.max_pole_radius, k_max=lim.max_k, state_scale=state_scale
+        )
+        self.solver.set_data(self.data)
+        if self._fallback is not None:
+            self._fallback.set_data(self.data)
 
     def attempt(self, beta: float) -> tuple[np.ndarray, np.ndarray, Certificate] | None:
         """Gains and certificate at decay rate ``beta`` [1/s], or None if not certified.
@@ -86,7 +111,7 @@ class _Search:
         _, H = observer_matrices(p.A, p.B, p.C, p.E, self.lam, L, k)
         P = repair_equality(P, p.B, H)
         cert = Certificate(P=P, beta=beta)
-        if not check_certificate(p.A, p.B, p.C, p.E, self.lam, L, k, cert).passed:
+        if not check_certificate(p.A, p.B, p.C, p.E, self.lam, L, k, cert, quick=True).passed:
             return None
         if not _within_limits(self.limits, L, k, p, self.lam):
             return None
@@ -183,7 +208,7 @@ def _diagnose(plant: Plant, lam: float, limits: Limits, solver: str) -> str:
             f"H B = E B - k C B = E B = {EB:.4g} <= 0 for every k (C B = 0), so T(s) cannot be SPR: "
             "the friction velocity E x must respond positively to the input"
         )
-    wide = Limits(max_pole_radius=10.0 * (limits.max_pole_radius or 100.0), max_k=None)
+    wide = Limits(max_pole_radius=None, max_k=None)
     if not _one_shot(p, lam, wide, None, solver):
         return (
             f"no observer gain L and weighting k make T(s) = H (sI - M)^-1 B SPR for this plant "
@@ -240,11 +265,11 @@ def max_decay_rate(
     """Bracket (beta_lo, beta_hi) of the supremal certified decay rate [1/s] under the limits."""
     lam = plant.resolve_lambda(lam)
     limits = Limits(max_pole_radius, max_k)
-    _, first = _start(_Search(plant, lam, limits, path="rebuild", solver=solver))
+    search = _Search(plant, lam, limits, path=path, solver=solver)
+    _, first = _start(search)
     if first is None:
         raise InfeasibleError(_diagnose(plant, lam, limits, solver))
-    scale = equilibrating_scale(first[2].P)
-    search = _Search(plant, lam, limits, path=path, solver=solver, state_scale=scale)
+    search.rescale(equilibrating_scale(first[2].P))
     lo, hi, best = _bisect(search, rtol=rtol, upper=max_pole_radius)
     if best is None:
         raise InfeasibleError(_diagnose(plant, lam, Limits(max_pole_radius, max_k), solver))
@@ -265,6 +290,7 @@ def synthesize(
     path: str = "direct",
     solver: str = "CLARABEL",
     binding: bool = True,
+    cache: LMICache | None = None,
 ) -> Design:
     """Design L, k with maximal certified decay rate and N with A + B N Hurwitz.
 
@@ -294,6 +320,8 @@ def synthesize(
         "CLARABEL" (default) or another cvxpy SDP solver such as "SCS".
     binding : bool
         Determine which limit is active (two extra solves).
+    cache : LMICache, optional
+        Re-use compiled problems across calls (many plants of one size, gain searches).
 
     Returns
     -------
@@ -347,13 +375,13 @@ def synthesize(
 
     start = time.perf_counter()
     # a first certificate from a balanced scaling fixes the state scaling of the bisection
-    probe = _Search(plant, lam, limits, path="rebuild", solver=solver)
-    _, first = _start(probe)
+    search = _Search(plant, lam, limits, path=path, solver=solver, cache=cache)
+    compile_s = time.perf_counter() - start
+    _, first = _start(search)
     if first is None:
         raise InfeasibleError(_diagnose(plant, lam, limits, solver))
     scale = equilibrating_scale(first[2].P)
-    search = _Search(plant, lam, limits, path=path, solver=solver, state_scale=scale)
-    compile_s = time.perf_counter() - start
+    search.rescale(scale)
     lo, hi, best = _bisect(search, rtol=rtol, upper=max_pole_radius)
     if best is None:
         raise InfeasibleError(_diagnose(plant, lam, limits, solver))
@@ -365,13 +393,24 @@ def synthesize(
                 best = trial
                 break
             target *= 0.99
+    # the full re-check (adds minimality and the frequency-domain SPR test of T(s - beta));
+    # should a cross-check fail, back off the decay rate a few times before giving up
     L, k, cert = best
     report = check_certificate(plant.A, plant.B, plant.C, plant.E, lam, L, k, cert)
-    if not report.passed:  # pragma: no cover - attempt() only returns checked points
+    target = cert.beta
+    for _ in range(5):
+        if report.passed:
+            break
+        target *= 0.98
+        trial = search.attempt(target)
+        if trial is not None:
+            L, k, cert = trial
+            report = check_certificate(plant.A, plant.B, plant.C, plant.E, lam, L, k, cert)
+    if not report.passed:
         raise CertificateError(
             "the solver's design failed the independent re-check: "
             + "; ".join(report.failures)
-            + ". Try a smaller decay_fraction or wider limits."
+            + ". Try a smaller decay_fraction, wider limits, or another lambda."
         )
     which = _binding(plant, lam, limits, hi, solver, scale) if binding else "not computed"
     info = {

@@ -1,0 +1,130 @@
+"""Synthesis speed: rebuilding the cvxpy problem at every bisection step against compile-once.
+
+Paths (see frictobs.solve): ``rebuild`` builds and compiles the LMI problem at every step;
+``dpp`` compiles once with beta as a cvxpy Parameter and calls ``problem.solve``; ``direct``
+compiles once and hands A(beta) = A0 + beta A1 to Clarabel through ``solve_via_data``.
+All three run the same bisection on the same problems in one process, interleaved, so the
+printed ratios are comparable on a noisy machine. Also times the whole CLI
+(``frictobs synthesize --lambda -2.572``, imports included) and ``frictobs --help``.
+
+Usage: python benchmarks/bench_synthesis.py [--quick] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from frictobs import Plant, rotating_arm
+from frictobs.errors import InfeasibleError, StructureError
+from frictobs.solve import LMICache
+from frictobs.synthesis import synthesize
+
+PATHS = ("rebuild", "dpp", "direct", "direct+cache")
+
+
+def problems(count: int) -> list[tuple[str, Plant, float, dict]]:
+    """The arm under two limits plus seeded random feasible plants (n = 2..6)."""
+    arm = rotating_arm()
+    out = [
+        ("arm r=100", arm, -2.572, {"max_pole_radius": 100.0, "max_k": 1000.0}),
+        ("arm k<=200", arm, -2.572, {"max_pole_radius": None, "max_k": 200.0}),
+    ]
+    rng = np.random.default_rng(7)
+    while len(out) < count:
+        n = int(rng.integers(2, 7))
+        try:
+            p = Plant(A=rng.normal(size=(n, n)), B=rng.normal(size=(n, 1)), C=rng.normal(size=(1, n)),
+                      E=rng.normal(size=(1, n)))
+            lam = float(rng.uniform(-2, 2))
+            synthesize(p, lam=lam, max_pole_radius=10.0, max_k=100.0, binding=False, rtol=0.1)
+        except (StructureError, InfeasibleError):
+            continue
+        out.append((f"random n={n}", p, lam, {"max_pole_radius": 10.0, "max_k": 100.0}))
+    return out
+
+
+def time_paths(cases, repeats: int):
+    """Whole-synthesis times, per-solve times and the betas of every path, interleaved."""
+    times: dict[str, list[float]] = {p: [] for p in PATHS}
+    betas: dict[str, list[float]] = {p: [] for p in PATHS}
+    per_solve: dict[str, list[float]] = {p: [] for p in PATHS}
+    cache = LMICache()
+    for _ in range(repeats):
+        for _name, plant, lam, limits in cases:
+            for path in PATHS:  # interleaved: the same load on every path
+                kw = {"path": "direct", "cache": cache} if path == "direct+cache" else {"path": path}
+                t = time.perf_counter()
+                d = synthesize(plant, lam=lam, binding=False, **kw, **limits)
+                times[path].append(time.perf_counter() - t)
+                betas[path].append(d.beta)
+                per_solve[path].append(d.info["solve_seconds"] / d.info["solves"])
+    return times, betas, per_solve
+
+
+def wall(cmd: list[str], repeats: int) -> float:
+    out = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        out.append(time.perf_counter() - t)
+    return statistics.median(out)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer problems and repeats (CI)")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    count, repeats = (4, 2) if args.quick else (10, 5)
+    cases = problems(count)
+    synthesize(cases[0][1], lam=cases[0][2], binding=False)  # warm imports
+    times, betas, per_solve = time_paths(cases, repeats)
+    step = {p: statistics.median(v) for p, v in per_solve.items()}
+    med = {p: statistics.median(v) for p, v in times.items()}
+    tot = {p: sum(v) for p, v in times.items()}
+    agree = max(abs(a - b) / b for a, b in zip(betas["rebuild"], betas["direct"], strict=True))
+    exe = [sys.executable, "-m", "frictobs.cli"]
+    cli = wall([*exe, "synthesize", "--lambda", "-2.572"], 3)
+    helpt = wall([*exe, "--help"], 3)
+    res = {
+        "problems": len(cases),
+        "repeats": repeats,
+        "median_seconds": med,
+        "total_seconds": tot,
+        "ratio_rebuild_over_dpp": tot["rebuild"] / tot["dpp"],
+        "ratio_rebuild_over_direct": tot["rebuild"] / tot["direct"],
+        "ratio_dpp_over_direct": tot["dpp"] / tot["direct"],
+        "ratio_rebuild_over_direct_cached": tot["rebuild"] / tot["direct+cache"],
+        "median_seconds_per_solve": step,
+        "ratio_per_solve_rebuild_over_direct": step["rebuild"] / step["direct"],
+        "max_relative_beta_difference_rebuild_vs_direct": agree,
+        "cli_synthesize_wall_seconds": cli,
+        "cli_help_wall_seconds": helpt,
+    }
+    if args.json:
+        print(json.dumps(res, indent=2))
+        return 0
+    print(f"synthesis, {len(cases)} problems x {repeats} repeats, same bisection on every path")
+    print("(direct+cache re-uses the compiled problem across syntheses of the same size: LMICache)")
+    head = f"{'path':13s} {'median [ms]':>12s} {'total [s]':>10s} {'rebuild/path':>13s}"
+    print(head + f" {'per solve [ms]':>15s} {'rebuild/path':>13s}")
+    for p in PATHS:
+        print(
+            f"{p:13s} {med[p] * 1e3:12.1f} {tot[p]:10.3f} {tot['rebuild'] / tot[p]:13.2f}"
+            f" {step[p] * 1e3:15.2f} {step['rebuild'] / step[p]:13.2f}"
+        )
+    print(f"max relative difference of beta, rebuild vs direct: {agree:.2e}")
+    print(f"frictobs synthesize --lambda -2.572 (wall, imports included): {cli:.3f} s")
+    print(f"frictobs --help (wall): {helpt:.3f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
