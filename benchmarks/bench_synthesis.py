@@ -40,8 +40,12 @@ def problems(count: int) -> list[tuple[str, Plant, float, dict]]:
     while len(out) < count:
         n = int(rng.integers(2, 7))
         try:
-            p = Plant(A=rng.normal(size=(n, n)), B=rng.normal(size=(n, 1)), C=rng.normal(size=(1, n)),
-                      E=rng.normal(size=(1, n)))
+            p = Plant(
+                A=rng.normal(size=(n, n)),
+                B=rng.normal(size=(n, 1)),
+                C=rng.normal(size=(1, n)),
+                E=rng.normal(size=(1, n)),
+            )
             lam = float(rng.uniform(-2, 2))
             synthesize(p, lam=lam, max_pole_radius=10.0, max_k=100.0, binding=False, rtol=0.1)
         except (StructureError, InfeasibleError):

@@ -28,6 +28,32 @@ from .plant import Plant, load_plant, rotating_arm
 
 __version__ = "0.1.0"
 
+#: Lazily imported public functions (PEP 562): ``frictobs.synthesize`` etc. without paying for
+#: cvxpy, numba or matplotlib at ``import frictobs``.
+_LAZY = {
+    "synthesize": "frictobs.synthesis",
+    "max_decay_rate": "frictobs.synthesis",
+    "verify": "frictobs.verification",
+    "place": "frictobs.feedback",
+    "fit_friction": "frictobs.identify",
+    "read_friction_csv": "frictobs.identify",
+    "simulate": "frictobs.simulate",
+    "simulate_design": "frictobs.simulate",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'frictobs' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*__all__, *_LAZY])
+
+
 __all__ = [
     "TABLE_I",
     "AssumptionError",
@@ -48,7 +74,15 @@ __all__ = [
     "StructureError",
     "__version__",
     "check_certificate",
+    "fit_friction",
     "load_design",
     "load_plant",
+    "max_decay_rate",
+    "place",
+    "read_friction_csv",
     "rotating_arm",
+    "simulate",
+    "simulate_design",
+    "synthesize",
+    "verify",
 ]

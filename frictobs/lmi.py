@@ -158,7 +158,7 @@ def _structure(data: ScaledData) -> tuple[int, int, bool, bool]:
 
 def _leaves(data: ScaledData) -> dict[str, np.ndarray]:
     """Numerical values of every data leaf of the problem (internal units)."""
-    n, m, disk, kb = _structure(data)
+    _, _, disk, kb = _structure(data)
     out = {"Abar": data.Abar, "Bt": data.B.T, "C": data.C, "E": data.E}
     if disk:
         r = data.radius * (1 - LIMIT_MARGIN)

@@ -65,7 +65,6 @@ class _Search:
             state_scale=state_scale,
         )
         self.solver = LMISolver(self.data, path=path, solver=solver, cache=cache)  # type: ignore[arg-type]
-        self._state_scale = state_scale
         self._fallback: LMISolver | None = None
         self.retries = 0
         self.max_retries = 3
@@ -249,7 +248,9 @@ def _binding(plant: Plant, lam: float, limits: Limits, beta_hi: float, solver: s
         relaxed = Limits(limits.max_pole_radius, limits.max_k * 1.1)
         if _one_shot(plant, lam, relaxed, trial, solver, scale):
             active.append("max_k")
-    return {0: "none", 1: active[0] if active else "none"}.get(len(active), "both")
+    if len(active) == 2:
+        return "both"
+    return active[0] if active else "none"
 
 
 def max_decay_rate(

@@ -58,7 +58,9 @@ def test_nominal_gains_certificate(arm):
     assert v.passed and v.theorem2
     assert v.beta_sup == pytest.approx(2.0, rel=1e-5)
     assert v.certificate_report.passed
-    rep = check_certificate(arm.A, arm.B, arm.C, arm.E, PAPER_LAMBDA, NOMINAL_L, np.array([NOMINAL_K]), v.certificate)
+    rep = check_certificate(
+        arm.A, arm.B, arm.C, arm.E, PAPER_LAMBDA, NOMINAL_L, np.array([NOMINAL_K]), v.certificate
+    )
     assert rep.passed
     # Theorem 1 holds down to lambda with k = -(lambda + Fv)/J, i.e. lambda = -(98 J + Fv)
     assert v.lambda_robust == pytest.approx(-(NOMINAL_K * 0.026 + 0.079), rel=1e-5)

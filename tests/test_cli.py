@@ -32,7 +32,15 @@ def run_usage(capsys, *argv):
 def test_synthesize_summary(capsys):
     code, out, err = run(capsys, "synthesize", "--lambda", "-2.572")
     assert code == 0, err
-    for needle in ("beta", "alpha", "binding      max_pole_radius", "verification", "PASSED", "k = [", "N = ["):
+    for needle in (
+        "beta",
+        "alpha",
+        "binding      max_pole_radius",
+        "verification",
+        "PASSED",
+        "k = [",
+        "N = [",
+    ):
         assert needle in out
     assert "FAIL" not in out
 
@@ -49,7 +57,15 @@ def test_synthesize_json_is_a_verified_design(capsys):
     # within 1 % of the supremum r = 50 of the arm's disk LMI
     assert 0.99 * 50 < data["beta"] < 50
     problems = independent_check(
-        data["A"], data["B"], data["C"], data["E"], data["lambda"], data["L"], data["k"], data["P"], data["beta"]
+        data["A"],
+        data["B"],
+        data["C"],
+        data["E"],
+        data["lambda"],
+        data["L"],
+        data["k"],
+        data["P"],
+        data["beta"],
     )
     assert problems == []
     d = Design.from_dict(data)
@@ -67,7 +83,9 @@ def test_synthesize_from_plant_file_and_poles(capsys, tmp_path, arm):
 
 
 def test_verify_nominal_gains_exit_0(capsys):
-    code, out, _ = run(capsys, "verify", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9", "--lambda", "-2.572")
+    code, out, _ = run(
+        capsys, "verify", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9", "--lambda", "-2.572"
+    )
     assert code == 0
     assert "Theorem 1    yes" in out and "Theorem 2    yes" in out
 
@@ -77,13 +95,25 @@ def test_verify_json_and_failures(capsys):
     assert code == 1
     data = json.loads(out)
     assert data["theorem1"] is False and data["spr"]["is_spr"] is False
-    code, _, _ = run(capsys, "verify", "--k", "98", "--L", "100", "80", "--N", "8", "-0.9", "--lambda", "-2.572")
+    code, _, _ = run(
+        capsys, "verify", "--k", "98", "--L", "100", "80", "--N", "8", "-0.9", "--lambda", "-2.572"
+    )
     assert code == 1
 
 
 def test_friction_command(capsys):
     code, out, _ = run(
-        capsys, "friction", "--model", "stribeck-exp", "--Fs", "0.57", "--Fc", "0.39", "--vs", "0.07", "--json"
+        capsys,
+        "friction",
+        "--model",
+        "stribeck-exp",
+        "--Fs",
+        "0.57",
+        "--Fc",
+        "0.39",
+        "--vs",
+        "0.07",
+        "--json",
     )
     assert code == 0
     data = json.loads(out)
@@ -100,7 +130,11 @@ BAD_INPUT = [
     (("synthesize", "--plant", "/nonexistent/plant.toml"), 2, "cannot read plant file"),
     (("verify", "--k", "98", "--L", "100"), 2, "L must have shape"),
     (("verify", "--k", "98", "--L", "100", "nan"), 2, "finite"),
-    (("friction", "--model", "stribeck-exp", "--Fs", ".5", "--Fc", ".3", "--delta", "0.5"), 2, "Assumption 1"),
+    (
+        ("friction", "--model", "stribeck-exp", "--Fs", ".5", "--Fc", ".3", "--delta", "0.5"),
+        2,
+        "Assumption 1",
+    ),
     (("friction", "--model", "coulomb"), 2, "needs --Fc"),
 ]
 
@@ -108,7 +142,7 @@ BAD_INPUT = [
 @pytest.mark.parametrize(("argv", "code", "match"), BAD_INPUT, ids=[" ".join(a) for a, _, _ in BAD_INPUT])
 def test_bad_input_one_line_and_exit_code(capsys, argv, code, match):
     try:
-        got, out, err = run(capsys, *argv)
+        got, _, err = run(capsys, *argv)
     except SystemExit as exc:  # argparse type errors
         got, err = exc.code, capsys.readouterr().err
     assert got == code
@@ -148,8 +182,14 @@ def test_console_script_help_is_fast_and_lists_commands():
         assert name in res.stdout
     # heavy modules stay unimported for --help
     probe = subprocess.run(
-        [sys.executable, "-c", "import sys, frictobs.cli as c; c.build_parser(); "
-         "print(sorted(m for m in ('cvxpy', 'control', 'matplotlib', 'numba') if m in sys.modules))"],
-        capture_output=True, text=True, check=True,
+        [
+            sys.executable,
+            "-c",
+            "import sys, frictobs.cli as c; c.build_parser(); "
+            "print(sorted(m for m in ('cvxpy', 'control', 'matplotlib', 'numba') if m in sys.modules))",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     assert probe.stdout.strip() == "[]"

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from frictobs import InfeasibleError, InputError, Plant, StructureError
 from frictobs.errors import CertificateError
@@ -151,3 +153,26 @@ def test_every_design_on_1000_random_plants_verifies():
     assert designs > 500
     assert lam_signs == {-1.0, 1.0}
     assert len(sizes) == 10
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(
+    r=st.floats(20.0, 500.0),
+    K=st.floats(50.0, 5000.0),
+    lam=st.floats(-4.0, 1.0),
+)
+def test_property_arm_designs_verify_and_respect_closed_form_bounds(arm, r, K, lam):
+    """Every returned arm design verifies, respects its limits and the closed-form bound
+    beta < min(r, K + (lambda + Fv)/J); every declined request says why."""
+    try:
+        d = synthesize(arm, lam=lam, max_pole_radius=r, max_k=K, rtol=1e-2, binding=False)
+    except InfeasibleError as exc:
+        assert "below what SPR needs" in str(exc) or "limits together" in str(exc)
+        # declined only when the k bound is below SPR's requirement or the disk is tight
+        assert -(lam + FV) / J * 1.05 >= K or r < 2.5 * (-(lam + FV) / J)
+        return
+    assert d.verify().passed
+    assert _recheck(d) == []
+    assert d.beta < min(r, K + (lam + FV) / J)
+    assert np.max(np.abs(d.k)) <= K
+    assert np.max(np.abs(d.observer_poles)) < r

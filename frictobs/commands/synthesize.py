@@ -144,8 +144,8 @@ def run(args: argparse.Namespace) -> int:
             if args.lam > model_lam + 1e-12 * abs(model_lam):
                 warning = (
                     f"frictobs synthesize: warning: --lambda {args.lam:g} is above the friction model's "
-                    f"sector constant {model_lam:.6g}; the certificate holds only for friction whose slope never "
-                    f"drops below {args.lam:g}"
+                    f"sector constant {model_lam:.6g}; the certificate holds only for friction whose "
+                    f"slope never drops below {args.lam:g}"
                 )
     design = synthesize(
         plant,
