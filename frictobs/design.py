@@ -43,6 +43,23 @@ class Limits:
         return {"max_pole_radius": self.max_pole_radius, "max_k": self.max_k}
 
 
+def gains_dict(
+    plant: Plant, lam: float, L: np.ndarray, k: np.ndarray, N: np.ndarray | None
+) -> dict[str, Any]:
+    """The JSON keys shared by designs and verifications: plant, its matrices, lambda, gains."""
+    return {
+        "plant": plant.to_dict(),
+        "A": plant.A.tolist(),
+        "B": plant.B.tolist(),
+        "C": plant.C.tolist(),
+        "E": plant.E.tolist(),
+        "lambda": lam,
+        "L": L.tolist(),
+        "k": k.tolist(),
+        "N": None if N is None else N.ravel().tolist(),
+    }
+
+
 def hurwitz_check(A: np.ndarray, B: np.ndarray, N: np.ndarray) -> Check:
     """Theorem 2: A + B N Hurwitz (max Re eig < 0)."""
     abscissa = float(np.max(np.linalg.eigvals(A + B @ N).real))
@@ -147,15 +164,7 @@ class Design:
             return None if z is None else [[float(v.real), float(v.imag)] for v in np.sort_complex(z)]
 
         return {
-            "plant": self.plant.to_dict(),
-            "A": self.plant.A.tolist(),
-            "B": self.plant.B.tolist(),
-            "C": self.plant.C.tolist(),
-            "E": self.plant.E.tolist(),
-            "lambda": self.lam,
-            "L": self.L.tolist(),
-            "k": self.k.tolist(),
-            "N": None if self.N is None else self.N.ravel().tolist(),
+            **gains_dict(self.plant, self.lam, self.L, self.k, self.N),
             "P": self.certificate.P.tolist(),
             "beta": self.beta,
             "beta_sup": self.beta_sup,

@@ -28,7 +28,7 @@ from .certificate import (
     observer_matrices,
     repair_equality,
 )
-from .design import hurwitz_check
+from .design import gains_dict, hurwitz_check
 from .errors import InputError
 from .plant import Plant, is_controllable, is_observable
 from .spr import SPRReport, max_spr_decay_rate, spr_report
@@ -152,15 +152,7 @@ class Verification:
             self.plant.A, self.plant.B, self.plant.C, self.plant.E, self.lam, self.L, self.k
         )
         return {
-            "plant": self.plant.to_dict(),
-            "A": self.plant.A.tolist(),
-            "B": self.plant.B.tolist(),
-            "C": self.plant.C.tolist(),
-            "E": self.plant.E.tolist(),
-            "lambda": self.lam,
-            "L": self.L.tolist(),
-            "k": self.k.tolist(),
-            "N": None if self.N is None else self.N.ravel().tolist(),
+            **gains_dict(self.plant, self.lam, self.L, self.k, self.N),
             "H": H.tolist(),
             "M": M.tolist(),
             "theorem1": self.theorem1,
