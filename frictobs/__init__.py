@@ -29,7 +29,8 @@ from .plant import Plant, load_plant, rotating_arm
 __version__ = "0.1.0"
 
 #: Lazily imported public functions (PEP 562): ``frictobs.synthesize`` etc. without paying for
-#: cvxpy, numba or matplotlib at ``import frictobs``.
+#: cvxpy, numba or matplotlib at ``import frictobs``. The simulator itself is
+#: ``frictobs.simulate.simulate`` (``frictobs.simulate`` is its module).
 _LAZY = {
     "synthesize": "frictobs.synthesis",
     "max_decay_rate": "frictobs.synthesis",
@@ -37,7 +38,6 @@ _LAZY = {
     "place": "frictobs.feedback",
     "fit_friction": "frictobs.identify",
     "read_friction_csv": "frictobs.identify",
-    "simulate": "frictobs.simulate",
     "simulate_design": "frictobs.simulate",
 }
 
@@ -81,7 +81,6 @@ __all__ = [
     "place",
     "read_friction_csv",
     "rotating_arm",
-    "simulate",
     "simulate_design",
     "synthesize",
     "verify",

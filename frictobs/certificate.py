@@ -69,8 +69,8 @@ class Check:
     def to_dict(self) -> dict[str, Any]:
         return {
             "name": self.name,
-            "passed": self.passed,
-            "value": self.value,
+            "passed": bool(self.passed),
+            "value": float(self.value),
             "requirement": self.requirement,
         }
 
@@ -90,7 +90,7 @@ class CertificateReport:
         return [f"{c.name} = {c.value:.4g} (needs {c.requirement})" for c in self.checks if not c.passed]
 
     def to_dict(self) -> dict[str, Any]:
-        return {"passed": self.passed, "checks": [c.to_dict() for c in self.checks]}
+        return {"passed": bool(self.passed), "checks": [c.to_dict() for c in self.checks]}
 
 
 @dataclass(frozen=True, eq=False)

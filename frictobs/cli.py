@@ -26,6 +26,7 @@ COMMANDS: tuple[tuple[str, str], ...] = (
     ("verify", "decide Theorem 1 (and 2) for given gains"),
     ("friction", "sector constant lambda of a friction model"),
     ("fit", "identify friction (eq. 31) from constant-velocity data, write a plant file"),
+    ("simulate", "closed-loop simulation with set-valued friction (Fig. 4), sampled data, metrics"),
 )
 
 

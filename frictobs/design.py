@@ -86,7 +86,7 @@ class DesignReport:
         return [f"{c.name} = {c.value:.4g} (needs {c.requirement})" for c in self.checks if not c.passed]
 
     def to_dict(self) -> dict[str, Any]:
-        return {"passed": self.passed, "checks": [c.to_dict() for c in self.checks]}
+        return {"passed": bool(self.passed), "checks": [c.to_dict() for c in self.checks]}
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,7 +203,7 @@ class Design:
             ),
             limits=Limits(max_pole_radius=lim.get("max_pole_radius"), max_k=lim.get("max_k")),
             binding=str(data.get("binding", "none")),
-            beta_sup=float(data.get("beta_sup", float("nan"))),
+            beta_sup=float("nan") if data.get("beta_sup") is None else float(data["beta_sup"]),
             info=dict(data.get("info") or {}),
         )
 

@@ -48,13 +48,13 @@ def _pbh_defect(A: np.ndarray, B: np.ndarray) -> float:
 def is_controllable(A: Any, B: Any, *, rtol: float = 1e-9) -> bool:
     """PBH test: rank [A - s I, B] = n at every eigenvalue s of A (relative tolerance)."""
     A, B = np.asarray(A, float), np.asarray(B, float)
-    return _pbh_defect(A, B) > rtol
+    return bool(_pbh_defect(A, B) > rtol)
 
 
 def is_observable(C: Any, A: Any, *, rtol: float = 1e-9) -> bool:
     """(C, A) observable, i.e. (A', C') controllable."""
     A, C = np.asarray(A, float), np.asarray(C, float)
-    return _pbh_defect(A.T, C.T) > rtol
+    return bool(_pbh_defect(A.T, C.T) > rtol)
 
 
 @dataclass(frozen=True, eq=False)

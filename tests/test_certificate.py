@@ -91,3 +91,15 @@ def test_paper_N_is_hurwitz_iff_n1_negative_and_n2_below_Fv(arm):
 def test_lqr_is_stabilising(arm):
     N = lqr(arm.A, arm.B, np.diag([100.0, 1.0]), 1e-2)
     assert np.all(np.linalg.eigvals(arm.A + arm.B @ N).real < 0)
+
+
+def test_results_serialise_to_strict_json(design, arm):
+    import json
+
+    from frictobs.design import Design
+
+    back = Design.from_dict(json.loads(design.to_json(allow_nan=False)))
+    assert back.verify().passed
+    np.testing.assert_array_equal(back.certificate.P, design.certificate.P)
+    v = verify(arm, k=[NOMINAL_K], L=NOMINAL_L, N=NOMINAL_N, lam=PAPER_LAMBDA)
+    assert json.loads(json.dumps(v.to_dict(), allow_nan=False))["passed"] is True
