@@ -110,6 +110,7 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "simulate_design",
+    "envelope_caveat",
 ]
 
 #: Default integration step [s] (continuous mode; largest plant substep when sampled).
@@ -921,6 +922,35 @@ def simulate(
     )  # fmt: skip
 
 
+def envelope_caveat(
+    *,
+    plant: Plant,
+    compensator: FrictionModel | None,
+    compensation: bool = True,
+    rate: float | None = None,
+    quantize: float | None = None,
+    noise: float = 0.0,
+) -> str:
+    """Why the eq. (15) envelope does not apply to a simulation ("" when it does).
+
+    Theorem 1 bounds the observer error for the continuous loop with exact position and the
+    plant's own friction model in the compensator; sampling, quantisation, noise, a different
+    compensator model or no compensation at all leave its assumptions.
+    """
+    reasons = []
+    if rate is not None:
+        reasons.append("sampled-data control")
+    if quantize:
+        reasons.append("quantised position")
+    if noise:
+        reasons.append("measurement noise")
+    if not compensation:
+        reasons.append("no compensation")
+    if compensator is not None and compensator != plant.friction:
+        reasons.append("the compensator's friction model differs from the plant's")
+    return ", ".join(reasons)
+
+
 def simulate_design(
     design: Any, *, plant: Plant | None = None, envelope: bool = True, **kwargs: Any
 ) -> SimulationResult:
@@ -928,7 +958,7 @@ def simulate_design(
 
     The design's L, k and N are used, its plant's friction is the compensator's model, and
     (with ``envelope=True``) its certificate's alpha and beta are checked along the
-    trajectory (eq. 15). ``plant`` replaces the simulated plant (same n and m), for example
+    trajectory (eq. 15), when the envelope applies (see :func:`envelope_caveat`). ``plant`` replaces the simulated plant (same n and m), for example
     one with perturbed friction; other keywords go to :func:`simulate` (``N`` overrides or
     supplies the feedback gain).
     """
@@ -950,7 +980,11 @@ def simulate_design(
     if N is None:
         raise InputError("the design has no feedback gain N; give N=... (A + B N Hurwitz, Theorem 2)")
     kwargs.setdefault("compensator", design.plant.friction)
-    if envelope:
+    caveat = envelope_caveat(
+        plant=sim_plant, compensator=kwargs["compensator"], compensation=kwargs.get("compensation", True),
+        rate=kwargs.get("rate"), quantize=kwargs.get("quantize"), noise=kwargs.get("noise", 0.0),
+    )  # fmt: skip
+    if envelope and not caveat:
         kwargs.setdefault("alpha", design.alpha)
         kwargs.setdefault("beta", design.beta)
     return simulate(sim_plant, L=design.L, k=design.k, N=N, **kwargs)

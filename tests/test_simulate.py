@@ -459,3 +459,19 @@ def test_pure_python_fallback_without_numba():
     ).stdout.split()
     assert out[0] == "python"
     assert float(out[1]) == pytest.approx(fig4(T=0.2).x[-1, 0], rel=1e-12)
+
+
+def test_envelope_is_not_claimed_outside_theorem_1():
+    """Sampling or quantisation leave Theorem 1's assumptions: no eq. (15) verdict then."""
+    from frictobs import rotating_arm
+    from frictobs.simulate import envelope_caveat
+    from frictobs.synthesis import synthesize
+
+    arm = rotating_arm()
+    d = synthesize(arm, lam=-2.572, max_pole_radius=50.0, decay_fraction=0.9, binding=False)
+    assert envelope_caveat(plant=arm, compensator=arm.friction) == ""
+    assert "sampled" in envelope_caveat(plant=arm, compensator=arm.friction, rate=5000.0)
+    sampled = simulate_design(d, T=1.0, rate=5000.0, quantize=20000)
+    assert sampled.metrics.envelope_ratio is None
+    exact = simulate_design(d, T=1.0)
+    assert exact.metrics.envelope_ok

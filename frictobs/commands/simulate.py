@@ -158,7 +158,7 @@ def _text(result, other) -> str:
 def run(args: argparse.Namespace) -> int:
     from ..design import load_design
     from ..errors import InputError
-    from ..simulate import DEFAULT_DT, simulate
+    from ..simulate import DEFAULT_DT, envelope_caveat, simulate
     from ._common import load_plant_arg
 
     design = None if args.design is None else load_design(args.design)
@@ -176,9 +176,15 @@ def run(args: argparse.Namespace) -> int:
         "rate": args.rate, "quantize": args.quantize, "gear_ratio": args.gear_ratio,
         "noise": args.noise, "seed": args.seed,
     }  # fmt: skip
+    caveat = ""
     if design is not None:
         options["compensator"] = design.plant.friction
-        options["alpha"], options["beta"] = design.alpha, design.beta
+        caveat = envelope_caveat(
+            plant=plant, compensator=design.plant.friction, compensation=not args.no_compensation,
+            rate=args.rate, quantize=args.quantize, noise=args.noise,
+        )  # fmt: skip
+        if not caveat:
+            options["alpha"], options["beta"] = design.alpha, design.beta
     # keep at most about 1e6 recorded samples (metrics always use every step)
     step = args.dt if args.dt is not None else DEFAULT_DT
     if args.rate is not None:
@@ -205,6 +211,8 @@ def run(args: argparse.Namespace) -> int:
         }  # fmt: skip
         if other is not None:
             out["compared"] = {"compensation": other.setup.compensation, **other.metrics.to_dict()}
+        if caveat:
+            out["envelope_not_checked"] = caveat
         if args.plot is not None:
             out["plot"] = args.plot
         if args.csv is not None:
@@ -212,6 +220,11 @@ def run(args: argparse.Namespace) -> int:
         print_json(out)
     else:
         print(_text(result, other))
+        if caveat:
+            print(
+                "  observer envelope (eq. 15) not checked: Theorem 1 assumes continuous, exact position "
+                f"and the plant's friction in the compensator ({caveat})"
+            )
         for label, path in (("figure", args.plot), ("time series", args.csv)):
             if path is not None:
                 print(f"  wrote {label} to {path}")
