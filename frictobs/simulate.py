@@ -105,12 +105,12 @@ __all__ = [
     "SimulationMetrics",
     "SimulationResult",
     "SimulationSetup",
+    "envelope_caveat",
     "fig4",
     "perturbed_frictions",
     "simulate",
     "simulate_batch",
     "simulate_design",
-    "envelope_caveat",
 ]
 
 #: Default integration step [s] (continuous mode; largest plant substep when sampled).
@@ -958,7 +958,8 @@ def simulate_design(
 
     The design's L, k and N are used, its plant's friction is the compensator's model, and
     (with ``envelope=True``) its certificate's alpha and beta are checked along the
-    trajectory (eq. 15), when the envelope applies (see :func:`envelope_caveat`). ``plant`` replaces the simulated plant (same n and m), for example
+    trajectory (eq. 15), when the envelope applies (see :func:`envelope_caveat`). ``plant``
+    replaces the simulated plant (same n and m), for example
     one with perturbed friction; other keywords go to :func:`simulate` (``N`` overrides or
     supplies the feedback gain).
     """
