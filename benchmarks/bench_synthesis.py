@@ -2,10 +2,14 @@
 
 Paths (see frictobs.solve): ``rebuild`` builds and compiles the LMI problem at every step;
 ``dpp`` compiles once with beta as a cvxpy Parameter and calls ``problem.solve``; ``direct``
-compiles once and hands A(beta) = A0 + beta A1 to Clarabel through ``solve_via_data``.
-All three run the same bisection on the same problems in one process, interleaved, so the
+compiles once and hands A(beta) = A0 + beta A1 to Clarabel through ``solve_via_data``;
+``direct+cache`` re-uses the compiled problem across syntheses of the same size (LMICache).
+All paths run the same bisection on the named problems of ``frictobs.bench`` (the arm under
+several limits and seeded random plants, n = 2..6) in one process, interleaved, so the
 printed ratios are comparable on a noisy machine. Also times the whole CLI
 (``frictobs synthesize --lambda -2.572``, imports included) and ``frictobs --help``.
+The same comparison, direct against rebuild, is the speed case ``synthesis.compile_once`` of
+``frictobs bench``.
 
 Usage: python benchmarks/bench_synthesis.py [--quick] [--json]
 """
@@ -19,56 +23,30 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-
-from frictobs import Plant, rotating_arm
-from frictobs.errors import InfeasibleError, StructureError
+from frictobs.bench import synthesis_problems, time_interleaved
 from frictobs.solve import LMICache
 from frictobs.synthesis import synthesize
 
 PATHS = ("rebuild", "dpp", "direct", "direct+cache")
 
 
-def problems(count: int) -> list[tuple[str, Plant, float, dict]]:
-    """The arm under two limits plus seeded random feasible plants (n = 2..6)."""
-    arm = rotating_arm()
-    out = [
-        ("arm r=100", arm, -2.572, {"max_pole_radius": 100.0, "max_k": 1000.0}),
-        ("arm k<=200", arm, -2.572, {"max_pole_radius": None, "max_k": 200.0}),
-    ]
-    rng = np.random.default_rng(7)
-    while len(out) < count:
-        n = int(rng.integers(2, 7))
-        try:
-            p = Plant(
-                A=rng.normal(size=(n, n)),
-                B=rng.normal(size=(n, 1)),
-                C=rng.normal(size=(1, n)),
-                E=rng.normal(size=(1, n)),
-            )
-            lam = float(rng.uniform(-2, 2))
-            synthesize(p, lam=lam, max_pole_radius=10.0, max_k=100.0, binding=False, rtol=0.1)
-        except (StructureError, InfeasibleError):
-            continue
-        out.append((f"random n={n}", p, lam, {"max_pole_radius": 10.0, "max_k": 100.0}))
-    return out
-
-
-def time_paths(cases, repeats: int):
+def time_paths(problems, repeats: int):
     """Whole-synthesis times, per-solve times and the betas of every path, interleaved."""
-    times: dict[str, list[float]] = {p: [] for p in PATHS}
-    betas: dict[str, list[float]] = {p: [] for p in PATHS}
-    per_solve: dict[str, list[float]] = {p: [] for p in PATHS}
     cache = LMICache()
-    for _ in range(repeats):
-        for _name, plant, lam, limits in cases:
-            for path in PATHS:  # interleaved: the same load on every path
-                kw = {"path": "direct", "cache": cache} if path == "direct+cache" else {"path": path}
-                t = time.perf_counter()
-                d = synthesize(plant, lam=lam, binding=False, **kw, **limits)
-                times[path].append(time.perf_counter() - t)
-                betas[path].append(d.beta)
-                per_solve[path].append(d.info["solve_seconds"] / d.info["solves"])
+
+    def call(path, plant, lam, limits):
+        kw = {"path": "direct", "cache": cache} if path == "direct+cache" else {"path": path}
+        return lambda: synthesize(plant, lam=lam, binding=False, **kw, **limits)
+
+    units = []
+    for p in problems:
+        plant, lam = p.build()
+        units.append({path: call(path, plant, lam, p.limits) for path in PATHS})
+    timings = time_interleaved(units, repeats=repeats)
+    times = {p: [t for rep in timings.seconds[p] for t in rep] for p in PATHS}
+    designs = {p: [d for rep in timings.outputs[p] for d in rep] for p in PATHS}
+    betas = {p: [d.beta for d in designs[p]] for p in PATHS}
+    per_solve = {p: [d.info["solve_seconds"] / d.info["solves"] for d in designs[p]] for p in PATHS}
     return times, betas, per_solve
 
 
@@ -86,10 +64,9 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="fewer problems and repeats (CI)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    count, repeats = (4, 2) if args.quick else (10, 5)
-    cases = problems(count)
-    synthesize(cases[0][1], lam=cases[0][2], binding=False)  # warm imports
-    times, betas, per_solve = time_paths(cases, repeats)
+    problems = synthesis_problems("quick", speed=True) if args.quick else synthesis_problems("full")
+    repeats = 2 if args.quick else 5
+    times, betas, per_solve = time_paths(problems, repeats)
     step = {p: statistics.median(v) for p, v in per_solve.items()}
     med = {p: statistics.median(v) for p, v in times.items()}
     tot = {p: sum(v) for p, v in times.items()}
@@ -98,7 +75,7 @@ def main() -> int:
     cli = wall([*exe, "synthesize", "--lambda", "-2.572"], 3)
     helpt = wall([*exe, "--help"], 3)
     res = {
-        "problems": len(cases),
+        "problems": [p.name for p in problems],
         "repeats": repeats,
         "median_seconds": med,
         "total_seconds": tot,
@@ -115,7 +92,8 @@ def main() -> int:
     if args.json:
         print(json.dumps(res, indent=2))
         return 0
-    print(f"synthesis, {len(cases)} problems x {repeats} repeats, same bisection on every path")
+    print(f"synthesis, {len(problems)} problems x {repeats} repeats, same bisection on every path")
+    print("  problems: " + ", ".join(p.name for p in problems))
     print("(direct+cache re-uses the compiled problem across syntheses of the same size: LMICache)")
     head = f"{'path':13s} {'median [ms]':>12s} {'total [s]':>10s} {'rebuild/path':>13s}"
     print(head + f" {'per solve [ms]':>15s} {'rebuild/path':>13s}")

@@ -27,6 +27,7 @@ COMMANDS: tuple[tuple[str, str], ...] = (
     ("friction", "sector constant lambda of a friction model"),
     ("fit", "identify friction (eq. 31) from constant-velocity data, write a plant file"),
     ("simulate", "closed-loop simulation with set-valued friction (Fig. 4), sampled data, metrics"),
+    ("bench", "regression benchmarks: accuracy against the paper, speed against baselines"),
 )
 
 
@@ -78,6 +79,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("frictobs: interrupted\n")
         return 130
+    except BrokenPipeError:
+        # the reader went away (e.g. `frictobs synthesize | head`): stop quietly
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

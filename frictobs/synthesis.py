@@ -316,7 +316,9 @@ def synthesize(
     rtol : float
         Relative width of the final bisection bracket.
     path : {"direct", "dpp", "rebuild"}
-        Solve path (see :mod:`frictobs.solve`); all give the same design.
+        Solve path (see :mod:`frictobs.solve`). They pose the same problem; where the solver
+        fails near the feasibility boundary the paths can stop the bisection at different
+        points, so beta may differ between them by more than ``rtol`` (every one certified).
     solver : str
         "CLARABEL" (default) or another cvxpy SDP solver such as "SCS".
     binding : bool
