@@ -21,7 +21,7 @@ from .certificate import Certificate, CertificateReport, Check, check_certificat
 from .errors import InputError, PlantFileError
 from .plant import Plant
 
-__all__ = ["Design", "DesignReport", "Limits", "hurwitz_check", "load_design"]
+__all__ = ["Design", "Limits", "gains_dict", "hurwitz_check", "load_design"]
 
 
 @dataclass(frozen=True)
@@ -64,29 +64,6 @@ def hurwitz_check(A: np.ndarray, B: np.ndarray, N: np.ndarray) -> Check:
     """Theorem 2: A + B N Hurwitz (max Re eig < 0)."""
     abscissa = float(np.max(np.linalg.eigvals(A + B @ N).real))
     return Check("A + B N Hurwitz (max Re eig) [1/s]", abscissa < 0, abscissa, "< 0")
-
-
-@dataclass(frozen=True)
-class DesignReport:
-    """Re-verification of a design: Theorem 1 certificate checks plus Theorem 2."""
-
-    certificate: CertificateReport
-    theorem2: Check | None
-
-    @property
-    def passed(self) -> bool:
-        return self.certificate.passed and (self.theorem2 is None or self.theorem2.passed)
-
-    @property
-    def checks(self) -> tuple[Check, ...]:
-        return self.certificate.checks + ((self.theorem2,) if self.theorem2 else ())
-
-    @property
-    def failures(self) -> list[str]:
-        return [f"{c.name} = {c.value:.4g} (needs {c.requirement})" for c in self.checks if not c.passed]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"passed": bool(self.passed), "checks": [c.to_dict() for c in self.checks]}
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,12 +126,13 @@ class Design:
         """Eigenvalues of A + B N [1/s]."""
         return None if self.N is None else np.linalg.eigvals(self.plant.A + self.plant.B @ self.N)
 
-    def verify(self) -> DesignReport:
-        """Re-check the certificate and Theorem 2 from L, k, N and P alone (numpy)."""
+    def verify(self) -> CertificateReport:
+        """Re-check the certificate (and Theorem 2 when N is set) from L, k, N, P alone (numpy)."""
         p = self.plant
-        cert = check_certificate(p.A, p.B, p.C, p.E, self.lam, self.L, self.k, self.certificate)
-        thm2 = None if self.N is None else hurwitz_check(p.A, p.B, self.N)
-        return DesignReport(cert, thm2)
+        report = check_certificate(p.A, p.B, p.C, p.E, self.lam, self.L, self.k, self.certificate)
+        if self.N is None:
+            return report
+        return CertificateReport((*report.checks, hurwitz_check(p.A, p.B, self.N)))
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON object of ``frictobs synthesize --json``."""
