@@ -185,10 +185,10 @@ def check_certificate(
         Check("(M, B) controllable", ctrb, float(ctrb), "true"),
         Check("(H, M) observable", obsv, float(obsv), "true"),
         Check(
-            "T(s - beta) SPR (frequency domain)",
+            "T(s - beta) SPR, frequency domain (normalised margin of Re T)",
             spr.is_spr,
             spr.min_weighted_re,
-            "SPR: " + (spr.reason or "ok"),
+            "> 0, no zero crossing" if spr.is_spr else spr.reason,
         ),
     )
     return CertificateReport(checks)

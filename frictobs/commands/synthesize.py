@@ -107,7 +107,12 @@ def format_design(design, *, lam_note: str, defaults: list[str]) -> str:
         f"  verification (numpy, independent of the solver): {'PASSED' if report.passed else 'FAILED'}",
     ]
     for c in report.checks:
-        lines.append(f"    [{'ok' if c.passed else 'FAIL'}] {c.name}: {c.value:.4g} (needs {c.requirement})")
+        if c.requirement == "true":  # a yes/no check
+            lines.append(f"    [{'ok' if c.passed else 'FAIL'}] {c.name}: {'yes' if c.passed else 'no'}")
+        else:
+            lines.append(
+                f"    [{'ok' if c.passed else 'FAIL'}] {c.name}: {c.value:.4g} (needs {c.requirement})"
+            )
     info = design.info
     lines.append(
         f"  solver       {info['solver'].title()} via cvxpy, {info['path']} path: {info['solves']} solves, "
