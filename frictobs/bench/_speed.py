@@ -1,0 +1,301 @@
+"""The speed cases: each path timed against its baseline on the same workload, same answers checked."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import partial
+from typing import Any
+
+import numpy as np
+
+from ..plant import Plant
+from ._model import Context, SpeedCase, SpeedUnit
+from ._plants import (
+    NOMINAL_K,
+    NOMINAL_L,
+    NOMINAL_N,
+    PAPER_LAMBDA,
+    SYNTHESIS_PROBLEMS,
+    problem_design,
+    synthesis_problems,
+)
+
+__all__ = ["speed_cases"]
+
+
+# -- synthesis ---------------------------------------------------------------------------------
+def _beta_agree(a, b) -> str | None:
+    if abs(a.beta - b.beta) > 1e-2 * max(a.beta, b.beta):
+        return f"beta {a.beta:.6g} (path) and {b.beta:.6g} (baseline) differ by more than 1 %"
+    return None
+
+
+def _synthesis_units(path: str, baseline: str) -> Callable[[Context], list[SpeedUnit]]:
+    def units(ctx: Context) -> list[SpeedUnit]:
+        from ..solve import LMICache
+        from ..synthesis import synthesize
+
+        cache = LMICache()
+
+        def call(which: str, plant: Plant, lam: float, limits: dict) -> Callable[[], Any]:
+            kw: dict[str, Any] = (
+                {"path": "direct", "cache": cache} if which == "direct+cache" else {"path": which}
+            )
+            return lambda: synthesize(plant, lam=lam, binding=False, **kw, **limits)
+
+        out = []
+        for p in synthesis_problems(ctx.mode, speed=True):
+            plant, lam = p.build()
+            out.append(
+                SpeedUnit(p.name, call(path, plant, lam, p.limits), call(baseline, plant, lam, p.limits))
+            )
+        return out
+
+    return units
+
+
+def _solver_units(ctx: Context) -> list[SpeedUnit]:
+    """One LMI feasibility solve at half the maximal decay rate, Clarabel and SCS, same data."""
+    from ..lmi import equilibrating_scale, scale_problem
+    from ..solve import LMISolver
+
+    names = ("arm.r100", "random.n4s4")
+    if ctx.full:
+        names += ("arm.k200", "random.n2s2", "random.n5s0")
+    out = []
+    for p in (q for q in SYNTHESIS_PROBLEMS if q.name in names):
+        plant, lam = p.build()
+        d = problem_design(ctx, p)
+        data = scale_problem(
+            plant.A,
+            plant.B,
+            plant.C,
+            plant.E,
+            lam,
+            radius=p.max_pole_radius,
+            k_max=p.max_k,
+            state_scale=equilibrating_scale(d.certificate.P),
+        )
+        beta = 0.5 * d.beta / data.w0
+        solvers = {s: LMISolver(data, path="direct", solver=s) for s in ("CLARABEL", "SCS")}
+
+        def solve(s: str, solvers=solvers, beta=beta) -> str:
+            solvers[s].solve(beta)
+            return solvers[s].last_status
+
+        out.append(SpeedUnit(p.name, lambda solve=solve: solve("CLARABEL"), lambda solve=solve: solve("SCS")))
+    return out
+
+
+def _solver_agree(a: str, b: str) -> str | None:
+    ok = ("optimal", "optimal_inaccurate")
+    if a not in ok:
+        return f"Clarabel returned {a!r} at half the maximal decay rate"
+    if b not in ok:
+        return f"SCS returned {b!r} at half the maximal decay rate"
+    return None
+
+
+# -- verification ------------------------------------------------------------------------------
+def _verification_gains() -> list[tuple[str, Plant, np.ndarray, np.ndarray]]:
+    from ..plant import rotating_arm
+
+    arm = rotating_arm()
+    return [
+        ("nominal", arm, np.array([[NOMINAL_L[0]], [NOMINAL_L[1]]]), np.array([NOMINAL_K])),
+        ("l1=97", arm, np.array([[97.0], [NOMINAL_L[1]]]), np.array([NOMINAL_K])),
+    ]
+
+
+def _minimal_observer(plant: Plant, lam: float, L: np.ndarray, k: np.ndarray):
+    """(M, H) of the observer error system when (M, B) is controllable and (H, M) observable, else None."""
+    from ..certificate import observer_matrices
+    from ..plant import is_controllable, is_observable
+
+    M, H = observer_matrices(plant.A, plant.B, plant.C, plant.E, lam, L, k)
+    if not (is_controllable(M, plant.B) and is_observable(H, M)):
+        return None
+    return M, H
+
+
+def _grid_theorem1(plant: Plant, lam: float, L: np.ndarray, k: np.ndarray, *, points: int = 100_000) -> bool:
+    """Theorem 1 by sampling: PBH, Hurwitz M, H B > 0, -H M B > 0, Re T(jw) > 0 on a dense grid.
+
+    Not exact (a dip of Re T between grid points is missed); the baseline of the exact test.
+    """
+    from ..spr import re_transfer
+
+    minimal = _minimal_observer(plant, lam, L, k)
+    if minimal is None:
+        return False
+    M, H = minimal
+    B = plant.B
+    eig = np.linalg.eigvals(M)
+    if np.max(eig.real) >= 0:
+        return False
+    w0 = float(np.max(np.abs(eig)))
+    omega = np.concatenate(([0.0], np.geomspace(1e-4 * w0, 1e4 * w0, points)))
+    hb = (H @ B).item()
+    tail = -(H @ M @ B).item()
+    return bool(hb > 0 and tail > 0 and np.all(re_transfer(M, B, H, omega) > 0))
+
+
+def _sdp_theorem1(plant: Plant, lam: float, L: np.ndarray, k: np.ndarray) -> bool:
+    """Theorem 1 by an SDP: PBH and a KYP matrix P (cvxpy + Clarabel, built at each call)."""
+    from ..verification import kyp_certificate
+
+    minimal = _minimal_observer(plant, lam, L, k)
+    if minimal is None:
+        return False
+    M, H = minimal
+    return kyp_certificate(M, plant.B, H, 0.0) is not None
+
+
+def _verification_units(baseline: Callable[..., bool]) -> Callable[[Context], list[SpeedUnit]]:
+    def units(ctx: Context) -> list[SpeedUnit]:
+        from ..verification import theorem1_holds
+
+        return [
+            SpeedUnit(
+                label,
+                lambda p=p, L=L, k=k: theorem1_holds(p, PAPER_LAMBDA, L, k),
+                lambda p=p, L=L, k=k: baseline(p, PAPER_LAMBDA, L, k),
+            )
+            for label, p, L, k in _verification_gains()
+        ]
+
+    return units
+
+
+def _same_decision(a: bool, b: bool) -> str | None:
+    return None if a == b else f"the decisions differ: {a} (path) and {b} (baseline)"
+
+
+# -- simulation --------------------------------------------------------------------------------
+def _simulation_one_units(ctx: Context) -> list[SpeedUnit]:
+    from ..simulate import fig4
+
+    T = 10.0
+
+    def run(backend: str):
+        m = fig4(compensation=True, T=T, backend=backend, record_every=100).metrics
+        return (m.steady_state_error, m.steps)
+
+    return [SpeedUnit(f"fig4 T={T:g}", lambda: run("numba"), lambda: run("python"))]
+
+
+def _same_metrics(a, b) -> str | None:
+    a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
+    if a.shape != b.shape or not np.allclose(a, b, rtol=1e-9, atol=1e-12):
+        return "path and baseline simulations differ (steady-state errors or step counts)"
+    return None
+
+
+def _simulation_batch_units(baseline: str) -> Callable[[Context], list[SpeedUnit]]:
+    """A batch of perturbed frictions (seeded) against ``baseline``: "loop" or "one thread".
+
+    The loop pays the set-up of :func:`frictobs.simulate.simulate` (matrix exponentials) once
+    per member and runs the members one after the other; one thread isolates the gain of the
+    parallel threads (about 1 when other processes load the cores, so full mode only).
+    """
+
+    def units(ctx: Context) -> list[SpeedUnit]:
+        from ..plant import rotating_arm
+        from ..simulate import FIG4_X0, FIG4_XHAT0, perturbed_frictions, simulate, simulate_batch
+
+        arm = rotating_arm()
+        count, T = (32, 5.0) if ctx.full else (16, 5.0)
+        frictions = perturbed_frictions(arm.friction, count, spread=0.1, seed=0)
+        plants = [Plant(A=arm.A, B=arm.B, C=arm.C, E=arm.E, friction=f, name=arm.name) for f in frictions]
+        gains = {"L": [[NOMINAL_L[0]], [NOMINAL_L[1]]], "k": [NOMINAL_K], "N": [list(NOMINAL_N)]}
+        common = {"x0": FIG4_X0, "xhat0": FIG4_XHAT0, "T": T, **gains}
+
+        def batch(threads: int | None = None):
+            b = simulate_batch(arm, frictions, threads=threads, **common)
+            return [(m.steady_state_error, m.steps) for m in b.metrics]
+
+        def loop():
+            out = []
+            for p in plants:
+                m = simulate(p, compensator=arm.friction, record_every=1000, **common).metrics
+                out.append((m.steady_state_error, m.steps))
+            return out
+
+        other = loop if baseline == "loop" else (lambda: batch(1))
+        return [SpeedUnit(f"{count} members T={T:g}", batch, other)]
+
+    return units
+
+
+# -- the cases ---------------------------------------------------------------------------------
+def speed_cases() -> list[SpeedCase]:
+    """Every speed case, in the order of the report."""
+    synthesis = partial(SpeedCase, agree=_beta_agree)
+    verification = partial(
+        SpeedCase, path="exact decision: PBH + frequency-domain SPR", repeats=(15, 41), agree=_same_decision
+    )
+    batch = partial(
+        SpeedCase, path="simulate_batch: members in parallel threads", repeats=(5, 7), agree=_same_metrics
+    )
+    return [
+        synthesis(
+            "synthesis.compile_once",
+            path="direct: compiled once, conic data to Clarabel",
+            baseline="rebuild: cvxpy problem built at every bisection step",
+            units=_synthesis_units("direct", "rebuild"),
+            repeats=(5, 7),
+        ),
+        synthesis(
+            "synthesis.dpp",
+            path="dpp: compiled once, problem.solve with a Parameter",
+            baseline="rebuild",
+            units=_synthesis_units("dpp", "rebuild"),
+            repeats=(3, 5),
+            quick=False,
+        ),
+        synthesis(
+            "synthesis.cache",
+            path="direct with an LMICache across syntheses",
+            baseline="direct, compiled per synthesis",
+            units=_synthesis_units("direct+cache", "direct"),
+            repeats=(3, 5),
+            quick=False,
+        ),
+        SpeedCase(
+            "synthesis.solver",
+            path="Clarabel, one LMI solve at beta/2",
+            baseline="SCS (eps 1e-9), same compiled data",
+            units=_solver_units,
+            repeats=(5, 9),
+            agree=_solver_agree,
+        ),
+        verification(
+            "verification.exact_vs_sdp",
+            baseline="PBH + KYP LMI feasibility (cvxpy + Clarabel)",
+            units=_verification_units(_sdp_theorem1),
+        ),
+        verification(
+            "verification.exact_vs_grid",
+            baseline="PBH + Re T(jw) > 0 on 1e5 log-spaced frequencies",
+            units=_verification_units(_grid_theorem1),
+        ),
+        SpeedCase(
+            "simulation.one",
+            path="numba kernel",
+            baseline="the same algorithm in pure Python",
+            units=_simulation_one_units,
+            repeats=(3, 5),
+            agree=_same_metrics,
+        ),
+        batch(
+            "simulation.batch",
+            baseline="a loop of simulate() calls (same kernel)",
+            units=_simulation_batch_units("loop"),
+        ),
+        batch(
+            "simulation.batch_threads",
+            baseline="the same batch in one thread",
+            units=_simulation_batch_units("one thread"),
+            quick=False,
+        ),
+    ]
