@@ -28,6 +28,7 @@ Friction rows ``fr[b]`` (``b = 0`` positive, ``b = 1`` negative velocity) hold
 from __future__ import annotations
 
 import math
+import types
 from typing import Any
 
 import numpy as np
@@ -69,49 +70,17 @@ _SIXTH = 1.0 / 6.0
 
 
 def run_py(
-    K: int,
-    sub: int,
-    h: float,
-    Ts: float,
-    Phi: np.ndarray,
-    Gam: np.ndarray,
-    Ez: np.ndarray,
-    gam: float,
-    Phis: np.ndarray,
-    sampled: bool,
-    Phio: np.ndarray,
-    Gamo: np.ndarray,
+    loop: tuple,
     nt: tuple,
     mt: tuple,
     nzt: tuple,
-    C: np.ndarray,
-    E: np.ndarray,
-    N: np.ndarray,
-    kv: np.ndarray,
     fr: np.ndarray,
     crow: np.ndarray,
-    comp_on: bool,
-    fc: np.ndarray,
-    explicit: bool,
-    q: float,
     noise: np.ndarray,
     has_noise: bool,
     z: np.ndarray,
-    stride: int,
-    rec_t: np.ndarray,
-    rec_z: np.ndarray,
-    rec_u: np.ndarray,
-    rec_f: np.ndarray,
-    rec_vh: np.ndarray,
-    rec_mode: np.ndarray,
-    record: bool,
-    t_window: float,
-    t_half: float,
-    band: float,
-    env_on: bool,
-    alpha_e0: float,
-    beta: float,
-    env_atol: float,
+    rec: tuple,
+    watch: tuple,
     stats: np.ndarray,
     wmm: np.ndarray,
 ) -> None:
@@ -119,58 +88,77 @@ def run_py(
 
     Parameters
     ----------
-    K : int
-        Number of outer steps (samples); times ``t_k = k Ts``, k = 0..K.
-    sub : int
-        Integration substeps per outer step (1 in continuous mode).
-    h, Ts : float
-        Substep and outer step [s] (``Ts = sub h``).
-    Phi : (nzs, nzs) array
-        Exact transition over one substep of the integrated part ``z[:nzs]``
-        (``nzs = 2n``: plant and observer in continuous mode, ``nzs = n``: plant only when
-        sampled).
-    Gam : (nzs,) array
-        Response over one substep to a unit input held constant (the direction of u and F).
-    Ez : (nzs,) array
-        Velocity row, v = Ez . z[:nzs].
-    gam : float
-        Ez . Gam > 0, velocity change per unit of held force over one substep.
-    Phis : (nzs, nzs) array
-        Exact transition of the stuck dynamics over one substep (v = 0 held by the friction:
-        ``x' = (I - B E / (E B)) A x``, the observer unchanged), used while the plant sticks.
-    sampled : bool
-        Sampled-data mode: u = N xh + w is held over the sample and the observer is updated
-        by ``xh <- Phio xh + Gamo y_meas`` at the end of each sample. Otherwise only the
-        compensation w is held (N xh is part of Phi).
+    loop : tuple
+        The discretised loop and the controller, common to all members of a batch (built
+        once by the caller), in this order:
+
+        K : int
+            Number of outer steps (samples); times ``t_k = k Ts``, k = 0..K.
+        sub : int
+            Integration substeps per outer step (1 in continuous mode).
+        h, Ts : float
+            Substep and outer step [s] (``Ts = sub h``).
+        Phi : (nzs, nzs) array
+            Exact transition over one substep of the integrated part ``z[:nzs]``
+            (``nzs = 2n``: plant and observer in continuous mode, ``nzs = n``: plant only
+            when sampled).
+        Gam : (nzs,) array
+            Response over one substep to a unit input held constant (the direction of u
+            and F).
+        Ez : (nzs,) array
+            Velocity row, v = Ez . z[:nzs].
+        gam : float
+            Ez . Gam > 0, velocity change per unit of held force over one substep.
+        Phis : (nzs, nzs) array
+            Exact transition of the stuck dynamics over one substep (v = 0 held by the
+            friction: ``x' = (I - B E / (E B)) A x``, the observer unchanged), used while the
+            plant sticks.
+        sampled : bool
+            Sampled-data mode: u = N xh + w is held over the sample and the observer is
+            updated by ``xh <- Phio xh + Gamo y_meas`` at the end of each sample. Otherwise
+            only the compensation w is held (N xh is part of Phi).
+        Phio, Gamo : arrays
+            The observer's transition over one sample (sampled mode).
+        C, E, N, kv : arrays
+            Output matrix (m, n), velocity row (n,), feedback gain (n,) and weighting k (m,).
+        comp_on : bool
+            Compensation eq. (11) on.
+        fc : (2, 6) array
+            Compensator friction rows, see the module docstring.
+        explicit : bool
+            Explicit friction step (forward Euler, demonstration only).
+        q : float
+            Quantum of the measured output (0: none).
     nt, mt, nzt : tuples
         Tuples of length n, m and nzs (their lengths are compile-time constants for numba,
-        which then unrolls the small loops).
-    C, E, N, kv : arrays
-        Output matrix (m, n), velocity row (n,), feedback gain (n,) and weighting k (m,).
-    fr, fc : (2, 6) arrays
-        Plant and compensator friction rows, see the module docstring.
+        which then unrolls the small loops; separate arguments, since a tuple inside a tuple
+        cannot be passed to the parallel batch).
+    fr : (2, 6) array
+        Plant friction rows, see the module docstring.
     crow : (2, 2) array
         Per branch of the plant friction: ``1 + gam lambda_b`` (> 0, checked by the caller)
         and the Newton acceptance constant ``2.2e-16 c / (2 gam max|g''|)`` (inf when g is
         affine): a Newton step ``d`` with ``d**2 <= crow[b, 1] |v~|`` leaves an error below the
         rounding level of ``|v~|``.
-    comp_on, explicit : bool
-        Compensation eq. (11) on; explicit friction step (forward Euler, demonstration only).
-    q : float
-        Quantum of the measured output (0: none).
     noise : (K+1, m) array
         Measurement noise added before quantisation (used when ``has_noise``).
     z : (2n,) array
         State [x; xh], advanced in place.
-    stride, record : int, bool
-        Record every ``stride``-th outer step and the last one.
-    t_window, t_half, band : float
-        Start and middle of the final window [s]; settling band on |y|_inf.
-    env_on, alpha_e0, beta, env_atol : bool, float
-        Envelope check |e| <= alpha |e0| exp(-beta t) (+ env_atol).
+    rec : tuple
+        ``(stride, rec_t, rec_z, rec_u, rec_f, rec_vh, rec_mode, record)``: with ``record``,
+        every ``stride``-th outer step and the last one are written to the arrays (time, state
+        [x; xh], input, plant friction, v_hat, mode, as in
+        :class:`frictobs.simulate.SimulationResult`).
+    watch : tuple
+        ``(t_window, t_half, band, env_on, alpha_e0, beta, env_atol)``: start and middle of
+        the final window [s], settling band on |y|_inf, and the envelope check
+        |e| <= alpha |e0| exp(-beta t) (+ env_atol) when ``env_on``.
     stats : (NSTAT,) array, wmm : (4, m) array
         Outputs: scalar statistics and (min, max) of y in both halves of the final window.
     """
+    K, sub, h, Ts, Phi, Gam, Ez, gam, Phis, sampled, Phio, Gamo, C, E, N, kv, comp_on, fc, explicit, q = loop
+    stride, rec_t, rec_z, rec_u, rec_f, rec_vh, rec_mode, record = rec
+    t_window, t_half, band, env_on, alpha_e0, beta, env_atol = watch
     # statistics kept in locals (stores to an array would alias the state arrays)
     st_peak = stats[0]
     st_u2 = stats[1]
@@ -530,68 +518,62 @@ def run_py(
     stats[10] = mode
 
 
-def _batch_member(
+def _member(
     i: int,
-    K: int,
-    sub: int,
-    h: float,
-    Ts: float,
-    Phi: np.ndarray,
-    Gam: np.ndarray,
-    Ez: np.ndarray,
-    gam: float,
-    Phis: np.ndarray,
-    sampled: bool,
-    Phio: np.ndarray,
-    Gamo: np.ndarray,
+    loop: tuple,
     nt: tuple,
     mt: tuple,
     nzt: tuple,
-    C: np.ndarray,
-    E: np.ndarray,
-    N: np.ndarray,
-    kv: np.ndarray,
     frs: np.ndarray,
     crows: np.ndarray,
-    comp_on: bool,
-    fc: np.ndarray,
-    explicit: bool,
-    q: float,
     z0: np.ndarray,
-    t_window: float,
-    t_half: float,
-    band: float,
-    env_on: bool,
-    alpha_e0: float,
-    beta: float,
-    env_atol: float,
+    watch: tuple,
     zf: np.ndarray,
     stats: np.ndarray,
     wmm: np.ndarray,
 ) -> None:
-    """Member ``i`` of a batch: plant friction ``frs[i]``, nothing recorded."""
-    n, m = len(nt), len(mt)
-    noise = np.zeros((1, m))
+    """Member ``i`` of a batch: :func:`run_py` from ``z0`` with the plant friction ``frs[i]``,
+    no noise, nothing recorded, the final state in ``zf[i]``."""
+    n2 = z0.size
     e1 = np.zeros(1)
-    e2 = np.zeros((1, 2 * n))
+    e2 = np.zeros((1, n2))  # also the (unused) noise
     em = np.zeros(1, dtype=np.int8)
+    rec = (1, e1, e2, e1, e1, e1, em, False)
     z = z0.copy()
-    run_py(
-        K, sub, h, Ts, Phi, Gam, Ez, gam, Phis, sampled, Phio, Gamo, nt, mt, nzt, C, E, N, kv,
-        frs[i], crows[i], comp_on, fc, explicit, q, noise, False, z, 1,
-        e1, e2, e1, e1, e1, em, False, t_window, t_half, band, env_on, alpha_e0, beta, env_atol,
-        stats[i], wmm[i],
-    )  # fmt: skip
-    for j in range(2 * n):
+    _run(loop, nt, mt, nzt, frs[i], crows[i], e2, False, z, rec, watch, stats[i], wmm[i])
+    for j in range(n2):
         zf[i, j] = z[j]
 
 
-def batch_py(*args: Any) -> None:
-    """Run every member of a batch with :func:`run_py` (arguments of :func:`_batch_member`
-    without ``i``); the members differ in their plant friction rows ``frs[i]``."""
-    frs = args[19]
-    for i in range(frs.shape[0]):
-        _batch_member(i, *args)
+def batch_py(
+    loop: tuple,
+    nt: tuple,
+    mt: tuple,
+    nzt: tuple,
+    frs: np.ndarray,
+    crows: np.ndarray,
+    z0: np.ndarray,
+    watch: tuple,
+    zf: np.ndarray,
+    stats: np.ndarray,
+    wmm: np.ndarray,
+) -> None:
+    """Run every member of a batch (:func:`_member`); they differ in their plant friction rows
+    ``frs[i]`` and Newton constants ``crows[i]``. Outputs per member in ``zf``, ``stats``, ``wmm``."""
+    for i in _prange(frs.shape[0]):
+        _member(i, loop, nt, mt, nzt, frs, crows, z0, watch, zf, stats, wmm)
+
+
+# The Python twins call the Python kernel through these names; the compiled functions below are
+# the same code with the names bound to their compiled counterparts.
+_run = run_py
+_prange = range
+
+
+def _rebound(fn: Any, **names: Any) -> Any:
+    """A copy of ``fn`` that sees ``names`` instead of the module's globals of those names (numba
+    resolves globals at compile time, so the copy compiles to calls of the compiled kernels)."""
+    return types.FunctionType(fn.__code__, {**fn.__globals__, **names}, fn.__name__, fn.__defaults__)
 
 
 try:  # numba is optional: without it the same functions run as plain Python
@@ -603,41 +585,11 @@ HAVE_NUMBA = _numba is not None
 
 if HAVE_NUMBA:
     run_numba = _numba.njit(cache=True, nogil=True)(run_py)
-
-    @_numba.njit(cache=True, nogil=True)
-    def _member_numba(
-        i, K, sub, h, Ts, Phi, Gam, Ez, gam, Phis, sampled, Phio, Gamo, nt, mt, nzt, C, E, N, kv, frs, crows,
-        comp_on, fc, explicit, q, z0, t_window, t_half, band, env_on, alpha_e0, beta, env_atol,
-        zf, stats, wmm,
-    ):  # fmt: skip
-        n, m = len(nt), len(mt)
-        noise = np.zeros((1, m))
-        e1 = np.zeros(1)
-        e2 = np.zeros((1, 2 * n))
-        em = np.zeros(1, dtype=np.int8)
-        z = z0.copy()
-        run_numba(
-            K, sub, h, Ts, Phi, Gam, Ez, gam, Phis, sampled, Phio, Gamo, nt, mt, nzt, C, E, N, kv,
-            frs[i], crows[i], comp_on, fc, explicit, q, noise, False, z, 1,
-            e1, e2, e1, e1, e1, em, False, t_window, t_half, band, env_on, alpha_e0, beta,
-            env_atol, stats[i], wmm[i],
-        )  # fmt: skip
-        for j in range(2 * n):
-            zf[i, j] = z[j]
-
-    @_numba.njit(cache=True, parallel=True)
-    def batch_numba(
-        K, sub, h, Ts, Phi, Gam, Ez, gam, Phis, sampled, Phio, Gamo, nt, mt, nzt, C, E, N, kv, frs, crows,
-        comp_on, fc, explicit, q, z0, t_window, t_half, band, env_on, alpha_e0, beta, env_atol,
-        zf, stats, wmm,
-    ):  # fmt: skip
-        """Members in parallel threads (numba ``prange``), each as :func:`_batch_member`."""
-        for i in _numba.prange(frs.shape[0]):
-            _member_numba(
-                i, K, sub, h, Ts, Phi, Gam, Ez, gam, Phis, sampled, Phio, Gamo, nt, mt, nzt, C, E, N, kv, frs,
-                crows, comp_on, fc, explicit, q, z0, t_window, t_half, band, env_on, alpha_e0,
-                beta, env_atol, zf, stats, wmm,
-            )  # fmt: skip
+    _member_numba = _numba.njit(cache=True, nogil=True)(_rebound(_member, _run=run_numba))
+    #: Members in parallel threads (numba ``prange``).
+    batch_numba = _numba.njit(cache=True, parallel=True)(
+        _rebound(batch_py, _prange=_numba.prange, _member=_member_numba)
+    )
 
 
 def get_run(backend: str) -> Any:

@@ -259,6 +259,36 @@ def test_metrics_agree_with_the_recorded_series():
     assert text[0] == "t,x1,x2,xhat1,xhat2,y1,u,friction,v_hat,mode" and len(text) == r.t.size + 1
 
 
+def test_at_rest_is_the_stick_mode_and_a_sliding_plant_reports_its_velocity():
+    """at_rest means the stick mode at T (v = 0 exactly); a plant still sliding reports its
+    velocity. Exact compensation with N = 0 and an exact estimate cancels the friction (eq. 11):
+    the arm coasts on the viscous term of A alone, v(t) = v0 exp(-a t) with a = Fv / J, and never
+    sticks; the step is exact for it but for rounding."""
+    arm = rotating_arm()
+    a, T = -arm.A[1, 1], 2.0
+    for v0 in (-0.5, 2.0):
+        r = simulate(arm, L=NOMINAL_L, k=NOMINAL_K, N=[0, 0], x0=[0, v0], xhat0=[0, v0], T=T)
+        m = r.metrics
+        assert not m.at_rest and m.rest_time is None and m.transitions == 0
+        assert m.final_velocity == pytest.approx(v0 * math.exp(-a * T), abs=1e-10 * abs(v0))  # 2.3e-3 v0
+        assert r.x[-1, 0] == pytest.approx(v0 / a * (1 - math.exp(-a * T)), rel=1e-10)
+        assert f"no, sliding at T with velocity {m.final_velocity:+.3e} rad/s" in m.summary()
+    # Fig. 4 with compensation reaches the set-point the same way, sliding; by T the arm is at
+    # the set-point to rounding, and the compensation for a v_hat of either sign is +-Fs, the
+    # stiction limit, so rounding decides whether it is stuck or slides at ~1e-16 rad/s
+    r = fig4()
+    m = r.metrics
+    assert m.final_velocity == r.velocity[-1] and np.sign(m.final_velocity) == r.mode[-1]
+    assert m.at_rest == (r.mode[-1] == 0) and abs(m.final_velocity) < 1e-14
+    assert abs(r.x[-1, 0]) < 1e-14
+    lo, hi = arm.friction.static_limits
+    late = r.u[r.t > 5.0]
+    assert np.all((np.abs(late - hi) < 1e-12) | (np.abs(late + lo) < 1e-12))
+    # without compensation the arm sticks for good: v = 0 to the last bit
+    m = fig4(compensation=False).metrics
+    assert m.at_rest and m.final_velocity == 0.0 and "yes, stuck since t = 0.3021 s" in m.summary()
+
+
 def test_under_and_over_compensation():
     """Under-compensation leaves a stuck error that grows with the deficit; over-compensation
     makes the arm hunt: a limit cycle whose amplitude and period do not depend on the step."""
@@ -338,6 +368,20 @@ def test_batch_equals_single_runs():
     nb = simulate_batch(arm, members[:2], **{**kw, "T": 0.2})
     np.testing.assert_allclose(py.x_final, nb.x_final, rtol=1e-12, atol=1e-15)
     json.dumps(batch.to_dict())
+
+
+def test_batch_takes_the_options_of_simulate_except_noise_and_series():
+    arm = rotating_arm()
+    members = perturbed_frictions(arm.friction, 2, seed=1)
+    kw = {"L": NOMINAL_L, "k": NOMINAL_K, "N": NOMINAL_N, "T": 0.2}
+    batch = simulate_batch(arm, members, **kw)
+    assert batch.setup.dt == 1e-4 and batch.metrics[0].window == pytest.approx(0.2 / 5)  # the defaults
+    assert batch.setup.seed is None and batch.setup.noise == 0.0
+    for bad in ({"noise": 1e-4}, {"seed": 1}, {"record_every": 2}, {"dtt": 1e-4}):
+        with pytest.raises(TypeError, match=next(iter(bad))):
+            simulate_batch(arm, members, **kw, **bad)
+    with pytest.raises(TypeError, match="'N'"):
+        simulate_batch(arm, members, L=NOMINAL_L, k=NOMINAL_K)
 
 
 # -- input errors ----------------------------------------------------------------------------------

@@ -14,14 +14,21 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 
 from ._common import add_plant_argument, finite_float, print_json
 
 __all__ = ["add_arguments", "run"]
 
-#: Table II nominal gains and the Fig. 4 initial conditions (for 2-state, 1-output plants).
-_NOMINAL = {"k": [98.0], "L": [100.0, 80.0], "N": [-8.0, -0.9]}
-_FIG4 = {"x0": [-1.57, 0.0], "xhat0": [-1.5, 0.0]}
+#: The vector options: flag, metavar, help (default None: Table II and Fig. 4, filled in by _given).
+_VECTORS = (
+    ("--k", "K", "weighting k of eq. (10), one number per output (default: Table II, 98)"),
+    ("--L", "L", "observer gain L of eq. (12), n*m numbers row by row (default: Table II, 100 80)"),
+    ("--N", "N",
+     "state-feedback gain N, n numbers (default: Table II, -8 -0.9; with --design: the design's)"),
+    ("--x0", "X", "initial state, n numbers (default: Fig. 4, -1.57 0)"),
+    ("--xhat0", "X", "initial estimate, n numbers (default: Fig. 4, -1.5 0)"),
+)  # fmt: skip
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,26 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--design", metavar="FILE", default=None,
         help="design JSON from `frictobs synthesize --json` (L, k, N, compensator friction, alpha, beta)",
     )  # fmt: skip
-    parser.add_argument(
-        "--k", type=finite_float, nargs="+", metavar="K", default=None,
-        help="weighting k of eq. (10), one number per output (default: Table II, 98)",
-    )  # fmt: skip
-    parser.add_argument(
-        "--L", type=finite_float, nargs="+", metavar="L", default=None,
-        help="observer gain L of eq. (12), n*m numbers row by row (default: Table II, 100 80)",
-    )  # fmt: skip
-    parser.add_argument(
-        "--N", type=finite_float, nargs="+", metavar="N", default=None,
-        help="state-feedback gain N, n numbers (default: Table II, -8 -0.9; with --design: the design's)",
-    )  # fmt: skip
-    parser.add_argument(
-        "--x0", type=finite_float, nargs="+", metavar="X", default=None,
-        help="initial state, n numbers (default: Fig. 4, -1.57 0)",
-    )  # fmt: skip
-    parser.add_argument(
-        "--xhat0", type=finite_float, nargs="+", metavar="X", default=None,
-        help="initial estimate, n numbers (default: Fig. 4, -1.5 0)",
-    )  # fmt: skip
+    for flag, metavar, text in _VECTORS:
+        parser.add_argument(flag, type=finite_float, nargs="+", metavar=metavar, default=None, help=text)
     parser.add_argument(
         "--T", type=finite_float, metavar="SECONDS", default=10.0, help="simulated time [s] (default 10)"
     )
@@ -86,10 +75,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object with the metrics")
 
 
-def _gains(args: argparse.Namespace, plant, design) -> dict:
+def _given(args: argparse.Namespace, defaults: dict, unavailable: Callable[[str], str] | None) -> dict:
+    """``args.<key>`` for every key of ``defaults``, the default where it was not given;
+    ``unavailable(key)``, when given, is the error instead of a default that does not apply."""
     from ..errors import InputError
 
-    nominal_ok = plant.n == 2 and plant.m == 1
+    out = {}
+    for key, default in defaults.items():
+        value = getattr(args, key)
+        if value is None:
+            if unavailable is not None:
+                raise InputError(unavailable(key))
+            value = list(default)
+        out[key] = value
+    return out
+
+
+def _gains(args: argparse.Namespace, plant, design) -> dict:
+    from ..errors import InputError
+    from ..simulate import NOMINAL_K, NOMINAL_L, NOMINAL_N
+
     if design is not None:
         if args.k is not None or args.L is not None:
             raise InputError("give either --design FILE or --k/--L, not both")
@@ -99,34 +104,25 @@ def _gains(args: argparse.Namespace, plant, design) -> dict:
                 f"design {args.design!r} has no feedback gain N; give --N (n = {plant.n} numbers)"
             )
         return {"L": design.L, "k": design.k, "N": N}
-    out = {}
-    for key in ("k", "L", "N"):
-        value = getattr(args, key)
-        if value is None:
-            if not nominal_ok:
-                raise InputError(
-                    f"--{key} is needed: the Table II defaults are for a plant with 2 states and 1 output, "
-                    f"{plant.name!r} has n = {plant.n}, m = {plant.m} (or give --design FILE)"
-                )
-            value = _NOMINAL[key]
-        out[key] = value
-    return out
+    nominal_ok = plant.n == 2 and plant.m == 1
+    return _given(
+        args, {"k": NOMINAL_K, "L": NOMINAL_L, "N": NOMINAL_N},
+        None if nominal_ok else lambda key: (
+            f"--{key} is needed: the Table II defaults are for a plant with 2 states and 1 output, "
+            f"{plant.name!r} has n = {plant.n}, m = {plant.m} (or give --design FILE)"
+        ),
+    )  # fmt: skip
 
 
 def _initial(args: argparse.Namespace, plant) -> dict:
-    from ..errors import InputError
+    from ..simulate import FIG4_X0, FIG4_XHAT0
 
-    out = {}
-    for key in ("x0", "xhat0"):
-        value = getattr(args, key)
-        if value is None:
-            if plant.n != 2:
-                raise InputError(
-                    f"--{key} is needed: the Fig. 4 default is for 2 states, {plant.name!r} has n = {plant.n}"
-                )
-            value = _FIG4[key]
-        out[key] = value
-    return out
+    return _given(
+        args, {"x0": FIG4_X0, "xhat0": FIG4_XHAT0},
+        None if plant.n == 2 else lambda key: (
+            f"--{key} is needed: the Fig. 4 default is for 2 states, {plant.name!r} has n = {plant.n}"
+        ),
+    )  # fmt: skip
 
 
 def _text(result, other) -> str:
@@ -195,7 +191,12 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         from ..plots import plot_response
 
-        other = simulate(plant, compensation=args.no_compensation, **options)
+        # the comparison run flips the compensation: the envelope never applies without it
+        other_options = dict(options)
+        if not args.no_compensation:
+            other_options.pop("alpha", None)
+            other_options.pop("beta", None)
+        other = simulate(plant, compensation=args.no_compensation, **other_options)
         with_c, without_c = (other, result) if args.no_compensation else (result, other)
         plot_response(with_c, without_c, path=args.plot)
     if args.csv is not None:
@@ -207,7 +208,7 @@ def run(args: argparse.Namespace) -> int:
             "steady_state_error": "rad", "final_window_error": "rad", "oscillation_amplitude": "rad",
             "band": "rad", "settling_time": "s", "rest_time": "s", "oscillation_period": "s",
             "window": "s", "envelope_time": "s", "peak_torque": "N m", "rms_torque": "N m",
-            "beta": "1/s",
+            "beta": "1/s", "final_velocity": "rad/s",
         }  # fmt: skip
         if other is not None:
             out["compared"] = {"compensation": other.setup.compensation, **other.metrics.to_dict()}
