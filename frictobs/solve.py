@@ -2,7 +2,8 @@
 
 * ``"direct"`` (default): cvxpy compiles the problem once; since beta enters the conic data
   affinely, A(beta) = A0 + beta A1 is formed from two compilations and every bisection step
-  calls Clarabel through cvxpy's ``solve_via_data``/``unpack_results`` at solver speed.
+  calls Clarabel through cvxpy's ``solve_via_data`` at solver speed, reading the variables
+  from the primal vector (checked once against cvxpy's ``unpack_results``).
 * ``"dpp"``: beta is a cvxpy ``Parameter``; ``problem.solve`` re-applies it (DPP cache).
 * ``"rebuild"``: the problem is built and compiled again at every step (the baseline).
 
@@ -124,6 +125,12 @@ class LMISolver:
         lmi.beta.value = 1.0
         d1, _, _ = lmi.problem.get_problem_data(self.solver, solver_opts=self._opts())
         self.compiles += 1
+        self._reader = None
+        if self.solver == "CLARABEL":
+            try:
+                self._reader = _PrimalReader(self._chain, self._inverse, self._handles(lmi))
+            except (KeyError, ValueError, IndexError, AttributeError, ImportError):
+                self._reader = None  # an unfamiliar cvxpy layout: unpack_results it is
         self._data0 = d0
         self._A0 = d0["A"]
         self._A1 = d1["A"] - d0["A"]
@@ -145,14 +152,13 @@ class LMISolver:
 
     def solve(self, beta: float) -> SolverPoint | None:
         """Solve at decay rate ``beta`` (internal units); None when not (nearly) optimal."""
-        cp = self._cp
         self.solves += 1
         start = time.perf_counter()
         try:
             with warnings.catch_warnings():
                 # "Solution may be inaccurate": the independent re-check decides, not the status
                 warnings.simplefilter("ignore", UserWarning)
-                lmi = self._run(beta)
+                status, values = self._run(beta)
         except BaseException as exc:
             if not _solver_failure(exc):
                 raise
@@ -161,30 +167,93 @@ class LMISolver:
             return None
         finally:
             self.solve_seconds += time.perf_counter() - start
-        status = lmi.problem.status
         self.last_status = status
-        if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or lmi.P.value is None:
+        if status not in ("optimal", "optimal_inaccurate") or values is None or values[0] is None:
             return None
+        P, Y, t, kappa = values
         return SolverPoint(
-            P=np.array(lmi.P.value, dtype=float),
-            Y=np.array(lmi.Y.value, dtype=float),
-            t=float(lmi.t.value),
-            kappa=np.array(lmi.kappa.value, dtype=float).ravel(),
+            P=np.array(P, dtype=float),
+            Y=np.array(Y, dtype=float).reshape(self.data.Abar.shape[0], -1),
+            t=float(np.asarray(t).item()),
+            kappa=np.array(kappa, dtype=float).ravel(),
             status=status,
         )
 
-    def _run(self, beta: float) -> LMIProblem:
+    def _handles(self, lmi: LMIProblem) -> list:
+        return [lmi.P, lmi.Y, lmi.t, lmi.kappa]
+
+    def _unpacked(self, lmi: LMIProblem) -> tuple[str, list | None]:
+        return lmi.problem.status, [h.value for h in self._handles(lmi)]
+
+    def _run(self, beta: float) -> tuple[str, list | None]:
+        """(cvxpy status, [P, Yt, t, kappa] values or None) of one solve."""
         if self.path == "direct":
             lmi = self._lmi
             data = dict(self._data0)
             data["A"] = self._A0 + beta * self._A1
             raw = self._chain.solve_via_data(lmi.problem, data, False, False, self._opts())
+            if self._reader is not None:
+                status = self._reader.status(raw)
+                if status not in ("optimal", "optimal_inaccurate"):
+                    return status, None
+                values = self._reader.values(np.asarray(raw.x))
+                if self._reader.validated:
+                    return status, values
+                # first use: the reader must reproduce cvxpy's own unpacking, else it is dropped
+                lmi.problem.unpack_results(raw, self._chain, self._inverse)
+                self._reader.validate(values, self._unpacked(lmi)[1])
+                if not self._reader.validated:
+                    self._reader = None
+                return self._unpacked(lmi)
             lmi.problem.unpack_results(raw, self._chain, self._inverse)
-        elif self.path == "dpp":
+            return self._unpacked(lmi)
+        if self.path == "dpp":
             lmi = self._lmi
             lmi.beta.value = beta
-            lmi.problem.solve(solver=self.solver, **self._opts())
         else:
             lmi = build_lmi(self.data, beta=beta)
-            lmi.problem.solve(solver=self.solver, **self._opts())
-        return lmi
+        lmi.problem.solve(solver=self.solver, **self._opts())
+        return self._unpacked(lmi)
+
+
+class _PrimalReader:
+    """Reads the LMI variables straight from Clarabel's primal vector x.
+
+    cvxpy's ``unpack_results`` costs about 1 ms, more than Clarabel's solve of the arm's LMI.
+    The variables' offsets in x come from cvxpy's own inverse data (matrix stuffing, and the
+    symmetric-variable reduction, inverted with cvxpy's ``recover_value_for_leaf``). The
+    reader is trusted only after it reproduced ``unpack_results`` on a first solve.
+    """
+
+    def __init__(self, chain, inverse, handles: list) -> None:
+        from cvxpy.reductions.cvx_attr2constr import recover_value_for_leaf
+        from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
+
+        self._recover = recover_value_for_leaf
+        self._status_map = dict(CLARABEL.STATUS_MAP)
+        names = [type(r).__name__ for r in chain.reductions]
+        stuffing = inverse[names.index("ConeMatrixStuffing")]
+        id2new = inverse[names.index("CvxAttr2Constr")][0] if "CvxAttr2Constr" in names else {}
+        self._plan = []
+        for v in handles:
+            new = id2new.get(v.id, v)
+            offset = stuffing.var_offsets[new.id]  # KeyError: layout not understood
+            shape = stuffing.var_shapes[new.id]
+            self._plan.append((v, new is not v, offset, int(np.prod(shape)), shape))
+        self.validated = False
+
+    def status(self, raw) -> str:
+        return self._status_map.get(str(raw.status), "solver_error")
+
+    def values(self, x: np.ndarray) -> list:
+        out = []
+        for v, reduced, offset, size, shape in self._plan:
+            value = np.reshape(x[offset : offset + size], shape, order="F")
+            out.append(self._recover(v, value) if reduced else value)
+        return out
+
+    def validate(self, mine: list, theirs: list) -> None:
+        self.validated = all(
+            b is not None and np.allclose(np.asarray(a, float), np.asarray(b, float), rtol=1e-12, atol=1e-14)
+            for a, b in zip(mine, theirs, strict=True)
+        )

@@ -176,3 +176,19 @@ def test_property_arm_designs_verify_and_respect_closed_form_bounds(arm, r, K, l
     assert d.beta < min(r, K + (lam + FV) / J)
     assert np.max(np.abs(d.k)) <= K
     assert np.max(np.abs(d.observer_poles)) < r
+
+
+def test_direct_path_reads_the_primal_vector_like_cvxpy(arm):
+    """The direct path reads P, Yt, t, kappa from Clarabel's x; it must match unpack_results."""
+    from frictobs.design import Limits
+    from frictobs.solve import LMISolver
+    from frictobs.synthesis import _Search
+
+    search = _Search(arm, PAPER_LAMBDA, Limits(100.0, 1000.0), path="direct", solver="CLARABEL")
+    assert search.attempt(50.0) is not None
+    assert search.solver._reader is not None and search.solver._reader.validated
+    fast = search.solver.solve(0.5)
+    slow = LMISolver(search.data, path="dpp").solve(0.5)
+    np.testing.assert_allclose(fast.P, slow.P, rtol=1e-6)
+    np.testing.assert_allclose(fast.Y, slow.Y, rtol=1e-6)
+    assert fast.t == pytest.approx(slow.t, rel=1e-6)
