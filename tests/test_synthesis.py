@@ -179,16 +179,17 @@ def test_property_arm_designs_verify_and_respect_closed_form_bounds(arm, r, K, l
 
 
 def test_direct_path_reads_the_primal_vector_like_cvxpy(arm):
-    """The direct path reads P, Yt, t, kappa from Clarabel's x; it must match unpack_results."""
+    """The direct path reads P, Yt, t, kappa from Clarabel's x; on the same solution this must
+    reproduce cvxpy's unpack_results (to 1e-12), or the reader is dropped."""
     from frictobs.design import Limits
-    from frictobs.solve import LMISolver
     from frictobs.synthesis import _Search
 
     search = _Search(arm, PAPER_LAMBDA, Limits(100.0, 1000.0), path="direct", solver="CLARABEL")
     assert search.attempt(50.0) is not None
-    assert search.solver._reader is not None and search.solver._reader.validated
-    fast = search.solver.solve(0.5)
-    slow = LMISolver(search.data, path="dpp").solve(0.5)
-    np.testing.assert_allclose(fast.P, slow.P, rtol=1e-6)
-    np.testing.assert_allclose(fast.Y, slow.Y, rtol=1e-6)
-    assert fast.t == pytest.approx(slow.t, rel=1e-6)
+    reader = search.solver._reader
+    assert reader is not None and reader.validated
+    reader.validated = False  # force the comparison again, on another solution
+    point = search.solver.solve(0.5)
+    assert point is not None
+    assert search.solver._reader is reader and reader.validated
+    np.testing.assert_allclose(point.P, point.P.T)
