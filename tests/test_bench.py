@@ -27,22 +27,10 @@ from frictobs.bench import (
     time_interleaved,
     within,
 )
-from frictobs.cli import main
+
+from .cli_runner import run, run_usage
 
 BASELINE = Path(__file__).resolve().parents[1] / "benchmarks" / "baseline.json"
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
-def run_usage(capsys, *argv):
-    with pytest.raises(SystemExit) as info:
-        main(list(argv))
-    out = capsys.readouterr()
-    return info.value.code, out.out, out.err
 
 
 @pytest.fixture(scope="module")

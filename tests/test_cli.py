@@ -9,24 +9,10 @@ import sys
 import numpy as np
 import pytest
 
-from frictobs.cli import main
 from frictobs.design import Design
 
+from .cli_runner import run, run_usage
 from .independent import independent_check
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
-def run_usage(capsys, *argv):
-    """argparse errors exit through SystemExit(2)."""
-    with pytest.raises(SystemExit) as info:
-        main(list(argv))
-    out = capsys.readouterr()
-    return info.value.code, out.out, out.err
 
 
 def test_synthesize_summary(capsys):

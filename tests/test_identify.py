@@ -38,6 +38,8 @@ from frictobs.identify import (
 )
 from frictobs.plant import load_plant
 
+from .cli_runner import run
+
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "arm_friction.csv"
 TOL = {"Fs": 0.012, "Fc": 0.012, "vs": 0.02, "Fv": 0.015, "lambda": 0.5}
 TOL_RATIONAL = {k: 2 * v for k, v in TOL.items()}
@@ -328,7 +330,7 @@ def test_coulomb_data_give_no_stribeck_drop(tmp_path, capsys):
     model = FrictionModel(StribeckBranch(Fs=0.4, Fc=0.4, Fv=0.05), StribeckBranch(Fs=0.3, Fc=0.3, Fv=0.06))
     v, t = synthetic_experiment(model, seed=0, noise=0.002)
     write_friction_csv(tmp_path / "coulomb.csv", v, t)
-    code, out, err = _run(capsys, ["fit", str(tmp_path / "coulomb.csv")])
+    code, out, err = run(capsys, *["fit", str(tmp_path / "coulomb.csv")])
     assert code == 0 and "not identifiable" in out
     assert err.startswith("frictobs fit: warning: negative velocities: no Stribeck drop found")
     fit = fit_friction(v, t)
@@ -396,12 +398,6 @@ def test_write_and_read_round_trip(tmp_path):
 
 
 # -- bad data through the CLI: exit code 2, one line, no traceback -----------------------------
-def _run(capsys, argv):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 def _write(tmp_path, text, name="d.csv"):
     p = tmp_path / name
     p.write_text(text, encoding="utf-8")
@@ -449,7 +445,7 @@ BAD = {
 def test_bad_data_is_one_line_exit_2(tmp_path, capsys, case):
     make, expected = BAD[case]
     path = _write(tmp_path, make())
-    code, out, err = _run(capsys, ["fit", path])
+    code, out, err = run(capsys, *["fit", path])
     assert code == 2
     assert out == ""
     assert err.count("\n") == 1 and err.startswith("frictobs fit: error: "), err
@@ -465,19 +461,19 @@ def test_unreadable_files_are_one_line_exit_2(tmp_path, capsys):
         (tmp_path, "cannot read data file"),  # a directory
         (binary, "not a UTF-8 text file"),
     ):
-        code, out, err = _run(capsys, ["fit", str(path)])
+        code, out, err = run(capsys, *["fit", str(path)])
         assert code == 2 and out == ""
         assert err.count("\n") == 1 and expected in err and "Traceback" not in err, err
 
 
 def test_bad_options_exit_2(tmp_path, capsys):
-    code, _, err = _run(capsys, ["fit", str(EXAMPLE), "--delta", "0.5"])
+    code, _, err = run(capsys, *["fit", str(EXAMPLE), "--delta", "0.5"])
     assert code == 2 and "Assumption 1" in err and err.count("\n") == 1
     with pytest.raises(SystemExit) as exc:
         main(["fit", str(EXAMPLE), "--delta", "2", "--free-delta"])
     assert exc.value.code == 2
     assert capsys.readouterr().err.count("\n") == 1
-    code, _, err = _run(capsys, ["fit", str(EXAMPLE), "--out", str(tmp_path / "no" / "such" / "dir.toml")])
+    code, _, err = run(capsys, *["fit", str(EXAMPLE), "--out", str(tmp_path / "no" / "such" / "dir.toml")])
     assert code == 2 and "cannot write plant file" in err and err.count("\n") == 1
     with pytest.raises(AssumptionError):
         fit_friction([1, 2], [1, 2], delta=0.9)
@@ -487,7 +483,7 @@ def test_bad_options_exit_2(tmp_path, capsys):
 
 # -- CLI output -------------------------------------------------------------------------------
 def test_cli_json_reports_each_parameter_per_sign(capsys):
-    code, out, err = _run(capsys, ["fit", str(EXAMPLE), "--json"])
+    code, out, err = run(capsys, *["fit", str(EXAMPLE), "--json"])
     assert code == 0 and err == ""
     d = json.loads(out)
     fit = fit_friction(*synthetic_experiment(TABLE_I, seed=0))
@@ -504,13 +500,13 @@ def test_cli_json_reports_each_parameter_per_sign(capsys):
 
 
 def test_cli_text_table_and_free_delta_rational(capsys):
-    code, out, _ = _run(capsys, ["fit", str(EXAMPLE)])
+    code, out, _ = run(capsys, *["fit", str(EXAMPLE)])
     assert code == 0
     assert "v > 0 (eq. 30)" in out and "v < 0 (eq. 29)" in out
     row = next(line for line in out.splitlines() if line.strip().startswith("Fs [N m]"))
     assert "+/-" in row
-    code, out, _ = _run(
-        capsys, ["fit", str(EXAMPLE), "--free-delta", "--form", "rational", "--loss", "soft_l1", "--json"]
+    code, out, _ = run(
+        capsys, "fit", str(EXAMPLE), "--free-delta", "--form", "rational", "--loss", "soft_l1", "--json"
     )
     d = json.loads(out)
     assert code == 0 and d["delta"] == "free" and d["form"] == "rational" and d["loss"] == "soft_l1"
@@ -519,7 +515,7 @@ def test_cli_text_table_and_free_delta_rational(capsys):
 
 def test_cli_plot_writes_png(tmp_path, capsys):
     png = tmp_path / "fig3.png"
-    code, out, _ = _run(capsys, ["fit", str(EXAMPLE), "--plot", str(png)])
+    code, out, _ = run(capsys, *["fit", str(EXAMPLE), "--plot", str(png)])
     assert code == 0 and f"wrote figure {png}" in out
     data = png.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
@@ -540,7 +536,7 @@ def test_fit_plant_file_synthesize_verify(tmp_path, capsys):
     from frictobs.verification import verify
 
     plant_file = tmp_path / "arm_fitted.toml"
-    code, out, _ = _run(capsys, ["fit", str(EXAMPLE), "--loss", "huber", "--out", str(plant_file), "--json"])
+    code, out, _ = run(capsys, *["fit", str(EXAMPLE), "--loss", "huber", "--out", str(plant_file), "--json"])
     assert code == 0
     d = json.loads(out)
     plant = load_plant(plant_file)
@@ -550,7 +546,7 @@ def test_fit_plant_file_synthesize_verify(tmp_path, capsys):
     assert plant.A[1, 1] == pytest.approx(-d["viscous_in_A"] / 0.026)
 
     # CLI: synthesize from the plant file, then verify the gains it printed
-    code, out, err = _run(capsys, ["synthesize", "--plant", str(plant_file), "--json"])
+    code, out, err = run(capsys, *["synthesize", "--plant", str(plant_file), "--json"])
     assert code == 0, err
     design = json.loads(out)
     assert design["lambda"] == pytest.approx(plant.sector_constant)
@@ -566,7 +562,7 @@ def test_fit_plant_file_synthesize_verify(tmp_path, capsys):
         "--N",
         *map(str, N.tolist()),
     ]
-    code, out, err = _run(capsys, [*argv, "--json"])
+    code, out, err = run(capsys, *[*argv, "--json"])
     assert code == 0, err
     report = json.loads(out)
     assert report["theorem1"] and report["theorem2"] and report["passed"]
