@@ -110,6 +110,12 @@ class Certificate:
     P: np.ndarray
     beta: float
 
+    def __post_init__(self) -> None:
+        P = np.array(self.P, dtype=float)  # a private, read-only copy
+        P.setflags(write=False)
+        object.__setattr__(self, "P", P)
+        object.__setattr__(self, "beta", float(self.beta))
+
     @property
     def alpha(self) -> float:
         ev = np.linalg.eigvalsh(0.5 * (self.P + self.P.T))

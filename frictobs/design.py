@@ -104,6 +104,14 @@ class Design:
     beta_sup: float = float("nan")
     info: dict = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        for name in ("L", "k", "N"):
+            value = getattr(self, name)
+            if value is not None:
+                value = np.array(value, dtype=float)  # a private, read-only copy
+                value.setflags(write=False)
+                object.__setattr__(self, name, value)
+
     @property
     def beta(self) -> float:
         return self.certificate.beta
