@@ -29,12 +29,26 @@ from .lmi import ScaledData, equilibrating_scale, recover, scale_problem
 from .plant import Plant
 from .solve import LMICache, LMISolver
 
-__all__ = ["DEFAULT_MAX_K", "DEFAULT_MAX_POLE_RADIUS", "max_decay_rate", "synthesize"]
+__all__ = ["DEFAULT_MAX_K", "DEFAULT_MAX_POLE_RADIUS", "max_decay_rate", "scaled_data", "synthesize"]
 
 #: Default observer bandwidth limit: poles of M inside |s| < 100 rad/s.
 DEFAULT_MAX_POLE_RADIUS = 100.0
 #: Default bound on the weighting: |k_i| <= 1000.
 DEFAULT_MAX_K = 1000.0
+
+
+def scaled_data(plant: Plant, lam: float, limits: Limits, *, state_scale=None) -> ScaledData:
+    """The plant's LMI data in internal units under the limits (see :func:`frictobs.lmi.scale_problem`)."""
+    return scale_problem(
+        plant.A,
+        plant.B,
+        plant.C,
+        plant.E,
+        lam,
+        radius=limits.max_pole_radius,
+        k_max=limits.max_k,
+        state_scale=state_scale,
+    )
 
 
 class _Search:
@@ -54,16 +68,7 @@ class _Search:
         self.plant = plant
         self.lam = lam
         self.limits = limits
-        self.data: ScaledData = scale_problem(
-            plant.A,
-            plant.B,
-            plant.C,
-            plant.E,
-            lam,
-            radius=limits.max_pole_radius,
-            k_max=limits.max_k,
-            state_scale=state_scale,
-        )
+        self.data: ScaledData = scaled_data(plant, lam, limits, state_scale=state_scale)
         self.solver = LMISolver(self.data, path=path, solver=solver, cache=cache)  # type: ignore[arg-type]
         self._fallback: LMISolver | None = None
         self.retries = 0
@@ -71,10 +76,7 @@ class _Search:
 
     def rescale(self, state_scale: np.ndarray) -> None:
         """Switch to another state scaling (same compiled problem on compile-once paths)."""
-        p, lim = self.plant, self.limits
-        self.data = scale_problem(
-            p.A, p.B, p.C, p.E, self.lam, radius=lim.max_pole_radius, k_max=lim.max_k, state_scale=state_scale
-        )
+        self.data = scaled_data(self.plant, self.lam, self.limits, state_scale=state_scale)
         self.solver.set_data(self.data)
         if self._fallback is not None:
             self._fallback.set_data(self.data)

@@ -56,8 +56,10 @@ def _synthesis_units(path: str, baseline: str) -> Callable[[Context], list[Speed
 
 def _solver_units(ctx: Context) -> list[SpeedUnit]:
     """One LMI feasibility solve at half the maximal decay rate, Clarabel and SCS, same data."""
-    from ..lmi import equilibrating_scale, scale_problem
+    from ..design import Limits
+    from ..lmi import equilibrating_scale
     from ..solve import LMISolver
+    from ..synthesis import scaled_data
 
     names = ("arm.r100", "random.n4s4")
     if ctx.full:
@@ -66,16 +68,8 @@ def _solver_units(ctx: Context) -> list[SpeedUnit]:
     for p in (q for q in SYNTHESIS_PROBLEMS if q.name in names):
         plant, lam = p.build()
         d = problem_design(ctx, p)
-        data = scale_problem(
-            plant.A,
-            plant.B,
-            plant.C,
-            plant.E,
-            lam,
-            radius=p.max_pole_radius,
-            k_max=p.max_k,
-            state_scale=equilibrating_scale(d.certificate.P),
-        )
+        limits = Limits(max_pole_radius=p.max_pole_radius, max_k=p.max_k)
+        data = scaled_data(plant, lam, limits, state_scale=equilibrating_scale(d.certificate.P))
         beta = 0.5 * d.beta / data.w0
         solvers = {s: LMISolver(data, path="direct", solver=s) for s in ("CLARABEL", "SCS")}
 
