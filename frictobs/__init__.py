@@ -23,7 +23,8 @@ from .errors import (
     ShapeError,
     StructureError,
 )
-from .friction import TABLE_I, FrictionModel, StribeckBranch
+from .friction import FrictionModel, StribeckBranch
+from .paper import TABLE_I
 from .plant import Plant, load_plant, rotating_arm
 
 __version__ = "0.1.0"

@@ -29,7 +29,6 @@ from ._validate import as_finite, as_positive
 from .errors import AssumptionError, InputError
 
 __all__ = [
-    "TABLE_I",
     "FrictionModel",
     "StribeckBranch",
     "rho_exponential",
@@ -314,8 +313,10 @@ def numeric_sector_constant(model: FrictionModel) -> float:
     return min(best, float(cross.min()))
 
 
-#: Table I of the paper (1-DOF arm), each branch with its full viscous coefficient.
-TABLE_I = FrictionModel.asymmetric(
-    positive=StribeckBranch(Fs=0.57, Fc=0.39, vs=0.07, delta=1.0, Fv=0.082),
-    negative=StribeckBranch(Fs=0.51, Fc=0.38, vs=0.08, delta=1.0, Fv=0.079),
-)
+def __getattr__(name: str):
+    # TABLE_I lives in frictobs.paper with the paper's other numbers (kept here by name)
+    if name == "TABLE_I":
+        from .paper import TABLE_I
+
+        return TABLE_I
+    raise AttributeError(f"module 'frictobs.friction' has no attribute {name!r}")

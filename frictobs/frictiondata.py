@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from .errors import DataError, InputError
-from .friction import TABLE_I, FrictionModel
+from .friction import FrictionModel
+from .paper import TABLE_I
 
 __all__ = ["FrictionData", "read_friction_csv", "synthetic_experiment", "write_friction_csv"]
 

@@ -19,7 +19,8 @@ import numpy as np
 
 from ._validate import as_finite, as_matrix, as_positive
 from .errors import FrictobsError, PlantFileError, ShapeError, StructureError
-from .friction import TABLE_I, FrictionModel, StribeckBranch
+from .friction import FrictionModel, StribeckBranch
+from .paper import ARM_INERTIA, TABLE_I
 
 __all__ = [
     "ARM_INERTIA",
@@ -29,10 +30,6 @@ __all__ = [
     "load_plant",
     "rotating_arm",
 ]
-
-#: Inertia of the paper's arm, J [kg m^2/rad] (section V.A).
-ARM_INERTIA = 0.026
-
 
 def _pbh_defect(A: np.ndarray, B: np.ndarray) -> float:
     """Smallest relative singular value of [A - s I, B] over the eigenvalues s of A (PBH)."""
