@@ -1,15 +1,18 @@
-"""Synthesis speed: rebuilding the cvxpy problem at every bisection step against compile-once.
+"""Synthesis speed: solves per synthesis against n, compile-once against rebuilding, the CLI.
 
-Paths (see frictobs.solve): ``rebuild`` builds and compiles the LMI problem at every step;
-``dpp`` compiles once with beta as a cvxpy Parameter and calls ``problem.solve``; ``direct``
-compiles once and hands A(beta) = A0 + beta A1 to Clarabel through ``solve_via_data``;
-``direct+cache`` re-uses the compiled problem across syntheses of the same size (LMICache).
-All paths run the same bisection on the named problems of ``frictobs.bench`` (the arm under
-several limits and seeded random plants, n = 2..6) in one process, interleaved, so the
-printed ratios are comparable on a noisy machine. Also times the whole CLI
-(``frictobs synthesize --lambda -2.572``, imports included) and ``frictobs --help``.
-The same comparison, direct against rebuild, is the speed case ``synthesis.compile_once`` of
-``frictobs bench``.
+Three measurements, each printed as figures and ratios measured in the same run:
+
+1. **Solves and time per synthesis against n** (2, 4, 8, 12, 16): for seeded random plants of
+   the class whose synthesis under |s| < 10, |k| <= 100 is feasible, the number of SDP solves
+   of one synthesis, its wall time, and the time of one Clarabel solve of the same margin LMI
+   (the floor, timed interleaved with the syntheses); the ratio synthesis / one solve says how
+   many solves' worth of time a synthesis costs (the goal: <= 10 at n >= 8).
+2. **Solve paths** on the named problems of ``frictobs.bench`` (the arm under several limits and
+   random plants, n = 2..6): ``rebuild`` (problem built and compiled at every solve), ``dpp``
+   (compiled once, ``problem.solve``), ``direct`` (compiled once, conic data to Clarabel) and
+   ``direct+cache`` (compiled once across syntheses, ``LMICache``), interleaved.
+3. The wall time of ``frictobs synthesize --lambda -2.572`` (imports included) and
+   ``frictobs --help``.
 
 Usage: python benchmarks/bench_synthesis.py [--quick] [--json]
 """
@@ -23,30 +26,69 @@ import subprocess
 import sys
 import time
 
-from frictobs.bench import synthesis_problems, time_interleaved
-from frictobs.solve import LMICache
+from frictobs.bench import random_plant, synthesis_problems, time_interleaved
+from frictobs.lmi import initial_coordinates
+from frictobs.problem import Problem
+from frictobs.solve import LMICache, LMISolver
 from frictobs.synthesis import synthesize
 
 PATHS = ("rebuild", "dpp", "direct", "direct+cache")
+#: Seeds of ``random_plant(n, seed)`` whose synthesis under |s| < 10, |k| <= 100 is feasible.
+SCALING_PLANTS = {2: (2, 7), 4: (4, 5), 8: (26, 3), 12: (5, 50), 16: (17,)}
+
+
+def _problem(n: int, seed: int) -> Problem:
+    pr = random_plant(n, seed)
+    return Problem.of(pr.plant, lam=pr.lam, max_pole_radius=10.0, max_k=100.0)
+
+
+def scaling(quick: bool, repeats: int) -> list[dict]:
+    """Solves, synthesis time and one-solve time per n (medians over plants and repeats)."""
+    rows = []
+    for n, seeds in SCALING_PLANTS.items():
+        if quick and n > 8:
+            continue
+        for seed in seeds[: 1 if quick else None]:
+            pr = _problem(n, seed)
+            lim = pr.limits
+            coords = initial_coordinates(pr)
+            one = LMISolver("margin", coords.structure)
+            one.solve(coords, 0.01)  # compile and warm up
+            design = None
+
+            def synth(pr=pr, lim=lim):
+                return synthesize(pr.plant, lam=pr.lam, binding=False, **lim.to_dict())
+
+            def solve(one=one, coords=coords):
+                return one.solve(coords, 0.01)
+
+            t = time_interleaved([{"synthesis": synth, "one solve": solve}], repeats=repeats)
+            design = t.outputs["synthesis"][-1][0]
+            ts, t1 = t.median_total("synthesis"), t.median_total("one solve")
+            st = design.stats
+            rows.append({
+                "n": n, "seed": seed, "solves": st.solves, "search_solves": st.search_solves,
+                "synthesis_s": ts, "one_solve_s": t1, "ratio": ts / t1, "beta": design.beta,
+                "upper_bound": design.beta_sup,
+            })  # fmt: skip
+    return rows
 
 
 def time_paths(problems, repeats: int):
     """Whole-synthesis times, per-solve times and the betas of every path, interleaved."""
     cache = LMICache()
 
-    def call(path, plant, lam, limits):
+    def call(path: str, pr: Problem):
         kw = {"path": "direct", "cache": cache} if path == "direct+cache" else {"path": path}
-        return lambda: synthesize(plant, lam=lam, binding=False, **kw, **limits)
+        lim = pr.limits.to_dict()
+        return lambda: synthesize(pr.plant, lam=pr.lam, binding=False, **kw, **lim)
 
-    units = []
-    for p in problems:
-        plant, lam = p.build()
-        units.append({path: call(path, plant, lam, p.limits) for path in PATHS})
+    units = [{path: call(path, p.build()) for path in PATHS} for p in problems]
     timings = time_interleaved(units, repeats=repeats)
     times = {p: [t for rep in timings.seconds[p] for t in rep] for p in PATHS}
     designs = {p: [d for rep in timings.outputs[p] for d in rep] for p in PATHS}
     betas = {p: [d.beta for d in designs[p]] for p in PATHS}
-    per_solve = {p: [d.info["solve_seconds"] / d.info["solves"] for d in designs[p]] for p in PATHS}
+    per_solve = {p: [d.stats.solve_seconds / d.stats.solves for d in designs[p]] for p in PATHS}
     return times, betas, per_solve
 
 
@@ -61,50 +103,47 @@ def wall(cmd: list[str], repeats: int) -> float:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="fewer problems and repeats (CI)")
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="n <= 8, fewer problems and repeats")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args()
-    problems = synthesis_problems("quick", speed=True) if args.quick else synthesis_problems("full")
-    repeats = 2 if args.quick else 5
-    times, betas, per_solve = time_paths(problems, repeats)
-    step = {p: statistics.median(v) for p, v in per_solve.items()}
-    med = {p: statistics.median(v) for p, v in times.items()}
-    tot = {p: sum(v) for p, v in times.items()}
-    agree = max(abs(a - b) / b for a, b in zip(betas["rebuild"], betas["direct"], strict=True))
-    exe = [sys.executable, "-m", "frictobs.cli"]
-    cli = wall([*exe, "synthesize", "--lambda", "-2.572"], 3)
-    helpt = wall([*exe, "--help"], 3)
-    res = {
-        "problems": [p.name for p in problems],
-        "repeats": repeats,
-        "median_seconds": med,
-        "total_seconds": tot,
-        "ratio_rebuild_over_dpp": tot["rebuild"] / tot["dpp"],
-        "ratio_rebuild_over_direct": tot["rebuild"] / tot["direct"],
-        "ratio_dpp_over_direct": tot["dpp"] / tot["direct"],
-        "ratio_rebuild_over_direct_cached": tot["rebuild"] / tot["direct+cache"],
-        "median_seconds_per_solve": step,
-        "ratio_per_solve_rebuild_over_direct": step["rebuild"] / step["direct"],
-        "max_relative_beta_difference_rebuild_vs_direct": agree,
-        "cli_synthesize_wall_seconds": cli,
-        "cli_help_wall_seconds": helpt,
-    }
+    reps = 2 if args.quick else 3
+    rows = scaling(args.quick, reps)
+    problems = synthesis_problems("quick" if args.quick else "full")
+    times, betas, per_solve = time_paths(problems, reps)
+    med = {p: statistics.median(times[p]) for p in PATHS}
+    med_solve = {p: statistics.median(per_solve[p]) for p in PATHS}
+    cli = wall([sys.executable, "-m", "frictobs.cli", "synthesize", "--lambda", "-2.572"], reps)
+    helptime = wall([sys.executable, "-m", "frictobs.cli", "--help"], reps)
+    paths = {
+        p: {"median_synthesis_s": med[p], "median_per_solve_s": med_solve[p],
+            "speedup_vs_rebuild": med["rebuild"] / med[p]}
+        for p in PATHS
+    }  # fmt: skip
+    agree = all(
+        abs(a - b) <= 1e-2 * max(a, b) for p in PATHS for a, b in zip(betas[p], betas["rebuild"], strict=True)
+    )
+    report = {"scaling": rows, "paths": paths, "betas_agree_within_1pc": agree, "cli_synthesize_s": cli,
+              "cli_help_s": helptime}  # fmt: skip
     if args.json:
-        print(json.dumps(res, indent=2))
+        print(json.dumps(report, indent=2))
         return 0
-    print(f"synthesis, {len(problems)} problems x {repeats} repeats, same bisection on every path")
-    print("  problems: " + ", ".join(p.name for p in problems))
-    print("(direct+cache re-uses the compiled problem across syntheses of the same size: LMICache)")
-    head = f"{'path':13s} {'median [ms]':>12s} {'total [s]':>10s} {'rebuild/path':>13s}"
-    print(head + f" {'per solve [ms]':>15s} {'rebuild/path':>13s}")
-    for p in PATHS:
+    print("solves and time per synthesis (random plants, |s| < 10, |k| <= 100; medians, interleaved)")
+    print(
+        f"  {'n':>3} {'seed':>5} {'solves':>7} {'search':>7} {'synthesis':>11} {'one solve':>11} {'ratio':>7}"
+    )
+    for r in rows:
         print(
-            f"{p:13s} {med[p] * 1e3:12.1f} {tot[p]:10.3f} {tot['rebuild'] / tot[p]:13.2f}"
-            f" {step[p] * 1e3:15.2f} {step['rebuild'] / step[p]:13.2f}"
+            f"  {r['n']:>3} {r['seed']:>5} {r['solves']:>7} {r['search_solves']:>7} "
+            f"{r['synthesis_s'] * 1e3:>9.1f}ms {r['one_solve_s'] * 1e3:>9.2f}ms {r['ratio']:>7.1f}"
         )
-    print(f"max relative difference of beta, rebuild vs direct: {agree:.2e}")
-    print(f"frictobs synthesize --lambda -2.572 (wall, imports included): {cli:.3f} s")
-    print(f"frictobs --help (wall): {helpt:.3f} s")
+    print("\nsolve paths on the named problems (median per synthesis, per solve, speed-up over rebuild)")
+    for p in PATHS:
+        d = report["paths"][p]
+        ms, per = d["median_synthesis_s"] * 1e3, d["median_per_solve_s"] * 1e3
+        print(f"  {p:>13}: {ms:8.1f} ms  {per:6.2f} ms/solve  {d['speedup_vs_rebuild']:5.2f}x")
+    print(f"  decay rates agree within 1 % across paths: {report['betas_agree_within_1pc']}")
+    print(f"\nCLI: frictobs synthesize --lambda -2.572 {cli:.2f} s (imports included), ", end="")
+    print(f"frictobs --help {helptime:.2f} s")
     return 0
 
 

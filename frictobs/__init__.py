@@ -5,12 +5,14 @@ friction models and their sector constant (eq. 1-8), KYP-LMI synthesis of the ob
 gain L and weighting k with maximal certified decay rate (Theorem 1, eq. 18), pole placement
 of N (Theorem 2), a solver-independent re-check of every certificate, and set-valued
 closed-loop simulation of the paper's experiment.
+
+``import frictobs`` loads only numpy and the small value types; everything heavy (scipy,
+cvxpy, numba, matplotlib, python-control) is imported by the functions that need it, so
+that ``frictobs --help`` stays fast (PEP 562 lazy names below).
 """
 
 from __future__ import annotations
 
-from .certificate import Certificate, check_certificate
-from .design import Design, Limits, load_design
 from .errors import (
     AssumptionError,
     CertificateError,
@@ -23,16 +25,25 @@ from .errors import (
     ShapeError,
     StructureError,
 )
-from .friction import FrictionModel, StribeckBranch
-from .paper import TABLE_I
-from .plant import Plant, load_plant, rotating_arm
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
-#: Lazily imported public functions (PEP 562): ``frictobs.synthesize`` etc. without paying for
-#: cvxpy, numba or matplotlib at ``import frictobs``. The simulator itself is
-#: ``frictobs.simulate.simulate`` (``frictobs.simulate`` is its module).
+#: Public names imported on first use: ``frictobs.synthesize`` etc.
 _LAZY = {
+    "TABLE_I": "frictobs.paper",
+    "Binding": "frictobs.problem",
+    "Gains": "frictobs.problem",
+    "Limits": "frictobs.problem",
+    "Problem": "frictobs.problem",
+    "FrictionModel": "frictobs.friction",
+    "StribeckBranch": "frictobs.friction",
+    "Plant": "frictobs.plant",
+    "load_plant": "frictobs.plant",
+    "rotating_arm": "frictobs.plant",
+    "Certificate": "frictobs.certificate",
+    "check_certificate": "frictobs.certificate",
+    "Design": "frictobs.design",
+    "load_design": "frictobs.design",
     "synthesize": "frictobs.synthesis",
     "max_decay_rate": "frictobs.synthesis",
     "verify": "frictobs.verification",
@@ -47,7 +58,9 @@ def __getattr__(name: str):
     if name in _LAZY:
         import importlib
 
-        return getattr(importlib.import_module(_LAZY[name]), name)
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'frictobs' has no attribute {name!r}")
 
 
@@ -58,18 +71,21 @@ def __dir__() -> list[str]:
 __all__ = [
     "TABLE_I",
     "AssumptionError",
+    "Binding",
     "Certificate",
     "CertificateError",
     "DataError",
     "Design",
     "FrictionModel",
     "FrictobsError",
+    "Gains",
     "InfeasibleError",
     "InputError",
     "Limits",
     "NonFiniteError",
     "Plant",
     "PlantFileError",
+    "Problem",
     "ShapeError",
     "StribeckBranch",
     "StructureError",

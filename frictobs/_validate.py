@@ -17,15 +17,33 @@ def _describe(value: Any) -> str:
     return f"shape {arr.shape}" if arr.ndim else f"scalar {value!r}"
 
 
+def _real_array(name: str, value: Any, what: str) -> np.ndarray:
+    """``value`` as a float array; booleans, strings and complex numbers are refused (numpy
+    would silently turn them into numbers or drop the imaginary part)."""
+    if isinstance(value, (str, bytes, bool, dict)):
+        raise InputError(f"{name} must be {what}, received {value!r}")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be {what}, received {value!r} ({exc})") from None
+    if raw.dtype.kind in "bUSV":
+        raise InputError(f"{name} must be {what}, received {value!r}")
+    if raw.dtype.kind == "O" and any(isinstance(v, (str, bytes, bool)) for v in raw.ravel()):
+        raise InputError(f"{name} must be {what}, received {value!r}")
+    if raw.dtype.kind == "c" or (raw.dtype.kind == "O" and any(isinstance(v, complex) for v in raw.ravel())):
+        raise InputError(f"{name} must be real, received complex entries {value!r}")
+    try:
+        return np.array(raw, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be {what}, received {value!r} ({exc})") from None
+
+
 def as_matrix(name: str, value: Any, shape: tuple[int | None, int | None]) -> np.ndarray:
     """Return ``value`` as a finite float matrix of the given shape (None: any size).
 
     A 1-D input is accepted where one of the dimensions is 1 (a row or a column).
     """
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a numeric matrix, received {value!r} ({exc})") from None
+    arr = _real_array(name, value, "a numeric matrix")
     rows, cols = shape
     if arr.ndim == 0:
         arr = arr.reshape(1, 1)
@@ -45,10 +63,7 @@ def as_matrix(name: str, value: Any, shape: tuple[int | None, int | None]) -> np
 
 def as_vector(name: str, value: Any, length: int | None = None) -> np.ndarray:
     """Return ``value`` as a finite 1-D float array (of the given length)."""
-    try:
-        arr = np.array(value, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a list of numbers, received {value!r}") from None
+    arr = _real_array(name, value, "a list of numbers").ravel()
     if length is not None and arr.size != length:
         raise ShapeError(f"{name} must have {length} entries, received {arr.size}: {arr.tolist()}")
     if not np.all(np.isfinite(arr)):
@@ -57,7 +72,9 @@ def as_vector(name: str, value: Any, length: int | None = None) -> np.ndarray:
 
 
 def as_finite(name: str, value: Any) -> float:
-    """Return ``value`` as a finite float."""
+    """Return ``value`` as a finite float (booleans, strings and complex numbers are refused)."""
+    if isinstance(value, (str, bytes, bool, complex, np.bool_)) or np.iscomplexobj(value):
+        raise InputError(f"{name} must be a real number, received {value!r}")
     try:
         x = float(value)
     except (TypeError, ValueError):

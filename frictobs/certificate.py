@@ -2,28 +2,37 @@
 
 A :class:`Certificate` is the KYP matrix P of eq. (18) together with the decay rate beta and
 the overshoot alpha of eq. (15). :func:`check_certificate` re-derives everything from the
-observer gains L, k, the sector constant lambda and P alone, without any solver:
+problem (plant, lambda), the gains L, k and P alone, without any solver:
 
 * P = P' > 0 (eigenvalues);
-* B'P = H, H = E - k C (eq. 18b; the residual, after the exact minimum-norm repair below);
+* B'P = H, H = E - k C (eq. 18b; the residual, after the exact minimum-norm repair below,
+  relative to the size of the terms: both sides cancel when P or k is large);
 * Q_beta = -(P M + M'P + 2 beta P) > 0 (eq. 18a with decay rate beta);
-* (M, B) controllable and (H, M) observable (Theorem 1);
+* (M, B) controllable and (H, M) observable (Theorem 1), by pole-zero cancellation, which is
+  invariant under any change of coordinates and units (:mod:`frictobs.linsys`);
 * T(s - beta) SPR by the exact frequency-domain test of :mod:`frictobs.spr`.
 
-``B'P = H`` can hold only to rounding in floating point; a solver meets it to its own
-tolerance, so gain recovery applies :func:`repair_equality`, the minimum-norm symmetric
-correction that makes it hold to machine precision, and the check demands a residual of
-1e-10. A design is reported only if every check passes.
+The eigenvalue tests run in coordinates equilibrated by a diagonal congruence with powers of
+two (D P D with unit-order diagonal; exact in floating point), so that their margins do not
+depend on the units of the states: the strict inequalities must clear ``rtol`` times the
+rounding scale of the matrices they test (``|D P D|`` for P, ``| |DPD| |D^-1 M D| |`` for Q),
+by default five times the rounding bound 4 n eps.
+
+``B'P = H`` can hold only to rounding; a solver meets it to its own tolerance, so gain
+recovery applies :func:`repair_equality`, the minimum-norm symmetric correction that makes it
+hold to machine precision, and the check demands a relative residual of 1e-10.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .plant import is_controllable, is_observable
+from .linsys import siso_minimality
+from .problem import Gains, Problem
 from .spr import spr_report
 
 __all__ = [
@@ -31,18 +40,10 @@ __all__ = [
     "CertificateReport",
     "Check",
     "check_certificate",
-    "observer_matrices",
+    "default_rtol",
+    "lyapunov_checks",
     "repair_equality",
 ]
-
-
-def observer_matrices(
-    A: np.ndarray, B: np.ndarray, C: np.ndarray, E: np.ndarray, lam: float, L: np.ndarray, k: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """H = E - k C and M = A - L C - lambda B H of Theorem 1."""
-    H = E - np.atleast_2d(k) @ C
-    M = A - L @ C - lam * B @ H
-    return M, H
 
 
 def repair_equality(P: np.ndarray, B: np.ndarray, H: np.ndarray) -> np.ndarray:
@@ -74,6 +75,12 @@ class Check:
             "requirement": self.requirement,
         }
 
+    def describe(self) -> str:
+        """``name = value (needs requirement)``, or ``name: no`` for a yes/no check."""
+        if self.requirement == "true":
+            return f"{self.name}: {'yes' if self.passed else 'no'}"
+        return f"{self.name} = {self.value:.4g} (needs {self.requirement})"
+
 
 @dataclass(frozen=True)
 class CertificateReport:
@@ -87,7 +94,10 @@ class CertificateReport:
 
     @property
     def failures(self) -> list[str]:
-        return [f"{c.name} = {c.value:.4g} (needs {c.requirement})" for c in self.checks if not c.passed]
+        return [c.describe() for c in self.checks if not c.passed]
+
+    def extended(self, *checks: Check) -> CertificateReport:
+        return CertificateReport((*self.checks, *checks))
 
     def to_dict(self) -> dict[str, Any]:
         return {"passed": bool(self.passed), "checks": [c.to_dict() for c in self.checks]}
@@ -104,7 +114,7 @@ class Certificate:
     beta : float
         Certified decay rate [1/s]: |e(t)| <= alpha |e(0)| exp(-beta t).
     alpha : float
-        Overshoot bound sqrt(lambda_max(P) / lambda_min(P)) [-].
+        Overshoot bound sqrt(lambda_max(P) / lambda_min(P)) [-] (in the plant's units).
     """
 
     P: np.ndarray
@@ -118,83 +128,122 @@ class Certificate:
 
     @property
     def alpha(self) -> float:
-        ev = np.linalg.eigvalsh(0.5 * (self.P + self.P.T))
-        return float(np.sqrt(ev[-1] / ev[0])) if ev[0] > 0 else float("inf")
+        P = 0.5 * (self.P + self.P.T)
+        if not np.all(np.isfinite(P)):
+            return math.inf
+        ev = np.linalg.eigvalsh(P)
+        return float(np.sqrt(ev[-1] / ev[0])) if ev[0] > 0 else math.inf
 
     def to_dict(self) -> dict[str, Any]:
         return {"P": self.P.tolist(), "beta": self.beta, "alpha": self.alpha}
 
 
-def check_certificate(
-    A: np.ndarray,
-    B: np.ndarray,
-    C: np.ndarray,
-    E: np.ndarray,
-    lam: float,
-    L: np.ndarray,
-    k: np.ndarray,
-    cert: Certificate,
-    *,
-    rtol: float = 1e-12,
-    quick: bool = False,
-) -> CertificateReport:
-    """Re-check a certificate from L, k, lambda and P alone (numpy only).
+def _equilibrator(P: np.ndarray) -> np.ndarray:
+    """Powers of two d with d_i^2 P_ii ~ 1 (a diagonal congruence, exact in floating point)."""
+    diag = np.abs(np.diag(P))
+    diag = np.where(diag > 0, diag, 1.0)
+    return np.exp2(np.round(-0.5 * np.log2(diag)))
 
-    Parameters
-    ----------
-    A, B, C, E : arrays
-        Plant matrices of eq. (9).
-    lam : float
-        Sector constant lambda of eq. (5).
-    L : (n, m) array, k : (m,) array
-        Observer gain and weighting (eq. 10, 12).
-    cert : Certificate
-        P and beta to check.
-    quick : bool
-        Only the Lyapunov checks (P > 0, Q_beta > 0, B'P = H, beta > 0), which alone prove
-        eq. (15) through eq. (19)-(22); skips the frequency-domain and minimality
-        cross-checks (used inside the bisection; final designs get the full check).
-    rtol : float
-        Relative margin that strict inequalities must clear. Forming Q and computing its
-        eigenvalues in double precision errs by at most a small multiple of
-        n * eps * |P| |M| (eps = 2.2e-16); 1e-12 clears that bound a hundredfold for n <= 6.
-    """
-    M, H = observer_matrices(A, B, C, E, lam, L, k)
-    n = A.shape[0]
+
+def default_rtol(n: int) -> float:
+    """20 n eps: five times the rounding bound 4 n eps of forming Q = -(PM + M'P + 2 beta P)
+    (2 n eps |P||M|) and of its symmetric eigenvalues (backward stable, about 2 n eps |Q|)."""
+    return 20.0 * n * float(np.finfo(float).eps)
+
+
+def lyapunov_checks(
+    problem: Problem, gains: Gains, cert: Certificate, *, rtol: float | None = None
+) -> tuple[Check, ...]:
+    """P > 0, B'P = H, -(PM + M'P + 2 beta P) > 0 and beta > 0: alone they prove eq. (15)
+    through eq. (19)-(22)."""
+    p = problem.plant
+    M, H = problem.error_matrices(gains)
+    rtol = default_rtol(p.n) if rtol is None else rtol
     P0 = np.asarray(cert.P, dtype=float)
+    beta = float(cert.beta)
+    finite = bool(np.all(np.isfinite(P0)) and math.isfinite(beta))
+    if not finite:
+        bad = Check("P and beta finite", False, math.nan, "finite entries")
+        return (bad,)
     asym = float(np.linalg.norm(P0 - P0.T) / max(np.linalg.norm(P0), 1e-300))
     P = 0.5 * (P0 + P0.T)
-    residual = float(np.linalg.norm(B.T @ P - H) / max(np.linalg.norm(H), 1e-300))
-    evP = np.linalg.eigvalsh(P)
-    pscale = max(abs(evP[-1]), 1e-300)
-    beta = float(cert.beta)
-    Q = -(P @ M + M.T @ P + 2.0 * beta * P)
+    # B'P = H, relative to the size of the terms it is formed from: |B|'|P| and |E| + |k| |C|
+    # (both sides cancel when P or k is large; rounding then errs by eps times the terms)
+    terms = max(
+        float(np.linalg.norm(np.abs(p.B).T @ np.abs(P))),
+        float(np.linalg.norm(np.abs(p.E) + np.abs(gains.k)[None, :] @ np.abs(p.C))),
+    )
+    residual = float(np.linalg.norm(p.B.T @ P - H) / max(terms, 1e-300))
+    d = _equilibrator(P)
+    Pe = P * d[:, None] * d[None, :]
+    Me = M / d[:, None] * d[None, :]
+    evP = np.linalg.eigvalsh(Pe)
+    pscale = max(float(np.linalg.norm(Pe, 2)), 1e-300)
+    Q = -(Pe @ Me + Me.T @ Pe + 2.0 * beta * Pe)
     evQ = np.linalg.eigvalsh(0.5 * (Q + Q.T))
-    qscale = max(np.linalg.norm(P @ M, 2), pscale * abs(beta), 1e-300)
-    checks = (
+    qscale = max(float(np.linalg.norm(np.abs(Pe) @ np.abs(Me), 2)), pscale * abs(beta), 1e-300)
+    return (
         Check("P symmetric (relative asymmetry)", asym <= 1e-8, asym, "<= 1e-8"),
-        Check("B'P = H (relative residual)", residual <= 1e-10, residual, "<= 1e-10"),
-        Check("lambda_min(P) / lambda_max(P)", evP[0] / pscale > rtol, float(evP[0] / pscale), f"> {rtol:g}"),
         Check(
-            "lambda_min(-(PM + M'P + 2 beta P)) / |PM|",
+            "B'P = H (residual relative to |B||P| and |E| + |k||C|)", residual <= 1e-10, residual, "<= 1e-10"
+        ),
+        Check(
+            "lambda_min(P) / |P| (equilibrated)",
+            evP[0] / pscale > rtol,
+            float(evP[0] / pscale),
+            f"> {rtol:g}",
+        ),
+        Check(
+            "lambda_min(-(PM + M'P + 2 beta P)) / |P||M| (equilibrated)",
             evQ[0] / qscale > rtol,
             float(evQ[0] / qscale),
             f"> {rtol:g}",
         ),
         Check("beta [1/s]", beta > 0, beta, "> 0"),
     )
-    if quick:
+
+
+def check_certificate(
+    problem: Problem, gains: Gains, cert: Certificate, *, rtol: float | None = None, quick: bool = False
+) -> CertificateReport:
+    """Re-check a certificate from the problem, the gains L, k and P alone (numpy only).
+
+    Parameters
+    ----------
+    problem : Problem
+        Plant of eq. (9) and the sector constant lambda of eq. (5).
+    gains : Gains
+        Observer gain L and weighting k (eq. 10, 12); N is not used here.
+    cert : Certificate
+        P and beta to check.
+    rtol : float, optional
+        Relative margin that strict inequalities must clear. Forming Q and computing its
+        eigenvalues in double precision errs by at most about 4 n eps | |P| |M| |
+        (eps = 2.2e-16); the default, 20 n eps (8.9e-15 for n = 2, 7.1e-14 for n = 16), clears
+        that bound fivefold.
+    quick : bool
+        Only the Lyapunov checks (:func:`lyapunov_checks`), which alone prove eq. (15); skips
+        the frequency-domain and minimality cross-checks (used inside the search; final
+        designs get the full check).
+    """
+    checks = lyapunov_checks(problem, gains, cert, rtol=rtol)
+    if quick or len(checks) == 1:
         return CertificateReport(checks)
-    spr = spr_report(M + beta * np.eye(n), B, H)
-    ctrb, obsv = is_controllable(M, B), is_observable(H, M)
-    checks += (
-        Check("(M, B) controllable", ctrb, float(ctrb), "true"),
-        Check("(H, M) observable", obsv, float(obsv), "true"),
-        Check(
-            "T(s - beta) SPR, frequency domain (normalised margin of Re T)",
-            spr.is_spr,
-            spr.min_weighted_re,
-            "> 0, no zero crossing" if spr.is_spr else spr.reason,
-        ),
+    M, H = problem.error_matrices(gains)
+    B = problem.plant.B
+    n = M.shape[0]
+    minimal = siso_minimality(M, B, H)
+    spr = spr_report(M + cert.beta * np.eye(n), B, H)
+    return CertificateReport(
+        (
+            *checks,
+            Check("(M, B) controllable", minimal.controllable, float(minimal.controllable), "true"),
+            Check("(H, M) observable", minimal.observable, float(minimal.observable), "true"),
+            Check(
+                "T(s - beta) SPR, frequency domain (normalised margin of Re T)",
+                spr.is_spr,
+                spr.min_weighted_re,
+                "> 0, no zero crossing" if spr.is_spr else spr.reason,
+            ),
+        )
     )
-    return CertificateReport(checks)

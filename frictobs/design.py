@@ -1,69 +1,165 @@
-"""The result of a synthesis: gains, limits, certificate, and its self-check.
+"""The result of a synthesis: problem, gains, certificate, what bounds it, and its self-check.
 
-A :class:`Design` holds the observer gain L, the weighting k, the state-feedback gain N, the
-KYP certificate (P, beta, alpha) and the limits it was designed under. ``design.verify()``
-re-derives every claim from L, k, N and P with numpy alone (see :mod:`frictobs.certificate`);
-``design.to_dict()`` is the JSON of ``frictobs synthesize --json`` and
-:meth:`Design.from_dict` reads it back (``frictobs simulate --design``).
+A :class:`Design` holds the problem it solves (plant, lambda, limits), the gains L, k, N, the
+KYP certificate (P, beta, alpha), which limit binds, the proven upper bound on the decay rate
+(when one is proven) and typed statistics of the search. ``design.recheck()`` re-derives every
+claim from the problem, the gains and P with numpy alone (:mod:`frictobs.certificate`), plus
+Theorem 2, the limits and the friction model's own lambda; ``design.verify()`` decides
+Theorems 1 and 2 for its gains exactly (:func:`frictobs.verification.verify`).
+``design.to_dict()`` is the JSON of ``frictobs synthesize --json``; :func:`load_design` reads
+it back and, by default, refuses a design that fails its re-check (a hand-edited file).
 """
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass, field
+import math
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ._validate import as_finite, as_matrix, as_vector
 from .certificate import Certificate, CertificateReport, Check, check_certificate
-from .errors import InputError, PlantFileError
+from .errors import CertificateError, InputError
+from .linsys import hurwitz
 from .plant import Plant
+from .problem import Binding, Gains, Limits, Problem
 
-__all__ = ["Design", "Limits", "gains_dict", "hurwitz_check", "load_design"]
+if TYPE_CHECKING:  # pragma: no cover
+    from .verification import Verification
 
-
-@dataclass(frozen=True)
-class Limits:
-    """Explicit limits of a synthesis (the decay rate is unbounded without them).
-
-    Attributes
-    ----------
-    max_pole_radius : float or None
-        Observer poles (eigenvalues of M) inside the disk |s| < r [rad/s].
-    max_k : float or None
-        |k_i| <= k_max for every entry of the weighting k [-].
-    """
-
-    max_pole_radius: float | None = None
-    max_k: float | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"max_pole_radius": self.max_pole_radius, "max_k": self.max_k}
-
-
-def gains_dict(
-    plant: Plant, lam: float, L: np.ndarray, k: np.ndarray, N: np.ndarray | None
-) -> dict[str, Any]:
-    """The JSON keys shared by designs and verifications: plant, its matrices, lambda, gains."""
-    return {
-        "plant": plant.to_dict(),
-        "A": plant.A.tolist(),
-        "B": plant.B.tolist(),
-        "C": plant.C.tolist(),
-        "E": plant.E.tolist(),
-        "lambda": lam,
-        "L": L.tolist(),
-        "k": k.tolist(),
-        "N": None if N is None else N.ravel().tolist(),
-    }
+__all__ = ["Design", "Limits", "SynthesisStats", "UpperBound", "hurwitz_check", "load_design"]
 
 
 def hurwitz_check(A: np.ndarray, B: np.ndarray, N: np.ndarray) -> Check:
-    """Theorem 2: A + B N Hurwitz (max Re eig < 0)."""
-    abscissa = float(np.max(np.linalg.eigvals(A + B @ N).real))
-    return Check("A + B N Hurwitz (max Re eig) [1/s]", abscissa < 0, abscissa, "< 0")
+    """Theorem 2: A + B N Hurwitz (max Re eig beyond its rounding bound, :mod:`frictobs.linsys`)."""
+    st = hurwitz(A + B @ N)
+    return Check("A + B N Hurwitz (max Re eig) [1/s]", st.is_hurwitz, st.abscissa, "< 0 beyond rounding")
+
+
+@dataclass(frozen=True)
+class UpperBound:
+    """A proven upper bound on the decay rate the LMI admits under the limits.
+
+    Attributes
+    ----------
+    value : float
+        No certificate exists at a decay rate >= value [1/s].
+    source : str
+        "closed form: ..." or "dual certificate" (re-checked in numpy, :mod:`frictobs.bounds`).
+    check : dict or None
+        The re-checked dual certificate's figures (``DualBound.to_dict()``).
+    """
+
+    value: float
+    source: str
+    check: dict | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"value": self.value, "source": self.source, "check": self.check}
+
+    @classmethod
+    def from_dict(cls, data: Any, *, source: str = "upper_bound") -> UpperBound | None:
+        if data is None:
+            return None
+        if not isinstance(data, dict) or "value" not in data:
+            raise InputError(f"{source} must be null or an object with a value, received {data!r}")
+        check = data.get("check")
+        if check is not None and not isinstance(check, dict):
+            raise InputError(f"{source}.check must be null or an object, received {check!r}")
+        return cls(as_finite(f"{source}.value", data["value"]), str(data.get("source", "")), check)
+
+
+@dataclass(frozen=True)
+class SynthesisStats:
+    """How a design was found (informative; nothing here is part of the certificate).
+
+    Attributes
+    ----------
+    path, solver : str
+        Solve path and cvxpy solver.
+    solves : int
+        SDP solves in all (search, conditioning, fallbacks).
+    search_solves : int
+        SDP solves of the search for the supremum.
+    evaluations : int
+        Decay rates the search tried.
+    solver_failures : int
+        Solves that raised or returned no solution.
+    compile_seconds, solve_seconds, total_seconds : float
+        Time compiling, in the solver, and in all [s].
+    bracket : (float, float)
+        Final bracket of the search [1/s]: certified lower end, upper end it stopped at.
+    rtol : float
+        Relative width the bracket was shrunk to.
+    decay_fraction : float
+        The design's beta as a fraction of the supremum found.
+    exact_rate : float
+        Supremal decay rate the returned gains certify (frequency domain) [1/s].
+    certificate_route : str
+        "conditioning LMI" (gains and P from one solve) or "fixed gains" (P for the search's
+        best gains).
+    feedback : str
+        How N was obtained ("given", "place (scipy)", "ackermann", "lqr").
+    poles_requested : list of [re, im] or None
+        Closed-loop poles asked for [rad/s].
+    """
+
+    path: str = ""
+    solver: str = ""
+    solves: int = 0
+    search_solves: int = 0
+    evaluations: int = 0
+    solver_failures: int = 0
+    compile_seconds: float = 0.0
+    solve_seconds: float = 0.0
+    total_seconds: float = 0.0
+    bracket: tuple[float, float] = (math.nan, math.nan)
+    rtol: float = math.nan
+    decay_fraction: float = 1.0
+    exact_rate: float = math.nan
+    certificate_route: str = ""
+    feedback: str = ""
+    poles_requested: tuple[tuple[float, float], ...] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        out["bracket"] = list(self.bracket)
+        out["poles_requested"] = (
+            None if self.poles_requested is None else [list(p) for p in self.poles_requested]
+        )
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Any, *, source: str = "stats") -> SynthesisStats:
+        if data is None:
+            return cls()
+        if not isinstance(data, dict):
+            raise InputError(f"{source} must be an object, received {type(data).__name__}")
+        known = {f for f in cls.__dataclass_fields__}
+        kwargs: dict[str, Any] = {}
+        for key, value in data.items():
+            if key not in known:
+                continue  # informative only: unknown keys of other versions are ignored
+            try:
+                if key == "bracket":
+                    kwargs[key] = tuple(float(v) for v in value)
+                elif key == "poles_requested":
+                    kwargs[key] = None if value is None else tuple((float(a), float(b)) for a, b in value)
+                elif isinstance(cls.__dataclass_fields__[key].default, str):
+                    kwargs[key] = str(value)
+                elif isinstance(cls.__dataclass_fields__[key].default, int):
+                    kwargs[key] = int(value)
+                else:
+                    kwargs[key] = float(value)
+            except (TypeError, ValueError):
+                raise InputError(f"{source}.{key} has the wrong type: {value!r}") from None
+        return cls(**kwargs)
+
+
+def _cplx(z: np.ndarray | None) -> list | None:
+    return None if z is None else [[float(v.real), float(v.imag)] for v in np.sort_complex(z)]
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,45 +168,68 @@ class Design:
 
     Attributes
     ----------
-    plant : Plant
-    lam : float
-        Sector constant lambda used [N m s/rad].
-    L : (n, m) array
-        Observer gain [1/s and 1/s^2 for the arm].
-    k : (m,) array
-        Weighting of the output error in the compensator's velocity (eq. 10) [1/s for the arm].
-    N : (1, n) array or None
-        State-feedback gain [N m/rad, N m s/rad for the arm].
+    problem : Problem
+        Plant, sector constant lambda [N m s/rad] and the limits the synthesis respected.
+    gains : Gains
+        L (n x m) [1/s, 1/s^2 for the arm], k (m,) [1/s for the arm], N (1 x n)
+        [N m/rad, N m s/rad for the arm]; u = N x.
     certificate : Certificate
         P, beta [1/s], alpha [-] of eq. (15).
-    limits : Limits
-        Limits the synthesis respected.
-    binding : str
-        Which limit is active at the optimum ("max_pole_radius", "max_k", "both", "none").
-    beta_sup : float
-        Supremum of the decay rate the LMI admits under the limits [1/s] (bisection bracket).
-    info : dict
-        Solver statistics (iterations, solves, timings); informative only.
+    binding : Binding
+        Which limit is active at the optimum.
+    upper_bound : UpperBound or None
+        Proven upper bound on the decay rate under the limits (None: none proven).
+    stats : SynthesisStats
+        How the design was found (informative).
+    lambda_source : {"friction model", "given"}
+        Where lambda came from. A design for the friction model's own lambda claims to cover
+        the plant's friction, and :meth:`recheck` checks that it does; a given lambda (above the
+        model's, say) certifies any friction whose slope never drops below it, which need not
+        be the plant's model (:attr:`covers_friction` says).
     """
 
-    plant: Plant
-    lam: float
-    L: np.ndarray
-    k: np.ndarray
-    N: np.ndarray | None
+    problem: Problem
+    gains: Gains
     certificate: Certificate
-    limits: Limits = field(default_factory=Limits)
-    binding: str = "none"
-    beta_sup: float = float("nan")
-    info: dict = field(default_factory=dict)
+    lambda_source: str = "friction model"
+    binding: Binding = Binding.NOT_COMPUTED
+    upper_bound: UpperBound | None = None
+    stats: SynthesisStats = field(default_factory=SynthesisStats)
 
     def __post_init__(self) -> None:
-        for name in ("L", "k", "N"):
-            value = getattr(self, name)
-            if value is not None:
-                value = np.array(value, dtype=float)  # a private, read-only copy
-                value.setflags(write=False)
-                object.__setattr__(self, name, value)
+        if not isinstance(self.problem, Problem):
+            raise InputError(f"problem must be a frictobs Problem, received {type(self.problem).__name__}")
+        self.problem.check(self.gains)
+        object.__setattr__(self, "binding", Binding(self.binding))
+        if self.lambda_source not in ("friction model", "given"):
+            raise InputError(
+                f"lambda_source must be 'friction model' or 'given', received {self.lambda_source!r}"
+            )
+
+    # -- views ---------------------------------------------------------------------------
+    @property
+    def plant(self) -> Plant:
+        return self.problem.plant
+
+    @property
+    def lam(self) -> float:
+        return self.problem.lam
+
+    @property
+    def limits(self) -> Limits:
+        return self.problem.limits
+
+    @property
+    def L(self) -> np.ndarray:
+        return self.gains.L
+
+    @property
+    def k(self) -> np.ndarray:
+        return self.gains.k
+
+    @property
+    def N(self) -> np.ndarray | None:
+        return self.gains.N
 
     @property
     def beta(self) -> float:
@@ -121,54 +240,103 @@ class Design:
         return self.certificate.alpha
 
     @property
+    def beta_sup(self) -> float | None:
+        """The proven upper bound on the decay rate [1/s], or None when none is proven."""
+        return None if self.upper_bound is None else self.upper_bound.value
+
+    @property
+    def gap(self) -> float | None:
+        """1 - beta / beta_sup: how far below the proven bound the design is (None: unknown)."""
+        return None if self.upper_bound is None else 1.0 - self.beta / self.upper_bound.value
+
+    @property
+    def covers_friction(self) -> bool | None:
+        """The plant's friction model has a sector constant no lower than the certified lambda
+        (None without a friction model)."""
+        if self.plant.friction is None:
+            return None
+        own = self.plant.friction.sector_constant()
+        return bool(own >= self.lam - 1e-9 * max(abs(self.lam), 1.0))
+
+    @property
     def observer_poles(self) -> np.ndarray:
         """Eigenvalues of M = A - L C - lambda B H [1/s]."""
-        from .certificate import observer_matrices
-
-        p = self.plant
-        M, _ = observer_matrices(p.A, p.B, p.C, p.E, self.lam, self.L, self.k)
-        return np.linalg.eigvals(M)
+        return np.linalg.eigvals(self.problem.error_matrices(self.gains)[0])
 
     @property
     def controller_poles(self) -> np.ndarray | None:
         """Eigenvalues of A + B N [1/s]."""
         return None if self.N is None else np.linalg.eigvals(self.plant.A + self.plant.B @ self.N)
 
-    def verify(self) -> CertificateReport:
-        """Re-check the certificate (and Theorem 2 when N is set) from L, k, N, P alone (numpy)."""
-        p = self.plant
-        report = check_certificate(p.A, p.B, p.C, p.E, self.lam, self.L, self.k, self.certificate)
-        if self.N is None:
-            return report
-        return CertificateReport((*report.checks, hurwitz_check(p.A, p.B, self.N)))
+    # -- checks --------------------------------------------------------------------------
+    def recheck(self) -> CertificateReport:
+        """Re-derive every claim with numpy alone: the certificate (:func:`check_certificate`),
+        Theorem 2 when N is set, the limits on the gains, and, for a lambda taken from the
+        friction model, that the model still has a sector constant no lower than it."""
+        report = check_certificate(self.problem, self.gains, self.certificate)
+        extra = []
+        if self.N is not None:
+            extra.append(hurwitz_check(self.plant.A, self.plant.B, self.N))
+        lim = self.limits
+        if lim.max_k is not None:
+            kmax = float(np.max(np.abs(self.k)))
+            extra.append(Check("|k| within max_k", kmax <= lim.max_k, kmax, f"<= {lim.max_k:g}"))
+        if lim.max_pole_radius is not None:
+            rad = float(np.max(np.abs(self.observer_poles)))
+            R = lim.max_pole_radius
+            extra.append(Check("observer poles within max_pole_radius [rad/s]", rad < R, rad, f"< {R:g}"))
+        if self.plant.friction is not None and self.lambda_source == "friction model":
+            own = self.plant.friction.sector_constant()
+            extra.append(
+                Check(
+                    "friction model's lambda covered by the certificate [N m s/rad]",
+                    bool(self.covers_friction),
+                    own,
+                    f">= {self.lam:.6g}",
+                )
+            )
+        return report.extended(*extra)
 
+    def verify(self) -> Verification:
+        """The exact decision of Theorems 1 and 2 for this design's gains (no solver)."""
+        from .verification import verify
+
+        return verify(self.plant, k=self.k, L=self.L, N=self.N, lam=self.lam, certificate=False)
+
+    # -- JSON ----------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
-        """The JSON object of ``frictobs synthesize --json``."""
-        report = self.verify()
-
-        def cplx(z: np.ndarray | None) -> list | None:
-            return None if z is None else [[float(v.real), float(v.imag)] for v in np.sort_complex(z)]
-
+        """The JSON object of ``frictobs synthesize --json`` (API shapes: L n x m, k m, N 1 x n)."""
+        p = self.plant
         return {
-            **gains_dict(self.plant, self.lam, self.L, self.k, self.N),
+            "plant": p.to_dict(),
+            "A": p.A.tolist(),
+            "B": p.B.tolist(),
+            "C": p.C.tolist(),
+            "E": p.E.tolist(),
+            "lambda": self.lam,
+            "lambda_source": self.lambda_source,
+            **self.gains.to_dict(),
             "P": self.certificate.P.tolist(),
             "beta": self.beta,
-            "beta_sup": self.beta_sup,
             "alpha": self.alpha,
+            "beta_sup": self.beta_sup,
+            "upper_bound": None if self.upper_bound is None else self.upper_bound.to_dict(),
             "limits": self.limits.to_dict(),
-            "binding": self.binding,
-            "observer_poles": cplx(self.observer_poles),
-            "controller_poles": cplx(self.controller_poles),
-            "verification": report.to_dict(),
-            "info": self.info,
+            "binding": self.binding.value,
+            "observer_poles": _cplx(self.observer_poles),
+            "controller_poles": _cplx(self.controller_poles),
+            "verification": self.recheck().to_dict(),
+            "stats": self.stats.to_dict(),
         }
 
     def to_json(self, **kwargs: Any) -> str:
-        return json.dumps(self.to_dict(), **kwargs)
+        from ._jsonio import dumps
+
+        return dumps(self.to_dict(), **kwargs)
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any], *, source: str = "design") -> Design:
-        """Read the JSON of ``frictobs synthesize --json`` back (P is re-checked by verify())."""
+    def from_dict(cls, data: Any, *, source: str = "design") -> Design:
+        """Read the JSON of ``frictobs synthesize --json`` back (no re-check; see load_design)."""
         if not isinstance(data, dict):
             raise InputError(f"{source} must be a JSON object, received {type(data).__name__}")
         missing = [k for k in ("plant", "lambda", "L", "k", "P", "beta") if k not in data]
@@ -177,30 +345,59 @@ class Design:
         plant = Plant.from_dict(data["plant"], source=f"{source}: plant")
         n, m = plant.n, plant.m
         N = data.get("N")
-        lim = data.get("limits") or {}
+        if isinstance(data["lambda"], bool):
+            raise InputError(f"{source}: lambda must be a number, received {data['lambda']!r}")
+        problem = Problem(
+            plant,
+            as_finite(f"{source}: lambda", data["lambda"]),
+            Limits.from_dict(data.get("limits"), source=f"{source}: limits"),
+        )
+        gains = Gains(
+            L=as_matrix(f"{source}: L", data["L"], (n, m)),
+            k=as_vector(f"{source}: k", data["k"], m),
+            N=None if N is None else as_matrix(f"{source}: N", N, (1, n)),
+        )
+        binding = data.get("binding", Binding.NOT_COMPUTED.value)
+        try:
+            binding = Binding(binding)
+        except ValueError:
+            known = ", ".join(b.value for b in Binding)
+            raise InputError(f"{source}: binding must be one of {known}; received {binding!r}") from None
+        stats = data.get("stats", data.get("info"))
+        lambda_source = data.get("lambda_source", "friction model")
+        if lambda_source == "argument":  # the name of earlier versions
+            lambda_source = "given"
         return cls(
-            plant=plant,
-            lam=as_finite("lambda", data["lambda"]),
-            L=as_matrix("L", data["L"], (n, m)),
-            k=as_vector("k", data["k"], m),
-            N=None if N is None else as_matrix("N", N, (1, n)),
+            problem=problem,
+            gains=gains,
+            lambda_source=lambda_source,
             certificate=Certificate(
-                P=as_matrix("P", data["P"], (n, n)), beta=as_finite("beta", data["beta"])
+                P=as_matrix(f"{source}: P", data["P"], (n, n)),
+                beta=as_finite(f"{source}: beta", data["beta"]),
             ),
-            limits=Limits(max_pole_radius=lim.get("max_pole_radius"), max_k=lim.get("max_k")),
-            binding=str(data.get("binding", "none")),
-            beta_sup=float("nan") if data.get("beta_sup") is None else float(data["beta_sup"]),
-            info=dict(data.get("info") or {}),
+            binding=binding,
+            upper_bound=UpperBound.from_dict(data.get("upper_bound"), source=f"{source}: upper_bound"),
+            stats=SynthesisStats.from_dict(stats, source=f"{source}: stats"),
         )
 
 
-def load_design(path: str | Path) -> Design:
-    """Read a design JSON file written by ``frictobs synthesize --json``."""
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise PlantFileError(f"cannot read design file {str(path)!r}: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"design file {str(path)!r} is not valid JSON: {exc}") from None
-    return Design.from_dict(data, source=str(path))
+def load_design(path: str | Path, *, recheck: bool = True) -> Design:
+    """Read a design JSON file written by ``frictobs synthesize --json``.
+
+    With ``recheck`` (default) the design is re-verified on load (:meth:`Design.recheck`) and a
+    design that fails, a hand-edited file for instance, raises :class:`CertificateError` with
+    the failed checks; ``recheck=False`` returns it unchecked (for a study of an uncertified
+    design: then say so in every output).
+    """
+    from ._jsonio import read_json
+
+    data = read_json(path, what="design file")
+    design = Design.from_dict(data, source=str(path))
+    if recheck:
+        report = design.recheck()
+        if not report.passed:
+            raise CertificateError(
+                f"design file {str(path)!r} fails its re-check: {'; '.join(report.failures)}. "
+                "Synthesise it again (frictobs synthesize --json), or use it knowingly uncertified."
+            )
+    return design

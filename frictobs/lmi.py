@@ -1,254 +1,391 @@
-"""The KYP LMIs of Theorem 1 as a cvxpy problem: pure construction, no solving.
+"""The KYP LMIs of Theorem 1 as cvxpy problems: coordinates, pure construction, gain recovery.
 
 With M = A - L C - lambda B H = Abar - L2 C, Abar = A - lambda B E and L2 = L - lambda B k,
 the change of variables Yt = P L2 makes the KYP conditions (eq. 18) affine for either sign of
-lambda. The scale of P is left free through t > 0 and kappa = t k:
+lambda. The scale of P is left free through t > 0 and kappa = t k (B'P = t H). Two problems
+are posed, both in internal coordinates (:class:`Coordinates`) and both parametric in the data,
+so that cvxpy compiles each structure once:
 
-    P >= I,                                        (normalisation; t absorbs the scale)
-    P <= gamma I,  minimise gamma                  (best conditioned P: alpha^2 <= gamma)
-    B'P = t E - kappa C,                           (eq. 18b, times t)
-    P Abar - Yt C + (.)' + 2 beta P <= -eps I,     (eq. 18a with decay rate beta)
-    [[-r P, (P Abar - Yt C)'], [P Abar - Yt C, -r P]] <= -eps I,   (poles in |s| < r)
-    |kappa_i| <= k_max t.                          (|k_i| <= k_max)
+* the **margin LMI** (:func:`margin_lmi`), a pure feasibility question at a decay rate beta
+  whose answer does not depend on how well conditioned P is::
 
-Recovery (:func:`recover`): k = kappa / t, P_true = P / t, L = P^-1 Yt + lambda B k.
-The problem is posed in internal units (states scaled by D, time by w0, outputs and E
-normalised) so that the numbers the solver sees are of order one; beta is a cvxpy
-``Parameter`` so that a bisection compiles the problem once (DPP).
+      maximise s  subject to
+        P - s I >= 0,   B'P = t E - kappa C,   tr P + t = 1,
+        P Abar - Yt C + (.)' + 2 beta P + s I <= 0,                   (eq. 18a with decay beta)
+        [[-P, X'], [X, -P]] + s I <= 0,   X = (P Abar - Yt C) / r,    (eig M in |s| < r)
+        |kappa_i| <= k_max t  (else t >= s);                         (|k_i| <= k_max)
+
+  s > 0 if and only if the strict LMIs are feasible; every variable is bounded where s >= 0,
+  so a dual solution bounds s from above (:mod:`frictobs.bounds`).
+* the **conditioning LMI** (:func:`conditioning_lmi`), at a chosen beta: the best-conditioned
+  certificate, minimise gamma with G <= P <= gamma G (G the identity of the plant's units, so
+  that alpha^2 = cond(P) <= gamma in the units of eq. 15), the decay LMI solved a little above
+  beta so that beta holds with a margin proportional to P, and the limits a little tighter
+  than asked.
+
+Recovery (:func:`recover`): k = kappa / t, L = P^-1 Yt + lambda B k, P_user = P / t, all
+mapped back from internal coordinates.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-__all__ = ["LMIProblem", "ScaledData", "build_lmi", "recover", "scale_problem"]
+from .linsys import balance, spectral_radius
+from .problem import Gains, Problem
 
-#: Margin of the strict LMIs in internal units (P >= I there).
+__all__ = [
+    "BETA_MARGIN",
+    "EPS",
+    "LIMIT_MARGIN",
+    "ConditioningLMI",
+    "Coordinates",
+    "MarginLMI",
+    "Structure",
+    "conditioning_lmi",
+    "conditioning_values",
+    "coordinates",
+    "initial_coordinates",
+    "margin_lmi",
+    "margin_values",
+    "recentered",
+    "recover",
+]
+
+#: Margin of the strict LMIs of the conditioning problem, in internal units (P >= G).
 EPS = 1e-9
-#: The decay LMI is solved at beta (1 + BETA_MARGIN) + ABS_MARGIN (internal units, where the
-#: time scale w0 is 1): the reported beta then holds with the margin
-#: 2 (BETA_MARGIN beta + ABS_MARGIN) P, which scales with P however ill-conditioned P is.
+#: The conditioning LMI is solved at beta (1 + BETA_MARGIN) + ABS_MARGIN (internal units): the
+#: reported beta then holds with the margin 2 (BETA_MARGIN beta + ABS_MARGIN) P.
 BETA_MARGIN = 1e-4
-ABS_MARGIN = 1e-5
-#: The limits are imposed 1e-5 tighter than asked, so that they hold strictly after recovery.
+ABS_MARGIN = 1e-6
+#: The limits are imposed this much tighter than asked, so that they hold strictly after recovery.
 LIMIT_MARGIN = 1e-5
-#: A disk more than 1e4 times wider than the plant's own time scale cannot bind; it is left out
-#: of the LMI (where it only hurts the numerics) and checked on the recovered gains instead.
-INACTIVE_RADIUS = 1e4
+#: Recentring regularises P to eigenvalues >= this times its largest (in the base coordinates):
+#: thin problems (a disk a hundred times slower than the plant) need near-singular centres.
+RECENTRE_FLOOR = 1e-12
 
 
 @dataclass(frozen=True, eq=False)
-class ScaledData:
-    """Problem data in internal units and the factors to go back.
+class Coordinates:
+    """Internal units of one problem: x = T z, tau = w0 t, input and outputs normalised.
 
-    x = D z, tau = w0 t, y_s = Sy y, E_s = E D / e_scale.
+    ``As = T^-1 Abar T / w0``, ``Bs = T^-1 B / b_scale``, ``Cs = diag(1/c_scale) C T``,
+    ``Es = E T / e_scale`` (unit-norm rows); the disk radius ``radius = R / w0`` and the bound
+    ``kbound_i = k_max c_scale_i / e_scale`` on ``|kappa_i| / t`` (k = (kappa/t) e_scale / c_scale).
     """
 
-    Abar: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    E: np.ndarray
-    D: np.ndarray  # diagonal of the state scaling
+    T: np.ndarray
     w0: float
-    out_scale: np.ndarray  # Sy, per output
-    e_scale: float
     b_scale: float
+    c_scale: np.ndarray
+    e_scale: float
+    As: np.ndarray
+    Bs: np.ndarray
+    Cs: np.ndarray
+    Es: np.ndarray
     lam: float
-    radius: float | None  # internal units
-    k_max: float | None  # internal units, bounds |kappa_i| / t per scaled output
+    radius: float | None
+    kbound: np.ndarray | None
+
+    @property
+    def n(self) -> int:
+        return self.As.shape[0]
+
+    @property
+    def m(self) -> int:
+        return self.Cs.shape[0]
+
+    @property
+    def structure(self) -> Structure:
+        return Structure(self.n, self.m, self.radius is not None, self.kbound is not None)
 
 
-def _balance(Abar: np.ndarray, B: np.ndarray, C: np.ndarray, E: np.ndarray) -> np.ndarray:
-    """Diagonal state scaling (powers of 2) that balances the augmented system matrix."""
-    from scipy.linalg import matrix_balance
+@dataclass(frozen=True)
+class Structure:
+    """What fixes the shape of a compiled problem: sizes and which limits are imposed."""
 
-    n, m = Abar.shape[0], C.shape[0]
-    size = n + 1 + m + 1
-    Z = np.zeros((size, size))
-    Z[:n, :n] = Abar
-    Z[:n, n] = B[:, 0] / max(np.linalg.norm(B), 1e-300)
-    ce = np.vstack([C / np.linalg.norm(C, axis=1, keepdims=True), E / np.linalg.norm(E)])
-    Z[n + 1 :, :n] = ce
-    _, (scale, _) = matrix_balance(np.abs(Z) + 1e-9 * np.abs(Z).max(), permute=False, separate=True)
-    return np.asarray(scale[:n], dtype=float)
+    n: int
+    m: int
+    disk: bool
+    kbound: bool
 
 
-def scale_problem(
-    A: np.ndarray,
-    B: np.ndarray,
-    C: np.ndarray,
-    E: np.ndarray,
-    lam: float,
-    *,
-    radius: float | None,
-    k_max: float | None,
-    state_scale: np.ndarray | None = None,
-) -> ScaledData:
-    """Scale the plant for the solver; ``radius`` [rad/s] and ``k_max`` in user units.
+def time_scale(problem: Problem) -> float:
+    """w0 [1/s]: the spectral radius of Abar, at most the disk radius (1 without either)."""
+    rho = spectral_radius(problem.Abar)
+    R = problem.limits.max_pole_radius
+    w0 = rho if rho > 0 else (R if R else 1.0)
+    return float(min(w0, R) if R else w0)
 
-    ``state_scale`` (the diagonal of D, x = D z) defaults to a balancing of the augmented
-    system matrix; :func:`equilibrating_scale` gives a better one from a first certificate.
-    """
-    Abar = A - lam * B @ E
-    # time scale: the pole radius, or the plant's own speed when that is slower
-    w0 = max(float(np.linalg.norm(Abar, 2)), 1e-6)
-    if radius:
-        w0 = min(float(radius), w0)
-    d = _balance(Abar / w0, B, C, E) if state_scale is None else np.asarray(state_scale, dtype=float)
-    Dinv = 1.0 / d
-    As = (Dinv[:, None] * Abar * d[None, :]) / w0
-    Bs = Dinv[:, None] * B
+
+def coordinates(problem: Problem, T: np.ndarray, *, w0: float | None = None) -> Coordinates:
+    """The internal coordinates x = T z of ``problem`` (time scaled by ``w0``)."""
+    p = problem.plant
+    w0 = time_scale(problem) if w0 is None else float(w0)
+    Tinv = np.linalg.inv(T)
+    As = Tinv @ problem.Abar @ T / w0
+    Bs = Tinv @ p.B
     b_scale = float(np.linalg.norm(Bs))
-    Bs = Bs / b_scale
-    Cs = C * d[None, :]
-    out_scale = 1.0 / np.linalg.norm(Cs, axis=1)
-    Cs = out_scale[:, None] * Cs
-    Es = E * d[None, :]
+    Cs = p.C @ T
+    c_scale = np.linalg.norm(Cs, axis=1)
+    Es = p.E @ T
     e_scale = float(np.linalg.norm(Es))
-    Es = Es / e_scale
-    # k C = (k Sy^-1 / e_scale) Cs e_scale: the scaled weighting is k_s = k / (Sy e_scale)
-    kmax_s = None if k_max is None else float(k_max)
-    return ScaledData(
-        Abar=As,
-        B=Bs,
-        C=Cs,
-        E=Es,
-        D=d,
+    lim = problem.limits
+    return Coordinates(
+        T=T,
         w0=w0,
-        out_scale=out_scale,
-        e_scale=e_scale,
         b_scale=b_scale,
-        lam=lam,
-        radius=None if radius is None else float(radius) / w0,
-        k_max=kmax_s,
+        c_scale=c_scale,
+        e_scale=e_scale,
+        As=As,
+        Bs=Bs / b_scale,
+        Cs=Cs / c_scale[:, None],
+        Es=Es / e_scale,
+        lam=problem.lam,
+        radius=None if lim.max_pole_radius is None else lim.max_pole_radius / w0,
+        kbound=None if lim.max_k is None else lim.max_k * c_scale / e_scale,
     )
 
 
-def equilibrating_scale(P: np.ndarray) -> np.ndarray:
-    """State scaling D = diag(P)^(-1/2) that makes a certificate P unit-diagonal (Jacobi).
+def initial_coordinates(problem: Problem) -> Coordinates:
+    """Coordinates from a diagonal balancing of the augmented plant [[Abar, B], [C; E, 0]]."""
+    p = problem.plant
+    n, m = p.n, p.m
+    w0 = time_scale(problem)
+    Z = np.zeros((n + 2 + m, n + 2 + m))
+    Z[:n, :n] = problem.Abar / w0
+    Z[:n, n] = p.B[:, 0] / np.linalg.norm(p.B)
+    Z[n + 1 :, :n] = np.vstack([p.C / np.linalg.norm(p.C, axis=1, keepdims=True), p.E / np.linalg.norm(p.E)])
+    Z = np.abs(Z)
+    Z[Z == 0] = 1e-9 * float(Z.max())
+    d = balance(Z)[:n]
+    return coordinates(problem, np.diag(d / np.exp(np.mean(np.log(d)))), w0=w0)
 
-    The certificates of one plant change slowly along the bisection, so the scaling taken
-    from the first one keeps the solver's P well conditioned up to the supremum.
+
+def recentered(coords: Coordinates, P_s: np.ndarray, problem: Problem, *, base: Coordinates) -> Coordinates:
+    """New coordinates in which the certificate ``P_s`` (in ``coords``) becomes the identity.
+
+    P_s is carried to the ``base`` coordinates (a balancing of the plant), regularised there to
+    eigenvalues >= RECENTRE_FLOOR times the largest, and factored, P_b = R'R: x = T_base R^-1 z'.
+    Starting from the base every time keeps cond(T) <= cond(T_base) / sqrt(RECENTRE_FLOOR), so
+    that recentring at point after point cannot drift into ever worse scaled coordinates. Any
+    invertible T is a valid change of coordinates: this only helps the solver, it proves nothing.
     """
-    d = 1.0 / np.sqrt(np.diag(P))
-    return d / np.exp(np.mean(np.log(d)))
+    S = np.linalg.solve(base.T, coords.T)  # z_base = S z
+    Si = np.linalg.inv(S)
+    P = Si.T @ (0.5 * (P_s + P_s.T)) @ Si
+    P = 0.5 * (P + P.T)
+    ev = np.linalg.eigvalsh(P)
+    if not (np.all(np.isfinite(ev)) and ev[-1] > 0):
+        return coords
+    floor = RECENTRE_FLOOR * ev[-1]
+    if ev[0] < floor:
+        P = P + (floor - min(ev[0], 0.0)) * np.eye(P.shape[0])
+    try:
+        R = np.linalg.cholesky(P).T
+    except np.linalg.LinAlgError:
+        return coords
+    T = base.T @ np.linalg.inv(R)
+    T = T / abs(np.linalg.det(T)) ** (1.0 / T.shape[0])
+    return coordinates(problem, T, w0=coords.w0)
 
 
+# -- the margin LMI ----------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
-class LMIProblem:
-    """The cvxpy problem and handles to its variables and the decay-rate parameter."""
+class MarginLMI:
+    """Handles of the compiled margin LMI: cvxpy problem, variables, parameters, constraints."""
 
-    problem: object
-    P: object
-    Y: object
-    t: object
-    kappa: object
-    beta: object  # cp.Parameter, internal units (beta / w0)
-    data: ScaledData
-    params: dict = field(default_factory=dict)  # data Parameters of a parametric problem
+    problem: Any
+    P: Any
+    Y: Any
+    t: Any
+    kappa: Any
+    s: Any
+    beta: Any  # cp.Parameter, internal units
+    params: dict[str, Any]
+    constraints: dict[str, Any]
+    structure: Structure
+
+    @property
+    def variables(self) -> list[Any]:
+        return [self.P, self.Y, self.t, self.kappa, self.s]
 
 
-def _structure(data: ScaledData) -> tuple[int, int, bool, bool]:
-    """(n, m, disk imposed, k bound imposed): what fixes the shape of the cvxpy problem."""
-    disk = data.radius is not None and data.radius <= INACTIVE_RADIUS
-    return data.Abar.shape[0], data.C.shape[0], disk, data.k_max is not None
-
-
-def _leaves(data: ScaledData) -> dict[str, np.ndarray]:
-    """Numerical values of every data leaf of the problem (internal units)."""
-    _, _, disk, kb = _structure(data)
-    out = {"Abar": data.Abar, "Bt": data.B.T, "C": data.C, "E": data.E}
-    if disk:
-        r = data.radius * (1 - LIMIT_MARGIN)
-        out["Abar_r"] = data.Abar / r
-        out["C_r"] = data.C / r
-    if kb:
-        # |k_i| <= k_max in user units; k_user = kappa_s * Sy * e_scale / t
-        out["kbound"] = (data.k_max * (1 - LIMIT_MARGIN) / (data.out_scale * data.e_scale))[None, :]
+def margin_values(coords: Coordinates) -> dict[str, np.ndarray]:
+    """Values of the data parameters of :func:`margin_lmi` and :func:`conditioning_lmi`."""
+    out = {"As": coords.As, "Bt": coords.Bs.T, "Cs": coords.Cs, "Es": coords.Es}
+    if coords.radius is not None:
+        r = coords.radius * (1 - LIMIT_MARGIN)
+        out["Ar"] = coords.As / r
+        out["Cr"] = coords.Cs / r
+    if coords.kbound is not None:
+        out["kb"] = (coords.kbound * (1 - LIMIT_MARGIN))[None, :]
     return out
 
 
-def build_lmi(
-    data: ScaledData, *, beta: float | None = None, parametric: bool = False, eps: float = EPS
-) -> LMIProblem:
-    """Pose the LMIs of the module docstring in cvxpy (pure: builds, does not solve).
-
-    ``beta=None`` makes the decay rate a DPP ``Parameter`` (compile once, solve many);
-    a number builds a problem with that constant (the rebuild-every-time baseline).
-    ``parametric=True`` makes the plant data Parameters too, so that a new scaling (or a
-    new plant of the same size) re-uses the compiled problem: see :func:`set_data`.
-    """
+def _data_parameters(structure: Structure) -> dict[str, Any]:
     import cvxpy as cp
 
-    values = _leaves(data)
-    if parametric:
-        leaf = {k: cp.Parameter(v.shape, name=k, value=v) for k, v in values.items()}
-    else:
-        leaf = dict(values)
-    n, m, disk, kb = _structure(data)
+    n, m = structure.n, structure.m
+    shapes = {"As": (n, n), "Bt": (1, n), "Cs": (m, n), "Es": (1, n)}
+    if structure.disk:
+        shapes.update(Ar=(n, n), Cr=(m, n))
+    if structure.kbound:
+        shapes["kb"] = (1, m)
+    return {k: cp.Parameter(shape, name=k) for k, shape in shapes.items()}
+
+
+def _limit_blocks(cp: Any, par: dict, P: Any, Y: Any, t: Any, kappa: Any, structure: Structure) -> dict:
+    """The pole-disk block (without margin) and the |kappa_i| <= kb_i t constraints."""
+    out: dict[str, Any] = {}
+    if structure.disk:
+        X = P @ par["Ar"] - Y @ par["Cr"]
+        out["disk"] = cp.bmat([[-P, X.T], [X, -P]])
+    if structure.kbound:
+        tt = cp.reshape(t, (1, 1), order="C")
+        out["kplus"] = kappa - cp.multiply(par["kb"], tt) <= 0
+        out["kminus"] = -kappa - cp.multiply(par["kb"], tt) <= 0
+    return out
+
+
+def margin_lmi(structure: Structure) -> MarginLMI:
+    """Pose the margin LMI of the module docstring (parametric in the data and in beta)."""
+    import cvxpy as cp
+
+    n, m = structure.n, structure.m
+    par = _data_parameters(structure)
     P = cp.Variable((n, n), symmetric=True, name="P")
     Y = cp.Variable((n, m), name="Yt")
     t = cp.Variable(name="t")
     kappa = cp.Variable((1, m), name="kappa")
-    b = cp.Parameter(nonneg=True, name="beta") if beta is None else float(beta)
+    s = cp.Variable(name="s")
+    beta = cp.Parameter(nonneg=True, name="beta")
     I = np.eye(n)
-    PM = P @ leaf["Abar"] - Y @ leaf["C"]
+    PM = P @ par["As"] - Y @ par["Cs"]
+    cons = {
+        "psd": P - s * I >> 0,
+        "equality": par["Bt"] @ P - t * par["Es"] + kappa @ par["Cs"] == 0,
+        "normalisation": cp.trace(P) + t == 1,
+        "decay": PM + PM.T + 2 * beta * P + s * I << 0,
+    }
+    limits = _limit_blocks(cp, par, P, Y, t, kappa, structure)
+    if "disk" in limits:
+        cons["disk"] = limits.pop("disk") + s * np.eye(2 * n) << 0
+    cons.update(limits)
+    if not structure.kbound:
+        cons["t"] = s - t <= 0
+    prob = cp.Problem(cp.Maximize(s), list(cons.values()))
+    return MarginLMI(prob, P, Y, t, kappa, s, beta, par, cons, structure)
+
+
+# -- the conditioning LMI ----------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class ConditioningLMI:
+    """Handles of the compiled conditioning LMI (minimise gamma, G <= P <= gamma G)."""
+
+    problem: Any
+    P: Any
+    Y: Any
+    t: Any
+    kappa: Any
+    gamma: Any
+    beta: Any
+    params: dict[str, Any]
+    structure: Structure
+
+    @property
+    def variables(self) -> list[Any]:
+        return [self.P, self.Y, self.t, self.kappa, self.gamma]
+
+
+#: The conditioning LMI bounds cond(G) by this: the plant's own identity T'T can be far worse
+#: conditioned in the coordinates that suit the LMI, which Clarabel does not solve reliably.
+MAX_G_CONDITION = 1e4
+
+
+def conditioning_values(coords: Coordinates, *, weight: float | None = None) -> dict[str, np.ndarray]:
+    """Data values of :func:`conditioning_lmi`: those of the margin LMI and G = (T'T)^p.
+
+    G = T'T (p = 1) makes gamma bound cond(P) in the plant's units, the alpha of eq. (15);
+    p = 0, the identity of the internal coordinates. By default p is the largest exponent that
+    keeps cond(G) <= MAX_G_CONDITION (a compromise when the plant's units are badly scaled);
+    ``weight`` sets p explicitly.
+    """
+    W = coords.T.T @ coords.T
+    w, V = np.linalg.eigh(0.5 * (W + W.T))
+    w = np.maximum(w, w[-1] * 1e-300)
+    spread = float(np.log10(w[-1] / w[0]))
+    p = min(1.0, np.log10(MAX_G_CONDITION) / spread) if spread > 0 else 1.0
+    if weight is not None:
+        p = float(weight)
+    g = (w / w[0]) ** p
+    return {**margin_values(coords), "G": (V * g) @ V.T}
+
+
+def conditioning_lmi(structure: Structure) -> ConditioningLMI:
+    """Pose the conditioning LMI of the module docstring (parametric in the data and beta)."""
+    import cvxpy as cp
+
+    n, m = structure.n, structure.m
+    par = _data_parameters(structure)
+    par["G"] = cp.Parameter((n, n), symmetric=True, name="G")
+    P = cp.Variable((n, n), symmetric=True, name="P")
+    Y = cp.Variable((n, m), name="Yt")
+    t = cp.Variable(name="t")
+    kappa = cp.Variable((1, m), name="kappa")
+    gamma = cp.Variable(name="gamma")
+    beta = cp.Parameter(nonneg=True, name="beta")
+    I = np.eye(n)
+    PM = P @ par["As"] - Y @ par["Cs"]
+    solve_beta = (1 + BETA_MARGIN) * beta + ABS_MARGIN
     cons = [
-        P >> I,
-        t * leaf["E"] - kappa @ leaf["C"] == leaf["Bt"] @ P,
-        PM + PM.T + 2 * ((1 + BETA_MARGIN) * b + ABS_MARGIN) * P << -eps * I,
+        P >> par["G"],
+        P << gamma * par["G"],
+        par["Bt"] @ P - t * par["Es"] + kappa @ par["Cs"] == 0,
+        PM + PM.T + 2 * solve_beta * P << -EPS * I,
         t >= 0,
     ]
-    if disk:
-        # |eig M| < r  <=>  [[-r P, (PM)'], [PM, -r P]] < 0; divided by r to keep entries O(1)
-        PMr = P @ leaf["Abar_r"] - Y @ leaf["C_r"]
-        cons.append(cp.bmat([[-P, PMr.T], [PMr, -P]]) << -eps * np.eye(2 * n))
-    if kb:
-        cons.append(cp.abs(kappa) <= cp.multiply(leaf["kbound"], cp.reshape(t, (1, 1), order="C")))
-    # among the feasible points, the best conditioned P: cond(P) <= gamma, alpha = sqrt(gamma)
-    gamma = cp.Variable(name="gamma")
-    cons.append(P << gamma * I)
+    limits = _limit_blocks(cp, par, P, Y, t, kappa, structure)
+    if "disk" in limits:
+        cons.append(limits.pop("disk") << -EPS * np.eye(2 * n))
+    cons.extend(limits.values())
     prob = cp.Problem(cp.Minimize(gamma), cons)
-    params = {k: v for k, v in leaf.items() if parametric}
-    return LMIProblem(prob, P, Y, t, kappa, b, data, params)
+    return ConditioningLMI(prob, P, Y, t, kappa, gamma, beta, par, structure)
 
 
-def set_data(lmi: LMIProblem, data: ScaledData) -> LMIProblem:
-    """Put new data (same structure) into a parametric problem; returns the updated handle."""
-    if not lmi.params:
-        raise ValueError("set_data needs a problem built with parametric=True")
-    if _structure(data) != _structure(lmi.data):
-        raise ValueError(f"structure {_structure(data)} differs from the compiled {_structure(lmi.data)}")
-    for k, v in _leaves(data).items():
-        lmi.params[k].value = v
-    return LMIProblem(lmi.problem, lmi.P, lmi.Y, lmi.t, lmi.kappa, lmi.beta, data, lmi.params)
+# -- recovery ----------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Recovered:
+    """Gains and the KYP matrix in the plant's units, from a solver point."""
+
+    gains: Gains
+    P: np.ndarray = field(repr=False)
 
 
 def recover(
-    data: ScaledData, P_s: np.ndarray, Y_s: np.ndarray, t: float, kappa_s: np.ndarray, B: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Gains (L, k) and the KYP matrix P in user units from a solver point.
+    coords: Coordinates,
+    problem: Problem,
+    P_s: np.ndarray,
+    Y_s: np.ndarray,
+    t: float,
+    kappa_s: np.ndarray,
+) -> Recovered:
+    """Gains (L, k) and P (B'P = H to solver accuracy) in the plant's units.
 
-    Parameters
-    ----------
-    data : ScaledData
-    P_s, Y_s, t, kappa_s : solver values in internal units
-    B : (n, 1) array, the plant's B in user units
-
-    Returns
-    -------
-    L : (n, m) array, k : (m,) array, P : (n, n) array with B'P = H (to solver accuracy).
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        P_s singular (the caller treats the point as not certified).
     """
-    d, w0 = data.D, data.w0
+    B = problem.plant.B
     P_s = 0.5 * (P_s + P_s.T)
-    L2_s = np.linalg.solve(P_s, Y_s)  # scaled L2: D^-1 L2 Sy^-1 / w0
-    L2 = w0 * (d[:, None] * L2_s) * data.out_scale[None, :]
-    k_s = np.asarray(kappa_s, dtype=float).ravel() / t
-    k = k_s * data.out_scale * data.e_scale
-    L = L2 + data.lam * B @ k[None, :]
-    # B_s' P_s = t H_s with B_s = D^-1 B / b_scale and H_s = H D / e_scale
-    Dinv = np.diag(1.0 / d)
-    P = Dinv @ P_s @ Dinv * (data.e_scale / (t * data.b_scale))
-    return L, k, 0.5 * (P + P.T)
+    L2_s = np.linalg.solve(P_s, Y_s)
+    L2 = coords.w0 * (coords.T @ L2_s) / coords.c_scale[None, :]
+    k = np.asarray(kappa_s, dtype=float).ravel() / t * coords.e_scale / coords.c_scale
+    L = L2 + coords.lam * B @ k[None, :]
+    Tinv = np.linalg.inv(coords.T)
+    P = Tinv.T @ P_s @ Tinv * (coords.e_scale / (t * coords.b_scale))
+    return Recovered(Gains(L=L, k=k), 0.5 * (P + P.T))

@@ -9,7 +9,6 @@ controllable and (C, A) observable (the standing assumptions of section III).
 
 from __future__ import annotations
 
-import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,8 +17,9 @@ from typing import Any
 import numpy as np
 
 from ._validate import as_finite, as_matrix, as_positive
-from .errors import FrictobsError, PlantFileError, ShapeError, StructureError
+from .errors import FrictobsError, InputError, PlantFileError, ShapeError, StructureError
 from .friction import FrictionModel, StribeckBranch
+from .linsys import is_controllable, is_observable
 from .paper import ARM_INERTIA, TABLE_I
 
 __all__ = [
@@ -31,27 +31,9 @@ __all__ = [
     "rotating_arm",
 ]
 
-def _pbh_defect(A: np.ndarray, B: np.ndarray) -> float:
-    """Smallest relative singular value of [A - s I, B] over the eigenvalues s of A (PBH)."""
-    n = A.shape[0]
-    scale = max(np.linalg.norm(A, 2), np.linalg.norm(B, 2), 1e-300)
-    worst = math.inf
-    for s in np.linalg.eigvals(A):
-        sv = np.linalg.svd(np.hstack([A - s * np.eye(n), B]), compute_uv=False)
-        worst = min(worst, sv[-1] / scale if sv.size >= n else 0.0)
-    return worst
-
-
-def is_controllable(A: Any, B: Any, *, rtol: float = 1e-9) -> bool:
-    """PBH test: rank [A - s I, B] = n at every eigenvalue s of A (relative tolerance)."""
-    A, B = np.asarray(A, float), np.asarray(B, float)
-    return bool(_pbh_defect(A, B) > rtol)
-
-
-def is_observable(C: Any, A: Any, *, rtol: float = 1e-9) -> bool:
-    """(C, A) observable, i.e. (A', C') controllable."""
-    A, C = np.asarray(A, float), np.asarray(C, float)
-    return bool(_pbh_defect(A.T, C.T) > rtol)
+#: Largest magnitude of a plant entry frictobs designs with: beyond it, products of entries
+#: (the LMI data, eigenvalue problems) leave the range where double precision is meaningful.
+MAX_ENTRY = 1e100
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,7 +77,25 @@ class Plant:
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         if self.friction is not None and not isinstance(self.friction, FrictionModel):
-            raise PlantFileError(f"friction must be a FrictionModel, received {self.friction!r}")
+            raise InputError(f"friction must be a FrictionModel, received {self.friction!r}")
+        if not isinstance(self.name, str):
+            raise InputError(f"the plant's name must be a string, received {self.name!r}")
+        for name, value in (("A", A), ("B", B), ("C", C), ("E", E)):
+            big = float(np.max(np.abs(value)))
+            if big > MAX_ENTRY:
+                raise InputError(
+                    f"{name} has an entry of magnitude {big:.3g}, beyond what double precision can "
+                    f"design with (at most {MAX_ENTRY:g}); change the units"
+                )
+        if not np.any(B):
+            raise StructureError(f"B of {self.name!r} is zero: the input acts on no state")
+        if not np.any(E):
+            raise StructureError(f"E of {self.name!r} is zero: the friction depends on no state")
+        if np.linalg.matrix_rank(C) < C.shape[0]:
+            raise StructureError(
+                f"the rows of C of {self.name!r} are linearly dependent (C = {C.tolist()}); "
+                "remove the redundant outputs"
+            )
         if not is_controllable(A, B):
             raise StructureError(
                 f"(A, B) of {self.name!r} is not controllable; the paper's class needs a "
@@ -121,14 +121,16 @@ class Plant:
     def sector_constant(self) -> float:
         """lambda of the friction element (eq. 5, closed form) [N m s/rad]."""
         if self.friction is None:
-            raise PlantFileError(
-                f"plant {self.name!r} has no friction model; give lambda explicitly (--lambda)"
-            )
+            raise InputError(f"plant {self.name!r} has no friction model; give lambda explicitly (--lambda)")
         return self.friction.sector_constant()
 
     def resolve_lambda(self, lam: float | None) -> float:
         """``lam`` if given (checked finite), else the friction model's sector constant."""
-        return self.sector_constant if lam is None else as_finite("lambda", lam)
+        if lam is None:
+            return self.sector_constant
+        if isinstance(lam, (bool, str)):
+            raise InputError(f"lambda must be a number, received {lam!r}")
+        return as_finite("lambda", lam)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON description in the plant-file layout."""
@@ -160,15 +162,13 @@ class Plant:
                 friction = FrictionModel.from_dict(data["friction"])
             except (TypeError, ValueError) as exc:
                 raise type(exc)(f"{source}: {exc}") from None
+        name = data.get("name", Path(source).stem)
+        if not isinstance(name, str):
+            raise PlantFileError(f"{source}: name must be a string, received {name!r}")
+        for key in ("A", "B", "C", "E"):
+            _check_numeric(data[key], f"{source}: {key}")
         try:
-            return cls(
-                A=data["A"],
-                B=data["B"],
-                C=data["C"],
-                E=data["E"],
-                friction=friction,
-                name=str(data.get("name", Path(source).stem)),
-            )
+            return cls(A=data["A"], B=data["B"], C=data["C"], E=data["E"], friction=friction, name=name)
         except FrictobsError as exc:
             raise type(exc)(f"{source}: {exc}") from None
 
@@ -177,13 +177,29 @@ class Plant:
         return _to_toml(self.to_dict())
 
 
+def _check_numeric(value: Any, where: str) -> None:
+    """Nested lists of real numbers only: no booleans, strings or tables (TOML would allow them)."""
+    if isinstance(value, (bool, str, dict)):
+        raise PlantFileError(f"{where} must be a matrix of numbers, received {value!r}")
+    if isinstance(value, (list, tuple)):
+        for v in value:
+            _check_numeric(v, where)
+
+
 def load_plant(path: str | Path) -> Plant:
     """Read a plant file (TOML with A, B, C, E and a ``[friction]`` table)."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except OSError as exc:
-        raise PlantFileError(f"cannot read plant file {str(path)!r}: {exc.strerror}") from None
+        raise PlantFileError(f"cannot read plant file {str(path)!r}: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise PlantFileError(
+            f"plant file {str(path)!r} is not UTF-8 text ({exc.reason} at byte {exc.start}); "
+            "a plant file is TOML"
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -35,6 +35,7 @@ class Binding(StrEnum):
     BOTH = "both"
     NONE = "none"
     NOT_COMPUTED = "not computed"
+    UNKNOWN = "unknown"
 
     @property
     def advice(self) -> str:
@@ -43,8 +44,10 @@ class Binding(StrEnum):
             Binding.POLE_RADIUS: "the pole disk limits the decay rate: a larger --max-pole-radius is faster",
             Binding.K: "the bound on |k| limits the decay rate: a larger --max-k is faster",
             Binding.BOTH: "both limits are active: relax --max-pole-radius and --max-k together",
-            Binding.NONE: "neither limit binds at the optimum (relaxing one by 10 % gains nothing)",
+            Binding.NONE: "neither limit is needed by the proof of the upper bound: relaxing one alone "
+            "gains nothing",
             Binding.NOT_COMPUTED: "which limit binds was not determined (binding=False)",
+            Binding.UNKNOWN: "which limit binds is not known: no upper bound on the decay rate was proven",
         }[self]
 
 

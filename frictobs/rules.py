@@ -59,10 +59,13 @@ def arm_rule(*, J: float, Fv: float, lam: float) -> ArmRule:
     return ArmRule(J=J, Fv=Fv, lam=lam)
 
 
-def table_ii_bounds(*, J: float = 0.026) -> tuple[float, float]:
-    """(bound for x2 > 0, bound for x2 < 0) of Table II from Table I, each branch's own Fv."""
-    from .friction import TABLE_I, FrictionModel, StribeckBranch
+def table_ii_bounds(*, J: float | None = None) -> tuple[float, float]:
+    """(bound for x2 > 0, bound for x2 < 0) of Table II from Table I, each branch's own Fv
+    (J default: the paper's 0.026)."""
+    from .friction import FrictionModel, StribeckBranch
+    from .paper import ARM_INERTIA, TABLE_I
 
+    J = ARM_INERTIA if J is None else J
     out = []
     for b in (TABLE_I.positive, TABLE_I.negative):
         stribeck = FrictionModel(StribeckBranch(Fs=b.Fs, Fc=b.Fc, vs=b.vs, delta=b.delta, form=b.form))

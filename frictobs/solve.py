@@ -1,41 +1,59 @@
-"""Solving the LMIs of :mod:`frictobs.lmi` at a given decay rate, along three paths.
+"""Solving the LMIs of :mod:`frictobs.lmi`, along three paths, with an explicit cache.
 
-* ``"direct"`` (default): cvxpy compiles the problem once; since beta enters the conic data
-  affinely, A(beta) = A0 + beta A1 is formed from two compilations and every bisection step
-  calls Clarabel through cvxpy's ``solve_via_data`` at solver speed, reading the variables
-  from the primal vector (checked once against cvxpy's ``unpack_results``).
-* ``"dpp"``: beta is a cvxpy ``Parameter``; ``problem.solve`` re-applies it (DPP cache).
-* ``"rebuild"``: the problem is built and compiled again at every step (the baseline).
+* ``"direct"`` (default): cvxpy compiles the parametric problem once; every solve puts the
+  new data and beta into the parameters, asks cvxpy for the conic data
+  (``get_problem_data``, a sparse product on the compiled tensor) and calls Clarabel through
+  ``solve_via_data``, reading the variables from the primal vector (a reader checked once
+  against cvxpy's ``unpack_results``); the dual values are unpacked only when asked for.
+* ``"dpp"``: the same parameters, ``problem.solve`` (cvxpy's DPP cache).
+* ``"rebuild"``: the problem is built and compiled again at every solve (the baseline).
 
 A failed solve (``SolverError``, or a ``PanicException`` from Clarabel's Rust core, which
-derives from ``BaseException``) is "not certified at this beta", never a crash.
+derives from ``BaseException``) is "no answer at this beta", never a crash and never
+"infeasible": only a re-checked dual certificate (:mod:`frictobs.bounds`) says that.
 """
 
 from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
-from .lmi import LMIProblem, ScaledData, build_lmi, set_data
+from .errors import InputError
+from .lmi import (
+    ConditioningLMI,
+    Coordinates,
+    MarginLMI,
+    Structure,
+    conditioning_lmi,
+    conditioning_values,
+    margin_lmi,
+    margin_values,
+)
 
-__all__ = ["PATHS", "LMISolver", "SolverPoint"]
+__all__ = ["PATHS", "LMICache", "LMISolver", "SolvePath", "SolverPoint"]
 
-Path = Literal["direct", "dpp", "rebuild"]
+SolvePath = Literal["direct", "dpp", "rebuild"]
 PATHS: tuple[str, ...] = ("direct", "dpp", "rebuild")
+_OK = ("optimal", "optimal_inaccurate")
 
 
 @dataclass(frozen=True, eq=False)
 class SolverPoint:
-    """Values of the LMI variables at a solve that the solver called (nearly) optimal."""
+    """Values of the LMI variables at a solve the solver called (nearly) optimal.
+
+    ``objective`` is the margin s (margin LMI) or gamma (conditioning LMI).
+    """
 
     P: np.ndarray
     Y: np.ndarray
     t: float
     kappa: np.ndarray
+    objective: float
     status: str
 
 
@@ -45,120 +63,101 @@ def _solver_failure(exc: BaseException) -> bool:
 
 
 class LMICache:
-    """Compiled parametric LMI problems, one per structure (n, m, limits imposed, solver).
+    """Compiled parametric LMI problems, one per (kind, structure, solver).
 
     Pass one to :func:`frictobs.synthesis.synthesize` (``cache=``) when designing for many
-    plants of the same size, e.g. in a gain search: the cvxpy compilation (about 40 ms) is
-    then paid once per structure instead of once per synthesis. The cache is an explicit
-    object, not module state; do not share one between threads.
+    plants of the same size (a gain search, a trade-off curve): the cvxpy compilation (tens of
+    milliseconds) is then paid once per structure instead of once per synthesis. It is an
+    explicit object, not module state; do not share one between threads.
     """
 
     def __init__(self) -> None:
-        self._problems: dict[tuple, LMIProblem] = {}
+        self._problems: dict[tuple, Any] = {}
         self.hits = 0
         self.misses = 0
 
-    def get(self, data: ScaledData, solver: str) -> LMIProblem:
-        """A parametric problem for ``data``'s structure, holding ``data``'s values."""
-        from .lmi import _structure
-
-        key = (*_structure(data), solver)
+    def get(self, kind: str, structure: Structure, solver: str, build: Callable[[Structure], Any]) -> Any:
+        key = (kind, structure, solver)
         lmi = self._problems.get(key)
         if lmi is None:
             self.misses += 1
-            lmi = build_lmi(data, parametric=True)
+            lmi = build(structure)
             self._problems[key] = lmi
-            return lmi
-        self.hits += 1
-        return set_data(lmi, data)
+        else:
+            self.hits += 1
+        return lmi
+
+
+_BUILDERS = {
+    "margin": (margin_lmi, margin_values),
+    "conditioning": (conditioning_lmi, conditioning_values),
+}
 
 
 class LMISolver:
-    """Feasibility of the Theorem 1 LMIs at a decay rate beta, one compilation per instance.
+    """Solves one kind of LMI ("margin" or "conditioning") for data of one structure.
 
     Parameters
     ----------
-    data : ScaledData
-        Problem data in internal units.
+    kind : {"margin", "conditioning"}
+    structure : Structure
+        Sizes and limits (what fixes the compiled problem).
     path : {"direct", "dpp", "rebuild"}
-        How each solve is carried out (see the module docstring).
+        How each solve is carried out (module docstring).
     solver : str
-        cvxpy solver name; ``"CLARABEL"`` (default) or ``"SCS"`` for comparison.
+        cvxpy solver name: "CLARABEL" (default) or "SCS" for comparison.
     cache : LMICache, optional
         Re-use compiled problems across solvers of the same structure.
     """
 
     def __init__(
         self,
-        data: ScaledData,
+        kind: str,
+        structure: Structure,
         *,
-        path: Path = "direct",
+        path: SolvePath = "direct",
         solver: str = "CLARABEL",
         cache: LMICache | None = None,
     ) -> None:
-        import cvxpy as cp
-
         if path not in PATHS:
-            raise ValueError(f"path must be one of {PATHS}, received {path!r}")
-        self.data = data
+            raise InputError(f"path must be one of {PATHS}, received {path!r}")
+        if kind not in _BUILDERS:
+            raise InputError(f"kind must be 'margin' or 'conditioning', received {kind!r}")
+        self.kind = kind
+        self.structure = structure
         self.path = path
         self.solver = solver
+        self._build, self._values = _BUILDERS[kind]
         self.solves = 0
         self.failures = 0
         self.solve_seconds = 0.0
+        self.compile_seconds = 0.0
         #: status of the last solve: a cvxpy status string, or "error" when the solver raised
         self.last_status = ""
-        self._cp = cp
-        self._lmi: LMIProblem | None = None
-        if path in ("direct", "dpp"):
-            self._lmi = build_lmi(data, parametric=True) if cache is None else cache.get(data, solver)
-        self.compiles = 0
-        self._prepare()
+        self._reader: _PrimalReader | None = None
+        self._last: tuple | None = None
+        self._lmi: MarginLMI | ConditioningLMI | None = None
+        if path != "rebuild":
+            start = time.perf_counter()
+            if cache is None:
+                self._lmi = self._build(structure)
+            else:
+                self._lmi = cache.get(kind, structure, solver, self._build)
+            self.compile_seconds += time.perf_counter() - start
 
-    def _prepare(self) -> None:
-        """For the direct path: the conic data A(beta) = A0 + beta A1 of the current data."""
-        if self.path != "direct":
-            return
-        lmi = self._lmi
-        lmi.beta.value = 0.0
-        d0, self._chain, self._inverse = lmi.problem.get_problem_data(self.solver, solver_opts=self._opts())
-        lmi.beta.value = 1.0
-        d1, _, _ = lmi.problem.get_problem_data(self.solver, solver_opts=self._opts())
-        self.compiles += 1
-        self._reader = None
-        if self.solver == "CLARABEL":
-            try:
-                self._reader = _PrimalReader(self._chain, self._inverse, self._handles(lmi))
-            except (KeyError, ValueError, IndexError, AttributeError, ImportError):
-                self._reader = None  # an unfamiliar cvxpy layout: unpack_results it is
-        self._data0 = d0
-        self._A0 = d0["A"]
-        self._A1 = d1["A"] - d0["A"]
+    def solve(self, coords: Coordinates, beta: float, **options: float) -> SolverPoint | None:
+        """Solve at decay rate ``beta`` [1/s] in ``coords``; None when not (nearly) optimal.
 
-    def set_data(self, data: ScaledData) -> None:
-        """New problem data of the same structure (e.g. a better scaling): no recompilation
-        on the compile-once paths, only new parameter values."""
-        self.data = data
-        if self._lmi is not None:
-            self._lmi = set_data(self._lmi, data)
-        self._prepare()
-
-    def _opts(self) -> dict:
-        if self.solver == "CLARABEL":
-            return {}
-        if self.solver == "SCS":
-            return {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 20000}
-        return {}
-
-    def solve(self, beta: float) -> SolverPoint | None:
-        """Solve at decay rate ``beta`` (internal units); None when not (nearly) optimal."""
+        The multipliers of the last solve are available from :meth:`last_duals`."""
+        if coords.structure != self.structure:
+            raise InputError(f"data of structure {coords.structure} given to a solver for {self.structure}")
         self.solves += 1
         start = time.perf_counter()
         try:
             with warnings.catch_warnings():
                 # "Solution may be inaccurate": the independent re-check decides, not the status
                 warnings.simplefilter("ignore", UserWarning)
-                status, values = self._run(beta)
+                status, values = self._run(coords, beta / coords.w0, options)
         except BaseException as exc:
             if not _solver_failure(exc):
                 raise
@@ -168,52 +167,87 @@ class LMISolver:
         finally:
             self.solve_seconds += time.perf_counter() - start
         self.last_status = status
-        if status not in ("optimal", "optimal_inaccurate") or values is None or values[0] is None:
+        if status not in _OK or values is None or any(v is None for v in values):
             return None
-        P, Y, t, kappa = values
+        P, Y, t, kappa, obj = values
         return SolverPoint(
             P=np.array(P, dtype=float),
-            Y=np.array(Y, dtype=float).reshape(self.data.Abar.shape[0], -1),
+            Y=np.array(Y, dtype=float).reshape(self.structure.n, -1),
             t=float(np.asarray(t).item()),
             kappa=np.array(kappa, dtype=float).ravel(),
+            objective=float(np.asarray(obj).item()),
             status=status,
         )
 
-    def _handles(self, lmi: LMIProblem) -> list:
-        return [lmi.P, lmi.Y, lmi.t, lmi.kappa]
+    def last_duals(self) -> dict[str, np.ndarray]:
+        """Multipliers of the last solve by constraint name (margin LMI; empty if unavailable)."""
+        if self._last is None:
+            return {}
+        lmi, raw = self._last[0], self._last[1]
+        if raw is not None:
+            chain, inverse = self._last[2], self._last[3]
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", UserWarning)
+                    lmi.problem.unpack_results(raw, chain, inverse)
+            except BaseException as exc:
+                if not _solver_failure(exc):
+                    raise
+                return {}
+            self._last = (lmi, None, None, None)
+        out = {}
+        for name, con in getattr(lmi, "constraints", {}).items():
+            if con.dual_value is not None:
+                out[name] = np.array(con.dual_value, dtype=float)
+        return out
 
-    def _unpacked(self, lmi: LMIProblem) -> tuple[str, list | None]:
-        return lmi.problem.status, [h.value for h in self._handles(lmi)]
+    # -- paths -----------------------------------------------------------------------------
+    def _set(self, lmi: Any, coords: Coordinates, b: float, options: dict) -> None:
+        for name, value in self._values(coords, **options).items():
+            lmi.params[name].value = value
+        lmi.beta.value = max(float(b), 0.0)
 
-    def _run(self, beta: float) -> tuple[str, list | None]:
-        """(cvxpy status, [P, Yt, t, kappa] values or None) of one solve."""
-        if self.path == "direct":
-            lmi = self._lmi
-            data = dict(self._data0)
-            data["A"] = self._A0 + beta * self._A1
-            raw = self._chain.solve_via_data(lmi.problem, data, False, False, self._opts())
-            if self._reader is not None:
-                status = self._reader.status(raw)
-                if status not in ("optimal", "optimal_inaccurate"):
-                    return status, None
-                values = self._reader.values(np.asarray(raw.x))
-                if self._reader.validated:
-                    return status, values
-                # first use: the reader must reproduce cvxpy's own unpacking, else it is dropped
-                lmi.problem.unpack_results(raw, self._chain, self._inverse)
-                self._reader.validate(values, self._unpacked(lmi)[1])
-                if not self._reader.validated:
-                    self._reader = None
-                return self._unpacked(lmi)
-            lmi.problem.unpack_results(raw, self._chain, self._inverse)
-            return self._unpacked(lmi)
-        if self.path == "dpp":
-            lmi = self._lmi
-            lmi.beta.value = beta
+    def _run(self, coords: Coordinates, b: float, options: dict) -> tuple[str, list | None]:
+        if self.path == "rebuild":
+            start = time.perf_counter()
+            lmi = self._build(self.structure)
+            self.compile_seconds += time.perf_counter() - start
         else:
-            lmi = build_lmi(self.data, beta=beta)
-        lmi.problem.solve(solver=self.solver, **self._opts())
-        return self._unpacked(lmi)
+            lmi = self._lmi
+        self._set(lmi, coords, b, options)
+        self._last = None
+        if self.path != "direct":
+            lmi.problem.solve(solver=self.solver, **self._opts())
+            self._last = (lmi, None, None, None)
+            return lmi.problem.status, [v.value for v in lmi.variables]
+        data, chain, inverse = lmi.problem.get_problem_data(self.solver, solver_opts=self._opts())
+        raw = chain.solve_via_data(lmi.problem, data, False, False, self._opts())
+        if self._reader is None and self.solver == "CLARABEL":
+            try:
+                self._reader = _PrimalReader(chain, inverse, lmi.variables)
+            except (KeyError, ValueError, IndexError, AttributeError, ImportError):
+                self._reader = None  # an unfamiliar cvxpy layout: unpack_results it is
+        reader = self._reader
+        if reader is not None and reader.validated:
+            self._last = (lmi, raw, chain, inverse)
+            status = reader.status(raw)
+            if status not in _OK:
+                return status, None
+            return status, reader.values(np.asarray(raw.x))
+        lmi.problem.unpack_results(raw, chain, inverse)
+        self._last = (lmi, None, None, None)
+        values = [v.value for v in lmi.variables]
+        if reader is not None and lmi.problem.status in _OK:
+            # first use: the reader must reproduce cvxpy's own unpacking, else it is dropped
+            reader.validate(reader.values(np.asarray(raw.x)), values)
+            if not reader.validated:
+                self._reader = None
+        return lmi.problem.status, values
+
+    def _opts(self) -> dict:
+        if self.solver == "SCS":
+            return {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 20000}
+        return {}
 
 
 class _PrimalReader:
@@ -225,7 +259,7 @@ class _PrimalReader:
     reader is trusted only after it reproduced ``unpack_results`` on a first solve.
     """
 
-    def __init__(self, chain, inverse, handles: list) -> None:
+    def __init__(self, chain: Any, inverse: Any, handles: list) -> None:
         from cvxpy.reductions.cvx_attr2constr import recover_value_for_leaf
         from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
 
@@ -242,7 +276,7 @@ class _PrimalReader:
             self._plan.append((v, new is not v, offset, int(np.prod(shape)), shape))
         self.validated = False
 
-    def status(self, raw) -> str:
+    def status(self, raw: Any) -> str:
         return self._status_map.get(str(raw.status), "solver_error")
 
     def values(self, x: np.ndarray) -> list:

@@ -1,15 +1,20 @@
 """Certified synthesis: L and k with maximal decay rate (Theorem 1), N by pole placement.
 
-The decay rate beta of ``P M + M'P + 2 beta P < 0``, ``B'P = H`` is maximised by bisection
-over beta on the LMIs of :mod:`frictobs.lmi` (a generalised-eigenvalue problem; the feasible
-set in beta is an interval). Every bisection step counts as feasible only if the recovered
-gains and P pass the solver-independent check of :mod:`frictobs.certificate`; the returned
-design passes it too, or :class:`~frictobs.errors.CertificateError` is raised.
-
 The decay rate is unbounded without limits (faster observers need larger gains), so every
 synthesis has explicit limits: observer poles in the disk |s| < ``max_pole_radius`` and
-|k_i| <= ``max_k``. With the disk the supremum of beta is at most the radius (eig(M) must
-lie left of -beta and inside the disk).
+|k_i| <= ``max_k``. The synthesis
+
+1. places N (Theorem 2) first, so that bad poles are input errors found before any solve;
+2. searches the supremal decay rate (:func:`frictobs.search.search_supremum`) on the margin LMI
+   (:class:`frictobs.oracle.MarginOracle`): feasibility, not conditioning, decides; the lower
+   end is the exact decay rate of certified gains, the upper end a closed form
+   (:func:`frictobs.bounds.closed_form_bound`) or a re-checked dual certificate;
+3. at the chosen beta (``decay_fraction`` times the supremum found) solves once more for the
+   best-conditioned certificate (the conditioning LMI; alpha of eq. 15), falling back to the
+   best gains of the search with a fixed-gain certificate (:mod:`frictobs.kyp`);
+4. re-checks the design with numpy (:meth:`frictobs.design.Design.recheck`), or raises.
+
+A supremum ("beta_sup") is reported only when it is proven.
 """
 
 from __future__ import annotations
@@ -21,15 +26,20 @@ from typing import Any
 import numpy as np
 
 from ._validate import as_matrix, as_positive
-from .certificate import Certificate, check_certificate, observer_matrices, repair_equality
-from .design import Design, Limits, hurwitz_check
+from .bounds import DualBound, closed_form_bound
+from .certificate import Certificate, check_certificate, repair_equality
+from .design import Design, SynthesisStats, UpperBound, hurwitz_check
+from .diagnosis import explain_infeasible
 from .errors import CertificateError, InfeasibleError, InputError
-from .feedback import default_poles, place
-from .lmi import ScaledData, equilibrating_scale, recover, scale_problem
+from .feedback import default_feedback, place
+from .lmi import recover, time_scale
+from .oracle import MarginOracle, certified_rate, minimal_nearby
 from .plant import Plant
-from .solve import LMICache, LMISolver
+from .problem import Binding, Gains, Problem
+from .search import Bracket, UnboundedError, search_supremum
+from .solve import PATHS, LMICache, LMISolver
 
-__all__ = ["DEFAULT_MAX_K", "DEFAULT_MAX_POLE_RADIUS", "max_decay_rate", "scaled_data", "synthesize"]
+__all__ = ["DEFAULT_MAX_K", "DEFAULT_MAX_POLE_RADIUS", "max_decay_rate", "synthesize"]
 
 #: Default observer bandwidth limit: poles of M inside |s| < 100 rad/s.
 DEFAULT_MAX_POLE_RADIUS = 100.0
@@ -37,246 +47,180 @@ DEFAULT_MAX_POLE_RADIUS = 100.0
 DEFAULT_MAX_K = 1000.0
 
 
-def scaled_data(plant: Plant, lam: float, limits: Limits, *, state_scale=None) -> ScaledData:
-    """The plant's LMI data in internal units under the limits (see :func:`frictobs.lmi.scale_problem`)."""
-    return scale_problem(
-        plant.A,
-        plant.B,
-        plant.C,
-        plant.E,
-        lam,
-        radius=limits.max_pole_radius,
-        k_max=limits.max_k,
-        state_scale=state_scale,
-    )
-
-
-class _Search:
-    """One bisection problem: solve, recover, re-check, at decay rates in user units."""
-
-    def __init__(
-        self,
-        plant: Plant,
-        lam: float,
-        limits: Limits,
-        *,
-        path: str,
-        solver: str,
-        state_scale=None,
-        cache: LMICache | None = None,
-    ) -> None:
-        self.plant = plant
-        self.lam = lam
-        self.limits = limits
-        self.data: ScaledData = scaled_data(plant, lam, limits, state_scale=state_scale)
-        self.solver = LMISolver(self.data, path=path, solver=solver, cache=cache)  # type: ignore[arg-type]
-        self._fallback: LMISolver | None = None
-        self.retries = 0
-        self.max_retries = 3
-
-    def rescale(self, state_scale: np.ndarray) -> None:
-        """Switch to another state scaling (same compiled problem on compile-once paths)."""
-        self.data = scaled_data(self.plant, self.lam, self.limits, state_scale=state_scale)
-        self.solver.set_data(self.data)
-        if self._fallback is not None:
-            self._fallback.set_data(self.data)
-
-    def attempt(self, beta: float) -> tuple[np.ndarray, np.ndarray, Certificate] | None:
-        """Gains and certificate at decay rate ``beta`` [1/s], or None if not certified.
-
-        A point that fails for another reason than an infeasibility certificate of the solver
-        (an error, an inaccurate status, or a point that fails the re-check) is tried once
-        more on a freshly compiled problem, at most ``max_retries`` times per search:
-        interior-point solvers fail now and then near the feasibility boundary, and a spurious
-        failure would end the bisection early. Any remaining failure counts as "not certified
-        at this beta", which can only make the reported decay rate smaller.
-        """
-        found = self._certify(self.solver, beta)
-        retry = self.solver.last_status not in ("infeasible", "infeasible_inaccurate")
-        if found is None and retry and self.solver.path != "rebuild" and self.retries < self.max_retries:
-            if self._fallback is None:
-                self._fallback = LMISolver(self.data, path="rebuild", solver=self.solver.solver)
-            self.retries += 1
-            found = self._certify(self._fallback, beta)
-        return found
-
-    def _certify(self, solver: LMISolver, beta: float) -> tuple[np.ndarray, np.ndarray, Certificate] | None:
-        point = solver.solve(beta / self.data.w0)
-        if point is None or not (point.t > 0 and math.isfinite(point.t)):
-            return None
-        p = self.plant
-        try:
-            L, k, P = recover(self.data, point.P, point.Y, point.t, point.kappa, p.B)
-        except np.linalg.LinAlgError:
-            return None
-        _, H = observer_matrices(p.A, p.B, p.C, p.E, self.lam, L, k)
-        P = repair_equality(P, p.B, H)
-        cert = Certificate(P=P, beta=beta)
-        if not check_certificate(p.A, p.B, p.C, p.E, self.lam, L, k, cert, quick=True).passed:
-            return None
-        if not _within_limits(self.limits, L, k, p, self.lam):
-            return None
-        return L, k, cert
-
-
-def _within_limits(limits: Limits, L: np.ndarray, k: np.ndarray, plant: Plant, lam: float) -> bool:
-    """Re-check the limits on the recovered gains: |k_i| <= k_max and |eig M| < r, strictly."""
-    if limits.max_k is not None and np.max(np.abs(k)) > limits.max_k:
-        return False
-    if limits.max_pole_radius is not None:
-        M, _ = observer_matrices(plant.A, plant.B, plant.C, plant.E, lam, L, k)
-        if np.max(np.abs(np.linalg.eigvals(M))) >= limits.max_pole_radius:
-            return False
-    return True
-
-
-def _bisect(search: _Search, *, rtol: float, upper: float | None) -> tuple[float, float, Any]:
-    """(beta_lo, beta_hi, best) with beta_lo certified and beta_hi not (or the cap)."""
-    lo, best = _start(search)
-    if best is None:
-        return 0.0, 0.0, None
-    if upper is not None:
-        hi = upper
-    else:
-        hi = search.data.w0
-        cap = 1e6 * search.data.w0
-        while hi < cap:
-            trial = search.attempt(hi)
-            if trial is None:
-                break
-            lo, best = hi, trial
-            hi *= 4.0
-        else:
-            raise InfeasibleError(
-                "the decay rate is unbounded under these limits; set a pole radius (--max-pole-radius)"
-            )
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi)
-        trial = search.attempt(mid)
-        if trial is None:
-            hi = mid
-        else:
-            lo, best = mid, trial
-    return lo, hi, best
-
-
-def _start(search: _Search) -> tuple[float, Any]:
-    """A first certified point at a small positive decay rate (1e-2 w0, else 1e-4 w0).
-
-    beta = 0 is not tried: there the LMI has no margin that scales with P, and the best
-    conditioned point sits on the SPR boundary itself.
-    """
-    for fraction in (1e-2, 1e-4):
-        beta = fraction * search.data.w0
-        best = search.attempt(beta)
-        if best is not None:
-            return beta, best
-    return 0.0, None
-
-
-def _one_shot(
-    plant: Plant, lam: float, limits: Limits, beta: float | None, solver: str, state_scale=None
-) -> bool:
-    """Feasibility of a single problem at ``beta`` (None: at a small start value)."""
-    search = _Search(plant, lam, limits, path="rebuild", solver=solver, state_scale=state_scale)
-    if beta is None:
-        return _start(search)[1] is not None
-    return search.attempt(beta) is not None
-
-
-def _smallest(feasible, start: float, *, grow: float = 2.0, rtol: float = 1e-3) -> float | None:
-    """Smallest value of a monotone limit at which ``feasible(value)`` holds (bisection)."""
-    lo, hi = 0.0, start
-    for _ in range(40):
-        if feasible(hi):
-            break
-        lo, hi = hi, hi * grow
-    else:
+def _limit(name: str, value: Any) -> float | None:
+    if value is None:
         return None
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if feasible(mid) else (mid, hi)
-    return hi
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{name} must be a positive number or None, received {value!r}")
+    x = as_positive(name, value)
+    if x > 1e150:
+        raise InputError(
+            f"{name} = {x:g} is beyond what double precision can design with; give at most 1e150"
+        )
+    return x
 
 
-def _diagnose(plant: Plant, lam: float, limits: Limits, solver: str) -> str:
-    """Why no gains make T SPR under the limits: which limit is too tight, by how much."""
-    p = plant
-    EB = (p.E @ p.B).item()
-    CB = p.C @ p.B
-    if np.allclose(CB, 0.0, atol=1e-14 * np.linalg.norm(p.C) * np.linalg.norm(p.B)) and EB <= 0:
-        return (
-            f"H B = E B - k C B = E B = {EB:.4g} <= 0 for every k (C B = 0), so T(s) cannot be SPR: "
-            "the friction velocity E x must respond positively to the input"
+def _problem(plant: Any, lam: Any, max_pole_radius: Any, max_k: Any) -> Problem:
+    if not isinstance(plant, Plant):
+        raise InputError(f"plant must be a frictobs.Plant, received {type(plant).__name__}")
+    if lam is not None and (
+        isinstance(lam, bool) or not isinstance(lam, (int, float, np.integer, np.floating))
+    ):
+        raise InputError(f"lam must be a number or None, received {lam!r}")
+    problem = Problem.of(plant, lam=lam, max_pole_radius=_limit("max_pole_radius", max_pole_radius),
+                         max_k=_limit("max_k", max_k))  # fmt: skip
+    if abs(problem.lam) > 1e150:
+        raise InputError(f"lambda = {problem.lam:g} is beyond what double precision can design with")
+    if not problem.limits.bounded:
+        raise InputError(
+            "the decay rate is unbounded without limits: give max_pole_radius (--max-pole-radius) "
+            "and/or max_k (--max-k)"
         )
-    wide = Limits(max_pole_radius=None, max_k=None)
-    if not _one_shot(p, lam, wide, None, solver):
-        return (
-            f"no observer gain L and weighting k make T(s) = H (sI - M)^-1 B SPR for this plant "
-            f"with lambda = {lam:.6g} (the KYP LMI of eq. 18 is infeasible even with wide limits)"
+    return problem
+
+
+def _feedback(problem: Problem, poles: Any, N: Any, bandwidth: Any) -> tuple[np.ndarray, str, Any]:
+    """(N, how it was obtained, the poles requested) with A + B N checked Hurwitz."""
+    p = problem.plant
+    if N is not None:
+        if poles is not None:
+            raise InputError("give either poles or N, not both")
+        N = as_matrix("N", N, (1, p.n))
+        how = "given"
+    elif poles is not None:
+        N = place(p.A, p.B, poles)
+        how = "place (scipy)"
+    else:
+        R = problem.limits.max_pole_radius
+        wc = bandwidth if bandwidth is not None else (R / 5 if R else 10.0)
+        N, how = default_feedback(p.A, p.B, as_positive("controller_bandwidth", wc))
+    thm2 = hurwitz_check(p.A, p.B, N)
+    if not thm2.passed:
+        raise InfeasibleError(
+            f"A + B N is not Hurwitz (max Re eig = {thm2.value:.4g}), so Theorem 2 fails; choose N "
+            "or poles with negative real parts"
         )
-    msgs = []
-    if limits.max_k is not None:
-        kmin = _smallest(
-            lambda K: _one_shot(p, lam, Limits(limits.max_pole_radius, K), None, solver), limits.max_k
+    requested = None
+    if poles is not None:
+        requested = tuple(
+            (float(np.real(z)), float(np.imag(z))) for z in np.atleast_1d(np.asarray(poles, complex))
         )
-        if kmin is not None and kmin > limits.max_k:
-            msgs.append(f"--max-k {limits.max_k:g} is below what SPR needs (|k| >= {kmin:.5g})")
-    if limits.max_pole_radius is not None:
-        rmin = _smallest(
-            lambda r: _one_shot(p, lam, Limits(r, limits.max_k), None, solver), limits.max_pole_radius
-        )
-        if rmin is not None and rmin > limits.max_pole_radius:
-            msgs.append(
-                f"--max-pole-radius {limits.max_pole_radius:g} is below what SPR needs "
-                f"(radius >= {rmin:.5g} rad/s)"
+    return N, how, requested
+
+
+def _search(problem: Problem, oracle: MarginOracle, rtol: float) -> Bracket:
+    closed = closed_form_bound(problem)
+    w0 = time_scale(problem)
+    hi = None if closed is None else closed.value
+    start = 0.5 * hi if hi is not None else w0
+    try:
+        return search_supremum(
+            oracle, start=start, hi=hi, hi_source="" if closed is None else closed.source, rtol=rtol,
+            cap=1e6 * max(w0, start),
+        )  # fmt: skip
+    except UnboundedError:
+        raise InfeasibleError(
+            "the decay rate is unbounded under these limits (designs kept certifying faster rates); "
+            "set a pole radius (--max-pole-radius)"
+        ) from None
+
+
+def _upper_bound(problem: Problem, bracket: Bracket) -> UpperBound | None:
+    """The proven bound to report: the search's, unless the design beat it (a dual bound of the
+    shared-P disk LMI can lie below gains found by their exact rate), then the closed form."""
+    closed = closed_form_bound(problem)
+    candidates = []
+    if bracket.hi_proven is not None and bracket.hi_proven >= bracket.lo:
+        cert = bracket.hi_certificate
+        candidates.append(
+            UpperBound(
+                bracket.hi_proven, bracket.hi_source, cert.to_dict() if isinstance(cert, DualBound) else None
             )
-    if not msgs:
-        msgs.append(
-            "the limits together leave no gains that make T(s) SPR; relax --max-k or --max-pole-radius"
         )
-    return "; ".join(msgs)
+    if closed is not None and closed.value >= bracket.lo:
+        candidates.append(UpperBound(closed.value, closed.source))
+    return min(candidates, key=lambda b: b.value) if candidates else None
 
 
-def _binding(plant: Plant, lam: float, limits: Limits, beta_hi: float, solver: str, scale) -> str:
-    """Which limit is active: relaxing it by 10 % admits a decay rate 1 % above the bracket."""
-    trial = beta_hi * 1.01
-    active = []
-    if limits.max_pole_radius is not None:
-        relaxed = Limits(limits.max_pole_radius * 1.1, limits.max_k)
-        if _one_shot(plant, lam, relaxed, trial, solver, scale):
-            active.append("max_pole_radius")
-    if limits.max_k is not None:
-        relaxed = Limits(limits.max_pole_radius, limits.max_k * 1.1)
-        if _one_shot(plant, lam, relaxed, trial, solver, scale):
-            active.append("max_k")
-    if len(active) == 2:
-        return "both"
-    return active[0] if active else "none"
+def _binding(problem: Problem, bracket: Bracket, bound: UpperBound | None, rtol: float) -> Binding:
+    closed = closed_form_bound(problem)
+    if closed is not None and bracket.lo >= (1 - 10 * rtol) * closed.value:
+        return Binding.POLE_RADIUS if closed.limit == "max_pole_radius" else Binding.K
+    cert = bracket.hi_certificate
+    if bound is None or not isinstance(cert, DualBound) or bound.source != "dual certificate":
+        return Binding.UNKNOWN
+    if cert.uses_disk and cert.uses_k:
+        return Binding.BOTH
+    if cert.uses_disk:
+        return Binding.POLE_RADIUS
+    if cert.uses_k:
+        return Binding.K
+    return Binding.NONE
 
 
-def max_decay_rate(
-    plant: Plant,
-    *,
-    lam: float | None = None,
-    max_pole_radius: float | None = DEFAULT_MAX_POLE_RADIUS,
-    max_k: float | None = DEFAULT_MAX_K,
-    rtol: float = 1e-3,
-    path: str = "direct",
-    solver: str = "CLARABEL",
-) -> tuple[float, float]:
-    """Bracket (beta_lo, beta_hi) of the supremal certified decay rate [1/s] under the limits."""
-    lam = plant.resolve_lambda(lam)
-    limits = Limits(max_pole_radius, max_k)
-    search = _Search(plant, lam, limits, path=path, solver=solver)
-    _, first = _start(search)
-    if first is None:
-        raise InfeasibleError(_diagnose(plant, lam, limits, solver))
-    search.rescale(equilibrating_scale(first[2].P))
-    lo, hi, best = _bisect(search, rtol=rtol, upper=max_pole_radius)
-    if best is None:
-        raise InfeasibleError(_diagnose(plant, lam, Limits(max_pole_radius, max_k), solver))
-    return lo, hi
+def _conditioned(
+    problem: Problem, oracle: MarginOracle, cond: LMISolver, target: float, weight: float | None
+) -> tuple[Gains, Certificate] | None:
+    """One conditioning solve at ``target``: its gains and certificate if they pass the full check."""
+    point = cond.solve(oracle.best_coords, target, weight=weight)
+    if point is None or not point.t > 0:
+        return None
+    try:
+        rec = recover(oracle.best_coords, problem, point.P, point.Y, point.t, point.kappa)
+    except np.linalg.LinAlgError:
+        return None
+    gains = rec.gains
+    _, H = problem.error_matrices(gains)
+    cert = Certificate(P=repair_equality(rec.P, problem.plant.B, H), beta=target)
+    report = check_certificate(problem, gains, cert)
+    if not report.passed and all(c.passed for c in report.checks[:5]):  # only the minimality failed
+        gains = minimal_nearby(problem, gains, cert)
+        if gains is None:
+            return None
+        report = check_certificate(problem, gains, cert)
+    if report.passed and certified_rate(problem, gains) > 0:
+        return gains, cert
+    return None
+
+
+def _best_point(problem: Problem, bracket: Bracket) -> tuple[Gains, Certificate] | None:
+    """The search point with the highest own certificate that passes the full check."""
+    points = sorted(
+        (e.payload for e in bracket.evaluations if e.kind == "feasible"), key=lambda gc: -gc[1].beta
+    )
+    for gains, cert in points:
+        if check_certificate(problem, gains, cert).passed:
+            return gains, cert
+    return None
+
+
+def _certify(
+    problem: Problem, oracle: MarginOracle, bracket: Bracket, target: float, cond: LMISolver, rtol: float
+) -> tuple[Gains, Certificate, str]:
+    """Gains and a certificate at ``target`` or a little below.
+
+    One conditioning solve at ``target`` (G weighted towards the plant's units). If that fails:
+    the best search point, whose own certificate passed the re-check, when it is within 1 % of
+    ``target``; otherwise conditioning solves at rates between that point's and ``target``
+    (halfway, a quarter, a tenth of the way up), and the point itself when they fail too.
+    """
+    got = _conditioned(problem, oracle, cond, target, None)
+    if got is not None:
+        return *got, "conditioning LMI"
+    point = _best_point(problem, bracket)
+    if point is None:
+        raise CertificateError(
+            "no certificate of the search passes the full re-check (minimality, frequency-domain SPR); "
+            "try a smaller decay_fraction, wider limits, or another lambda"
+        )
+    base = point[1].beta
+    if base >= (1.0 - max(10 * rtol, 1e-2)) * target:
+        return *point, "search point"
+    for fraction in (0.5, 0.25, 0.1):
+        got = _conditioned(problem, oracle, cond, base + fraction * (target - base), None)
+        if got is not None:
+            return *got, "conditioning LMI"
+    return *point, "search point"
 
 
 def synthesize(
@@ -308,143 +252,110 @@ def synthesize(
     max_k : float or None
         |k_i| <= max_k; default 1000. At least one of the two limits is needed.
     poles : sequence of complex, optional
-        Closed-loop poles of A + B N [rad/s]; default ``default_poles(n, w_c)`` with
+        Closed-loop poles of A + B N [rad/s]; default ``-w_c (1, 1.2, 1.4, ...)`` with
         ``w_c = controller_bandwidth or max_pole_radius / 5`` (separation from the observer).
     N : (1, n) array, optional
         Give N directly instead of placing poles (checked for Theorem 2).
     decay_fraction : float
-        Design at this fraction of the supremal decay rate (1.0: the maximum, within ``rtol``);
+        Design at this fraction of the supremal decay rate (1: the maximum, within ``rtol``);
         a smaller fraction gives a better conditioned P (smaller alpha).
     rtol : float
-        Relative width of the final bisection bracket.
+        The search stops when the certified lower end is within ``rtol`` of the upper end.
     path : {"direct", "dpp", "rebuild"}
-        Solve path (see :mod:`frictobs.solve`). They pose the same problem; where the solver
-        fails near the feasibility boundary the paths can stop the bisection at different
-        points, so beta may differ between them by more than ``rtol`` (every one certified).
+        Solve path (:mod:`frictobs.solve`); they pose the same problems.
     solver : str
         "CLARABEL" (default) or another cvxpy SDP solver such as "SCS".
     binding : bool
-        Determine which limit is active (two extra solves).
+        Determine which limit is active (no extra solve: from the bounds).
     cache : LMICache, optional
         Re-use compiled problems across calls (many plants of one size, gain searches).
 
     Returns
     -------
     Design
-        With a certificate that passed :func:`frictobs.certificate.check_certificate`.
+        Whose :meth:`~frictobs.design.Design.recheck` passes.
 
     Raises
     ------
     InfeasibleError
-        No gains satisfy Theorem 1 under the limits; the message names the limit and the
-        value SPR needs.
+        No gains satisfy Theorem 1 under the limits; the message says which limit prevents it
+        and what is proven about it.
     CertificateError
         The solver's point failed the independent re-check even after backing off.
     InputError
-        Bad limits, poles or N.
+        Bad limits, poles, N or options.
     """
-    if not isinstance(plant, Plant):
-        raise InputError(f"plant must be a frictobs.Plant, received {type(plant).__name__}")
-    lam = plant.resolve_lambda(lam)
-    if max_pole_radius is not None:
-        max_pole_radius = as_positive("max_pole_radius", max_pole_radius)
-    if max_k is not None:
-        max_k = as_positive("max_k", max_k)
-    if max_pole_radius is None and max_k is None:
-        raise InputError(
-            "the decay rate is unbounded without limits: give max_pole_radius (--max-pole-radius) "
-            "and/or max_k (--max-k)"
-        )
-    if not 0 < decay_fraction <= 1:
-        raise InputError(f"decay_fraction must be in (0, 1], received {decay_fraction}")
-    if not 0 < rtol < 0.5:
-        raise InputError(f"rtol must be in (0, 0.5), received {rtol}")
-    limits = Limits(max_pole_radius=max_pole_radius, max_k=max_k)
-    n = plant.n
-    # state feedback first: bad poles or N are input errors, found before any solve
-    if N is not None:
-        if poles is not None:
-            raise InputError("give either poles or N, not both")
-        N = as_matrix("N", N, (1, n))
-    else:
-        if poles is None:
-            wc = controller_bandwidth or (max_pole_radius / 5 if max_pole_radius else 10.0)
-            poles = default_poles(n, as_positive("controller_bandwidth", wc))
-        N = place(plant.A, plant.B, poles)
-    thm2 = hurwitz_check(plant.A, plant.B, N)
-    if not thm2.passed:
-        raise InfeasibleError(
-            f"A + B N is not Hurwitz (max Re eig = {thm2.value:.4g}), so Theorem 2 fails; choose N "
-            "or poles with negative real parts"
-        )
-
-    start = time.perf_counter()
-    # a first certificate from a balanced scaling fixes the state scaling of the bisection
-    search = _Search(plant, lam, limits, path=path, solver=solver, cache=cache)
-    compile_s = time.perf_counter() - start
-    _, first = _start(search)
-    if first is None:
-        raise InfeasibleError(_diagnose(plant, lam, limits, solver))
-    scale = equilibrating_scale(first[2].P)
-    search.rescale(scale)
-    lo, hi, best = _bisect(search, rtol=rtol, upper=max_pole_radius)
-    if best is None:
-        raise InfeasibleError(_diagnose(plant, lam, limits, solver))
-    if decay_fraction < 1.0:
-        target = decay_fraction * lo
-        for _ in range(8):
-            trial = search.attempt(target)
-            if trial is not None:
-                best = trial
-                break
-            target *= 0.99
-    # the full re-check (adds minimality and the frequency-domain SPR test of T(s - beta));
-    # should a cross-check fail, back off the decay rate a few times before giving up
-    L, k, cert = best
-    report = check_certificate(plant.A, plant.B, plant.C, plant.E, lam, L, k, cert)
-    target = cert.beta
-    for _ in range(5):
-        if report.passed:
-            break
-        target *= 0.98
-        trial = search.attempt(target)
-        if trial is not None:
-            L, k, cert = trial
-            report = check_certificate(plant.A, plant.B, plant.C, plant.E, lam, L, k, cert)
-    if not report.passed:
-        raise CertificateError(
-            "the solver's design failed the independent re-check: "
-            + "; ".join(report.failures)
-            + ". Try a smaller decay_fraction, wider limits, or another lambda."
-        )
-    which = _binding(plant, lam, limits, hi, solver, scale) if binding else "not computed"
-    info = {
-        "path": path,
-        "solver": solver,
-        "solves": search.solver.solves,
-        "solver_failures": search.solver.failures,
-        "retries_on_fresh_problem": search.retries,
-        "solve_seconds": search.solver.solve_seconds,
-        "compile_seconds": compile_s,
-        "total_seconds": time.perf_counter() - start,
-        "bracket": [lo, hi],
-        "rtol": rtol,
-        "decay_fraction": decay_fraction,
-        "controller_poles_requested": None
-        if poles is None
-        else [
-            [float(np.real(z)), float(np.imag(z))] for z in np.atleast_1d(np.asarray(poles, dtype=complex))
-        ],
-    }
-    return Design(
-        plant=plant,
-        lam=lam,
-        L=L,
-        k=k,
-        N=N,
+    start_time = time.perf_counter()
+    problem = _problem(plant, lam, max_pole_radius, max_k)
+    if (
+        isinstance(decay_fraction, bool)
+        or not isinstance(decay_fraction, (int, float))
+        or not 0 < decay_fraction <= 1
+    ):
+        raise InputError(f"decay_fraction must be a number in (0, 1], received {decay_fraction!r}")
+    if isinstance(rtol, bool) or not isinstance(rtol, (int, float)) or not 1e-9 <= rtol < 0.5:
+        raise InputError(f"rtol must be a number in [1e-9, 0.5), received {rtol!r}")
+    if path not in PATHS:
+        raise InputError(f"path must be one of {PATHS}, received {path!r}")
+    if cache is not None and not isinstance(cache, LMICache):
+        raise InputError(f"cache must be a frictobs LMICache, received {type(cache).__name__}")
+    Nmat, feedback, requested = _feedback(problem, poles, N, controller_bandwidth)
+    oracle = MarginOracle(problem, path=path, solver=solver, cache=cache)
+    bracket = _search(problem, oracle, rtol)
+    if bracket.best is None:
+        raise InfeasibleError(explain_infeasible(problem, bracket, path=path, solver=solver))
+    target = decay_fraction * bracket.lo * (1.0 - 0.25 * rtol)
+    cond = LMISolver("conditioning", oracle.best_coords.structure, path=path, solver=solver, cache=cache)  # type: ignore[arg-type]
+    gains, cert, route = _certify(problem, oracle, bracket, target, cond, rtol)
+    bound = _upper_bound(problem, bracket)
+    design = Design(
+        problem=problem,
+        lambda_source="friction model" if lam is None else "given",
+        gains=gains.with_N(Nmat),
         certificate=cert,
-        limits=limits,
-        binding=which,
-        beta_sup=hi,
-        info=info,
+        binding=_binding(problem, bracket, bound, rtol) if binding else Binding.NOT_COMPUTED,
+        upper_bound=bound,
+        stats=SynthesisStats(
+            path=path,
+            solver=solver,
+            solves=oracle.solver.solves + cond.solves,
+            search_solves=bracket.solves,
+            evaluations=len(bracket.evaluations),
+            solver_failures=oracle.solver.failures + cond.failures,
+            compile_seconds=oracle.solver.compile_seconds + cond.compile_seconds,
+            solve_seconds=oracle.solver.solve_seconds + cond.solve_seconds,
+            total_seconds=time.perf_counter() - start_time,
+            bracket=(bracket.lo, bracket.hi),
+            rtol=float(rtol),
+            decay_fraction=float(decay_fraction),
+            exact_rate=certified_rate(problem, gains),
+            certificate_route=route,
+            feedback=feedback,
+            poles_requested=requested,
+        ),
     )
+    report = design.recheck()
+    if not report.passed:  # every piece was checked; refuse to return a design that is not
+        raise CertificateError("the design failed its re-check: " + "; ".join(report.failures))
+    return design
+
+
+def max_decay_rate(
+    plant: Plant,
+    *,
+    lam: float | None = None,
+    max_pole_radius: float | None = DEFAULT_MAX_POLE_RADIUS,
+    max_k: float | None = DEFAULT_MAX_K,
+    rtol: float = 1e-3,
+    path: str = "direct",
+    solver: str = "CLARABEL",
+) -> tuple[float, float]:
+    """(beta_lo, beta_hi) [1/s]: the best certified decay rate under the limits and the upper
+    end the search stopped at (a proven bound, or the smallest rate the solver could not
+    decide; ``inf`` if neither). Raises InfeasibleError when no design exists."""
+    problem = _problem(plant, lam, max_pole_radius, max_k)
+    oracle = MarginOracle(problem, path=path, solver=solver)
+    bracket = _search(problem, oracle, rtol)
+    if bracket.best is None:
+        raise InfeasibleError(explain_infeasible(problem, bracket, path=path, solver=solver))
+    return bracket.lo, bracket.hi if math.isfinite(bracket.hi) else math.inf

@@ -1,89 +1,48 @@
 """Verification of given gains: Theorem 1 (and Theorem 2 when N is given), decided exactly.
 
-The decision uses no solver: (M, B) controllable and (H, M) observable by the PBH test, and
-T(s) = H (sI - M)^-1 B SPR by the frequency-domain test of :mod:`frictobs.spr`. On top of
-the decision the result reports
+The decision uses no solver: (M, B, H) minimal by pole-zero cancellation (the same answer in
+any units, :mod:`frictobs.linsys`) and T(s) = H (sI - M)^-1 B SPR by the frequency-domain test
+of :mod:`frictobs.spr`. On top of the decision the result reports
 
-* the largest decay rate these gains certify, ``beta_sup`` (SPR of T(s - beta), bisection);
-* a KYP certificate P at ``certificate_fraction * beta_sup`` (a small SDP), re-checked
-  with numpy like every certificate;
+* the largest decay rate these gains certify, ``beta_sup`` (SPR of T(s - beta), exact);
+* a KYP certificate P at ``certificate_fraction * beta_sup`` (a small SDP,
+  :mod:`frictobs.kyp`), re-checked with numpy like every certificate;
 * ``lambda_robust``: the most negative sector constant for which Theorem 1 still holds with
-  these gains, i.e. the gains stay certified for any friction whose slope never drops
-  below it (eq. 5 with a smaller lambda is a weaker assumption).
+  these gains, i.e. the gains stay certified for any friction whose slope never drops below
+  it (eq. 5 with a smaller lambda is a weaker assumption).
+
+Every numerical failure on the way is caught and reported as "not decided", never raised.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ._validate import as_matrix, as_vector
-from .certificate import (
-    Certificate,
-    CertificateReport,
-    Check,
-    check_certificate,
-    observer_matrices,
-    repair_equality,
-)
-from .design import gains_dict, hurwitz_check
+from .certificate import Certificate, CertificateReport, Check, check_certificate
+from .design import hurwitz_check
 from .errors import InputError
-from .plant import Plant, is_controllable, is_observable
+from .linsys import Minimality, siso_minimality
+from .plant import Plant
+from .problem import Gains, Problem
 from .spr import SPRReport, max_spr_decay_rate, spr_report
 
-__all__ = ["Verification", "kyp_certificate", "theorem1_holds", "verify"]
+__all__ = ["Verification", "lambda_robust", "theorem1_holds", "verify"]
 
 
-def theorem1_holds(plant: Plant, lam: float, L: np.ndarray, k: np.ndarray) -> bool:
+def _theorem1(problem: Problem, gains: Gains) -> tuple[Minimality, SPRReport]:
+    M, H = problem.error_matrices(gains)
+    B = problem.plant.B
+    return siso_minimality(M, B, H), spr_report(M, B, H)
+
+
+def theorem1_holds(problem: Problem, gains: Gains) -> bool:
     """Exact decision of Theorem 1 for the gains (minimality and frequency-domain SPR)."""
-    M, H = observer_matrices(plant.A, plant.B, plant.C, plant.E, lam, L, k)
-    return is_controllable(M, plant.B) and is_observable(H, M) and spr_report(M, plant.B, H).is_spr
-
-
-def kyp_certificate(
-    M: np.ndarray, B: np.ndarray, H: np.ndarray, beta: float, *, solve_beta: float | None = None
-) -> np.ndarray | None:
-    """P = P' > 0 with P(M + beta I) + (.)'P < 0 and B'P = H, best conditioned; None if none.
-
-    A small cvxpy/Clarabel problem in P alone (t > 0 free scale, P >= I), then rescaled so
-    that B'P = H and repaired to machine precision. The LMI is solved at ``solve_beta``
-    (default ``beta``) >= beta, so that the reported beta holds with the margin
-    2 (solve_beta - beta) P, which scales with P.
-    """
-    beta = beta if solve_beta is None else solve_beta
-    import warnings
-
-    import cvxpy as cp
-
-    n = M.shape[0]
-    w0 = max(float(np.max(np.abs(np.linalg.eigvals(M)))), 1e-9)
-    Ms = (M + beta * np.eye(n)) / w0
-    bn = float(np.linalg.norm(B))
-    hn = float(np.linalg.norm(H))
-    P = cp.Variable((n, n), symmetric=True)
-    t = cp.Variable()
-    g = cp.Variable()
-    cons = [
-        P >> np.eye(n),
-        P << g * np.eye(n),
-        t * (H / hn) == (B / bn).T @ P,
-        P @ Ms + Ms.T @ P << -1e-9 * np.eye(n),
-    ]
-    prob = cp.Problem(cp.Minimize(g), cons)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            prob.solve(solver=cp.CLARABEL)
-    except BaseException as exc:
-        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
-            raise
-        return None
-    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or t.value is None or t.value <= 0:
-        return None
-    Pu = np.asarray(P.value) * hn / (bn * float(t.value))
-    return repair_equality(Pu, B, H)
+    minimal, spr = _theorem1(problem, gains)
+    return minimal.minimal and spr.is_spr
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,13 +51,16 @@ class Verification:
 
     Attributes
     ----------
-    theorem1 : bool
-        (M, B) controllable, (H, M) observable and T SPR (exact decision).
-    theorem2 : bool or None
-        A + B N Hurwitz; None when N was not given.
-    controllable, observable : bool
+    problem : Problem
+        Plant and the sector constant lambda checked against [N m s/rad].
+    gains : Gains
+        L, k and N (None when not given).
+    minimality : Minimality
+        (M, B) controllable, (H, M) observable (pole-zero test).
     spr : SPRReport
         The frequency-domain test of T(s).
+    theorem2_check : Check or None
+        A + B N Hurwitz; None when N was not given.
     beta_sup : float
         Supremum of the decay rates the gains certify [1/s] (0 when Theorem 1 fails).
     certificate : Certificate or None
@@ -107,13 +69,9 @@ class Verification:
         Most negative lambda for which Theorem 1 still holds with these gains [N m s/rad].
     """
 
-    plant: Plant
-    lam: float
-    L: np.ndarray
-    k: np.ndarray
-    N: np.ndarray | None
-    controllable: bool
-    observable: bool
+    problem: Problem
+    gains: Gains
+    minimality: Minimality
     spr: SPRReport
     theorem2_check: Check | None
     beta_sup: float
@@ -122,8 +80,36 @@ class Verification:
     lambda_robust: float | None
 
     @property
+    def plant(self) -> Plant:
+        return self.problem.plant
+
+    @property
+    def lam(self) -> float:
+        return self.problem.lam
+
+    @property
+    def L(self) -> np.ndarray:
+        return self.gains.L
+
+    @property
+    def k(self) -> np.ndarray:
+        return self.gains.k
+
+    @property
+    def N(self) -> np.ndarray | None:
+        return self.gains.N
+
+    @property
+    def controllable(self) -> bool:
+        return self.minimality.controllable
+
+    @property
+    def observable(self) -> bool:
+        return self.minimality.observable
+
+    @property
     def theorem1(self) -> bool:
-        return self.controllable and self.observable and self.spr.is_spr
+        return self.minimality.minimal and self.spr.is_spr
 
     @property
     def theorem2(self) -> bool | None:
@@ -137,10 +123,13 @@ class Verification:
     @property
     def reasons(self) -> list[str]:
         out = []
-        if not self.controllable:
-            out.append("(M, B) is not controllable")
-        if not self.observable:
-            out.append("(H, M) is not observable")
+        m = self.minimality
+        if not m.minimal:
+            where = "" if m.cancellation is None else f" (a zero cancels the pole at {m.cancellation:.4g})"
+            if not m.controllable:
+                out.append("(M, B) is not controllable" + where)
+            if not m.observable:
+                out.append("(H, M) is not observable" + where)
         if not self.spr.is_spr:
             out.append("T(s) is not SPR: " + self.spr.reason)
         if self.theorem2 is False:
@@ -148,11 +137,16 @@ class Verification:
         return out
 
     def to_dict(self) -> dict[str, Any]:
-        M, H = observer_matrices(
-            self.plant.A, self.plant.B, self.plant.C, self.plant.E, self.lam, self.L, self.k
-        )
+        M, H = self.problem.error_matrices(self.gains)
+        p = self.plant
         return {
-            **gains_dict(self.plant, self.lam, self.L, self.k, self.N),
+            "plant": p.to_dict(),
+            "A": p.A.tolist(),
+            "B": p.B.tolist(),
+            "C": p.C.tolist(),
+            "E": p.E.tolist(),
+            "lambda": self.lam,
+            **self.gains.to_dict(),
             "H": H.tolist(),
             "M": M.tolist(),
             "theorem1": self.theorem1,
@@ -161,6 +155,7 @@ class Verification:
             "reasons": self.reasons,
             "controllable_M_B": self.controllable,
             "observable_H_M": self.observable,
+            "pole_zero_gap": self.minimality.gap,
             "spr": self.spr.to_dict(),
             "beta_sup": self.beta_sup,
             "P": None if self.certificate is None else self.certificate.P.tolist(),
@@ -174,29 +169,35 @@ class Verification:
         }
 
 
-def _lambda_robust(plant: Plant, lam: float, L: np.ndarray, k: np.ndarray) -> float:
-    """Most negative lambda' <= lam with Theorem 1 at lambda' (bisection, verified)."""
+def lambda_robust(problem: Problem, gains: Gains) -> float:
+    """Most negative lambda' <= lambda with Theorem 1 at lambda' (bisection, exact decisions).
+
+    Returns -inf when Theorem 1 holds down to -1e8 |lambda|.
+    """
+
+    def holds(lam: float) -> bool:
+        return theorem1_holds(Problem(problem.plant, lam, problem.limits), gains)
+
+    lam = problem.lam
     scale = max(abs(lam), 1.0)
-    lo_ok = lam
-    step = scale
-    bad = None
+    ok, step, bad = lam, scale, None
     for _ in range(60):
-        trial = lo_ok - step
-        if theorem1_holds(plant, trial, L, k):
-            lo_ok = trial
+        trial = ok - step
+        if holds(trial):
+            ok = trial
             step *= 2.0
+            if step > 1e8 * scale:
+                return -math.inf
         else:
             bad = trial
             break
-        if step > 1e8 * scale:
-            return -np.inf
-    while bad is not None and (lo_ok - bad) > 1e-6 * scale:
-        mid = 0.5 * (lo_ok + bad)
-        if theorem1_holds(plant, mid, L, k):
-            lo_ok = mid
+    while bad is not None and (ok - bad) > 1e-9 * scale:
+        mid = 0.5 * (ok + bad)
+        if holds(mid):
+            ok = mid
         else:
             bad = mid
-    return lo_ok
+    return ok
 
 
 def verify(
@@ -229,44 +230,34 @@ def verify(
     """
     if not isinstance(plant, Plant):
         raise InputError(f"plant must be a frictobs.Plant, received {type(plant).__name__}")
-    n, m = plant.n, plant.m
-    lam = plant.resolve_lambda(lam)
-    k = as_vector("k", k, m)
-    L_arr = np.asarray(L, dtype=float) if not isinstance(L, np.ndarray) else L
-    if np.size(L_arr) == n * m and np.ndim(L_arr) <= 1:
-        L_arr = np.reshape(L_arr, (n, m))
-    L = as_matrix("L", L_arr, (n, m))
-    if N is not None:
-        N = as_matrix("N", N, (1, n))
-    if not 0 < certificate_fraction < 1:
-        raise InputError(f"certificate_fraction must be in (0, 1), received {certificate_fraction}")
-    M, H = observer_matrices(plant.A, plant.B, plant.C, plant.E, lam, L, k)
-    ctrb = is_controllable(M, plant.B)
-    obsv = is_observable(H, M)
-    spr = spr_report(M, plant.B, H)
-    thm1 = ctrb and obsv and spr.is_spr
+    if lam is not None and (
+        isinstance(lam, bool) or not isinstance(lam, (int, float, np.integer, np.floating))
+    ):
+        raise InputError(f"lam must be a number or None, received {lam!r}")
+    problem = Problem.of(plant, lam=lam)
+    gains = Gains.for_plant(plant, L=L, k=k, N=N)
+    if isinstance(certificate_fraction, bool) or not 0 < certificate_fraction < 1:
+        raise InputError(f"certificate_fraction must be in (0, 1), received {certificate_fraction!r}")
+    minimal, spr = _theorem1(problem, gains)
+    thm1 = minimal.minimal and spr.is_spr
+    M, H = problem.error_matrices(gains)
     beta_sup = max_spr_decay_rate(M, plant.B, H) if thm1 else 0.0
     cert = report = None
-    if thm1 and certificate:
+    if thm1 and certificate and beta_sup > 0:
+        from .kyp import fixed_gain_certificate
+
         beta = certificate_fraction * beta_sup
-        P = kyp_certificate(M, plant.B, H, beta, solve_beta=0.5 * (beta + beta_sup))
-        if P is not None:
-            cert = Certificate(P=P, beta=beta)
-            report = check_certificate(plant.A, plant.B, plant.C, plant.E, lam, L, k, cert)
-    lam_rob = _lambda_robust(plant, lam, L, k) if thm1 else None
-    thm2 = None if N is None else hurwitz_check(plant.A, plant.B, N)
+        cert = fixed_gain_certificate(problem, gains, beta, rel_margin=0.5 * (1 - certificate_fraction))
+        if cert is not None:
+            report = check_certificate(problem, gains, cert)
     return Verification(
-        plant=plant,
-        lam=lam,
-        L=L,
-        k=k,
-        N=N,
-        controllable=ctrb,
-        observable=obsv,
+        problem=problem,
+        gains=gains,
+        minimality=minimal,
         spr=spr,
-        theorem2_check=thm2,
+        theorem2_check=None if gains.N is None else hurwitz_check(plant.A, plant.B, gains.N),
         beta_sup=beta_sup,
         certificate=cert,
         certificate_report=report,
-        lambda_robust=lam_rob,
+        lambda_robust=lambda_robust(problem, gains) if thm1 else None,
     )

@@ -1,20 +1,13 @@
-"""Shared fixtures: the paper's arm and its reference numbers (section V, Tables I and II)."""
+"""Shared fixtures. The paper's numbers come from ``frictobs.paper`` (one home for them)."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from frictobs import rotating_arm
 
-#: lambda used by the paper for the arm (section V.A) [N m s/rad]
-PAPER_LAMBDA = -2.572
-#: nominal gains of Table II
-NOMINAL_K = 98.0
-NOMINAL_L = np.array([[100.0], [80.0]])
-NOMINAL_N = np.array([[-8.0, -0.9]])
-
 
 @pytest.fixture(scope="session")
 def arm():
+    """The paper's 1-DOF arm (eq. 27, Table I)."""
     return rotating_arm()

@@ -93,6 +93,7 @@ def test_subset_passes_its_references_and_against_itself(subset):
     by_name = {r.name: r for r in subset.accuracy}
     assert by_name["paper.table_ii.bound_plus"].value == pytest.approx(95.7473, abs=1e-4)
     assert by_name["synthesis.arm.k200.beta"].reference == pytest.approx(200 - 2.493 / 0.026)
+    assert by_name["synthesis.arm.r1.beta"].value >= 0.99
     assert by_name["synthesis.random.n3s9.beta"].status == "recorded"  # judged against a baseline
     again = BenchReport.from_dict(json.loads(subset.to_json()))
     assert again.names == subset.names
@@ -127,15 +128,15 @@ def test_a_raising_case_and_a_disagreeing_speed_case_are_errors():
 
 
 # -- injected faults -----------------------------------------------------------------------------
-def _patched_build_lmi(old: str, new: str):
-    """frictobs.lmi.build_lmi compiled from its source with one edit."""
+def _patched_margin_lmi(old: str, new: str):
+    """frictobs.lmi.margin_lmi compiled from its source with one edit."""
     import frictobs.lmi as lmi
 
-    src = inspect.getsource(lmi.build_lmi)
+    src = inspect.getsource(lmi.margin_lmi)
     assert src.count(old) == 1
     namespace = dict(vars(lmi))
-    exec(compile(src.replace(old, new), "<build_lmi with a wrong sign>", "exec"), namespace)
-    return namespace["build_lmi"]
+    exec(compile(src.replace(old, new), "<margin_lmi with a wrong sign>", "exec"), namespace)
+    return namespace["margin_lmi"]
 
 
 def test_wrong_sign_in_the_lmi_fails_the_comparison_through_the_cli(capsys, monkeypatch):
@@ -143,12 +144,10 @@ def test_wrong_sign_in_the_lmi_fails_the_comparison_through_the_cli(capsys, monk
     code, out, err = run(capsys, *argv)
     assert code == 0, out + err
     # eq. (18b) as B'P = t E + kappa C instead of t E - kappa C, i.e. H = E + k C
-    wrong = _patched_build_lmi('t * leaf["E"] - kappa @ leaf["C"]', 't * leaf["E"] + kappa @ leaf["C"]')
-    import frictobs.lmi
+    wrong = _patched_margin_lmi('t * par["Es"] + kappa @ par["Cs"]', 't * par["Es"] - kappa @ par["Cs"]')
     import frictobs.solve
 
-    monkeypatch.setattr(frictobs.solve, "build_lmi", wrong)
-    monkeypatch.setattr(frictobs.lmi, "build_lmi", wrong)
+    monkeypatch.setitem(frictobs.solve._BUILDERS, "margin", (wrong, frictobs.solve._BUILDERS["margin"][1]))
     code, out, err = run(capsys, *argv)
     assert code == 1
     assert "FAILED against the baseline" in out
@@ -188,10 +187,10 @@ def test_slowed_solve_path_fails_the_speed_comparison_through_the_cli(capsys, mo
     )
     original = LMISolver._run
 
-    def slow(self, beta):
+    def slow(self, coords, b, options):
         if self.path == "direct":
             time.sleep(0.05)
-        return original(self, beta)
+        return original(self, coords, b, options)
 
     monkeypatch.setattr(LMISolver, "_run", slow)
     code, out, _ = run(capsys, *argv)

@@ -22,6 +22,7 @@ def test_synthesize_summary(capsys):
         "beta",
         "alpha",
         "binding      max_pole_radius",
+        "supremum under the limits < 100, closed form",
         "verification",
         "PASSED",
         "k = [",
@@ -37,6 +38,11 @@ def test_synthesize_json_is_a_verified_design(capsys):
     data = json.loads(out)
     for key in ("A", "B", "C", "E", "lambda", "L", "k", "N", "P", "beta", "alpha", "limits", "verification"):
         assert key in data
+    assert (
+        data["status"] == "ok"
+        and data["upper_bound"]["value"] == 50.0
+        and data["binding"] == "max_pole_radius"
+    )
     assert data["lambda"] == -2.572
     assert data["limits"] == {"max_pole_radius": 50.0, "max_k": 1000.0}
     assert data["verification"]["passed"] is True
@@ -110,11 +116,14 @@ def test_friction_command(capsys):
 BAD_INPUT = [
     (("synthesize", "--lambda", "nan"), 2, "finite"),
     (("synthesize", "--max-k", "90", "--max-pole-radius", "1e9"), 1, "below what SPR needs"),
-    (("synthesize", "--max-pole-radius", "1"), 1, "below what SPR needs"),
+    (("synthesize", "--max-k", "1e308"), 2, "double precision"),
+    (("synthesize", "--lambda", "-1e308"), 2, "double precision"),
+    (("synthesize", "--poles", "-1e200", "-2e200"), 2, "double precision"),
     (("synthesize", "--max-pole-radius", "-5"), 2, "positive"),
     (("synthesize", "--poles", "-1", "1"), 2, "negative real part"),
     (("synthesize", "--plant", "/nonexistent/plant.toml"), 2, "cannot read plant file"),
     (("verify", "--k", "98", "--L", "100"), 2, "L must have shape"),
+    (("verify", "--k", "98", "0", "--L", "100", "80"), 2, "k must have 1 entries"),
     (("verify", "--k", "98", "--L", "100", "nan"), 2, "finite"),
     (
         ("friction", "--model", "stribeck-exp", "--Fs", ".5", "--Fc", ".3", "--delta", "0.5"),
@@ -179,3 +188,49 @@ def test_console_script_help_is_fast_and_lists_commands():
         check=True,
     )
     assert probe.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize(
+    ("argv", "beta_over"),
+    [
+        (("--lambda", "0"), 100.0),
+        (("--lambda", "0.5", "--max-pole-radius", "1000", "--max-k", "1e5"), 1000.0),
+        (("--lambda", "-10", "--max-pole-radius", "10"), 10.0),
+        (("--lambda", "-2.572", "--max-pole-radius", "1"), 1.0),
+    ],
+)
+def test_synthesize_reaches_the_supremum_the_old_search_missed(capsys, argv, beta_over):
+    """Requests the first release answered 89 % of the supremum, or refused ("radius >= 18.7
+    needed"): each has certified designs within 1 % of the disk radius."""
+    code, out, err = run(capsys, "synthesize", *argv, "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert 0.99 * beta_over <= data["beta"] < beta_over
+    assert data["upper_bound"]["value"] == pytest.approx(beta_over)
+
+
+def test_lambda_minus_1000_with_wide_limits(capsys):
+    code, out, err = run(
+        capsys, "synthesize", "--lambda", "-1000", "--max-k", "1e5", "--max-pole-radius", "1e6", "--json"
+    )
+    assert code == 0, err
+    sup = 1e5 + (-1000 + 0.079) / 0.026  # |k| <= K binds: K + (lambda + Fv)/J
+    assert 0.99 * sup <= json.loads(out)["beta"] < sup
+
+
+def test_infeasible_json_is_one_object(capsys):
+    code, out, err = run(capsys, "synthesize", "--max-k", "90", "--max-pole-radius", "1e9", "--json")
+    assert code == 1
+    data = json.loads(out)
+    assert data["status"] == "infeasible" and "below what SPR needs" in data["reason"]
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_synthesize_out_writes_the_design_atomically(capsys, tmp_path):
+    path = tmp_path / "design.json"
+    code, out, _ = run(capsys, "synthesize", "--max-pole-radius", "50", "--out", str(path))
+    assert code == 0 and "wrote the design" in out
+    from frictobs.design import load_design
+
+    assert load_design(path).recheck().passed
+    assert not list(tmp_path.glob(".design.json.*"))  # no temporary file left behind

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from frictobs import (
+    AssumptionError,
+    InputError,
     NonFiniteError,
     Plant,
     PlantFileError,
@@ -14,22 +16,23 @@ from frictobs import (
     load_plant,
     rotating_arm,
 )
-from frictobs.plant import ARM_INERTIA
+from frictobs.paper import ARM_FV_IN_A, ARM_INERTIA, TABLE_I
 
 ARM = {"A": [[0, 1], [0, -3.0]], "B": [[0], [38.0]], "C": [[1, 0]], "E": [[0, 1]]}
 
 
 def test_arm_preset_matches_eq_27_and_section_vb(arm):
     J = ARM_INERTIA
-    np.testing.assert_allclose(arm.A, [[0, 1], [0, -0.079 / J]])
+    np.testing.assert_allclose(arm.A, [[0, 1], [0, -ARM_FV_IN_A / J]])
     np.testing.assert_allclose(arm.B, [[0], [1 / J]])
     np.testing.assert_array_equal(arm.C, [[1, 0]])
     np.testing.assert_array_equal(arm.E, [[0, 1]])
     # Fv- in A, (Fv+ - Fv-) kept in g+ (section V.B)
-    assert arm.friction.positive.Fv == pytest.approx(0.003)
+    assert arm.friction.positive.Fv == pytest.approx(TABLE_I.positive.Fv - TABLE_I.negative.Fv)
     assert arm.friction.negative.Fv == 0.0
-    # the plant's nonlinear element: lambda+ plus the extra viscous slope
-    assert arm.sector_constant == pytest.approx(-0.18 / 0.07 + 0.003, rel=1e-12)
+    # the plant's nonlinear element: lambda+ of eq. (6) with delta = 1, plus the extra viscous slope
+    b = TABLE_I.positive
+    assert arm.sector_constant == pytest.approx(-(b.Fs - b.Fc) / b.vs + 0.003, rel=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -43,7 +46,12 @@ def test_arm_preset_matches_eq_27_and_section_vb(arm):
         ({"B": [[0], [float("inf")]]}, NonFiniteError, "non-finite"),
         ({"C": [[0, 1]], "A": [[0, 0], [0, -3.0]], "B": [[1], [1]]}, StructureError, "not observable"),
         ({"B": [[1], [0]]}, StructureError, "not controllable"),
-        ({"A": "zero"}, Exception, "numeric"),
+        ({"A": "zero"}, InputError, "numeric"),
+        ({"A": [[0, 1], [0, -3.0 + 1j]]}, InputError, "complex"),
+        ({"B": [[False], [True]]}, InputError, "numeric"),
+        ({"C": [[1, 0], [2, 0]]}, StructureError, "linearly dependent"),
+        ({"B": [[0], [1e200]]}, InputError, "double precision"),
+        ({"E": [[0, 0]]}, StructureError, "E of"),
     ],
 )
 def test_bad_plants_are_refused_with_what_was_received(change, error, match):
@@ -86,15 +94,24 @@ def test_shipped_example_is_the_preset():
             "[friction]\nFs = 0.5\nFc = 0.3\nvs = 0.1\ndelta = 0.5\n",
             "Assumption 1",
         ),
-        ('A = [[0, 1], [0, -3.0]]\nB = [[0], ["x"]]\nC = [[1, 0]]\nE = [[0, 1]]\n', "numeric"),
+        ('A = [[0, 1], [0, -3.0]]\nB = [[0], ["x"]]\nC = [[1, 0]]\nE = [[0, 1]]\n', "numbers"),
+        ("A = [[0, 1], [0, -3.0]]\nB = [[0], [true]]\nC = [[1, 0]]\nE = [[0, 1]]\n", "numbers"),
+        ("name = [1, 2]\nA = [[0, 1], [0, -3.0]]\nB = [[0], [38.0]]\nC = [[1, 0]]\nE = [[0, 1]]\n", "string"),
     ],
 )
 def test_malformed_plant_files(tmp_path, text, match):
     path = tmp_path / "bad.toml"
     path.write_text(text)
-    with pytest.raises(Exception, match=match) as info:
+    with pytest.raises((PlantFileError, AssumptionError), match=match) as info:
         load_plant(path)
     assert str(path) in str(info.value)
+
+
+def test_binary_plant_file_is_refused(tmp_path):
+    path = tmp_path / "bin.toml"
+    path.write_bytes(b"A = [[0, 1]]\xff\xfe\x00")
+    with pytest.raises(PlantFileError, match="not UTF-8"):
+        load_plant(path)
 
 
 def test_missing_plant_file(tmp_path):

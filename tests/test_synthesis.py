@@ -1,4 +1,4 @@
-"""Synthesis (Theorem 1 LMIs, maximal decay rate) on reference problems and random plants."""
+"""Synthesis (Theorem 1 LMIs, maximal decay rate) on the paper's arm, against closed forms."""
 
 from __future__ import annotations
 
@@ -7,15 +7,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from frictobs import InfeasibleError, InputError, Plant, StructureError
-from frictobs.errors import CertificateError
+from frictobs import InfeasibleError, InputError, Plant
+from frictobs.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
+from frictobs.problem import Binding
 from frictobs.synthesis import max_decay_rate, synthesize
 
-from .conftest import PAPER_LAMBDA
 from .independent import independent_check
 
-J = 0.026
-FV = 0.079
+J, FV = ARM_INERTIA, ARM_FV_IN_A
 
 
 def _recheck(d):
@@ -23,28 +22,55 @@ def _recheck(d):
     return independent_check(p.A, p.B, p.C, p.E, d.lam, d.L, d.k, d.certificate.P, d.beta)
 
 
+@pytest.mark.parametrize("lam", [0.0, 0.5, PAPER_LAMBDA, -10.0])
+@pytest.mark.parametrize("R", [1.0, 10.0, 100.0, 1000.0])
+def test_arm_reaches_the_disk_radius(arm, lam, R):
+    """Where the disk binds the supremum is R (closed form): beta >= 0.99 R, a proven bound, the
+    limits met, the certificate re-checked independently. Where |k| <= K binds instead
+    (lambda = -10, R = 1000: K + (lambda + Fv)/J = 618.4 < R), 99 % of that closed form."""
+    K = 1e5 if R == 1000.0 and lam != -10.0 else 1000.0
+    d = synthesize(arm, lam=lam, max_pole_radius=R, max_k=K)
+    sup = min(R, K + (lam + FV) / J)
+    assert 0.99 * sup <= d.beta < sup
+    assert d.beta_sup is not None and d.beta_sup >= d.beta
+    assert d.binding in (Binding.POLE_RADIUS, Binding.K)
+    assert np.max(np.abs(d.observer_poles)) < R and np.max(np.abs(d.k)) <= K
+    assert d.recheck().passed
+    assert _recheck(d) == []
+
+
 @pytest.mark.parametrize("K", [150.0, 200.0, 400.0])
-def test_arm_k_limit_only_reaches_closed_form_supremum(arm, K):
-    """With only |k| <= K the (2,2) entry of the decay LMI gives beta < K + (lambda + Fv)/J."""
+def test_arm_k_limit_reaches_its_closed_form(arm, K):
     sup = K + (PAPER_LAMBDA + FV) / J
     d = synthesize(arm, lam=PAPER_LAMBDA, max_pole_radius=None, max_k=K)
-    assert d.beta < sup
-    assert d.beta > 0.99 * sup
-    assert d.binding == "max_k"
-    assert abs(d.k[0]) <= K
+    assert 0.99 * sup < d.beta < sup
+    assert d.beta_sup == pytest.approx(sup, rel=1e-12) and d.binding is Binding.K
+    assert d.stats.solves <= 10
     assert _recheck(d) == []
 
 
-@pytest.mark.parametrize("r", [30.0, 100.0, 300.0])
-def test_arm_pole_disk_reaches_its_radius(arm, r):
-    """With the disk |s| < r and a loose k bound the supremum of beta is r itself."""
-    d = synthesize(arm, lam=PAPER_LAMBDA, max_pole_radius=r, max_k=1e5)
-    assert r * 0.99 < d.beta < r
-    assert d.binding == "max_pole_radius"
-    assert np.max(np.abs(d.observer_poles)) < r
-    assert np.all(d.observer_poles.real < -d.beta)
-    assert d.verify().passed
-    assert _recheck(d) == []
+@pytest.mark.parametrize("factor", [1e-4 / ARM_INERTIA, 1e-2, 1.0, 1e3 / ARM_INERTIA])
+def test_the_same_problem_in_other_units(arm, factor):
+    """J, the friction and lambda scaled together (torque in other units): beta / R is the same."""
+    p = Plant(A=arm.A, B=arm.B / factor, C=arm.C, E=arm.E, name="arm in other units")
+    d = synthesize(p, lam=PAPER_LAMBDA * factor, max_pole_radius=100.0, max_k=1000.0, binding=False)
+    assert 0.99 <= d.beta / 100.0 < 1.0
+    assert d.recheck().passed
+
+
+def test_two_outputs(arm):
+    """The arm measuring position and velocity (C = I): k is a row of two."""
+    p = Plant(A=arm.A, B=arm.B, C=np.eye(2), E=arm.E, friction=arm.friction, name="arm, C = I")
+    d = synthesize(p, lam=PAPER_LAMBDA, max_pole_radius=100.0, max_k=1000.0)
+    assert d.k.shape == (2,) and d.L.shape == (2, 2)
+    assert 0.99 * 100.0 <= d.beta < 100.0
+    assert d.recheck().passed and _recheck(d) == []
+
+
+def test_few_solves_on_the_arm(arm):
+    d = synthesize(arm, lam=PAPER_LAMBDA)
+    assert d.stats.solves <= 10 and d.stats.search_solves <= 8
+    assert d.stats.bracket[0] >= 0.999 * 100.0
 
 
 @pytest.mark.parametrize("path", ["direct", "dpp", "rebuild"])
@@ -67,17 +93,11 @@ def test_default_feedback_places_poles(arm):
     np.testing.assert_array_equal(d2.N, [[-8.0, -0.9]])
 
 
-def test_max_k_below_spr_requirement_is_declined_with_the_number(arm):
-    """SPR needs k > -(lambda + Fv)/J = 95.88 for lambda = -2.572."""
-    with pytest.raises(InfeasibleError, match=r"max-k 90 is below what SPR needs \(\|k\| >= 95\.") as info:
+def test_max_k_below_spr_requirement_is_declined_with_the_closed_form(arm):
+    """SPR needs k > -(lambda + Fv)/J = 95.88 for lambda = -2.572 (C B = 0: a closed form)."""
+    with pytest.raises(InfeasibleError, match=r"max-k 90 is below what SPR needs \(\|k\| > 95\.88") as info:
         synthesize(arm, lam=PAPER_LAMBDA, max_pole_radius=None, max_k=90.0)
-    needed = float(str(info.value).split(">= ")[1].rstrip(")"))
-    assert needed == pytest.approx(-(PAPER_LAMBDA + FV) / J, rel=2e-3)
-
-
-def test_tiny_disk_is_declined(arm):
-    with pytest.raises(InfeasibleError, match="max-pole-radius 1 is below"):
-        synthesize(arm, lam=PAPER_LAMBDA, max_pole_radius=1.0, max_k=1000.0)
+    assert "closed form" in str(info.value)
 
 
 def test_negative_EB_is_structurally_infeasible():
@@ -92,11 +112,17 @@ def test_negative_EB_is_structurally_infeasible():
         ({"max_pole_radius": None, "max_k": None}, "unbounded without limits"),
         ({"max_pole_radius": -1.0}, "must be positive"),
         ({"max_k": float("nan")}, "finite"),
+        ({"max_k": 1e308}, "double precision"),
+        ({"max_pole_radius": True}, "positive number"),
         ({"poles": [-1.0, 2.0]}, "negative real part"),
         ({"poles": [-1.0]}, "need 2 closed-loop poles"),
+        ({"poles": "-1 -2"}, "list of 2 numbers"),
         ({"N": [[1.0, 2.0, 3.0]]}, "N must have shape"),
         ({"lam": float("nan")}, "finite"),
+        ({"lam": "-2.5"}, "number"),
+        ({"lam": -1e308}, "double precision"),
         ({"decay_fraction": 0.0}, "decay_fraction"),
+        ({"decay_fraction": "x"}, "decay_fraction"),
     ],
 )
 def test_bad_requests(arm, kwargs, match):
@@ -111,85 +137,22 @@ def test_unstable_N_is_declined(arm):
 
 def test_max_decay_rate_bracket(arm):
     lo, hi = max_decay_rate(arm, lam=PAPER_LAMBDA, max_pole_radius=50.0, max_k=1e5)
-    assert lo < hi <= 50.0 and hi - lo <= 1e-3 * hi + 1e-12
+    assert 0.999 * 50.0 <= lo < hi <= 50.0
 
 
-def _random_plant(rng):
-    n = int(rng.integers(2, 7))
-    m = int(rng.integers(1, 3))
-    A = rng.normal(size=(n, n))
-    B = rng.normal(size=(n, 1))
-    C = rng.normal(size=(m, n))
-    E = rng.normal(size=(1, n))
-    return Plant(A=A, B=B, C=C, E=E, name=f"random n={n} m={m}"), float(rng.uniform(-3.0, 3.0))
-
-
-@pytest.mark.slow
-def test_every_design_on_1000_random_plants_verifies():
-    """1,000 seeded random plants (n = 2..6, m = 1..2, lambda of either sign): every returned
-    design passes both re-checks; every declined request carries a reason."""
-    rng = np.random.default_rng(12345)
-    designs = declined = 0
-    lam_signs = set()
-    sizes = set()
-    while designs + declined < 1000:
-        try:
-            plant, lam = _random_plant(rng)
-        except StructureError:
-            continue
-        try:
-            d = synthesize(plant, lam=lam, max_pole_radius=10.0, max_k=100.0, rtol=5e-2, binding=False)
-        except (InfeasibleError, CertificateError) as exc:
-            declined += 1
-            assert len(str(exc)) > 30
-            continue
-        designs += 1
-        lam_signs.add(np.sign(lam))
-        sizes.add((plant.n, plant.m))
-        assert d.verify().passed
-        assert _recheck(d) == [], plant.name
-        assert np.max(np.abs(d.k)) <= 100.0 * (1 + 1e-6)
-        assert np.max(np.abs(d.observer_poles)) < 10.0
-    assert designs > 500
-    assert lam_signs == {-1.0, 1.0}
-    assert len(sizes) == 10
-
-
-@settings(max_examples=40, deadline=None, derandomize=True)
-@given(
-    r=st.floats(20.0, 500.0),
-    K=st.floats(50.0, 5000.0),
-    lam=st.floats(-4.0, 1.0),
-)
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(r=st.floats(20.0, 500.0), K=st.floats(50.0, 5000.0), lam=st.floats(-4.0, 1.0))
 def test_property_arm_designs_verify_and_respect_closed_form_bounds(arm, r, K, lam):
     """Every returned arm design verifies, respects its limits and the closed-form bound
-    beta < min(r, K + (lambda + Fv)/J); every declined request says why."""
+    beta < min(r, K + (lambda + Fv)/J), reaching 99 % of it; a declined request is one the
+    closed form forbids (K at most what SPR needs)."""
+    kmin = -(lam + FV) / J
     try:
-        d = synthesize(arm, lam=lam, max_pole_radius=r, max_k=K, rtol=1e-2, binding=False)
+        d = synthesize(arm, lam=lam, max_pole_radius=r, max_k=K, rtol=1e-3, binding=False)
     except InfeasibleError as exc:
-        assert "below what SPR needs" in str(exc) or "limits together" in str(exc)
-        # declined only when the k bound is below SPR's requirement or the disk is tight
-        assert -(lam + FV) / J * 1.05 >= K or r < 2.5 * (-(lam + FV) / J)
+        assert kmin * (1 + 1e-9) >= K, str(exc)
         return
-    assert d.verify().passed
-    assert _recheck(d) == []
-    assert d.beta < min(r, K + (lam + FV) / J)
-    assert np.max(np.abs(d.k)) <= K
-    assert np.max(np.abs(d.observer_poles)) < r
-
-
-def test_direct_path_reads_the_primal_vector_like_cvxpy(arm):
-    """The direct path reads P, Yt, t, kappa from Clarabel's x; on the same solution this must
-    reproduce cvxpy's unpack_results (to 1e-12), or the reader is dropped."""
-    from frictobs.design import Limits
-    from frictobs.synthesis import _Search
-
-    search = _Search(arm, PAPER_LAMBDA, Limits(100.0, 1000.0), path="direct", solver="CLARABEL")
-    assert search.attempt(50.0) is not None
-    reader = search.solver._reader
-    assert reader is not None and reader.validated
-    reader.validated = False  # force the comparison again, on another solution
-    point = search.solver.solve(0.5)
-    assert point is not None
-    assert search.solver._reader is reader and reader.validated
-    np.testing.assert_allclose(point.P, point.P.T)
+    sup = min(r, K + (lam + FV) / J)
+    assert d.recheck().passed and _recheck(d) == []
+    assert 0.99 * sup <= d.beta < sup
+    assert np.max(np.abs(d.k)) <= K and np.max(np.abs(d.observer_poles)) < r

@@ -4,19 +4,26 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from ..plant import ARM_INERTIA
-from ._model import AccuracyCase, Context
-from ._plants import (
-    ARM_FV,
+from ..paper import (
+    ARM_FV_IN_A,
+    ARM_INERTIA,
+    HARDWARE_ERROR_COMPENSATED,
+    HARDWARE_ERROR_UNCOMPENSATED,
+    LAMBDA_MINUS,
+    LAMBDA_PLUS,
     NOMINAL_K,
     NOMINAL_L,
     NOMINAL_N,
     PAPER_LAMBDA,
-    SYNTHESIS_PROBLEMS,
-    design_cases,
+    TABLE_II_BOUND_MINUS,
+    TABLE_II_BOUND_PLUS,
 )
+from ._model import AccuracyCase, Context
+from ._plants import SYNTHESIS_PROBLEMS, arm_problem, design_cases
 
-__all__ = ["identification_cases", "paper_cases", "synthesis_cases"]
+__all__ = ["identification_cases", "paper_cases", "supremum_cases", "synthesis_cases"]
+
+ARM_FV = ARM_FV_IN_A
 
 
 # -- figures of the paper ----------------------------------------------------------------------
@@ -42,16 +49,16 @@ def _lambda_numeric(ctx: Context) -> float:
     return TABLE_I.sector_constant(method="numeric")
 
 
-def _nominal(ctx: Context, l1: float = NOMINAL_L[0]):
+def _nominal(ctx: Context, l1: float = NOMINAL_L[0][0]):
     from ..plant import rotating_arm
     from ..verification import verify
 
     def run():
         return verify(
             rotating_arm(),
-            k=[NOMINAL_K],
-            L=[[l1], [NOMINAL_L[1]]],
-            N=[list(NOMINAL_N)],
+            k=NOMINAL_K,
+            L=[[l1], list(NOMINAL_L[1])],
+            N=NOMINAL_N,
             lam=PAPER_LAMBDA,
             certificate=False,
         )
@@ -59,7 +66,7 @@ def _nominal(ctx: Context, l1: float = NOMINAL_L[0]):
     return ctx.memo(("nominal", l1), run)
 
 
-def _nominal_figure(attr: str, l1: float = NOMINAL_L[0]) -> Callable[[Context], float]:
+def _nominal_figure(attr: str, l1: float = NOMINAL_L[0][0]) -> Callable[[Context], float]:
     """``ctx -> float(verification.<attr>)`` of the nominal gains of Table II with this l1."""
     return lambda ctx: float(getattr(_nominal(ctx, l1), attr))
 
@@ -111,13 +118,13 @@ def paper_cases() -> list[AccuracyCase]:
     """The numbers of the paper: lambda, Table II, the nominal gains, Fig. 4."""
     from ..friction import TABLE_I
 
-    L1 = NOMINAL_L[0]
-    lam_rob = -(ARM_FV + NOMINAL_K * ARM_INERTIA)
+    L1 = NOMINAL_L[0][0]
+    lam_rob = -(ARM_FV + NOMINAL_K[0] * ARM_INERTIA)
     out = [
         AccuracyCase(
             "paper.lambda_plus",
             lambda ctx: _stribeck_part("positive"),
-            -2.572,
+            LAMBDA_PLUS,
             atol=1e-3,
             unit="N m s/rad",
             source="section V.A, lambda+ = -2.572 (three printed decimals)",
@@ -125,7 +132,7 @@ def paper_cases() -> list[AccuracyCase]:
         AccuracyCase(
             "paper.lambda_minus",
             lambda ctx: _stribeck_part("negative"),
-            -1.625,
+            LAMBDA_MINUS,
             atol=1e-3,
             unit="N m s/rad",
             source="section V.A, lambda- = -1.625",
@@ -141,7 +148,7 @@ def paper_cases() -> list[AccuracyCase]:
         AccuracyCase(
             "paper.table_ii.bound_plus",
             lambda ctx: _table_ii(0),
-            95.75,
+            TABLE_II_BOUND_PLUS,
             atol=0.01,
             unit="1/s",
             source="Table II, k and l1 > 95.75 for x2 > 0 (two printed decimals)",
@@ -149,7 +156,7 @@ def paper_cases() -> list[AccuracyCase]:
         AccuracyCase(
             "paper.table_ii.bound_minus",
             lambda ctx: _table_ii(1),
-            59.47,
+            TABLE_II_BOUND_MINUS,
             atol=0.01,
             unit="1/s",
             source="Table II, k and l1 > 59.47 for x2 < 0 (two printed decimals)",
@@ -164,7 +171,7 @@ def paper_cases() -> list[AccuracyCase]:
         AccuracyCase(
             "paper.nominal.beta_sup",
             _nominal_figure("beta_sup"),
-            L1 - NOMINAL_K,
+            L1 - NOMINAL_K[0],
             rtol=1e-5,
             unit="1/s",
             source="T(s) has its zero at -(l1 - k): T(s - beta) is SPR iff beta < l1 - k = 2",
@@ -187,7 +194,7 @@ def paper_cases() -> list[AccuracyCase]:
         AccuracyCase(
             "paper.fig4.uncompensated",
             _fig4_error(False),
-            0.29,
+            HARDWARE_ERROR_UNCOMPENSATED,
             check="at_least",
             unit="rad",
             source="Fig. 4: without compensation the arm sticks with an error > 0.29 rad",
@@ -203,7 +210,7 @@ def paper_cases() -> list[AccuracyCase]:
         AccuracyCase(
             "paper.fig4.compensated",
             _fig4_error(True),
-            1e-3,
+            HARDWARE_ERROR_COMPENSATED,
             check="at_most",
             unit="rad",
             source="Fig. 4: with compensation the error is below 1e-3 rad on the hardware",
@@ -228,13 +235,67 @@ def synthesis_cases() -> list[AccuracyCase]:
             f"synthesis.{p.name}",
             ("design", p.name),
             p.build,
-            p.limits,
             reference=p.reference,
-            # bisection to rtol 1e-3: the certified beta lies within 1e-3 below the supremum
-            rtol=2e-3 if p.reference is not None else 3e-3,
+            # a closed form is a supremum: the design must reach 99 % of it and stay below it;
+            # without one, the baseline's value within three bisection tolerances
+            rtol=1e-2 if p.reference is not None else 3e-3,
+            check="close",
             source=p.source,
             quick=p.quick,
         )
+    return out
+
+
+def _normalised_beta(J: float) -> Callable[[Context], float]:
+    """beta / R of the arm with inertia and friction scaled by J, disk R = 100 (a unit change)."""
+
+    def compute(ctx: Context) -> float:
+        from ..synthesis import synthesize
+
+        pr = arm_problem(max_pole_radius=100.0, max_k=1000.0, J=J)
+        return (
+            synthesize(pr.plant, lam=pr.lam, max_pole_radius=100.0, max_k=1000.0, binding=False).beta / 100.0
+        )
+
+    return compute
+
+
+def _multi_output(ctx: Context) -> float:
+    """beta / R of the arm measuring position and velocity (C = I, k a row of two)."""
+    from ..plant import Plant, rotating_arm
+    from ..synthesis import synthesize
+
+    arm = rotating_arm()
+    p = Plant(A=arm.A, B=arm.B, C=[[1.0, 0.0], [0.0, 1.0]], E=arm.E, friction=arm.friction, name="arm, C = I")
+    return synthesize(p, lam=PAPER_LAMBDA, max_pole_radius=100.0, max_k=1000.0, binding=False).beta / 100.0
+
+
+def supremum_cases() -> list[AccuracyCase]:
+    """The same problem in other units gives the same normalised decay rate; two outputs work."""
+    out = [
+        AccuracyCase(
+            f"synthesis.units.J{J:g}",
+            _normalised_beta(J),
+            1.0,
+            check="close",
+            atol=1e-2,
+            unit="beta/R",
+            source="arm with J and friction scaled by this factor: the same problem, supremum R",
+            quick=J in (1e-4, 1e3),
+        )
+        for J in (1e-4, 1e-2, 1.0, 1e3)
+    ]
+    out.append(
+        AccuracyCase(
+            "synthesis.arm.two_outputs",
+            _multi_output,
+            1.0,
+            check="close",
+            atol=1e-2,
+            unit="beta/R",
+            source="the arm with C = I (m = 2) under |s| < 100: supremum R",
+        )
+    )
     return out
 
 

@@ -1,8 +1,9 @@
-"""The plants: the paper's arm, seeded random plants, the named synthesis problems, a user's plant.
+"""The problems: the paper's arm, seeded random plants, the named synthesis problems, a user's plant.
 
 A design is synthesised once per run and shared by the cases that need it
-(:func:`problem_design`); every design gives the same two figures (:func:`design_cases`): its
+(:func:`problem_design`); every design gives the same figures (:func:`design_cases`): its
 decay rate ``beta`` and the ratio of the exact decay rate its gains certify to ``beta``.
+Problems travel whole (:class:`frictobs.problem.Problem`: plant, lambda, limits).
 """
 
 from __future__ import annotations
@@ -16,17 +17,15 @@ from typing import Any
 import numpy as np
 
 from ..errors import PlantFileError
-from ..plant import ARM_INERTIA, Plant
+from ..paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
+from ..plant import Plant
+from ..problem import Problem
 from ._model import AccuracyCase, Context, Mode, check_mode
 
 __all__ = [
-    "ARM_FV",
-    "NOMINAL_K",
-    "NOMINAL_L",
-    "NOMINAL_N",
-    "PAPER_LAMBDA",
     "SYNTHESIS_PROBLEMS",
     "SynthesisProblem",
+    "arm_problem",
     "design_cases",
     "plant_cases",
     "problem_design",
@@ -34,54 +33,62 @@ __all__ = [
     "synthesis_problems",
 ]
 
-#: The paper's lambda for the arm (section V.A) [N m s/rad].
-PAPER_LAMBDA = -2.572
-#: Viscous coefficient the arm keeps in A, Fv- of Table I [N m s/rad].
-ARM_FV = 0.079
-#: Nominal gains of Table II.
-NOMINAL_K = 98.0
-NOMINAL_L = (100.0, 80.0)
-NOMINAL_N = (-8.0, -0.9)
+
+def arm_problem(
+    *,
+    lam: float = PAPER_LAMBDA,
+    max_pole_radius: float | None = None,
+    max_k: float | None = None,
+    J: float = 1.0,
+) -> Problem:
+    """The arm (eq. 27) with inertia and friction scaled by ``J`` (the same problem in other units)."""
+    from ..plant import rotating_arm
+
+    arm = rotating_arm()
+    if J != 1.0:  # J and every friction parameter times J: A is unchanged, B / J
+        arm = Plant(A=arm.A, B=arm.B / J, C=arm.C, E=arm.E, friction=None, name=f"arm, units x{J:g}")
+    return Problem.of(arm, lam=lam * J, max_pole_radius=max_pole_radius, max_k=max_k)
 
 
 # -- designs and their figures -----------------------------------------------------------------
-def _memo_design(
-    ctx: Context, key: Any, build: Callable[[], tuple[Plant, float]], limits: dict[str, float | None]
-):
-    """The design of ``build()`` = (plant, lambda) under ``limits``, synthesised once per run for ``key``."""
+def _memo_design(ctx: Context, key: Any, build: Callable[[], Problem]):
+    """The design of ``build()``, synthesised once per run for ``key``."""
 
     def run():
         from ..synthesis import synthesize
 
-        plant, lam = build()
-        return synthesize(plant, lam=lam, binding=False, **limits)
+        pr = build()
+        lim = pr.limits
+        return synthesize(
+            pr.plant, lam=pr.lam, max_pole_radius=lim.max_pole_radius, max_k=lim.max_k, binding=False
+        )
 
     return ctx.memo(key, run)
 
 
-def _certified_ratio(plant: Plant, lam: float, design) -> float:
+def _certified_ratio(problem: Problem, design) -> float:
     """Exact decay rate the designed gains certify (frequency domain, no solver) / design beta.
 
     0 when the design fails its own re-check or the gains fail Theorem 1.
     """
     from ..verification import verify
 
-    if not design.verify().passed:
+    if not design.recheck().passed:
         return 0.0
-    v = verify(plant, k=design.k, L=design.L, lam=lam, certificate=False)
+    v = verify(problem.plant, k=design.k, L=design.L, lam=problem.lam, certificate=False)
     return v.beta_sup / design.beta if v.passed else 0.0
 
 
 def design_cases(
     prefix: str,
     key: Any,
-    build: Callable[[], tuple[Plant, float]],
-    limits: dict[str, float | None],
+    build: Callable[[], Problem],
     *,
     reference: float | None,
     rtol: float,
     source: str,
     quick: bool = True,
+    check: str = "close",
 ) -> tuple[AccuracyCase, AccuracyCase]:
     """``<prefix>.beta`` and ``<prefix>.certified`` of one design.
 
@@ -92,22 +99,21 @@ def design_cases(
     key : hashable
         Memo key of the design: one synthesis per run for all cases with this key.
     build : callable
-        ``build() -> (plant, lambda)``.
-    limits : dict
-        ``max_pole_radius`` and ``max_k`` of :func:`frictobs.synthesis.synthesize`.
-    reference, rtol, source, quick
+        ``build() -> Problem``.
+    reference, rtol, source, quick, check
         Of the ``beta`` case (:class:`~frictobs.bench.AccuracyCase`); ``certified`` is judged
         ``at_least`` 1 (atol 1e-6) and shares ``quick``.
     """
 
     def design(ctx: Context):
-        return _memo_design(ctx, key, build, limits)
+        return _memo_design(ctx, key, build)
 
     return (
         AccuracyCase(
             f"{prefix}.beta",
             lambda ctx: design(ctx).beta,
             reference,
+            check=check,  # type: ignore[arg-type]
             rtol=rtol,
             unit="1/s",
             source=source,
@@ -115,7 +121,7 @@ def design_cases(
         ),
         AccuracyCase(
             f"{prefix}.certified",
-            lambda ctx: _certified_ratio(*build(), design(ctx)),
+            lambda ctx: _certified_ratio(build(), design(ctx)),
             1.0,
             check="at_least",
             atol=1e-6,
@@ -127,21 +133,21 @@ def design_cases(
 
 
 # -- named synthesis problems ------------------------------------------------------------------
-def random_plant(n: int, seed: int) -> tuple[Plant, float]:
-    """A seeded random plant of the paper's class with n states, one output, and its lambda.
+def random_plant(n: int, seed: int, *, m: int = 1) -> Problem:
+    """A seeded random plant of the paper's class with n states, m outputs, and its lambda.
 
     A, B, C, E have standard normal entries and lambda is uniform on [-2, 2], all drawn from
-    ``numpy.random.default_rng([n, seed])``.
+    ``numpy.random.default_rng([n, seed])`` (m > 1: ``[n, seed, m]``); no limits.
     """
-    rng = np.random.default_rng([n, seed])
+    rng = np.random.default_rng([n, seed] if m == 1 else [n, seed, m])
     plant = Plant(
         A=rng.normal(size=(n, n)),
         B=rng.normal(size=(n, 1)),
-        C=rng.normal(size=(1, n)),
+        C=rng.normal(size=(m, n)),
         E=rng.normal(size=(1, n)),
-        name=f"random n={n} seed={seed}",
+        name=f"random n={n} seed={seed}" + ("" if m == 1 else f" m={m}"),
     )
-    return plant, float(rng.uniform(-2.0, 2.0))
+    return Problem(plant, float(rng.uniform(-2.0, 2.0)))
 
 
 @dataclass(frozen=True)
@@ -165,6 +171,8 @@ class SynthesisProblem:
         Part of the quick mode.
     speed : bool
         Part of the quick speed workload.
+    lam : float
+        lambda of the arm problems [N m s/rad].
     """
 
     name: str
@@ -176,27 +184,23 @@ class SynthesisProblem:
     source: str
     quick: bool
     speed: bool = False
+    lam: float = PAPER_LAMBDA
 
-    def build(self) -> tuple[Plant, float]:
-        """(plant, lambda)."""
+    def build(self) -> Problem:
+        """The problem with its limits."""
         if self.seed is None:
-            from ..plant import rotating_arm
-
-            return rotating_arm(), PAPER_LAMBDA
-        return random_plant(self.n, self.seed)
-
-    @property
-    def limits(self) -> dict[str, float | None]:
-        return {"max_pole_radius": self.max_pole_radius, "max_k": self.max_k}
+            return arm_problem(lam=self.lam, max_pole_radius=self.max_pole_radius, max_k=self.max_k)
+        pr = random_plant(self.n, self.seed)
+        return Problem.of(pr.plant, lam=pr.lam, max_pole_radius=self.max_pole_radius, max_k=self.max_k)
 
 
 def problem_design(ctx: Context, p: SynthesisProblem):
     """The design of a named problem, synthesised once per run (shared by accuracy and speed cases)."""
-    return _memo_design(ctx, ("design", p.name), p.build, p.limits)
+    return _memo_design(ctx, ("design", p.name), p.build)
 
 
 def _arm_k(K: float, *, quick: bool, speed: bool = False) -> SynthesisProblem:
-    ref = K + (PAPER_LAMBDA + ARM_FV) / ARM_INERTIA
+    ref = K + (PAPER_LAMBDA + ARM_FV_IN_A) / ARM_INERTIA
     return SynthesisProblem(
         name=f"arm.k{K:g}",
         seed=None,
@@ -210,17 +214,18 @@ def _arm_k(K: float, *, quick: bool, speed: bool = False) -> SynthesisProblem:
     )
 
 
-def _arm_r(r: float, *, quick: bool, speed: bool = False) -> SynthesisProblem:
+def _arm_r(r: float, *, quick: bool, speed: bool = False, lam: float = PAPER_LAMBDA) -> SynthesisProblem:
     return SynthesisProblem(
-        name=f"arm.r{r:g}",
+        name=f"arm.r{r:g}" + ("" if lam == PAPER_LAMBDA else f".lam{lam:g}"),
         seed=None,
         n=2,
         max_pole_radius=r,
-        max_k=1000.0,
+        max_k=1000.0 if r <= 100 else 1e5,
         reference=r,
         source=f"pole disk |s| < {r:g}, loose k: supremum = the radius",
         quick=quick,
         speed=speed,
+        lam=lam,
     )
 
 
@@ -238,14 +243,16 @@ def _random(n: int, seed: int, *, quick: bool, speed: bool = False) -> Synthesis
     )
 
 
-#: The fixed problem set. The random plants are the first seeds of :func:`random_plant` (two per n)
-#: whose synthesis under |s| < 10, |k| <= 100 is feasible, has no solver failure, and gives the
-#: same beta on the direct, dpp and rebuild paths. (Many random plants, most of those with
-#: n = 6, make Clarabel fail near the feasibility boundary; their beta then depends on the path
-#: and on the machine, which makes it no regression reference.)
+#: The fixed problem set: the arm under each kind of limit (the closed forms are references),
+#: including the thin disks of radius 1 and 10 and the lambdas 0, 0.5 and -10, and seeded
+#: random plants (two per n) whose synthesis under |s| < 10, |k| <= 100 is feasible.
 SYNTHESIS_PROBLEMS: tuple[SynthesisProblem, ...] = (
     _arm_r(100.0, quick=True, speed=True),
     _arm_k(200.0, quick=True, speed=True),
+    _arm_r(1.0, quick=True),
+    _arm_r(10.0, quick=True, lam=-10.0),
+    _arm_r(1000.0, quick=True, lam=0.5),
+    _arm_r(100.0, quick=False, lam=0.0),
     _arm_r(50.0, quick=False),
     _arm_k(150.0, quick=False),
     _random(2, 2, quick=True),
@@ -289,15 +296,6 @@ def plant_cases(
     * ``certified``: the exact decay rate of the designed gains (frequency-domain test of
       :func:`frictobs.verification.verify`, no solver) divided by beta, at least 1.
 
-    Parameters
-    ----------
-    plant : path or Plant
-        A plant file (TOML with a friction model) or a :class:`~frictobs.Plant`.
-    label : str, optional
-        Name in the case names; default the file's stem (or the plant's name).
-    max_pole_radius, max_k : float or None
-        Limits of the synthesis.
-
     Raises
     ------
     PlantFileError
@@ -316,8 +314,7 @@ def plant_cases(
             f"plant {default!r} has no friction model; `frictobs bench --plant` needs its [friction] table"
         )
     tag = _STEM.sub("_", label if label is not None else default).strip("_") or "plant"
-    lam = p.sector_constant
-    limits = {"max_pole_radius": max_pole_radius, "max_k": max_k}
+    problem = Problem.of(p, max_pole_radius=max_pole_radius, max_k=max_k)
     where = "|s| < " + ("none" if max_pole_radius is None else f"{max_pole_radius:g}")
     where += ", |k| <= " + ("none" if max_k is None else f"{max_k:g}")
     return (
@@ -332,7 +329,7 @@ def plant_cases(
         AccuracyCase(
             f"plant:{tag}.lambda_numeric",
             lambda ctx: p.friction.sector_constant(method="numeric"),
-            lam,
+            problem.lam,
             rtol=1e-4,
             unit="N m s/rad",
             source="closed form eq. (6, 7) of the same model",
@@ -340,8 +337,7 @@ def plant_cases(
         *design_cases(
             f"plant:{tag}",
             ("plant", tag),
-            lambda: (p, lam),
-            limits,
+            lambda: problem,
             reference=None,
             rtol=3e-3,
             source=f"synthesis under {where}: the baseline's value",

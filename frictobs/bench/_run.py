@@ -12,7 +12,7 @@ from importlib import metadata
 from typing import Any
 
 from ..errors import InputError
-from ._accuracy import identification_cases, paper_cases, synthesis_cases
+from ._accuracy import identification_cases, paper_cases, supremum_cases, synthesis_cases
 from ._model import (
     AccuracyCase,
     Case,
@@ -33,7 +33,7 @@ __all__ = ["all_case_names", "cases", "run_cases", "select_cases"]
 # -- the built-in cases ------------------------------------------------------------------------
 def _registry() -> list[Case]:
     """Every built-in case, in the order of the report."""
-    return [*paper_cases(), *synthesis_cases(), *identification_cases(), *speed_cases()]
+    return [*paper_cases(), *synthesis_cases(), *supremum_cases(), *identification_cases(), *speed_cases()]
 
 
 def all_case_names() -> tuple[str, ...]:

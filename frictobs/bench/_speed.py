@@ -8,17 +8,11 @@ from typing import Any
 
 import numpy as np
 
+from ..paper import NOMINAL_K, NOMINAL_L, NOMINAL_N, PAPER_LAMBDA
 from ..plant import Plant
+from ..problem import Gains, Problem
 from ._model import Context, SpeedCase, SpeedUnit
-from ._plants import (
-    NOMINAL_K,
-    NOMINAL_L,
-    NOMINAL_N,
-    PAPER_LAMBDA,
-    SYNTHESIS_PROBLEMS,
-    problem_design,
-    synthesis_problems,
-)
+from ._plants import SYNTHESIS_PROBLEMS, problem_design, synthesis_problems
 
 __all__ = ["speed_cases"]
 
@@ -37,44 +31,42 @@ def _synthesis_units(path: str, baseline: str) -> Callable[[Context], list[Speed
 
         cache = LMICache()
 
-        def call(which: str, plant: Plant, lam: float, limits: dict) -> Callable[[], Any]:
+        def call(which: str, pr: Problem) -> Callable[[], Any]:
             kw: dict[str, Any] = (
                 {"path": "direct", "cache": cache} if which == "direct+cache" else {"path": which}
             )
-            return lambda: synthesize(plant, lam=lam, binding=False, **kw, **limits)
+            lim = pr.limits.to_dict()
+            return lambda: synthesize(pr.plant, lam=pr.lam, binding=False, **kw, **lim)
 
         out = []
         for p in synthesis_problems(ctx.mode, speed=True):
-            plant, lam = p.build()
-            out.append(
-                SpeedUnit(p.name, call(path, plant, lam, p.limits), call(baseline, plant, lam, p.limits))
-            )
+            pr = p.build()
+            out.append(SpeedUnit(p.name, call(path, pr), call(baseline, pr)))
         return out
 
     return units
 
 
 def _solver_units(ctx: Context) -> list[SpeedUnit]:
-    """One LMI feasibility solve at half the maximal decay rate, Clarabel and SCS, same data."""
-    from ..design import Limits
-    from ..lmi import equilibrating_scale
+    """One margin-LMI solve at half the design's decay rate, Clarabel and SCS, same data."""
+    from ..lmi import initial_coordinates
     from ..solve import LMISolver
-    from ..synthesis import scaled_data
 
     names = ("arm.r100", "random.n4s4")
     if ctx.full:
         names += ("arm.k200", "random.n2s2", "random.n5s0")
     out = []
     for p in (q for q in SYNTHESIS_PROBLEMS if q.name in names):
-        plant, lam = p.build()
+        pr = p.build()
         d = problem_design(ctx, p)
-        limits = Limits(max_pole_radius=p.max_pole_radius, max_k=p.max_k)
-        data = scaled_data(plant, lam, limits, state_scale=equilibrating_scale(d.certificate.P))
-        beta = 0.5 * d.beta / data.w0
-        solvers = {s: LMISolver(data, path="direct", solver=s) for s in ("CLARABEL", "SCS")}
+        coords = initial_coordinates(pr)
+        beta = 0.5 * d.beta
+        solvers = {
+            s: LMISolver("margin", coords.structure, path="direct", solver=s) for s in ("CLARABEL", "SCS")
+        }
 
-        def solve(s: str, solvers=solvers, beta=beta) -> str:
-            solvers[s].solve(beta)
+        def solve(s: str, solvers=solvers, beta=beta, coords=coords) -> str:
+            solvers[s].solve(coords, beta)
             return solvers[s].last_status
 
         out.append(SpeedUnit(p.name, lambda solve=solve: solve("CLARABEL"), lambda solve=solve: solve("SCS")))
@@ -91,39 +83,35 @@ def _solver_agree(a: str, b: str) -> str | None:
 
 
 # -- verification ------------------------------------------------------------------------------
-def _verification_gains() -> list[tuple[str, Plant, np.ndarray, np.ndarray]]:
+def _verification_gains() -> list[tuple[str, Problem, Gains]]:
     from ..plant import rotating_arm
 
-    arm = rotating_arm()
+    problem = Problem(rotating_arm(), PAPER_LAMBDA)
+    l2 = NOMINAL_L[1][0]
     return [
-        ("nominal", arm, np.array([[NOMINAL_L[0]], [NOMINAL_L[1]]]), np.array([NOMINAL_K])),
-        ("l1=97", arm, np.array([[97.0], [NOMINAL_L[1]]]), np.array([NOMINAL_K])),
+        ("nominal", problem, Gains(L=NOMINAL_L, k=NOMINAL_K)),
+        ("l1=97", problem, Gains(L=[[97.0], [l2]], k=NOMINAL_K)),
     ]
 
 
-def _minimal_observer(plant: Plant, lam: float, L: np.ndarray, k: np.ndarray):
-    """(M, H) of the observer error system when (M, B) is controllable and (H, M) observable, else None."""
-    from ..certificate import observer_matrices
-    from ..plant import is_controllable, is_observable
+def _minimal_observer(problem: Problem, gains: Gains):
+    """(M, H) of the observer error system when (M, B, H) is minimal, else None."""
+    from ..linsys import siso_minimality
 
-    M, H = observer_matrices(plant.A, plant.B, plant.C, plant.E, lam, L, k)
-    if not (is_controllable(M, plant.B) and is_observable(H, M)):
-        return None
-    return M, H
+    M, H = problem.error_matrices(gains)
+    return (M, H) if siso_minimality(M, problem.plant.B, H).minimal else None
 
 
-def _grid_theorem1(plant: Plant, lam: float, L: np.ndarray, k: np.ndarray, *, points: int = 100_000) -> bool:
-    """Theorem 1 by sampling: PBH, Hurwitz M, H B > 0, -H M B > 0, Re T(jw) > 0 on a dense grid.
-
-    Not exact (a dip of Re T between grid points is missed); the baseline of the exact test.
-    """
+def _grid_theorem1(problem: Problem, gains: Gains, *, points: int = 100_000) -> bool:
+    """Theorem 1 by sampling: minimality, Hurwitz M, H B > 0, -H M B > 0, Re T(jw) > 0 on a
+    dense grid. Not exact (a dip of Re T between grid points is missed); the baseline."""
     from ..spr import re_transfer
 
-    minimal = _minimal_observer(plant, lam, L, k)
+    minimal = _minimal_observer(problem, gains)
     if minimal is None:
         return False
     M, H = minimal
-    B = plant.B
+    B = problem.plant.B
     eig = np.linalg.eigvals(M)
     if np.max(eig.real) >= 0:
         return False
@@ -134,15 +122,13 @@ def _grid_theorem1(plant: Plant, lam: float, L: np.ndarray, k: np.ndarray, *, po
     return bool(hb > 0 and tail > 0 and np.all(re_transfer(M, B, H, omega) > 0))
 
 
-def _sdp_theorem1(plant: Plant, lam: float, L: np.ndarray, k: np.ndarray) -> bool:
-    """Theorem 1 by an SDP: PBH and a KYP matrix P (cvxpy + Clarabel, built at each call)."""
-    from ..verification import kyp_certificate
+def _sdp_theorem1(problem: Problem, gains: Gains) -> bool:
+    """Theorem 1 by an SDP: minimality and a KYP matrix P for the gains (cvxpy + Clarabel)."""
+    from ..kyp import fixed_gain_certificate
 
-    minimal = _minimal_observer(plant, lam, L, k)
-    if minimal is None:
+    if _minimal_observer(problem, gains) is None:
         return False
-    M, H = minimal
-    return kyp_certificate(M, plant.B, H, 0.0) is not None
+    return fixed_gain_certificate(problem, gains, 1e-6) is not None
 
 
 def _verification_units(baseline: Callable[..., bool]) -> Callable[[Context], list[SpeedUnit]]:
@@ -152,10 +138,10 @@ def _verification_units(baseline: Callable[..., bool]) -> Callable[[Context], li
         return [
             SpeedUnit(
                 label,
-                lambda p=p, L=L, k=k: theorem1_holds(p, PAPER_LAMBDA, L, k),
-                lambda p=p, L=L, k=k: baseline(p, PAPER_LAMBDA, L, k),
+                lambda pr=pr, g=g: theorem1_holds(pr, g),
+                lambda pr=pr, g=g: baseline(pr, g),
             )
-            for label, p, L, k in _verification_gains()
+            for label, pr, g in _verification_gains()
         ]
 
     return units
@@ -201,7 +187,7 @@ def _simulation_batch_units(baseline: str) -> Callable[[Context], list[SpeedUnit
         count, T = (32, 5.0) if ctx.full else (16, 5.0)
         frictions = perturbed_frictions(arm.friction, count, spread=0.1, seed=0)
         plants = [Plant(A=arm.A, B=arm.B, C=arm.C, E=arm.E, friction=f, name=arm.name) for f in frictions]
-        gains = {"L": [[NOMINAL_L[0]], [NOMINAL_L[1]]], "k": [NOMINAL_K], "N": [list(NOMINAL_N)]}
+        gains = {"L": NOMINAL_L, "k": NOMINAL_K, "N": NOMINAL_N}
         common = {"x0": FIG4_X0, "xhat0": FIG4_XHAT0, "T": T, **gains}
 
         def batch(threads: int | None = None):

@@ -1,14 +1,13 @@
-"""Helpers shared by the sub-commands: plant loading, number lists, JSON output."""
+"""Helpers shared by the sub-commands: plant loading, numbers, JSON output and files."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from typing import Any
 
-__all__ = ["add_plant_argument", "finite_float", "load_plant_arg", "print_json"]
+__all__ = ["add_plant_argument", "finite_float", "load_plant_arg", "print_json", "write_output"]
 
 
 def finite_float(text: str) -> float:
@@ -38,18 +37,16 @@ def load_plant_arg(path: str | None):
     return rotating_arm() if path is None else load_plant(path)
 
 
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, float) and not math.isfinite(x):
-        return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if hasattr(x, "tolist"):
-        return _jsonable(x.tolist())
-    return x
-
-
 def print_json(obj: dict) -> None:
     """One JSON object on stdout (NaN becomes null, inf a string: strict JSON)."""
-    sys.stdout.write(json.dumps(_jsonable(obj), indent=2, allow_nan=False) + "\n")
+    from .._jsonio import dumps
+
+    sys.stdout.write(dumps(obj) + "\n")
+
+
+def write_output(path: str, obj: Any, *, what: str = "file") -> None:
+    """Write ``obj`` as strict JSON to ``path`` atomically (a failed write leaves the old file)."""
+    from .._io import write_text
+    from .._jsonio import dumps
+
+    write_text(path, dumps(obj) + "\n", what=what)

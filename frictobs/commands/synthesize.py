@@ -1,16 +1,19 @@
 """Design certified gains: L and k with maximal decay rate (KYP LMIs, Theorem 1) and N by
 pole placement (Theorem 2), re-verified with numpy independently of the solver.
 
-Without --plant the paper's 1-DOF arm (eq. 27, Table I) is used. Exit code 0 with a
-verified design, 1 when no design satisfies the limits (the message says which limit and
-what SPR needs), 2 on bad input.
+Without --plant the paper's 1-DOF arm (eq. 27, Table I) is used. The summary prints a
+supremum ("LMI supremum < X") only when it is proven (closed form or a re-checked dual
+certificate). Exit code 0 with a verified design, 1 when no design satisfies the limits (the
+message says which limit and what is proven about it; with --json one JSON object with the
+status and the reason), 2 on bad input.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 
-from ._common import add_plant_argument, finite_float, load_plant_arg, print_json
+from ._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
 
 __all__ = ["add_arguments", "format_design", "run"]
 
@@ -60,6 +63,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "smaller alpha (default 1)",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+    parser.add_argument(
+        "--out", metavar="FILE.json", default=None, help="also write the design JSON to FILE (atomically)"
+    )
 
 
 def _fmt_poles(z) -> str:
@@ -80,13 +86,25 @@ def _vec(x) -> str:
     return "[" + ", ".join(f"{v:.6g}" for v in np.ravel(x)) + "]"
 
 
+def _decay_line(design) -> str:
+    head = f"beta  = {design.beta:.6g} 1/s"
+    bound = design.upper_bound
+    if bound is None:
+        return head + "   (no upper bound proven: how far below the supremum this is, is not known)"
+    kind = "closed form" if bound.source.startswith("closed form") else "dual certificate, re-checked"
+    return (
+        head + f"   (supremum under the limits < {bound.value:.6g}, {kind}; within {100 * design.gap:.2f} %)"
+    )
+
+
 def format_design(design, *, lam_note: str, defaults: list[str]) -> str:
     """The readable summary of a design."""
     import numpy as np
 
     p = design.plant
     lim = design.limits
-    report = design.verify()
+    report = design.recheck()
+    st = design.stats
     lines = [
         f"frictobs synthesize: {p.name} (n = {p.n} states, m = {p.m} output{'s' if p.m > 1 else ''})",
         f"  lambda       {design.lam:.6g} N m s/rad ({lam_note})",
@@ -95,30 +113,29 @@ def format_design(design, *, lam_note: str, defaults: list[str]) -> str:
         + ", |k| <= "
         + ("none" if lim.max_k is None else f"{lim.max_k:g}")
         + (f"   (defaults: {', '.join(defaults)})" if defaults else ""),
-        f"  binding      {design.binding}",
-        f"  decay rate   beta  = {design.beta:.6g} 1/s   (LMI supremum under the limits"
-        f" < {design.beta_sup:.6g}; within {100 * (1 - design.beta / design.beta_sup):.2f} %)",
+        f"  binding      {design.binding.value}: {design.binding.advice}",
+        f"  decay rate   {_decay_line(design)}",
         f"  overshoot    alpha = {design.alpha:.4g}   |e(t)| <= alpha |e(0)| exp(-beta t)  (eq. 15)",
         f"  observer     k = {_vec(design.k)}   L = {_vec(design.L)}"
         + ("" if p.m == 1 else f" (rows of {p.m})"),
         f"               poles of M = A - L C - lambda B H: {_fmt_poles(design.observer_poles)}",
-        f"  feedback     N = {_vec(design.N)}   poles of A + B N: {_fmt_poles(design.controller_poles)}",
+        f"  feedback     N = {_vec(design.N)}   poles of A + B N: {_fmt_poles(design.controller_poles)}"
+        + f"   ({st.feedback})",
         "  P            " + np.array2string(design.certificate.P, precision=6, prefix="               "),
         f"  verification (numpy, independent of the solver): {'PASSED' if report.passed else 'FAILED'}",
     ]
     for c in report.checks:
+        mark = "ok" if c.passed else "FAIL"
         if c.requirement == "true":  # a yes/no check
-            lines.append(f"    [{'ok' if c.passed else 'FAIL'}] {c.name}: {'yes' if c.passed else 'no'}")
+            lines.append(f"    [{mark}] {c.name}: {'yes' if c.passed else 'no'}")
         else:
-            lines.append(
-                f"    [{'ok' if c.passed else 'FAIL'}] {c.name}: {c.value:.4g} (needs {c.requirement})"
-            )
-    info = design.info
+            lines.append(f"    [{mark}] {c.name}: {c.value:.4g} (needs {c.requirement})")
     lines.append(
-        f"  solver       {info['solver'].title()} via cvxpy, {info['path']} path: {info['solves']} solves, "
-        f"{info['solve_seconds'] * 1e3:.0f} ms solving, {info['total_seconds'] * 1e3:.0f} ms in all"
+        f"  solver       {st.solver.title()} via cvxpy, {st.path} path: {st.solves} solves "
+        f"({st.search_solves} in the search over {st.evaluations} decay rates), "
+        f"{st.solve_seconds * 1e3:.0f} ms solving, {st.total_seconds * 1e3:.0f} ms in all"
     )
-    if design.alpha > 100 and design.info.get("decay_fraction", 1.0) == 1.0:
+    if design.alpha > 100 and st.decay_fraction == 1.0:
         lines.append(
             "  note         alpha is large at the maximal decay rate; --decay-fraction 0.9 trades 10 % of "
             "beta for a better conditioned certificate"
@@ -126,8 +143,25 @@ def format_design(design, *, lam_note: str, defaults: list[str]) -> str:
     return "\n".join(lines)
 
 
+def _lambda_note(args: argparse.Namespace, plant) -> tuple[str, str | None]:
+    model_lam = None if plant.friction is None else plant.sector_constant
+    if args.lam is None:
+        return "sector constant of the plant's friction model", None
+    note = "given by --lambda"
+    warning = None
+    if model_lam is not None:
+        note += f"; friction model: {model_lam:.6g}"
+        if args.lam > model_lam + 1e-12 * abs(model_lam):
+            warning = (
+                f"frictobs synthesize: warning: --lambda {args.lam:g} is above the friction model's "
+                f"sector constant {model_lam:.6g}; the certificate holds only for friction whose "
+                f"slope never drops below {args.lam:g}"
+            )
+    return note, warning
+
+
 def run(args: argparse.Namespace) -> int:
-    from ..errors import CertificateError
+    from ..errors import CertificateError, InfeasibleError
     from ..synthesis import synthesize
 
     plant = load_plant_arg(args.plant)
@@ -138,40 +172,37 @@ def run(args: argparse.Namespace) -> int:
         defaults.append(f"--max-k {DEFAULT_K:g}")
     if args.poles is None:
         defaults.append("--poles -R/5*(1, 1.2, ...)")
-    model_lam = None if plant.friction is None else plant.sector_constant
-    warning = None
-    if args.lam is None:
-        lam_note = "sector constant of the plant's friction model"
-    else:
-        lam_note = "given by --lambda"
-        if model_lam is not None:
-            lam_note += f"; friction model: {model_lam:.6g}"
-            if args.lam > model_lam + 1e-12 * abs(model_lam):
-                warning = (
-                    f"frictobs synthesize: warning: --lambda {args.lam:g} is above the friction model's "
-                    f"sector constant {model_lam:.6g}; the certificate holds only for friction whose "
-                    f"slope never drops below {args.lam:g}"
-                )
-    design = synthesize(
-        plant,
-        lam=args.lam,
-        max_pole_radius=args.max_pole_radius,
-        max_k=args.max_k,
-        poles=args.poles,
-        decay_fraction=args.decay_fraction,
-    )
-    report = design.verify()
+    lam_note, warning = _lambda_note(args, plant)
+    try:
+        design = synthesize(
+            plant,
+            lam=args.lam,
+            max_pole_radius=args.max_pole_radius,
+            max_k=args.max_k,
+            poles=args.poles,
+            decay_fraction=args.decay_fraction,
+        )
+    except (InfeasibleError, CertificateError) as exc:
+        if args.json:  # one object on stdout, so that scripts can read why
+            status = "infeasible" if isinstance(exc, InfeasibleError) else "certificate_failed"
+            print_json({
+                "status": status,
+                "reason": " ".join(str(exc).split()),
+                "what_to_try": "relax --max-pole-radius / --max-k, or lower --decay-fraction",
+            })  # fmt: skip
+        raise
+    report = design.recheck()
     if not report.passed:  # synthesize never returns such a design; refuse to print one anyway
         raise CertificateError("design failed its re-check: " + "; ".join(report.failures))
     if warning:
-        import sys
-
         sys.stderr.write(warning + "\n")
+    out = {"status": "ok", **design.to_dict(), "defaults_used": defaults}
+    if args.out is not None:
+        write_output(args.out, out, what="design file")
     if args.json:
-        out = design.to_dict()
-        out["lambda_source"] = "argument" if args.lam is not None else "friction model"
-        out["defaults_used"] = defaults
         print_json(out)
     else:
         print(format_design(design, lam_note=lam_note, defaults=defaults))
+        if args.out is not None:
+            print(f"  wrote the design to {args.out}")
     return 0

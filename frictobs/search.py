@@ -1,0 +1,206 @@
+"""The search for the supremal decay rate, over an oracle that evaluates one beta at a time.
+
+The oracle solves the margin LMI at beta and says one of three things
+(:class:`Evaluation`):
+
+* ``feasible``: gains were recovered, they satisfy the limits, and their *exact* decay rate
+  (frequency-domain SPR test of T(s - beta), no solver) is ``rate`` >= beta, which raises the
+  lower end of the bracket, often above beta itself;
+* ``infeasible``: a dual certificate, re-checked in numpy, proves that no certificate exists
+  at or above ``excludes_from`` (<= beta), which lowers the proven upper end;
+* ``unknown``: the solver gave no usable answer; the upper end is lowered *softly* (it limits
+  the search, but is never reported as a bound).
+
+:func:`search_supremum` starts from the closed-form upper bound when there is one (the disk
+radius, or the |k| bound of a plant with C B = 0), approaches it geometrically while the
+evaluations stay feasible (the common case in which a limit binds), and otherwise shrinks
+the bracket by regula falsi on the solver's margin s(beta) (a decreasing function that
+vanishes at the supremum), falling back to bisection when a step gains too little. When a
+feasible evaluation's exact rate jumps well above the rate it was asked for (by a tenth of
+the bracket, or under a soft upper end), the next evaluation probes just above that rate: the
+gains' own rate is often the supremum.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+__all__ = ["Bracket", "Evaluation", "search_supremum"]
+
+Kind = Literal["feasible", "infeasible", "unknown"]
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """The oracle's answer at one decay rate (units 1/s).
+
+    Attributes
+    ----------
+    beta : float
+        Where the LMI was solved.
+    kind : {"feasible", "infeasible", "unknown"}
+    margin : float
+        The solver's margin s at beta (NaN without an answer).
+    rate : float
+        feasible: the exact decay rate of the recovered gains (normally >= beta; below beta
+        the point raised the lower end but did not confirm beta); else NaN.
+    excludes_from : float
+        infeasible: no certificate at or above this (proven); else NaN.
+    payload : object
+        feasible: (gains, the point's own re-checked certificate at beta); infeasible: the
+        re-checked dual bound.
+    solves : int
+        Solves this evaluation took (recentring retries included).
+    """
+
+    beta: float
+    kind: Kind
+    margin: float = math.nan
+    rate: float = math.nan
+    excludes_from: float = math.nan
+    payload: Any = field(default=None, repr=False)
+    solves: int = 1
+
+
+@dataclass(frozen=True, eq=False)
+class Bracket:
+    """Outcome of :func:`search_supremum`.
+
+    ``lo`` is the best certified decay rate (of ``best``'s gains); ``hi_proven`` the smallest
+    proven upper bound (closed form or dual certificate, with ``hi_source``), None if none;
+    ``hi_soft`` the smallest beta at which the solver gave no answer (not a bound).
+    """
+
+    lo: float
+    best: Evaluation | None
+    hi_proven: float | None
+    hi_source: str
+    hi_certificate: Any
+    hi_soft: float | None
+    evaluations: tuple[Evaluation, ...]
+
+    @property
+    def hi(self) -> float:
+        """The end the search stopped at: min(hi_proven, hi_soft) (inf if neither)."""
+        vals = [v for v in (self.hi_proven, self.hi_soft) if v is not None]
+        return min(vals) if vals else math.inf
+
+    @property
+    def solves(self) -> int:
+        return sum(e.solves for e in self.evaluations)
+
+
+class UnboundedError(Exception):
+    """The decay rate kept growing up to the cap: no limit bounds it."""
+
+
+def _regula_falsi(pos: Evaluation, neg: Evaluation) -> float:
+    """Root of the line through (beta, margin) of a feasible and an infeasible evaluation."""
+    sa, sb = pos.margin, neg.margin
+    if not (math.isfinite(sa) and math.isfinite(sb)) or sa <= sb:
+        return 0.5 * (pos.beta + neg.beta)
+    return pos.beta + sa * (neg.beta - pos.beta) / (sa - sb)
+
+
+def search_supremum(
+    evaluate: Callable[[float], Evaluation],
+    *,
+    start: float,
+    hi: float | None,
+    hi_source: str,
+    rtol: float,
+    max_evaluations: int = 40,
+    cap: float = math.inf,
+) -> Bracket:
+    """Shrink [lo, hi] around the supremal certified decay rate (module docstring).
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(beta) -> Evaluation``.
+    start : float
+        First decay rate to try [1/s] (> 0).
+    hi : float or None
+        A proven (closed-form) upper bound, or None.
+    hi_source : str
+        Where ``hi`` comes from (reported with the bound).
+    rtol : float
+        Stop when ``lo >= (1 - rtol) hi`` with a proven ``hi``; against a soft end (the solver
+        gave no answer there, which proves nothing) at 1 % already.
+    max_evaluations : int
+        At most this many evaluations.
+    cap : float
+        Without an upper bound the search grows beta up to this, then raises UnboundedError.
+    """
+    lo, best = 0.0, None
+    hi_p, source, certificate = hi, hi_source if hi is not None else "", None
+    hi_soft = math.inf
+    pos: Evaluation | None = None
+    neg: Evaluation | None = None
+    history: list[Evaluation] = []
+    beta = start
+    last_gap = math.inf
+    probed = False
+    for _ in range(max_evaluations):
+        ev = evaluate(beta)
+        history.append(ev)
+        if ev.kind == "feasible":
+            if ev.rate > lo:
+                lo, best = ev.rate, ev
+            if ev.rate >= ev.beta * (1.0 - 1e-9):
+                pos = ev
+            else:  # certified gains, but slower than asked: beta itself is not confirmed
+                hi_soft = min(hi_soft, beta)
+        elif ev.kind == "infeasible":
+            neg = ev
+            if hi_p is None or ev.excludes_from < hi_p:
+                hi_p, source, certificate = ev.excludes_from, "dual certificate", ev.payload
+        else:
+            hi_soft = min(hi_soft, beta)
+        top = min(hi_p if hi_p is not None else math.inf, hi_soft)
+        # against a soft end (no proof either way) a 1 % bracket is all that is worth solving for
+        tol = rtol if hi_p is not None and hi_p <= hi_soft else max(rtol, 1e-2)
+        if best is not None and math.isfinite(top) and lo >= (1.0 - tol) * top:
+            break
+        if not math.isfinite(top):  # no bound yet: grow
+            beta = 4.0 * max(lo, beta)
+            if beta > cap:
+                raise UnboundedError(beta)
+            continue
+        if best is None:  # nothing certified yet: come down
+            beta = 0.25 * min(beta, top)
+            if beta < 1e-9 * (hi if hi else top):
+                break
+            continue
+        gap = top - lo
+        jumped = ev.kind == "feasible" and ev is best and ev.rate > ev.beta * (1.0 + 10 * rtol)
+        far = hi_soft <= top or ev.rate - ev.beta >= 0.1 * (top - ev.beta)
+        if jumped and far and not probed and lo * (1.0 + rtol) < top:
+            # the gains' exact rate jumped above the rate asked for: it is often the supremum
+            # itself, so probe just above it once (one evaluation often closes the bracket)
+            beta = lo * (1.0 + 0.5 * rtol)
+            probed = True
+            last_gap = gap
+            continue
+        probed = False
+        if neg is None and hi_soft == math.inf:
+            # only the closed-form bound above: approach it geometrically
+            beta = top - max(0.1 * gap, 0.5 * rtol * top)
+        else:
+            guess = _regula_falsi(pos, neg) if neg is not None and pos.beta < neg.beta else lo + 0.5 * gap
+            if gap > 0.5 * last_gap:  # the last step gained too little: bisect
+                guess = lo + 0.5 * gap
+            beta = min(max(guess, lo + 0.05 * gap), top - max(0.05 * gap, 0.25 * rtol * top))
+        last_gap = gap
+    return Bracket(
+        lo=lo,
+        best=best,
+        hi_proven=hi_p,
+        hi_source=source,
+        hi_certificate=certificate,
+        hi_soft=None if hi_soft == math.inf else hi_soft,
+        evaluations=tuple(history),
+    )
