@@ -13,30 +13,44 @@ with ``s(u) = exp(-u**delta)`` (eq. 3, ``form="exp"``) or ``s(u) = 1 / (1 + u**d
 ``Fv`` here is the viscous term that belongs to the *nonlinear* element, that is, whatever
 the plant's matrix A does not already hold (the paper puts Fv- in A and (Fv+ - Fv-) v into g+).
 
-The incremental sector constant lambda of eq. (5) is available in closed form (eq. 6, 7) and
-as a model-agnostic numerical minimum of difference quotients of F, across v = 0 included.
+The shape s(u) and its derivatives are written once here (:func:`stribeck_shape`,
+:func:`stribeck_shape_derivatives`, :func:`stribeck_magnitude`); identification
+(:mod:`frictobs.identification`) fits the same functions. The incremental sector constant
+lambda of eq. (5) is available in closed form (eq. 6, 7) and as a model-agnostic numerical
+minimum of difference quotients of F, across v = 0 included (:mod:`frictobs.sector`).
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from ._validate import as_finite, as_positive
 from .errors import AssumptionError, InputError
 
+if TYPE_CHECKING:  # pragma: no cover
+    from .sector import SectorConstantCheck
+
 __all__ = [
     "FrictionModel",
     "StribeckBranch",
     "rho_exponential",
+    "shape_factor",
     "sigma_rational",
+    "stribeck_magnitude",
+    "stribeck_shape",
+    "stribeck_shape_derivatives",
 ]
 
 Form = Literal["exp", "rational"]
 _FORMS = ("exp", "rational")
+#: Keys of one branch table of a plant file, and the values of ``model``.
+_BRANCH_KEYS = ("Fs", "Fc", "vs", "delta", "Fv", "form")
+_MODELS = ("coulomb", "stribeck")
 
 
 def rho_exponential(delta: float) -> float:
@@ -60,6 +74,69 @@ def sigma_rational(delta: float) -> float:
         return 1.0
     w = (delta - 1.0) / (delta + 1.0)
     return delta * w / ((1.0 + w) ** 2 * w ** (1.0 / delta))
+
+
+def shape_factor(delta: float, form: Form = "exp") -> float:
+    """Largest slope of the Stribeck shape, rho of eq. (6) or sigma of eq. (7), delta >= 1.
+
+    The branch slope bound is ``-factor (Fs - Fc) / vs + Fv``.
+    """
+    return rho_exponential(delta) if form == "exp" else sigma_rational(delta)
+
+
+# -- the Stribeck shape, written once ----------------------------------------------------------
+def stribeck_shape(u: Any, delta: float, form: str) -> np.ndarray:
+    """s(u) of eq. (3) (``form="exp"``) or eq. (4) (``"rational"``) for u = |v| / vs >= 0.
+
+    ``u**delta`` may overflow to inf for large u and delta; s is then 0, as in the limit.
+    """
+    with np.errstate(over="ignore"):
+        ud = np.power(u, delta)
+    return np.exp(-ud) if form == "exp" else 1.0 / (1.0 + ud)
+
+
+def stribeck_shape_derivatives(u: Any, delta: float, form: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """s(u), ds/du and ds/d(delta) of eq. (3) or (4) for u > 0 (the Jacobian of eq. 31).
+
+    With ``w = u**delta``: exp form ``ds/du = -delta u**(delta-1) s``, ``ds/ddelta = -w ln(u) s``;
+    rational form the same with ``s**2`` in place of ``s``. Where s underflows to 0 (far
+    beyond vs) both derivatives are 0.
+    """
+    u = np.asarray(u, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        ud = np.power(u, delta)
+        lnu = np.log(u)
+        s = np.exp(-ud) if form == "exp" else 1.0 / (1.0 + ud)
+        weight = s if form == "exp" else s**2
+        ds_du = -delta * np.power(u, delta - 1.0) * weight
+        ds_dd = -ud * lnu * weight
+    gone = s == 0.0
+    if np.any(gone):
+        ds_du = np.where(gone, 0.0, ds_du)
+        ds_dd = np.where(gone, 0.0, ds_dd)
+    return s, ds_du, ds_dd
+
+
+def stribeck_magnitude(
+    speed: Any, Fc: float, drop: float, vs: float, Fv: float, delta: float, form: str
+) -> np.ndarray:
+    """g(|v|) = Fc + drop s(|v| / vs) + Fv |v| [N m] at speeds ``|v| >= 0`` [rad/s] (eq. 29, 30).
+
+    ``drop = Fs - Fc`` is the Stribeck drop [N m]; :meth:`StribeckBranch.magnitude` and the
+    fit of eq. (31) both evaluate this function.
+    """
+    return Fc + drop * stribeck_shape(speed / vs, delta, form) + Fv * speed
+
+
+def _number(name: str, value: Any) -> float:
+    """A finite real number; booleans and strings are refused (``true`` is not 1)."""
+    if isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{name} must be a number, received the boolean {str(value).lower()}")
+    if isinstance(value, str):
+        raise InputError(f"{name} must be a number, received the string {value!r} (write it without quotes)")
+    if not isinstance(value, numbers.Real) and not (isinstance(value, np.ndarray) and value.ndim == 0):
+        raise InputError(f"{name} must be a number, received {value!r}")
+    return as_finite(name, value)
 
 
 @dataclass(frozen=True)
@@ -90,11 +167,11 @@ class StribeckBranch:
     form: Form = "exp"
 
     def __post_init__(self) -> None:
-        for name in ("Fs", "Fc", "Fv"):
-            object.__setattr__(self, name, as_finite(name, getattr(self, name)))
+        for name in ("Fs", "Fc", "vs", "delta", "Fv"):
+            object.__setattr__(self, name, _number(name, getattr(self, name)))
         object.__setattr__(self, "vs", as_positive("vs", self.vs))
         object.__setattr__(self, "delta", as_positive("delta", self.delta))
-        if self.form not in _FORMS:
+        if not isinstance(self.form, str) or self.form not in _FORMS:
             raise InputError(f"form must be one of {_FORMS}, received {self.form!r}")
         if self.Fc < 0:
             raise InputError(f"Fc must be non-negative, received Fc = {self.Fc}")
@@ -114,22 +191,20 @@ class StribeckBranch:
         """True when the branch has no Stribeck drop (``Fs == Fc``)."""
         return self.Fs == self.Fc
 
-    def shape(self, u: np.ndarray) -> np.ndarray:
+    def shape(self, u: Any) -> np.ndarray:
         """Stribeck shape s(u) of eq. (3) or (4), u = |v| / vs >= 0."""
-        ud = np.power(u, self.delta)
-        return np.exp(-ud) if self.form == "exp" else 1.0 / (1.0 + ud)
+        return stribeck_shape(u, self.delta, self.form)
 
     def magnitude(self, speed: Any) -> np.ndarray:
         """g(|v|) in N m for speeds ``|v| >= 0`` in rad/s."""
         s = np.abs(np.asarray(speed, dtype=float))
-        return self.Fc + (self.Fs - self.Fc) * self.shape(s / self.vs) + self.Fv * s
+        return stribeck_magnitude(s, self.Fc, self.Fs - self.Fc, self.vs, self.Fv, self.delta, self.form)
 
     def sector_constant(self) -> float:
         """Closed-form infimum of dg/d|v| (eq. 6, 7 plus the viscous term) [N m s/rad]."""
         if self.is_coulomb:
             return self.Fv
-        factor = rho_exponential(self.delta) if self.form == "exp" else sigma_rational(self.delta)
-        return -factor * (self.Fs - self.Fc) / self.vs + self.Fv
+        return -shape_factor(self.delta, self.form) * (self.Fs - self.Fc) / self.vs + self.Fv
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON description (the plant-file ``[friction.positive]`` table)."""
@@ -221,13 +296,25 @@ class FrictionModel:
         ``"closed-form"`` uses eq. (6)/(7) per branch plus the viscous term; across v = 0 the
         jump of F is non-negative, so the slope there never goes below the branch minimum.
         ``"numeric"`` minimises difference quotients of :meth:`force` directly, over each
-        branch and across v = 0, and needs nothing but the force function.
+        branch and across v = 0, and needs nothing but the force function
+        (:func:`frictobs.sector.numeric_sector_constant`).
         """
         if method == "closed-form":
             return min(self.positive.sector_constant(), self.negative.sector_constant())
         if method == "numeric":
+            from .sector import numeric_sector_constant
+
             return numeric_sector_constant(self)
         raise InputError(f"method must be 'closed-form' or 'numeric', received {method!r}")
+
+    def check_sector_constant(self, *, rtol: float = 1e-4) -> SectorConstantCheck:
+        """Closed form and numeric minimum side by side, with warnings where they disagree.
+
+        See :func:`frictobs.sector.check_sector_constant`.
+        """
+        from .sector import check_sector_constant
+
+        return check_sector_constant(self, rtol=rtol)
 
     # -- serialisation ------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -236,87 +323,80 @@ class FrictionModel:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> FrictionModel:
-        """Inverse of :meth:`to_dict`; also accepts one symmetric table or ``model = "coulomb"``."""
-        if not isinstance(data, dict):
-            raise InputError(f"a friction description must be a table, received {data!r}")
-        data = dict(data)
-        model = data.pop("model", None)
-        form = data.pop("form", None)
+        """Inverse of :meth:`to_dict`; also one symmetric table or ``model = "coulomb"``.
 
-        def branch(d: Any, where: str) -> StribeckBranch:
-            if not isinstance(d, dict):
-                raise InputError(f"friction.{where} must be a table, received {d!r}")
-            d = dict(d)
-            if form is not None:
-                d.setdefault("form", form)
-            if model == "coulomb" or ("Fs" not in d and "Fc" in d):
-                d.setdefault("Fs", d.get("Fc"))
-            known = {"Fs", "Fc", "vs", "delta", "Fv", "form"}
-            unknown = set(d) - known
+        The table is checked strictly, and every error names the key (``friction.positive.Fs``):
+        numbers must be TOML numbers (not booleans, not strings), ``form`` is ``"exp"`` or
+        ``"rational"``, ``model`` is ``"coulomb"`` (takes ``Fc`` and ``Fv`` only) or
+        ``"stribeck"``, and unknown keys are refused.
+        """
+        if not isinstance(data, dict):
+            raise InputError(f"[friction] must be a table, received {data!r}")
+        data = dict(data)
+        model = data.pop("model", "stribeck")
+        if not isinstance(model, str) or model not in _MODELS:
+            raise InputError(f"friction.model must be one of {list(_MODELS)}, received {model!r}")
+        form = data.pop("form", None)
+        if "positive" in data or "negative" in data:
+            unknown = sorted(set(data) - {"positive", "negative"})
             if unknown:
                 raise InputError(
-                    f"unknown key(s) {sorted(unknown)} in friction.{where}; known keys: {sorted(known)}"
+                    f"unknown key(s) {unknown} in [friction] next to [friction.positive] and "
+                    "[friction.negative]; an asymmetric table holds only those two (and model, form)"
                 )
-            missing = {"Fs", "Fc"} - set(d)
-            if missing:
-                raise InputError(f"friction.{where} lacks {sorted(missing)}")
-            return StribeckBranch(**d)
-
-        if "positive" in data or "negative" in data:
-            if set(data) != {"positive", "negative"}:
-                raise InputError(
-                    "an asymmetric friction table needs exactly [friction.positive] and "
-                    f"[friction.negative]; received keys {sorted(data)}"
-                )
-            return cls(branch(data["positive"], "positive"), branch(data["negative"], "negative"))
-        return cls(branch(data, "(symmetric)"))
+            for side in ("positive", "negative"):
+                if side not in data:
+                    raise InputError(f"an asymmetric [friction] table needs [friction.{side}] as well")
+            return cls(
+                _branch_from_dict(data["positive"], "friction.positive", model, form),
+                _branch_from_dict(data["negative"], "friction.negative", model, form),
+            )
+        return cls(_branch_from_dict(data, "friction", model, form))
 
 
-def _quotient_grid(branch: StribeckBranch) -> np.ndarray:
-    """Speeds on which branch slopes are probed: geometric around vs, plus far out."""
-    return np.concatenate(([0.0], np.geomspace(1e-7 * branch.vs, 1e4 * branch.vs, 4000)))
-
-
-def numeric_sector_constant(model: FrictionModel) -> float:
-    """Infimum of (F(v1) - F(v2)) / (v1 - v2) over v1 != v2, by direct minimisation.
-
-    Within each branch the infimum of difference quotients equals the infimum of the
-    derivative of F, found from neighbouring quotients on a dense grid and polished with a
-    bounded scalar minimisation. Across v = 0 every pair of a negative and a positive grid
-    speed is tried (the set-valued point v = 0 itself only adds non-negative jumps).
-    """
-    from scipy.optimize import minimize_scalar
-
-    best = math.inf
-    for branch in (model.positive, model.negative):
-        s = _quotient_grid(branch)
-        g = branch.magnitude(s)
-        g[0] = branch.Fs  # the limit of g at 0+ (the value of F at 0 is set-valued)
-        q = np.diff(g) / np.diff(s)  # slope of F along this branch: dF/dv = dg/d|v|
-        i = int(np.argmin(q))
-        best = min(best, float(q[i]))
-        lo, hi = s[max(i - 1, 0)], s[min(i + 2, s.size - 1)]
-        h = 1e-7 * max(hi, branch.vs)
-        res = minimize_scalar(
-            lambda x, b=branch, h=h: float((b.magnitude(x + h) - b.magnitude(x)) / h),
-            bounds=(lo, hi),
-            method="bounded",
-            options={"xatol": 1e-12 * branch.vs},
-        )
-        if res.success:
-            best = min(best, float(res.fun))
-    vp = _quotient_grid(model.positive)[1::8]
-    vn = -_quotient_grid(model.negative)[1::8]
-    fp = model.force(vp)
-    fn = model.force(vn)
-    cross = (fp[None, :] - fn[:, None]) / (vp[None, :] - vn[:, None])
-    return min(best, float(cross.min()))
+def _branch_from_dict(d: Any, where: str, model: str, form: Any) -> StribeckBranch:
+    """One branch table of a plant file, checked key by key (errors name ``where.key``)."""
+    if not isinstance(d, dict):
+        raise InputError(f"{where} must be a table, received {d!r}")
+    d = dict(d)
+    unknown = sorted(set(d) - set(_BRANCH_KEYS))
+    if unknown:
+        raise InputError(f"unknown key(s) {unknown} in {where}; known keys: {list(_BRANCH_KEYS)}")
+    if form is not None:
+        d.setdefault("form", form)
+    if "form" in d and (not isinstance(d["form"], str) or d["form"] not in _FORMS):
+        raise InputError(f"{where}.form must be one of {list(_FORMS)}, received {d['form']!r}")
+    for key in ("Fs", "Fc", "vs", "delta", "Fv"):
+        if key in d:
+            d[key] = _number(f"{where}.{key}", d[key])
+    if model == "coulomb":
+        extra = sorted(set(d) & {"Fs", "vs", "delta"})
+        if extra:
+            raise InputError(
+                f"{where}: model = 'coulomb' takes Fc (and Fv) only, received {extra}; "
+                "drop them or describe a Stribeck curve without model"
+            )
+        d["Fs"] = d.get("Fc")
+    elif "Fs" not in d and "Fc" in d:
+        d["Fs"] = d["Fc"]  # no static level given: no Stribeck drop (Coulomb)
+    missing = [k for k in ("Fc",) if d.get(k) is None]
+    if missing:
+        raise InputError(f"{where} lacks {missing}")
+    try:
+        return StribeckBranch(**d)
+    except InputError as exc:
+        raise type(exc)(f"{where}: {exc}") from None
 
 
 def __getattr__(name: str):
-    # TABLE_I lives in frictobs.paper with the paper's other numbers (kept here by name)
+    # TABLE_I lives in frictobs.paper with the paper's other numbers, the numeric sector
+    # constant in frictobs.sector (both kept here by name)
     if name == "TABLE_I":
         from .paper import TABLE_I
 
         return TABLE_I
+    if name == "numeric_sector_constant":
+        from .sector import numeric_sector_constant
+
+        return numeric_sector_constant
     raise AttributeError(f"module 'frictobs.friction' has no attribute {name!r}")
