@@ -37,8 +37,8 @@ _LAZY = {
     "max_decay_rate": "frictobs.synthesis",
     "verify": "frictobs.verification",
     "place": "frictobs.feedback",
-    "fit_friction": "frictobs.identify",
-    "read_friction_csv": "frictobs.identify",
+    "fit_friction": "frictobs.identification",
+    "read_friction_csv": "frictobs.identification",
     "simulate_design": "frictobs.simulate",
 }
 

@@ -1,5 +1,7 @@
 """Figures: closed-loop responses like the paper's Fig. 4 and friction curves like Fig. 3.
 
+``plot_friction`` (Fig. 3) lives in :mod:`frictobs.identification.plot` and is re-exported here.
+
 matplotlib is imported inside the functions, and figures are built as
 :class:`matplotlib.figure.Figure` objects with the Agg canvas: no pyplot, no global backend
 switch, no window. Each function returns the figure and writes it when ``path`` is given
@@ -9,12 +11,10 @@ switch, no window. Each function returns the figure and writes it when ``path`` 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from .errors import InputError
-from .friction import FrictionModel
+from .identification.plot import plot_friction
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -102,69 +102,6 @@ def plot_response(
     if s.quantum > 0:
         mode += f", quantum {s.quantum:.3g} rad"
     fig.suptitle(title or f"{s.plant}: closed loop ({mode})", fontsize="medium")
-    if path is not None:
-        save_figure(fig, path)
-    return fig
-
-
-def plot_friction(
-    model: FrictionModel,
-    *,
-    extra_viscous: float = 0.0,
-    vmax: float | None = None,
-    data: Any = None,
-    path: str | Path | None = None,
-    title: str | None = None,
-) -> Figure:
-    """Fig. 3-like friction curve F(v), with the stiction interval [-Fs-, Fs+] at v = 0.
-
-    Parameters
-    ----------
-    model : FrictionModel
-        The friction element (eq. 1, 28-30).
-    extra_viscous : float
-        Viscous coefficient added to the curve [N m s/rad], e.g. the part the plant's A
-        holds, to draw the total friction torque as measured.
-    vmax : float, optional
-        Velocity range [-vmax, vmax] [rad/s]; default 10 times the larger Stribeck velocity.
-    data : (K, 2) array_like, optional
-        Measured (velocity, torque) points drawn as dots (Fig. 3: measurement data).
-    path : str or Path, optional
-        Write the figure there.
-    title : str, optional
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    if not isinstance(model, FrictionModel):
-        raise InputError(f"plot_friction needs a FrictionModel, received {type(model).__name__}")
-    if vmax is None:
-        vmax = 10.0 * max(model.positive.vs, model.negative.vs)
-    vmax = float(vmax)
-    if not np.isfinite(vmax) or vmax <= 0:
-        raise InputError(f"vmax must be a positive number, received {vmax}")
-    v = np.linspace(vmax / 2000.0, vmax, 1000)
-    fp = model.force(v) + extra_viscous * v
-    fn = model.force(-v) - extra_viscous * v
-    lo, hi = model.force_set(0.0)
-    fig = _figure(6.0, 4.0)
-    ax = fig.subplots()
-    if data is not None:
-        pts = np.asarray(data, dtype=float)
-        if pts.ndim != 2 or pts.shape[1] != 2:
-            raise InputError(f"data must be (K, 2) velocity/torque pairs, received shape {pts.shape}")
-        ax.plot(pts[:, 0], pts[:, 1], ".", color="0.3", markersize=4, label="measurement")
-    ax.plot(v, fp, color="C0", label="model F(v)")
-    ax.plot(-v, fn, color="C0")
-    ax.plot([0.0, 0.0], [lo, hi], color="C0", linewidth=2.5, label="stiction [-Fs-, Fs+]")
-    ax.axhline(0.0, color="0.5", linewidth=0.5)
-    ax.axvline(0.0, color="0.5", linewidth=0.5)
-    ax.set_xlabel("velocity v [rad/s]")
-    ax.set_ylabel("friction torque [N m]")
-    ax.grid(True, linewidth=0.3)
-    ax.legend(loc="upper left", fontsize="small")
-    ax.set_title(title or "friction curve (set-valued at v = 0)", fontsize="medium")
     if path is not None:
         save_figure(fig, path)
     return fig

@@ -78,8 +78,8 @@ def _fig4_error(compensation: bool) -> Callable[[Context], float]:
 # -- friction identification -------------------------------------------------------------------
 def _identification(ctx: Context, robust: bool):
     def run():
-        from ..friction import TABLE_I
-        from ..identify import fit_friction, synthetic_experiment
+        from ..identification import fit_friction, synthetic_experiment
+        from ..paper import TABLE_I
 
         if robust:
             v, tau = synthetic_experiment(TABLE_I, n_per_side=40, noise=0.005, outliers=4, seed=0)
@@ -101,7 +101,7 @@ def _fitted_lambda(robust: bool) -> Callable[[Context], float]:
 
 
 #: Tolerances of the identification cases, about four standard deviations of the estimators
-#: on this experiment (see :func:`frictobs.identify.fit_friction`, Notes).
+#: on this experiment (see :func:`frictobs.identification.fit_friction`, Notes).
 _FIT_TOL = {"Fs": 0.012, "Fc": 0.012, "vs": 0.02, "Fv": 0.015}
 _FIT_UNIT = {"Fs": "N m", "Fc": "N m", "vs": "rad/s", "Fv": "N m s/rad"}
 
@@ -240,7 +240,7 @@ def synthesis_cases() -> list[AccuracyCase]:
 
 def identification_cases() -> list[AccuracyCase]:
     """Table I fitted back from seeded synthetic data, without and with outliers."""
-    from ..friction import TABLE_I
+    from ..paper import TABLE_I
 
     out = []
     for robust in (False, True):

@@ -6,8 +6,10 @@ average input torque at that constant velocity, with the sign of the motion); ot
 columns are ignored and rows with velocity 0 are dropped. The fit reports each parameter
 per sign of velocity with its standard error, the residual RMS, and the sector constant
 lambda (eq. 5) with its uncertainty; --out writes the arm plant of eq. (27) with the fitted
-friction as a plant file for `frictobs synthesize --plant`. Exit code 0 after a fit, 2 on
-bad data or options.
+friction as a plant file for `frictobs synthesize --plant`. A fit that the data do not
+identify (confidence intervals wider than the values, residuals comparable to the torque)
+says so in the summary, on stderr and in --json ("identifiable": false). Exit code 0 after a
+fit, 2 on bad data or options.
 """
 
 from __future__ import annotations
@@ -15,7 +17,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from pathlib import Path
 
 from ._common import finite_float, print_json
 
@@ -66,9 +67,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="write the arm plant (eq. 27) with the fitted friction",
     )
     parser.add_argument(
-        "--plot", metavar="FILE.png", default=None, help="save a figure of data and fit (Fig. 3)"
+        "--plot", metavar="FILE.png", default=None, help="save a figure of data, fit and residuals (Fig. 3)"
     )
-    parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    parser.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object instead of the table (with each branch's covariance of "
+        "Fs, Fc, vs, Fv, delta)",
+    )
 
 
 def _pm(value: float, se: float, note: str = "") -> str:
@@ -83,7 +89,7 @@ def _pm(value: float, se: float, note: str = "") -> str:
 
 def format_fit(fit) -> str:
     """The readable summary of a :class:`frictobs.identify.FrictionFit`: a small table."""
-    from ..identify import PARAMETERS, UNITS
+    from ..identification import PARAMETERS, UNITS
 
     rows = [("parameter", "v > 0 (eq. 30)", "v < 0 (eq. 29)")]
     for p in PARAMETERS:
@@ -123,20 +129,28 @@ def format_fit(fit) -> str:
         head.append(
             f"  robust loss inlier scale f_scale: {scales[0]:.3g} (v > 0), {scales[1]:.3g} (v < 0) N m"
         )
+    if fit.identifiable:
+        verdict = "  identified: every interval is narrower than its value"
+    else:
+        verdict = (
+            f"  NOT IDENTIFIED by these data ({len(fit.warnings)} warning(s) on stderr): "
+            "do not design with this model"
+        )
     tail = [
         f"  (+/- one standard error; {100 * fit.confidence:g} % confidence intervals in --json)",
         f"  lambda = {fit.sector_constant:.5g} +/- {fit.sector_constant_se:.2g} N m s/rad "
         f"({fit.active_side} branch; {100 * fit.confidence:g} % CI [{lo:.4g}, {hi:.4g}])",
         f"  plant of --out: Fv = {fit.viscous_in_A:.5g} N m s/rad in A, friction element lambda = "
         f"{lam_p:.5g} +/- {se_p:.2g} N m s/rad",
+        verdict,
     ]
     return "\n".join(head + table + tail)
 
 
 def run(args: argparse.Namespace) -> int:
+    from .._io import write_text
     from .._validate import as_positive
-    from ..errors import DataError
-    from ..identify import fit_friction, read_friction_csv
+    from ..identification import fit_friction, read_friction_csv
 
     as_positive("--inertia", args.inertia)
     data = read_friction_csv(args.data)
@@ -150,17 +164,10 @@ def run(args: argparse.Namespace) -> int:
     )
     written = []
     if args.out is not None:
-        text = fit.plant_toml(inertia=args.inertia)
-        try:
-            Path(args.out).write_text(text, encoding="utf-8")
-        except OSError as exc:
-            raise DataError(f"cannot write plant file {args.out!r}: {exc.strerror or exc}") from None
+        write_text(args.out, fit.plant_toml(inertia=args.inertia), what="plant file")
         written.append(("plant file", args.out))
     if args.plot is not None:
-        try:
-            fit.plot(args.plot)
-        except (OSError, ValueError) as exc:
-            raise DataError(f"cannot write figure {args.plot!r}: {exc}") from None
+        fit.plot(args.plot)  # written atomically; an InputError names the file
         written.append(("figure", args.plot))
     if args.json:
         out = fit.to_dict()

@@ -1,0 +1,40 @@
+"""Friction identification from constant-velocity experiments (section V.A, eq. 28-31).
+
+The arm is held at a series of constant velocities, the average input torque at each is taken
+as the friction torque, and the asymmetric Stribeck model with viscous friction of eq. (28)-(30)
+is fitted by least squares (eq. 31), one branch per sign of velocity, with standard errors,
+the sector constant lambda (eq. 5) and its uncertainty, findings on what the data do not
+identify, and Monte Carlo draws from the estimation error.
+
+Modules: :mod:`.data` (CSV and synthetic experiments), :mod:`.model` (the fitted function
+and its derivatives), :mod:`.fit` (least squares), :mod:`.uncertainty` (covariance, Huber's
+M-estimator, delta method), :mod:`.quality` (sign and identifiability checks),
+:mod:`.results` (:class:`BranchFit`, :class:`FrictionFit`), :mod:`.draw` (Monte Carlo
+models) and :mod:`.plot` (figures like Fig. 3).
+"""
+
+from __future__ import annotations
+
+from .data import FrictionData, read_friction_csv, synthetic_experiment, write_friction_csv
+from .draw import draw_frictions
+from .fit import fit_friction
+from .model import PARAMETERS, UNITS, shape_factor, shape_factor_derivative
+from .plot import plot_fit, plot_friction
+from .results import BranchFit, FrictionFit
+
+__all__ = [
+    "PARAMETERS",
+    "UNITS",
+    "BranchFit",
+    "FrictionData",
+    "FrictionFit",
+    "draw_frictions",
+    "fit_friction",
+    "plot_fit",
+    "plot_friction",
+    "read_friction_csv",
+    "shape_factor",
+    "shape_factor_derivative",
+    "synthetic_experiment",
+    "write_friction_csv",
+]

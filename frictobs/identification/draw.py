@@ -1,0 +1,187 @@
+"""Monte Carlo friction models drawn from a fit's estimates and covariance.
+
+A robustness study (does a design hold for the friction the data allow?) needs friction
+models spread like the estimation error. :func:`draw_frictions` reads the JSON of
+``frictobs fit --json`` (or :meth:`FrictionFit.to_dict`), and draws each branch from the
+normal law N(estimate, covariance) of its ``(Fs, Fc, vs, Fv, delta)``, the law behind the
+reported standard errors, *truncated* to the region where the model is valid and satisfies
+Assumption 1: ``Fs >= Fc >= 0``, ``vs > 0`` and ``delta >= 1`` (eq. 5-8). The truncation is
+done by rejection, so the draws follow the normal law conditioned on that region.
+Parameters with zero variance (fixed, or on a bound) keep their estimate.
+
+Draw ``i`` of seed ``s`` uses its own generator, ``numpy.random.default_rng([s, i])``: the
+first k of n draws are the k draws of ``count=k``, and every (seed, index) gives the same
+model on every run.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import DataError, InputError
+from ..friction import FrictionModel, StribeckBranch
+from .model import PARAMETERS
+
+__all__ = ["BranchLaw", "draw_frictions"]
+
+#: Internal coordinates (Fc, Fs - Fc, vs, Fv, delta) from reported (Fs, Fc, vs, Fv, delta).
+_TO_INTERNAL = np.array(
+    [
+        [0.0, 1.0, 0.0, 0.0, 0.0],
+        [1.0, -1.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 1.0],
+    ]
+)
+_MAX_TRIES = 10_000
+
+
+def _float(where: str, x: Any) -> float:
+    if isinstance(x, str) and x in ("inf", "-inf"):
+        return math.inf if x == "inf" else -math.inf
+    if isinstance(x, bool) or not isinstance(x, numbers.Real):
+        raise InputError(f"{where} must be a number, received {x!r}")
+    return float(x)
+
+
+@dataclass(frozen=True, eq=False)
+class BranchLaw:
+    """The normal law of one branch's estimates, in internal coordinates.
+
+    Attributes
+    ----------
+    side : str
+        "positive" or "negative".
+    form : str
+        Stribeck shape ("exp" or "rational").
+    mean : ndarray
+        Estimates of ``(Fc, Fs - Fc, vs, Fv, delta)`` [N m, N m, rad/s, N m s/rad, -].
+    free : ndarray of bool
+        Coordinates with a positive variance (the others stay at their estimate).
+    factor : ndarray
+        Matrix F with covariance of the free coordinates = F F' (Cholesky factor).
+    """
+
+    side: str
+    form: str
+    mean: np.ndarray
+    free: np.ndarray
+    factor: np.ndarray
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], side: str) -> BranchLaw:
+        """From one branch of the fit JSON (``d["covariance"]`` in :data:`PARAMETERS` order)."""
+        if not isinstance(d, Mapping):
+            raise InputError(f"{side} must be a table of the fit JSON, received {type(d).__name__}")
+        try:
+            values = np.array([_float(f"{side}.{p}", d[p]) for p in PARAMETERS])
+            cov_d = d["covariance"]
+            order = tuple(cov_d["parameters"])
+            rows = cov_d["matrix"]
+        except (KeyError, TypeError) as exc:
+            raise InputError(
+                f"{side}: not a branch of the frictobs fit JSON (lacks {exc}); need "
+                f"{list(PARAMETERS)}, form and covariance"
+            ) from None
+        if order != PARAMETERS:
+            raise InputError(
+                f"{side}.covariance.parameters must be {list(PARAMETERS)}, received {list(order)}"
+            )
+        cov = np.array([[_float(f"{side}.covariance", x) for x in row] for row in rows])
+        if cov.shape != (5, 5):
+            raise InputError(f"{side}.covariance.matrix must be 5 x 5, received shape {cov.shape}")
+        if not np.all(np.isfinite(cov)):
+            bad = [p for p, var in zip(PARAMETERS, np.diag(cov), strict=True) if not np.isfinite(var)]
+            raise DataError(
+                f"{side} velocities: {bad} have infinite variance (not identified by the data); "
+                "cannot draw friction models from this fit"
+            )
+        mean = _TO_INTERNAL @ values
+        cov_int = _TO_INTERNAL @ cov @ _TO_INTERNAL.T
+        scale = max(float(np.abs(np.diag(cov)).max()), 1e-300)
+        free = np.diag(cov_int) > 1e-12 * scale
+        sub = cov_int[np.ix_(free, free)]
+        sub = 0.5 * (sub + sub.T)
+        try:
+            factor = np.linalg.cholesky(sub)
+        except np.linalg.LinAlgError:
+            w, V = np.linalg.eigh(sub)
+            factor = V * np.sqrt(np.clip(w, 0.0, None))
+        form = d.get("form", "exp")
+        return cls(side=side, form=form, mean=mean, free=free, factor=factor)
+
+    def valid(self, theta: np.ndarray) -> bool:
+        """Fs >= Fc >= 0, vs > 0 and (a Stribeck drop) delta >= 1, in internal coordinates."""
+        Fc, dF, vs, _, delta = theta
+        return Fc >= 0 and dF >= 0 and vs > 0 and (delta >= 1 or dF == 0)
+
+    def draw(self, rng: np.random.Generator) -> StribeckBranch:
+        """One branch from the truncated normal law (rejection sampling)."""
+        k = int(self.free.sum())
+        for _ in range(_MAX_TRIES):
+            theta = self.mean.copy()
+            theta[self.free] += self.factor @ rng.standard_normal(k)
+            if self.valid(theta):
+                Fc, dF, vs, Fv, delta = (float(x) for x in theta)
+                return StribeckBranch(Fs=Fc + dF, Fc=Fc, vs=vs, delta=delta, Fv=Fv, form=self.form)
+        raise DataError(
+            f"{self.side} velocities: fewer than 1 in {_MAX_TRIES} draws from the covariance satisfy "
+            "Fs >= Fc >= 0, vs > 0, delta >= 1; the fit is too uncertain to draw friction models from"
+        )
+
+
+def _count(name: str, x: Any, low: int) -> int:
+    if isinstance(x, bool) or not isinstance(x, numbers.Integral) or x < low:
+        raise InputError(f"{name} must be an integer >= {low}, received {x!r}")
+    return int(x)
+
+
+def draw_frictions(fit: Any, count: int, *, seed: int = 0) -> tuple[FrictionModel, ...]:
+    """``count`` friction models drawn from a fit's estimates and covariance.
+
+    Parameters
+    ----------
+    fit : Mapping or FrictionFit
+        The JSON object of ``frictobs fit --json`` (as loaded by :func:`json.load`), or a
+        :class:`~frictobs.identification.FrictionFit`.
+    count : int
+        Number of models.
+    seed : int
+        Seed; draw ``i`` uses ``numpy.random.default_rng([seed, i])``.
+
+    Returns
+    -------
+    tuple of FrictionModel
+        Asymmetric models (eq. 28-30) with each branch's *full* viscous coefficient, like
+        :attr:`FrictionFit.model`; ``frictobs.plant.rotating_arm(friction=m)`` puts
+        min(Fv+, Fv-) into A as :meth:`FrictionFit.plant` does.
+
+    Raises
+    ------
+    DataError
+        A branch has infinite variance (not identified), or its law puts almost no mass in
+        the valid region.
+    InputError
+        Not a fit JSON object, or a bad ``count`` or ``seed``.
+    """
+    count = _count("count", count, 1)
+    seed = _count("seed", seed, 0)
+    if hasattr(fit, "to_dict") and not isinstance(fit, Mapping):
+        fit = fit.to_dict()
+    if not isinstance(fit, Mapping) or "positive" not in fit or "negative" not in fit:
+        raise InputError(
+            "draw_frictions needs the JSON object of frictobs fit --json (with positive, negative)"
+        )
+    laws = [BranchLaw.from_dict(fit[side], side) for side in ("positive", "negative")]
+    out = []
+    for i in range(count):
+        rng = np.random.default_rng([seed, i])
+        out.append(FrictionModel.asymmetric(laws[0].draw(rng), laws[1].draw(rng)))
+    return tuple(out)
