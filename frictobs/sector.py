@@ -31,7 +31,13 @@ from .errors import InputError
 if TYPE_CHECKING:  # pragma: no cover
     from .friction import FrictionModel, StribeckBranch
 
-__all__ = ["SectorConstantCheck", "SteepestSlope", "check_sector_constant", "numeric_sector_constant"]
+__all__ = [
+    "SectorConstantCheck",
+    "SteepestSlope",
+    "check_sector_constant",
+    "numeric_sector_constant",
+    "steepest_slope",
+]
 
 _GRID_POINTS = 4000
 _ZOOM_POINTS = 65
