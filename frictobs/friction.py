@@ -204,7 +204,13 @@ class StribeckBranch:
         """Closed-form infimum of dg/d|v| (eq. 6, 7 plus the viscous term) [N m s/rad]."""
         if self.is_coulomb:
             return self.Fv
-        return -shape_factor(self.delta, self.form) * (self.Fs - self.Fc) / self.vs + self.Fv
+        lam = -shape_factor(self.delta, self.form) * (self.Fs - self.Fc) / self.vs + self.Fv
+        if not math.isfinite(lam):
+            raise InputError(
+                f"lambda of this branch overflows (Fs - Fc = {self.Fs - self.Fc:.3g}, vs = {self.vs:.3g}, "
+                f"delta = {self.delta:.3g}): the parameters are outside the range of floating-point numbers"
+            )
+        return lam
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON description (the plant-file ``[friction.positive]`` table)."""

@@ -140,6 +140,11 @@ def _zoom(branch: StribeckBranch, a: float, b: float, q0: float) -> SteepestSlop
 
 def steepest_slope(branch: StribeckBranch) -> SteepestSlope:
     """The smallest slope dg/d|v| of one branch, from difference quotients of g alone."""
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _steepest_slope(branch)
+
+
+def _steepest_slope(branch: StribeckBranch) -> SteepestSlope:
     s = _grid(branch)
     q = np.diff(_values(branch, s)) / np.diff(s)
     # local minima of the grid quotients (the steepest few), each refined by zooming
@@ -166,10 +171,22 @@ def numeric_sector_constant(model: FrictionModel) -> float:
 
 
 def _numeric(model: FrictionModel) -> tuple[float, float, bool]:
-    """(lambda, signed velocity of the steepest slope, resolved) of the numeric minimum."""
+    """(lambda, signed velocity of the steepest slope, resolved) of the numeric minimum.
+
+    Torques near the float range (Fs ~ 1e308) overflow in the differences; that is not
+    printed, and a non-finite result counts as not resolved.
+    """
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        best, where, resolved = _numeric_minimum(model)
+    if not math.isfinite(best):
+        resolved = False
+    return best, where, resolved
+
+
+def _numeric_minimum(model: FrictionModel) -> tuple[float, float, bool]:
     best, where, resolved = math.inf, 0.0, True
     for sign, branch in ((1.0, model.positive), (-1.0, model.negative)):
-        z = steepest_slope(branch)
+        z = _steepest_slope(branch)
         if z.slope < best:
             best, where, resolved = z.slope, sign * z.speed, z.resolved
     vp = _grid(model.positive)[1::8]

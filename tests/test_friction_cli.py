@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from frictobs.errors import InputError
-from frictobs.friction import rho_exponential
+from frictobs.friction import rho_exponential, sigma_rational
 from frictobs.identification import FrictionData, plot_friction, read_friction_csv
 from frictobs.paper import ARM_FV_IN_A, TABLE_I
 from frictobs.plant import rotating_arm
@@ -36,6 +36,24 @@ def test_large_delta_numeric_agrees_and_nothing_leaks_to_stderr():
     assert d["lambda"] == pytest.approx(-5.00316e5, rel=1e-5)
     assert d["lambda_numeric"] == pytest.approx(want, rel=1e-6)
     assert d["numeric_resolved"] is True and d["warnings"] == []
+
+
+@pytest.mark.parametrize(("Fs", "vs"), [("1", "1e-300"), ("1e300", "1"), ("1e-300", "1e300")])
+def test_extreme_numbers_print_no_numpy_warnings(Fs, vs):
+    res = frictobs_subprocess("friction", "--model", "stribeck-rational", "--Fs", Fs, "--Fc", "0", "--vs", vs,
+                              "--delta", "100", "--json")  # fmt: skip
+    assert res.returncode == 0 and res.stderr == ""
+    d = json.loads(res.stdout)
+    assert d["lambda"] == pytest.approx(-sigma_rational(100.0) * float(Fs) / float(vs), rel=1e-12)
+    assert d["lambda_numeric"] == pytest.approx(d["lambda"], rel=1e-6)
+
+
+def test_overflowing_lambda_is_refused():
+    """sigma(100) = 25.0 (eq. 7) times Fs = 1e308 overflows: one line, exit 2, no warnings."""
+    res = frictobs_subprocess("friction", "--model", "stribeck-rational", "--Fs", "1e308", "--Fc", "0",
+                              "--delta", "100")  # fmt: skip
+    assert res.returncode == 2 and res.stdout == ""
+    assert res.stderr.count("\n") == 1 and "lambda of this branch overflows" in res.stderr
 
 
 def test_unresolvable_delta_warns_with_numbers(capsys):
