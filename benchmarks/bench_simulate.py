@@ -1,4 +1,4 @@
-"""Benchmark of the set-valued closed-loop simulation (frictobs.simulate).
+"""Benchmark of the set-valued closed-loop simulation (frictobs.simulation).
 
 Prints, in one run:
 
@@ -27,12 +27,13 @@ import time
 import numpy as np
 
 from frictobs import rotating_arm
-from frictobs.simulate import (
-    FIG4_X0,
-    FIG4_XHAT0,
-    NOMINAL_K,
-    NOMINAL_L,
-    NOMINAL_N,
+from frictobs.paper import FIG4_X0, FIG4_XHAT0, NOMINAL_K, NOMINAL_L, NOMINAL_N
+from frictobs.problem import Gains
+from frictobs.simulation import (
+    Integrator,
+    Recording,
+    Sampling,
+    Window,
     fig4,
     perturbed_frictions,
     simulate_batch,
@@ -56,8 +57,8 @@ def solve_ivp_fig4(T: float, *, friction=None, rtol: float = 1e-6, atol: float =
     plant_f = arm.friction if friction is None else friction
     comp_f = arm.friction
     A, B, C = arm.A, arm.B, arm.C
-    L = np.reshape(NOMINAL_L, (2, 1))
-    N = np.atleast_2d(NOMINAL_N)
+    L = np.asarray(NOMINAL_L)
+    N = np.asarray(NOMINAL_N)
     k = NOMINAL_K[0]
     Az = np.block([[A, B @ N], [L @ C, A + B @ N - L @ C]])
     Bz = np.concatenate([B.ravel(), np.zeros(2)])
@@ -109,11 +110,12 @@ def main() -> None:
     print(f"frictobs simulate benchmark ({'quick' if args.quick else 'full'}); cores: {os.cpu_count()}, "
           f"numba {numba.__version__}, batch threads: {threads}")  # fmt: skip
 
+    gains = Gains(L=NOMINAL_L, k=NOMINAL_K, N=NOMINAL_N)
     t0 = time.perf_counter()
     fig4(T=0.01)
     simulate_batch(
-        rotating_arm(), perturbed_frictions(rotating_arm().friction, 2), L=NOMINAL_L, k=NOMINAL_K,
-        N=NOMINAL_N, x0=FIG4_X0, xhat0=FIG4_XHAT0, T=0.01,
+        rotating_arm(), frictions=perturbed_frictions(rotating_arm().friction, 2), gains=gains,
+        x0=FIG4_X0, xhat0=FIG4_XHAT0, T=0.01,
     )  # fmt: skip
     print(f"\nkernel compilation or cache load: {time.perf_counter() - t0:.2f} s (once per machine)")
 
@@ -121,8 +123,8 @@ def main() -> None:
     print("\n1. Fig. 4 set-up, friction exactly as modelled (|x1(10 s)| in rad)")
     rows = [
         ("continuous, dt 1e-4", {}),
-        ("sampled 5 kHz (ZOH), 2 plant steps/sample", {"rate": 5000}),
-        ("sampled 5 kHz, encoder 2e4 counts/rev", {"rate": 5000, "quantize": 2e4}),
+        ("sampled 5 kHz (ZOH), 2 plant steps/sample", {"sampling": Sampling(rate=5000)}),
+        ("sampled 5 kHz, encoder 2e4 counts/rev", {"sampling": Sampling(rate=5000, quantize=2e4)}),
     ]
     print(f"   {'mode':44s} {'with compensation':>18s} {'without':>10s}")
     for label, kw in rows:
@@ -134,7 +136,8 @@ def main() -> None:
     print("   step convergence without compensation (first order in h):")
     prev = None
     for dt in (4e-4, 2e-4, 1e-4, 5e-5, 2.5e-5):
-        e = fig4(compensation=False, dt=dt, record_every=10_000).metrics.steady_state_error
+        e = fig4(compensation=False, integrator=Integrator(dt=dt), recording=Recording(every=10_000))
+        e = e.metrics.steady_state_error
         diff = "" if prev is None else f"   change {e - prev:+.3e}"
         print(f"     dt = {dt:.2e} s: e_ss = {e:.7f} rad{diff}")
         prev = e
@@ -142,20 +145,23 @@ def main() -> None:
     # 2. explicit vs implicit friction step -------------------------------------------------------
     print("\n2. friction step at 5 kHz (dt = 2e-4 s), T = 30 s, with compensation")
     for fs in ("explicit", "implicit"):
-        r = fig4(friction_step=fs, dt=H_5KHZ, T=30.0)
+        # the explicit step's oscillation comes in bursts about 9 s apart: a 20 s window holds two
+        r = fig4(integrator=Integrator(friction_step=fs, dt=H_5KHZ), T=30.0, window=Window(length=20.0))
         m = r.metrics
         late = np.abs(r.x[r.t >= 2.0, 0]).max()
         lc = "YES" if m.limit_cycle else "no "
-        print(f"   {fs:9s}: limit cycle {lc}  amplitude (half p-p, last 3 s) "
+        print(f"   {fs:9s}: limit cycle {lc}  amplitude (half p-p, last 10 s) "
               f"{m.oscillation_amplitude:.2e} rad  max|x1| for t >= 2 s {late:.2e} rad  |x1(T)| "
               f"{m.steady_state_error:.1e} rad")  # fmt: skip
 
     # 3. one run -------------------------------------------------------------------------------
     T = 10.0
     print(f"\n3. one {T:g} s simulation at 5 kHz (50000 steps), Fig. 4 with compensation")
-    t_nb = best_of(lambda: fig4(dt=H_5KHZ, T=T), 5 if args.quick else 20)
+    step = Integrator(dt=H_5KHZ)
+    t_nb = best_of(lambda: fig4(integrator=step, T=T), 5 if args.quick else 20)
     T_py = 1.0 if args.quick else T
-    t_py = best_of(lambda: fig4(dt=H_5KHZ, T=T_py, backend="python"), 1) * T / T_py
+    py = Integrator(dt=H_5KHZ, backend="python")
+    t_py = best_of(lambda: fig4(integrator=py, T=T_py), 1) * T / T_py
     T_iv = T  # the hard part (transient, creeping at v ~ 0) is early: no scaling from a short run
     t_iv, z_iv, _ = solve_ivp_fig4(T_iv)
     scaled = " (scaled from a {:g} s run)"
@@ -168,15 +174,14 @@ def main() -> None:
     # 4. batch -----------------------------------------------------------------------------------
     arm = rotating_arm()
     members = perturbed_frictions(arm.friction, args.members, spread=0.1, seed=0)
-    kw = {"L": NOMINAL_L, "k": NOMINAL_K, "N": NOMINAL_N, "x0": FIG4_X0, "xhat0": FIG4_XHAT0, "T": T,
-          "dt": H_5KHZ}  # fmt: skip
+    kw = {"gains": gains, "x0": FIG4_X0, "xhat0": FIG4_XHAT0, "T": T, "integrator": Integrator(dt=H_5KHZ)}
     print(f"\n4. batch of {len(members)} runs, plant friction Fs, Fc, vs perturbed +-10 % (seed 0), "
           "nominal compensator, 10 s at 5 kHz each")  # fmt: skip
     t0 = time.perf_counter()
-    batch = simulate_batch(arm, members, threads=threads, **kw)
+    batch = simulate_batch(arm, frictions=members, threads=threads, **kw)
     t_par = time.perf_counter() - t0
     t0 = time.perf_counter()
-    simulate_batch(arm, members, threads=1, **kw)
+    simulate_batch(arm, frictions=members, threads=1, **kw)
     t_ser = time.perf_counter() - t0
     ess = batch.steady_state_error
     print(f"   numba, {threads} threads             {t_par:8.3f} s   1x      (target < 2 s)")

@@ -30,8 +30,8 @@ from .plant import Plant, load_plant, rotating_arm
 __version__ = "0.1.0"
 
 #: Lazily imported public functions (PEP 562): ``frictobs.synthesize`` etc. without paying for
-#: cvxpy, numba or matplotlib at ``import frictobs``. The simulator itself is
-#: ``frictobs.simulate.simulate`` (``frictobs.simulate`` is its module).
+#: cvxpy, numba or matplotlib at ``import frictobs``. The simulator is the package
+#: ``frictobs.simulation`` (``frictobs.simulate`` re-exports its public names).
 _LAZY = {
     "synthesize": "frictobs.synthesis",
     "max_decay_rate": "frictobs.synthesis",
@@ -39,7 +39,9 @@ _LAZY = {
     "place": "frictobs.feedback",
     "fit_friction": "frictobs.identify",
     "read_friction_csv": "frictobs.identify",
-    "simulate_design": "frictobs.simulate",
+    "simulate_design": "frictobs.simulation",
+    "simulate_batch": "frictobs.simulation",
+    "fig4": "frictobs.simulation",
 }
 
 
@@ -75,6 +77,7 @@ __all__ = [
     "StructureError",
     "__version__",
     "check_certificate",
+    "fig4",
     "fit_friction",
     "load_design",
     "load_plant",
@@ -82,6 +85,7 @@ __all__ = [
     "place",
     "read_friction_csv",
     "rotating_arm",
+    "simulate_batch",
     "simulate_design",
     "synthesize",
     "verify",

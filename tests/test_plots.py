@@ -1,4 +1,4 @@
-"""Figures: Fig. 4-like responses and the Fig. 3-like friction curve (Agg, no pyplot)."""
+"""Figures: the Fig. 3-like friction curve (Agg, no pyplot); responses: test_simulation_plots."""
 
 from __future__ import annotations
 
@@ -8,26 +8,8 @@ import pytest
 from frictobs import TABLE_I
 from frictobs.errors import InputError
 from frictobs.plots import plot_friction, plot_response
-from frictobs.simulate import fig4
 
 PNG = b"\x89PNG\r\n\x1a\n"
-
-
-def test_response_figure_has_fig4_panels_and_both_runs(tmp_path):
-    with_c, without_c = fig4(T=1.0), fig4(T=1.0, compensation=False)
-    path = tmp_path / "fig4.png"
-    fig = plot_response(with_c, without_c, path=path)
-    assert path.read_bytes()[:8] == PNG
-    axes = fig.get_axes()
-    assert [a.get_ylabel().split()[0] for a in axes] == ["position", "estimate", "velocity", "torque"]
-    pos = axes[0].get_lines()
-    np.testing.assert_array_equal(pos[0].get_ydata(), with_c.y[:, 0])
-    np.testing.assert_array_equal(pos[1].get_ydata(), without_c.y[:, 0])
-    assert pos[0].get_linestyle() == "-" and pos[1].get_linestyle() == "--"
-    np.testing.assert_array_equal(axes[1].get_lines()[0].get_ydata(), with_c.xhat[:, 0])
-    assert [t.get_text() for t in axes[0].get_legend().get_texts()] == [
-        "with compensation", "without compensation",
-    ]  # fmt: skip
 
 
 def test_friction_curve_shows_the_stiction_interval(tmp_path):

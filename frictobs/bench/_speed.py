@@ -13,7 +13,6 @@ from ._model import Context, SpeedCase, SpeedUnit
 from ._plants import (
     NOMINAL_K,
     NOMINAL_L,
-    NOMINAL_N,
     PAPER_LAMBDA,
     SYNTHESIS_PROBLEMS,
     problem_design,
@@ -167,12 +166,14 @@ def _same_decision(a: bool, b: bool) -> str | None:
 
 # -- simulation --------------------------------------------------------------------------------
 def _simulation_one_units(ctx: Context) -> list[SpeedUnit]:
-    from ..simulate import fig4
+    from ..simulation import Integrator, Recording, fig4
 
     T = 10.0
 
     def run(backend: str):
-        m = fig4(compensation=True, T=T, backend=backend, record_every=100).metrics
+        m = fig4(
+            compensation=True, T=T, integrator=Integrator(backend=backend), recording=Recording(every=100)
+        ).metrics
         return (m.steady_state_error, m.steps)
 
     return [SpeedUnit(f"fig4 T={T:g}", lambda: run("numba"), lambda: run("python"))]
@@ -188,30 +189,36 @@ def _same_metrics(a, b) -> str | None:
 def _simulation_batch_units(baseline: str) -> Callable[[Context], list[SpeedUnit]]:
     """A batch of perturbed frictions (seeded) against ``baseline``: "loop" or "one thread".
 
-    The loop pays the set-up of :func:`frictobs.simulate.simulate` (matrix exponentials) once
+    The loop pays the set-up of :func:`frictobs.simulation.simulate` (matrix exponentials) once
     per member and runs the members one after the other; one thread isolates the gain of the
     parallel threads (about 1 when other processes load the cores, so full mode only).
     """
 
     def units(ctx: Context) -> list[SpeedUnit]:
+        from ..paper import FIG4_X0, FIG4_XHAT0
+        from ..paper import NOMINAL_K as K_PAPER
+        from ..paper import NOMINAL_L as L_PAPER
+        from ..paper import NOMINAL_N as N_PAPER
         from ..plant import rotating_arm
-        from ..simulate import FIG4_X0, FIG4_XHAT0, perturbed_frictions, simulate, simulate_batch
+        from ..problem import Gains
+        from ..simulation import Compensation, Recording, perturbed_frictions, simulate, simulate_batch
 
         arm = rotating_arm()
         count, T = (32, 5.0) if ctx.full else (16, 5.0)
         frictions = perturbed_frictions(arm.friction, count, spread=0.1, seed=0)
         plants = [Plant(A=arm.A, B=arm.B, C=arm.C, E=arm.E, friction=f, name=arm.name) for f in frictions]
-        gains = {"L": [[NOMINAL_L[0]], [NOMINAL_L[1]]], "k": [NOMINAL_K], "N": [list(NOMINAL_N)]}
-        common = {"x0": FIG4_X0, "xhat0": FIG4_XHAT0, "T": T, **gains}
+        gains = Gains(L=L_PAPER, k=K_PAPER, N=N_PAPER)
+        common = {"x0": FIG4_X0, "xhat0": FIG4_XHAT0, "T": T, "gains": gains}
 
         def batch(threads: int | None = None):
-            b = simulate_batch(arm, frictions, threads=threads, **common)
+            b = simulate_batch(arm, frictions=frictions, threads=threads, **common)
             return [(m.steady_state_error, m.steps) for m in b.metrics]
 
         def loop():
             out = []
+            comp = Compensation(model=arm.friction)
             for p in plants:
-                m = simulate(p, compensator=arm.friction, record_every=1000, **common).metrics
+                m = simulate(p, compensation=comp, recording=Recording(every=1000), **common).metrics
                 out.append((m.steady_state_error, m.steps))
             return out
 

@@ -1,0 +1,101 @@
+"""Running a prepared simulation in chunks: noise per chunk, progress, interruption.
+
+The compiled kernel does not look at signals while it runs, so a run is cut into chunks of
+about :data:`CHUNK_WORK` integration steps (over all members): between two chunks Python
+handles Ctrl-C (``KeyboardInterrupt``) and reports progress. Every quantity the loop carries
+from one step to the next is in the kernel's arrays (``z``, ``carry``, ``stats``, ``ranges``),
+and the measurement noise of a member is drawn from its own generator in sequence, so the
+result does not depend on the chunking, bit for bit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._layout import CA_DONE, Record, fresh_carry, fresh_ranges, fresh_stats
+from ._prepare import Prepared
+
+__all__ = ["CHUNK_WORK", "KernelOutput", "Progress", "run"]
+
+#: Integration steps per chunk, summed over the members (about 0.1 s with numba).
+CHUNK_WORK = 1 << 21
+
+#: ``progress(done, total)``: integration steps done and in total, summed over the members.
+Progress = Callable[[int, int], None]
+
+
+@dataclass(frozen=True, eq=False)
+class KernelOutput:
+    """The kernel's arrays after a run, one row per member."""
+
+    z: np.ndarray  # (B, 2n) final state [x; xh] (the state that left the bound if diverged)
+    carry: np.ndarray
+    stats: np.ndarray
+    ranges: np.ndarray
+
+
+def empty_record(n: int, m: int) -> Record:
+    """A record that is off (batch runs)."""
+    e1 = np.zeros(1)
+    return Record(
+        on=False, stride=1, t=e1, z=np.zeros((1, 2 * n)), u=e1, f=e1, vh=e1, ym=np.zeros((1, m)),
+        mode=np.zeros(1, dtype=np.int8),
+    )  # fmt: skip
+
+
+def new_record(n: int, m: int, count: int, stride: int) -> Record:
+    """Preallocated arrays for ``count`` recorded samples."""
+    return Record(
+        on=True, stride=stride, t=np.empty(count), z=np.empty((count, 2 * n)), u=np.empty(count),
+        f=np.empty(count), vh=np.empty(count), ym=np.empty((count, m)), mode=np.empty(count, dtype=np.int8),
+    )  # fmt: skip
+
+
+def run(
+    p: Prepared,
+    *,
+    seeds: Sequence[object],
+    noise: float,
+    record: Record | None = None,
+    progress: Progress | None = None,
+    chunk_work: int | None = None,
+) -> KernelOutput:
+    """Run every member of ``p`` from ``p.z0`` (one member with ``record``: the single-run kernel).
+
+    ``seeds[i]`` seeds member i's noise generator (``numpy.random.default_rng``) when
+    ``noise > 0``; ``progress`` is called after every chunk.
+    """
+    from ._kernel import kernels
+
+    B = p.members.gam.size
+    loop, K, sub, m = p.loop, p.loop.K, p.loop.sub, p.m
+    zs = np.ascontiguousarray(np.tile(p.z0, (B, 1)))
+    carry = fresh_carry(B, p.mode0, p.bound0)
+    stats = fresh_stats(B)
+    ranges = fresh_ranges(B, m)
+    kern = kernels(p.backend)
+    single = record is not None
+    rec = record if single else empty_record(p.n, m)
+    rngs = [np.random.default_rng(s) for s in seeds] if noise > 0 else []
+    per_chunk = max(1, (CHUNK_WORK if chunk_work is None else chunk_work) // (B * sub))
+    total = B * K * sub
+    k0 = 0
+    while k0 <= K:
+        k1 = min(K + 1, k0 + per_chunk)
+        if rngs:
+            buf = np.stack([noise * g.standard_normal((k1 - k0, m)) for g in rngs])
+        else:
+            buf = np.zeros((B, 1, m))
+        if single:
+            kern.run_chunk(loop, *p.dims, p.members, 0, buf, zs, carry, stats, ranges, rec, p.watch, k0, k1)
+        else:
+            kern.batch_chunk(loop, *p.dims, p.members, buf, zs, carry, stats, ranges, rec, p.watch, k0, k1)
+        k0 = k1
+        if progress is not None:
+            progress(B * min(k0, K) * sub, total)
+        if np.all(carry[:, CA_DONE] != 0.0):  # every member diverged
+            break
+    return KernelOutput(z=zs, carry=carry, stats=stats, ranges=ranges)

@@ -1,0 +1,117 @@
+"""Metrics of a run from the kernel's statistics: rest, settling, limit cycle, hunting, envelope.
+
+The kernel accumulates its statistics by name (:class:`~frictobs.simulation._layout.Stats`)
+and the ranges of y, of the measurement, of u and of v_hat in the final window; this module
+turns them and the final state into :class:`~frictobs.simulation.metrics.SimulationMetrics`.
+
+Thresholds are relative, never absolute: a limit cycle needs a half peak-to-peak amplitude of
+y above ``max(oscillation_rtol * max_t |y|, quantum / 2)`` (an oscillation the encoder cannot
+resolve is not a position limit cycle), and hunting needs the torque to keep reversing sign
+*and* the position to follow, either by encoder counts that change as often or by an
+oscillation of y above that threshold.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._layout import RG_Y1_MAX, RG_Y1_MIN, RG_Y2_MAX, RG_Y2_MIN, RG_YM_MAX, RG_YM_MIN, Stats
+from ._prepare import Prepared
+from .metrics import Hunting, SimulationMetrics
+from .options import Window
+
+__all__ = ["metrics"]
+
+
+def _half_range(lo: np.ndarray, hi: np.ndarray) -> float:
+    """max over outputs of (hi - lo) / 2, 0 when the range is empty."""
+    d = hi - lo
+    d = d[np.isfinite(d)]
+    return float(d.max() / 2.0) if d.size else 0.0
+
+
+def _persistent(total: float, second: float, need: int) -> bool:
+    """At least ``need`` events in the window and at least half as many in each half of it."""
+    each = math.ceil(need / 2)
+    return total >= need and second >= each and total - second >= each
+
+
+def _hunting(p: Prepared, s: Stats, ranges: np.ndarray, window: Window, threshold: float) -> Hunting:
+    q = p.loop.q
+    need = window.min_reversals
+    amplitude = _half_range(ranges[RG_Y1_MIN], ranges[RG_Y1_MAX])
+    amplitude = max(amplitude, _half_range(ranges[RG_Y2_MIN], ranges[RG_Y2_MAX]))
+    measured = _half_range(ranges[RG_YM_MIN], ranges[RG_YM_MAX])
+    rev = int(s.w_u_rev)
+    frequency = None
+    if rev >= 2 and s.w_u_t_last > s.w_u_t_first:
+        frequency = (rev - 1) / (2.0 * (s.w_u_t_last - s.w_u_t_first))
+    flips = counts = amp_counts = None
+    if q > 0:
+        flips = int(s.w_flips)
+        d = ranges[RG_YM_MAX] - ranges[RG_YM_MIN]
+        d = d[np.isfinite(d)]
+        counts = round(d.max() / q) + 1 if d.size else 0
+        amp_counts = measured / q
+    torque = _persistent(s.w_u_rev, s.w_u_rev2, need)
+    follows = (flips is not None and _persistent(s.w_flips, s.w_flips2, need)) or amplitude > threshold
+    torque_amp = (s.w_u_max - s.w_u_min) / 2.0 if math.isfinite(s.w_u_max - s.w_u_min) else 0.0
+    vh_amp = (s.w_vh_max - s.w_vh_min) / 2.0 if math.isfinite(s.w_vh_max - s.w_vh_min) else 0.0
+    return Hunting(
+        hunting=bool(torque and follows), torque_reversals=rev, velocity_estimate_crossings=int(s.w_vh_cross),
+        encoder_flips=flips, counts_visited=counts, frequency=frequency, amplitude=amplitude,
+        amplitude_measured=measured, amplitude_counts=amp_counts, torque_amplitude=torque_amp,
+        velocity_estimate_amplitude=vh_amp,
+    )  # fmt: skip
+
+
+def metrics(
+    p: Prepared, stats: np.ndarray, ranges: np.ndarray, z_final: np.ndarray, window: Window
+) -> SimulationMetrics:
+    """The metrics of one member from its ``stats`` and ``ranges`` rows and final ``[x; xh]``."""
+    s = Stats.of(stats)
+    n, Ts = p.n, p.loop.Ts
+    x = z_final[:n]
+    y_end = p.loop.C @ x
+    ess = float(np.abs(y_end).max())
+    amp1 = _half_range(ranges[RG_Y1_MIN], ranges[RG_Y1_MAX])
+    amp2 = _half_range(ranges[RG_Y2_MIN], ranges[RG_Y2_MAX])
+    win = ranges[RG_Y1_MIN : RG_Y2_MAX + 1].ravel()
+    win = np.abs(win[np.isfinite(win)])
+    final_window_error = float(win.max()) if win.size else ess
+    threshold = max(window.oscillation_rtol * s.peak_y, p.loop.q / 2.0)
+    rev = int(s.w_rev)
+    limit_cycle = (
+        _persistent(s.w_rev, s.w_rev2, window.min_reversals) and amp2 > threshold and amp2 >= 0.5 * amp1
+    )
+    period = 2.0 * (s.w_t_last_rev - s.w_t_first_rev) / (rev - 1) if rev >= 2 else None
+    T = s.t_end if s.diverged else p.T
+    if s.t_last_out < 0:
+        settling = 0.0
+    elif s.t_last_out >= T - 0.5 * Ts:
+        settling = None
+    else:
+        settling = s.t_last_out + Ts
+    at_rest = int(s.final_mode) == 0 and not s.diverged
+    env = p.watch.env_on
+    env_ratio = s.env_ratio if env else None
+    envelope = p.envelope
+    return SimulationMetrics(
+        steady_state_error=ess, final_window_error=final_window_error, settling_time=settling,
+        band=p.watch.band, at_rest=at_rest, rest_time=max(s.t_last_stick, 0.0) if at_rest else None,
+        final_velocity=float(p.loop.Ez[:n] @ x),
+        peak_torque=s.peak_u, rms_torque=math.sqrt(s.sum_u2 / T) if T > 0 else 0.0, peak_output=s.peak_y,
+        transitions=int(s.stick_events + s.slip_events), stick_events=int(s.stick_events),
+        slip_events=int(s.slip_events), limit_cycle=bool(limit_cycle), oscillation_amplitude=amp2,
+        oscillation_threshold=threshold, oscillation_period=period, reversals_in_window=rev,
+        transitions_in_window=int(s.w_transitions), window=p.window,
+        hunting=_hunting(p, s, ranges, window, threshold),
+        envelope_ratio=env_ratio, envelope_ok=None if env_ratio is None else bool(env_ratio <= 1.0),
+        envelope_time=s.env_t if env else None, alpha=None if envelope is None else envelope.alpha,
+        beta=None if envelope is None else envelope.beta,
+        envelope_not_checked=p.env_caveat if envelope is not None else "",
+        newton_max_iterations=int(s.newton_max_it), newton_failures=int(s.newton_fails), steps=int(s.steps),
+        diverged=bool(s.diverged), diverged_at=s.t_end if s.diverged else None,
+    )  # fmt: skip

@@ -1,0 +1,305 @@
+"""Preparation of a run: checks, budgets, and the discretised loop in the kernel's layout.
+
+:func:`prepare` validates the plant, the controller's model, the gains and the initial state
+against each other, refuses a duration shorter than one step or sample and a run beyond the
+work budget, discretises the loop of eq. (9)-(12) for every member (zero-order hold by the
+matrix exponential, or forward Euler for the explicit demonstration step), builds the exact
+stuck dynamics, checks that the implicit friction step is unique, and returns a
+:class:`Prepared` holding the kernel's named tuples (:mod:`frictobs.simulation._layout`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, PlantFileError, StructureError
+from ..friction import FrictionModel
+from ..plant import Plant
+from ..problem import Gains
+from ._friction import friction_rows, uniqueness
+from ._layout import Dims, Loop, Members, Watch
+from .options import Compensation, Envelope, Integrator, Sampling, Window
+
+__all__ = ["Member", "Prepared", "prepare", "resolve_backend"]
+
+
+@dataclass(frozen=True)
+class Member:
+    """One member: the simulated plant (its A, B and friction) and the compensator's friction."""
+
+    plant: Plant
+    friction: FrictionModel
+    compensator: FrictionModel
+
+
+@dataclass(frozen=True, eq=False)
+class Prepared:
+    """Everything a run needs, built and checked once (see :func:`prepare`)."""
+
+    loop: Loop
+    dims: Dims
+    members: Members
+    watch: Watch
+    z0: np.ndarray  # (2n,) [x0; xh0]
+    mode0: np.ndarray  # (B,) initial stick/slide mode of each member
+    bound0: float  # alpha |e0| of the envelope check
+    T: float  # duration run, K Ts [s]
+    T_requested: float
+    window: float
+    window_start: float
+    env_caveat: str  # why the eq. (15) envelope is not checked ("" when it is)
+    envelope: Envelope | None
+    scale: float  # the divergence bound is divergence * scale
+    backend: str
+    n: int
+    m: int
+
+
+def resolve_backend(backend: str) -> str:
+    from ._kernel import HAVE_NUMBA
+
+    if backend == "numba" and not HAVE_NUMBA:
+        raise InputError("backend='numba' needs the numba package; install it or use backend='python'")
+    if backend == "auto":
+        return "numba" if HAVE_NUMBA else "python"
+    return backend
+
+
+def _zoh(A: np.ndarray, B: np.ndarray, h: float, explicit: bool) -> tuple[np.ndarray, np.ndarray]:
+    """exp(A h) and int_0^h exp(A s) ds B (one exponential), or I + A h and B h (explicit)."""
+    if explicit:
+        return np.eye(A.shape[0]) + A * h, B * h
+    from scipy.linalg import expm
+
+    n, p = A.shape[0], B.shape[1]
+    aug = np.zeros((n + p, n + p))
+    aug[:n, :n] = A * h
+    aug[:n, n:] = B * h
+    ex = expm(aug)
+    return ex[:n, :n].copy(), ex[:n, n:].copy()
+
+
+def _steps(T: float, sampling: Sampling, integrator: Integrator) -> tuple[int, int, float, float]:
+    """(K, substeps, h, Ts) for T: a duration below one step is refused, K Ts within Ts / 2 of T."""
+    dt = integrator.dt
+    if sampling.rate is None:
+        Ts, sub, what = dt, 1, f"one integration step (dt = {dt:.4g} s)"
+    else:
+        Ts = 1.0 / sampling.rate
+        sub = max(1, math.ceil(Ts / dt - 1e-9))
+        what = f"one sample period (1 / rate = {Ts:.4g} s at {sampling.rate:.4g} Hz)"
+    if Ts * (1.0 - 1e-12) > T:
+        raise InputError(f"T = {T:.4g} s is shorter than {what}; give a longer T or a shorter step/period")
+    K = max(1, round(T / Ts))
+    steps = K * sub
+    if steps > integrator.max_steps:
+        raise InputError(
+            f"T = {T:.4g} s needs {steps:.3g} integration steps ({K:.3g} samples x {sub} substeps of "
+            f"{Ts / sub:.3g} s), beyond the work budget of {integrator.max_steps:.3g} steps; raise it "
+            "with --max-steps (Integrator(max_steps=...)), or shorten T or lengthen the step"
+        )
+    return K, sub, Ts / sub, Ts
+
+
+def _check_model(plant: Plant, model: Plant, gains: Gains) -> None:
+    for p in (plant, model):
+        if not isinstance(p, Plant):
+            raise InputError(f"plant and model must be frictobs Plants, received {type(p).__name__}")
+    if (plant.n, plant.m) != (model.n, model.m):
+        raise InputError(
+            f"the plant has n = {plant.n}, m = {plant.m} but the controller's model has "
+            f"n = {model.n}, m = {model.m}"
+        )
+    if not isinstance(gains, Gains):
+        raise InputError(f"gains must be a frictobs Gains, received {type(gains).__name__}")
+    if gains.L.shape != (plant.n, plant.m):
+        raise InputError(
+            f"L has shape {gains.L.shape} but {plant.name!r} needs ({plant.n}, {plant.m}) "
+            "(n states, m outputs)"
+        )
+    if gains.N is None:
+        raise InputError(
+            f"the gains have no feedback gain N; the simulation needs one (1 x {plant.n}, "
+            "A + B N Hurwitz, Theorem 2)"
+        )
+
+
+def _member_matrices(
+    mem: Member, model: Plant, gains: Gains, h: float, sampled: bool, explicit: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Phi, Gam (flattened), Phis and E B of one member's plant over one substep."""
+    A, B, C, E = mem.plant.A, mem.plant.B, mem.plant.C, mem.plant.E
+    EB = float((E @ B).item())
+    if EB <= 0:
+        raise StructureError(
+            f"E B = {EB:.4g}: the friction must act on the velocity it depends on (E B > 0) "
+            "for the plant to stick; check B and E"
+        )
+    L, N = gains.L, gains.N
+    Ao = model.A + model.B @ N - L @ model.C
+    As = (np.eye(A.shape[0]) - B @ E / EB) @ A  # stuck: E x' = 0, the friction absorbs u
+    if sampled:
+        Az, Bz, Ast = A, B, As
+    else:
+        n = A.shape[0]
+        Az = np.block([[A, B @ N], [L @ C, Ao]])
+        Bz = np.vstack([B, np.zeros((n, 1))])
+        Ast = np.block([[As, np.zeros((n, n))], [L @ C, Ao]])
+    Phi, Gam = _zoh(Az, Bz, h, explicit)
+    if explicit:
+        Phis = np.eye(Ast.shape[0]) + Ast * h
+    else:
+        from scipy.linalg import expm
+
+        Phis = expm(Ast * h)
+    return Phi, Gam.ravel(), Phis, EB
+
+
+def _members(
+    members: Sequence[Member], model: Plant, gains: Gains, h: float, sampled: bool, explicit: bool
+) -> Members:
+    Phi, Gam, gam, Phis, fr, fc, crow = [], [], [], [], [], [], []
+    cache: dict[int, tuple] = {}
+    for i, mem in enumerate(members):
+        key = id(mem.plant)
+        if key not in cache:
+            cache[key] = _member_matrices(mem, model, gains, h, sampled, explicit)
+        P, G, S, EB = cache[key]
+        Ez = np.concatenate([mem.plant.E.ravel(), np.zeros(0 if sampled else mem.plant.n)])
+        g = float(Ez @ G)
+        if g <= 0:
+            raise InputError(f"gam = E Gam = {g:.4g} <= 0 for the step {h:.3g} s; use a smaller dt")
+        what = "the plant friction" if len(members) == 1 else f"the plant friction of member {i}"
+        crow.append(np.ones((2, 2)) if explicit else uniqueness(mem.friction, g, EB, what))
+        Phi.append(P)
+        Gam.append(G)
+        gam.append(g)
+        Phis.append(S)
+        fr.append(friction_rows(mem.friction))
+        fc.append(friction_rows(mem.compensator))
+    c = np.ascontiguousarray
+    return Members(
+        Phi=c(np.stack(Phi)), Gam=c(np.stack(Gam)), gam=np.array(gam), Phis=c(np.stack(Phis)),
+        fr=c(np.stack(fr)), fc=c(np.stack(fc)), crow=c(np.stack(crow)),
+    )  # fmt: skip
+
+
+def _scale(z0: np.ndarray, model: Plant, gains: Gains, friction: FrictionModel) -> float:
+    """The initial scale of the divergence bound: max(|[x0; xh0]|_inf, the displacement the
+    static friction level causes through the loop, |(A + B N)^-1 B| max(Fs+, Fs-))."""
+    scale = float(np.abs(z0).max())
+    G = model.A + model.B @ gains.N
+    if np.linalg.cond(G) < 1e12:
+        scale = max(scale, float(np.abs(np.linalg.solve(G, model.B)).max()) * max(friction.static_limits))
+    return scale if scale > 0.0 else 1.0
+
+
+def envelope_reasons(
+    plant: Plant,
+    friction: FrictionModel,
+    model: Plant,
+    sampling: Sampling,
+    compensation: Compensation,
+    compensator: FrictionModel,
+) -> list[str]:
+    """Why Theorem 1's eq. (15) does not apply to this run (empty when it does)."""
+    reasons = []
+    if sampling.rate is not None:
+        reasons.append("sampled-data control")
+    if sampling.quantize is not None:
+        reasons.append("quantised position")
+    if sampling.noise > 0:
+        reasons.append("measurement noise")
+    if not compensation.enabled:
+        reasons.append("no compensation")
+    else:
+        if compensator != friction:
+            reasons.append("the compensator's friction model differs from the plant's")
+        if compensation.remedies:
+            reasons.append(compensation.remedies)
+    same = all(np.array_equal(getattr(plant, a), getattr(model, a)) for a in "ABCE")
+    if not same:
+        reasons.append("the plant's matrices differ from the controller's model")
+    return reasons
+
+
+def prepare(
+    plant: Plant,
+    gains: Gains,
+    members: Sequence[Member],
+    *,
+    model: Plant,
+    z0: np.ndarray,
+    T: float,
+    sampling: Sampling,
+    integrator: Integrator,
+    compensation: Compensation,
+    window: Window,
+    envelope: Envelope | None,
+    caveats: Sequence[str] = (),
+) -> Prepared:
+    """Check a run and discretise it (plant and observer together in continuous mode, ``z = [x;
+    xh]`` with ``A_z = [[A, B N], [L C, Am + Bm N - L Cm]]``; plant over a substep and observer
+    over a sample when sampled); ``caveats`` are further reasons not to check the envelope."""
+    _check_model(plant, model, gains)
+    for mem in members:
+        if mem.friction is None:
+            raise PlantFileError(f"plant {mem.plant.name!r} has no friction model; simulation needs one")
+        if not (np.array_equal(mem.plant.C, plant.C) and np.array_equal(mem.plant.E, plant.E)):
+            raise InputError("every member's plant needs the C and E of the nominal plant")
+    n, m = plant.n, plant.m
+    T_req = float(T)
+    K, sub, h, Ts = _steps(T_req, sampling, integrator)
+    T_eff = K * Ts
+    length = T_eff / 5.0 if window.length is None else window.length
+    if length > T_eff * (1 + 1e-12) or length < Ts:
+        raise InputError(
+            f"window must lie between one sample ({Ts:.4g} s) and T = {T_eff:.6g} s, received {length:g}"
+        )
+    sampled, explicit = sampling.rate is not None, integrator.explicit
+    mb = _members(members, model, gains, h, sampled, explicit)
+    L, N = gains.L, gains.N
+    Ao = model.A + model.B @ N - L @ model.C
+    Phio, Gamo = _zoh(Ao, L, Ts, explicit) if sampled else (np.zeros((n, n)), np.zeros((n, m)))
+    Ez = np.concatenate([plant.E.ravel(), np.zeros(0 if sampled else n)])
+    c = np.ascontiguousarray
+    loop = Loop(
+        K=K, sub=sub, h=h, Ts=Ts, Ez=c(Ez), sampled=sampled, Phio=c(Phio), Gamo=c(Gamo), C=c(plant.C),
+        Cm=c(model.C), Em=c(model.E.ravel()), N=c(N.ravel()), kv=c(gains.k), comp_on=compensation.enabled,
+        comp_gain=compensation.gain, deadzone=compensation.deadzone, explicit=explicit, q=sampling.quantum,
+        has_noise=sampling.noise > 0,
+    )  # fmt: skip
+    reasons = list(caveats)
+    for mem in members:
+        for r in envelope_reasons(mem.plant, mem.friction, model, sampling, compensation, mem.compensator):
+            if r not in reasons:
+                reasons.append(r)
+    caveat = ", ".join(reasons)
+    first = members[0]
+    env_on = envelope is not None and not caveat
+    x0, xh0 = z0[:n], z0[n:]
+    e0 = float(np.linalg.norm(x0 - xh0))
+    alpha_e0, atol = 0.0, 0.0
+    if env_on:
+        alpha_e0 = envelope.alpha * e0
+        atol = envelope.floor * max(e0, float(np.abs(z0).max()), 1e-300)
+        if alpha_e0 + atol <= 0.0:
+            atol = 1e-300
+    scale = _scale(z0, model, gains, first.friction)
+    watch = Watch(
+        t_window=T_eff - length, t_half=T_eff - 0.5 * length,
+        band=window.settle_fraction * float(np.abs(plant.C @ x0).max()),
+        env_on=env_on, alpha_e0=alpha_e0, beta=0.0 if envelope is None else envelope.beta, env_atol=atol,
+        zmax=integrator.divergence * scale,
+    )  # fmt: skip
+    v0 = np.array([float(mem.plant.E.ravel() @ x0) for mem in members])
+    return Prepared(
+        loop=loop, dims=Dims((0,) * n, (0,) * m, (0,) * Ez.size), members=mb, watch=watch, z0=z0,
+        mode0=np.sign(v0), bound0=alpha_e0, T=T_eff, T_requested=T_req, window=length,
+        window_start=T_eff - length, env_caveat=caveat, envelope=envelope, scale=scale,
+        backend=resolve_backend(integrator.backend), n=n, m=m,
+    )  # fmt: skip

@@ -1,0 +1,320 @@
+"""The public simulation functions: one run, a design's run, a batch, and the Fig. 4 set-up."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .._validate import as_positive, as_vector
+from ..errors import CertificateError, InputError
+from ..friction import FrictionModel, StribeckBranch
+from ..paper import FIG4_T, FIG4_X0, FIG4_XHAT0, NOMINAL_K, NOMINAL_L, NOMINAL_N
+from ..plant import Plant
+from ..problem import Gains
+from . import _driver
+from ._evaluate import metrics
+from ._prepare import Member, Prepared, envelope_reasons, prepare
+from .options import Compensation, Envelope, Integrator, Recording, Sampling, Window, recorded_count
+from .results import SimulationResult, SimulationSetup
+
+__all__ = ["envelope_caveat", "fig4", "initial_state", "perturbed_frictions", "simulate", "simulate_design"]
+
+
+def _option(name: str, value: Any, cls: type) -> Any:
+    """``value`` checked to be a ``cls`` option object; None gives ``cls()``, its defaults."""
+    if value is None:
+        return cls()
+    if not isinstance(value, cls):
+        raise InputError(f"{name} must be a frictobs.simulation.{cls.__name__}, received {value!r}")
+    return value
+
+
+def initial_state(plant: Plant, x0: Any = None, xhat0: Any = None) -> np.ndarray:
+    """``[x0; xh0]``; each defaults to the Fig. 4 experiment's for a plant with 2 states
+    (x(0) = [-1.57, 0], xh(0) = [-1.5, 0]) and must be given otherwise."""
+    out = []
+    for name, value, default in (("x0", x0, FIG4_X0), ("xhat0", xhat0, FIG4_XHAT0)):
+        if value is None:
+            if plant.n != 2:
+                raise InputError(
+                    f"{name} is needed: the default (the Fig. 4 experiment) is for 2 states, "
+                    f"{plant.name!r} has n = {plant.n} (give {name}=..., --{name} with {plant.n} numbers)"
+                )
+            value = default
+        out.append(as_vector(name, value, plant.n))
+    return np.concatenate(out)
+
+
+def _compensator(compensation: Compensation, model: Plant, plant: Plant) -> FrictionModel:
+    comp = compensation.model or model.friction or plant.friction
+    if comp is None:
+        raise InputError(
+            f"no friction model for the compensator: {model.name!r} has none; give Compensation(model=...)"
+        )
+    return comp
+
+
+def _setup(
+    p: Prepared, plant: Plant, model: Plant, gains: Gains, options: dict[str, Any], stride: int,
+    matches: bool, certified: bool | None, failures: Sequence[str],
+) -> SimulationSetup:  # fmt: skip
+    s, i, c = options["sampling"], options["integrator"], options["compensation"]
+    z0 = p.z0
+    return SimulationSetup(
+        plant=plant.name, model=model.name, mode="sampled" if s.sampled else "continuous", T=p.T,
+        T_requested=p.T_requested, dt=p.loop.h, rate=s.rate, substeps=p.loop.sub, quantize=s.quantize,
+        gear_ratio=s.gear_ratio, quantum=s.quantum, noise=s.noise, seed=s.seed, compensation=c.enabled,
+        compensation_gain=c.gain, deadzone=c.deadzone, compensator_matches_plant=matches,
+        friction_step=i.friction_step, L=gains.L.tolist(), k=gains.k.tolist(), N=gains.N.ravel().tolist(),
+        x0=z0[: p.n].tolist(), xhat0=z0[p.n :].tolist(), backend=p.backend, record_every=stride,
+        max_steps=i.max_steps, divergence_bound=p.watch.zmax, envelope_caveat=p.env_caveat,
+        certified=certified, certificate_failures=tuple(failures),
+    )  # fmt: skip
+
+
+def _single(
+    plant: Plant, gains: Gains, *, model: Plant | None, z0: np.ndarray, T: float, options: dict[str, Any],
+    recording: Recording, envelope: Envelope | None, progress: Any, certified: bool | None = None,
+    failures: Sequence[str] = (), caveats: Sequence[str] = (),
+) -> SimulationResult:  # fmt: skip
+    model = plant if model is None else model
+    if not isinstance(plant, Plant):
+        raise InputError(f"plant must be a frictobs Plant, received {type(plant).__name__}")
+    comp = _compensator(options["compensation"], model, plant)
+    member = Member(plant=plant, friction=plant.friction, compensator=comp)
+    p = prepare(
+        plant, gains, [member], model=model, z0=z0, T=T, envelope=envelope, caveats=caveats, **options
+    )
+    stride = recording.stride(p.loop.K)
+    rec = _driver.new_record(p.n, p.m, recorded_count(p.loop.K, stride), stride)
+    s = options["sampling"]
+    out = _driver.run(p, seeds=[s.seed], noise=s.noise, record=rec, progress=progress)
+    from ._layout import CA_IR
+
+    R = int(out.carry[0, CA_IR])
+    n = p.n
+    x, xhat = rec.z[:R, :n], rec.z[:R, n:]
+    setup = _setup(p, plant, model, gains, options, stride, comp == plant.friction, certified, failures)
+    return SimulationResult(
+        t=rec.t[:R], x=x, xhat=xhat, y=x @ plant.C.T, y_meas=rec.ym[:R], u=rec.u[:R], friction=rec.f[:R],
+        v_hat=rec.vh[:R], mode=rec.mode[:R],
+        metrics=metrics(p, out.stats[0], out.ranges[0], out.z[0], options["window"]), setup=setup,
+        E=plant.E.ravel().copy(), C=plant.C.copy(),
+    )  # fmt: skip
+
+
+def _options(sampling: Any, integrator: Any, compensation: Any, window: Any) -> dict[str, Any]:
+    return {
+        "sampling": _option("sampling", sampling, Sampling),
+        "integrator": _option("integrator", integrator, Integrator),
+        "compensation": Compensation.of(compensation),
+        "window": _option("window", window, Window),
+    }
+
+
+def simulate(
+    plant: Plant,
+    *,
+    gains: Gains,
+    model: Plant | None = None,
+    x0: Any = None,
+    xhat0: Any = None,
+    T: float = FIG4_T,
+    sampling: Sampling | None = None,
+    integrator: Integrator | None = None,
+    compensation: Compensation | bool = True,
+    recording: Recording | None = None,
+    window: Window | None = None,
+    envelope: Envelope | None = None,
+    progress: _driver.Progress | None = None,
+) -> SimulationResult:
+    """Simulate the closed loop of eq. (9)-(12) with set-valued friction.
+
+    Parameters
+    ----------
+    plant : Plant
+        The simulated plant of eq. (9) with the friction that acts.
+    gains : Gains
+        L, k and N of eq. (10)-(12) (N is needed).
+    model : Plant, optional
+        The plant the controller was designed for: its A, B, C, E in the observer (12) and
+        v_hat, its friction in the compensation (11). Default: ``plant`` (exact model).
+    x0, xhat0 : (n,) array_like, optional
+        Initial state and estimate; default the Fig. 4 experiment's for n = 2 (an error
+        otherwise: give them).
+    T : float
+        Duration [s], run as a whole number K of steps (continuous) or samples (sampled):
+        ``K = round(T / Ts)``, so the run differs from T by at most half a step
+        (``setup.T``); a T below one step or sample is refused.
+    sampling, integrator, compensation, recording, window : option objects, optional
+        See :mod:`frictobs.simulation.options`; None gives the option's defaults
+        (``Sampling()``: continuous time; ``Integrator()``: dt = 1e-4 s, implicit friction
+        step; ...). ``compensation`` may be a bool (on / off).
+    envelope : Envelope, optional
+        alpha and beta of eq. (15), checked along the run when Theorem 1's assumptions hold
+        (continuous, exact position, the plant's friction and matrices in the controller,
+        no remedies); otherwise ``metrics.envelope_not_checked`` says why.
+    progress : callable, optional
+        ``progress(done, total)`` in integration steps, after every chunk (~0.1 s).
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    InputError
+        Bad shapes or options, a T below one step, a run beyond ``integrator.max_steps``, or a
+        step too large for the implicit friction step to be unique.
+
+    Notes
+    -----
+    The run stops early as diverged when ``|[x; xh]|_inf`` exceeds ``integrator.divergence``
+    times the initial scale, ``max(|[x0; xh0]|_inf, |(A + B N)^-1 B| max(Fs+, Fs-))`` (the
+    displacement the static friction causes through the loop), or is not finite.
+    """
+    z0 = initial_state(plant, x0, xhat0) if isinstance(plant, Plant) else None
+    env = None if envelope is None else _option("envelope", envelope, Envelope)
+    return _single(
+        plant, gains, model=model, z0=z0, T=T, options=_options(sampling, integrator, compensation, window),
+        recording=_option("recording", recording, Recording), envelope=env, progress=progress,
+    )  # fmt: skip
+
+
+def _recheck(design: Any) -> tuple[bool, list[str]]:
+    """Whether ``design`` passes its independent re-check, and what failed."""
+    report = design.recheck() if hasattr(design, "recheck") else design.verify()
+    return bool(report.passed), list(report.failures)
+
+
+def simulate_design(
+    design: Any,
+    *,
+    plant: Plant | None = None,
+    N: Any = None,
+    x0: Any = None,
+    xhat0: Any = None,
+    T: float = FIG4_T,
+    sampling: Sampling | None = None,
+    integrator: Integrator | None = None,
+    compensation: Compensation | bool = True,
+    recording: Recording | None = None,
+    window: Window | None = None,
+    envelope: bool = True,
+    uncertified: bool = False,
+    progress: _driver.Progress | None = None,
+) -> SimulationResult:
+    """Simulate a :class:`frictobs.design.Design` (the gains of ``frictobs synthesize``).
+
+    The design is re-checked first (independently of the solver): one that fails is refused
+    with a :class:`~frictobs.errors.CertificateError` naming the failed check, unless
+    ``uncertified=True``, which runs it and marks the result (``setup.certified`` False, the
+    failures in ``setup.certificate_failures``; no envelope verdict). The design's plant is
+    the controller's model (observer matrices, compensator friction); ``plant`` replaces the
+    simulated plant (same n and m), e.g. with other friction or inertia. ``N`` replaces or
+    supplies the feedback gain. With ``envelope=True`` the certificate's alpha and beta are
+    checked along the run (eq. 15) when Theorem 1's assumptions hold. ``x0`` and ``xhat0``
+    default to the Fig. 4 experiment's for a 2-state plant (as ``frictobs simulate``); other
+    keywords are those of :func:`simulate`.
+    """
+    from ..design import Design
+
+    if not isinstance(design, Design):
+        raise InputError(f"design must be a frictobs Design, received {type(design).__name__}")
+    passed, failures = _recheck(design)
+    if not passed and not uncertified:
+        raise CertificateError(
+            "the design fails its independent re-check (" + "; ".join(failures) + "); "
+            "give uncertified=True (--uncertified) to simulate it anyway, marked as uncertified"
+        )
+    model = design.plant
+    sim = model if plant is None else plant
+    if N is None:
+        N = design.N
+    if N is None:
+        raise InputError("the design has no feedback gain N; give N=... (--N), A + B N Hurwitz (Theorem 2)")
+    gains = Gains.for_plant(model, L=design.L, k=design.k, N=N)
+    env = Envelope(alpha=design.alpha, beta=design.beta) if envelope else None
+    return _single(
+        sim, gains, model=model, z0=initial_state(model, x0, xhat0), T=T,
+        options=_options(sampling, integrator, compensation, window),
+        recording=_option("recording", recording, Recording), envelope=env, progress=progress,
+        certified=passed, failures=failures, caveats=() if passed else ["the design failed its re-check"],
+    )  # fmt: skip
+
+
+def fig4(
+    *,
+    compensation: Compensation | bool = True,
+    plant: Plant | None = None,
+    T: float = FIG4_T,
+    sampling: Sampling | None = None,
+    integrator: Integrator | None = None,
+    recording: Recording | None = None,
+    window: Window | None = None,
+    progress: _driver.Progress | None = None,
+) -> SimulationResult:
+    """The paper's Fig. 4 set-up: the arm (eq. 27), Table II nominal gains, x(0), xh(0), 10 s."""
+    from ..plant import rotating_arm
+
+    return simulate(
+        rotating_arm() if plant is None else plant, gains=Gains(L=NOMINAL_L, k=NOMINAL_K, N=NOMINAL_N),
+        x0=FIG4_X0, xhat0=FIG4_XHAT0, T=T, sampling=sampling, integrator=integrator,
+        compensation=compensation, recording=recording, window=window, progress=progress,
+    )  # fmt: skip
+
+
+def envelope_caveat(
+    plant: Plant,
+    *,
+    model: Plant | None = None,
+    sampling: Sampling | None = None,
+    compensation: Compensation | bool = True,
+) -> str:
+    """Why the eq. (15) envelope does not apply to a run ("" when it does).
+
+    Theorem 1 bounds the observer error of the continuous loop with exact position and the
+    plant's own friction and matrices in the controller; sampling, quantisation, noise, another
+    compensator model, a remedy (gain, dead-zone) or no compensation leave its assumptions.
+    """
+    model = plant if model is None else model
+    comp = Compensation.of(compensation)
+    compensator = _compensator(comp, model, plant)
+    return ", ".join(
+        envelope_reasons(
+            plant, plant.friction, model, _option("sampling", sampling, Sampling), comp, compensator
+        )
+    )
+
+
+def perturbed_frictions(
+    model: FrictionModel, count: int, *, spread: float = 0.1, seed: int = 0
+) -> tuple[FrictionModel, ...]:
+    """``count`` friction models with Fs, Fc and vs of each branch scaled by 1 + U(-spread, spread).
+
+    Fc is capped at the perturbed Fs (a Stribeck curve needs Fs >= Fc); delta, Fv and the form
+    are kept. Seeded: the same arguments give the same models.
+    """
+    if not isinstance(model, FrictionModel):
+        raise InputError(f"model must be a FrictionModel, received {model!r}")
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+        raise InputError(f"count must be a positive integer, received {count!r}")
+    spread = as_positive("spread", spread, allow_zero=True)
+    if spread >= 1:
+        raise InputError(f"spread must be below 1 (a relative perturbation), received {spread}")
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(int(count)):
+        fac = 1.0 + spread * rng.uniform(-1.0, 1.0, size=(2, 3))
+        branches = []
+        for b, f in zip((model.positive, model.negative), fac, strict=True):
+            Fs = b.Fs * f[0]
+            branches.append(
+                StribeckBranch(
+                    Fs=Fs, Fc=min(b.Fc * f[1], Fs), vs=b.vs * f[2], delta=b.delta, Fv=b.Fv, form=b.form
+                )
+            )
+        out.append(FrictionModel(branches[0], branches[1]))
+    return tuple(out)
