@@ -74,7 +74,7 @@ treats the counts as per revolution of y, which is the coarsest reading). The qu
 
 Chunks, budgets, divergence
 ---------------------------
-The compiled loop runs in chunks of about 2e6 integration steps (about 0.1 s), with everything
+The compiled loop runs in chunks of about 5e5 integration steps (about 0.04 s), with everything
 it carries from step to step kept between chunks, so that Ctrl-C acts within a fraction of a
 second and the result does not depend on the chunking, bit for bit. A run is refused before it
 starts when it would take more than ``Integrator.max_steps`` integration steps (default 1e8,

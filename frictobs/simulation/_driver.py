@@ -20,8 +20,8 @@ from ._prepare import Prepared
 
 __all__ = ["CHUNK_WORK", "KernelOutput", "Progress", "run"]
 
-#: Integration steps per chunk, summed over the members (about 0.1 s with numba).
-CHUNK_WORK = 1 << 21
+#: Integration steps per chunk, summed over the members (about 0.04 s with numba).
+CHUNK_WORK = 1 << 19
 
 #: ``progress(done, total)``: integration steps done and in total, summed over the members.
 Progress = Callable[[int, int], None]

@@ -157,7 +157,7 @@ def simulate(
         (continuous, exact position, the plant's friction and matrices in the controller,
         no remedies); otherwise ``metrics.envelope_not_checked`` says why.
     progress : callable, optional
-        ``progress(done, total)`` in integration steps, after every chunk (~0.1 s).
+        ``progress(done, total)`` in integration steps, after every chunk (~0.04 s).
 
     Returns
     -------
