@@ -74,8 +74,8 @@ def test_envelope_figure_shows_the_error_under_the_bound(tmp_path):
 
 def test_uncertified_runs_are_marked_in_the_titles():
     r = simulate_design(broken_design(rotating_arm()), T=0.3, uncertified=True)
-    assert plot_response(r)._suptitle.get_text().startswith("UNCERTIFIED design")
-    assert plot_envelope(r).get_axes()[0].get_title().startswith("UNCERTIFIED design")
+    assert plot_response(r)._suptitle.get_text().startswith("UNCERTIFIED design: ")
+    assert plot_envelope(r).get_axes()[0].get_title().startswith("UNCERTIFIED design: ")
 
 
 def test_figure_errors_are_input_errors(tmp_path):

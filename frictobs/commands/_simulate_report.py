@@ -78,6 +78,11 @@ def text_report(args: argparse.Namespace, result: Any, other: Any) -> str:
             "the metrics use every step"
         )
     lines += ["  " + line for line in m.summary().splitlines()]
+    if m.diverged:
+        lines.append(
+            f"  divergence   |[x; xh]|_inf left the bound {num(s.divergence_bound)} (1e6 times the initial "
+            "scale: the larger of |[x0; xh0]| and the static friction's displacement through the loop)"
+        )
     if other is not None:
         om = other.metrics
         lines.append(

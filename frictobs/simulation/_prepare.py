@@ -11,6 +11,7 @@ stuck dynamics, checks that the implicit friction step is unique, and returns a
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -25,6 +26,9 @@ from ._layout import Dims, Loop, Members, Watch
 from .options import Compensation, Envelope, Integrator, Sampling, Window
 
 __all__ = ["Member", "Prepared", "prepare", "resolve_backend"]
+
+#: The divergence bound is finite, so that an overflow to inf is caught as well.
+_ZMAX = sys.float_info.max
 
 
 @dataclass(frozen=True)
@@ -282,7 +286,8 @@ def prepare(
     first = members[0]
     env_on = envelope is not None and not caveat
     x0, xh0 = z0[:n], z0[n:]
-    e0 = float(np.linalg.norm(x0 - xh0))
+    with np.errstate(over="ignore"):
+        e0 = float(np.linalg.norm(x0 - xh0))
     alpha_e0, atol = 0.0, 0.0
     if env_on:
         alpha_e0 = envelope.alpha * e0
@@ -294,7 +299,7 @@ def prepare(
         t_window=T_eff - length, t_half=T_eff - 0.5 * length,
         band=window.settle_fraction * float(np.abs(plant.C @ x0).max()),
         env_on=env_on, alpha_e0=alpha_e0, beta=0.0 if envelope is None else envelope.beta, env_atol=atol,
-        zmax=integrator.divergence * scale,
+        zmax=min(integrator.divergence * scale, _ZMAX),
     )  # fmt: skip
     v0 = np.array([float(mem.plant.E.ravel() @ x0) for mem in members])
     return Prepared(

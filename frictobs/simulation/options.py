@@ -150,7 +150,8 @@ class Integrator:
         The compiled kernel or its pure-Python twin (same code); "auto" prefers numba.
     max_steps : int
         Work budget: a run that needs more integration steps is refused before it starts
-        (default :data:`DEFAULT_MAX_STEPS`, about 10 s with numba; ``--max-steps``).
+        (default :data:`DEFAULT_MAX_STEPS`, about 10 s with numba; the pure-Python twin is
+        about 250 times slower; ``--max-steps``). A batch applies it per member.
     divergence : float
         The run stops as diverged when ``|[x; xh]|_inf`` exceeds ``divergence`` times the
         initial scale (see :func:`frictobs.simulation.simulate`) or is not finite (default 1e6).

@@ -8,6 +8,7 @@ failed write leaves a previous file as it was.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -67,6 +68,16 @@ def _mode(r: SimulationResult) -> str:
     return mode
 
 
+def _title(r: SimulationResult, lines: list[str]) -> str:
+    """The plant (marked when uncertified or diverged) and ``lines``, wrapped to the figure."""
+    head = r.setup.plant
+    if r.metrics.diverged:
+        head = f"DIVERGED at t = {num(r.metrics.diverged_at)} s: {head}"
+    if r.setup.uncertified:
+        head = f"UNCERTIFIED design: {head}"
+    return "\n".join(textwrap.fill(line, 90) for line in [head, *lines])
+
+
 def _check(runs: list) -> None:
     for r in runs:
         if not isinstance(r, SimulationResult):
@@ -109,11 +120,13 @@ def plot_response(
     # small late torques (stiction, hunting) both stay readable
     late = np.concatenate([np.abs(r.u[r.t >= 0.5 * r.t[-1]]) for r in runs])
     late = late[np.isfinite(late)]
-    axes[3].set_yscale("symlog", linthresh=max(2.0 * float(late.max()), 1e-12) if late.size else 1.0)
+    diverged = any(r.metrics.diverged for r in runs)
+    if not diverged:
+        axes[3].set_yscale("symlog", linthresh=max(2.0 * float(late.max()), 1e-12) if late.size else 1.0)
     axes[0].set_ylabel("position y [rad]")
     axes[1].set_ylabel("estimated velocity\nE x̂ [rad/s]")
     axes[2].set_ylabel("|y| [rad] (log)")
-    axes[3].set_ylabel("torque u [N m]\n(symlog)")
+    axes[3].set_ylabel("torque u [N m]" + ("" if diverged else "\n(symlog)"))
     axes[3].set_xlabel("time t [s]")
     for ax in axes:
         ax.grid(True, linewidth=0.3)
@@ -122,9 +135,7 @@ def plot_response(
         ax.legend(loc="best", fontsize="x-small")
     if title is None:
         which = f"{names[0]} (solid)" + (f", {names[1]} (dashed)" if baseline is not None else "")
-        title = f"{result.setup.plant}: {which}\n{_mode(result)}"
-        if result.setup.uncertified:
-            title = "UNCERTIFIED design - " + title
+        title = _title(result, [which, _mode(result)])
     fig.suptitle(title, fontsize="medium")
     if path is not None:
         save(fig, path)
@@ -171,9 +182,7 @@ def plot_envelope(
             )  # fmt: skip
         else:
             verdict = f"bound not guaranteed: {m.envelope_not_checked or 'not checked'}"
-        title = f"{result.setup.plant}: observer error and eq. (15)\n{verdict}"
-        if result.setup.uncertified:
-            title = "UNCERTIFIED design - " + title
+        title = _title(result, ["observer error and the eq. (15) bound", verdict])
     ax.set_title(title, fontsize="medium")
     if path is not None:
         save(fig, path)
