@@ -15,6 +15,7 @@ from ..plant import Plant
 from ..problem import Gains
 from . import _driver
 from ._evaluate import metrics
+from ._layout import CA_IR
 from ._prepare import Member, Prepared, envelope_reasons, prepare
 from .options import Compensation, Envelope, Integrator, Recording, Sampling, Window, recorded_count
 from .results import SimulationResult, SimulationSetup
@@ -91,8 +92,6 @@ def _single(
     rec = _driver.new_record(p.n, p.m, recorded_count(p.loop.K, stride), stride)
     s = options["sampling"]
     out = _driver.run(p, seeds=[s.seed], noise=s.noise, record=rec, progress=progress)
-    from ._layout import CA_IR
-
     R = int(out.carry[0, CA_IR])
     n = p.n
     x, xhat = rec.z[:R, :n], rec.z[:R, n:]
