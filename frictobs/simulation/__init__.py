@@ -83,6 +83,17 @@ about 10 s), or when T is shorter than one step or sample; the time series keep 
 A run stops as diverged when ``|[x; xh]|_inf`` exceeds ``Integrator.divergence`` (1e6) times
 the initial scale ``max(|[x0; xh0]|_inf, |(A + B N)^-1 B| max(Fs+, Fs-))``, or is not finite.
 
+Metrics and remedies
+--------------------
+Besides the steady-state error, rest, torque and stick/slip figures, the final window gives a
+limit cycle (persistent reversals of the sliding direction with an amplitude above
+``max(oscillation_rtol * max|y|, quantum / 2)``: relative to the signal and the encoder, never
+absolute) and a hunting verdict (the torque keeps reversing sign while the encoder count, or
+the position, follows; with its frequency and amplitudes in rad, counts, N m and rad/s), see
+:class:`~frictobs.simulation.metrics.Hunting`. ``Compensation(gain=c, deadzone=V)`` are two
+lab remedies against hunting; both leave Theorem 1 (the compensation is then not F(v_hat) of
+the plant's friction), so no envelope is claimed for them.
+
 Modules
 -------
 :mod:`~frictobs.simulation.options` (the option objects), :mod:`~frictobs.simulation.api`
