@@ -66,14 +66,16 @@ def test_kernel_friction_formula_matches_the_friction_model(branch):
 
 
 def test_the_layout_constants_follow_the_named_fields():
-    names = {
-        "peak_u": "ST_PEAK_U", "sum_u2": "ST_SUM_U2", "stick_events": "ST_STICK", "slip_events": "ST_SLIP",
-        "diverged": "ST_DIVERGED", "t_end": "ST_T_END", "w_u_rev": "ST_W_U_REV", "w_flips2": "ST_W_FLIPS2",
-        "w_vh_max": "ST_W_VH_MAX", "newton_fails": "ST_NEWTON_FAILS", "env_ratio": "ST_ENV_RATIO",
-    }  # fmt: skip
-    for field, const in names.items():
-        assert getattr(_layout, const) == _layout.Stats._fields.index(field), field
-    assert len(_layout.Stats._fields) == _layout.NSTAT == _layout.ST_W_FLIPS2 + 1
+    """Every kernel index ST_<FIELD> is the position of <field> in Stats (the names the metrics
+    read), and the carry, range and friction-row indices are distinct and within their arrays."""
+    short = {"stick_events": "ST_STICK", "slip_events": "ST_SLIP"}
+    for i, field in enumerate(_layout.Stats._fields):
+        assert getattr(_layout, short.get(field, "ST_" + field.upper())) == i, field
+    consts = {k: v for k, v in vars(_layout).items() if k.startswith("ST_")}
+    assert sorted(consts.values()) == list(range(_layout.NSTAT))
+    for prefix, size in (("CA_", _layout.NCARRY), ("RG_", _layout.NRANGE), ("FR_", _layout.NFR)):
+        values = sorted(v for k, v in vars(_layout).items() if k.startswith(prefix))
+        assert values == list(range(size)), prefix
 
 
 # -- closed forms --------------------------------------------------------------------------------
@@ -214,3 +216,14 @@ def test_pure_python_fallback_without_numba():
     ).stdout.split()
     assert out[0] == "python"
     assert float(out[1]) == pytest.approx(fig4(T=0.2).x[-1, 0], rel=1e-12)
+
+
+def test_noise_is_seeded():
+    def run(seed):
+        return fig4(T=0.5, sampling=Sampling(rate=SAMPLE_RATE, noise=1e-4, seed=seed))
+
+    a, b, c = run(3), run(3), run(4)
+    np.testing.assert_array_equal(a.x, b.x)
+    assert not np.array_equal(a.x, c.x)
+    np.testing.assert_array_equal(a.y_meas - a.y, b.y_meas - b.y)
+    assert 0.5e-4 < float(np.std(a.y_meas - a.y)) < 2e-4  # the noise's standard deviation
