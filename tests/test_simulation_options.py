@@ -105,3 +105,19 @@ def test_compensation_names_its_remedies():
     )
     assert Compensation(enabled=False, gain=0.8).remedies == ""
     assert Compensation(model=FrictionModel.coulomb(0.4)).model.positive.Fc == 0.4
+
+
+@pytest.mark.parametrize("T,needle", [(math.nan, "T must be finite"), (0.0, "T = 0 s is shorter than one"),
+                                      ("ten", "T must be a number")])  # fmt: skip
+def test_a_bad_duration_is_an_input_error(T, needle):
+    from frictobs.simulation import fig4
+
+    with pytest.raises(InputError, match=needle):
+        fig4(T=T)
+
+
+def test_progress_must_be_callable():
+    from frictobs.simulation import fig4
+
+    with pytest.raises(InputError, match="progress must be a callable"):
+        fig4(T=0.01, progress=True)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
 from ._layout import CA_DONE, Record, fresh_carry, fresh_ranges, fresh_stats
 from ._prepare import Prepared
 
@@ -70,6 +71,8 @@ def run(
     """
     from ._kernel import kernels
 
+    if progress is not None and not callable(progress):
+        raise InputError(f"progress must be a callable progress(done, total) or None, received {progress!r}")
     B = p.members.gam.size
     loop, K, sub, m = p.loop, p.loop.K, p.loop.sub, p.m
     zs = np.ascontiguousarray(np.tile(p.z0, (B, 1)))

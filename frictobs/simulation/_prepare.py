@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validate import as_finite
 from ..errors import InputError, PlantFileError, StructureError
 from ..friction import FrictionModel
 from ..plant import Plant
@@ -256,7 +257,7 @@ def prepare(
         if not (np.array_equal(mem.plant.C, plant.C) and np.array_equal(mem.plant.E, plant.E)):
             raise InputError("every member's plant needs the C and E of the nominal plant")
     n, m = plant.n, plant.m
-    T_req = float(T)
+    T_req = as_finite("T", T)
     K, sub, h, Ts = _steps(T_req, sampling, integrator)
     T_eff = K * Ts
     length = T_eff / 5.0 if window.length is None else window.length
