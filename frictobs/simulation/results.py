@@ -172,8 +172,10 @@ class SimulationResult:
                 fh.write(f"# {self.setup.uncertified}\n")
             writer = csv.writer(fh, lineterminator="\n")
             writer.writerow(self.csv_header())
-            for row, mode in zip(table.tolist(), self.mode.tolist(), strict=True):
-                writer.writerow([*map(repr, row), mode])
+            for start in range(0, table.shape[0], 10_000):  # in blocks: bounded memory
+                block = slice(start, start + 10_000)
+                for row, mode in zip(table[block].tolist(), self.mode[block].tolist(), strict=True):
+                    writer.writerow([*map(repr, row), mode])
         return Path(path)
 
 
