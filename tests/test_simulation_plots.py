@@ -87,3 +87,16 @@ def test_figure_errors_are_input_errors(tmp_path):
         plot_response(fig4(T=0.1), path=tmp_path / "f.xyz")
     with pytest.raises(InputError, match="cannot write figure"):
         plot_response(fig4(T=0.1), path=tmp_path / "no" / "dir.png")
+
+
+def test_long_series_are_drawn_reduced_with_every_extreme_kept():
+    from frictobs.simulation import plots
+
+    t = np.linspace(0.0, 1.0, 10 * plots.MAX_POINTS + 7)
+    y = np.sin(2 * np.pi * 997 * t) * np.exp(-t)
+    y[12345] = 5.0  # a single spike survives
+    tr, yr = plots._reduce(t, y)
+    assert tr.size <= plots.MAX_POINTS and np.all(np.diff(tr) > 0)
+    assert yr.max() == 5.0 and yr.min() == y.min()
+    short = t[:100]
+    assert plots._reduce(short, y[:100])[0] is short  # short series are drawn as they are

@@ -8,6 +8,7 @@ failed write leaves a previous file as it was.
 
 from __future__ import annotations
 
+import itertools
 import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -78,6 +79,32 @@ def _title(r: SimulationResult, lines: list[str]) -> str:
     return "\n".join(textwrap.fill(line, 90) for line in [head, *lines])
 
 
+#: At most this many points per drawn line: longer series are reduced to the minimum and the
+#: maximum of equal buckets, which keeps every swing visible at a bounded cost in memory.
+MAX_POINTS = 20_000
+
+
+def _reduce(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(t, y) with at most about MAX_POINTS points: per bucket its first time, the minimum and
+    the maximum of y in time order (NaN where the bucket has none)."""
+    if t.size <= MAX_POINTS:
+        return t, y
+    buckets = MAX_POINTS // 2
+    edges = np.linspace(0, t.size, buckets + 1).astype(int)
+    tt, yy = [], []
+    for a, b in itertools.pairwise(edges):
+        seg = y[a:b]
+        if not np.any(np.isfinite(seg)):
+            tt += [t[a]]
+            yy += [np.nan]
+            continue
+        i, j = int(np.nanargmin(seg)), int(np.nanargmax(seg))
+        for k in sorted({i, j}):
+            tt.append(t[a + k])
+            yy.append(seg[k])
+    return np.asarray(tt), np.asarray(yy)
+
+
 def _check(runs: list) -> None:
     for r in runs:
         if not isinstance(r, SimulationResult):
@@ -106,11 +133,11 @@ def plot_response(
     axes = fig.subplots(4, 1, sharex=True)
     styles = ({"color": "C0", "linestyle": "-"}, {"color": "C3", "linestyle": "--"})
     for r, label, style in zip(runs, names, styles, strict=False):
-        axes[0].plot(r.t, r.y[:, 0], label=label, **style)
-        axes[1].plot(r.t, r.velocity_hat, label=label, **style)
         ay = np.abs(r.y[:, 0])
-        axes[2].semilogy(r.t, np.where(ay > 0, ay, np.nan), label=label, **style)
-        axes[3].step(r.t, r.u, where="post", label=label, linewidth=0.8, **style)
+        axes[0].plot(*_reduce(r.t, r.y[:, 0]), label=label, **style)
+        axes[1].plot(*_reduce(r.t, r.velocity_hat), label=label, **style)
+        axes[2].semilogy(*_reduce(r.t, np.where(ay > 0, ay, np.nan)), label=label, **style)
+        axes[3].step(*_reduce(r.t, r.u), where="post", label=label, linewidth=0.8, **style)
     q = result.setup.quantum
     if q > 0:
         axes[2].axhline(
@@ -163,8 +190,10 @@ def plot_envelope(
     bound = m.alpha * e[0] * np.exp(-m.beta * result.t)
     fig = _figure(7.0, 4.2)
     ax = fig.subplots()
-    ax.semilogy(result.t, np.where(e > 0, e, np.nan), color="C0", label="observer error |e(t)| = |x - x̂|")
-    ax.semilogy(result.t, bound, color="C3", linestyle="--",
+    ax.semilogy(
+        *_reduce(result.t, np.where(e > 0, e, np.nan)), color="C0", label="observer error |e(t)| = |x - x̂|"
+    )
+    ax.semilogy(*_reduce(result.t, bound), color="C3", linestyle="--",
                 label=f"eq. (15) bound α |e(0)| exp(-β t), α = {num(m.alpha)}, "
                 f"β = {num(m.beta)} 1/s")  # fmt: skip
     scale = max(float(np.abs(result.x[0]).max()), float(np.abs(result.xhat[0]).max()), e[0], 1e-300)
