@@ -28,7 +28,8 @@ from .errors import (
 
 __version__ = "0.2.0"
 
-#: Public names imported on first use: ``frictobs.synthesize`` etc.
+#: Public names imported on first use (PEP 562): ``frictobs.synthesize`` etc. The simulator is
+#: the package ``frictobs.simulation`` (``frictobs.simulate`` re-exports its public names).
 _LAZY = {
     "TABLE_I": "frictobs.paper",
     "Binding": "frictobs.problem",
@@ -50,7 +51,9 @@ _LAZY = {
     "place": "frictobs.feedback",
     "fit_friction": "frictobs.identification",
     "read_friction_csv": "frictobs.identification",
-    "simulate_design": "frictobs.simulate",
+    "simulate_design": "frictobs.simulation",
+    "simulate_batch": "frictobs.simulation",
+    "fig4": "frictobs.simulation",
 }
 
 
@@ -91,6 +94,7 @@ __all__ = [
     "StructureError",
     "__version__",
     "check_certificate",
+    "fig4",
     "fit_friction",
     "load_design",
     "load_plant",
@@ -98,6 +102,8 @@ __all__ = [
     "place",
     "read_friction_csv",
     "rotating_arm",
+    "simulate_batch",
+    "simulate_batch",
     "simulate_design",
     "synthesize",
     "verify",
