@@ -14,9 +14,10 @@ problem (plant, lambda), the gains L, k and P alone, without any solver:
 
 The eigenvalue tests run in coordinates equilibrated by a diagonal congruence with powers of
 two (D P D with unit-order diagonal; exact in floating point), so that their margins do not
-depend on the units of the states: the strict inequalities must clear ``rtol`` times the
-rounding scale of the matrices they test (``|D P D|`` for P, ``| |DPD| |D^-1 M D| |`` for Q),
-by default five times the rounding bound 4 n eps.
+depend on the units of the states, and Q = -(PM + M'P + 2 beta P) is formed in extended
+precision (longdouble): the strict inequalities must clear five times their worst-case
+rounding bound, which for a high-gain design (large L, hence cancellation in M and Q) is then
+some two thousand times smaller than in double precision.
 
 ``B'P = H`` can hold only to rounding; a solver meets it to its own tolerance, so gain
 recovery applies :func:`repair_equality`, the minimum-norm symmetric correction that makes it
@@ -40,7 +41,7 @@ __all__ = [
     "CertificateReport",
     "Check",
     "check_certificate",
-    "default_rtol",
+    "SAFETY",
     "lyapunov_checks",
     "repair_equality",
 ]
@@ -145,20 +146,51 @@ def _equilibrator(P: np.ndarray) -> np.ndarray:
     return np.exp2(np.round(-0.5 * np.log2(diag)))
 
 
-def default_rtol(n: int) -> float:
-    """20 n eps: five times the rounding bound 4 n eps of forming Q = -(PM + M'P + 2 beta P)
-    (2 n eps |P||M|) and of its symmetric eigenvalues (backward stable, about 2 n eps |Q|)."""
-    return 20.0 * n * float(np.finfo(float).eps)
+#: A strict inequality must clear its worst-case rounding bound this many times over.
+SAFETY = 5.0
+_EPS = float(np.finfo(float).eps)
+_EPS_LD = float(np.finfo(np.longdouble).eps)
+
+
+def _decay_matrix(problem: Problem, gains: Gains, P: np.ndarray, beta: float, d: np.ndarray):
+    """Q = -(PM + M'P + 2 beta P) in the equilibrated coordinates (D P D, D^-1 M D; powers of
+    two, exact), formed in extended precision (longdouble), and a bound on its error.
+
+    The bound covers forming M = A - L C - lambda B (E - k C) and the products with P in
+    longdouble (entrywise, n + m + 4 roundings of eps_ld times the magnitudes of the terms),
+    then rounding Q to double and its symmetric eigenvalues ((2 n + 1) eps |Q|).
+    """
+    p = problem.plant
+    ld = np.longdouble
+    Dl = d.astype(ld)
+    A, B, C, E = (x.astype(ld) for x in (p.A, p.B, p.C, p.E))
+    L, k, lam = gains.L.astype(ld), gains.k.astype(ld)[None, :], ld(problem.lam)
+    H = E - k @ C
+    M = A - L @ C - lam * B @ H
+    M = M / Dl[:, None] * Dl[None, :]
+    Pl = P.astype(ld) * Dl[:, None] * Dl[None, :]
+    PM = Pl @ M
+    Q = -(PM + PM.T + 2 * ld(beta) * Pl)
+    absH = np.abs(p.E) + np.abs(gains.k)[None, :] @ np.abs(p.C)
+    absM = np.abs(p.A) + np.abs(gains.L) @ np.abs(p.C) + abs(problem.lam) * np.abs(p.B) @ absH
+    absM = absM / d[:, None] * d[None, :]
+    absP = np.abs(P) * d[:, None] * d[None, :]
+    n, m = p.n, p.m
+    entry = (n + m + 4) * _EPS_LD * (2.0 * absP @ absM + 2.0 * abs(beta) * absP)
+    Qd = np.asarray(Q, dtype=float)
+    Qd = 0.5 * (Qd + Qd.T)
+    bound = float(np.linalg.norm(entry, 2)) + (2 * n + 1) * _EPS * float(np.linalg.norm(Qd, 2))
+    return Qd, bound
 
 
 def lyapunov_checks(
-    problem: Problem, gains: Gains, cert: Certificate, *, rtol: float | None = None
+    problem: Problem, gains: Gains, cert: Certificate, *, safety: float = SAFETY
 ) -> tuple[Check, ...]:
     """P > 0, B'P = H, -(PM + M'P + 2 beta P) > 0 and beta > 0: alone they prove eq. (15)
-    through eq. (19)-(22)."""
+    through eq. (19)-(22). The strict inequalities must clear ``safety`` times their
+    worst-case rounding bound (equilibrated coordinates; Q formed in extended precision)."""
     p = problem.plant
-    M, H = problem.error_matrices(gains)
-    rtol = default_rtol(p.n) if rtol is None else rtol
+    _, H = problem.error_matrices(gains)
     P0 = np.asarray(cert.P, dtype=float)
     beta = float(cert.beta)
     finite = bool(np.all(np.isfinite(P0)) and math.isfinite(beta))
@@ -176,35 +208,30 @@ def lyapunov_checks(
     residual = float(np.linalg.norm(p.B.T @ P - H) / max(terms, 1e-300))
     d = _equilibrator(P)
     Pe = P * d[:, None] * d[None, :]
-    Me = M / d[:, None] * d[None, :]
     evP = np.linalg.eigvalsh(Pe)
-    pscale = max(float(np.linalg.norm(Pe, 2)), 1e-300)
-    Q = -(Pe @ Me + Me.T @ Pe + 2.0 * beta * Pe)
-    evQ = np.linalg.eigvalsh(0.5 * (Q + Q.T))
-    qscale = max(float(np.linalg.norm(np.abs(Pe) @ np.abs(Me), 2)), pscale * abs(beta), 1e-300)
+    p_bound = max(4 * p.n * _EPS * float(np.linalg.norm(Pe, 2)), 1e-300)
+    Q, q_bound = _decay_matrix(problem, gains, P, beta, d)
+    evQ = np.linalg.eigvalsh(Q)
+    q_bound = max(q_bound, 1e-300)
+    need = f"> {safety:g} (times the rounding bound)"
     return (
         Check("P symmetric (relative asymmetry)", asym <= 1e-8, asym, "<= 1e-8"),
         Check(
             "B'P = H (residual relative to |B||P| and |E| + |k||C|)", residual <= 1e-10, residual, "<= 1e-10"
         ),
+        Check("lambda_min(P) / its rounding bound", evP[0] / p_bound > safety, float(evP[0] / p_bound), need),
         Check(
-            "lambda_min(P) / |P| (equilibrated)",
-            evP[0] / pscale > rtol,
-            float(evP[0] / pscale),
-            f"> {rtol:g}",
-        ),
-        Check(
-            "lambda_min(-(PM + M'P + 2 beta P)) / |P||M| (equilibrated)",
-            evQ[0] / qscale > rtol,
-            float(evQ[0] / qscale),
-            f"> {rtol:g}",
+            "lambda_min(-(PM + M'P + 2 beta P)) / its rounding bound",
+            evQ[0] / q_bound > safety,
+            float(evQ[0] / q_bound),
+            need,
         ),
         Check("beta [1/s]", beta > 0, beta, "> 0"),
     )
 
 
 def check_certificate(
-    problem: Problem, gains: Gains, cert: Certificate, *, rtol: float | None = None, quick: bool = False
+    problem: Problem, gains: Gains, cert: Certificate, *, safety: float = SAFETY, quick: bool = False
 ) -> CertificateReport:
     """Re-check a certificate from the problem, the gains L, k and P alone (numpy only).
 
@@ -216,17 +243,17 @@ def check_certificate(
         Observer gain L and weighting k (eq. 10, 12); N is not used here.
     cert : Certificate
         P and beta to check.
-    rtol : float, optional
-        Relative margin that strict inequalities must clear. Forming Q and computing its
-        eigenvalues in double precision errs by at most about 4 n eps | |P| |M| |
-        (eps = 2.2e-16); the default, 20 n eps (8.9e-15 for n = 2, 7.1e-14 for n = 16), clears
-        that bound fivefold.
+    safety : float
+        How many times over the strict inequalities must clear their worst-case rounding
+        bounds: for P, 4 n eps |P|; for Q = -(PM + M'P + 2 beta P), formed in extended precision,
+        the rounding of M and of the products (eps of longdouble times the magnitudes of the
+        terms, entrywise) plus rounding Q to double and its eigenvalues ((2n + 1) eps |Q|).
     quick : bool
         Only the Lyapunov checks (:func:`lyapunov_checks`), which alone prove eq. (15); skips
         the frequency-domain and minimality cross-checks (used inside the search; final
         designs get the full check).
     """
-    checks = lyapunov_checks(problem, gains, cert, rtol=rtol)
+    checks = lyapunov_checks(problem, gains, cert, safety=safety)
     if quick or len(checks) == 1:
         return CertificateReport(checks)
     M, H = problem.error_matrices(gains)

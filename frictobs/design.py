@@ -144,7 +144,7 @@ class SynthesisStats:
                 continue  # informative only: unknown keys of other versions are ignored
             try:
                 if key == "bracket":
-                    kwargs[key] = tuple(float(v) for v in value)
+                    kwargs[key] = tuple(math.nan if v is None else float(v) for v in value)
                 elif key == "poles_requested":
                     kwargs[key] = None if value is None else tuple((float(a), float(b)) for a, b in value)
                 elif isinstance(cls.__dataclass_fields__[key].default, str):
@@ -152,7 +152,7 @@ class SynthesisStats:
                 elif isinstance(cls.__dataclass_fields__[key].default, int):
                     kwargs[key] = int(value)
                 else:
-                    kwargs[key] = float(value)
+                    kwargs[key] = math.nan if value is None else float(value)
             except (TypeError, ValueError):
                 raise InputError(f"{source}.{key} has the wrong type: {value!r}") from None
         return cls(**kwargs)
@@ -398,6 +398,7 @@ def load_design(path: str | Path, *, recheck: bool = True) -> Design:
         if not report.passed:
             raise CertificateError(
                 f"design file {str(path)!r} fails its re-check: {'; '.join(report.failures)}. "
-                "Synthesise it again (frictobs synthesize --json), or use it knowingly uncertified."
+                "Synthesise it again (frictobs synthesize --json), or run it knowingly uncertified "
+                "(frictobs simulate --uncertified; load_design(..., recheck=False))."
             )
     return design

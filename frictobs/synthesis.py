@@ -32,6 +32,7 @@ from .design import Design, SynthesisStats, UpperBound, hurwitz_check
 from .diagnosis import explain_infeasible
 from .errors import CertificateError, InfeasibleError, InputError
 from .feedback import default_feedback, place
+from .kyp import fixed_gain_certificate
 from .lmi import recover, time_scale
 from .oracle import MarginOracle, certified_rate, minimal_nearby
 from .plant import Plant
@@ -201,8 +202,9 @@ def _certify(
 
     One conditioning solve at ``target`` (G weighted towards the plant's units). If that fails:
     the best search point, whose own certificate passed the re-check, when it is within 1 % of
-    ``target``; otherwise conditioning solves at rates between that point's and ``target``
-    (halfway, a quarter, a tenth of the way up), and the point itself when they fail too.
+    ``target``; otherwise, at ``target`` and at rates halfway and a quarter of the way up from
+    that point's, the conditioning LMI and a fixed-gain certificate for the best gains of the
+    search (:mod:`frictobs.kyp`); and the point itself when they all fail.
     """
     got = _conditioned(problem, oracle, cond, target, None)
     if got is not None:
@@ -216,10 +218,15 @@ def _certify(
     base = point[1].beta
     if base >= (1.0 - max(10 * rtol, 1e-2)) * target:
         return *point, "search point"
-    for fraction in (0.5, 0.25, 0.1):
-        got = _conditioned(problem, oracle, cond, base + fraction * (target - base), None)
+    best_gains = bracket.best.payload[0]
+    for fraction in (1.0, 0.5, 0.25):
+        beta = base + fraction * (target - base)
+        got = _conditioned(problem, oracle, cond, beta, None)
         if got is not None:
             return *got, "conditioning LMI"
+        cert = fixed_gain_certificate(problem, best_gains, beta * (1.0 - 1e-3))
+        if cert is not None and check_certificate(problem, best_gains, cert).passed:
+            return best_gains, cert, "fixed gains"
     return *point, "search point"
 
 

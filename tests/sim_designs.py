@@ -6,16 +6,15 @@ the smallest generalised eigenvalue of (-(PM + M'P), 2P), maximised over p11.
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import minimize_scalar
 
-from frictobs.certificate import Certificate, observer_matrices
+from frictobs.certificate import Certificate
 from frictobs.design import Design
 from frictobs.paper import ARM_INERTIA, NOMINAL_N
 from frictobs.plant import Plant
+from frictobs.problem import Gains, Problem
 
 
 def arm_design(arm: Plant, k: float, L, N=NOMINAL_N, fraction: float = 0.98) -> Design:
@@ -24,7 +23,8 @@ def arm_design(arm: Plant, k: float, L, N=NOMINAL_N, fraction: float = 0.98) -> 
     lam = arm.sector_constant
     L = np.asarray(L, float).reshape(2, 1)
     kv = np.array([k], float)
-    M, _ = observer_matrices(arm.A, arm.B, arm.C, arm.E, lam, L, kv)
+    problem = Problem(arm, lam)
+    M, _ = problem.error_matrices(Gains(L=L, k=kv))
 
     def P_of(p11: float) -> np.ndarray:
         return np.array([[p11, -k * J], [-k * J, J]])
@@ -41,8 +41,8 @@ def arm_design(arm: Plant, k: float, L, N=NOMINAL_N, fraction: float = 0.98) -> 
     best = beta_of(p11)
     cert = Certificate(P=P_of(p11), beta=fraction * best)
     N = None if N is None else np.asarray(N, float).reshape(1, 2)
-    design = Design(plant=arm, lam=lam, L=L, k=kv, N=N, certificate=cert, beta_sup=best)
-    assert design.verify().passed
+    design = Design(problem=problem, gains=Gains(L=L, k=kv, N=N), certificate=cert)
+    assert design.recheck().passed
     return design
 
 
@@ -50,13 +50,11 @@ def broken_design(arm: Plant) -> Design:
     """A design whose certificate claims a decay rate its P does not certify (fails the re-check)."""
     good = arm_design(arm, 150.0, (200.0, 5000.0))
     cert = Certificate(P=good.certificate.P, beta=10 * good.beta)
-    bad = Design(plant=arm, lam=good.lam, L=good.L, k=good.k, N=good.N, certificate=cert)
-    assert not bad.verify().passed
+    bad = Design(problem=good.problem, gains=good.gains, certificate=cert)
+    assert not bad.recheck().passed
     return bad
 
 
 def design_json(design: Design) -> str:
     """The file `frictobs synthesize --json` writes (its JSON conversion of numpy values)."""
-    from frictobs.commands._common import _jsonable
-
-    return json.dumps(_jsonable(design.to_dict()))
+    return design.to_json()

@@ -220,6 +220,7 @@ def test_user_plant_is_recorded_then_kept_under_regression(capsys, tmp_path, arm
         "plant:lab_arm.lambda_numeric",
         "plant:lab_arm.beta",
         "plant:lab_arm.certified",
+        "plant:lab_arm.solves",
     ]
     code, out, _ = run(capsys, "bench", "--plant", str(plant), "--case", "plant:*", "--compare", str(base))
     assert code == 0 and "PASSED" in out

@@ -108,7 +108,7 @@ def test_compensation_names_its_remedies():
 
 
 @pytest.mark.parametrize("T,needle", [(math.nan, "T must be finite"), (0.0, "T = 0 s is shorter than one"),
-                                      ("ten", "T must be a number")])  # fmt: skip
+                                      ("ten", "T must be a real number")])  # fmt: skip
 def test_a_bad_duration_is_an_input_error(T, needle):
     from frictobs.simulation import fig4
 

@@ -186,7 +186,7 @@ def test_simulate_design_defaults_to_the_fig4_set_up_and_needs_x0_otherwise():
     r = simulate_design(design, T=0.5)
     assert r.setup.x0 == list(FIG4_X0) and r.setup.xhat0 == list(FIG4_XHAT0) and r.setup.certified is True
     assert r.metrics.peak_output == pytest.approx(-FIG4_X0[0])  # not an all-zero run
-    bare = Design(plant=arm, lam=design.lam, L=design.L, k=design.k, N=None, certificate=design.certificate)
+    bare = Design(problem=design.problem, gains=design.gains.with_N(None), certificate=design.certificate)
     with pytest.raises(InputError, match="no feedback gain N"):
         simulate_design(bare)
     assert simulate_design(bare, N=NOMINAL_N, T=0.2).metrics.envelope_ok

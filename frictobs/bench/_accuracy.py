@@ -242,6 +242,7 @@ def synthesis_cases() -> list[AccuracyCase]:
             check="close",
             source=p.source,
             quick=p.quick,
+            max_solves=10 if p.seed is None else None,
         )
     return out
 

@@ -89,7 +89,8 @@ def design_cases(
     source: str,
     quick: bool = True,
     check: str = "close",
-) -> tuple[AccuracyCase, AccuracyCase]:
+    max_solves: int | None = None,
+) -> tuple[AccuracyCase, ...]:
     """``<prefix>.beta`` and ``<prefix>.certified`` of one design.
 
     Parameters
@@ -103,11 +104,25 @@ def design_cases(
     reference, rtol, source, quick, check
         Of the ``beta`` case (:class:`~frictobs.bench.AccuracyCase`); ``certified`` is judged
         ``at_least`` 1 (atol 1e-6) and shares ``quick``.
+    max_solves : int, optional
+        Also ``<prefix>.solves``: the SDP solves of the synthesis, at most this many (None: the
+        baseline's count, within 50 %).
     """
 
     def design(ctx: Context):
         return _memo_design(ctx, key, build)
 
+    solves = AccuracyCase(
+        f"{prefix}.solves",
+        lambda ctx: float(design(ctx).stats.solves),
+        None if max_solves is None else float(max_solves),
+        check="close" if max_solves is None else "at_most",
+        rtol=0.5 if max_solves is None else 0.0,
+        unit="solves",
+        source="SDP solves of the synthesis (search and certificate)"
+        + ("" if max_solves is None else f": at most {max_solves}"),
+        quick=quick,
+    )
     return (
         AccuracyCase(
             f"{prefix}.beta",
@@ -129,6 +144,7 @@ def design_cases(
             source="exact decay rate of the designed gains (frequency domain, no solver) / beta >= 1",
             quick=quick,
         ),
+        solves,
     )
 
 

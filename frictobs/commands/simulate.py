@@ -15,7 +15,6 @@ re-check; 2 on bad input; 130 when interrupted (no file is written then).
 from __future__ import annotations
 
 import argparse
-import inspect
 import math
 
 from ._common import add_plant_argument, finite_float, print_json
@@ -159,26 +158,10 @@ def _add_compensation_and_output_arguments(parser: argparse.ArgumentParser) -> N
 
 def load_checked_design(path: str, *, uncertified: bool):
     """The design of ``path``, re-checked on load: a failing design raises CertificateError
-    (exit 1) unless ``uncertified``; then it is returned unchecked and simulate_design marks it.
-
-    The loader's ``recheck`` keyword is used where it exists; without it, the check is the
-    design's own (``simulate_design`` re-checks every design it runs).
-    """
+    (exit 1) unless ``uncertified``; then it is returned unchecked and simulate_design marks it."""
     from ..design import load_design
 
-    if "recheck" in inspect.signature(load_design).parameters:
-        return load_design(path, recheck=not uncertified)
-    design = load_design(path)
-    if not uncertified:
-        from ..errors import CertificateError
-
-        report = design.verify()
-        if not report.passed:
-            raise CertificateError(
-                f"design {path!r} fails its independent re-check (" + "; ".join(report.failures)
-                + "); give --uncertified to simulate it anyway, marked as uncertified"
-            )  # fmt: skip
-    return design
+    return load_design(path, recheck=not uncertified)
 
 
 def _options(args: argparse.Namespace, *, compensation: bool) -> dict:

@@ -184,7 +184,7 @@ def simulate(
 
 def _recheck(design: Any) -> tuple[bool, list[str]]:
     """Whether ``design`` passes its independent re-check, and what failed."""
-    report = design.recheck() if hasattr(design, "recheck") else design.verify()
+    report = design.recheck()
     return bool(report.passed), list(report.failures)
 
 
