@@ -103,7 +103,6 @@ __all__ = [
     "read_friction_csv",
     "rotating_arm",
     "simulate_batch",
-    "simulate_batch",
     "simulate_design",
     "synthesize",
     "verify",

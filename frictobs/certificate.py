@@ -37,11 +37,11 @@ from .problem import Gains, Problem
 from .spr import spr_report
 
 __all__ = [
+    "SAFETY",
     "Certificate",
     "CertificateReport",
     "Check",
     "check_certificate",
-    "SAFETY",
     "lyapunov_checks",
     "repair_equality",
 ]

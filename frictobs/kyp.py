@@ -20,10 +20,18 @@ from .certificate import Certificate, check_certificate, repair_equality
 from .linsys import balance, spectral_radius
 from .problem import Gains, Problem
 
-__all__ = ["fixed_gain_certificate"]
+__all__ = ["Tally", "fixed_gain_certificate"]
 
 #: cond(G) is capped so: the plant's units can be far worse scaled than the LMI tolerates.
 _MAX_G_CONDITION = 1e4
+
+
+class Tally:
+    """Counts the SDP solves (and their seconds) of fixed-gain certificates for a caller's stats."""
+
+    def __init__(self) -> None:
+        self.solves = 0
+        self.seconds = 0.0
 
 
 def _initial_T(M: np.ndarray, B: np.ndarray, H: np.ndarray) -> np.ndarray:
@@ -45,10 +53,23 @@ def _weight(T: np.ndarray, weighted: bool) -> np.ndarray:
 
 
 def _solve(
-    M: np.ndarray, B: np.ndarray, H: np.ndarray, beta: float, T: np.ndarray, solver: str, weighted: bool
+    M: np.ndarray,
+    B: np.ndarray,
+    H: np.ndarray,
+    beta: float,
+    T: np.ndarray,
+    solver: str,
+    weighted: bool,
+    tally: Tally | None = None,
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """(P in the coordinates x = T z, P in the plant's units with B'P = H), or None."""
+    import time
+
     import cvxpy as cp
+
+    start = time.perf_counter()
+    if tally is not None:
+        tally.solves += 1
 
     n = M.shape[0]
     w0 = max(spectral_radius(M), 1e-12)
@@ -76,6 +97,9 @@ def _solve(
         if isinstance(exc, (KeyboardInterrupt, SystemExit)):
             raise
         return None
+    finally:
+        if tally is not None:
+            tally.seconds += time.perf_counter() - start
     if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or t.value is None or not t.value > 0:
         return None
     Pz = np.asarray(P.value, dtype=float)
@@ -99,6 +123,7 @@ def fixed_gain_certificate(
     solver: str = "CLARABEL",
     rel_margin: float = 1e-4,
     T: np.ndarray | None = None,
+    tally: Tally | None = None,
 ) -> Certificate | None:
     """The best-conditioned KYP certificate of ``gains`` at decay rate ``beta`` [1/s], or None.
 
@@ -112,7 +137,7 @@ def fixed_gain_certificate(
     T = _initial_T(M, B, H) if T is None else np.asarray(T, dtype=float)
     for lower in (None, 0.5, 0.9):
         if lower is not None:
-            low = _solve(M, B, H, lower * beta, T, solver, False)
+            low = _solve(M, B, H, lower * beta, T, solver, False, tally)
             if low is None:
                 continue
             try:
@@ -120,7 +145,7 @@ def fixed_gain_certificate(
             except np.linalg.LinAlgError:
                 continue
         for weighted in (True, False):  # the plant's units first, the solver's if that fails
-            got = _solve(M, B, H, beta * (1 + rel_margin), T, solver, weighted)
+            got = _solve(M, B, H, beta * (1 + rel_margin), T, solver, weighted, tally)
             if got is None:
                 continue
             cert = Certificate(P=repair_equality(got[1], B, H), beta=beta)

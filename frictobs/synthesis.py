@@ -32,7 +32,7 @@ from .design import Design, SynthesisStats, UpperBound, hurwitz_check
 from .diagnosis import explain_infeasible
 from .errors import CertificateError, InfeasibleError, InputError
 from .feedback import default_feedback, place
-from .kyp import fixed_gain_certificate
+from .kyp import Tally, fixed_gain_certificate
 from .lmi import recover, time_scale
 from .oracle import MarginOracle, certified_rate, minimal_nearby
 from .plant import Plant
@@ -196,7 +196,13 @@ def _best_point(problem: Problem, bracket: Bracket) -> tuple[Gains, Certificate]
 
 
 def _certify(
-    problem: Problem, oracle: MarginOracle, bracket: Bracket, target: float, cond: LMISolver, rtol: float
+    problem: Problem,
+    oracle: MarginOracle,
+    bracket: Bracket,
+    target: float,
+    cond: LMISolver,
+    rtol: float,
+    tally: Tally,
 ) -> tuple[Gains, Certificate, str]:
     """Gains and a certificate at ``target`` or a little below.
 
@@ -224,10 +230,26 @@ def _certify(
         got = _conditioned(problem, oracle, cond, beta, None)
         if got is not None:
             return *got, "conditioning LMI"
-        cert = fixed_gain_certificate(problem, best_gains, beta * (1.0 - 1e-3))
+        cert = fixed_gain_certificate(
+            problem, best_gains, beta * (1.0 - 1e-3), T=oracle.best_coords.T, tally=tally
+        )
         if cert is not None and check_certificate(problem, best_gains, cert).passed:
             return best_gains, cert, "fixed gains"
     return *point, "search point"
+
+
+def _check_options(*, decay_fraction: Any, rtol: Any, path: Any, cache: Any) -> None:
+    def number(x: Any) -> bool:
+        return not isinstance(x, bool) and isinstance(x, (int, float, np.integer, np.floating))
+
+    if not number(decay_fraction) or not 0 < decay_fraction <= 1:
+        raise InputError(f"decay_fraction must be a number in (0, 1], received {decay_fraction!r}")
+    if not number(rtol) or not 1e-9 <= rtol < 0.5:
+        raise InputError(f"rtol must be a number in [1e-9, 0.5), received {rtol!r}")
+    if path not in PATHS:
+        raise InputError(f"path must be one of {PATHS}, received {path!r}")
+    if cache is not None and not isinstance(cache, LMICache):
+        raise InputError(f"cache must be a frictobs LMICache, received {type(cache).__name__}")
 
 
 def synthesize(
@@ -294,18 +316,7 @@ def synthesize(
     """
     start_time = time.perf_counter()
     problem = _problem(plant, lam, max_pole_radius, max_k)
-    if (
-        isinstance(decay_fraction, bool)
-        or not isinstance(decay_fraction, (int, float))
-        or not 0 < decay_fraction <= 1
-    ):
-        raise InputError(f"decay_fraction must be a number in (0, 1], received {decay_fraction!r}")
-    if isinstance(rtol, bool) or not isinstance(rtol, (int, float)) or not 1e-9 <= rtol < 0.5:
-        raise InputError(f"rtol must be a number in [1e-9, 0.5), received {rtol!r}")
-    if path not in PATHS:
-        raise InputError(f"path must be one of {PATHS}, received {path!r}")
-    if cache is not None and not isinstance(cache, LMICache):
-        raise InputError(f"cache must be a frictobs LMICache, received {type(cache).__name__}")
+    _check_options(decay_fraction=decay_fraction, rtol=rtol, path=path, cache=cache)
     Nmat, feedback, requested = _feedback(problem, poles, N, controller_bandwidth)
     oracle = MarginOracle(problem, path=path, solver=solver, cache=cache)
     bracket = _search(problem, oracle, rtol)
@@ -313,8 +324,20 @@ def synthesize(
         raise InfeasibleError(explain_infeasible(problem, bracket, path=path, solver=solver))
     target = decay_fraction * bracket.lo * (1.0 - 0.25 * rtol)
     cond = LMISolver("conditioning", oracle.best_coords.structure, path=path, solver=solver, cache=cache)  # type: ignore[arg-type]
-    gains, cert, route = _certify(problem, oracle, bracket, target, cond, rtol)
+    tally = Tally()
+    gains, cert, route = _certify(problem, oracle, bracket, target, cond, rtol, tally)
     bound = _upper_bound(problem, bracket)
+    solvers = (oracle.solver, cond)
+    stats = SynthesisStats(
+        path=path, solver=solver, solves=sum(s.solves for s in solvers) + tally.solves,
+        search_solves=bracket.solves, evaluations=len(bracket.evaluations),
+        solver_failures=sum(s.failures for s in solvers),
+        compile_seconds=sum(s.compile_seconds for s in solvers),
+        solve_seconds=sum(s.solve_seconds for s in solvers) + tally.seconds,
+        total_seconds=time.perf_counter() - start_time, bracket=(bracket.lo, bracket.hi),
+        rtol=float(rtol), decay_fraction=float(decay_fraction), exact_rate=certified_rate(problem, gains),
+        certificate_route=route, feedback=feedback, poles_requested=requested,
+    )  # fmt: skip
     design = Design(
         problem=problem,
         lambda_source="friction model" if lam is None else "given",
@@ -322,24 +345,7 @@ def synthesize(
         certificate=cert,
         binding=_binding(problem, bracket, bound, rtol) if binding else Binding.NOT_COMPUTED,
         upper_bound=bound,
-        stats=SynthesisStats(
-            path=path,
-            solver=solver,
-            solves=oracle.solver.solves + cond.solves,
-            search_solves=bracket.solves,
-            evaluations=len(bracket.evaluations),
-            solver_failures=oracle.solver.failures + cond.failures,
-            compile_seconds=oracle.solver.compile_seconds + cond.compile_seconds,
-            solve_seconds=oracle.solver.solve_seconds + cond.solve_seconds,
-            total_seconds=time.perf_counter() - start_time,
-            bracket=(bracket.lo, bracket.hi),
-            rtol=float(rtol),
-            decay_fraction=float(decay_fraction),
-            exact_rate=certified_rate(problem, gains),
-            certificate_route=route,
-            feedback=feedback,
-            poles_requested=requested,
-        ),
+        stats=stats,
     )
     report = design.recheck()
     if not report.passed:  # every piece was checked; refuse to return a design that is not
