@@ -2,11 +2,13 @@
 
 Three measurements, each printed as figures and ratios measured in the same run:
 
-1. **Solves and time per synthesis against n** (2, 4, 8, 12, 16): for seeded random plants of
-   the class whose synthesis under |s| < 10, |k| <= 100 is feasible, the number of SDP solves
-   of one synthesis, its wall time, and the time of one Clarabel solve of the same margin LMI
-   (the floor, timed interleaved with the syntheses); the ratio synthesis / one solve says how
-   many solves' worth of time a synthesis costs (the goal: <= 10 at n >= 8).
+1. **Solves and time per synthesis against n** (2, 4, 8, 12, 16): for the arm with 0, 1, 3, 5
+   and 7 collocated flexible modes (``frictobs.bench.flexible_arm``, two seeds each; dense
+   random plants with many states are almost never of the class), under the default limits
+   |s| < 100, |k| <= 1000: the number of SDP solves of one synthesis, its wall time, and the
+   time of one Clarabel solve of the same margin LMI (the floor, timed interleaved with the
+   syntheses); the ratio synthesis / one solve says how many solves' worth of time a
+   synthesis costs (the goal: <= 10 at n >= 8).
 2. **Solve paths** on the named problems of ``frictobs.bench`` (the arm under several limits and
    random plants, n = 2..6): ``rebuild`` (problem built and compiled at every solve), ``dpp``
    (compiled once, ``problem.solve``), ``direct`` (compiled once, conic data to Clarabel) and
@@ -26,29 +28,32 @@ import subprocess
 import sys
 import time
 
-from frictobs.bench import random_plant, synthesis_problems, time_interleaved
+from frictobs.bench import flexible_arm, synthesis_problems, time_interleaved
 from frictobs.lmi import initial_coordinates
 from frictobs.problem import Problem
 from frictobs.solve import LMICache, LMISolver
 from frictobs.synthesis import synthesize
 
 PATHS = ("rebuild", "dpp", "direct", "direct+cache")
-#: Seeds of ``random_plant(n, seed)`` whose synthesis under |s| < 10, |k| <= 100 is feasible.
-SCALING_PLANTS = {2: (2, 7), 4: (4, 5), 8: (26, 3), 12: (5, 50), 16: (17,)}
+#: Flexible modes of the scaling plants (n = 2 + 2 modes) and their seeds.
+SCALING_MODES = {2: 0, 4: 1, 8: 3, 12: 5, 16: 7}
+SCALING_SEEDS = (0, 1)
 
 
 def _problem(n: int, seed: int) -> Problem:
-    pr = random_plant(n, seed)
-    return Problem.of(pr.plant, lam=pr.lam, max_pole_radius=10.0, max_k=100.0)
+    pr = flexible_arm(SCALING_MODES[n], seed)
+    return Problem.of(pr.plant, lam=pr.lam, max_pole_radius=100.0, max_k=1000.0)
 
 
 def scaling(quick: bool, repeats: int) -> list[dict]:
     """Solves, synthesis time and one-solve time per n (medians over plants and repeats)."""
     rows = []
-    for n, seeds in SCALING_PLANTS.items():
+    for n in SCALING_MODES:
         if quick and n > 8:
             continue
-        for seed in seeds[: 1 if quick else None]:
+        for seed in SCALING_SEEDS[: 1 if quick else None]:
+            if n == 2 and seed > 0:  # no modes: the arm itself, once
+                continue
             pr = _problem(n, seed)
             lim = pr.limits
             coords = initial_coordinates(pr)
@@ -101,6 +106,10 @@ def wall(cmd: list[str], repeats: int) -> float:
     return statistics.median(out)
 
 
+def _bound(value: float | None) -> str:
+    return "none" if value is None else format(value, ".4g")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="n <= 8, fewer problems and repeats")
@@ -127,14 +136,16 @@ def main() -> int:
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
-    print("solves and time per synthesis (random plants, |s| < 10, |k| <= 100; medians, interleaved)")
+    print("solves and time per synthesis (flexible arms, |s| < 100, |k| <= 1000; medians, interleaved)")
     print(
         f"  {'n':>3} {'seed':>5} {'solves':>7} {'search':>7} {'synthesis':>11} {'one solve':>11} {'ratio':>7}"
+        f" {'beta':>10} {'proven bound':>13}"
     )
     for r in rows:
         print(
             f"  {r['n']:>3} {r['seed']:>5} {r['solves']:>7} {r['search_solves']:>7} "
             f"{r['synthesis_s'] * 1e3:>9.1f}ms {r['one_solve_s'] * 1e3:>9.2f}ms {r['ratio']:>7.1f}"
+            f" {r['beta']:>10.4g} {_bound(r['upper_bound']):>13}"
         )
     print("\nsolve paths on the named problems (median per synthesis, per solve, speed-up over rebuild)")
     for p in PATHS:

@@ -37,7 +37,7 @@ import numpy as np
 from .lmi import LIMIT_MARGIN, Coordinates
 from .problem import Problem
 
-__all__ = ["ClosedFormBound", "DualBound", "closed_form_bound", "prove_infeasible"]
+__all__ = ["ClosedFormBound", "DualBound", "closed_form_bound", "fixed_zero_bound", "prove_infeasible"]
 
 
 @dataclass(frozen=True)
@@ -277,8 +277,8 @@ class ClosedFormBound:
     ----------
     value : float
         No gains satisfying the limit certify a decay rate >= value [1/s].
-    limit : {"max_pole_radius", "max_k"}
-        The limit it follows from.
+    limit : {"max_pole_radius", "max_k", "plant"}
+        The limit it follows from ("plant": none, an invariant zero of the plant).
     source : str
         The argument, in words.
     """
@@ -286,6 +286,31 @@ class ClosedFormBound:
     value: float
     limit: str
     source: str
+
+
+def fixed_zero_bound(problem: Problem) -> ClosedFormBound | None:
+    """The bound that the plant's invariant zeros of (A, B, [C; E]) set for every L and k.
+
+    Each such zero z is a zero of T(s) whatever the gains (:func:`frictobs.linsys.fixed_zeros`),
+    and T(s - beta) SPR needs its zeros in the open left half-plane, so beta < -Re z. The value
+    may be <= 0: then no gains satisfy Theorem 1 at all. None when the plant has no such zero.
+    """
+    from .linsys import fixed_zeros
+
+    p = problem.plant
+    if not np.any(np.vstack([p.C, p.E]) @ p.B):
+        return None
+    z = fixed_zeros(p.A, p.B, p.C, p.E)
+    if z.size == 0:
+        return None
+    worst = z[int(np.argmax(z.real))]
+    where = f"{worst.real:.6g}" + (f" ± {abs(worst.imag):.6g}j" if worst.imag != 0 else "")
+    return ClosedFormBound(
+        float(-worst.real),
+        "plant",
+        f"closed form: the plant's invariant zero of (A, B, [C; E]) at {where} is a zero of T(s) "
+        "for every L and k, and T(s - beta) SPR needs it left of -beta",
+    )
 
 
 def closed_form_bound(problem: Problem) -> ClosedFormBound | None:
@@ -296,10 +321,15 @@ def closed_form_bound(problem: Problem) -> ClosedFormBound | None:
       reads H M B + beta H B < 0, and with C B = 0 both H B = E B and H M B = (E - k C) Abar B are
       free of L, so beta < (sum_i |k_i| |C_i Abar B| - E Abar B) / E B
       <= (K sum_i |C_i Abar B| - E Abar B) / E B (for the arm: K + (lambda + Fv)/J).
+    * Whatever the limits, an invariant zero z of (A, B, [C; E]) gives beta < -Re z
+      (:func:`fixed_zero_bound`; counted here when positive).
     """
     p = problem.plant
     lim = problem.limits
     out: list[ClosedFormBound] = []
+    zero = fixed_zero_bound(problem)
+    if zero is not None and zero.value > 0:
+        out.append(zero)
     if lim.max_pole_radius is not None:
         out.append(
             ClosedFormBound(

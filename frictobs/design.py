@@ -24,7 +24,7 @@ from .certificate import Certificate, CertificateReport, Check, check_certificat
 from .errors import CertificateError, InputError
 from .linsys import hurwitz
 from .plant import Plant
-from .problem import Binding, Gains, Limits, Problem
+from .problem import Binding, Gains, Limits, Problem, ProblemAndGains
 
 if TYPE_CHECKING:  # pragma: no cover
     from .verification import Verification
@@ -163,7 +163,7 @@ def _cplx(z: np.ndarray | None) -> list | None:
 
 
 @dataclass(frozen=True, eq=False)
-class Design:
+class Design(ProblemAndGains):
     """A certified observer-based friction compensator (eq. 10-12, Theorems 1 and 2).
 
     Attributes
@@ -208,28 +208,8 @@ class Design:
 
     # -- views ---------------------------------------------------------------------------
     @property
-    def plant(self) -> Plant:
-        return self.problem.plant
-
-    @property
-    def lam(self) -> float:
-        return self.problem.lam
-
-    @property
     def limits(self) -> Limits:
         return self.problem.limits
-
-    @property
-    def L(self) -> np.ndarray:
-        return self.gains.L
-
-    @property
-    def k(self) -> np.ndarray:
-        return self.gains.k
-
-    @property
-    def N(self) -> np.ndarray | None:
-        return self.gains.N
 
     @property
     def beta(self) -> float:

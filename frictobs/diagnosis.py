@@ -11,11 +11,12 @@ import math
 
 import numpy as np
 
+from .bounds import fixed_zero_bound
 from .lmi import time_scale
 from .problem import Limits, Problem
 from .search import Bracket
 
-__all__ = ["explain_infeasible"]
+__all__ = ["explain_infeasible", "structural_reason"]
 
 
 def _probe(problem: Problem, beta: float, *, path: str, solver: str):
@@ -37,16 +38,33 @@ def _closed_form_k(problem: Problem) -> float | None:
     return float((p.E @ AbB).item()) / denom
 
 
-def explain_infeasible(problem: Problem, bracket: Bracket, *, path: str, solver: str) -> str:
-    """A one-paragraph reason (see the module docstring)."""
+def structural_reason(problem: Problem) -> str | None:
+    """Why the plant's structure excludes every design (no solver needed), or None."""
     p = problem.plant
-    lim = problem.limits
     EB = float((p.E @ p.B).item())
     if np.all(p.C @ p.B == 0) and EB <= 0:
         return (
             f"H B = E B - k C B = E B = {EB:.4g} <= 0 for every k (C B = 0), so T(s) cannot be SPR: "
             "the friction velocity E x must respond positively to the input"
         )
+    zero = fixed_zero_bound(problem)
+    if zero is not None and zero.value <= 0:
+        return (
+            zero.source.replace("closed form: the", "the").replace(
+                "needs it left of -beta", "needs it in the open left half-plane"
+            )
+            + ": no gains satisfy Theorem 1 for this plant (move the sensor or the friction "
+            "measurement E so that the zero leaves the closed right half-plane)"
+        )
+    return None
+
+
+def explain_infeasible(problem: Problem, bracket: Bracket, *, path: str, solver: str) -> str:
+    """A one-paragraph reason (see the module docstring)."""
+    lim = problem.limits
+    structural = structural_reason(problem)
+    if structural is not None:
+        return structural
     beta = 1e-3 * time_scale(problem)
     proven = [e for e in bracket.evaluations if e.kind == "infeasible"]
     wide = _probe(problem.with_limits(Limits()), beta, path=path, solver=solver)

@@ -6,32 +6,7 @@ the :mod:`frictobs.identification` subpackage.
 
 from __future__ import annotations
 
-from .identification import (
-    PARAMETERS,
-    UNITS,
-    BranchFit,
-    FrictionData,
-    FrictionFit,
-    draw_frictions,
-    fit_friction,
-    read_friction_csv,
-    shape_factor,
-    shape_factor_derivative,
-    synthetic_experiment,
-    write_friction_csv,
-)
+from . import identification as _identification
+from .identification import *  # noqa: F403 (the same names, listed once in frictobs.identification)
 
-__all__ = [
-    "PARAMETERS",
-    "UNITS",
-    "BranchFit",
-    "FrictionData",
-    "FrictionFit",
-    "draw_frictions",
-    "fit_friction",
-    "read_friction_csv",
-    "shape_factor",
-    "shape_factor_derivative",
-    "synthetic_experiment",
-    "write_friction_csv",
-]
+__all__ = list(_identification.__all__)

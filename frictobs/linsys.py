@@ -37,6 +37,7 @@ __all__ = [
     "Stability",
     "balance",
     "controllability_measure",
+    "fixed_zeros",
     "hurwitz",
     "invariant_zeros",
     "is_controllable",
@@ -175,6 +176,75 @@ def invariant_zeros(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
     T = np.block([[np.eye(n), np.zeros((n, 1))], [np.zeros((1, n + 1))]])
     z = eigvals(S, T)
     return z[np.isfinite(z)]
+
+
+#: Rank decisions of :func:`fixed_zeros`: singular values below this, relative to the largest
+#: one of the balanced matrices, count as zero.
+ZERO_RANK_TOL = 1e-10
+
+
+def _null_and_range(X: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal bases (null space, row space) of X; singular values <= tol count as zero."""
+    if X.shape[0] == 0:
+        return np.eye(X.shape[1]), np.zeros((X.shape[1], 0))
+    _, sv, Vt = np.linalg.svd(X)
+    rank = int(np.sum(sv > tol))
+    return Vt[rank:].T, Vt[:rank].T
+
+
+def fixed_zeros(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, E: np.ndarray, *, tol: float = ZERO_RANK_TOL
+) -> np.ndarray:
+    """Invariant zeros of the one-input system (A, B, [C; E]): the z at which
+    ``[[A - z I, B], [C, 0], [E, 0]]`` loses column rank (requires [C; E] B != 0).
+
+    For every L and k such a z is an invariant zero of T(s) = H (sI - M)^-1 B of Theorem 1
+    (with (zI - A) x + B u = 0, C x = 0, E x = 0: (zI - M) x = -B u and H x = 0), so no gains
+    move it. Generic plants have none; structured ones do: with E = C A (the friction velocity is
+    the derivative of the measured position), they are the zeros of C (sI - A)^-1 B, e.g. the
+    anti-resonances of a collocated flexible arm.
+
+    Computed by a staircase reduction on a diagonally balanced copy: x = N w in the null space of
+    [C; E], the input eliminated through the rows it reaches, then the subspace on which the
+    remaining constraints stay zero (the unobservable subspace of the reduced pair), whose
+    eigenvalues are the zeros. Each zero is verified on the original pencil (smallest singular
+    value <= 1e-8 of its scale) before it is returned.
+    """
+    A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+    Cc = np.vstack([np.asarray(C, dtype=float), np.asarray(E, dtype=float)])
+    n = A.shape[0]
+    d = balance(np.abs(A) + np.abs(B) @ np.abs(B).T + np.abs(Cc).T @ np.abs(Cc) + 1e-300)
+    Ab, Bb, Cb = A * d[None, :] / d[:, None], B / d[:, None], Cc * d[None, :]
+    Bb = Bb / np.linalg.norm(Bb)
+    Cb = Cb / np.linalg.norm(Cb, axis=1, keepdims=True).clip(1e-300)
+    rho = max(float(np.linalg.norm(Ab, 2)), 1.0)
+    Ab = Ab / rho  # time-normalised: every matrix below has entries of order one
+    N, R = _null_and_range(Cb, tol)
+    if N.shape[1] == 0:
+        return np.zeros(0, dtype=complex)
+    D = R.T @ Bb  # the input's reach into the constrained rows: nonzero when [C; E] B != 0
+    if not np.linalg.norm(D) > tol:
+        raise ValueError("fixed_zeros needs [C; E] B != 0")
+    Dp = np.linalg.pinv(D)
+    Ch = R.T @ Ab @ N
+    Ared = N.T @ Ab @ N - (N.T @ Bb) @ Dp @ Ch
+    Cred = (np.eye(D.shape[0]) - D @ Dp) @ Ch
+    while Ared.shape[0] > 0:  # the largest Ared-invariant subspace inside null(Cred)
+        Nk, _ = _null_and_range(Cred, tol)
+        if Nk.shape[1] == Ared.shape[0]:
+            break
+        if Nk.shape[1] == 0:
+            return np.zeros(0, dtype=complex)
+        _, Rk = _null_and_range(Nk.T, tol)  # complement of the null space
+        Cred = Rk.T @ Ared @ Nk
+        Ared = Nk.T @ Ared @ Nk
+    z = np.linalg.eigvals(Ared) if Ared.size else np.zeros(0, dtype=complex)
+    keep = []
+    for zi in z:
+        pencil = np.block([[Ab - zi * np.eye(n), Bb], [Cb, np.zeros((Cb.shape[0], 1))]])
+        if np.linalg.svd(pencil, compute_uv=False)[-1] <= 1e-8 * max(1.0, abs(zi)):
+            keep.append(zi * rho)
+    return np.array(keep, dtype=complex)
 
 
 def siso_minimality(

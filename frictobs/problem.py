@@ -24,7 +24,7 @@ from ._validate import as_finite, as_matrix, as_positive, as_vector
 from .errors import InputError, ShapeError
 from .plant import Plant
 
-__all__ = ["Binding", "Gains", "Limits", "Problem"]
+__all__ = ["Binding", "Gains", "Limits", "Problem", "ProblemAndGains"]
 
 
 class Binding(StrEnum):
@@ -33,6 +33,7 @@ class Binding(StrEnum):
     POLE_RADIUS = "max_pole_radius"
     K = "max_k"
     BOTH = "both"
+    PLANT = "plant zero"
     NONE = "none"
     NOT_COMPUTED = "not computed"
     UNKNOWN = "unknown"
@@ -44,6 +45,8 @@ class Binding(StrEnum):
             Binding.POLE_RADIUS: "the pole disk limits the decay rate: a larger --max-pole-radius is faster",
             Binding.K: "the bound on |k| limits the decay rate: a larger --max-k is faster",
             Binding.BOTH: "both limits are active: relax --max-pole-radius and --max-k together",
+            Binding.PLANT: "an invariant zero of the plant limits the decay rate for every L and k: "
+            "no limit helps (the zero is the plant's, for instance a lightly damped mode the sensor sees)",
             Binding.NONE: "neither limit is needed by the proof of the upper bound: relaxing one alone "
             "gains nothing",
             Binding.NOT_COMPUTED: "which limit binds was not determined (binding=False)",
@@ -234,3 +237,31 @@ class Problem:
 
     def to_dict(self) -> dict[str, Any]:
         return {"plant": self.plant.to_dict(), "lambda": self.lam, "limits": self.limits.to_dict()}
+
+
+class ProblemAndGains:
+    """Read-only views for a result made of a ``problem`` (:class:`Problem`) and ``gains``
+    (:class:`Gains`): ``plant``, ``lam`` [N m s/rad], ``L``, ``k`` and ``N``."""
+
+    problem: Problem
+    gains: Gains
+
+    @property
+    def plant(self) -> Plant:
+        return self.problem.plant
+
+    @property
+    def lam(self) -> float:
+        return self.problem.lam
+
+    @property
+    def L(self) -> np.ndarray:
+        return self.gains.L
+
+    @property
+    def k(self) -> np.ndarray:
+        return self.gains.k
+
+    @property
+    def N(self) -> np.ndarray | None:
+        return self.gains.N

@@ -105,6 +105,88 @@ def _regula_falsi(pos: Evaluation, neg: Evaluation) -> float:
     return pos.beta + sa * (neg.beta - pos.beta) / (sa - sb)
 
 
+@dataclass
+class _Search:
+    """The bracket's state while :func:`search_supremum` runs (private, mutable)."""
+
+    rtol: float
+    hi_p: float | None
+    source: str
+    lo: float = 0.0
+    best: Evaluation | None = None
+    certificate: Any = None
+    hi_soft: float = math.inf
+    pos: Evaluation | None = None
+    neg: Evaluation | None = None
+    last_gap: float = math.inf
+    probed: bool = False
+    history: list[Evaluation] = field(default_factory=list)
+
+    @property
+    def top(self) -> float:
+        return min(self.hi_p if self.hi_p is not None else math.inf, self.hi_soft)
+
+    def record(self, ev: Evaluation) -> None:
+        """Raise the lower end, or lower the proven or the soft upper end."""
+        self.history.append(ev)
+        if ev.kind == "feasible":
+            if ev.rate > self.lo:
+                self.lo, self.best = ev.rate, ev
+            if ev.rate >= ev.beta * (1.0 - 1e-9):
+                self.pos = ev
+            else:  # certified gains, but slower than asked: beta itself is not confirmed
+                self.hi_soft = min(self.hi_soft, ev.beta)
+        elif ev.kind == "infeasible":
+            self.neg = ev
+            if self.hi_p is None or ev.excludes_from < self.hi_p:
+                self.hi_p, self.source, self.certificate = ev.excludes_from, "dual certificate", ev.payload
+        else:
+            self.hi_soft = min(self.hi_soft, ev.beta)
+
+    def done(self) -> bool:
+        # against a soft end (no proof either way) a 1 % bracket is all that is worth solving for
+        proven = self.hi_p is not None and self.hi_p <= self.hi_soft
+        tol = self.rtol if proven else max(self.rtol, 1e-2)
+        top = self.top
+        return self.best is not None and math.isfinite(top) and self.lo >= (1.0 - tol) * top
+
+    def inside(self, ev: Evaluation) -> float:
+        """The next beta inside a finite bracket [lo, top] with a certified lo."""
+        lo, top, rtol = self.lo, self.top, self.rtol
+        gap = top - lo
+        jumped = ev.kind == "feasible" and ev is self.best and ev.rate > ev.beta * (1.0 + 10 * rtol)
+        far = self.hi_soft <= top or ev.rate - ev.beta >= 0.1 * (top - ev.beta)
+        if jumped and far and not self.probed and lo * (1.0 + rtol) < top:
+            # the gains' exact rate jumped above the rate asked for: it is often the supremum
+            # itself, so probe just above it once (one evaluation often closes the bracket)
+            self.probed, self.last_gap = True, gap
+            return lo * (1.0 + 0.5 * rtol)
+        self.probed = False
+        if self.neg is None and self.hi_soft == math.inf:
+            # only the closed-form bound above: approach it geometrically
+            beta = top - max(0.1 * gap, 0.5 * rtol * top)
+        else:
+            pos, neg = self.pos, self.neg
+            use_rf = neg is not None and pos is not None and pos.beta < neg.beta
+            guess = _regula_falsi(pos, neg) if use_rf else lo + 0.5 * gap  # type: ignore[arg-type]
+            if gap > 0.5 * self.last_gap:  # the last step gained too little: bisect
+                guess = lo + 0.5 * gap
+            beta = min(max(guess, lo + 0.05 * gap), top - max(0.05 * gap, 0.25 * rtol * top))
+        self.last_gap = gap
+        return beta
+
+    def bracket(self) -> Bracket:
+        return Bracket(
+            lo=self.lo,
+            best=self.best,
+            hi_proven=self.hi_p,
+            hi_source=self.source,
+            hi_certificate=self.certificate,
+            hi_soft=None if self.hi_soft == math.inf else self.hi_soft,
+            evaluations=tuple(self.history),
+        )
+
+
 def search_supremum(
     evaluate: Callable[[float], Evaluation],
     *,
@@ -135,72 +217,22 @@ def search_supremum(
     cap : float
         Without an upper bound the search grows beta up to this, then raises UnboundedError.
     """
-    lo, best = 0.0, None
-    hi_p, source, certificate = hi, hi_source if hi is not None else "", None
-    hi_soft = math.inf
-    pos: Evaluation | None = None
-    neg: Evaluation | None = None
-    history: list[Evaluation] = []
+    st = _Search(rtol=rtol, hi_p=hi, source=hi_source if hi is not None else "")
     beta = start
-    last_gap = math.inf
-    probed = False
     for _ in range(max_evaluations):
         ev = evaluate(beta)
-        history.append(ev)
-        if ev.kind == "feasible":
-            if ev.rate > lo:
-                lo, best = ev.rate, ev
-            if ev.rate >= ev.beta * (1.0 - 1e-9):
-                pos = ev
-            else:  # certified gains, but slower than asked: beta itself is not confirmed
-                hi_soft = min(hi_soft, beta)
-        elif ev.kind == "infeasible":
-            neg = ev
-            if hi_p is None or ev.excludes_from < hi_p:
-                hi_p, source, certificate = ev.excludes_from, "dual certificate", ev.payload
-        else:
-            hi_soft = min(hi_soft, beta)
-        top = min(hi_p if hi_p is not None else math.inf, hi_soft)
-        # against a soft end (no proof either way) a 1 % bracket is all that is worth solving for
-        tol = rtol if hi_p is not None and hi_p <= hi_soft else max(rtol, 1e-2)
-        if best is not None and math.isfinite(top) and lo >= (1.0 - tol) * top:
+        st.record(ev)
+        if st.done():
             break
+        top = st.top
         if not math.isfinite(top):  # no bound yet: grow
-            beta = 4.0 * max(lo, beta)
+            beta = 4.0 * max(st.lo, beta)
             if beta > cap:
                 raise UnboundedError(beta)
-            continue
-        if best is None:  # nothing certified yet: come down
+        elif st.best is None:  # nothing certified yet: come down
             beta = 0.25 * min(beta, top)
             if beta < 1e-9 * (hi if hi else top):
                 break
-            continue
-        gap = top - lo
-        jumped = ev.kind == "feasible" and ev is best and ev.rate > ev.beta * (1.0 + 10 * rtol)
-        far = hi_soft <= top or ev.rate - ev.beta >= 0.1 * (top - ev.beta)
-        if jumped and far and not probed and lo * (1.0 + rtol) < top:
-            # the gains' exact rate jumped above the rate asked for: it is often the supremum
-            # itself, so probe just above it once (one evaluation often closes the bracket)
-            beta = lo * (1.0 + 0.5 * rtol)
-            probed = True
-            last_gap = gap
-            continue
-        probed = False
-        if neg is None and hi_soft == math.inf:
-            # only the closed-form bound above: approach it geometrically
-            beta = top - max(0.1 * gap, 0.5 * rtol * top)
         else:
-            guess = _regula_falsi(pos, neg) if neg is not None and pos.beta < neg.beta else lo + 0.5 * gap
-            if gap > 0.5 * last_gap:  # the last step gained too little: bisect
-                guess = lo + 0.5 * gap
-            beta = min(max(guess, lo + 0.05 * gap), top - max(0.05 * gap, 0.25 * rtol * top))
-        last_gap = gap
-    return Bracket(
-        lo=lo,
-        best=best,
-        hi_proven=hi_p,
-        hi_source=source,
-        hi_certificate=certificate,
-        hi_soft=None if hi_soft == math.inf else hi_soft,
-        evaluations=tuple(history),
-    )
+            beta = st.inside(ev)
+    return st.bracket()

@@ -5,50 +5,7 @@ The implementation is the :mod:`frictobs.simulation` package; this module only r
 
 from __future__ import annotations
 
-from .simulation import (
-    DEFAULT_DT,
-    DEFAULT_MAX_SAMPLES,
-    DEFAULT_MAX_STEPS,
-    BatchResult,
-    Compensation,
-    Envelope,
-    Hunting,
-    Integrator,
-    Recording,
-    Sampling,
-    SimulationMetrics,
-    SimulationResult,
-    SimulationSetup,
-    Window,
-    envelope_caveat,
-    fig4,
-    initial_state,
-    perturbed_frictions,
-    simulate,
-    simulate_batch,
-    simulate_design,
-)
+from . import simulation as _simulation
+from .simulation import *  # noqa: F403 (the same names, listed once in frictobs.simulation)
 
-__all__ = [
-    "DEFAULT_DT",
-    "DEFAULT_MAX_SAMPLES",
-    "DEFAULT_MAX_STEPS",
-    "BatchResult",
-    "Compensation",
-    "Envelope",
-    "Hunting",
-    "Integrator",
-    "Recording",
-    "Sampling",
-    "SimulationMetrics",
-    "SimulationResult",
-    "SimulationSetup",
-    "Window",
-    "envelope_caveat",
-    "fig4",
-    "initial_state",
-    "perturbed_frictions",
-    "simulate",
-    "simulate_batch",
-    "simulate_design",
-]
+__all__ = list(_simulation.__all__)

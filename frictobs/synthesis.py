@@ -29,7 +29,7 @@ from ._validate import as_matrix, as_positive
 from .bounds import DualBound, closed_form_bound
 from .certificate import Certificate, check_certificate, repair_equality
 from .design import Design, SynthesisStats, UpperBound, hurwitz_check
-from .diagnosis import explain_infeasible
+from .diagnosis import explain_infeasible, structural_reason
 from .errors import CertificateError, InfeasibleError, InputError
 from .feedback import default_feedback, place
 from .kyp import Tally, fixed_gain_certificate
@@ -146,7 +146,7 @@ def _upper_bound(problem: Problem, bracket: Bracket) -> UpperBound | None:
 def _binding(problem: Problem, bracket: Bracket, bound: UpperBound | None, rtol: float) -> Binding:
     closed = closed_form_bound(problem)
     if closed is not None and bracket.lo >= (1 - 10 * rtol) * closed.value:
-        return Binding.POLE_RADIUS if closed.limit == "max_pole_radius" else Binding.K
+        return {"max_pole_radius": Binding.POLE_RADIUS, "max_k": Binding.K}.get(closed.limit, Binding.PLANT)
     cert = bracket.hi_certificate
     if bound is None or not isinstance(cert, DualBound) or bound.source != "dual certificate":
         return Binding.UNKNOWN
@@ -318,6 +318,9 @@ def synthesize(
     problem = _problem(plant, lam, max_pole_radius, max_k)
     _check_options(decay_fraction=decay_fraction, rtol=rtol, path=path, cache=cache)
     Nmat, feedback, requested = _feedback(problem, poles, N, controller_bandwidth)
+    structural = structural_reason(problem)
+    if structural is not None:
+        raise InfeasibleError(structural)
     oracle = MarginOracle(problem, path=path, solver=solver, cache=cache)
     bracket = _search(problem, oracle, rtol)
     if bracket.best is None:

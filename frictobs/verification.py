@@ -27,7 +27,7 @@ from .design import hurwitz_check
 from .errors import InputError
 from .linsys import Minimality, siso_minimality
 from .plant import Plant
-from .problem import Gains, Problem
+from .problem import Gains, Problem, ProblemAndGains
 from .spr import SPRReport, max_spr_decay_rate, spr_report
 
 __all__ = ["Verification", "lambda_robust", "theorem1_holds", "verify"]
@@ -46,7 +46,7 @@ def theorem1_holds(problem: Problem, gains: Gains) -> bool:
 
 
 @dataclass(frozen=True, eq=False)
-class Verification:
+class Verification(ProblemAndGains):
     """Outcome of :func:`verify`.
 
     Attributes
@@ -78,26 +78,6 @@ class Verification:
     certificate: Certificate | None
     certificate_report: CertificateReport | None
     lambda_robust: float | None
-
-    @property
-    def plant(self) -> Plant:
-        return self.problem.plant
-
-    @property
-    def lam(self) -> float:
-        return self.problem.lam
-
-    @property
-    def L(self) -> np.ndarray:
-        return self.gains.L
-
-    @property
-    def k(self) -> np.ndarray:
-        return self.gains.k
-
-    @property
-    def N(self) -> np.ndarray | None:
-        return self.gains.N
 
     @property
     def controllable(self) -> bool:

@@ -56,3 +56,48 @@ def test_import_frictobs_is_cheap():
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "[]"
+
+
+def _module_level_imports(path: Path, name: str) -> set[str]:
+    """The frictobs modules that ``name`` imports at module level (lazy imports inside
+    functions excluded: they cannot form an import-time cycle)."""
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    out = set()
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.startswith("frictobs")}
+        elif isinstance(node, ast.ImportFrom):
+            base = package
+            for _ in range(max(node.level - 1, 0)):
+                base = base.rsplit(".", 1)[0]
+            mod = node.module if node.level == 0 else ".".join(p for p in (base, node.module) if p)
+            if not mod or not mod.startswith("frictobs"):
+                continue
+            for a in node.names:  # `from . import x` may name a submodule
+                out.add(f"{mod}.{a.name}" if f"{mod}.{a.name}" in MODULES else mod)
+    return out
+
+
+def test_the_static_import_graph_has_no_cycle():
+    """Depth-first search over the module-level imports of every module."""
+    graph = {}
+    for name in MODULES:
+        rel = name.split(".")[1:]
+        path = PACKAGE.joinpath(*rel)
+        path = path / "__init__.py" if path.is_dir() else path.with_suffix(".py")
+        graph[name] = {m for m in _module_level_imports(path, name) if m != name and m in MODULES}
+    assert sum(len(v) for v in graph.values()) > 50  # the graph was really read
+    state: dict[str, int] = {}
+
+    def visit(node: str, stack: list[str]) -> None:
+        state[node] = 1
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 1:
+                raise AssertionError("import cycle: " + " -> ".join([*stack, node, nxt]))
+            if nxt not in state:
+                visit(nxt, [*stack, node])
+        state[node] = 2
+
+    for name in MODULES:
+        if name not in state:
+            visit(name, [])

@@ -7,6 +7,7 @@ import pytest
 
 from frictobs.linsys import (
     controllability_measure,
+    fixed_zeros,
     hurwitz,
     is_controllable,
     is_observable,
@@ -109,3 +110,51 @@ def test_random_controllable_systems_clear_the_threshold(n):
     rng = np.random.default_rng(n)
     worst = min(controllability_measure(rng.normal(size=(n, n)), rng.normal(size=(n, 1))) for _ in range(100))
     assert worst > 1e3 * PBH_TOL
+
+
+def _derivative_plant(seed: int, n: int):
+    """A random plant with E = C A and C B = 0: the friction velocity is the derivative of the
+    measured output, so the fixed zeros are the zeros of C (sI - A)^-1 B."""
+    rng = np.random.default_rng([7, seed])
+    A, B, C = rng.normal(size=(n, n)), rng.normal(size=(n, 1)), rng.normal(size=(1, n))
+    B = B - C.T * (C @ B).item() / (C @ C.T).item()
+    return A, B, C, C @ A
+
+
+def _transfer_zeros(A, B, C):
+    """Zeros of C (sI - A)^-1 B from its numerator polynomial, det(sI - A + B C) - det(sI - A)
+    (a rank-one determinant identity): no pencil, no staircase."""
+    num = np.poly(A - B @ C) - np.poly(A)
+    num = np.trim_zeros(np.where(np.abs(num) > 1e-12 * np.max(np.abs(num)), num, 0.0), "f")
+    return np.roots(num)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_fixed_zeros_are_the_transfer_zeros_when_E_is_C_A(seed):
+    n = 3 + seed % 3
+    A, B, C, E = _derivative_plant(seed, n)
+    z = np.sort_complex(fixed_zeros(A, B, C, E))
+    ref = np.sort_complex(_transfer_zeros(A, B, C))
+    assert z.size == n - 2 == ref.size
+    assert np.allclose(z, ref, rtol=1e-8, atol=1e-10)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_fixed_zeros_in_other_units(seed):
+    """States scaled by a diagonal of 1e-3..1e3 and time by 1e4: the zeros scale with time only."""
+    A, B, C, E = _derivative_plant(seed, 5)
+    z = np.sort_complex(fixed_zeros(A, B, C, E))
+    rng = np.random.default_rng(seed)
+    D = np.diag(10.0 ** rng.uniform(-3, 3, 5))
+    Di = np.linalg.inv(D)
+    c = 1e4
+    zs = fixed_zeros(c * Di @ A @ D, Di @ B, C @ D * 2.0, c * E @ D * 0.5)
+    assert np.allclose(np.sort_complex(zs) / c, z, rtol=1e-7)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_generic_plants_have_no_fixed_zero(seed):
+    rng = np.random.default_rng([8, seed])
+    n = 2 + seed % 6
+    A, B, C, E = (rng.normal(size=s) for s in ((n, n), (n, 1), (1, n), (1, n)))
+    assert fixed_zeros(A, B, C, E).size == 0

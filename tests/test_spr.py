@@ -85,14 +85,15 @@ def test_rule_and_numerical_spr_agree_on_10000_triples(arm):
 
 def _dense_decision(M, B, H):
     """An independent decision: eigenvalues, H B, -H M B and Re T(jw) on 40,000 frequencies
-    (plain numpy solves, no balancing, no pencil)."""
+    (plain batched numpy solves, no balancing, no zeros)."""
     ev = np.linalg.eigvals(M)
     if np.max(ev.real) >= 0:
         return False
     w0 = float(np.max(np.abs(ev)))
     w = np.concatenate(([0.0], np.geomspace(1e-5 * w0, 1e5 * w0, 40_000)))
     n = M.shape[0]
-    re = np.array([np.real(H @ np.linalg.solve(1j * x * np.eye(n) - M, B)).item() for x in w])
+    pencil = 1j * w[:, None, None] * np.eye(n) - M  # one (n, n) system per frequency
+    re = np.real(H @ np.linalg.solve(pencil, np.broadcast_to(B, (w.size, n, 1))))[:, 0, 0]
     return bool(np.all(re > 0) and (H @ B).item() > 0 and -(H @ M @ B).item() > 0)
 
 

@@ -156,3 +156,69 @@ def test_property_arm_designs_verify_and_respect_closed_form_bounds(arm, r, K, l
     assert d.recheck().passed and _recheck(d) == []
     assert 0.99 * sup <= d.beta < sup
     assert np.max(np.abs(d.k)) <= K and np.max(np.abs(d.observer_poles)) < r
+
+
+def _zeros_of_the_position_channel(plant):
+    """Zeros of C (sI - A)^-1 B from the numerator det(sI - A + B C) - det(sI - A)."""
+    num = np.poly(plant.A - plant.B @ plant.C) - np.poly(plant.A)
+    num = np.trim_zeros(np.where(np.abs(num) > 1e-12 * np.max(np.abs(num)), num, 0.0), "f")
+    return np.roots(num)
+
+
+@pytest.mark.parametrize(("modes", "seed"), [(1, 0), (1, 1), (3, 0), (3, 1)])
+def test_flexible_arm_reaches_its_anti_resonance(modes, seed):
+    """Collocated flexible arm (E = C A): the slowest anti-resonance z of C (sI - A)^-1 B is a
+    zero of T(s) for every gain, so beta < -Re z; the synthesis reaches 99 % of it, says so
+    (proven bound, binding: the plant), in few solves."""
+    from frictobs.bench import flexible_arm
+
+    pr = flexible_arm(modes, seed)
+    p = pr.plant
+    assert np.allclose(p.E, p.C @ p.A, rtol=0, atol=0) and np.all(p.C @ p.B == 0)
+    bound = float(np.min(-_zeros_of_the_position_channel(p).real))
+    d = synthesize(p, lam=pr.lam, max_pole_radius=100.0, max_k=1000.0)
+    assert d.beta >= 0.99 * bound
+    assert d.beta_sup == pytest.approx(bound, rel=1e-6)
+    assert "invariant zero" in d.upper_bound.source
+    assert d.binding is Binding.PLANT
+    assert d.stats.solves <= 12
+    assert d.recheck().passed and _recheck(d) == []
+
+
+def test_flexible_arm_gains_never_beat_the_fixed_zero():
+    """Independent of the synthesis: perturbed gains, decided by the exact SPR test, never
+    certify a rate at or above -Re z."""
+    from frictobs.bench import flexible_arm
+    from frictobs.verification import verify
+
+    pr = flexible_arm(1, 1)
+    bound = float(np.min(-_zeros_of_the_position_channel(pr.plant).real))
+    d = synthesize(pr.plant, lam=pr.lam, max_pole_radius=100.0, max_k=1000.0, binding=False)
+    rng = np.random.default_rng(3)
+    rates = []
+    for _ in range(40):
+        L = d.L * (1 + 0.1 * rng.uniform(-1, 1, size=d.L.shape))
+        k = d.k * (1 + 0.1 * rng.uniform(-1, 1))
+        v = verify(pr.plant, k=k, L=L, lam=pr.lam, certificate=False)
+        if v.theorem1:
+            rates.append(v.beta_sup)
+    assert len(rates) >= 10
+    assert max(rates) < bound
+
+
+def test_a_right_half_plane_fixed_zero_is_refused_without_a_solve(monkeypatch):
+    """C (sI - A)^-1 B = (s - 1) / (s^3 + 2 s^2 + s + 1), E = C A: T(s) has the zero s = 1 for
+    every gain, so no design exists; the refusal needs no solver."""
+    from frictobs.solve import LMISolver
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("the solver was called")
+
+    monkeypatch.setattr(LMISolver, "solve", no_solve)
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, -1.0, -2.0]])
+    B = np.array([[0.0], [0.0], [1.0]])
+    C = np.array([[-1.0, 1.0, 0.0]])
+    plant = Plant(A=A, B=B, C=C, E=C @ A, name="non-minimum phase")
+    expected = r"invariant zero .* at 1 is a zero of T\(s\) for every L and k"
+    with pytest.raises(InfeasibleError, match=expected):
+        synthesize(plant, lam=-1.0)

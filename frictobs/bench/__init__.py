@@ -52,7 +52,14 @@ from ._model import (
     SpeedUnit,
     within,
 )
-from ._plants import SYNTHESIS_PROBLEMS, SynthesisProblem, plant_cases, random_plant, synthesis_problems
+from ._plants import (
+    SYNTHESIS_PROBLEMS,
+    SynthesisProblem,
+    flexible_arm,
+    plant_cases,
+    random_plant,
+    synthesis_problems,
+)
 from ._results import AccuracyResult, BenchReport, SpeedResult, load_report
 from ._run import all_case_names, cases, run_cases, select_cases
 from ._timing import Timings, single_threaded_blas, time_interleaved
@@ -76,6 +83,7 @@ __all__ = [
     "all_case_names",
     "cases",
     "compare",
+    "flexible_arm",
     "format_report",
     "load_report",
     "plant_cases",

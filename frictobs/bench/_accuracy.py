@@ -116,11 +116,14 @@ _FIT_UNIT = {"Fs": "N m", "Fc": "N m", "vs": "rad/s", "Fv": "N m s/rad"}
 # -- the cases ---------------------------------------------------------------------------------
 def paper_cases() -> list[AccuracyCase]:
     """The numbers of the paper: lambda, Table II, the nominal gains, Fig. 4."""
+    return [*_sector_cases(), *_nominal_cases(), *_fig4_cases()]
+
+
+def _sector_cases() -> list[AccuracyCase]:
+    """lambda+-, the numeric lambda of Table I and the Table II bounds."""
     from ..friction import TABLE_I
 
-    L1 = NOMINAL_L[0][0]
-    lam_rob = -(ARM_FV + NOMINAL_K[0] * ARM_INERTIA)
-    out = [
+    return [
         AccuracyCase(
             "paper.lambda_plus",
             lambda ctx: _stribeck_part("positive"),
@@ -161,6 +164,14 @@ def paper_cases() -> list[AccuracyCase]:
             unit="1/s",
             source="Table II, k and l1 > 59.47 for x2 < 0 (two printed decimals)",
         ),
+    ]
+
+
+def _nominal_cases() -> list[AccuracyCase]:
+    """The paper's hand-tuned gains (section V.B)."""
+    L1 = NOMINAL_L[0][0]
+    lam_rob = -(ARM_FV + NOMINAL_K[0] * ARM_INERTIA)
+    return [
         AccuracyCase(
             "paper.nominal.theorems_1_2",
             _nominal_figure("passed"),
@@ -191,6 +202,12 @@ def paper_cases() -> list[AccuracyCase]:
             unit="pass",
             source="k = 98, l1 = 97 meets the printed rule l1 > 95.75 but not l1 > k: not SPR",
         ),
+    ]
+
+
+def _fig4_cases() -> list[AccuracyCase]:
+    """The Fig. 4 experiment, simulated with set-valued friction."""
+    return [
         AccuracyCase(
             "paper.fig4.uncompensated",
             _fig4_error(False),
@@ -224,7 +241,6 @@ def paper_cases() -> list[AccuracyCase]:
             source="the compensator cancels the friction exactly as modelled: zero error up to rounding",
         ),
     ]
-    return out
 
 
 def synthesis_cases() -> list[AccuracyCase]:

@@ -27,6 +27,7 @@ __all__ = [
     "SynthesisProblem",
     "arm_problem",
     "design_cases",
+    "flexible_arm",
     "plant_cases",
     "problem_design",
     "random_plant",
@@ -164,6 +165,32 @@ def random_plant(n: int, seed: int, *, m: int = 1) -> Problem:
         name=f"random n={n} seed={seed}" + ("" if m == 1 else f" m={m}"),
     )
     return Problem(plant, float(rng.uniform(-2.0, 2.0)))
+
+
+def flexible_arm(modes: int, seed: int) -> Problem:
+    """The arm with ``modes`` lightly damped flexible modes, collocated: n = 2 + 2 modes.
+
+    A motor of the paper's inertia J drives a structure with modal frequencies drawn
+    log-uniformly from [5, 60] rad/s, damping ratios from [0.01, 0.05] and modal gains from
+    [0.2, 1] / sqrt(J) (``numpy.random.default_rng([modes, seed])``); the encoder reads the
+    motor angle y = q + sum b_i eta_i, the friction acts on its velocity E x = y'. Collocation
+    makes every such plant one of the class at any size (random dense plants with many states
+    almost never are); its slow, lightly damped modes make the LMI hard. lambda = -2.572.
+    """
+    rng = np.random.default_rng([modes, seed])
+    n = 2 + 2 * modes
+    A, B = np.zeros((n, n)), np.zeros((n, 1))
+    C, E = np.zeros((1, n)), np.zeros((1, n))
+    A[0, 1], B[1, 0], C[0, 0], E[0, 1] = 1.0, 1.0 / ARM_INERTIA, 1.0, 1.0
+    w = np.sort(np.exp(rng.uniform(np.log(5.0), np.log(60.0), modes)))
+    zeta = rng.uniform(0.01, 0.05, modes)
+    b = rng.uniform(0.2, 1.0, modes) / np.sqrt(ARM_INERTIA)
+    for i in range(modes):
+        j = 2 + 2 * i
+        A[j, j + 1], A[j + 1, j], A[j + 1, j + 1] = 1.0, -(w[i] ** 2), -2.0 * zeta[i] * w[i]
+        B[j + 1, 0], C[0, j], E[0, j + 1] = b[i], b[i], b[i]
+    plant = Plant(A=A, B=B, C=C, E=E, name=f"flexible arm, {modes} modes, seed {seed}")
+    return Problem(plant, PAPER_LAMBDA)
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._io import atomic_path
+from .._figures import new_figure as _figure
+from .._figures import save_figure
 from ..errors import InputError
 from ..friction import FrictionModel
 from .data import FrictionData
@@ -25,30 +26,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from .results import FrictionFit
 
 __all__ = ["plot_fit", "plot_friction", "save_figure"]
-
-
-def _figure(width: float, height: float) -> Figure:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def save_figure(fig: Figure, path: str | Path, *, dpi: int = 150) -> Path:
-    """Write ``fig`` to ``path`` atomically, in the format of its suffix (.png, .pdf, .svg)."""
-    target = Path(path)
-    fmt = target.suffix[1:].lower() or "png"
-    supported = fig.canvas.get_supported_filetypes()
-    if fmt not in supported:
-        raise InputError(
-            f"cannot write figure {str(target)!r}: unknown format {fmt!r}; use one of "
-            f"{sorted(supported)} (the file suffix chooses)"
-        )
-    with atomic_path(target, what="figure") as tmp:
-        fig.savefig(tmp, dpi=dpi, format=fmt)
-    return target
 
 
 def _points(data: Any) -> np.ndarray | None:

@@ -15,7 +15,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .._io import atomic_path
+from .._figures import new_figure as _figure
+from .._figures import save_figure as save
 from ..errors import InputError
 from ._text import num
 from .results import SimulationResult
@@ -24,28 +25,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
 __all__ = ["plot_envelope", "plot_response", "save"]
-
-
-def _figure(width: float, height: float) -> Figure:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def save(fig: Figure, path: str | Path, *, dpi: int = 150) -> Path:
-    """Write ``fig`` to ``path`` atomically (format from the suffix); an InputError on failure."""
-    path = Path(path)
-    fmt = path.suffix[1:].lower() or "png"
-    if fmt not in fig.canvas.get_supported_filetypes():
-        raise InputError(
-            f"cannot write figure {str(path)!r}: unknown format {fmt!r} (use .png, .pdf or .svg)"
-        )
-    with atomic_path(path, what="figure") as tmp:
-        fig.savefig(tmp, format=fmt, dpi=dpi)
-    return path
 
 
 def _label(r: SimulationResult) -> str:
