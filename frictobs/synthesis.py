@@ -179,7 +179,7 @@ def _conditioned(
         if gains is None:
             return None
         report = check_certificate(problem, gains, cert)
-    if report.passed and certified_rate(problem, gains) > 0:
+    if report.passed and certified_rate(problem, gains, lower=0.5 * target, rtol=1e-2) > 0:  # limits, SPR
         return gains, cert
     return None
 
@@ -206,8 +206,9 @@ def _certify(
 ) -> tuple[Gains, Certificate, str]:
     """Gains and a certificate at ``target`` or a little below.
 
-    One conditioning solve at ``target`` (G weighted towards the plant's units). If that fails:
-    the best search point, whose own certificate passed the re-check, when it is within 1 % of
+    One conditioning solve at ``target`` (G weighted towards the plant's units). If that fails
+    and the search's points lie well above ``target`` (``decay_fraction`` < 1), the same a
+    little below ``target``. Then the best search point, whose own certificate passed the re-check, when it is within 1 % of
     ``target``; otherwise, at ``target`` and at rates halfway and a quarter of the way up from
     that point's, the conditioning LMI and a fixed-gain certificate for the best gains of the
     search (:mod:`frictobs.kyp`); and the point itself when they all fail.
@@ -222,6 +223,11 @@ def _certify(
             "try a smaller decay_fraction, wider limits, or another lambda"
         )
     base = point[1].beta
+    if base > target * (1.0 + 1e-2):  # decay_fraction < 1: new gains a little below the target
+        for fraction in (0.999, 0.99, 0.95):
+            got = _conditioned(problem, oracle, cond, fraction * target, None)
+            if got is not None:
+                return *got, "conditioning LMI"
     if base >= (1.0 - max(10 * rtol, 1e-2)) * target:
         return *point, "search point"
     best_gains = bracket.best.payload[0]
@@ -338,8 +344,9 @@ def synthesize(
         compile_seconds=sum(s.compile_seconds for s in solvers),
         solve_seconds=sum(s.solve_seconds for s in solvers) + tally.seconds,
         total_seconds=time.perf_counter() - start_time, bracket=(bracket.lo, bracket.hi),
-        rtol=float(rtol), decay_fraction=float(decay_fraction), exact_rate=certified_rate(problem, gains),
-        certificate_route=route, feedback=feedback, poles_requested=requested,
+        rtol=float(rtol), decay_fraction=float(decay_fraction),
+        exact_rate=certified_rate(problem, gains, lower=cert.beta, rtol=1e-6), certificate_route=route,
+        feedback=feedback, poles_requested=requested,
     )  # fmt: skip
     design = Design(
         problem=problem,
