@@ -208,10 +208,11 @@ def _certify(
 
     One conditioning solve at ``target`` (G weighted towards the plant's units). If that fails
     and the search's points lie well above ``target`` (``decay_fraction`` < 1), the same a
-    little below ``target``. Then the best search point, whose own certificate passed the re-check, when it is within 1 % of
-    ``target``; otherwise, at ``target`` and at rates halfway and a quarter of the way up from
-    that point's, the conditioning LMI and a fixed-gain certificate for the best gains of the
-    search (:mod:`frictobs.kyp`); and the point itself when they all fail.
+    little below ``target``. Then the best search point, whose own certificate passed the
+    re-check, when it is within 1 % of ``target``; otherwise, at ``target`` and at rates halfway
+    and a quarter of the way up from that point's, the conditioning LMI and a fixed-gain
+    certificate for the best gains of the search (:mod:`frictobs.kyp`); and the point itself
+    when they all fail.
     """
     got = _conditioned(problem, oracle, cond, target, None)
     if got is not None:

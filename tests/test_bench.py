@@ -200,7 +200,7 @@ def test_slowed_solve_path_fails_the_speed_comparison_through_the_cli(capsys, mo
     assert row["status"] == "FAIL" and "fell below" in row["message"]
     assert row["current"] < row["baseline"] / 3
     monkeypatch.setattr(LMISolver, "_run", original)
-    rep = run_cases(cases("quick", select=["synthesis.compile_once"]), repeats=1)
+    rep = run_cases(cases("quick", select=["synthesis.compile_once"]), repeats=3)
     assert rep.speed[0].ratio > 1  # unpatched, compile-once beats rebuilding
     assert baseline.speed[0].name == "synthesis.compile_once"
 
