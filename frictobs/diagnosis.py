@@ -16,7 +16,7 @@ from .lmi import time_scale
 from .problem import Limits, Problem
 from .search import Bracket
 
-__all__ = ["explain_infeasible", "structural_reason"]
+__all__ = ["closed_form_k", "explain_infeasible", "structural_reason"]
 
 
 def _probe(problem: Problem, beta: float, *, path: str, solver: str):
@@ -25,7 +25,7 @@ def _probe(problem: Problem, beta: float, *, path: str, solver: str):
     return MarginOracle(problem, path=path, solver=solver)(beta)
 
 
-def _closed_form_k(problem: Problem) -> float | None:
+def closed_form_k(problem: Problem) -> float | None:
     """With C B = 0 and E B > 0, SPR needs sum_i |k_i| |C_i Abar B| > E Abar B (the tail of
     Re T, eq. 33 for the arm), so |k| above E Abar B / sum_i |C_i Abar B| (closed form)."""
     p = problem.plant
@@ -83,7 +83,7 @@ def explain_infeasible(problem: Problem, bracket: Bracket, *, path: str, solver:
     if lim.max_k is not None:
         alone = _probe(problem.with_limits(Limits(lim.max_pole_radius, None)), beta, path=path, solver=solver)
         if alone.kind == "feasible":
-            kmin = _closed_form_k(problem)
+            kmin = closed_form_k(problem)
             k_used = float(np.max(np.abs(alone.payload[0].k)))
             if kmin is not None and lim.max_k <= kmin:
                 msgs.append(f"--max-k {lim.max_k:g} is below what SPR needs (|k| > {kmin:.5g}, closed form)")
