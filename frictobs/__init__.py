@@ -22,6 +22,7 @@ from .errors import (
     InputError,
     NonFiniteError,
     PlantFileError,
+    SamplingError,
     ShapeError,
     StructureError,
 )
@@ -54,6 +55,11 @@ _LAZY = {
     "simulate_design": "frictobs.simulation",
     "simulate_batch": "frictobs.simulation",
     "fig4": "frictobs.simulation",
+    "noise_gain": "frictobs.noise",
+    "lab_report": "frictobs.lab",
+    "sampled_check": "frictobs.sampled",
+    "synthesize_noise_limited": "frictobs.noise_limit",
+    "tradeoff": "frictobs.tradeoff",
 }
 
 
@@ -89,6 +95,7 @@ __all__ = [
     "Plant",
     "PlantFileError",
     "Problem",
+    "SamplingError",
     "ShapeError",
     "StribeckBranch",
     "StructureError",
@@ -96,14 +103,19 @@ __all__ = [
     "check_certificate",
     "fig4",
     "fit_friction",
+    "lab_report",
     "load_design",
     "load_plant",
     "max_decay_rate",
+    "noise_gain",
     "place",
     "read_friction_csv",
     "rotating_arm",
+    "sampled_check",
     "simulate_batch",
     "simulate_design",
     "synthesize",
+    "synthesize_noise_limited",
+    "tradeoff",
     "verify",
 ]

@@ -24,6 +24,7 @@ __all__ = ["build_parser", "main"]
 COMMANDS: tuple[tuple[str, str], ...] = (
     ("synthesize", "design certified L, k (max decay rate) and N for a plant"),
     ("verify", "decide Theorem 1 (and 2) for given gains"),
+    ("tradeoff", "the trade-off curve: decay rate against noise gain, alpha, gains, torque; its knee"),
     ("friction", "sector constant lambda of a friction model"),
     ("fit", "identify friction (eq. 31) from constant-velocity data, write a plant file"),
     ("simulate", "closed-loop simulation with set-valued friction (Fig. 4), sampled data, metrics"),

@@ -18,6 +18,7 @@ __all__ = [
     "InputError",
     "NonFiniteError",
     "PlantFileError",
+    "SamplingError",
     "ShapeError",
     "StructureError",
 ]
@@ -65,5 +66,11 @@ class InfeasibleError(FrictobsError):
 
 class CertificateError(FrictobsError):
     """A design whose certificate failed the solver-independent re-check."""
+
+    exit_code = 1
+
+
+class SamplingError(FrictobsError):
+    """The design is unstable or marginal when sampled at the requested rate."""
 
     exit_code = 1

@@ -15,8 +15,13 @@ increment set to zero), the loop is linear in xi = [x; xh]:
 exp(Ts eig(A + B N)): the matrices of Theorems 1 and 2. :func:`sampled_check` reports the
 spectral radius of this loop (and of the friction-free loop, lambda = 0), the poles of M and of
 A + B N times Ts, and a verdict: **unstable** when the spectral radius is >= 1, **marginal**
-when the sampled loop decays at less than half the rate of its continuous-time counterpart
-(-ln rho / Ts < min(-max Re eig M, -max Re eig(A + B N)) / 2), **ok** otherwise.
+when the sampled loop keeps less than a tenth of the decay rate of its continuous-time
+counterpart (-ln rho / Ts < min(-max Re eig M, -max Re eig(A + B N)) / 10), **ok** otherwise.
+
+The decay rate of the sampled loop can lie well below the continuous one even at small
+|poles| Ts: when the poles of M and of A + B N are close, the loop's eigenvalues are sensitive
+to the perturbation that sampling is (the arm's default design keeps 60 % of its rate at 5 kHz,
+a design with R = 24 about a third). :meth:`SampledCheck.describe` says so.
 """
 
 from __future__ import annotations
@@ -135,23 +140,29 @@ class SampledCheck:
 
     def describe(self) -> str:
         """One line: the figures and, if it fails, what to change."""
+        rate = (
+            f"decay {self.sampled_rate:.4g} 1/s sampled vs {self.continuous_rate:.4g} 1/s continuous"
+            if self.sampled_rate >= 0
+            else f"grows at {-self.sampled_rate:.4g} 1/s sampled (decays at {self.continuous_rate:.4g} 1/s "
+            "continuous)"
+        )
         head = (
             f"at {self.rate:g} Hz: spectral radius {self.spectral_radius:.6g} (friction-free "
-            f"{self.spectral_radius_free:.6g}), decay {self.sampled_rate:.4g} 1/s sampled vs "
-            f"{self.continuous_rate:.4g} 1/s continuous; |poles| Ts: observer "
+            f"{self.spectral_radius_free:.6g}), {rate}; |poles| Ts: observer "
             f"{self.observer_poles_ts:.3g}, feedback {self.controller_poles_ts:.3g}"
         )
         if self.passed:
+            if self.sampled_rate < 0.5 * self.continuous_rate:
+                kept = 100 * self.sampled_rate / self.continuous_rate
+                head += f" (sampling keeps {kept:.0f} % of the rate)"
             return head
         fix = (
             f"the check passes at {self.passes_at:.4g} Hz"
             if self.passes_at is not None
             else "no rate up to 1000 times this one passes"
         )
-        return (
-            f"{head}: {self.verdict.upper()} when sampled; {fix}, or design slower observer and "
-            "feedback poles (a smaller --max-pole-radius, slower --poles)"
-        )
+        slower = "design slower observer and feedback poles (a smaller --max-pole-radius, slower --poles)"
+        return f"{head}; {fix}, or {slower}"
 
     def to_dict(self) -> dict:
         out = {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -168,8 +179,8 @@ def _figures(problem: Problem, gains: Gains, rate: float) -> tuple[float, float,
         -float(np.max(np.linalg.eigvals(M).real)),
         -float(np.max(np.linalg.eigvals(problem.plant.A + problem.plant.B @ gains.N).real)),
     )
-    sampled = -math.log(rho) / loop.Ts if 0 < rho < 1 else (math.inf if rho == 0 else -math.inf)
-    verdict: Verdict = "unstable" if not rho < 1 else ("marginal" if sampled < 0.5 * cont else "ok")
+    sampled = -math.log(rho) / loop.Ts if rho > 0 else math.inf  # < 0: the loop grows
+    verdict: Verdict = "unstable" if not rho < 1 else ("marginal" if sampled < 0.1 * cont else "ok")
     return rho, sampled, cont, verdict
 
 

@@ -39,7 +39,16 @@ def test_the_library_does_not_import_the_command_line():
                 assert "commands" not in target and "cli" not in target, f"{path}: imports {node.module}"
 
 
-@pytest.mark.parametrize("argv", [["--help"], ["synthesize", "--help"], ["simulate", "--help"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--help"],
+        ["synthesize", "--help"],
+        ["simulate", "--help"],
+        ["tradeoff", "--help"],
+        ["verify", "--help"],
+    ],
+)
 def test_help_loads_no_heavy_library(argv):
     code = (
         "import sys\nfrom frictobs.cli import main\n"

@@ -64,7 +64,7 @@ def test_an_r1000_design_is_unstable_at_250_hz_like_the_simulator_says(arm):
     d = synthesize(arm, lam=PAPER_LAMBDA, max_pole_radius=1000.0, binding=False)
     bad = sampled_check(d.problem, d.gains, rate=250.0)
     assert bad.verdict == "unstable" and bad.spectral_radius > 1
-    assert "UNSTABLE" in bad.describe() and "passes at" in bad.describe()
+    assert "grows at" in bad.describe() and "passes at" in bad.describe()
     run = simulate(arm, gains=d.gains, sampling=Sampling(rate=250.0), T=2.0)
     assert run.metrics.diverged
     good = sampled_check(d.problem, d.gains, rate=5000.0)

@@ -14,6 +14,7 @@ import argparse
 import sys
 
 from ._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
+from ._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
 
 __all__ = ["add_arguments", "format_design", "run"]
 
@@ -62,6 +63,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="design at this fraction of the maximal decay rate: below 1 trades speed for a "
         "smaller alpha (default 1)",
     )
+    parser.add_argument(
+        "--max-noise-gain",
+        type=finite_float,
+        metavar="G",
+        default=None,
+        help="the fastest design whose noise gain gamma = ||T_w||_inf (rad/s per rad of position "
+        "noise) is at most G, searched within --max-pole-radius and --max-k",
+    )
+    add_lab_arguments(parser)
+    parser.add_argument(
+        "--no-knee",
+        action="store_true",
+        help="skip the short trade-off curve that names the knee of beta against gamma",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
     parser.add_argument(
         "--out", metavar="FILE.json", default=None, help="also write the design JSON to FILE (atomically)"
@@ -86,18 +101,16 @@ def _vec(x) -> str:
     return "[" + ", ".join(f"{v:.6g}" for v in np.ravel(x)) + "]"
 
 
-def _decay_line(design) -> str:
-    head = f"beta  = {design.beta:.6g} 1/s"
-    bound = design.upper_bound
+def _decay_line(beta: float, bound, scope: str = "under the limits") -> str:
+    head = f"beta  = {beta:.6g} 1/s"
     if bound is None:
         return head + "   (no upper bound proven: how far below the supremum this is, is not known)"
     kind = "closed form" if bound.source.startswith("closed form") else "dual certificate, re-checked"
-    return (
-        head + f"   (supremum under the limits < {bound.value:.6g}, {kind}; within {100 * design.gap:.2f} %)"
-    )
+    gap = 1.0 - beta / bound.value
+    return head + f"   (supremum {scope} < {bound.value:.6g}, {kind}; within {100 * gap:.2f} %)"
 
 
-def format_design(design, *, lam_note: str, defaults: list[str]) -> str:
+def format_design(design, *, lam_note: str, defaults: list[str], noise_limit=None) -> str:
     """The readable summary of a design."""
     import numpy as np
 
@@ -114,7 +127,19 @@ def format_design(design, *, lam_note: str, defaults: list[str]) -> str:
         + ("none" if lim.max_k is None else f"{lim.max_k:g}")
         + (f"   (defaults: {', '.join(defaults)})" if defaults else ""),
         f"  binding      {design.binding.value}: {design.binding.advice}",
-        f"  decay rate   {_decay_line(design)}",
+        f"  decay rate   {_decay_line(design.beta, design.upper_bound)}",
+    ]
+    if noise_limit is not None:
+        G = noise_limit.max_noise_gain
+        lines[2] = lines[2].replace("  limits       ", "  limits used  ")
+        lines[3] = (
+            f"  noise limit  gamma <= {G:g}: the fastest design found in {len(noise_limit.trials)} "
+            "syntheses over the pole radius and the k limit"
+        )
+        lines[4] = "  decay rate   " + _decay_line(
+            design.beta, noise_limit.upper_bound, f"among gains with gamma <= {G:g}"
+        )
+    lines += [
         f"  overshoot    alpha = {design.alpha:.4g}   |e(t)| <= alpha |e(0)| exp(-beta t)  (eq. 15)",
         f"  observer     k = {_vec(design.k)}   L = {_vec(design.L)}"
         + ("" if p.m == 1 else f" (rows of {p.m})"),
@@ -160,9 +185,47 @@ def _lambda_note(args: argparse.Namespace, plant) -> tuple[str, str | None]:
     return note, warning
 
 
+def _design(plant, args: argparse.Namespace):
+    """(design, the noise-limited search or None)."""
+    common = {
+        "lam": args.lam,
+        "max_pole_radius": args.max_pole_radius,
+        "max_k": args.max_k,
+        "poles": args.poles,
+    }
+    if args.max_noise_gain is None:
+        from ..synthesis import synthesize
+
+        return synthesize(plant, decay_fraction=args.decay_fraction, **common), None
+    from ..errors import InputError
+    from ..noise_limit import synthesize_noise_limited
+
+    if args.decay_fraction != 1.0:
+        raise InputError("--decay-fraction and --max-noise-gain do not combine (the noise limit sets beta)")
+    limited = synthesize_noise_limited(plant, max_noise_gain=args.max_noise_gain, **common)
+    return limited.design, limited
+
+
+def _knee(plant, design, args: argparse.Namespace):
+    """The knee of a short trade-off curve (8 radii up to --max-pole-radius), or None."""
+    if args.no_knee or args.max_noise_gain is not None or args.max_pole_radius is None:
+        return None
+    from ..tradeoff import tradeoff
+
+    curve = tradeoff(plant, lam=design.lam, max_pole_radius=args.max_pole_radius, max_k=args.max_k, points=8)
+    return curve.knee_point
+
+
+def _knee_line(knee) -> str:
+    return (
+        f"  trade-off    knee of beta against gamma at --max-pole-radius {knee.radius:.3g}: beta = "
+        f"{knee.beta:.4g} 1/s, gamma = {knee.gamma:.4g}, alpha = {knee.alpha:.3g}, t_1% = "
+        f"{knee.t_1pct:.3g} s (frictobs tradeoff draws the curve)"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
-    from ..errors import CertificateError, InfeasibleError
-    from ..synthesis import synthesize
+    from ..errors import CertificateError, InfeasibleError, SamplingError
 
     plant = load_plant_arg(args.plant)
     defaults = []
@@ -174,21 +237,20 @@ def run(args: argparse.Namespace) -> int:
         defaults.append("--poles -R/5*(1, 1.2, ...)")
     lam_note, warning = _lambda_note(args, plant)
     try:
-        design = synthesize(
-            plant,
-            lam=args.lam,
-            max_pole_radius=args.max_pole_radius,
-            max_k=args.max_k,
-            poles=args.poles,
-            decay_fraction=args.decay_fraction,
-        )
-    except (InfeasibleError, CertificateError) as exc:
+        design, limited = _design(plant, args)
+        lab = lab_report_of(design.problem, design.gains, args)
+        refuse_if_sampled_fails(lab, what="the design is")
+    except (InfeasibleError, CertificateError, SamplingError) as exc:
         if args.json:  # one object on stdout, so that scripts can read why
-            status = "infeasible" if isinstance(exc, InfeasibleError) else "certificate_failed"
+            status = {InfeasibleError: "infeasible", CertificateError: "certificate_failed"}.get(
+                type(exc), "sampled_unstable"
+            )
             print_json({
                 "status": status,
                 "reason": " ".join(str(exc).split()),
-                "what_to_try": "relax --max-pole-radius / --max-k, or lower --decay-fraction",
+                "what_to_try": "a higher --rate or slower poles (smaller --max-pole-radius)"
+                if status == "sampled_unstable"
+                else "relax --max-pole-radius / --max-k / --max-noise-gain, or lower --decay-fraction",
             })  # fmt: skip
         raise
     report = design.recheck()
@@ -196,13 +258,22 @@ def run(args: argparse.Namespace) -> int:
         raise CertificateError("design failed its re-check: " + "; ".join(report.failures))
     if warning:
         sys.stderr.write(warning + "\n")
-    out = {"status": "ok", **design.to_dict(), "defaults_used": defaults}
+    knee = _knee(plant, design, args)
+    out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict(), "defaults_used": defaults}
+    if limited is not None:
+        out["noise_limit"] = limited.to_dict()
+    if knee is not None:
+        out["knee"] = {k: v for k, v in knee.to_dict().items() if k != "gains"}
     if args.out is not None:
         write_output(args.out, out, what="design file")
     if args.json:
         print_json(out)
-    else:
-        print(format_design(design, lam_note=lam_note, defaults=defaults))
-        if args.out is not None:
-            print(f"  wrote the design to {args.out}")
+        return 0
+    text = format_design(design, lam_note=lam_note, defaults=defaults, noise_limit=limited)
+    lines = text.split("\n")
+    at = next(i for i, line in enumerate(lines) if line.startswith("  P  "))
+    extra = lab.lines() + ([_knee_line(knee)] if knee is not None else [])
+    print("\n".join(lines[:at] + extra + lines[at:]))
+    if args.out is not None:
+        print(f"  wrote the design to {args.out}")
     return 0

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 
 from ._common import add_plant_argument, finite_float, load_plant_arg, print_json
+from ._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
 
 __all__ = ["add_arguments", "run"]
 
@@ -34,6 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="LAM",
         help="sector constant lambda [N m s/rad]; default: the plant's friction model's",
     )
+    add_lab_arguments(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -73,12 +75,18 @@ def _lines(v) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..errors import InputError
     from ..verification import verify
 
     plant = load_plant_arg(args.plant)
     v = verify(plant, k=args.k, L=args.L, N=args.N, lam=args.lam)
+    if args.rate is not None and v.N is None:
+        raise InputError("--rate needs --N (the sampled loop includes the feedback)")
+    lab = lab_report_of(v.problem, v.gains, args) if v.theorem1 else None
     if args.json:
-        print_json(v.to_dict())
+        print_json({**v.to_dict(), "lab": None if lab is None else lab.to_dict()})
     else:
-        print("\n".join(_lines(v)))
+        print("\n".join(_lines(v) + ([] if lab is None else lab.lines())))
+    if lab is not None:
+        refuse_if_sampled_fails(lab, what="the gains are")
     return 0 if v.passed else 1
