@@ -34,7 +34,10 @@ from .plant import Plant
 from .problem import Gains, Problem
 from .solve import LMICache
 
-__all__ = ["Tradeoff", "TradeoffPoint", "knee_index", "pareto_front", "tradeoff"]
+__all__ = ["DEFAULT_POINTS", "Tradeoff", "TradeoffPoint", "knee_index", "pareto_front", "tradeoff"]
+
+#: Radii of a default curve (``frictobs tradeoff`` and the knee of ``frictobs synthesize``).
+DEFAULT_POINTS = 12
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,7 +165,7 @@ def tradeoff(
     noise_gains: Sequence[float] | None = None,
     max_pole_radius: float = 100.0,
     max_k: float | None = 1000.0,
-    points: int = 12,
+    points: int = DEFAULT_POINTS,
     rate: float | None = None,
     quantize: float | None = None,
     peak_torque: bool = False,

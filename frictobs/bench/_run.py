@@ -23,6 +23,7 @@ from ._model import (
     duplicate_names,
     within,
 )
+from ._noise_cases import noise_cases
 from ._results import AccuracyResult, BenchReport, SpeedResult
 from ._speed import speed_cases
 from ._timing import single_threaded_blas, time_interleaved
@@ -33,7 +34,10 @@ __all__ = ["all_case_names", "cases", "run_cases", "select_cases"]
 # -- the built-in cases ------------------------------------------------------------------------
 def _registry() -> list[Case]:
     """Every built-in case, in the order of the report."""
-    return [*paper_cases(), *synthesis_cases(), *supremum_cases(), *identification_cases(), *speed_cases()]
+    return [
+        *paper_cases(), *synthesis_cases(), *supremum_cases(), *noise_cases(), *identification_cases(),
+        *speed_cases(),
+    ]  # fmt: skip
 
 
 def all_case_names() -> tuple[str, ...]:

@@ -75,7 +75,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-knee",
         action="store_true",
-        help="skip the short trade-off curve that names the knee of beta against gamma",
+        help="skip the trade-off curve (12 syntheses) that names the knee of beta against gamma",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
     parser.add_argument(
@@ -207,12 +207,12 @@ def _design(plant, args: argparse.Namespace):
 
 
 def _knee(plant, design, args: argparse.Namespace):
-    """The knee of a short trade-off curve (8 radii up to --max-pole-radius), or None."""
+    """The knee of the default trade-off curve (radii up to --max-pole-radius), or None."""
     if args.no_knee or args.max_noise_gain is not None or args.max_pole_radius is None:
         return None
     from ..tradeoff import tradeoff
 
-    curve = tradeoff(plant, lam=design.lam, max_pole_radius=args.max_pole_radius, max_k=args.max_k, points=8)
+    curve = tradeoff(plant, lam=design.lam, max_pole_radius=args.max_pole_radius, max_k=args.max_k)
     return curve.knee_point
 
 
