@@ -40,6 +40,13 @@ __all__ = ["DEFAULT_POINTS", "Tradeoff", "TradeoffPoint", "knee_index", "pareto_
 DEFAULT_POINTS = 12
 
 
+def _pole(z: complex) -> str:
+    """A pole as ``--poles`` reads it (``-20`` or ``-10+5j``), to 6 significant digits."""
+    if abs(z.imag) <= 1e-9 * max(abs(z), 1.0):
+        return f"{z.real:.6g}"
+    return f"{z.real:.6g}{z.imag:+.6g}j"
+
+
 @dataclass(frozen=True, eq=False)
 class TradeoffPoint:
     """One design of the curve (units: 1/s, rad/s per rad, rad/s, s, N m).
@@ -62,6 +69,24 @@ class TradeoffPoint:
     peak_torque: float | None
     gains: Gains
     design: Design | None
+
+    def synthesize_flags(self) -> str | None:
+        """The ``frictobs synthesize`` options that reproduce this design (limits and the poles
+        of A + B N, which the curve shares), or None for given gains."""
+        if self.design is None:
+            return None
+        limit = (
+            f"--max-pole-radius {self.radius:.6g}"
+            if self.max_noise_gain is None
+            else f"--max-noise-gain {self.max_noise_gain:.6g} "
+            f"--max-pole-radius {self.design.limits.max_pole_radius:.6g}"
+        )
+        if self.max_k is not None:
+            limit += f" --max-k {self.max_k:.6g}"
+        plant = self.design.problem.plant
+        poles = np.linalg.eigvals(plant.A + plant.B @ np.atleast_2d(self.gains.N))
+        text = " ".join(_pole(p) for p in sorted(poles, key=lambda z: (z.real, z.imag)))
+        return f"{limit} --poles {text}"
 
     def to_dict(self) -> dict:
         out = {f: getattr(self, f) for f in self.__dataclass_fields__ if f not in ("gains", "design")}

@@ -56,7 +56,25 @@ def test_synthesize_reports_noise_rms_sampled_check_and_knee(capsys):
     code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--rate", "5000", "--quantize", "20000")
     assert code == 0, err
     assert "noise gain   gamma = 195.8" in out and "noise RMS" in out and "sampled      OK at 5000 Hz" in out
-    assert "knee of beta against gamma at --max-pole-radius" in out
+    assert "knee of beta against gamma: beta = 24.09 1/s" in out
+
+
+def test_the_printed_flags_reproduce_the_knee(capsys):
+    # the knee's L, k and N come back from a plain synthesize with the flags the summary prints
+    code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--json")
+    assert code == 0, err
+    knee = json.loads(out)["knee"]
+    code, out, err = run(capsys, "synthesize", "--lambda", "-2.572")
+    line = next(s for s in out.splitlines() if s.startswith("  trade-off"))
+    printed = line.split("frictobs synthesize ")[1].split(" gets it")[0]
+    assert printed == knee["synthesize_flags"]
+    flags = ["--lambda", "-2.572", *printed.split(), "--no-knee", "--json"]
+    code, out, err = run(capsys, "synthesize", *flags)
+    assert code == 0, err
+    again = json.loads(out)
+    assert again["beta"] == pytest.approx(knee["beta"], rel=1e-3)
+    assert again["N"][0] == pytest.approx(knee["gains"]["N"][0], rel=1e-4)
+    assert again["k"] == pytest.approx(knee["gains"]["k"], rel=1e-3)
 
 
 def test_synthesize_with_a_noise_limit(capsys):

@@ -107,7 +107,8 @@ def _decay_line(beta: float, bound, scope: str = "under the limits") -> str:
         return head + "   (no upper bound proven: how far below the supremum this is, is not known)"
     kind = "closed form" if bound.source.startswith("closed form") else "dual certificate, re-checked"
     gap = 1.0 - beta / bound.value
-    return head + f"   (supremum {scope} < {bound.value:.6g}, {kind}; within {100 * gap:.2f} %)"
+    pct = f"{100 * gap:.2f}" if gap >= 1e-3 else f"{100 * gap:.1g}"  # 0.07 %, 0.003 %
+    return head + f"   (supremum {scope} < {bound.value:.6g}, {kind}; within {pct} %)"
 
 
 def format_design(design, *, lam_note: str, defaults: list[str], noise_limit=None) -> str:
@@ -218,9 +219,9 @@ def _knee(plant, design, args: argparse.Namespace):
 
 def _knee_line(knee) -> str:
     return (
-        f"  trade-off    knee of beta against gamma at --max-pole-radius {knee.radius:.3g}: beta = "
-        f"{knee.beta:.4g} 1/s, gamma = {knee.gamma:.4g}, alpha = {knee.alpha:.3g}, t_1% = "
-        f"{knee.t_1pct:.3g} s (frictobs tradeoff draws the curve)"
+        f"  trade-off    knee of beta against gamma: beta = {knee.beta:.4g} 1/s, gamma = {knee.gamma:.4g}, "
+        f"alpha = {knee.alpha:.3g}, t_1% = {knee.t_1pct:.3g} s; "
+        f"frictobs synthesize {knee.synthesize_flags()} gets it (frictobs tradeoff draws the curve)"
     )
 
 
@@ -263,7 +264,7 @@ def run(args: argparse.Namespace) -> int:
     if limited is not None:
         out["noise_limit"] = limited.to_dict()
     if knee is not None:
-        out["knee"] = {k: v for k, v in knee.to_dict().items() if k != "gains"}
+        out["knee"] = {**knee.to_dict(), "synthesize_flags": knee.synthesize_flags()}
     if args.out is not None:
         write_output(args.out, out, what="design file")
     if args.json:

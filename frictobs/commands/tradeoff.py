@@ -107,11 +107,7 @@ def run(args: argparse.Namespace) -> int:
               f"{len(curve.points)} certified designs (* Pareto front of beta against gamma)")  # fmt: skip
         print("\n".join(_table(curve)))
         if knee is not None:
-            flag = (
-                f"--max-pole-radius {knee.radius:.4g}"
-                if knee.max_noise_gain is None
-                else f"--max-noise-gain {knee.max_noise_gain:.4g}"
-            )
+            flag = knee.synthesize_flags()
             print(f"  knee         {knee.label}: beta = {knee.beta:.4g} 1/s at gamma = {knee.gamma:.4g}; "
                   f"frictobs synthesize {flag} gets it")  # fmt: skip
         if args.plot is not None:
