@@ -61,20 +61,27 @@ def scaling(quick: bool, repeats: int) -> list[dict]:
             one.solve(coords, 0.01)  # compile and warm up
             design = None
 
+            cache = LMICache()
+            synthesize(pr.plant, lam=pr.lam, binding=False, cache=cache, **lim.to_dict())  # compile
+
             def synth(pr=pr, lim=lim):
                 return synthesize(pr.plant, lam=pr.lam, binding=False, **lim.to_dict())
+
+            def cached(pr=pr, lim=lim, cache=cache):
+                return synthesize(pr.plant, lam=pr.lam, binding=False, cache=cache, **lim.to_dict())
 
             def solve(one=one, coords=coords):
                 return one.solve(coords, 0.01)
 
-            t = time_interleaved([{"synthesis": synth, "one solve": solve}], repeats=repeats)
+            units = [{"synthesis": synth, "cached": cached, "one solve": solve}]
+            t = time_interleaved(units, repeats=repeats)
             design = t.outputs["synthesis"][-1][0]
-            ts, t1 = t.median_total("synthesis"), t.median_total("one solve")
+            ts, tc, t1 = t.median_total("synthesis"), t.median_total("cached"), t.median_total("one solve")
             st = design.stats
             rows.append({
                 "n": n, "seed": seed, "solves": st.solves, "search_solves": st.search_solves,
-                "synthesis_s": ts, "one_solve_s": t1, "ratio": ts / t1, "beta": design.beta,
-                "upper_bound": design.beta_sup,
+                "synthesis_s": ts, "cached_s": tc, "one_solve_s": t1, "ratio": ts / t1,
+                "ratio_cached": tc / t1, "beta": design.beta, "upper_bound": design.beta_sup,
             })  # fmt: skip
     return rows
 
@@ -137,15 +144,16 @@ def main() -> int:
         print(json.dumps(report, indent=2))
         return 0
     print("solves and time per synthesis (flexible arms, |s| < 100, |k| <= 1000; medians, interleaved)")
+    print("  ratio: synthesis / one solve; cached: the LMIs compiled once across syntheses (LMICache)")
     print(
-        f"  {'n':>3} {'seed':>5} {'solves':>7} {'search':>7} {'synthesis':>11} {'one solve':>11} {'ratio':>7}"
-        f" {'beta':>10} {'proven bound':>13}"
+        f"  {'n':>3} {'seed':>5} {'solves':>7} {'search':>7} {'synthesis':>11} {'cached':>11}"
+        f" {'one solve':>11} {'ratio':>7} {'cached':>7} {'beta':>10} {'proven bound':>13}"
     )
     for r in rows:
         print(
             f"  {r['n']:>3} {r['seed']:>5} {r['solves']:>7} {r['search_solves']:>7} "
-            f"{r['synthesis_s'] * 1e3:>9.1f}ms {r['one_solve_s'] * 1e3:>9.2f}ms {r['ratio']:>7.1f}"
-            f" {r['beta']:>10.4g} {_bound(r['upper_bound']):>13}"
+            f"{r['synthesis_s'] * 1e3:>9.1f}ms {r['cached_s'] * 1e3:>9.1f}ms {r['one_solve_s'] * 1e3:>9.2f}ms"
+            f" {r['ratio']:>7.1f} {r['ratio_cached']:>7.1f} {r['beta']:>10.4g} {_bound(r['upper_bound']):>13}"
         )
     print("\nsolve paths on the named problems (median per synthesis, per solve, speed-up over rebuild)")
     for p in PATHS:
