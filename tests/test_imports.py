@@ -47,6 +47,7 @@ def test_the_library_does_not_import_the_command_line():
         ["simulate", "--help"],
         ["tradeoff", "--help"],
         ["verify", "--help"],
+        ["export", "--help"],
     ],
 )
 def test_help_loads_no_heavy_library(argv):
