@@ -277,6 +277,21 @@ class Design(ProblemAndGains):
             )
         return report.extended(*extra)
 
+    # -- python-control (frictobs.bridge) ----------------------------------------------------
+    def observer_system(self, rate: float | None = None) -> Any:
+        """The observer as a ``control.StateSpace`` from y to [N xh; z] (continuous, or ZOH at
+        ``rate`` [Hz]); :func:`frictobs.bridge.observer_system`."""
+        from .bridge import observer_system
+
+        return observer_system(self, rate=rate)
+
+    def controller_system(self, rate: float | None = None) -> Any:
+        """The controller y -> u with the compensation of eq. (11) as a ``control.nlsys``
+        (continuous, or ZOH at ``rate`` [Hz]); :func:`frictobs.bridge.controller_system`."""
+        from .bridge import controller_system
+
+        return controller_system(self, rate=rate)
+
     def verify(self) -> Verification:
         """The exact decision of Theorems 1 and 2 for this design's gains (no solver)."""
         from .verification import verify

@@ -172,6 +172,16 @@ class Plant:
         except FrictobsError as exc:
             raise type(exc)(f"{source}: {exc}") from None
 
+    @classmethod
+    def from_statespace(
+        cls, sys: Any, *, E: Any, friction: FrictionModel | None = None, name: str | None = None
+    ) -> Plant:
+        """(A, B, C) of a continuous-time single-input ``control.StateSpace`` with D = 0, the
+        friction velocity row E (1 x n) and the friction element (:mod:`frictobs.bridge`)."""
+        from .bridge import plant_from_statespace
+
+        return plant_from_statespace(sys, E=E, friction=friction, name=name)
+
     def to_toml(self) -> str:
         """The plant as a plant file (TOML text)."""
         return _to_toml(self.to_dict())

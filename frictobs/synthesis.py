@@ -61,8 +61,24 @@ def _limit(name: str, value: Any) -> float | None:
     return x
 
 
+def _as_plant(plant: Any, E: Any, friction: Any) -> Any:
+    """A ``control.StateSpace`` converted with E (required) and friction; a Plant as it is."""
+    from .bridge import is_statespace
+
+    if is_statespace(plant):
+        if E is None:
+            raise InputError("a control.StateSpace plant needs E=... (1 x n, the friction velocity v = E x)")
+        return Plant.from_statespace(plant, E=E, friction=friction)
+    if E is not None or friction is not None:
+        raise InputError(
+            "E and friction are for a control.StateSpace plant; a frictobs Plant already has them "
+            "(build another with dataclasses.replace)"
+        )
+    return plant
+
+
 def _problem(plant: Any, lam: Any, max_pole_radius: Any, max_k: Any) -> Problem:
-    if not isinstance(plant, Plant):
+    if not isinstance(plant, Plant):  # a control.StateSpace is converted by synthesize
         raise InputError(f"plant must be a frictobs.Plant, received {type(plant).__name__}")
     if lam is not None and (
         isinstance(lam, bool) or not isinstance(lam, (int, float, np.integer, np.floating))
@@ -274,13 +290,16 @@ def synthesize(
     solver: str = "CLARABEL",
     binding: bool = True,
     cache: LMICache | None = None,
+    E: Any = None,
+    friction: Any = None,
 ) -> Design:
     """Design L, k with maximal certified decay rate and N with A + B N Hurwitz.
 
     Parameters
     ----------
-    plant : Plant
-        A plant of eq. (9).
+    plant : Plant or control.StateSpace
+        A plant of eq. (9); a continuous-time single-input ``StateSpace`` (D = 0) is converted
+        with ``E`` and ``friction`` (:meth:`Plant.from_statespace`).
     lam : float, optional
         Sector constant lambda of eq. (5); default the plant's friction model's.
     max_pole_radius : float or None
@@ -305,6 +324,10 @@ def synthesize(
         Determine which limit is active (no extra solve: from the bounds).
     cache : LMICache, optional
         Re-use compiled problems across calls (many plants of one size, gain searches).
+    E : (1, n) array_like, optional
+        With a ``StateSpace`` plant only: the friction velocity row, v = E x (required then).
+    friction : FrictionModel, optional
+        With a ``StateSpace`` plant only: its friction element (eq. 1).
 
     Returns
     -------
@@ -322,6 +345,7 @@ def synthesize(
         Bad limits, poles, N or options.
     """
     start_time = time.perf_counter()
+    plant = _as_plant(plant, E, friction)
     problem = _problem(plant, lam, max_pole_radius, max_k)
     _check_options(decay_fraction=decay_fraction, rtol=rtol, path=path, cache=cache)
     Nmat, feedback, requested = _feedback(problem, poles, N, controller_bandwidth)
