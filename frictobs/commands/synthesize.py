@@ -81,6 +81,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", metavar="FILE.json", default=None, help="also write the design JSON to FILE (atomically)"
     )
+    parser.add_argument(
+        "--plot", metavar="FILE.png", default=None,
+        help="save Re T(jw), Re T(jw - beta) and the pole map of M and A + B N with the disk and -beta",
+    )  # fmt: skip
 
 
 def _fmt_poles(z) -> str:
@@ -266,6 +270,10 @@ def run(args: argparse.Namespace) -> int:
         out["knee"] = {k: v for k, v in knee.to_dict().items() if k != "gains"}
     if args.out is not None:
         write_output(args.out, out, what="design file")
+    if args.plot is not None:
+        from ..certificate_plot import plot_design
+
+        plot_design(design, path=args.plot)
     if args.json:
         print_json(out)
         return 0
@@ -276,4 +284,6 @@ def run(args: argparse.Namespace) -> int:
     print("\n".join(lines[:at] + extra + lines[at:]))
     if args.out is not None:
         print(f"  wrote the design to {args.out}")
+    if args.plot is not None:
+        print(f"  wrote figure {args.plot}")
     return 0

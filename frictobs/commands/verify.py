@@ -37,6 +37,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add_lab_arguments(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--plot", metavar="FILE.png", default=None,
+        help="save Re T(jw), Re T(jw - beta) and the pole map of M and A + B N",
+    )  # fmt: skip
 
 
 def _lines(v) -> list[str]:
@@ -83,10 +87,16 @@ def run(args: argparse.Namespace) -> int:
     if args.rate is not None and v.N is None:
         raise InputError("--rate needs --N (the sampled loop includes the feedback)")
     lab = lab_report_of(v.problem, v.gains, args) if v.theorem1 else None
+    if args.plot is not None:
+        from ..certificate_plot import plot_verification
+
+        plot_verification(v, path=args.plot)
     if args.json:
         print_json({**v.to_dict(), "lab": None if lab is None else lab.to_dict()})
     else:
         print("\n".join(_lines(v) + ([] if lab is None else lab.lines())))
+        if args.plot is not None:
+            print(f"  wrote figure {args.plot}")
     if lab is not None:
         refuse_if_sampled_fails(lab, what="the gains are")
     return 0 if v.passed else 1
