@@ -12,13 +12,14 @@ from __future__ import annotations
 
 from .c_header import c_header
 from .discrete import DiscreteController, discrete_controller
-from .files import FORMAT, certificate_summary, export_dict, load_controller, summary_lines
+from .files import FORMAT, certificate_summary, controller_json, export_dict, load_controller, summary_lines
 
 __all__ = [
     "FORMAT",
     "DiscreteController",
     "c_header",
     "certificate_summary",
+    "controller_json",
     "discrete_controller",
     "export_dict",
     "load_controller",

@@ -17,7 +17,14 @@ from typing import Any
 from ..errors import InputError
 from .discrete import DiscreteController
 
-__all__ = ["FORMAT", "certificate_summary", "export_dict", "load_controller", "summary_lines"]
+__all__ = [
+    "FORMAT",
+    "certificate_summary",
+    "controller_json",
+    "export_dict",
+    "load_controller",
+    "summary_lines",
+]
 
 #: The ``format`` field of an exported controller file.
 FORMAT = "frictobs discrete controller 1"
@@ -72,6 +79,13 @@ def export_dict(design: Any, ctl: DiscreteController) -> dict[str, Any]:
         "units": {"rate": "Hz", "Ts": "s", "u": "N m", "deadzone": "rad/s"},
         "certificate": certificate_summary(design, ctl),
     }
+
+
+def controller_json(design: Any, ctl: DiscreteController) -> str:
+    """The strict JSON text of :func:`export_dict` (floats with round-trip precision)."""
+    from .._jsonio import dumps
+
+    return dumps(export_dict(design, ctl)) + "\n"
 
 
 def summary_lines(data: dict[str, Any]) -> list[str]:
