@@ -179,3 +179,56 @@ def test_bad_inputs_are_clear_errors(design, tmp_path):
     bad.write_text('{"format": "something else"}')
     with pytest.raises(InputError, match="not a frictobs controller file"):
         load_controller(bad)
+
+
+def _compile_and_run(tmp_path, header: str, main: str, feed: str) -> np.ndarray:
+    cc = shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler (cc) on this machine: the header cannot be compiled here")
+    (tmp_path / "ctl.h").write_text(header)
+    (tmp_path / "main.c").write_text(main)
+    cmd = [cc, "-std=c99", "-Wall", "-Werror", "-O2", "main.c", "-o", "ctl", "-lm"]
+    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    res = subprocess.run([str(tmp_path / "ctl")], input=feed, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    return np.array([float(v) for v in res.stdout.split()])
+
+
+def test_c_header_with_two_outputs_and_other_stribeck_forms(tmp_path):
+    """m = 2 (``const double y[2]``), a rational branch with delta = 2 (pow) and an exp branch
+    with delta = 1.5, against step on random measurements."""
+    from frictobs.friction import FrictionModel, StribeckBranch
+
+    rng = np.random.default_rng(3)
+    friction = FrictionModel.asymmetric(
+        StribeckBranch(Fs=0.6, Fc=0.4, vs=0.05, delta=2.0, Fv=0.01, form="rational"),
+        StribeckBranch(Fs=0.5, Fc=0.3, vs=0.09, delta=1.5, Fv=0.0, form="exp"),
+    )
+    from frictobs.export import DiscreteController
+
+    ctl = DiscreteController(
+        rate=1000.0, Phi=[[0.99, 0.001, 0.0], [-0.02, 0.98, 0.001], [0.0, -0.01, 0.97]],
+        Gam=rng.normal(size=(3, 2)) * 0.01, C=[[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], E=[[0.0, 1.0, 0.0]],
+        k=[30.0, -2.0], N=[[-5.0, -0.5, 0.1]], friction=friction, xh0=[0.1, 0.0, -0.2],
+    )  # fmt: skip
+    ys = rng.normal(scale=0.05, size=(4000, 2))
+    u_py = ctl.run(ys)
+    main = (
+        '#include <stdio.h>\n#include "ctl.h"\n'
+        "int main(void)\n{\n    frictobs_state s;\n    double y[2];\n    frictobs_reset(&s);\n"
+        '    while (scanf("%lf %lf", &y[0], &y[1]) == 2) printf("%.17g\\n", frictobs_step(&s, y));\n'
+        "    return 0;\n}\n"
+    )
+    feed = "\n".join(f"{a:.17g} {b:.17g}" for a, b in ys) + "\n"
+    u_c = _compile_and_run(tmp_path, c_header(ctl), main, feed)
+    assert u_c.size == ys.shape[0]
+    assert np.max(np.abs(u_c - u_py) / np.maximum(np.abs(u_py), 1e-300)) <= 1e-12
+    ctl.reset()
+    z = []
+    for y in ys:  # the friction argument at each sample: both branches are exercised
+        xh = ctl.state
+        z.append(float(ctl.E @ xh + ctl.k @ (y - ctl.C @ xh)))
+        ctl.step(y)
+    z = np.array(z)
+    assert np.sum(z > 0) > 100 and np.sum(z < 0) > 100
