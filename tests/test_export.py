@@ -228,7 +228,7 @@ def test_c_header_with_two_outputs_and_other_stribeck_forms(tmp_path):
     z = []
     for y in ys:  # the friction argument at each sample: both branches are exercised
         xh = ctl.state
-        z.append(float(ctl.E @ xh + ctl.k @ (y - ctl.C @ xh)))
+        z.append(float(ctl.E[0] @ xh + ctl.k @ (y - ctl.C @ xh)))
         ctl.step(y)
     z = np.array(z)
     assert np.sum(z > 0) > 100 and np.sum(z < 0) > 100
