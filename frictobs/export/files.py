@@ -37,7 +37,7 @@ def certificate_summary(design: Any, ctl: DiscreteController) -> dict[str, Any]:
     check = sampled_check(design.problem, design.gains, rate=ctl.rate)
     not_covered = [
         f"sampling at {ctl.rate:g} Hz with zero-order hold (Theorem 1 is a continuous-time result); "
-        f"the sampled-data check below is a linear test with the friction at its sector slope, "
+        f"the sampled-data check is a linear test with the friction at its sector slope, "
         "not a proof",
         "quantisation and noise of the measured position",
     ]
