@@ -13,8 +13,9 @@ A controller running at ``rate`` [Hz] (period Ts = 1 / rate) does, at each sampl
 These are the operations, in this order and with the same summation order, of the sampled
 branch of the simulator's kernel (:mod:`frictobs.simulation._kernel`, ``--rate`` mode); the
 discretisation is the simulator's own (:func:`frictobs.simulation._prepare._zoh`) and the
-branch formula its own :func:`~frictobs.simulation._kernel.magnitude`, so :meth:`step` returns
-the torque the simulator applies, bit for bit (``tests/test_export.py``).
+compensation its own :func:`~frictobs.simulation._kernel.compensation` (the function the kernel
+compiles), so :meth:`step` returns the torque the simulator applies, bit for bit
+(``tests/test_export.py``).
 """
 
 from __future__ import annotations
@@ -152,8 +153,7 @@ class DiscreteController:
     def step(self, y: float | Sequence[float]) -> float:
         """One sample: measure ``y`` (m values, already quantised), return the torque u_k to hold
         over the next period [N m], and advance the observer to xh_{k+1}."""
-        from ..simulation._kernel import magnitude
-        from ..simulation._layout import FR_FS
+        from ..simulation._kernel import compensation
 
         Phi, Gam, C, E, kv, N = self._flat
         xh = self._xh
@@ -172,15 +172,7 @@ class DiscreteController:
             for j in range(n):
                 cx += C[io][j] * xh[j]
             vh += kv[io] * (ys[io] - cx)
-        fc = self._rows
-        if vh == 0.0 or abs(vh) < self.deadzone:
-            w = min(max(ulin, -fc[1, FR_FS]), fc[0, FR_FS])  # eq. (11) at v_hat = 0
-        elif vh > 0.0:
-            w = magnitude(fc, 0, vh)
-        else:
-            w = -magnitude(fc, 1, -vh)
-        w = float(w) * self.compensation_gain
-        u = ulin + w
+        u = ulin + float(compensation(self._rows, vh, ulin, self.deadzone, self.compensation_gain))
         new = []
         for j in range(n):
             acc = 0.0

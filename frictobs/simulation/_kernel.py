@@ -4,7 +4,8 @@
 everything the next chunk needs in ``z``, ``carry``, ``stats`` and ``ranges`` (layout in
 :mod:`frictobs.simulation._layout`), so that a run cut into chunks is bit for bit the run in
 one piece; :func:`batch_chunk` does so for every member (numba ``prange``). The branch formula
-of the friction is written once, :func:`magnitude` and :func:`magnitude_slope`. Everything
+of the friction is written once, :func:`magnitude` and :func:`magnitude_slope`, and so is the
+compensation of eq. (11), :func:`compensation` (also the exported controller's). Everything
 here is scalar arithmetic, ``math`` and indexing of preallocated arrays: numba compiles these
 functions unchanged (:func:`kernels`), and the plain functions are the fallback without numba.
 They live in one file so that numba's cache is invalidated whenever any of them changes.
@@ -82,7 +83,16 @@ from ._layout import (
     ST_W_VH_MIN,
 )  # fmt: skip
 
-__all__ = ["HAVE_NUMBA", "Kernels", "batch_chunk", "kernels", "magnitude", "magnitude_slope", "run_chunk"]
+__all__ = [
+    "HAVE_NUMBA",
+    "Kernels",
+    "batch_chunk",
+    "compensation",
+    "kernels",
+    "magnitude",
+    "magnitude_slope",
+    "run_chunk",
+]
 
 _NEWTON_MAXIT = 60
 _NEWTON_RTOL = 2e-15
@@ -134,6 +144,19 @@ def magnitude_slope(fr: np.ndarray, b: int, s: float) -> tuple[float, float]:
         g += (Fs - Fc) * sh
         dg += (Fs - Fc) * dsh * ivs
     return g, dg
+
+
+def compensation(fc: np.ndarray, vh: float, ulin: float, deadzone: float, gain: float) -> float:
+    """The compensation of eq. (11) for the friction rows ``fc``: g+(vh), -g-(-vh), and at
+    ``vh == 0`` (or ``|vh| < deadzone``) min(max(ulin, -Fs-), Fs+) (Remark 1); times ``gain``.
+    One definition for the simulator and the exported controller (:mod:`frictobs.export`)."""
+    if vh == 0.0 or abs(vh) < deadzone:
+        w = min(max(ulin, -fc[1, FR_FS]), fc[0, FR_FS])  # eq. (11) at v_hat = 0
+    elif vh > 0.0:
+        w = magnitude(fc, 0, vh)
+    else:
+        w = -magnitude(fc, 1, -vh)
+    return w * gain
 
 
 # -- the loop --------------------------------------------------------------------------------------
@@ -301,13 +324,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                 vh += kv[io] * cx
         w = 0.0
         if comp_on:
-            if vh == 0.0 or abs(vh) < deadzone:
-                w = min(max(ulc, -fc[1, FR_FS]), fc[0, FR_FS])  # eq. (11) at v_hat = 0
-            elif vh > 0.0:
-                w = magnitude(fc, 0, vh)
-            else:
-                w = -magnitude(fc, 1, -vh)
-            w *= comp_gain
+            w = compensation(fc, vh, ulc, deadzone, comp_gain)
         u = ulin + w
         inp = u if sampled else w
         if k < K:
@@ -565,7 +582,8 @@ def kernels(backend: str) -> Kernels:
         shape = inline(stribeck_shape)
         mag = inline(_rebound(magnitude, stribeck_shape=shape))
         slope = inline(_rebound(magnitude_slope, stribeck_shape=shape))
-        run = jit(_rebound(run_chunk, magnitude=mag, magnitude_slope=slope))
+        comp = inline(_rebound(compensation, magnitude=mag))
+        run = jit(_rebound(run_chunk, magnitude=mag, magnitude_slope=slope, compensation=comp))
         batch = _numba.njit(cache=True, parallel=True)(
             _rebound(batch_chunk, _run_chunk=run, _prange=_numba.prange)
         )
