@@ -20,7 +20,7 @@ from scipy.linalg import expm
 from frictobs.errors import InputError
 from frictobs.export import c_header, discrete_controller, export_dict, load_controller
 from frictobs.paper import FIG4_XHAT0
-from frictobs.simulation import Compensation, Sampling, simulate_design
+from frictobs.simulation import Compensation, Integrator, Sampling, simulate_design
 
 from .cli_runner import run, run_usage
 from .sim_designs import arm_design
@@ -66,6 +66,14 @@ def test_step_is_the_simulators_controller_bit_for_bit(design, lab_run):
     u = ctl.run(r.y_meas[:, 0])
     assert np.array_equal(u, r.u), float(np.max(np.abs(u - r.u)))
     assert np.unique(np.sign(np.diff(r.y_meas[:, 0]))).size == 3  # the encoder counts move both ways
+
+
+def test_step_is_the_pure_python_kernels_controller_as_well(design):
+    """The fallback kernel (no numba) applies the same torques."""
+    s = Sampling(rate=RATE, quantize=20000)
+    r = simulate_design(design, sampling=s, T=0.2, integrator=Integrator(backend="python"))
+    ctl = discrete_controller(design, RATE, xh0=r.xhat[0])
+    assert np.array_equal(ctl.run(r.y_meas[:, 0]), r.u)
 
 
 def test_step_against_an_independent_numpy_recomputation(design, lab_run):
