@@ -93,3 +93,21 @@ def test_bad_arguments(arm):
     with pytest.raises(InputError, match="Design"):
         plot_design(d.gains)
     assert isinstance(d.gains, Gains)
+
+
+def test_cli_synthesize_plot_draws_the_design(capsys, tmp_path):
+    out = tmp_path / "design.png"
+    argv = (
+        "synthesize",
+        "--max-pole-radius",
+        "50",
+        "--decay-fraction",
+        "0.9",
+        "--no-knee",
+        "--plot",
+        str(out),
+    )
+    code, text, err = run(capsys, *argv)
+    assert code == 0, err
+    assert f"wrote figure {out}" in text
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
