@@ -240,3 +240,18 @@ def test_c_header_with_two_outputs_and_other_stribeck_forms(tmp_path):
         ctl.step(y)
     z = np.array(z)
     assert np.sum(z > 0) > 100 and np.sum(z < 0) > 100
+
+
+def test_cli_ignore_sampled_check_records_the_verdict_and_bad_out(design_file, capsys, tmp_path):
+    out = tmp_path / "slow.json"
+    argv = ("export", "--design", str(design_file), "--rate", "3", "--format", "json", "--out", str(out))
+    code, _, err = run(capsys, *argv, "--ignore-sampled-check")
+    assert code == 0, err
+    data = json.loads(out.read_text())
+    assert data["certificate"]["sampled_check"]["verdict"] == "unstable"
+    assert not data["certificate"]["sampled_check"]["passed"]
+    code, _, err = run(
+        capsys, "export", "--design", str(design_file), "--rate", "5000", "--format", "c",
+        "--out", str(tmp_path / "no" / "such" / "dir" / "ctl.h"),
+    )  # fmt: skip
+    assert code == 2 and "cannot write controller file" in err and len(err.strip().splitlines()) == 1
