@@ -183,6 +183,8 @@ def test_bad_inputs_are_clear_errors(design, tmp_path):
     ctl = discrete_controller(design, RATE)
     with pytest.raises(InputError, match="1 measured value"):
         ctl.step([0.1, 0.2])
+    with pytest.raises(InputError, match="finite"):
+        ctl.step(float("nan"))
     bad = tmp_path / "bad.json"
     bad.write_text('{"format": "something else"}')
     with pytest.raises(InputError, match="not a frictobs controller file"):

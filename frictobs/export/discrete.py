@@ -161,6 +161,8 @@ class DiscreteController:
         ys = [float(y)] if m == 1 and np.ndim(y) == 0 else [float(v) for v in np.ravel(y)]
         if len(ys) != m:
             raise InputError(f"step needs {m} measured value(s), received {len(ys)}")
+        if not all(math.isfinite(v) for v in ys):
+            raise InputError(f"step needs finite measurements, received {ys}; check the encoder reading")
         ulin = 0.0
         for j in range(n):
             ulin += N[j] * xh[j]
