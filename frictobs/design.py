@@ -249,10 +249,20 @@ class Design(ProblemAndGains):
         return None if self.N is None else np.linalg.eigvals(self.plant.A + self.plant.B @ self.N)
 
     # -- checks --------------------------------------------------------------------------
-    def recheck(self) -> CertificateReport:
+    def recheck(self, *, plant_friction: bool = False) -> CertificateReport:
         """Re-derive every claim with numpy alone: the certificate (:func:`check_certificate`),
         Theorem 2 when N is set, the limits on the gains, and, for a lambda taken from the
-        friction model, that the model still has a sector constant no lower than it."""
+        friction model, that the model still has a sector constant (eq. 5) no lower than it.
+
+        Parameters
+        ----------
+        plant_friction : bool, keyword-only
+            Check that the plant's friction model is covered by the certified lambda whatever
+            the lambda's source (also for a given lambda). A design file carries its plant, so
+            :func:`load_design` and :func:`frictobs.simulation.simulate_design` ask for it: an
+            edited friction (or ``lambda_source``) cannot make the certificate claim a friction
+            it does not cover.
+        """
         report = check_certificate(self.problem, self.gains, self.certificate)
         extra = []
         if self.N is not None:
@@ -265,7 +275,7 @@ class Design(ProblemAndGains):
             rad = float(np.max(np.abs(self.observer_poles)))
             R = lim.max_pole_radius
             extra.append(Check("observer poles within max_pole_radius [rad/s]", rad < R, rad, f"< {R:g}"))
-        if self.plant.friction is not None and self.lambda_source == "friction model":
+        if self.plant.friction is not None and (plant_friction or self.lambda_source == "friction model"):
             own = self.plant.friction.sector_constant()
             extra.append(
                 Check(
@@ -364,7 +374,9 @@ class Design(ProblemAndGains):
 def load_design(path: str | Path, *, recheck: bool = True) -> Design:
     """Read a design JSON file written by ``frictobs synthesize --json``.
 
-    With ``recheck`` (default) the design is re-verified on load (:meth:`Design.recheck`) and a
+    With ``recheck`` (default) the design is re-verified on load (:meth:`Design.recheck` with
+    ``plant_friction=True``: the certificate, Theorem 2, the limits, and that the friction
+    model of the file's plant has a sector constant no lower than the certified lambda) and a
     design that fails, a hand-edited file for instance, raises :class:`CertificateError` with
     the failed checks; ``recheck=False`` returns it unchecked (for a study of an uncertified
     design: then say so in every output).
@@ -374,7 +386,7 @@ def load_design(path: str | Path, *, recheck: bool = True) -> Design:
     data = read_json(path, what="design file")
     design = Design.from_dict(data, source=str(path))
     if recheck:
-        report = design.recheck()
+        report = design.recheck(plant_friction=True)
         if not report.passed:
             raise CertificateError(
                 f"design file {str(path)!r} fails its re-check: {'; '.join(report.failures)}. "

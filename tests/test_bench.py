@@ -246,6 +246,15 @@ def test_bad_input_exits_2_with_one_line(capsys, tmp_path):
     other.write_text('{"format": 99}')
     entry = tmp_path / "entry.json"
     entry.write_text(json.dumps({"format": 1, "mode": "quick", "accuracy": [{"value": 1}], "speed": []}))
+    binary = tmp_path / "binary.json"
+    binary.write_bytes(b"\xff\xfe{")
+    committed = json.loads(BASELINE.read_text())
+    nulls = []
+    for kind, key in (("accuracy", "value"), ("speed", "ratio")):
+        data = json.loads(BASELINE.read_text())
+        data[kind][0][key] = None  # a null that would silently disable the check
+        nulls.append((tmp_path / f"null_{kind}.json", f"{kind} case {committed[kind][0]['name']!r}"))
+        nulls[-1][0].write_text(json.dumps(data))
     no_friction = tmp_path / "nofriction.toml"
     no_friction.write_text(
         "A = [[0.0, 1.0], [0.0, -1.0]]\nB = [[0.0], [1.0]]\nC = [[1.0, 0.0]]\nE = [[0.0, 1.0]]\n"
@@ -255,6 +264,9 @@ def test_bad_input_exits_2_with_one_line(capsys, tmp_path):
         (("--compare", str(bad_json)), "is not valid JSON"),
         (("--compare", str(other)), "not a frictobs bench report"),
         (("--compare", str(entry)), "malformed entry"),
+        (("--compare", str(binary)), "is not UTF-8 text"),
+        (("--compare", str(nulls[0][0])), nulls[0][1] + " has value null and no error"),
+        (("--compare", str(nulls[1][0])), nulls[1][1] + " has ratio null and no error"),
         (("--case", "no.such.case"), "no case matches"),
         (("--plant", str(no_friction)), "has no friction model"),
         (("--plant", str(tmp_path / "missing.toml")), "cannot read plant file"),

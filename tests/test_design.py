@@ -76,14 +76,33 @@ def test_tampered_design_files_are_refused(design, tmp_path, change, failing):
     assert not load_design(path, recheck=False).recheck().passed
 
 
-def test_edited_friction_is_caught(design, tmp_path):
-    """The friction edited to a steeper Stribeck drop (lambda = -65.9): the certificate, for
-    the model's own lambda -2.57, no longer covers the plant's friction."""
+@pytest.mark.parametrize("source", ["friction model", "given"])
+def test_edited_friction_is_caught(design, tmp_path, source):
+    """The friction edited to a steeper Stribeck drop (vs+ = 0.0027 rad/s): the certificate,
+    for lambda = -2.572, no longer covers the plant's friction, whether lambda was the model's
+    or given. The edited branch's lambda is the closed form of eq. (6) for delta = 1, the
+    slope of Fc + (Fs - Fc) exp(-v/vs) + Fv v at v = 0+, from Table I's Fs and Fc."""
     data = json.loads(design.to_json())
-    data["lambda_source"] = "friction model"
+    data["lambda_source"] = source
     data["plant"]["friction"]["positive"]["vs"] = 0.0027
+    fs, fc, fv = 0.57, 0.39, data["plant"]["friction"]["positive"]["Fv"]
+    expected = -(fs - fc) / 0.0027 + fv
     path = _write(tmp_path, data)
-    with pytest.raises(CertificateError, match="friction model's lambda covered"):
+    with pytest.raises(CertificateError, match="friction model's lambda covered") as info:
+        load_design(path)
+    assert f"= {expected:.4g} (needs >= {PAPER_LAMBDA:.6g})" in str(info.value)
+    unchecked = load_design(path, recheck=False)
+    assert unchecked.recheck(plant_friction=True).passed is False
+    assert unchecked.verify().theorem1  # the gains still satisfy Theorem 1 for lambda = -2.572
+
+
+def test_a_given_lambda_above_the_model_is_refused_on_load(arm, tmp_path):
+    """`synthesize --lambda` above the model's sector constant -2.568 certifies another friction:
+    the file carries the arm's, which the certificate does not cover."""
+    above = synthesize(arm, lam=-1.0, max_pole_radius=50.0)
+    assert above.recheck().passed and above.covers_friction is False
+    path = _write(tmp_path, json.loads(above.to_json()))
+    with pytest.raises(CertificateError, match="needs >= -1"):
         load_design(path)
 
 

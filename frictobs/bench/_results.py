@@ -220,6 +220,18 @@ class BenchReport:
             seconds = float(data.get("seconds", 0.0))
         except (KeyError, TypeError, ValueError) as exc:
             raise InputError(f"{source}: malformed entry ({type(exc).__name__}: {exc})") from None
+        for r in acc:
+            if r.value is None and r.error is None:
+                raise InputError(
+                    f"{source}: accuracy case {r.name!r} has value null and no error, so nothing could be "
+                    "compared with it; write the baseline again with `frictobs bench --out FILE.json`"
+                )
+        for r in spd:
+            if r.ratio is None and r.error is None:
+                raise InputError(
+                    f"{source}: speed case {r.name!r} has ratio null and no error, so nothing could be "
+                    "compared with it; write the baseline again with `frictobs bench --out FILE.json`"
+                )
         dup = duplicate_names([r.name for r in acc] + [r.name for r in spd])
         if dup:
             raise InputError(f"{source}: duplicate case names {dup}")
@@ -236,13 +248,7 @@ class BenchReport:
 
 def load_report(path: str | Path) -> BenchReport:
     """Read a report or baseline written by ``frictobs bench --out`` (:class:`InputError` if unusable)."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read baseline file {str(path)!r}: {exc.strerror}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"baseline file {str(path)!r} is not valid JSON: {exc}") from None
+    from .._jsonio import read_json
+
+    data = read_json(path, what="baseline file")
     return BenchReport.from_dict(data, source=f"baseline file {str(path)!r}")

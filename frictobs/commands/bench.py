@@ -175,14 +175,9 @@ def run(args: argparse.Namespace) -> int:
 
     report = run_cases(selection, mode=args.mode, repeats=args.repeats)
     if args.out is not None:
-        from pathlib import Path
+        from .._io import write_text
 
-        from ..errors import InputError
-
-        try:
-            Path(args.out).write_text(report.to_json(), encoding="utf-8")
-        except OSError as exc:
-            raise InputError(f"cannot write {args.out!r}: {exc.strerror}") from None
+        write_text(args.out, report.to_json(), what="bench report")
     comparison = None
     if baseline is not None:
         ran = set(report.names)

@@ -184,7 +184,7 @@ def simulate(
 
 def _recheck(design: Any) -> tuple[bool, list[str]]:
     """Whether ``design`` passes its independent re-check, and what failed."""
-    report = design.recheck()
+    report = design.recheck(plant_friction=True)
     return bool(report.passed), list(report.failures)
 
 
