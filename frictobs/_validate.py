@@ -12,6 +12,12 @@ from .errors import InputError, NonFiniteError, ShapeError
 __all__ = ["as_finite", "as_matrix", "as_positive", "as_vector"]
 
 
+def _shown(value: Any, limit: int = 120) -> str:
+    """``repr(value)`` on one line (numpy prints arrays over several), cut to ``limit`` characters."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _describe(value: Any) -> str:
     arr = np.asarray(value, dtype=object)
     return f"shape {arr.shape}" if arr.ndim else f"scalar {value!r}"
@@ -21,21 +27,21 @@ def _real_array(name: str, value: Any, what: str) -> np.ndarray:
     """``value`` as a float array; booleans, strings and complex numbers are refused (numpy
     would silently turn them into numbers or drop the imaginary part)."""
     if isinstance(value, (str, bytes, bool, dict)):
-        raise InputError(f"{name} must be {what}, received {value!r}")
+        raise InputError(f"{name} must be {what}, received {_shown(value)}")
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be {what}, received {value!r} ({exc})") from None
+        raise InputError(f"{name} must be {what}, received {_shown(value)} ({exc})") from None
     if raw.dtype.kind in "bUSV":
-        raise InputError(f"{name} must be {what}, received {value!r}")
+        raise InputError(f"{name} must be {what}, received {_shown(value)}")
     if raw.dtype.kind == "O" and any(isinstance(v, (str, bytes, bool)) for v in raw.ravel()):
-        raise InputError(f"{name} must be {what}, received {value!r}")
+        raise InputError(f"{name} must be {what}, received {_shown(value)}")
     if raw.dtype.kind == "c" or (raw.dtype.kind == "O" and any(isinstance(v, complex) for v in raw.ravel())):
-        raise InputError(f"{name} must be real, received complex entries {value!r}")
+        raise InputError(f"{name} must be real, received complex entries {_shown(value)}")
     try:
         return np.array(raw, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be {what}, received {value!r} ({exc})") from None
+        raise InputError(f"{name} must be {what}, received {_shown(value)} ({exc})") from None
 
 
 def as_matrix(name: str, value: Any, shape: tuple[int | None, int | None]) -> np.ndarray:

@@ -14,6 +14,7 @@ import argparse
 import importlib
 import re
 import sys
+import warnings
 from collections.abc import Sequence
 
 from .errors import FrictobsError
@@ -72,7 +73,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args._module.run(args))
+        with warnings.catch_warnings():
+            # numpy's overflow/invalid-value warnings are not messages for the user: every
+            # decision compares against its own rounding bound and a non-finite value fails its
+            # check, and what cannot be computed is refused with an error of its own
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return int(args._module.run(args))
     except FrictobsError as exc:
         msg = " ".join(str(exc).split())
         sys.stderr.write(f"frictobs {args.command}: error: {msg}\n")

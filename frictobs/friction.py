@@ -238,6 +238,7 @@ class FrictionModel:
     @classmethod
     def coulomb(cls, Fc: float, *, Fv: float = 0.0) -> FrictionModel:
         """Coulomb friction ``Fc Sign(v)`` plus an optional viscous term (Fig. 1a)."""
+        Fc = _number("Fc", Fc)
         return cls(StribeckBranch(Fs=Fc, Fc=Fc, Fv=Fv))
 
     @classmethod

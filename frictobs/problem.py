@@ -22,7 +22,7 @@ import numpy as np
 
 from ._validate import as_finite, as_matrix, as_positive, as_vector
 from .errors import InputError, ShapeError
-from .plant import Plant
+from .plant import MAX_ENTRY, Plant
 
 __all__ = ["Binding", "Gains", "Limits", "Problem", "ProblemAndGains"]
 
@@ -108,7 +108,9 @@ class Limits:
 class Gains:
     """Observer gain L (n x m), weighting k (m,) and state-feedback gain N (1 x n) or None.
 
-    The arrays are private read-only copies; shapes are checked against each other.
+    The arrays are private read-only copies; shapes are checked against each other, and an
+    entry beyond ``MAX_ENTRY`` (1e100, as for the plant's matrices) is refused: the products of
+    the checks (M, H M B, the polynomials of the SPR test) would overflow double precision.
     """
 
     L: np.ndarray
@@ -124,6 +126,12 @@ class Gains:
             if value is not None:
                 value = np.array(value, dtype=float)
                 value.setflags(write=False)
+                big = float(np.max(np.abs(value)))
+                if big > MAX_ENTRY:
+                    raise InputError(
+                        f"{name} has an entry of magnitude {big:.3g}, beyond what double precision "
+                        f"can check (at most {MAX_ENTRY:g}); give smaller gains or change the units"
+                    )
             object.__setattr__(self, name, value)
 
     @property
@@ -189,6 +197,8 @@ class Problem:
         if isinstance(self.lam, bool):
             raise InputError(f"lambda must be a number, received {self.lam!r}")
         object.__setattr__(self, "lam", as_finite("lambda", self.lam))
+        if abs(self.lam) > 1e150:
+            raise InputError(f"lambda = {self.lam:g} is beyond what double precision can design with")
         if not isinstance(self.limits, Limits):
             raise InputError(f"limits must be a frictobs Limits, received {type(self.limits).__name__}")
 

@@ -32,6 +32,11 @@ def _option(name: str, value: Any, cls: type) -> Any:
     return value
 
 
+#: Largest initial state entry: 1e6 times it (the divergence bound), times gains and the
+#: plant's entries, stays far inside double precision.
+MAX_INITIAL = 1e100
+
+
 def initial_state(plant: Plant, x0: Any = None, xhat0: Any = None) -> np.ndarray:
     """``[x0; xh0]``; each defaults to the Fig. 4 experiment's for a plant with 2 states
     (x(0) = [-1.57, 0], xh(0) = [-1.5, 0]) and must be given otherwise."""
@@ -44,7 +49,15 @@ def initial_state(plant: Plant, x0: Any = None, xhat0: Any = None) -> np.ndarray
                     f"{plant.name!r} has n = {plant.n} (give {name}=..., --{name} with {plant.n} numbers)"
                 )
             value = default
-        out.append(as_vector(name, value, plant.n))
+        vec = as_vector(name, value, plant.n)
+        big = float(np.max(np.abs(vec)))
+        if big > MAX_INITIAL:
+            raise InputError(
+                f"{name} has an entry of magnitude {big:.3g}, beyond what the simulation can follow in "
+                f"double precision (at most {MAX_INITIAL:g}: the divergence bound is 1e6 times the "
+                "initial scale); change the units"
+            )
+        out.append(vec)
     return np.concatenate(out)
 
 
