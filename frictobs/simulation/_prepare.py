@@ -88,6 +88,11 @@ def _zoh(A: np.ndarray, B: np.ndarray, h: float, explicit: bool) -> tuple[np.nda
     return ex[:n, :n].copy(), ex[:n, n:].copy()
 
 
+def _count(x: float) -> str:
+    """A count for a message: 3 digits, "more than 1e308" beyond double precision."""
+    return f"{x:.3g}" if math.isfinite(x) else "more than 1e308"
+
+
 def _steps(T: float, sampling: Sampling, integrator: Integrator) -> tuple[int, int, float, float]:
     """(K, substeps, h, Ts) for T: a duration below one step is refused, K Ts within Ts / 2 of T."""
     dt = integrator.dt
@@ -95,17 +100,25 @@ def _steps(T: float, sampling: Sampling, integrator: Integrator) -> tuple[int, i
         Ts, sub, what = dt, 1, f"one integration step (dt = {dt:.4g} s)"
     else:
         Ts = 1.0 / sampling.rate
-        sub = max(1, math.ceil(Ts / dt - 1e-9))
+        sub = 0  # counted below, once the period is known to be shorter than T
         what = f"one sample period (1 / rate = {Ts:.4g} s at {sampling.rate:.4g} Hz)"
-    if Ts * (1.0 - 1e-12) > T:
+    if not Ts * (1.0 - 1e-12) <= T:  # also a period of inf (a rate below 1/DBL_MAX)
         raise InputError(f"T = {T:.4g} s is shorter than {what}; give a longer T or a shorter step/period")
-    K = max(1, round(T / Ts))
-    steps = K * sub
+    if sub == 0:
+        sub = max(1, math.ceil(Ts / dt - 1e-9))
+    # counted in floats first: T / Ts may exceed every integer (inf for T = 1e308)
+    if max(1.0, T / Ts) * sub > integrator.max_steps:
+        K = max(1.0, T / Ts)
+        steps = K * sub
+    else:
+        K = max(1, round(T / Ts))
+        steps = K * sub
     if steps > integrator.max_steps:
         raise InputError(
-            f"T = {T:.4g} s needs {steps:.3g} integration steps ({K:.3g} samples x {sub} substeps of "
-            f"{Ts / sub:.3g} s), beyond the work budget of {integrator.max_steps:.3g} steps; raise it "
-            "with --max-steps (Integrator(max_steps=...)), or shorten T or lengthen the step"
+            f"T = {T:.4g} s needs {_count(steps)} integration steps ({_count(K)} samples x "
+            f"{_count(sub)} substeps of {Ts / sub:.3g} s), beyond the work budget of "
+            f"{integrator.max_steps:.3g} steps; raise it with --max-steps (Integrator(max_steps=...)), "
+            "or shorten T or lengthen the step"
         )
     return K, sub, Ts / sub, Ts
 
