@@ -79,12 +79,16 @@ def as_vector(name: str, value: Any, length: int | None = None) -> np.ndarray:
 
 def as_finite(name: str, value: Any) -> float:
     """Return ``value`` as a finite float (booleans, strings and complex numbers are refused)."""
-    if isinstance(value, (str, bytes, bool, complex, np.bool_)) or np.iscomplexobj(value):
-        raise InputError(f"{name} must be a real number, received {value!r}")
+    if isinstance(value, (str, bytes, bool, complex, np.bool_)):
+        raise InputError(f"{name} must be a real number, received {_shown(value)}")
+    if isinstance(value, (list, tuple, dict, set)):  # numpy cannot even look at a ragged list
+        raise InputError(f"{name} must be a number, received {_shown(value)}")
+    if np.iscomplexobj(value):
+        raise InputError(f"{name} must be a real number, received {_shown(value)}")
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, received {value!r}") from None
+        raise InputError(f"{name} must be a number, received {_shown(value)}") from None
     if not math.isfinite(x):
         raise NonFiniteError(f"{name} must be finite, received {x}")
     return x

@@ -32,7 +32,9 @@ from typing import Any
 
 import numpy as np
 
+from .errors import InputError
 from .linsys import siso_minimality
+from .plant import MAX_ENTRY
 from .problem import Gains, Problem
 from .spr import spr_report
 
@@ -123,6 +125,12 @@ class Certificate:
 
     def __post_init__(self) -> None:
         P = np.array(self.P, dtype=float)  # a private, read-only copy
+        big = float(np.max(np.abs(P))) if P.size else 0.0
+        if big > MAX_ENTRY:  # inf and NaN are the re-check's to refuse, with their own message
+            raise InputError(
+                f"P has an entry of magnitude {big:.3g}, beyond what double precision can check "
+                f"(at most {MAX_ENTRY:g}); synthesise the design again"
+            )
         P.setflags(write=False)
         object.__setattr__(self, "P", P)
         object.__setattr__(self, "beta", float(self.beta))

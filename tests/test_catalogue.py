@@ -121,6 +121,11 @@ def files(tmp_path_factory) -> dict[str, str]:
     edited("d_no_plant.json", plant=None)
     edited("d_beta_sup.json", beta_sup="abc")  # informative: ignored
     edited("d_no_N.json", N=None)
+    edited("d_lambda_ragged.json", **{"lambda": [1, [2, 3]]})
+    edited("d_P_huge.json", P=[[1e308, 0.0], [0.0, 1.0]])
+    huge_vs = json.loads(json.dumps(design["plant"]))
+    huge_vs["friction"]["positive"]["vs"] = 1e308
+    edited("d_vs_huge.json", plant=huge_vs)
     friction = json.loads(json.dumps(design["plant"]))
     friction["friction"]["positive"]["vs"] = 0.0027
     edited("d_friction.json", plant=friction, lambda_source="given")
@@ -404,6 +409,19 @@ CASES: dict[str, Case] = {
     "simulate design P = I": Case((SIM, "--design", "{d_P.json}"), 1, "fails its re-check"),
     "simulate design friction edited": Case(
         (SIM, "--design", "{d_friction.json}"), 1, "friction model's lambda covered"
+    ),
+    "simulate design lambda ragged": Case(
+        (SIM, "--design", "{d_lambda_ragged.json}"), 2, "lambda must be a number"
+    ),
+    "simulate design P 1e308": Case(
+        (SIM, "--design", "{d_P_huge.json}"), 2, "P has an entry of magnitude 1e+308"
+    ),
+    # vs = 1e308: the friction is Coulomb-like up to huge speeds, lambda = -(Fs - Fc)/vs ~ 0, the
+    # arm's own lambda -1.625 (negative branch) is covered by -2.572: the design still holds
+    "simulate design vs 1e308": Case(
+        (SIM, "--design", "{d_vs_huge.json}", "--T", "0.01", "--json"),
+        0,
+        check=_json(lambda d: d["setup"]["certified"] is True and d["diverged"] is False),
     ),
     "simulate design without N": Case(
         (SIM, "--design", "{d_no_N.json}", "--T", "0.1"), 2, "no feedback gain N"

@@ -49,7 +49,7 @@ def _curvature(br: StribeckBranch) -> float:
         else:
             s2 = -w2 / (1.0 + w) ** 2 + 2.0 * w1 * w1 / (1.0 + w) ** 3
         peak = 1.5 * float(np.abs(s2).max())  # grid safety factor
-    return (br.Fs - br.Fc) / br.vs**2 * peak
+    return (br.Fs - br.Fc) / br.vs / br.vs * peak  # not vs**2: it overflows or underflows to 0
 
 
 def uniqueness(model: FrictionModel, gam: float, EB: float, what: str) -> np.ndarray:
