@@ -73,6 +73,8 @@ FILES: dict[str, str | bytes] = {
     "nan.csv": "velocity,torque\n"
     + "".join(f"{v},{0.4 if v > 0 else -0.4}\n" for v in (1, 2, -1, -2))
     + "0.5,nan\n",
+    "subnormal.csv": ARM_CSV.read_text().replace("-0.682329,", "5e-324,", 1),
+    "huge_torque.csv": ARM_CSV.read_text().replace(",-0.429194", ",1e308", 1),
     "zeros.csv": "velocity,torque\n0,0.1\n0,0.2\n0,0.3\n",
     "binary.csv": b"\xff\xfe\x00\x01velocity",
     "binary.json": b"\xff\xfe{\x00",
@@ -343,6 +345,12 @@ CASES: dict[str, Case] = {
     "fit words": Case((FIT, "{words.csv}"), 2, "abc"),
     "fit nan": Case((FIT, "{nan.csv}"), 2, "nan.csv"),
     "fit zero velocities": Case((FIT, "{zeros.csv}"), 2, "zeros.csv"),
+    "fit velocity 5e-324": Case(
+        (FIT, "{subnormal.csv}"), 2, "line 9: velocity is '5e-324', outside what the fit"
+    ),
+    "fit torque 1e308": Case(
+        (FIT, "{huge_torque.csv}"), 2, "line 9: torque is '1e308', outside what the fit"
+    ),
     "fit delta 0.5": Case((FIT, str(ARM_CSV), "--delta", "0.5"), 2, "delta"),
     "fit inertia 0": Case((FIT, str(ARM_CSV), "--inertia", "0"), 2, "inertia"),
     "fit delta and free delta": Case((FIT, str(ARM_CSV), "--delta", "2", "--free-delta"), 2, "not allowed"),

@@ -55,8 +55,13 @@ def test_write_and_read_round_trip(tmp_path):
 @given(
     rows=st.lists(
         st.tuples(
-            st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False),
-            st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False),
+            # the format's range: magnitudes between 1e-100 and 1e100, or 0 (DATA_MIN, DATA_MAX)
+            st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False).filter(
+                lambda x: x == 0 or abs(x) >= 1e-100
+            ),
+            st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False).filter(
+                lambda x: x == 0 or abs(x) >= 1e-100
+            ),
         ),
         min_size=1,
         max_size=30,
@@ -72,6 +77,17 @@ def test_csv_write_read_round_trip_property(tmp_path_factory, rows):
     np.testing.assert_array_equal(data.velocity, [float(f"{x:.6g}") for x in v])
     np.testing.assert_array_equal(data.torque, [float(f"{x:.6f}") for x in t])
     assert not data.velocity.flags.writeable and not data.torque.flags.writeable
+
+
+def test_values_outside_the_range_of_the_fit_are_refused(tmp_path):
+    with pytest.raises(DataError, match="row 2: velocity 5e-324 is outside what the fit can use"):
+        write_friction_csv(tmp_path / "x.csv", [0.1, 5e-324], [0.4, 0.5])
+    path = tmp_path / "y.csv"
+    path.write_text("velocity,torque\n0.1,0.4\n-0.1,1e101\n")
+    with pytest.raises(DataError, match="line 3: torque is '1e101', outside what the fit can use"):
+        read_friction_csv(path)
+    path.write_text("velocity,torque\n0.0,0.4\n-1e-100,-1e100\n")  # 0 and the ends of the range
+    assert read_friction_csv(path).n == 2
 
 
 def test_write_refuses_non_finite_and_mismatched(tmp_path):

@@ -26,6 +26,16 @@ __all__ = ["FrictionData", "read_friction_csv", "synthetic_experiment", "write_f
 
 
 # -- CSV -----------------------------------------------------------------------------------
+#: Magnitudes a measurement may have (or exactly 0): the fit works in double precision with
+#: squares and logarithms of speeds and torques, which over- or underflow beyond these.
+DATA_MAX, DATA_MIN = 1e100, 1e-100
+_RANGE = f"outside what the fit can use (a finite magnitude between {DATA_MIN:g} and {DATA_MAX:g}, or 0)"
+
+
+def _in_range(x: float) -> bool:
+    return x == 0.0 or DATA_MIN <= abs(x) <= DATA_MAX
+
+
 @dataclass(frozen=True, eq=False)
 class FrictionData:
     """Constant-velocity friction measurements read from a CSV file.
@@ -51,6 +61,10 @@ class FrictionData:
             raise DataError(
                 f"velocity has {v.size} entries but torque has {t.size}; need one torque per velocity"
             )
+        for label, arr in (("velocity", v), ("torque", t)):
+            bad = [float(x) for x in arr if not _in_range(float(x))]
+            if bad:
+                raise DataError(f"{label} holds {bad[0]!r}, {_RANGE}; check the units")
         v.setflags(write=False)
         t.setflags(write=False)
         object.__setattr__(self, "velocity", v)
@@ -128,6 +142,10 @@ def read_friction_csv(path: str | Path) -> FrictionData:
                     f"{name}, line {line}: {label} is {cell!r}; every velocity and torque must be "
                     "a finite number (remove or re-measure that point)"
                 )
+            if not _in_range(x):
+                raise DataError(
+                    f"{name}, line {line}: {label} is {cell!r}, {_RANGE}; check the units of that point"
+                )
             values[j, col] = x
     if values.shape[0] == 0:
         raise DataError(f"{name}: the header has no data rows below it")
@@ -153,6 +171,10 @@ def write_friction_csv(path: str | Path, velocity: Any, torque: Any) -> Path:
             f"row {int(np.flatnonzero(bad)[0]) + 1} has a non-finite velocity or torque; "
             "the CSV format holds finite numbers only"
         )
+    for label, arr in (("velocity", v), ("torque", t)):
+        out = [i for i, x in enumerate(arr) if not _in_range(float(x))]
+        if out:
+            raise DataError(f"row {out[0] + 1}: {label} {float(arr[out[0]])!r} is {_RANGE}")
     lines = ["velocity,torque"] + [f"{a:.6g},{b:.6f}" for a, b in zip(v, t, strict=True)]
     return write_text(path, "\n".join(lines) + "\n", what="data file")
 
