@@ -388,9 +388,17 @@ def load_design(path: str | Path, *, recheck: bool = True) -> Design:
     if recheck:
         report = design.recheck(plant_friction=True)
         if not report.passed:
+            again = "Synthesise it again (frictobs synthesize --out FILE)"
+            if design.covers_friction is False:
+                own = design.plant.friction.sector_constant()
+                again = (
+                    f"The plant's friction has lambda = {own:.6g} below the certified {design.lam:.6g}: "
+                    "synthesise it again for that friction (frictobs synthesize --out FILE without "
+                    "--lambda: the friction model's own)"
+                )
             raise CertificateError(
                 f"design file {str(path)!r} fails its re-check: {'; '.join(report.failures)}. "
-                "Synthesise it again (frictobs synthesize --json), or run it knowingly uncertified "
+                f"{again}, or run it knowingly uncertified "
                 "(frictobs simulate --uncertified; load_design(..., recheck=False))."
             )
     return design
