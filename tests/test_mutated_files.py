@@ -146,14 +146,17 @@ def test_mutated_plant_files_never_crash(content, command):
 
 def test_mutated_design_files_never_crash(design_text):
     @_SETTINGS
-    @given(content=mutated_json(design_text))
-    def check(content):
+    @given(content=mutated_json(design_text), uncertified=st.booleans())
+    def check(content, uncertified):
         with tempfile.TemporaryDirectory() as folder:
             path = Path(folder) / "design.json"
             path.write_bytes(content)
-            code, err = _exit(["simulate", "--design", str(path), "--T", "0.01"])
+            flag = ["--uncertified", "--json"] if uncertified else []
+            code, err = _exit(["simulate", "--design", str(path), "--T", "0.01", *flag])
             _assert_clean(code, err)
-            if code == 1:  # refused on load or diverged: a re-check failure names what failed
+            if code == 1 and not uncertified:  # refused on load, or diverged (said on stdout)
                 assert "fails its re-check" in err or err == "", err
+            if code == 1 and uncertified:  # nothing is refused for its certificate: it diverged
+                assert "fails its re-check" not in err, err
 
     check()
