@@ -431,6 +431,15 @@ CASES: dict[str, Case] = {
         0,
         check=_json(lambda d: d["setup"]["certified"] is True and d["diverged"] is False),
     ),
+    # Theorem 2 for an N given with a design: A + B N = [[0, 1], [8/J, (0.9 - Fv-)/J]] is unstable
+    "simulate design with an unstable N": Case(
+        (SIM, "--design", "{design.json}", "--N", "8", "0.9"), 1, "with the given N: A + B N Hurwitz"
+    ),
+    "simulate design with Table II N": Case(
+        (SIM, "--design", "{design.json}", "--N", "-8", "-0.9", "--T", "0.1", "--json"),
+        0,
+        check=_json(lambda d: d["setup"]["certified"] is True and d["setup"]["N"] == [-8.0, -0.9]),
+    ),
     "simulate design without N": Case(
         (SIM, "--design", "{d_no_N.json}", "--T", "0.1"), 2, "no feedback gain N"
     ),

@@ -226,7 +226,8 @@ def simulate_design(
     failures in ``setup.certificate_failures``; no envelope verdict). The design's plant is
     the controller's model (observer matrices, compensator friction); ``plant`` replaces the
     simulated plant (same n and m), e.g. with other friction or inertia. ``N`` replaces or
-    supplies the feedback gain. With ``envelope=True`` the certificate's alpha and beta are
+    supplies the feedback gain; a given ``N`` joins the re-check (Theorem 2: A + B N Hurwitz for
+    the design's plant), so an unstable one is refused like a failing design. With ``envelope=True`` the certificate's alpha and beta are
     checked along the run (eq. 15) when Theorem 1's assumptions hold. ``x0`` and ``xhat0``
     default to the Fig. 4 experiment's for a 2-state plant (as ``frictobs simulate``); other
     keywords are those of :func:`simulate`.
@@ -236,18 +237,25 @@ def simulate_design(
     if not isinstance(design, Design):
         raise InputError(f"design must be a frictobs Design, received {type(design).__name__}")
     passed, failures = _recheck(design)
-    if not passed and not uncertified:
-        raise CertificateError(
-            "the design fails its independent re-check (" + "; ".join(failures) + "); "
-            "give uncertified=True (--uncertified) to simulate it anyway, marked as uncertified"
-        )
     model = design.plant
     sim = model if plant is None else plant
+    given_N = N is not None
     if N is None:
         N = design.N
     if N is None:
         raise InputError("the design has no feedback gain N; give N=... (--N), A + B N Hurwitz (Theorem 2)")
     gains = Gains.for_plant(model, L=design.L, k=design.k, N=N)
+    if given_N:  # the re-check covered the design's own N: Theorem 2 for the one that runs
+        from ..design import hurwitz_check
+
+        theorem2 = hurwitz_check(model.A, model.B, gains.N)
+        if not theorem2.passed:
+            passed, failures = False, [*failures, "with the given N: " + theorem2.describe()]
+    if not passed and not uncertified:
+        raise CertificateError(
+            "the design fails its independent re-check (" + "; ".join(failures) + "); "
+            "give uncertified=True (--uncertified) to simulate it anyway, marked as uncertified"
+        )
     env = Envelope(alpha=design.alpha, beta=design.beta) if envelope else None
     return _single(
         sim, gains, model=model, z0=initial_state(model, x0, xhat0), T=T,
