@@ -227,10 +227,10 @@ def simulate_design(
     the controller's model (observer matrices, compensator friction); ``plant`` replaces the
     simulated plant (same n and m), e.g. with other friction or inertia. ``N`` replaces or
     supplies the feedback gain; a given ``N`` joins the re-check (Theorem 2: A + B N Hurwitz for
-    the design's plant), so an unstable one is refused like a failing design. With ``envelope=True`` the certificate's alpha and beta are
-    checked along the run (eq. 15) when Theorem 1's assumptions hold. ``x0`` and ``xhat0``
-    default to the Fig. 4 experiment's for a 2-state plant (as ``frictobs simulate``); other
-    keywords are those of :func:`simulate`.
+    the design's plant), so an unstable one is refused like a failing design. With
+    ``envelope=True`` the certificate's alpha and beta are checked along the run (eq. 15) when
+    Theorem 1's assumptions hold. ``x0`` and ``xhat0`` default to the Fig. 4 experiment's for a
+    2-state plant (as ``frictobs simulate``); other keywords are those of :func:`simulate`.
     """
     from ..design import Design
 
