@@ -1,6 +1,7 @@
-"""Property: a mutated plant TOML or design JSON file (a value of another type or size, a key
-removed, the file truncated, bytes flipped or inserted) never gives a traceback, and the exit
-code is always one of 0 (still valid), 1 (a design that fails its re-check) or 2 (bad input)."""
+"""Property: a mutated plant TOML, design JSON or friction data CSV file (a value of another
+type or size, a key removed, the file truncated, bytes replaced) never gives a traceback, and
+the exit code is always one of 0 (still valid), 1 (a design that fails its re-check, or a run
+that diverges) or 2 (bad input)."""
 
 from __future__ import annotations
 
@@ -160,3 +161,45 @@ def test_mutated_design_files_never_crash(design_text):
                 assert "fails its re-check" not in err, err
 
     check()
+
+
+ARM_CSV = (ROOT / "examples" / "arm_friction.csv").read_bytes()
+CSV_CELLS = st.sampled_from(
+    [b"nan", b"inf", b"1e308", b"-1e308", b"", b"abc", b"0", b"1e-320", b"5e-324", b"1,2", b'"1"',
+     b"\xff", b"1e100", b"-1e-100"]
+)  # fmt: skip
+
+
+@st.composite
+def mutated_csv(draw) -> bytes:
+    lines = ARM_CSV.split(b"\n")
+    kind = draw(st.sampled_from(["cell", "cell", "truncate", "bytes", "duplicate"]))
+    if kind == "cell":
+        for _ in range(draw(st.integers(1, 3))):
+            at = draw(st.integers(1, len(lines) - 2))
+            cells = lines[at].split(b",")
+            cells[draw(st.integers(0, len(cells) - 1))] = draw(CSV_CELLS)
+            lines[at] = b",".join(cells)
+        return b"\n".join(lines)
+    if kind == "duplicate":  # one speed only: nothing to identify
+        return b"\n".join(
+            [lines[0]] + [lines[draw(st.integers(1, len(lines) - 2))]] * draw(st.integers(1, 30))
+        )
+    if kind == "truncate":
+        return ARM_CSV[: draw(st.integers(0, len(ARM_CSV) - 1))]
+    data = bytearray(ARM_CSV)
+    for _ in range(draw(st.integers(1, 4))):
+        data[draw(st.integers(0, len(data) - 1))] = draw(st.integers(0, 255))
+    return bytes(data)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(content=mutated_csv(), options=st.sampled_from([[], ["--form", "rational"], ["--loss", "huber"]]))
+def test_mutated_friction_data_never_crash(content, options):
+    """The same for ``frictobs fit`` on mutated constant-velocity data (exit 0 or 2)."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "data.csv"
+        path.write_bytes(content)
+        code, err = _exit(["fit", str(path), *options])
+        _assert_clean(code, err)
+        assert code in (0, 2)
