@@ -11,15 +11,18 @@ check fails.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import re
+import signal
 import sys
+import threading
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from .errors import FrictobsError
 
-__all__ = ["build_parser", "main"]
+__all__ = ["Terminated", "build_parser", "main"]
 
 #: (name, one-line help) of every sub-command, in the order ``--help`` lists them.
 COMMANDS: tuple[tuple[str, str], ...] = (
@@ -49,6 +52,29 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during a command: unwinds as Ctrl-C does (a KeyboardInterrupt, so that no solver
+    or loop mistakes it for a failure and no partial file is left), exit code 143."""
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """While a command runs, SIGTERM raises :class:`Terminated` (the previous handler is put
+    back afterwards; outside the main thread signals cannot be handled and nothing changes)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -73,12 +99,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), _terminate_as_interrupt():
             # numpy's overflow/invalid-value warnings are not messages for the user: every
             # decision compares against its own rounding bound and a non-finite value fails its
             # check, and what cannot be computed is refused with an error of its own
             warnings.simplefilter("ignore", RuntimeWarning)
             return int(args._module.run(args))
+    except Terminated:
+        sys.stderr.write("frictobs: terminated\n")
+        return 143
     except FrictobsError as exc:
         msg = " ".join(str(exc).split())
         sys.stderr.write(f"frictobs {args.command}: error: {msg}\n")

@@ -1,0 +1,57 @@
+"""SIGTERM during a long simulation: the run stops within a second or two, exit code 143, one
+line on stderr, and the files it would have written are left as they were (no temporary file).
+In-process, the handler is put back after each command."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from frictobs.cli import main
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User plus system CPU time of a process (Linux /proc), 0 when it cannot be read."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="needs /proc for the CPU time")
+def test_sigterm_stops_a_long_run_and_writes_nothing(tmp_path):
+    from frictobs.simulation import fig4
+
+    fig4(T=0.01)  # the compiled kernel is in numba's cache for the child process
+    csv_path = tmp_path / "run.csv"
+    csv_path.write_text("previous csv\n")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "frictobs.cli", "simulate", "--T", "9000", "--csv", str(csv_path)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 60.0
+    while _cpu_seconds(proc.pid) < 3.0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.communicate()
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=30)
+    latency = time.monotonic() - sent
+    assert proc.returncode == 143 and err == "frictobs: terminated\n" and out == ""
+    assert latency < 2.0, latency
+    assert csv_path.read_text() == "previous csv\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["run.csv"]
+
+
+def test_the_sigterm_handler_is_put_back(capsys):
+    before = signal.getsignal(signal.SIGTERM)
+    assert main(["friction", "--model", "coulomb", "--Fc", "0.3"]) == 0
+    assert signal.getsignal(signal.SIGTERM) is before
+    assert "lambda = 0" in capsys.readouterr().out
