@@ -32,6 +32,11 @@ def _option(name: str, value: Any, cls: type) -> Any:
     return value
 
 
+#: Largest initial state entry: 1e6 times it (the divergence bound), times gains and the
+#: plant's entries, stays far inside double precision.
+MAX_INITIAL = 1e100
+
+
 def initial_state(plant: Plant, x0: Any = None, xhat0: Any = None) -> np.ndarray:
     """``[x0; xh0]``; each defaults to the Fig. 4 experiment's for a plant with 2 states
     (x(0) = [-1.57, 0], xh(0) = [-1.5, 0]) and must be given otherwise."""
@@ -44,7 +49,15 @@ def initial_state(plant: Plant, x0: Any = None, xhat0: Any = None) -> np.ndarray
                     f"{plant.name!r} has n = {plant.n} (give {name}=..., --{name} with {plant.n} numbers)"
                 )
             value = default
-        out.append(as_vector(name, value, plant.n))
+        vec = as_vector(name, value, plant.n)
+        big = float(np.max(np.abs(vec)))
+        if big > MAX_INITIAL:
+            raise InputError(
+                f"{name} has an entry of magnitude {big:.3g}, beyond what the simulation can follow in "
+                f"double precision (at most {MAX_INITIAL:g}: the divergence bound is 1e6 times the "
+                "initial scale); change the units"
+            )
+        out.append(vec)
     return np.concatenate(out)
 
 
@@ -184,7 +197,7 @@ def simulate(
 
 def _recheck(design: Any) -> tuple[bool, list[str]]:
     """Whether ``design`` passes its independent re-check, and what failed."""
-    report = design.recheck()
+    report = design.recheck(plant_friction=True)
     return bool(report.passed), list(report.failures)
 
 
@@ -213,28 +226,36 @@ def simulate_design(
     failures in ``setup.certificate_failures``; no envelope verdict). The design's plant is
     the controller's model (observer matrices, compensator friction); ``plant`` replaces the
     simulated plant (same n and m), e.g. with other friction or inertia. ``N`` replaces or
-    supplies the feedback gain. With ``envelope=True`` the certificate's alpha and beta are
-    checked along the run (eq. 15) when Theorem 1's assumptions hold. ``x0`` and ``xhat0``
-    default to the Fig. 4 experiment's for a 2-state plant (as ``frictobs simulate``); other
-    keywords are those of :func:`simulate`.
+    supplies the feedback gain; a given ``N`` joins the re-check (Theorem 2: A + B N Hurwitz for
+    the design's plant), so an unstable one is refused like a failing design. With
+    ``envelope=True`` the certificate's alpha and beta are checked along the run (eq. 15) when
+    Theorem 1's assumptions hold. ``x0`` and ``xhat0`` default to the Fig. 4 experiment's for a
+    2-state plant (as ``frictobs simulate``); other keywords are those of :func:`simulate`.
     """
     from ..design import Design
 
     if not isinstance(design, Design):
         raise InputError(f"design must be a frictobs Design, received {type(design).__name__}")
     passed, failures = _recheck(design)
-    if not passed and not uncertified:
-        raise CertificateError(
-            "the design fails its independent re-check (" + "; ".join(failures) + "); "
-            "give uncertified=True (--uncertified) to simulate it anyway, marked as uncertified"
-        )
     model = design.plant
     sim = model if plant is None else plant
+    given_N = N is not None
     if N is None:
         N = design.N
     if N is None:
         raise InputError("the design has no feedback gain N; give N=... (--N), A + B N Hurwitz (Theorem 2)")
     gains = Gains.for_plant(model, L=design.L, k=design.k, N=N)
+    if given_N:  # the re-check covered the design's own N: Theorem 2 for the one that runs
+        from ..design import hurwitz_check
+
+        theorem2 = hurwitz_check(model.A, model.B, gains.N)
+        if not theorem2.passed:
+            passed, failures = False, [*failures, "with the given N: " + theorem2.describe()]
+    if not passed and not uncertified:
+        raise CertificateError(
+            "the design fails its independent re-check (" + "; ".join(failures) + "); "
+            "give uncertified=True (--uncertified) to simulate it anyway, marked as uncertified"
+        )
     env = Envelope(alpha=design.alpha, beta=design.beta) if envelope else None
     return _single(
         sim, gains, model=model, z0=initial_state(model, x0, xhat0), T=T,
