@@ -28,6 +28,7 @@ COMMANDS: tuple[tuple[str, str], ...] = (
     ("friction", "sector constant lambda of a friction model"),
     ("fit", "identify friction (eq. 31) from constant-velocity data, write a plant file"),
     ("simulate", "closed-loop simulation with set-valued friction (Fig. 4), sampled data, metrics"),
+    ("sweep", "robustness sweep of a design: friction mismatch grids, Monte Carlo, on Dask clusters"),
     ("bench", "regression benchmarks: accuracy against the paper, speed against baselines"),
 )
 

@@ -107,14 +107,15 @@ def simulate_batch(
     window: Window | None = None,
     envelope: Envelope | None = None,
     threads: int | None = None,
-    progress: _driver.Progress | None = None,
+    progress: _driver.Progress | bool | None = None,
 ) -> BatchResult:
     """Many closed-loop runs that differ per member (layout in :mod:`frictobs.simulation.batch`).
 
     ``plant`` is the nominal plant (C, E, and the default of every column); ``model`` the
     controller's (default ``plant``). With numba the members run in parallel threads
     (``threads``, default all cores). ``progress(done, total)`` is called after every chunk
-    (integration steps over all members). Other keywords as :func:`frictobs.simulation.simulate`.
+    (integration steps over all members); ``progress=True`` shows a tqdm bar on stderr when it
+    is a terminal. Other keywords as :func:`frictobs.simulation.simulate`.
 
     Raises
     ------
@@ -143,18 +144,29 @@ def simulate_batch(
         plant, gains, members, model=model, z0=initial_state(plant, x0, xhat0), T=T, envelope=env, **options
     )
     n_threads = _threads(threads, p.backend)
-    run = lambda: _driver.run(p, seeds=seed_col, noise=options["sampling"].noise, progress=progress)  # noqa: E731
-    if n_threads is None:
-        out = run()
-    else:
-        import numba
+    shown = None
+    if progress is True:
+        from .._progress import step_progress
 
-        before = numba.get_num_threads()
-        numba.set_num_threads(n_threads)
-        try:
+        progress, shown = step_progress(f"simulate_batch ({B} runs)")
+    elif progress is False:
+        progress = None
+    run = lambda: _driver.run(p, seeds=seed_col, noise=options["sampling"].noise, progress=progress)  # noqa: E731
+    try:
+        if n_threads is None:
             out = run()
-        finally:
-            numba.set_num_threads(before)
+        else:
+            import numba
+
+            before = numba.get_num_threads()
+            numba.set_num_threads(n_threads)
+            try:
+                out = run()
+            finally:
+                numba.set_num_threads(before)
+    finally:
+        if shown is not None:
+            shown.close()
     n = p.n
     matches = all(m.compensator == m.friction for m in members)
     setup = _setup(p, plant, model, gains, options, 1, matches, None, ())

@@ -1,0 +1,180 @@
+"""Run a sweep: cut its runs into chunks, run them on a scheduler, assemble the table.
+
+:func:`sweep` is the Python entry point of ``frictobs sweep``. The table has one row per run in
+run order, whatever the order in which the chunks completed; every run's randomness comes from
+(seed, run index) and the members of a batch never interact, so the table is the same bit for
+bit for every scheduler and chunk size.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..friction import FrictionModel
+from ..plant import Plant
+from ..problem import Gains
+from .params import nominal_value
+from .schedulers import check_scheduler, execute
+from .spec import SweepSpec
+from .summary import SweepSummary, summarize, within
+from .task import SweepTask
+
+__all__ = ["DEFAULT_CHUNK", "SweepResult", "chunk_spans", "sweep"]
+
+#: Runs per chunk by default.
+DEFAULT_CHUNK = 32
+
+
+def chunk_spans(size: int, chunk: int) -> list[tuple[int, int]]:
+    """``[(0, chunk), (chunk, 2 chunk), ...]`` covering ``0..size-1``."""
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise InputError(f"chunk must be an integer >= 1 (runs per chunk), received {chunk!r}")
+    return [(a, min(a + int(chunk), size)) for a in range(0, size, int(chunk))]
+
+
+@dataclass(frozen=True, eq=False)
+class SweepResult:
+    """A sweep's table and summary.
+
+    Attributes
+    ----------
+    spec : SweepSpec
+    columns : dict of str to ndarray
+        One entry per run, in run order: ``run``, the parameters, ``verdict``, ``within`` and
+        the metrics (units in :data:`frictobs.sweep.task.METRIC_COLUMNS`).
+    summary : SweepSummary
+    scheduler : str
+    chunk : int
+        Runs per chunk.
+    """
+
+    spec: SweepSpec
+    columns: dict
+    summary: SweepSummary
+    scheduler: str
+    chunk: int
+
+    def __len__(self) -> int:
+        return len(self.columns["run"])
+
+    def to_dict(self, *, runs: bool = True) -> dict[str, Any]:
+        """Plain JSON: spec, summary and (``runs``) the table as columns."""
+        out: dict[str, Any] = {
+            "spec": self.spec.to_dict(),
+            "scheduler": self.scheduler,
+            "chunk": self.chunk,
+            "summary": self.summary.to_dict(),
+        }
+        if runs:
+            out["runs"] = {n: c.tolist() for n, c in self.columns.items()}
+        return out
+
+
+def sweep(
+    plant: Plant,
+    spec: SweepSpec,
+    *,
+    gains: Gains,
+    model: Plant | None = None,
+    compensator: FrictionModel | None = None,
+    tolerance: float = 1e-3,
+    scheduler: str = "inline",
+    chunk: int = DEFAULT_CHUNK,
+    workers: int | None = None,
+    progress: bool = False,
+    **options: Any,
+) -> SweepResult:
+    """Run every run of ``spec`` against the nominal ``plant`` with ``gains``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The nominal simulated plant; the spec's parameters change it run by run.
+    spec : SweepSpec
+    gains : Gains
+        L, k, N of eq. (10)-(12).
+    model : Plant, optional
+        The controller's model (default ``plant``).
+    compensator : FrictionModel, optional
+        The compensator's nominal friction (default the model's, eq. 11).
+    tolerance : float
+        [rad] on the final-window error (:func:`frictobs.sweep.summary.within`).
+    scheduler : str
+        ``inline``, ``threads``, ``processes`` or ``tcp://HOST:PORT``
+        (:mod:`frictobs.sweep.schedulers`).
+    chunk : int
+        Runs per chunk (the unit of work of a scheduler).
+    workers : int, optional
+        Threads or LocalCluster workers (default: the cores).
+    progress : bool
+        A tqdm bar of runs on stderr when it is a terminal.
+    **options
+        ``x0``, ``xhat0``, ``T``, ``sampling``, ``integrator``, ``compensation`` of
+        :func:`frictobs.simulation.simulate_batch`.
+
+    Raises
+    ------
+    InputError
+        A bad spec, scheduler, chunk or tolerance; a run whose parameters make no valid
+        friction model (checked for every run before any is simulated).
+    """
+    if not isinstance(spec, SweepSpec):
+        raise InputError(f"spec must be a frictobs.sweep.SweepSpec, received {type(spec).__name__}")
+    if not isinstance(plant, Plant):
+        raise InputError(f"plant must be a frictobs Plant, received {type(plant).__name__}")
+    check_scheduler(scheduler)
+    if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
+        raise InputError(f"tolerance must be a positive number of rad, received {tolerance!r}")
+    allowed = {"x0", "xhat0", "T", "sampling", "integrator", "compensation"}
+    extra = set(options) - allowed
+    if extra:
+        raise InputError(f"unknown sweep options {sorted(extra)}; allowed: {sorted(allowed)}")
+    model = plant if model is None else model
+    if compensator is None:
+        compensator = model.friction or plant.friction
+    if compensator is None:
+        raise InputError(f"no friction model for the compensator: {model.name!r} has none")
+    task = SweepTask(
+        plant=plant, model=model, compensator=compensator, gains=gains, spec=spec, options=options
+    )
+    spans = chunk_spans(spec.size, chunk)
+    task.members(0, spec.size)  # every run's models, checked before anything runs
+    parts: dict[int, dict] = {}
+    shown = None
+    if progress:
+        from .._progress import bar
+
+        shown = bar(spec.size, unit="run", desc=f"frictobs sweep ({scheduler})")
+
+    def on_chunk(a: int, b: int, cols: dict) -> None:
+        if a in parts:  # a chunk computed twice (a lost worker): keep the first
+            return
+        parts[a] = cols
+        if shown is not None:
+            shown.update(b - a)
+
+    try:
+        execute(task, spans, scheduler=scheduler, on_chunk=on_chunk, workers=workers)
+    finally:
+        if shown is not None:
+            shown.close()
+    ordered = [parts[a] for a, _ in spans]
+    columns = {n: np.concatenate([p[n] for p in ordered]) for n in ordered[0]}
+    columns = _with_within(columns, tolerance)
+    nominal = {n: nominal_value(n, plant, compensator) for n in spec.names} if spec.is_grid else None
+    summary = summarize(columns, spec.names, tolerance, axes=spec.axes, nominal=nominal)
+    return SweepResult(spec=spec, columns=columns, summary=summary, scheduler=scheduler, chunk=int(chunk))
+
+
+def _with_within(columns: dict, tolerance: float) -> dict:
+    out = {}
+    for n, c in columns.items():
+        out[n] = c
+        if n == "verdict":
+            out["within"] = within(columns, tolerance)
+    return out
