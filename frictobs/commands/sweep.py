@@ -38,7 +38,7 @@ def _count(text: str) -> int:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add = parser.add_argument
     add("--design", metavar="FILE", default=None,
-        help="design JSON of `frictobs synthesize --json` (re-checked on load); or give --k, --L, --N")  # fmt: skip
+        help="design JSON of `frictobs synthesize --json` (re-checked); or --k, --L, --N")  # fmt: skip
     for flag, text in (("--k", "k of eq. (10), one per output"), ("--L", "L of eq. (12), row by row"),
                        ("--N", "N, n numbers")):  # fmt: skip
         add(
@@ -141,7 +141,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         if not all(given):
             raise InputError(
-                "give --design FILE, or all of --k, --L and --N (e.g. Table II: --k 98 --L 100 80 --N -8 -0.9)"
+                "give --design FILE, or all of --k, --L and --N "
+                "(e.g. Table II: --k 98 --L 100 80 --N -8 -0.9)"
             )
         plant = model = load_plant_arg(args.plant)
         gains = Gains.for_plant(model, L=args.L, k=args.k, N=args.N)
@@ -195,7 +196,8 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
     for w in s.worst:
         pars = ", ".join(f"{n} = {w[n]:.4g}" for n in spec.names)
         lines.append(
-            f"    run {w['run']:<6d} {pars}: {w['verdict']}, final-window error {w['final_window_error']:.3e} rad"
+            f"    run {w['run']:<6d} {pars}: {w['verdict']}, "
+            f"final-window error {w['final_window_error']:.3e} rad"
         )
     rate = len(result) / wall if wall > 0 else float("inf")
     lines.append(

@@ -60,7 +60,8 @@ class Axis:
         object.__setattr__(self, "count", int(self.count))
         if self.low > self.high:
             raise InputError(
-                f"{self.name}: LO = {self.low:g} is above HI = {self.high:g}; write {self.name}=LO:HI:N with LO <= HI"
+                f"{self.name}: LO = {self.low:g} is above HI = {self.high:g}; "
+                f"write {self.name}=LO:HI:N with LO <= HI"
             )
         if self.count == 1 and self.low != self.high:
             raise InputError(

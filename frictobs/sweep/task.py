@@ -20,7 +20,7 @@ from ..problem import Gains
 from .params import apply
 from .spec import SweepSpec
 
-__all__ = ["METRIC_COLUMNS", "VERDICTS", "Cancelled", "SweepTask", "run_chunk", "verdict"]
+__all__ = ["METRIC_COLUMNS", "VERDICTS", "CancelledError", "SweepTask", "run_chunk", "verdict"]
 
 #: Metric columns of the results table, with their units.
 METRIC_COLUMNS = {
@@ -32,7 +32,7 @@ METRIC_COLUMNS = {
 VERDICTS = ("diverged", "limit cycle", "hunting", "at rest", "sliding")
 
 
-class Cancelled(Exception):
+class CancelledError(Exception):
     """The sweep was cancelled while this chunk ran (raised from the progress callback)."""
 
 
@@ -98,7 +98,7 @@ def run_chunk(
     """The columns of runs ``start..stop-1`` (``run``, the parameters, the metrics, ``verdict``).
 
     ``threads`` limits numba's threads (1 in a worker that runs chunks side by side);
-    ``cancel``, when set, stops the chunk within one kernel chunk (:class:`Cancelled`).
+    ``cancel``, when set, stops the chunk within one kernel chunk (:class:`CancelledError`).
     """
     from ..simulation import simulate_batch
 
@@ -106,7 +106,7 @@ def run_chunk(
 
     def tick(done: int, total: int) -> None:
         if cancel is not None and cancel.is_set():
-            raise Cancelled("sweep cancelled")
+            raise CancelledError("sweep cancelled")
         if progress is not None:
             progress(done, total)
 
