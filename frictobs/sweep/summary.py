@@ -117,7 +117,7 @@ def margin(axes: Sequence[Any], ok: np.ndarray, nominal: Mapping[str, float | No
         j = int(np.argmin(np.where(bad, mismatch, np.inf)))
         r_fail = float(mismatch[j])
         closest = {n: float(f[j]) for n, f in zip(names, flat, strict=True)}
-        inside = mismatch < r_fail
+        inside = mismatch < r_fail * (1.0 - 1e-9)  # grid values carry rounding (0.9 vs 1.1 around 1)
     else:
         r_fail, closest = float("inf"), None
         inside = np.ones_like(ok)
