@@ -16,9 +16,11 @@ cancelled and the interrupt is re-raised.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import threading
+import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -117,7 +119,7 @@ def _dask(
     task: SweepTask, chunks: Sequence[tuple[int, int]], on_chunk: OnChunk, scheduler: str, workers: int
 ) -> None:
     try:
-        from dask.distributed import Client, LocalCluster, as_completed
+        from dask.distributed import Client, LocalCluster
     except ImportError:
         raise InputError(
             f"--scheduler {scheduler} needs dask.distributed: pip install 'dask[distributed]' "
@@ -125,14 +127,15 @@ def _dask(
         ) from None
     import logging
 
-    logging.getLogger("distributed").setLevel(logging.ERROR)
-    cluster = None
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+    cluster, pids = None, {}
     if scheduler == "processes":
         cluster = LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-            silence_logs=logging.ERROR,
+            silence_logs=logging.CRITICAL,
         )  # fmt: skip
         client = Client(cluster)
+        pids = client.run(os.getpid)  # this machine's worker processes, to stop them at once
     else:
         try:
             client = Client(scheduler, timeout="5s")
@@ -141,22 +144,50 @@ def _dask(
                 f"cannot reach the Dask scheduler at {scheduler} ({exc}); start one with `dask scheduler` "
                 "and workers with `dask worker ADDRESS`, or use --scheduler processes"
             ) from None
-    token = f"{os.getpid()}-{threading.get_ident()}-{np.random.SeedSequence().entropy:x}"[:48]
+    token = f"{os.getpid()}-{np.random.SeedSequence().entropy:x}"[:40]
     futures = []
     try:
         futures = [
             client.submit(run_chunk, task, a, b, threads=1, key=f"frictobs-sweep-{token}-{a}-{b}", retries=2)
             for a, b in chunks
         ]
-        spans = {f.key: span for f, span in zip(futures, chunks, strict=True)}
-        for f in as_completed(futures):
-            a, b = spans[f.key]
-            on_chunk(a, b, f.result())
+        span = {f.key: c for f, c in zip(futures, chunks, strict=True)}
+        pending = list(futures)
+        while pending:  # poll, so that Ctrl-C is seen within 0.05 s
+            ready = [f for f in pending if f.done()]
+            if not ready:
+                time.sleep(0.05)
+                continue
+            keys = {f.key for f in ready}
+            pending = [f for f in pending if f.key not in keys]
+            for f in ready:
+                a, b = span[f.key]
+                on_chunk(a, b, f.result())
     except BaseException:
-        if futures:
-            client.cancel(futures, force=True)
+        _stop(client, cluster, futures, pids)
         raise
-    finally:
-        client.close(timeout=2)
-        if cluster is not None:
-            cluster.close(timeout=2)
+    client.close(timeout=10)
+    if cluster is not None:
+        cluster.close(timeout=10)
+
+
+def _stop(client, cluster, futures, pids: dict) -> None:
+    """Stop at once: cancel the outstanding chunks, kill this machine's worker processes, and
+    leave the rest of the shut-down to a background thread (at most 1 s is waited for it)."""
+    import signal
+
+    for pid in pids.values():
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+
+    def close() -> None:
+        with contextlib.suppress(Exception):  # best effort: the process is exiting anyway
+            if futures and not pids:
+                client.cancel(futures, force=True)
+            client.close(timeout=1)
+            if cluster is not None:
+                cluster.close(timeout=1)
+
+    t = threading.Thread(target=close, daemon=True, name="frictobs-sweep-stop")
+    t.start()
+    t.join(1.0)
