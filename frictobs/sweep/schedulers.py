@@ -176,6 +176,8 @@ def _stop(client, cluster, futures, pids: dict) -> None:
     leave the rest of the shut-down to a background thread (at most 1 s is waited for it)."""
     import signal
 
+    if cluster is not None:
+        cluster.shutdown_on_close = False  # distributed's exit handler would wait 10 s to close it
     for pid in pids.values():
         with contextlib.suppress(ProcessLookupError):
             os.kill(pid, signal.SIGKILL)

@@ -1,0 +1,219 @@
+"""Sweeps on every scheduler give the same table; a lost worker loses no run; Ctrl-C stops.
+
+The cluster tests start real Dask processes on 127.0.0.1 (a LocalCluster of 2 worker
+processes; a ``dask scheduler`` and ``dask worker`` started here as separate processes) and
+stop them. They are skipped, with the reason, only when dask.distributed is not importable.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from frictobs.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
+from frictobs.problem import Gains
+from frictobs.simulation import Sampling
+from frictobs.sweep import SweepSpec, SweepTask, chunk_spans, sweep
+from frictobs.sweep.schedulers import execute
+from frictobs.sweep.table import table_csv
+
+try:
+    import distributed  # noqa: F401
+
+    HAVE_DASK = True
+except ImportError:
+    HAVE_DASK = False
+
+needs_dask = pytest.mark.skipif(not HAVE_DASK, reason="dask.distributed is not importable")
+
+GAINS = Gains(L=NOMINAL_L, k=NOMINAL_K, N=NOMINAL_N)
+LAB = Sampling(rate=5000, quantize=20000)
+SPEC = SweepSpec(monte_carlo=12, spread=0.2, seed=5)
+OPTIONS = {"sampling": LAB, "T": 0.3}
+
+
+@pytest.fixture(scope="module")
+def reference(arm):
+    """The sweep run inline in one chunk: the table every other scheduler must reproduce."""
+    return table_csv(sweep(arm, SPEC, gains=GAINS, chunk=12, **OPTIONS).columns)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _dask_cli() -> str:
+    path = Path(sys.executable).with_name("dask")
+    return str(path) if path.exists() else shutil.which("dask") or "dask"
+
+
+class _Cluster:
+    """A ``dask scheduler`` and ``workers`` single-threaded ``dask worker`` processes."""
+
+    def __init__(self, workers: int, *, nanny: bool = True) -> None:
+        port = _free_port()
+        self.address = f"tcp://127.0.0.1:{port}"
+        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+        self.scheduler = subprocess.Popen(
+            [_dask_cli(), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"], **quiet
+        )
+        extra = [] if nanny else ["--no-nanny"]
+        self.workers = [
+            subprocess.Popen(
+                [_dask_cli(), "worker", self.address, "--nthreads", "1", "--no-dashboard", *extra], **quiet
+            )
+            for _ in range(workers)
+        ]
+        from dask.distributed import Client
+
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                with Client(self.address, timeout="2s") as c:
+                    if len(c.scheduler_info()["workers"]) == workers:
+                        return
+            except OSError:  # the scheduler is not listening yet
+                time.sleep(0.3)
+                continue
+            if time.monotonic() > deadline:
+                self.stop()
+                raise RuntimeError("the Dask test cluster did not start within 60 s")
+            time.sleep(0.3)
+
+    def stop(self) -> None:
+        for p in [*self.workers, self.scheduler]:
+            if p.poll() is None:
+                p.terminate()
+        for p in [*self.workers, self.scheduler]:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_threads_give_the_inline_table(arm, reference):
+    got = sweep(arm, SPEC, gains=GAINS, chunk=5, scheduler="threads", workers=2, **OPTIONS)
+    assert table_csv(got.columns) == reference
+
+
+@needs_dask
+def test_a_local_cluster_of_two_worker_processes_gives_the_inline_table(arm, reference):
+    got = sweep(arm, SPEC, gains=GAINS, chunk=4, scheduler="processes", workers=2, **OPTIONS)
+    assert table_csv(got.columns) == reference
+
+
+@needs_dask
+def test_a_scheduler_and_worker_started_as_processes_give_the_inline_table(arm, reference):
+    cluster = _Cluster(1)
+    try:
+        got = sweep(arm, SPEC, gains=GAINS, chunk=3, scheduler=cluster.address, **OPTIONS)
+    finally:
+        cluster.stop()
+    assert table_csv(got.columns) == reference
+    assert cluster.scheduler.poll() is not None and all(w.poll() is not None for w in cluster.workers)
+
+
+@needs_dask
+def test_a_worker_killed_mid_sweep_loses_no_run_and_duplicates_none(arm):
+    spec = SweepSpec(monte_carlo=24, spread=0.2, seed=9)
+    options = {"sampling": LAB, "T": 1.0}
+    task = SweepTask(plant=arm, model=arm, compensator=arm.friction, gains=GAINS, spec=spec, options=options)
+    spans = chunk_spans(spec.size, 2)
+    cluster = _Cluster(2, nanny=False)
+    received: list[tuple[int, int]] = []
+    parts: dict[int, dict] = {}
+
+    def on_chunk(a: int, b: int, cols: dict) -> None:
+        received.append((a, b))
+        parts[a] = cols
+        if len(received) == 1:  # both workers are busy: kill one of the two worker processes
+            cluster.workers[0].kill()
+
+    try:
+        execute(task, spans, scheduler=cluster.address, on_chunk=on_chunk)
+    finally:
+        cluster.stop()
+    assert cluster.workers[0].returncode == -signal.SIGKILL
+    assert sorted(received) == spans  # every chunk delivered exactly once
+    runs = np.concatenate([parts[a]["run"] for a, _ in spans])
+    assert list(runs) == list(range(spec.size))
+    ref = sweep(arm, spec, gains=GAINS, chunk=24, **options)
+    got = {n: np.concatenate([parts[a][n] for a, _ in spans]) for n in parts[0]}
+    got["within"] = ref.columns["within"]  # added by sweep(), not by a chunk
+    assert table_csv({n: got[n] for n in ref.columns}) == table_csv(ref.columns)
+
+
+def test_an_unreachable_scheduler_is_one_line_exit_2(capsys):
+    from .cli_runner import run
+
+    port = _free_port()  # nobody listens there
+    code, out, err = run(
+        capsys, "sweep", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9", "--vary", "scale=1:1:1",
+        "--T", "0.1", "--scheduler", f"tcp://127.0.0.1:{port}",
+    )  # fmt: skip
+    if not HAVE_DASK:
+        assert code == 2 and "pip install 'dask[distributed]'" in err
+        return
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}" in err
+
+
+def _cpu_seconds(pid: int, *, children: bool = False) -> float:
+    """User plus system CPU time of a process, or of its child processes (Linux /proc)."""
+
+    def stat(p: int) -> list[str]:
+        try:
+            return Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            return []
+
+    pids = [pid]
+    if children:
+        procs = [int(d) for d in os.listdir("/proc") if d.isdigit()]
+        pids = [p for p in procs if (f := stat(p)) and int(f[1]) == pid]
+    total = 0.0
+    for p in pids:
+        f = stat(p)
+        if f:
+            total += (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+    return total
+
+
+def _cli(*argv: str) -> list[str]:
+    return [sys.executable, "-c", "import sys; from frictobs.cli import main; sys.exit(main())", *argv]
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="needs /proc for the CPU time")
+@pytest.mark.parametrize("scheduler", ["inline", pytest.param("processes", marks=needs_dask)])
+def test_ctrl_c_stops_a_sweep_within_two_seconds_and_writes_nothing(tmp_path, scheduler):
+    out_csv = tmp_path / "table.csv"
+    proc = subprocess.Popen(
+        _cli("sweep", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9", "--monte-carlo", "5000",
+             "--spread", "20", "--rate", "5000", "--quantize", "20000", "--scheduler", scheduler,
+             "--workers", "2", "--out", str(out_csv), "--plot", str(tmp_path / "fig.png")),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    # wait until the runs are under way (5000 runs take minutes): the CPU time of the command
+    # (inline) or of its worker processes (processes) passes what start-up and numba's cache need
+    deadline = time.monotonic() + 90.0
+    while _cpu_seconds(proc.pid, children=scheduler == "processes") < 4.0 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert proc.poll() is None, proc.communicate()
+    sent = time.monotonic()
+    os.kill(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    latency = time.monotonic() - sent
+    assert proc.returncode == 130 and "interrupted" in err and out == "", err
+    assert latency < 2.0, latency
+    assert list(tmp_path.iterdir()) == []
