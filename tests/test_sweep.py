@@ -272,3 +272,60 @@ def test_cli_parquet_without_pyarrow_suggests_csv(capsys, tmp_path):
 def test_cli_monte_carlo_count_must_be_a_positive_integer(capsys):
     code, _, err = run_usage(capsys, "sweep", *TABLE_II, "--monte-carlo", "0", "--spread", "10")
     assert code == 2 and "whole number >= 1" in err
+
+
+# -- progress bars --------------------------------------------------------------------------
+def _stderr_on_a_terminal(code: str) -> str:
+    """What ``python -c code`` writes to stderr when stderr is a terminal (a pseudo-terminal)."""
+    import fcntl
+    import os
+    import pty
+    import struct
+    import subprocess
+    import sys
+    import termios
+
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # 24 x 100 characters
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=slave)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:  # the terminal closed: the child exited
+            break
+        if not data:
+            break
+        chunks.append(data)
+    proc.wait(timeout=120)
+    os.close(master)
+    assert proc.returncode == 0
+    return b"".join(chunks).decode(errors="replace")
+
+
+def test_progress_bars_on_a_terminal_only():
+    pytest.importorskip("tqdm")
+    pytest.importorskip("pty")
+    batch = (
+        "import frictobs; from frictobs.simulation import perturbed_frictions, simulate_batch; "
+        "from frictobs.problem import Gains; arm = frictobs.rotating_arm(); "
+        "simulate_batch(arm, gains=Gains(L=[[100], [80]], k=[98], N=[[-8, -0.9]]), "
+        "frictions=perturbed_frictions(arm.friction, 4), T=1.0, progress=True)"
+    )
+    assert "simulate_batch (4 runs)" in _stderr_on_a_terminal(batch)
+    cli = "import sys; from frictobs.cli import main; sys.exit(main({}))"
+    argv = ["sweep", *TABLE_II, "--vary", "scale=0.9:1.1:3", "--T", "0.2"]
+    assert "frictobs sweep (inline)" in _stderr_on_a_terminal(cli.format(argv))
+    assert _stderr_on_a_terminal(cli.format([*argv, "--quiet"])) == ""
+    assert _stderr_on_a_terminal(cli.format([*argv, "--json"])) == ""
+
+
+def test_simulate_batch_progress_true_off_a_terminal_prints_nothing(arm, capsys):
+    from frictobs.simulation import perturbed_frictions, simulate_batch
+
+    fr = perturbed_frictions(arm.friction, 3)
+    a = simulate_batch(arm, gains=GAINS, frictions=fr, T=0.2, progress=True)
+    b = simulate_batch(arm, gains=GAINS, frictions=fr, T=0.2)
+    assert capsys.readouterr().err == ""
+    assert a.steady_state_error.tolist() == b.steady_state_error.tolist()
