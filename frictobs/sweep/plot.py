@@ -80,7 +80,7 @@ def _heat_map(ax: Any, result: Any, nominal: dict, tol: float) -> None:
         ax.plot([nominal[b.name]], [nominal[a.name]], "r*", ms=14, label="nominal")
     ax.set_xlabel(b.name)
     ax.set_ylabel(a.name)
-    ax.legend(loc="upper right", fontsize=8, framealpha=0.6)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=8, frameon=False)
 
 
 def _curve(ax: Any, result: Any, nominal: dict, tol: float) -> None:
