@@ -329,3 +329,31 @@ def test_simulate_batch_progress_true_off_a_terminal_prints_nothing(arm, capsys)
     b = simulate_batch(arm, gains=GAINS, frictions=fr, T=0.2)
     assert capsys.readouterr().err == ""
     assert a.steady_state_error.tolist() == b.steady_state_error.tolist()
+
+
+def test_cli_monte_carlo_from_a_fit_and_the_figures(capsys, tmp_path):
+    from pathlib import Path
+
+    data = Path(__file__).resolve().parents[1] / "examples" / "arm_friction.csv"
+    code, fit_json, err = run(capsys, "fit", str(data), "--json")
+    assert code == 0, err
+    fit_path = tmp_path / "fit.json"
+    fit_path.write_text(fit_json)
+    mc_png, heat_png = tmp_path / "mc.png", tmp_path / "heat.png"
+    code, out, err = run(
+        capsys, "sweep", *TABLE_II, "--monte-carlo", "3", "--from-fit", str(fit_path), "--rate", "5000",
+        "--T", "0.2", "--plot", str(mc_png), "--json",
+    )  # fmt: skip
+    assert code == 0, err
+    runs = json.loads(out)["runs"]
+    assert runs["run"] == [0, 1, 2] and "Fv+" in runs and "delta-" in runs
+    spec = SweepSpec(monte_carlo=3, fit=json.loads(fit_json), seed=0)
+    assert runs["Fs+"] == [spec.values(i, rotating_arm().friction)["Fs+"] for i in range(3)]
+    code, out, err = run(
+        capsys, "sweep", *TABLE_II, "--vary", "J=0.02:0.03:2", "--vary", "comp.scale=0.9:1.1:2",
+        "--T", "0.2", "--plot", str(heat_png),
+    )  # fmt: skip
+    assert code == 0, err
+    assert "4 runs, grid J 0.02..0.03 (2) x comp.scale 0.9..1.1 (2)" in out
+    for png in (mc_png, heat_png):
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -1,7 +1,9 @@
 """Figures of a sweep: a heat map for a 2-D grid, a curve for a 1-D grid, histograms otherwise.
 
 Every figure shows the final-window error ``max |y|`` over the final window [rad] on a log
-scale, the tolerance, and (grids) the nominal point; histograms stack the runs by verdict.
+scale, the tolerance, and (grids) the nominal point; histograms stack the runs by verdict, and
+the second histogram gives the frequency [Hz] of the runs that oscillate (limit cycle, else
+hunting).
 """
 
 from __future__ import annotations
@@ -123,9 +125,16 @@ def _histograms(fig: Any, result: Any, tol: float) -> None:
     ax.set_ylabel("runs")
     ax.legend(fontsize=8)
     ax2 = fig.add_subplot(1, 2, 2)
-    torque = np.asarray(result.columns["peak_torque"], dtype=float)
-    torque = torque[np.isfinite(torque)]
-    if torque.size:
-        ax2.hist(torque, bins=30, color="tab:gray")
-    ax2.set_xlabel("peak torque [N m]")
+    lc = np.asarray(result.columns["limit_cycle_frequency"], dtype=float)
+    hunt = np.asarray(result.columns["hunting_frequency"], dtype=float)
+    freq = np.where(np.isfinite(lc), lc, hunt)  # a run's oscillation: its limit cycle, else its hunting
+    used = [(freq[(verdicts == v) & np.isfinite(freq)], v) for v in ("limit cycle", "hunting")]
+    used = [(d, v) for d, v in used if d.size]
+    if used:
+        ax2.hist([d for d, _ in used], bins=30, stacked=True, color=[_COLOURS[v] for _, v in used],
+                 label=[v for _, v in used])  # fmt: skip
+        ax2.legend(fontsize=8)
+    else:
+        ax2.text(0.5, 0.5, "no run oscillates", ha="center", va="center", transform=ax2.transAxes)
+    ax2.set_xlabel("oscillation frequency [Hz] (limit cycle or hunting)")
     ax2.set_ylabel("runs")
