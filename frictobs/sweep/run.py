@@ -8,6 +8,7 @@ bit for every scheduler and chunk size.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -18,7 +19,7 @@ from ..errors import InputError
 from ..friction import FrictionModel
 from ..plant import Plant
 from ..problem import Gains
-from .params import nominal_value
+from .params import apply, nominal_value
 from .schedulers import check_scheduler, execute
 from .spec import SweepSpec
 from .summary import SweepSummary, summarize, within
@@ -143,7 +144,7 @@ def sweep(
         plant=plant, model=model, compensator=compensator, gains=gains, spec=spec, options=options
     )
     spans = chunk_spans(spec.size, chunk)
-    task.members(0, spec.size)  # every run's models, checked before anything runs
+    _precheck(task, spans[0])
     parts: dict[int, dict] = {}
     shown = None
     if progress:
@@ -169,6 +170,19 @@ def sweep(
     nominal = {n: nominal_value(n, plant, compensator) for n in spec.names} if spec.is_grid else None
     summary = summarize(columns, spec.names, tolerance, axes=spec.axes, nominal=nominal)
     return SweepResult(spec=spec, columns=columns, summary=summary, scheduler=scheduler, chunk=int(chunk))
+
+
+def _precheck(task: SweepTask, first: tuple[int, int]) -> None:
+    """Refuse a spec with an invalid run before anything runs: a grid's validity conditions
+    (Fs >= Fc >= 0, vs > 0, delta >= 1, J > 0) are monotone in every parameter, so the corners
+    of the grid decide them; a Monte Carlo spec is checked on its first chunk (a spread is
+    always valid; a shifted fit draw that is not raises in its chunk)."""
+    spec = task.spec
+    if spec.is_grid:
+        for corner in itertools.product(*[(a.low, a.high) for a in spec.axes]):
+            apply(task.plant, task.compensator, dict(zip(spec.names, corner, strict=True)))
+    else:
+        task.members(*first)
 
 
 def _with_within(columns: dict, tolerance: float) -> dict:
