@@ -357,3 +357,23 @@ def test_cli_monte_carlo_from_a_fit_and_the_figures(capsys, tmp_path):
     assert "4 runs, grid J 0.02..0.03 (2) x comp.scale 0.9..1.1 (2)" in out
     for png in (mc_png, heat_png):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_design_file_equals_its_gains_and_a_failing_design_exits_1(capsys, tmp_path):
+    from .sim_designs import arm_design, broken_design, design_json
+
+    design = arm_design(rotating_arm(), 150.0, (200.0, 5000.0))
+    good, bad = tmp_path / "design.json", tmp_path / "broken.json"
+    good.write_text(design_json(design), encoding="utf-8")
+    bad.write_text(design_json(broken_design(rotating_arm())), encoding="utf-8")
+    common = ("--vary", "comp.scale=0.9:1.1:3", "--rate", "5000", "--T", "0.3", "--json")
+    code, out, err = run(capsys, "sweep", "--design", str(good), *common)
+    assert code == 0, err
+    gains = [str(x) for x in (*design.k, "--L", *design.L.ravel(), "--N", *design.N.ravel())]
+    code2, out2, err2 = run(capsys, "sweep", "--k", *gains, *common)
+    assert code2 == 0, err2
+    assert json.loads(out)["runs"] == json.loads(out2)["runs"]
+    code, out, err = run(capsys, "sweep", "--design", str(bad), *common)
+    assert code == 1 and out == "" and "re-check" in err and err.count("\n") == 1
+    code, _, err = run(capsys, "sweep", "--design", str(good), "--k", "98", *common)
+    assert code == 2 and "not both" in err

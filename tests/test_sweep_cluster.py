@@ -195,7 +195,7 @@ def _cli(*argv: str) -> list[str]:
 
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="needs /proc for the CPU time")
-@pytest.mark.parametrize("scheduler", ["inline", pytest.param("processes", marks=needs_dask)])
+@pytest.mark.parametrize("scheduler", ["inline", "threads", pytest.param("processes", marks=needs_dask)])
 def test_ctrl_c_stops_a_sweep_within_two_seconds_and_writes_nothing(tmp_path, scheduler):
     out_csv = tmp_path / "table.csv"
     proc = subprocess.Popen(
