@@ -377,3 +377,18 @@ def test_cli_design_file_equals_its_gains_and_a_failing_design_exits_1(capsys, t
     assert code == 1 and out == "" and "re-check" in err and err.count("\n") == 1
     code, _, err = run(capsys, "sweep", "--design", str(good), "--k", "98", *common)
     assert code == 2 and "not both" in err
+
+
+def test_an_inline_sweep_imports_no_dask():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from frictobs.cli import main; "
+        "main(['sweep', '--k', '98', '--L', '100', '80', '--N', '-8', '-0.9', '--vary', 'scale=1:1:1', "
+        "'--T', '0.1', '--quiet']); "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed', 'tqdm')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[]"
