@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-__all__ = ["bar", "step_progress"]
+__all__ = ["bar", "counted", "step_progress"]
 
 
 def bar(total: float, *, unit: str, enabled: bool = True, desc: str | None = None) -> Any | None:
@@ -31,5 +31,22 @@ def step_progress(desc: str) -> tuple[Any, Any]:
         if b.total != total:
             b.total = total
         b.update(done - b.n)
+
+    return callback, b
+
+
+def counted(total: int, *, unit: str, desc: str, enabled: bool = True) -> tuple[Any, Any]:
+    """``(callback, bar)``: ``callback(name)``, called before each of ``total`` items, advances a
+    bar past the previous item and shows ``name``; both None when no bar is shown."""
+    b = bar(total, unit=unit, desc=desc, enabled=enabled)
+    if b is None:
+        return None, None
+    started = []
+
+    def callback(name: str) -> None:
+        if started:
+            b.update(1)
+        started.append(name)
+        b.set_postfix_str(name, refresh=True)
 
     return callback, b

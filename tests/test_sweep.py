@@ -392,3 +392,12 @@ def test_an_inline_sweep_imports_no_dask():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_bench_progress_bar_on_a_terminal_only():
+    pytest.importorskip("tqdm")
+    pytest.importorskip("pty")
+    cli = "import sys; from frictobs.cli import main; sys.exit(main({}))"
+    argv = ["bench", "--case", "paper.table_i*"]
+    assert "frictobs bench" in _stderr_on_a_terminal(cli.format(argv))
+    assert _stderr_on_a_terminal(cli.format([*argv, "--json"])) == ""

@@ -171,9 +171,15 @@ def run(args: argparse.Namespace) -> int:
     if args.list:
         print(_list(selection))
         return 0
+    from .._progress import counted
     from ..bench import run_cases
 
-    report = run_cases(selection, mode=args.mode, repeats=args.repeats)
+    tick, shown = counted(len(selection), unit="case", desc="frictobs bench", enabled=not args.json)
+    try:
+        report = run_cases(selection, mode=args.mode, repeats=args.repeats, progress=tick)
+    finally:
+        if shown is not None:
+            shown.close()
     if args.out is not None:
         from pathlib import Path
 
