@@ -401,3 +401,17 @@ def test_bench_progress_bar_on_a_terminal_only():
     argv = ["bench", "--case", "paper.table_i*"]
     assert "frictobs bench" in _stderr_on_a_terminal(cli.format(argv))
     assert _stderr_on_a_terminal(cli.format([*argv, "--json"])) == ""
+
+
+def test_a_result_rechecks_and_a_tampered_table_does_not(arm):
+    from dataclasses import replace
+
+    res = sweep(arm, SweepSpec(axes=(Axis("scale", 0.9, 1.1, 3),)), gains=GAINS, sampling=LAB, T=0.3)
+    assert res.recheck() == []
+    cols = dict(res.columns)
+    assert not res.columns["within"].any()  # 0.3 s: no run has settled yet
+    cols["final_window_error"] = cols["final_window_error"] * 0.0  # every run within the tolerance
+    assert any("within column" in f for f in replace(res, columns=cols).recheck())
+    cols = dict(res.columns)
+    cols["run"] = cols["run"][::-1].copy()
+    assert replace(res, columns=cols).recheck() == ["the run column is not 0..2 in order"]

@@ -157,6 +157,11 @@ def run(args: argparse.Namespace) -> int:
         xhat0=args.xhat0, T=args.T, sampling=Sampling(rate=args.rate, quantize=args.quantize),
     )  # fmt: skip
     wall = time.perf_counter() - t0
+    failures = result.recheck()
+    if failures:
+        from ..errors import CertificateError
+
+        raise CertificateError("the sweep's table fails its re-check: " + "; ".join(failures))
     if args.out is not None:
         write_table(args.out, result.columns)
     if args.plot is not None:

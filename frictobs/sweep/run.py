@@ -63,6 +63,25 @@ class SweepResult:
     def __len__(self) -> int:
         return len(self.columns["run"])
 
+    def recheck(self) -> list[str]:
+        """What does not hold (empty when all does): every run 0..N-1 present once in order,
+        ``within`` re-derived from the metrics and the tolerance, and the summary (counts,
+        worst runs, margin) re-derived from the table."""
+        cols, s = self.columns, self.summary
+        failures = []
+        if not np.array_equal(cols["run"], np.arange(self.spec.size)):
+            failures.append(f"the run column is not 0..{self.spec.size - 1} in order")
+            return failures
+        if not np.array_equal(cols["within"], within(cols, s.tolerance)):
+            failures.append(
+                "the within column does not follow from final_window_error, diverged and the tolerance"
+            )
+        nominal = None if s.margin is None else s.margin.nominal
+        again = summarize(cols, self.spec.names, s.tolerance, axes=self.spec.axes, nominal=nominal)
+        if again.to_dict() != s.to_dict():
+            failures.append("the summary does not follow from the table")
+        return failures
+
     def to_dict(self, *, runs: bool = True) -> dict[str, Any]:
         """Plain JSON: spec, summary and (``runs``) the table as columns."""
         out: dict[str, Any] = {
