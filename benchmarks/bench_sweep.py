@@ -48,6 +48,7 @@ def main() -> None:
     ap.add_argument("--chunk", type=int, default=32, help="runs per chunk (default 32)")
     ap.add_argument("--workers", type=int, default=_cores(), help="threads or worker processes")
     ap.add_argument("--repeats", type=int, default=None, help="interleaved repeats (default 2 quick, 1 else)")
+    ap.add_argument("--paths", default="inline,threads,cluster", help="comma-separated subset of the paths")
     args = ap.parse_args()
     runs = args.runs or (256 if args.quick else 100_000)
     repeats = args.repeats or (2 if args.quick else 1)
@@ -73,6 +74,11 @@ def main() -> None:
                                           workers=W),
             "cluster": lambda s, c: sweep(arm, s, gains=GAINS, sampling=LAB, chunk=c, scheduler=address),
         }  # fmt: skip
+        chosen = args.paths.split(",")
+        unknown = set(chosen) - set(paths)
+        if unknown or "inline" not in chosen or "cluster" not in chosen:
+            raise SystemExit(f"--paths: {list(paths)} with inline and cluster, received {args.paths}")
+        paths = {n: paths[n] for n in chosen}
         warm = SweepSpec(monte_carlo=2 * W, spread=0.2, seed=1)
         for fn in paths.values():  # compile / load the kernel everywhere
             fn(warm, 1)
@@ -86,9 +92,9 @@ def main() -> None:
         for n in paths:
             rate = runs / med[n]
             print(f"   {n:8s} {med[n]:8.2f} s   {rate:8.1f} runs/s   {rate / W:7.1f} runs/s/core")
-        ratio = med["cluster"] / med["inline"], med["threads"] / med["inline"]
-        print(f"   cluster / inline time = {ratio[0]:.3f}   threads / inline = {ratio[1]:.3f}   "
-              f"tables identical: {same}")  # fmt: skip
+        others = [n for n in paths if n != "inline"]
+        ratios = "   ".join(f"{n} / inline time = {med[n] / med['inline']:.3f}" for n in others)
+        print(f"   {ratios}   tables identical: {same}")
 
         tiny = SweepSpec(monte_carlo=max(64, 8 * W), spread=0.2, seed=2)
         over = {}
@@ -97,7 +103,7 @@ def main() -> None:
             for _ in range(3):
                 t = time.perf_counter()
                 sweep(arm, tiny, gains=GAINS, sampling=LAB, T=1e-3, chunk=1,
-                      scheduler={"inline": "inline", "threads": "threads", "cluster": address}[n],
+                      scheduler=address if n == "cluster" else n,
                       workers=W if n == "threads" else None)  # fmt: skip
                 ts.append(time.perf_counter() - t)
             over[n] = statistics.median(ts) / tiny.size
