@@ -13,9 +13,11 @@ A parameter name is one of
 * any of the friction names with the prefix ``comp.`` (``comp.scale``, ``comp.Fs+``): the
   same change applied to the compensator's friction model (eq. 11) instead of the plant's.
 
-Values are absolute except ``scale``. The nominal value of a name (where the robustness margin
-is centred) is the plant's or compensator's own value, 1 for ``scale``; an unsigned name has
-none when the two branches differ (vary ``Fs+`` and ``Fs-``, or ``scale``).
+Values are absolute except ``scale``; with both, ``scale`` acts first and an absolute value
+then replaces its parameter (``scale`` with ``Fs+`` scales Fc and the other branch's Fs). The
+nominal value of a name (where the robustness margin is centred) is the plant's or
+compensator's own value, 1 for ``scale``; an unsigned name has none when the two branches
+differ (vary ``Fs+`` and ``Fs-``, or ``scale``).
 """
 
 from __future__ import annotations
