@@ -33,6 +33,7 @@ COMMANDS: tuple[tuple[str, str], ...] = (
     ("fit", "identify friction (eq. 31) from constant-velocity data, write a plant file"),
     ("simulate", "closed-loop simulation with set-valued friction (Fig. 4), sampled data, metrics"),
     ("export", "a design as a sampled-data controller for the target: C99 header or JSON"),
+    ("sweep", "robustness sweep of a design: friction mismatch grids, Monte Carlo, on Dask clusters"),
     ("bench", "regression benchmarks: accuracy against the paper, speed against baselines"),
 )
 
