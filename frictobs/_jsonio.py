@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,8 @@ def dumps(obj: Any, **kwargs: Any) -> str:
 
 def read_json(path: str | Path, *, what: str = "JSON file") -> Any:
     """Parse a JSON file; any failure is an InputError that names the file and the cause."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise InputError(f"a {what} is named by a path (str or Path), received {path!r}")
     name = str(path)
     try:
         raw = Path(path).read_bytes()

@@ -30,7 +30,7 @@ def _real_array(name: str, value: Any, what: str) -> np.ndarray:
         raise InputError(f"{name} must be {what}, received {_shown(value)}")
     try:
         raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InputError(f"{name} must be {what}, received {_shown(value)} ({exc})") from None
     if raw.dtype.kind in "bUSV":
         raise InputError(f"{name} must be {what}, received {_shown(value)}")
@@ -40,7 +40,7 @@ def _real_array(name: str, value: Any, what: str) -> np.ndarray:
         raise InputError(f"{name} must be real, received complex entries {_shown(value)}")
     try:
         return np.array(raw, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InputError(f"{name} must be {what}, received {_shown(value)} ({exc})") from None
 
 
@@ -87,7 +87,7 @@ def as_finite(name: str, value: Any) -> float:
         raise InputError(f"{name} must be a real number, received {_shown(value)}")
     try:
         x = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"{name} must be a number, received {_shown(value)}") from None
     if not math.isfinite(x):
         raise NonFiniteError(f"{name} must be finite, received {x}")

@@ -9,6 +9,7 @@ controllable and (C, A) observable (the standing assumptions of section III).
 
 from __future__ import annotations
 
+import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -188,6 +189,8 @@ def _check_numeric(value: Any, where: str) -> None:
 
 def load_plant(path: str | Path) -> Plant:
     """Read a plant file (TOML with A, B, C, E and a ``[friction]`` table)."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise PlantFileError(f"a plant file is named by a path (str or Path), received {path!r}")
     path = Path(path)
     try:
         raw = path.read_bytes()

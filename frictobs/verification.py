@@ -216,7 +216,11 @@ def verify(
         raise InputError(f"lam must be a number or None, received {lam!r}")
     problem = Problem.of(plant, lam=lam)
     gains = Gains.for_plant(plant, L=L, k=k, N=N)
-    if isinstance(certificate_fraction, bool) or not 0 < certificate_fraction < 1:
+    if (
+        isinstance(certificate_fraction, bool)
+        or not isinstance(certificate_fraction, (int, float, np.integer, np.floating))
+        or not 0 < certificate_fraction < 1
+    ):
         raise InputError(f"certificate_fraction must be in (0, 1), received {certificate_fraction!r}")
     minimal, spr = _theorem1(problem, gains)
     thm1 = minimal.minimal and spr.is_spr

@@ -512,12 +512,19 @@ def test_cli_case(name, files, capsys):
 def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]:
     """name -> (call, the FrictobsError subclass it must raise, a phrase of the message)."""
     import frictobs
-    from frictobs.design import Design
+    from frictobs.design import Design, load_design
     from frictobs.errors import InputError, NonFiniteError, PlantFileError, ShapeError
     from frictobs.friction import FrictionModel, StribeckBranch
     from frictobs.plant import Plant
     from frictobs.problem import Gains, Limits, Problem
-    from frictobs.simulation import Integrator, Recording, Sampling, simulate, simulate_design
+    from frictobs.simulation import (
+        Integrator,
+        Recording,
+        Sampling,
+        perturbed_frictions,
+        simulate,
+        simulate_design,
+    )
     from frictobs.synthesis import synthesize
     from frictobs.verification import verify
 
@@ -590,6 +597,24 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
         "Sampling rate -1": (lambda: Sampling(rate=-1.0), InputError, "rate"),
         "Integrator dt 0": (lambda: Integrator(dt=0.0), InputError, "dt"),
         "Recording max_samples 0": (lambda: Recording(max_samples=0), InputError, "max_samples"),
+        "x0 a 400-digit integer": (
+            lambda: simulate(arm, gains=Gains(**tg, N=[[-8, -0.9]]), x0=[10**400, 0], T=0.01),
+            InputError,
+            "x0 must be",
+        ),
+        "verify certificate_fraction string": (
+            lambda: verify(arm, **tg, lam=-2.572, certificate_fraction="x"),
+            InputError,
+            "certificate_fraction",
+        ),
+        "perturbed count 10**400": (
+            lambda: perturbed_frictions(arm.friction, 10**400),
+            InputError,
+            "received more than 1e15",
+        ),
+        "perturbed seed -1": (lambda: perturbed_frictions(arm.friction, 2, seed=-1), InputError, "seed"),
+        "load_design None": (lambda: load_design(None), InputError, "named by a path"),
+        "load_plant int": (lambda: frictobs.load_plant(5), PlantFileError, "named by a path"),
         "simulate_design not a design": (lambda: simulate_design({"k": 1}), InputError, "Design"),
     }
 

@@ -37,6 +37,10 @@ def _option(name: str, value: Any, cls: type) -> Any:
 MAX_INITIAL = 1e100
 
 
+#: Most friction models :func:`perturbed_frictions` draws (each a batch member).
+MAX_MODELS = 10**6
+
+
 def initial_state(plant: Plant, x0: Any = None, xhat0: Any = None) -> np.ndarray:
     """``[x0; xh0]``; each defaults to the Fig. 4 experiment's for a plant with 2 states
     (x(0) = [-1.57, 0], xh(0) = [-1.5, 0]) and must be given otherwise."""
@@ -321,6 +325,11 @@ def perturbed_frictions(
         raise InputError(f"model must be a FrictionModel, received {model!r}")
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
         raise InputError(f"count must be a positive integer, received {count!r}")
+    if count > MAX_MODELS:
+        shown = count if count < 1e15 else "more than 1e15"
+        raise InputError(f"count must be at most {MAX_MODELS:g} friction models, received {shown}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be a non-negative integer, received {seed!r}")
     spread = as_positive("spread", spread, allow_zero=True)
     if spread >= 1:
         raise InputError(f"spread must be below 1 (a relative perturbation), received {spread}")
