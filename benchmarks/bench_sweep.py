@@ -62,7 +62,7 @@ def main() -> None:
 
     t = time.perf_counter()
     cluster = LocalCluster(
-        n_workers=W, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+        n_workers=W, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
     )
     Client(cluster).close()
     startup = time.perf_counter() - t

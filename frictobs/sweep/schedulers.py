@@ -131,7 +131,8 @@ def _dask(
     cluster, pids = None, {}
     if scheduler == "processes":
         cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+            # the scheduler's HTTP server takes a free port (":0"), not 8787, which may be in use
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=logging.CRITICAL,
         )  # fmt: skip
         client = Client(cluster)
