@@ -13,7 +13,7 @@ Prints, in one run:
    from the measured per-core throughput and per-chunk overhead.
 
 Usage: python benchmarks/bench_sweep.py [--quick] [--runs N] [--chunk C] [--workers W]
-(--quick: 256 runs, about 2 minutes; without it the issue's 10^5 runs, about an hour per path on
+(--quick: 256 runs, under a minute; without it 10^5 runs, half an hour per path or more on
 two cores: give --runs to measure a smaller size, the projection says how the time scales).
 """
 
@@ -43,7 +43,7 @@ def _cores() -> int:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="256 runs (about 2 minutes)")
+    ap.add_argument("--quick", action="store_true", help="256 runs (under a minute)")
     ap.add_argument("--runs", type=int, default=None, help="runs of the throughput sweep (default 1e5)")
     ap.add_argument("--chunk", type=int, default=32, help="runs per chunk (default 32)")
     ap.add_argument("--workers", type=int, default=_cores(), help="threads or worker processes")
