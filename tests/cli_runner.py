@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import pytest
 
 from frictobs.cli import main
@@ -20,3 +23,23 @@ def run_usage(capsys, *argv: str) -> tuple[int, str, str]:
         main(list(argv))
     out = capsys.readouterr()
     return info.value.code, out.out, out.err
+
+
+def _stat(pid: int) -> list[str]:
+    """The fields of /proc/PID/stat after the command name, [] when it cannot be read."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return []
+
+
+def cpu_seconds(pid: int, *, children: bool = False) -> float:
+    """User plus system CPU time of a process, or of its child processes (Linux /proc); 0 when
+    it cannot be read. Tests wait on it before interrupting a command, so that the command is
+    past its start-up whatever the machine's load."""
+    pids = [pid]
+    if children:
+        procs = [int(d) for d in os.listdir("/proc") if d.isdigit()]
+        pids = [p for p in procs if (f := _stat(p)) and int(f[1]) == pid]
+    ticks = os.sysconf("SC_CLK_TCK")
+    return sum((int(f[11]) + int(f[12])) / ticks for p in pids if (f := _stat(p)))

@@ -9,7 +9,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -25,7 +24,7 @@ from frictobs.paper import (
     SAMPLE_RATE,
 )
 
-from .cli_runner import run, run_usage
+from .cli_runner import cpu_seconds, run, run_usage
 from .sim_designs import arm_design, broken_design, design_json
 
 LAB = ("--rate", f"{SAMPLE_RATE:g}", "--quantize", f"{ENCODER_COUNTS:g}")
@@ -224,15 +223,6 @@ def test_a_failed_write_keeps_the_previous_file_and_is_one_line(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png", "run.csv"]  # no temporary left
 
 
-def _cpu_seconds(pid: int) -> float:
-    """User plus system CPU time of a process (Linux /proc), 0 when it cannot be read."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return 0.0
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 @pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="needs /proc for the CPU time")
 def test_ctrl_c_stops_a_long_run_within_a_second_and_writes_nothing(tmp_path):
     from frictobs.simulation import fig4
@@ -247,7 +237,7 @@ def test_ctrl_c_stops_a_long_run_within_a_second_and_writes_nothing(tmp_path):
     # wait until the child is inside the 9e7-step run: imports and the cache load take about
     # 1.5 s of CPU time, whatever the load on the machine
     deadline = time.monotonic() + 60.0
-    while _cpu_seconds(proc.pid) < 3.0 and time.monotonic() < deadline:
+    while cpu_seconds(proc.pid) < 3.0 and time.monotonic() < deadline:
         time.sleep(0.05)
     assert proc.poll() is None, proc.communicate()
     sent = time.monotonic()

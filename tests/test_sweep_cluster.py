@@ -26,6 +26,8 @@ from frictobs.sweep import SweepSpec, SweepTask, chunk_spans, sweep
 from frictobs.sweep.schedulers import execute
 from frictobs.sweep.table import table_csv
 
+from .cli_runner import cpu_seconds
+
 try:
     import distributed  # noqa: F401
 
@@ -169,27 +171,6 @@ def test_an_unreachable_scheduler_is_one_line_exit_2(capsys):
     assert f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}" in err
 
 
-def _cpu_seconds(pid: int, *, children: bool = False) -> float:
-    """User plus system CPU time of a process, or of its child processes (Linux /proc)."""
-
-    def stat(p: int) -> list[str]:
-        try:
-            return Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            return []
-
-    pids = [pid]
-    if children:
-        procs = [int(d) for d in os.listdir("/proc") if d.isdigit()]
-        pids = [p for p in procs if (f := stat(p)) and int(f[1]) == pid]
-    total = 0.0
-    for p in pids:
-        f = stat(p)
-        if f:
-            total += (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
-    return total
-
-
 def _cli(*argv: str) -> list[str]:
     return [sys.executable, "-c", "import sys; from frictobs.cli import main; sys.exit(main())", *argv]
 
@@ -207,7 +188,7 @@ def test_ctrl_c_stops_a_sweep_within_two_seconds_and_writes_nothing(tmp_path, sc
     # wait until the runs are under way (5000 runs take minutes): the CPU time of the command
     # (inline) or of its worker processes (processes) passes what start-up and numba's cache need
     deadline = time.monotonic() + 90.0
-    while _cpu_seconds(proc.pid, children=scheduler == "processes") < 4.0 and time.monotonic() < deadline:
+    while cpu_seconds(proc.pid, children=scheduler == "processes") < 4.0 and time.monotonic() < deadline:
         time.sleep(0.1)
     assert proc.poll() is None, proc.communicate()
     sent = time.monotonic()

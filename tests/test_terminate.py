@@ -9,20 +9,12 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
 from frictobs.cli import main
 
-
-def _cpu_seconds(pid: int) -> float:
-    """User plus system CPU time of a process (Linux /proc), 0 when it cannot be read."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return 0.0
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+from .cli_runner import cpu_seconds
 
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="needs /proc for the CPU time")
@@ -37,7 +29,7 @@ def test_sigterm_stops_a_long_run_and_writes_nothing(tmp_path):
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     deadline = time.monotonic() + 60.0
-    while _cpu_seconds(proc.pid) < 3.0 and time.monotonic() < deadline:
+    while cpu_seconds(proc.pid) < 3.0 and time.monotonic() < deadline:
         time.sleep(0.05)
     assert proc.poll() is None, proc.communicate()
     sent = time.monotonic()
