@@ -415,3 +415,32 @@ def test_a_result_rechecks_and_a_tampered_table_does_not(arm):
     cols = dict(res.columns)
     cols["run"] = cols["run"][::-1].copy()
     assert replace(res, columns=cols).recheck() == ["the run column is not 0..2 in order"]
+
+
+def test_cli_remedies_and_noise_reach_every_run(capsys):
+    """--noise, --compensation-gain and --deadzone: each run equals its own simulate run with the
+    same remedy and the noise seed (--seed, run index)."""
+    from frictobs.simulation import Compensation
+
+    code, out, err = run(
+        capsys, "sweep", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9", "--vary", "scale=1:1.05:2",
+        "--rate", "5000", "--T", "0.5", "--noise", "1e-4", "--deadzone", "0.02",
+        "--compensation-gain", "0.95", "--seed", "3", "--json",
+    )  # fmt: skip
+    assert code == 0, err
+    runs = json.loads(out)["runs"]
+    arm = rotating_arm()
+    for i, scale in enumerate((1.0, 1.05)):
+        _, f, _ = apply(arm, arm.friction, {"scale": scale})
+        plant = arm.__class__(A=arm.A, B=arm.B, C=arm.C, E=arm.E, friction=f, name=arm.name)
+        r = simulate(
+            plant, gains=GAINS, model=arm, T=0.5, sampling=Sampling(rate=5000, noise=1e-4, seed=(3, i)),
+            compensation=Compensation(gain=0.95, deadzone=0.02),
+        )  # fmt: skip
+        assert runs["final_window_error"][i] == r.metrics.final_window_error
+        assert runs["peak_torque"][i] == r.metrics.peak_torque
+    plain = simulate(arm, gains=GAINS, model=arm, T=0.5, sampling=Sampling(rate=5000))
+    assert runs["peak_torque"][0] != plain.metrics.peak_torque  # the options did change the run
+    code, out, err = run(capsys, "sweep", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9",
+                         "--vary", "scale=1:1.05:2", "--noise", "1e-4")  # fmt: skip
+    assert code == 2 and err.count("\n") == 1 and "--noise needs --rate" in err

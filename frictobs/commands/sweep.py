@@ -56,6 +56,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add("--rate", type=finite_float, metavar="HZ", default=None, help="sample rate [Hz] (default continuous)")
     add("--quantize", type=finite_float, metavar="COUNTS", default=None,
         help="encoder counts per revolution (needs --rate)")  # fmt: skip
+    add("--noise", type=finite_float, metavar="STD", default=0.0,
+        help="Gaussian measurement noise [rad] (needs --rate); run i's noise from (--seed, i)")  # fmt: skip
+    add("--compensation-gain", type=finite_float, metavar="C", default=1.0,
+        help="scale the eq. (11) term by 0 < C <= 1 (outside Theorem 1; default 1)")  # fmt: skip
+    add("--deadzone", type=finite_float, metavar="V", default=0.0,
+        help="compensation at its v_hat = 0 value while |v_hat| < V [rad/s] (outside Theorem 1)")  # fmt: skip
     add("--T", type=finite_float, metavar="S", default=10.0, help="simulated time per run [s] (default 10)")
     add(
         "--x0", type=finite_float, nargs="+", metavar="X", default=None, help="initial state (default Fig. 4)"
@@ -111,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     from ..design import load_design
     from ..errors import InputError
     from ..problem import Gains
-    from ..simulation import Sampling
+    from ..simulation import Compensation, Sampling
     from ..sweep import DEFAULT_CHUNK, sweep
     from ..sweep.schedulers import check_scheduler
     from ..sweep.table import check_output_path, write_table
@@ -123,6 +129,9 @@ def run(args: argparse.Namespace) -> int:
         check_output_path(args.out)
     if args.quantize is not None and args.rate is None:
         raise InputError("--quantize needs --rate (the encoder is read by the sampled controller)")
+    if args.noise != 0.0 and args.rate is None:
+        raise InputError("--noise needs --rate (measurement noise is added at the samples)")
+    remedy = Compensation(gain=args.compensation_gain, deadzone=args.deadzone)  # validates both
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0, received {args.seed}")
     given = [g is not None for g in (args.k, args.L, args.N)]
@@ -154,7 +163,8 @@ def run(args: argparse.Namespace) -> int:
     result = sweep(
         plant, spec, gains=gains, model=model, tolerance=args.tolerance, scheduler=args.scheduler,
         chunk=chunk, workers=args.workers, progress=not (args.json or args.quiet), x0=args.x0,
-        xhat0=args.xhat0, T=args.T, sampling=Sampling(rate=args.rate, quantize=args.quantize),
+        xhat0=args.xhat0, T=args.T, compensation=remedy,
+        sampling=Sampling(rate=args.rate, quantize=args.quantize, noise=args.noise),
     )  # fmt: skip
     wall = time.perf_counter() - t0
     failures = result.recheck()
