@@ -257,3 +257,42 @@ def test_cli_ignore_sampled_check_records_the_verdict_and_bad_out(design_file, c
         "--out", str(tmp_path / "no" / "such" / "dir" / "ctl.h"),
     )  # fmt: skip
     assert code == 2 and "cannot write controller file" in err and len(err.strip().splitlines()) == 1
+
+
+def test_two_prefixed_controllers_in_one_translation_unit(design, lab_run, design_file, tmp_path, capsys):
+    """``--prefix``: two headers (the design at 5 kHz and at 2 kHz) included in one C file
+    compile together, and each returns its own controller's torques."""
+    cc = shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler (cc) on this machine: the header cannot be compiled here")
+    ys = lab_run.y_meas[:5000]
+    fast, slow = discrete_controller(design, RATE), discrete_controller(design, 2000.0)
+    (tmp_path / "a.h").write_text(c_header(fast, prefix="axis1"))
+    (tmp_path / "b.h").write_text(c_header(slow, prefix="axis2"))
+    main = (
+        '#include <stdio.h>\n#include "a.h"\n#include "b.h"\n'
+        "int main(void)\n{\n    axis1_state a;\n    axis2_state b;\n    double y;\n"
+        "    axis1_reset(&a);\n    axis2_reset(&b);\n"
+        '    while (scanf("%lf", &y) == 1) printf("%.17g %.17g\\n", axis1_step(&a, y), axis2_step(&b, y));\n'
+        "    return 0;\n}\n"
+    )  # fmt: skip
+    (tmp_path / "main.c").write_text(main)
+    res = subprocess.run([cc, "-std=c99", "-Wall", "-Werror", "-O2", "main.c", "-o", "two", "-lm"],
+                         cwd=tmp_path, capture_output=True, text=True)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    feed = "\n".join(f"{v:.17g}" for v in ys[:, 0]) + "\n"
+    res = subprocess.run([str(tmp_path / "two")], input=feed, capture_output=True, text=True, timeout=60)
+    got = np.array([[float(v) for v in line.split()] for line in res.stdout.splitlines()])
+    assert np.array_equal(got[:, 0], fast.run(ys)) and np.array_equal(got[:, 1], slow.run(ys))
+    assert not np.array_equal(got[:, 0], got[:, 1])
+    header = c_header(fast, prefix="axis1")
+    assert "frictobs_" not in header and "FROBS_" not in header and "AXIS1_PHI" in header
+    for bad in ("1axis", "a-b", "", "x" * 40):
+        with pytest.raises(InputError, match="C prefix"):
+            c_header(fast, prefix=bad)
+    code, _, err = run(capsys, "export", "--design", str(design_file), "--rate", "5000",
+                         "--format", "c", "--prefix", "9x")  # fmt: skip
+    assert code == 2 and err.count("\n") == 1 and "C prefix" in err
+    code, _, err = run(capsys, "export", "--design", str(design_file), "--rate", "5000",
+                         "--format", "json", "--prefix", "axis1")  # fmt: skip
+    assert code == 2 and "--format c" in err

@@ -48,6 +48,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="|z| < V [rad/s] takes the z = 0 value of eq. (11) (outside Theorem 1 unless 0)",
     )  # fmt: skip
     parser.add_argument(
+        "--prefix", metavar="NAME", default="frictobs",
+        help="C names: NAME_step, NAME_state, NAME_reset, NAME_UPPER_* (default frictobs; --format c)",
+    )  # fmt: skip
+    parser.add_argument(
         "--ignore-sampled-check", action="store_true",
         help="export even when the sampled-data check at --rate fails (the file records the verdict)",
     )  # fmt: skip
@@ -77,7 +81,9 @@ def run(args: argparse.Namespace) -> int:
             "nothing written (--ignore-sampled-check exports it anyway)"
         )
     summary = "\n".join(summary_lines(data))
-    text = dumps(data) + "\n" if args.fmt == "json" else c_header(ctl, summary=summary)
+    if args.fmt == "json" and args.prefix != "frictobs":
+        raise InputError("--prefix names the C header's functions and constants: use it with --format c")
+    text = dumps(data) + "\n" if args.fmt == "json" else c_header(ctl, summary=summary, prefix=args.prefix)
     if args.out is None:
         sys.stdout.write(text)
         return 0

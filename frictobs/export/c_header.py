@@ -11,14 +11,31 @@ differences of the C library's ``exp`` and ``pow`` between machines.
 
 The header defines ``frictobs_state`` (the observer state, no allocation),
 ``frictobs_reset(frictobs_state *)`` and ``double frictobs_step(frictobs_state *, double y)``
-(for m > 1 outputs ``const double y[FROBS_M]``).
+(for m > 1 outputs ``const double y[FROBS_M]``). With ``prefix="axis1"`` every name the header
+defines is ``axis1_...`` (functions, types) or ``AXIS1_...`` (macros, constants, the include
+guard) instead, so that several controllers can live in one translation unit.
 """
 
 from __future__ import annotations
 
+import re
+
+from ..errors import InputError
 from .discrete import DiscreteController
 
-__all__ = ["c_header"]
+__all__ = ["DEFAULT_PREFIX", "c_header"]
+
+#: The prefix of the names the header defines (``frictobs_step``, ``FROBS_PHI``, ...).
+DEFAULT_PREFIX = "frictobs"
+_IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}")
+
+
+def _renamed(text: str, prefix: str) -> str:
+    """``text`` with the names ``frictobs_*`` and ``FROBS_*`` under ``prefix``."""
+    if prefix == DEFAULT_PREFIX:
+        return text
+    text = re.sub(r"\bfrictobs_(?=[A-Za-z])", prefix + "_", text)
+    return re.sub(r"\bFROBS_", prefix.upper() + "_", text)
 
 
 def _g(x: float) -> str:
@@ -63,11 +80,16 @@ def _magnitude(prefix: str, name: str) -> list[str]:
     ]
 
 
-def c_header(ctl: DiscreteController, *, summary: str = "") -> str:
+def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAULT_PREFIX) -> str:
     """The C99 header of ``ctl`` (module docstring); ``summary`` is a comment block of what the
-    certificate covers (lines without ``*/``)."""
+    certificate covers (lines without ``*/``); ``prefix`` names what the header defines."""
     if not isinstance(ctl, DiscreteController):
-        raise TypeError(f"c_header needs a DiscreteController, received {type(ctl).__name__}")
+        raise InputError(f"c_header needs a DiscreteController, received {type(ctl).__name__}")
+    if not isinstance(prefix, str) or not _IDENT.fullmatch(prefix):
+        raise InputError(
+            f"the C prefix must be a letter followed by up to 30 letters, digits or '_', received "
+            f"{prefix!r} (e.g. axis1)"
+        )
     n, m = ctl.n, ctl.m
     ydecl = "double y" if m == 1 else "const double y[FROBS_M]"
     yval = "y" if m == 1 else "y[io]"
@@ -162,4 +184,4 @@ def c_header(ctl: DiscreteController, *, summary: str = "") -> str:
         "#endif /* FROBS_CONTROLLER_H */",
         "",
     ]
-    return "\n".join(out)
+    return _renamed("\n".join(out), prefix)
