@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_finite, as_positive
+from .._validate import as_positive
 from ..errors import InputError
 from ..friction import FrictionModel
 
@@ -107,14 +107,11 @@ class DiscreteController:
             raise InputError(
                 f"friction must be a frictobs FrictionModel, received {type(self.friction).__name__}"
             )
-        c = as_finite("compensation_gain", self.compensation_gain)
-        if not 0.0 < c <= 1.0:
-            raise InputError(f"compensation_gain must lie in (0, 1], received {c}")
-        set_(self, "compensation_gain", c)
-        dz = as_finite("deadzone", self.deadzone)
-        if dz < 0.0:
-            raise InputError(f"deadzone must be >= 0 rad/s, received {dz}")
-        set_(self, "deadzone", dz)
+        from ..simulation.options import Compensation
+
+        remedy = Compensation(gain=self.compensation_gain, deadzone=self.deadzone)  # the simulator's checks
+        set_(self, "compensation_gain", remedy.gain)
+        set_(self, "deadzone", remedy.deadzone)
         rows = friction_rows(self.friction)
         rows.setflags(write=False)
         set_(self, "_rows", rows)
