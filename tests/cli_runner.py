@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -43,3 +45,19 @@ def cpu_seconds(pid: int, *, children: bool = False) -> float:
         pids = [p for p in procs if (f := _stat(p)) and int(f[1]) == pid]
     ticks = os.sysconf("SC_CLK_TCK")
     return sum((int(f[11]) + int(f[12])) / ticks for p in pids if (f := _stat(p)))
+
+
+def signal_when_busy(
+    proc: subprocess.Popen, sig: int, *, cpu: float, children: bool = False, wait: float = 60.0
+) -> tuple[str, str, float]:
+    """Send ``sig`` to ``proc`` once it (or, with ``children``, its child processes) has used
+    ``cpu`` seconds of CPU time - past its start-up whatever the load - and return (stdout,
+    stderr, seconds from the signal to its exit)."""
+    deadline = time.monotonic() + wait
+    while cpu_seconds(proc.pid, children=children) < cpu and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.communicate()
+    sent = time.monotonic()
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=30)
+    return out, err, time.monotonic() - sent

@@ -8,7 +8,6 @@ import resource
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -24,7 +23,7 @@ from frictobs.paper import (
     SAMPLE_RATE,
 )
 
-from .cli_runner import cpu_seconds, run, run_usage
+from .cli_runner import run, run_usage, signal_when_busy
 from .sim_designs import arm_design, broken_design, design_json
 
 LAB = ("--rate", f"{SAMPLE_RATE:g}", "--quantize", f"{ENCODER_COUNTS:g}")
@@ -234,16 +233,9 @@ def test_ctrl_c_stops_a_long_run_within_a_second_and_writes_nothing(tmp_path):
         _cli("--T", "9000", "--csv", str(csv_path), "--plot", str(png)),
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    # wait until the child is inside the 9e7-step run: imports and the cache load take about
-    # 1.5 s of CPU time, whatever the load on the machine
-    deadline = time.monotonic() + 60.0
-    while cpu_seconds(proc.pid) < 3.0 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert proc.poll() is None, proc.communicate()
-    sent = time.monotonic()
-    os.kill(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
-    latency = time.monotonic() - sent
+    # signal the child inside the 9e7-step run: imports and the cache load take about 1.5 s of
+    # CPU time, whatever the load on the machine
+    out, err, latency = signal_when_busy(proc, signal.SIGINT, cpu=3.0)
     assert proc.returncode == 130 and "interrupted" in err and out == ""
     assert latency < 2.0, latency
     assert csv_path.read_text() == "previous csv\n" and not png.exists()

@@ -26,7 +26,7 @@ from frictobs.sweep import SweepSpec, SweepTask, chunk_spans, sweep
 from frictobs.sweep.schedulers import execute
 from frictobs.sweep.table import table_csv
 
-from .cli_runner import cpu_seconds
+from .cli_runner import signal_when_busy
 
 try:
     import distributed  # noqa: F401
@@ -187,14 +187,9 @@ def test_ctrl_c_stops_a_sweep_within_two_seconds_and_writes_nothing(tmp_path, sc
     )  # fmt: skip
     # wait until the runs are under way (5000 runs take minutes): the CPU time of the command
     # (inline) or of its worker processes (processes) passes what start-up and numba's cache need
-    deadline = time.monotonic() + 90.0
-    while cpu_seconds(proc.pid, children=scheduler == "processes") < 4.0 and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert proc.poll() is None, proc.communicate()
-    sent = time.monotonic()
-    os.kill(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
-    latency = time.monotonic() - sent
+    out, err, latency = signal_when_busy(
+        proc, signal.SIGINT, cpu=4.0, children=scheduler == "processes", wait=90.0
+    )
     assert proc.returncode == 130 and "interrupted" in err and out == "", err
     assert latency < 2.0, latency
     assert list(tmp_path.iterdir()) == []

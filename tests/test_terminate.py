@@ -8,13 +8,12 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
 from frictobs.cli import main
 
-from .cli_runner import cpu_seconds
+from .cli_runner import signal_when_busy
 
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="needs /proc for the CPU time")
@@ -28,14 +27,7 @@ def test_sigterm_stops_a_long_run_and_writes_nothing(tmp_path):
         [sys.executable, "-m", "frictobs.cli", "simulate", "--T", "9000", "--csv", str(csv_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    deadline = time.monotonic() + 60.0
-    while cpu_seconds(proc.pid) < 3.0 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert proc.poll() is None, proc.communicate()
-    sent = time.monotonic()
-    proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=30)
-    latency = time.monotonic() - sent
+    out, err, latency = signal_when_busy(proc, signal.SIGTERM, cpu=3.0)
     assert proc.returncode == 143 and err == "frictobs: terminated\n" and out == ""
     assert latency < 2.0, latency
     assert csv_path.read_text() == "previous csv\n"
