@@ -7,7 +7,9 @@ import math
 import sys
 from typing import Any
 
-__all__ = ["add_plant_argument", "finite_float", "load_plant_arg", "print_json", "write_output"]
+__all__ = [
+    "add_plant_argument", "finite_float", "load_plant_arg", "positive_int", "print_json", "write_output",
+]  # fmt: skip
 
 
 def finite_float(text: str) -> float:
@@ -19,6 +21,19 @@ def finite_float(text: str) -> float:
     if not math.isfinite(x):
         raise argparse.ArgumentTypeError(f"expected a finite number, received {text!r}")
     return x
+
+
+def positive_int(text: str) -> int:
+    """argparse type: a positive whole number (``1e8`` is accepted)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 1 and value.is_integer()):
+        raise argparse.ArgumentTypeError(
+            f"expected a positive integer (a whole number >= 1), received {text!r}"
+        )
+    return int(value)
 
 
 def add_plant_argument(parser: argparse.ArgumentParser) -> None:

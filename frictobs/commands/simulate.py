@@ -15,9 +15,8 @@ re-check; 2 on bad input; 130 when interrupted (no file is written then).
 from __future__ import annotations
 
 import argparse
-import math
 
-from ._common import add_plant_argument, finite_float, print_json
+from ._common import add_plant_argument, finite_float, positive_int, print_json
 
 __all__ = ["add_arguments", "run"]
 
@@ -30,17 +29,6 @@ _VECTORS = (
     ("--x0", "X", "initial state, n numbers (default: Fig. 4, -1.57 0, for 2-state plants)"),
     ("--xhat0", "X", "initial estimate, n numbers (default: Fig. 4, -1.5 0, for 2-state plants)"),
 )  # fmt: skip
-
-
-def _positive_int(text: str) -> int:
-    """argparse type: a positive whole number (``1e8`` is accepted)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, received {text!r}") from None
-    if not (math.isfinite(value) and value >= 1 and value.is_integer()):
-        raise argparse.ArgumentTypeError(f"expected a positive integer, received {text!r}")
-    return int(value)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -127,14 +115,14 @@ def _add_compensation_and_output_arguments(parser: argparse.ArgumentParser) -> N
     )
     add(
         "--max-steps",
-        type=_positive_int,
+        type=positive_int,
         metavar="N",
         default=None,
         help="work budget: refuse runs needing more integration steps (default 1e8, about 10 s)",
     )
     add(
         "--max-samples",
-        type=_positive_int,
+        type=positive_int,
         metavar="N",
         default=None,
         help="recording budget: keep at most N samples of the time series (default 1e6; the metrics "

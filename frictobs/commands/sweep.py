@@ -16,23 +16,12 @@ same bit for bit whatever the scheduler. Exit code 0; 1 when the design fails it
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 
-from ._common import add_plant_argument, finite_float, print_json
+from ._common import add_plant_argument, finite_float, positive_int, print_json
 
 __all__ = ["add_arguments", "run"]
-
-
-def _count(text: str) -> int:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, received {text!r}") from None
-    if not (math.isfinite(value) and value >= 1 and value.is_integer()):
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, received {text!r}")
-    return int(value)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,7 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(plant=None)
     add("--vary", metavar="NAME=LO:HI:N", action="append", default=None,
         help="a grid axis (repeat for a product grid), e.g. scale=0.5:1.5:11")  # fmt: skip
-    add("--monte-carlo", type=_count, metavar="N", default=None, help="N Monte Carlo runs")
+    add("--monte-carlo", type=positive_int, metavar="N", default=None, help="N Monte Carlo runs")
     add("--spread", type=finite_float, metavar="PCT", default=None,
         help="Monte Carlo: Fs, Fc, vs of each branch scaled by 1 + U(-PCT, PCT) %%")  # fmt: skip
     add("--from-fit", metavar="FIT.json", default=None,
@@ -75,12 +64,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="where the chunks run (default inline: this process, all cores)")  # fmt: skip
     add(
         "--workers",
-        type=_count,
+        type=positive_int,
         metavar="N",
         default=None,
         help="threads or LocalCluster workers (default: cores)",
     )
-    add("--chunk", type=_count, metavar="N", default=None, help="runs per chunk (default 32)")
+    add("--chunk", type=positive_int, metavar="N", default=None, help="runs per chunk (default 32)")
     add("--tolerance", type=finite_float, metavar="RAD", default=1e-3,
         help="a run is within when max |y| over the final window <= RAD (default 1e-3)")  # fmt: skip
     add("--out", metavar="FILE.csv|.parquet", default=None, help="write the table, one row per run")
