@@ -428,7 +428,9 @@ def test_cli_remedies_and_noise_reach_every_run(capsys):
         "--compensation-gain", "0.95", "--seed", "3", "--json",
     )  # fmt: skip
     assert code == 0, err
-    runs = json.loads(out)["runs"]
+    report = json.loads(out)
+    assert (report["noise"], report["compensation_gain"], report["deadzone"]) == (1e-4, 0.95, 0.02)
+    runs = report["runs"]
     arm = rotating_arm()
     for i, scale in enumerate((1.0, 1.05)):
         _, f, _ = apply(arm, arm.friction, {"scale": scale})
@@ -444,3 +446,7 @@ def test_cli_remedies_and_noise_reach_every_run(capsys):
     code, out, err = run(capsys, "sweep", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9",
                          "--vary", "scale=1:1.05:2", "--noise", "1e-4")  # fmt: skip
     assert code == 2 and err.count("\n") == 1 and "--noise needs --rate" in err
+    code, out, err = run(capsys, "sweep", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9",
+                         "--vary", "scale=1:1.05:2", "--rate", "5000", "--T", "0.2",
+                         "--deadzone", "0.02")  # fmt: skip
+    assert code == 0 and "dead-zone 0.02 rad/s (outside Theorem 1)" in out

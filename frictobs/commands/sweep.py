@@ -170,6 +170,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         out = result.to_dict()
         out.update(design=args.source, plant=plant.name, rate=args.rate, quantize=args.quantize, T=args.T,
+                   noise=args.noise, compensation_gain=args.compensation_gain, deadzone=args.deadzone,
                    wall_time=wall)  # fmt: skip
         print_json(out)
     else:
@@ -187,6 +188,11 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
     mode = "continuous" if args.rate is None else f"{args.rate:g} Hz"
     if args.quantize is not None:
         mode += f", {args.quantize:g} counts"
+    if args.noise:
+        mode += f", noise {args.noise:g} rad"
+    if args.compensation_gain != 1.0 or args.deadzone:
+        mode += (f"; compensation gain {args.compensation_gain:g}, dead-zone {args.deadzone:g} rad/s "
+                 "(outside Theorem 1)")  # fmt: skip
     lines = [
         f"frictobs sweep: {len(result)} runs, {what}",
         f"  design       {args.source} on {plant}; {mode}; T = {args.T:g} s",
