@@ -9,12 +9,12 @@ bit for every scheduler and chunk size.
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from .._validate import as_positive
 from ..errors import InputError
 from ..friction import FrictionModel
 from ..plant import Plant
@@ -141,15 +141,15 @@ def sweep(
     ------
     InputError
         A bad spec, scheduler, chunk or tolerance; a run whose parameters make no valid
-        friction model (checked for every run before any is simulated).
+        friction model (a grid is checked at its corners, which decide it, before anything
+        runs; a Monte Carlo spec on its first chunk).
     """
     if not isinstance(spec, SweepSpec):
         raise InputError(f"spec must be a frictobs.sweep.SweepSpec, received {type(spec).__name__}")
     if not isinstance(plant, Plant):
         raise InputError(f"plant must be a frictobs Plant, received {type(plant).__name__}")
     check_scheduler(scheduler)
-    if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
-        raise InputError(f"tolerance must be a positive number of rad, received {tolerance!r}")
+    tolerance = as_positive("tolerance [rad]", tolerance)
     allowed = {"x0", "xhat0", "T", "sampling", "integrator", "compensation"}
     extra = set(options) - allowed
     if extra:
