@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
+import threading
 import time
-from pathlib import Path
 
 import pytest
 
@@ -27,37 +26,48 @@ def run_usage(capsys, *argv: str) -> tuple[int, str, str]:
     return info.value.code, out.out, out.err
 
 
-def _stat(pid: int) -> list[str]:
-    """The fields of /proc/PID/stat after the command name, [] when it cannot be read."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return []
-
-
-def cpu_seconds(pid: int, *, children: bool = False) -> float:
-    """User plus system CPU time of a process, or of its child processes (Linux /proc); 0 when
-    it cannot be read. Tests wait on it before interrupting a command, so that the command is
-    past its start-up whatever the machine's load."""
-    pids = [pid]
-    if children:
-        procs = [int(d) for d in os.listdir("/proc") if d.isdigit()]
-        pids = [p for p in procs if (f := _stat(p)) and int(f[1]) == pid]
-    ticks = os.sysconf("SC_CLK_TCK")
-    return sum((int(f[11]) + int(f[12])) / ticks for p in pids if (f := _stat(p)))
-
-
-def signal_when_busy(
-    proc: subprocess.Popen, sig: int, *, cpu: float, children: bool = False, wait: float = 60.0
+def signal_when_running(
+    proc: subprocess.Popen,
+    sig: int,
+    *,
+    unit: str | None = None,
+    marker: str | None = None,
+    wait: float = 900.0,
 ) -> tuple[str, str, float]:
-    """Send ``sig`` to ``proc`` once it (or, with ``children``, its child processes) has used
-    ``cpu`` seconds of CPU time - past its start-up whatever the load - and return (stdout,
-    stderr, seconds from the signal to its exit)."""
-    deadline = time.monotonic() + wait
-    while cpu_seconds(proc.pid, children=children) < cpu and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert proc.poll() is None, proc.communicate()
+    """Send ``sig`` to ``proc`` once it reports, on stderr, progress of its run (a line of
+    ``--progress lines`` counting ``unit`` s: the command is inside the run, past its imports and
+    numba's compilation, however fast or loaded the machine), and return (stdout, stderr, seconds
+    from the signal to its exit). ``wait`` bounds the wait for that line (a cold numba cache on a
+    loaded machine takes minutes); the command must be given a run that cannot finish first.
+    With ``marker`` instead of ``unit``, the signal goes once a line contains ``marker``."""
+    marker = f" {unit}s (" if marker is None else marker
+    lines: list[str] = []
+    started = threading.Event()
+
+    def read_stderr() -> None:
+        for line in proc.stderr:
+            lines.append(line)
+            if marker in line:
+                started.set()
+        started.set()  # stderr closed: the command exited
+
+    reader = threading.Thread(target=read_stderr, daemon=True)
+    reader.start()
+    out_chunks: list[str] = []
+    out_reader = threading.Thread(target=lambda: out_chunks.append(proc.stdout.read()), daemon=True)
+    out_reader.start()
+    started.wait(wait)
+    assert proc.poll() is None, (proc.poll(), "".join(lines))
+    assert any(marker in line for line in lines), "".join(lines)
     sent = time.monotonic()
     proc.send_signal(sig)
-    out, err = proc.communicate(timeout=30)
-    return out, err, time.monotonic() - sent
+    proc.wait(timeout=120)
+    latency = time.monotonic() - sent
+    reader.join(timeout=30)
+    out_reader.join(timeout=30)
+    return "".join(out_chunks), "".join(lines), latency
+
+
+def last_line(err: str) -> str:
+    """The last line of a command's stderr (the progress lines come before it)."""
+    return err.rstrip("\n").rsplit("\n", 1)[-1] + "\n"

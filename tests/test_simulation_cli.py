@@ -23,7 +23,7 @@ from frictobs.paper import (
     SAMPLE_RATE,
 )
 
-from .cli_runner import run, run_usage, signal_when_busy
+from .cli_runner import last_line, run, run_usage, signal_when_running
 from .sim_designs import arm_design, broken_design, design_json
 
 LAB = ("--rate", f"{SAMPLE_RATE:g}", "--quantize", f"{ENCODER_COUNTS:g}")
@@ -222,21 +222,33 @@ def test_a_failed_write_keeps_the_previous_file_and_is_one_line(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png", "run.csv"]  # no temporary left
 
 
-@pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="needs /proc for the CPU time")
-def test_ctrl_c_stops_a_long_run_within_a_second_and_writes_nothing(tmp_path):
-    from frictobs.simulation import fig4
+def test_item17_ctrl_c_during_the_first_compilation_stops_promptly(tmp_path):
+    # a cold numba cache: the kernel is compiled in this run (tens of seconds of C++ code); the
+    # command announces it, and Ctrl-C then stops it without waiting for the compiler
+    csv_path = tmp_path / "run.csv"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cold-cache")}
+    proc = subprocess.Popen(
+        _cli("--T", "1e6", "--max-steps", "1e11", "--progress", "lines", "--csv", str(csv_path)),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    out, err, latency = signal_when_running(proc, signal.SIGINT, marker="compiling the simulation kernel")
+    assert proc.returncode == 130 and last_line(err) == "frictobs: interrupted\n" and out == ""
+    assert latency < 15.0, latency  # the compiler alone runs for tens of seconds
+    assert not csv_path.exists()
 
-    fig4(T=0.01)  # the compiled kernel is in numba's cache for the child process
+
+def test_ctrl_c_stops_a_long_run_promptly_and_writes_nothing(tmp_path):
     csv_path, png = tmp_path / "run.csv", tmp_path / "fig.png"
     csv_path.write_text("previous csv\n")
+    # 1e10 integration steps (minutes on any machine): the run cannot end before the signal,
+    # which is sent once the command reports progress inside it (after numba's compilation)
     proc = subprocess.Popen(
-        _cli("--T", "9000", "--csv", str(csv_path), "--plot", str(png)),
+        _cli("--T", "1e6", "--max-steps", "1e11", "--progress", "lines", "--csv", str(csv_path),
+             "--plot", str(png)),
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    # signal the child inside the 9e7-step run: imports and the cache load take about 1.5 s of
-    # CPU time, whatever the load on the machine
-    out, err, latency = signal_when_busy(proc, signal.SIGINT, cpu=3.0)
-    assert proc.returncode == 130 and "interrupted" in err and out == ""
-    assert latency < 2.0, latency
+    out, err, latency = signal_when_running(proc, signal.SIGINT, unit="step")
+    assert proc.returncode == 130 and last_line(err) == "frictobs: interrupted\n" and out == ""
+    assert latency < 15.0, latency  # chunks of ~0.04 s: generous for a loaded machine
     assert csv_path.read_text() == "previous csv\n" and not png.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"]

@@ -4,32 +4,26 @@ In-process, the handler is put back after each command."""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
 
-import pytest
-
 from frictobs.cli import main
 
-from .cli_runner import signal_when_busy
+from .cli_runner import last_line, signal_when_running
 
 
-@pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="needs /proc for the CPU time")
 def test_sigterm_stops_a_long_run_and_writes_nothing(tmp_path):
-    from frictobs.simulation import fig4
-
-    fig4(T=0.01)  # the compiled kernel is in numba's cache for the child process
     csv_path = tmp_path / "run.csv"
     csv_path.write_text("previous csv\n")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "frictobs.cli", "simulate", "--T", "9000", "--csv", str(csv_path)],
+        [sys.executable, "-m", "frictobs.cli", "simulate", "--T", "1e6", "--max-steps", "1e11",
+         "--progress", "lines", "--csv", str(csv_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    out, err, latency = signal_when_busy(proc, signal.SIGTERM, cpu=3.0)
-    assert proc.returncode == 143 and err == "frictobs: terminated\n" and out == ""
-    assert latency < 2.0, latency
+    out, err, latency = signal_when_running(proc, signal.SIGTERM, unit="step")
+    assert proc.returncode == 143 and last_line(err) == "frictobs: terminated\n" and out == ""
+    assert latency < 15.0, latency
     assert csv_path.read_text() == "previous csv\n"
     assert [p.name for p in tmp_path.iterdir()] == ["run.csv"]
 

@@ -174,7 +174,8 @@ def run(args: argparse.Namespace) -> int:
     from .._progress import counted
     from ..bench import run_cases
 
-    tick, shown = counted(len(selection), unit="case", desc="frictobs bench", enabled=not args.json)
+    mode = "off" if args.json else "auto"
+    tick, shown = counted(len(selection), unit="case", desc="frictobs bench", mode=mode)
     try:
         report = run_cases(selection, mode=args.mode, repeats=args.repeats, progress=tick)
     finally:

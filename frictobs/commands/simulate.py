@@ -142,6 +142,9 @@ def _add_compensation_and_output_arguments(parser: argparse.ArgumentParser) -> N
     )
     add("--csv", metavar="FILE", default=None, help="write the time series as CSV")
     add("--json", action="store_true", help="print one JSON object with the metrics")
+    add("--progress", choices=("auto", "bar", "lines", "off"), default="auto",
+        help="progress of the integration on stderr: auto (a bar on a terminal; the default), bar, "
+        "lines (plain lines for logs), off")  # fmt: skip
 
 
 def load_checked_design(path: str, *, uncertified: bool):
@@ -177,7 +180,8 @@ def _options(args: argparse.Namespace, *, compensation: bool) -> dict:
 
 
 def _runner(args: argparse.Namespace):
-    """``run(compensation: bool) -> SimulationResult`` for the plant, gains and design of ``args``."""
+    """``run(compensation: bool, progress) -> SimulationResult`` for the plant, gains and design of
+    ``args``."""
     from ..errors import InputError
     from ..paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
     from ..problem import Gains
@@ -194,9 +198,9 @@ def _runner(args: argparse.Namespace):
             raise InputError("give either --design FILE or --k/--L, not both")
         design = load_checked_design(args.design, uncertified=args.uncertified)
         plant = None if args.plant is None else load_plant_arg(args.plant)
-        return lambda comp: simulate_design(
+        return lambda comp, progress: simulate_design(
             design, plant=plant, N=args.N, uncertified=args.uncertified, **init,
-            **_options(args, compensation=comp),
+            **_options(args, compensation=comp), progress=progress,
         )  # fmt: skip
     plant = load_plant_arg(args.plant)
     given = {"k": args.k, "L": args.L, "N": args.N}
@@ -210,13 +214,31 @@ def _runner(args: argparse.Namespace):
                 f"{plant.name!r} has n = {plant.n}, m = {plant.m} (or give --design FILE)"
             )
     gains = Gains.for_plant(plant, **given)
-    return lambda comp: simulate(plant, gains=gains, **init, **_options(args, compensation=comp))
+    return lambda comp, progress: simulate(
+        plant, gains=gains, **init, **_options(args, compensation=comp), progress=progress
+    )
+
+
+def _with_progress(run_one, mode: str, desc: str):
+    """``run_one(comp)`` under a progress display of integration steps (closed after the run)."""
+    from .._progress import notices, step_progress
+
+    def run(comp: bool):
+        callback, shown = step_progress(desc, mode=mode)
+        try:
+            with notices(mode, prefix=desc):
+                return run_one(comp, callback)
+        finally:
+            if shown is not None:
+                shown.close()
+
+    return run
 
 
 def run(args: argparse.Namespace) -> int:
     from ._simulate_report import json_report, text_report, write_outputs
 
-    simulate_one = _runner(args)
+    simulate_one = _with_progress(_runner(args), args.progress, "frictobs simulate")
     result = simulate_one(not args.no_compensation)
     other = None
     if args.plot is not None and not result.metrics.diverged:

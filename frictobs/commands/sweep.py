@@ -76,7 +76,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add("--plot", metavar="FILE.png", default=None,
         help="heat map (2-D grid), curve (1-D grid) or histograms (Monte Carlo)")  # fmt: skip
     add("--json", action="store_true", help="print one JSON object (spec, summary, every run)")
-    add("--quiet", action="store_true", help="no progress bar")
+    add("--quiet", action="store_true", help="no progress bar (--progress off)")
+    add("--progress", choices=("auto", "bar", "lines", "off"), default=None,
+        help="progress of the runs on stderr: auto (a bar on a terminal; the default, off with --json "
+        "or --quiet), bar, lines (plain lines for logs), off")  # fmt: skip
 
 
 def _spec(args: argparse.Namespace):
@@ -103,6 +106,7 @@ def _spec(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    from .._progress import notices
     from ..design import load_design
     from ..errors import InputError
     from ..problem import Gains
@@ -148,13 +152,15 @@ def run(args: argparse.Namespace) -> int:
             *(" ".join(f"{x:g}" for x in v) for v in (args.k, args.L, args.N))
         )
     chunk = DEFAULT_CHUNK if args.chunk is None else args.chunk
+    progress = args.progress or ("off" if args.json or args.quiet else "auto")
     t0 = time.perf_counter()
-    result = sweep(
-        plant, spec, gains=gains, model=model, tolerance=args.tolerance, scheduler=args.scheduler,
-        chunk=chunk, workers=args.workers, progress=not (args.json or args.quiet), x0=args.x0,
-        xhat0=args.xhat0, T=args.T, compensation=remedy,
-        sampling=Sampling(rate=args.rate, quantize=args.quantize, noise=args.noise),
-    )  # fmt: skip
+    with notices(progress, prefix="frictobs sweep"):
+        result = sweep(
+            plant, spec, gains=gains, model=model, tolerance=args.tolerance, scheduler=args.scheduler,
+            chunk=chunk, workers=args.workers, progress=progress, x0=args.x0,
+            xhat0=args.xhat0, T=args.T, compensation=remedy,
+            sampling=Sampling(rate=args.rate, quantize=args.quantize, noise=args.noise),
+        )  # fmt: skip
     wall = time.perf_counter() - t0
     failures = result.recheck()
     if failures:

@@ -10,6 +10,9 @@ result does not depend on the chunking, bit for bit.
 
 from __future__ import annotations
 
+import functools
+import logging
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -19,7 +22,13 @@ from ..errors import InputError
 from ._layout import CA_DONE, Record, fresh_carry, fresh_ranges, fresh_stats
 from ._prepare import Prepared
 
-__all__ = ["CHUNK_WORK", "KernelOutput", "Progress", "run"]
+__all__ = ["CHUNK_WORK", "COMPILE_NOTICE_AFTER", "KernelOutput", "Progress", "run"]
+
+_log = logging.getLogger("frictobs")
+
+#: Seconds after which a first call still loading or compiling the kernel is announced (INFO on
+#: the ``frictobs`` logger; the commands show it with their progress).
+COMPILE_NOTICE_AFTER = 1.0
 
 #: Integration steps per chunk, summed over the members (about 0.04 s with numba).
 CHUNK_WORK = 1 << 19
@@ -53,6 +62,43 @@ def new_record(n: int, m: int, count: int, stride: int) -> Record:
         on=True, stride=stride, t=np.empty(count), z=np.empty((count, 2 * n)), u=np.empty(count),
         f=np.empty(count), vh=np.empty(count), ym=np.empty((count, m)), mode=np.empty(count, dtype=np.int8),
     )  # fmt: skip
+
+
+def _needs_first_call(kernel: object) -> bool:
+    """Whether ``kernel`` is a numba dispatcher that has not been compiled (or loaded from
+    numba's cache) in this process yet."""
+    return getattr(kernel, "overloads", None) is not None and not kernel.overloads
+
+
+def _interruptible(call: Callable[[], None]) -> None:
+    """Run ``call`` (a kernel's first call: numba compiles it, or loads it from its cache) in a
+    worker thread while this thread waits, so that Ctrl-C and SIGTERM are handled at once: the
+    compiler runs C++ code that returns to the interpreter only every few seconds. Announce a
+    first call that takes longer than :data:`COMPILE_NOTICE_AFTER` seconds."""
+    if threading.current_thread() is not threading.main_thread():
+        call()  # signals are handled by the main thread only: nothing to gain
+        return
+    import numba
+
+    threads = numba.get_num_threads()  # thread-local: the worker uses the caller's setting
+    failure: list[BaseException] = []
+
+    def target() -> None:
+        numba.set_num_threads(threads)
+        try:
+            call()
+        except BaseException as exc:  # handed to the calling thread, raised there
+            failure.append(exc)
+
+    worker = threading.Thread(target=target, name="frictobs-kernel-compile", daemon=True)
+    worker.start()
+    worker.join(COMPILE_NOTICE_AFTER)
+    if worker.is_alive():
+        _log.info("compiling the simulation kernel (once after install, then cached; up to a minute)")
+    while worker.is_alive():
+        worker.join(0.05)
+    if failure:
+        raise failure[0]
 
 
 def run(
@@ -92,10 +138,15 @@ def run(
             buf = np.stack([noise * g.standard_normal((k1 - k0, m)) for g in rngs])
         else:
             buf = np.zeros((B, 1, m))
+        common = (buf, zs, carry, stats, ranges, rec, p.watch, k0, k1)
         if single:
-            kern.run_chunk(loop, *p.dims, p.members, 0, buf, zs, carry, stats, ranges, rec, p.watch, k0, k1)
+            kernel, args = kern.run_chunk, (loop, *p.dims, p.members, 0, *common)
         else:
-            kern.batch_chunk(loop, *p.dims, p.members, buf, zs, carry, stats, ranges, rec, p.watch, k0, k1)
+            kernel, args = kern.batch_chunk, (loop, *p.dims, p.members, *common)
+        if _needs_first_call(kernel):
+            _interruptible(functools.partial(kernel, *args))
+        else:
+            kernel(*args)
         k0 = k1
         if progress is not None:
             progress(B * min(k0, K) * sub, total)

@@ -107,7 +107,7 @@ def simulate_batch(
     window: Window | None = None,
     envelope: Envelope | None = None,
     threads: int | None = None,
-    progress: _driver.Progress | bool | None = None,
+    progress: _driver.Progress | bool | str | None = None,
 ) -> BatchResult:
     """Many closed-loop runs that differ per member (layout in :mod:`frictobs.simulation.batch`).
 
@@ -115,7 +115,8 @@ def simulate_batch(
     controller's (default ``plant``). With numba the members run in parallel threads
     (``threads``, default all cores). ``progress(done, total)`` is called after every chunk
     (integration steps over all members); ``progress=True`` shows a tqdm bar on stderr when it
-    is a terminal. Other keywords as :func:`frictobs.simulation.simulate`.
+    is a terminal, a mode of :data:`frictobs._progress.MODES` chooses (``"lines"``: plain lines).
+    Other keywords as :func:`frictobs.simulation.simulate`.
 
     Raises
     ------
@@ -145,10 +146,11 @@ def simulate_batch(
     )
     n_threads = _threads(threads, p.backend)
     shown = None
-    if progress is True:
+    if progress is True or isinstance(progress, str):
         from .._progress import step_progress
 
-        progress, shown = step_progress(f"simulate_batch ({B} runs)")
+        mode = "auto" if progress is True else progress
+        progress, shown = step_progress(f"simulate_batch ({B} runs)", mode=mode)
     elif progress is False:
         progress = None
     run = lambda: _driver.run(p, seeds=seed_col, noise=options["sampling"].noise, progress=progress)  # noqa: E731

@@ -106,7 +106,7 @@ def sweep(
     scheduler: str = "inline",
     chunk: int = DEFAULT_CHUNK,
     workers: int | None = None,
-    progress: bool = False,
+    progress: bool | str = False,
     **options: Any,
 ) -> SweepResult:
     """Run every run of ``spec`` against the nominal ``plant`` with ``gains``.
@@ -131,8 +131,9 @@ def sweep(
         Runs per chunk (the unit of work of a scheduler).
     workers : int, optional
         Threads or LocalCluster workers (default: the cores).
-    progress : bool
-        A tqdm bar of runs on stderr when it is a terminal.
+    progress : bool or str
+        Progress of the runs on stderr: True for a tqdm bar when stderr is a terminal, False for
+        none, or a mode of :data:`frictobs._progress.MODES` (``"lines"``: plain lines for logs).
     **options
         ``x0``, ``xhat0``, ``T``, ``sampling``, ``integrator``, ``compensation`` of
         :func:`frictobs.simulation.simulate_batch`.
@@ -166,10 +167,11 @@ def sweep(
     _precheck(task, spans[0])
     parts: dict[int, dict] = {}
     shown = None
-    if progress:
+    if progress is not False:
         from .._progress import bar
 
-        shown = bar(spec.size, unit="run", desc=f"frictobs sweep ({scheduler})")
+        mode = "auto" if progress is True else progress
+        shown = bar(spec.size, unit="run", mode=mode, desc=f"frictobs sweep ({scheduler})")
 
     def on_chunk(a: int, b: int, cols: dict) -> None:
         if a in parts:  # a chunk computed twice (a lost worker): keep the first
