@@ -2,7 +2,7 @@
 
 Four comparisons, each timed interleaved in one run (ratios, not absolute times):
 
-1. **Trade-off curve** of 20 radii (``frictobs.tradeoff``, one compiled LMI shared through an
+1. **Trade-off curve** of 20 radii (``frictobs.analysis.tradeoff``, one compiled LMI shared through an
    ``LMICache``) against 20 independent ``synthesize`` calls (each compiling its own problem),
    on the arm; the decay rates must agree.
 2. **Noise-limited synthesis** (``synthesize_noise_limited``, G = 150: a search over the pole
@@ -26,15 +26,15 @@ import warnings
 import numpy as np
 
 from frictobs import rotating_arm
+from frictobs.analysis.noise import noise_gain, noise_transfer
+from frictobs.analysis.noise_limit import synthesize_noise_limited
+from frictobs.analysis.tradeoff import tradeoff
 from frictobs.bench import time_interleaved
-from frictobs.lmi import initial_coordinates
-from frictobs.noise import noise_gain, noise_transfer
-from frictobs.noise_limit import synthesize_noise_limited
-from frictobs.paper import PAPER_LAMBDA
-from frictobs.problem import Problem
-from frictobs.solve import LMISolver
-from frictobs.synthesis import synthesize
-from frictobs.tradeoff import tradeoff
+from frictobs.model.paper import PAPER_LAMBDA
+from frictobs.model.problem import Problem
+from frictobs.synthesis.lmi import initial_coordinates
+from frictobs.synthesis.observer import synthesize
+from frictobs.synthesis.solve import LMISolver
 
 G = 150.0
 

@@ -27,8 +27,8 @@ import time
 import numpy as np
 
 from frictobs import rotating_arm
-from frictobs.paper import FIG4_X0, FIG4_XHAT0, NOMINAL_K, NOMINAL_L, NOMINAL_N
-from frictobs.problem import Gains
+from frictobs.model.paper import FIG4_X0, FIG4_XHAT0, NOMINAL_K, NOMINAL_L, NOMINAL_N
+from frictobs.model.problem import Gains
 from frictobs.simulation import (
     Integrator,
     Recording,

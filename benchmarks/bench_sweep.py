@@ -27,8 +27,8 @@ import time
 
 from frictobs import rotating_arm
 from frictobs.bench._timing import time_interleaved
-from frictobs.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
-from frictobs.problem import Gains
+from frictobs.model.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
+from frictobs.model.problem import Gains
 from frictobs.simulation import Sampling
 from frictobs.sweep import SweepSpec, sweep
 from frictobs.sweep.table import table_csv

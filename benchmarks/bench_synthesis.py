@@ -29,10 +29,10 @@ import sys
 import time
 
 from frictobs.bench import flexible_arm, synthesis_problems, time_interleaved
-from frictobs.lmi import initial_coordinates
-from frictobs.problem import Problem
-from frictobs.solve import LMICache, LMISolver
-from frictobs.synthesis import synthesize
+from frictobs.model.problem import Problem
+from frictobs.synthesis.lmi import initial_coordinates
+from frictobs.synthesis.observer import synthesize
+from frictobs.synthesis.solve import LMICache, LMISolver
 
 PATHS = ("rebuild", "dpp", "direct", "direct+cache")
 #: Flexible modes of the scaling plants (n = 2 + 2 modes) and their seeds.

@@ -18,13 +18,15 @@ from pathlib import Path
 import numpy as np
 
 import frictobs
-from frictobs.certificate_plot import plot_design
-from frictobs.export import c_header, controller_json, discrete_controller, load_controller
+from frictobs.analysis.sampled import sampled_check
+from frictobs.checks.verification import verify
+from frictobs.controller.discrete import discrete_controller
 from frictobs.identification import fit_friction, read_friction_csv
-from frictobs.sampled import sampled_check
+from frictobs.io.c_header import c_header
+from frictobs.io.export import controller_json, load_controller
+from frictobs.plotting.certificate import plot_design
 from frictobs.simulation import Sampling, simulate_design
-from frictobs.synthesis import synthesize
-from frictobs.verification import verify
+from frictobs.synthesis.observer import synthesize
 
 HERE = Path(__file__).resolve().parent
 RATE = 5000.0  # the paper's dSPACE rate [Hz]

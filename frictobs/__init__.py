@@ -13,7 +13,7 @@ that ``frictobs --help`` stays fast (PEP 562 lazy names below).
 
 from __future__ import annotations
 
-from .errors import (
+from frictobs.errors import (
     AssumptionError,
     CertificateError,
     DataError,
@@ -27,39 +27,50 @@ from .errors import (
     StructureError,
 )
 
-__version__ = "0.2.0"
+
+def _version() -> str:
+    """The installed distribution's version (pyproject.toml is the one source)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("frictobs")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        return "0+unknown"
+
+
+__version__ = _version()
 
 #: Public names imported on first use (PEP 562): ``frictobs.synthesize`` etc. The simulator is
-#: the package ``frictobs.simulation`` (``frictobs.simulate`` re-exports its public names).
+#: the package ``frictobs.simulation`` (``frictobs.simulation`` re-exports its public names).
 _LAZY = {
-    "TABLE_I": "frictobs.paper",
-    "Binding": "frictobs.problem",
-    "Gains": "frictobs.problem",
-    "Limits": "frictobs.problem",
-    "Problem": "frictobs.problem",
-    "FrictionModel": "frictobs.friction",
-    "StribeckBranch": "frictobs.friction",
-    "Plant": "frictobs.plant",
-    "load_plant": "frictobs.plant",
-    "rotating_arm": "frictobs.plant",
-    "Certificate": "frictobs.certificate",
-    "check_certificate": "frictobs.certificate",
-    "Design": "frictobs.design",
-    "load_design": "frictobs.design",
-    "synthesize": "frictobs.synthesis",
-    "max_decay_rate": "frictobs.synthesis",
-    "verify": "frictobs.verification",
-    "place": "frictobs.feedback",
+    "TABLE_I": "frictobs.model.paper",
+    "Binding": "frictobs.model.problem",
+    "Gains": "frictobs.model.problem",
+    "Limits": "frictobs.model.problem",
+    "Problem": "frictobs.model.problem",
+    "FrictionModel": "frictobs.model.friction",
+    "StribeckBranch": "frictobs.model.friction",
+    "Plant": "frictobs.model.plant",
+    "load_plant": "frictobs.model.plant",
+    "rotating_arm": "frictobs.model.plant",
+    "Certificate": "frictobs.checks.certificate",
+    "check_certificate": "frictobs.checks.certificate",
+    "Design": "frictobs.synthesis.design",
+    "load_design": "frictobs.synthesis.design",
+    "synthesize": "frictobs.synthesis.observer",
+    "max_decay_rate": "frictobs.synthesis.observer",
+    "verify": "frictobs.checks.verification",
+    "place": "frictobs.synthesis.feedback",
     "fit_friction": "frictobs.identification",
     "read_friction_csv": "frictobs.identification",
     "simulate_design": "frictobs.simulation",
     "simulate_batch": "frictobs.simulation",
     "fig4": "frictobs.simulation",
-    "noise_gain": "frictobs.noise",
-    "lab_report": "frictobs.lab",
-    "sampled_check": "frictobs.sampled",
-    "synthesize_noise_limited": "frictobs.noise_limit",
-    "tradeoff": "frictobs.tradeoff",
+    "noise_gain": "frictobs.analysis.noise",
+    "lab_report": "frictobs.analysis.lab",
+    "sampled_check": "frictobs.analysis.sampled",
+    "synthesize_noise_limited": "frictobs.analysis.noise_limit",
+    "tradeoff": "frictobs.analysis.tradeoff",
 }
 
 

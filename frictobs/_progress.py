@@ -15,7 +15,7 @@ import time
 from collections.abc import Iterator
 from typing import Any
 
-from .errors import InputError
+from frictobs.errors import InputError
 
 __all__ = ["LINE_INTERVAL", "MODES", "bar", "counted", "notices", "shows", "step_progress"]
 

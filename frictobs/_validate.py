@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError, NonFiniteError, ShapeError
+from frictobs.errors import InputError, NonFiniteError, ShapeError
 
 __all__ = ["as_finite", "as_matrix", "as_positive", "as_vector"]
 

@@ -1,4 +1,4 @@
-"""Shared fixtures. The paper's numbers come from ``frictobs.paper`` (one home for them)."""
+"""Shared fixtures. The paper's numbers come from ``frictobs.model.paper`` (one home for them)."""
 
 from __future__ import annotations
 

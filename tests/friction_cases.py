@@ -17,7 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from frictobs.friction import FrictionModel, StribeckBranch
+from frictobs.model.friction import FrictionModel, StribeckBranch
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "arm_friction.csv"
 TOL = {"Fs": 0.012, "Fc": 0.012, "vs": 0.02, "Fv": 0.015, "lambda": 0.5}

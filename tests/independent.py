@@ -1,6 +1,6 @@
 """A second, deliberately separate re-check of certificates, in plain numpy.
 
-It shares no code with frictobs.certificate or frictobs.spr: eigenvalues of P and of
+It shares no code with frictobs.checks.certificate or frictobs.checks.spr: eigenvalues of P and of
 -(PM + M'P + 2 beta P), the residual of B'P = H, and Re T(jw - beta) sampled on a grid.
 """
 

@@ -4,7 +4,7 @@ It shares no code with frictobs' synthesis: its own LMI (P >= I with a free scal
 margin variable, a constant margin on the strict inequalities), its own scaling (time by the
 disk radius or the plant's spectral radius, states by the diagonal of the previous feasible P),
 and 40 bisection steps on [0, hi]. A feasible point counts only if its gains pass
-``frictobs.verification.verify`` (the exact frequency-domain decision) with a decay rate at
+``frictobs.checks.verification.verify`` (the exact frequency-domain decision) with a decay rate at
 least the bisected one, and satisfy the limits exactly. It is slow and simple on purpose.
 """
 
@@ -62,7 +62,7 @@ def _feasible(A, B, C, E, lam, R, K, beta, d, w, eps=1e-7):
 
 def reference_supremum(plant, lam, R, K, *, steps=40):
     """(beta, L, k) of the best design the reference bisection certifies, or None."""
-    from frictobs.verification import verify
+    from frictobs.checks.verification import verify
 
     A, B, C, E = plant.A, plant.B, plant.C, plant.E
     n = A.shape[0]

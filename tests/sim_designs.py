@@ -10,11 +10,11 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import minimize_scalar
 
-from frictobs.certificate import Certificate
-from frictobs.design import Design
-from frictobs.paper import ARM_INERTIA, NOMINAL_N
-from frictobs.plant import Plant
-from frictobs.problem import Gains, Problem
+from frictobs.checks.certificate import Certificate
+from frictobs.model.paper import ARM_INERTIA, NOMINAL_N
+from frictobs.model.plant import Plant
+from frictobs.model.problem import Gains, Problem
+from frictobs.synthesis.design import Design
 
 
 def arm_design(arm: Plant, k: float, L, N=NOMINAL_N, fraction: float = 0.98) -> Design:

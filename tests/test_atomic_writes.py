@@ -39,7 +39,7 @@ def test_a_failed_write_keeps_the_previous_file(tmp_path, name):
 
 def test_synthesize_out_replaces_the_file_with_a_whole_design(tmp_path):
     """Without the limit the same command replaces the file by a design that re-checks."""
-    from frictobs.design import load_design
+    from frictobs.synthesis.design import load_design
 
     target = tmp_path / "d.json"
     target.write_text("previous")

@@ -128,8 +128,8 @@ def test_a_raising_case_and_a_disagreeing_speed_case_are_errors():
 
 # -- injected faults -----------------------------------------------------------------------------
 def _patched_margin_lmi(old: str, new: str):
-    """frictobs.lmi.margin_lmi compiled from its source with one edit."""
-    import frictobs.lmi as lmi
+    """frictobs.synthesis.lmi.margin_lmi compiled from its source with one edit."""
+    import frictobs.synthesis.lmi as lmi
 
     src = inspect.getsource(lmi.margin_lmi)
     assert src.count(old) == 1
@@ -144,9 +144,11 @@ def test_wrong_sign_in_the_lmi_fails_the_comparison_through_the_cli(capsys, monk
     assert code == 0, out + err
     # eq. (18b) as B'P = t E + kappa C instead of t E - kappa C, i.e. H = E + k C
     wrong = _patched_margin_lmi('t * par["Es"] + kappa @ par["Cs"]', 't * par["Es"] - kappa @ par["Cs"]')
-    import frictobs.solve
+    import frictobs.synthesis.solve
 
-    monkeypatch.setitem(frictobs.solve._BUILDERS, "margin", (wrong, frictobs.solve._BUILDERS["margin"][1]))
+    monkeypatch.setitem(
+        frictobs.synthesis.solve._BUILDERS, "margin", (wrong, frictobs.synthesis.solve._BUILDERS["margin"][1])
+    )
     code, out, err = run(capsys, *argv)
     assert code == 1
     assert "FAILED against the baseline" in out
@@ -154,7 +156,7 @@ def test_wrong_sign_in_the_lmi_fails_the_comparison_through_the_cli(capsys, monk
 
 
 def test_wrong_sign_in_the_sector_constant_trips_its_tolerance(monkeypatch, baseline):
-    from frictobs.friction import StribeckBranch, rho_exponential
+    from frictobs.model.friction import StribeckBranch, rho_exponential
 
     def wrong(self):  # the viscous term with the wrong sign
         return -rho_exponential(self.delta) * (self.Fs - self.Fc) / self.vs - self.Fv
@@ -172,7 +174,7 @@ def test_wrong_sign_in_the_sector_constant_trips_its_tolerance(monkeypatch, base
 
 
 def test_slowed_solve_path_fails_the_speed_comparison_through_the_cli(capsys, monkeypatch, baseline):
-    from frictobs.solve import LMISolver
+    from frictobs.synthesis.solve import LMISolver
 
     argv = (
         "bench",

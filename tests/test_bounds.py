@@ -1,14 +1,14 @@
-"""Upper bounds (frictobs.bounds): closed forms, and dual certificates re-checked in numpy."""
+"""Upper bounds (frictobs.synthesis.bounds): closed forms, and dual certificates re-checked in numpy."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from frictobs.bounds import closed_form_bound, prove_infeasible
-from frictobs.oracle import MarginOracle
-from frictobs.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
-from frictobs.problem import Problem
+from frictobs.model.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
+from frictobs.model.problem import Problem
+from frictobs.synthesis.bounds import closed_form_bound, prove_infeasible
+from frictobs.synthesis.oracle import MarginOracle
 
 
 def test_closed_forms_of_the_arm(arm):

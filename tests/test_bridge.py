@@ -17,11 +17,11 @@ import pytest
 from scipy.linalg import expm
 
 from frictobs.errors import InputError
-from frictobs.friction import FrictionModel
-from frictobs.paper import FIG4_X0, FIG4_XHAT0
-from frictobs.plant import Plant
+from frictobs.interop.control import plant_from_statespace
+from frictobs.model.friction import FrictionModel
+from frictobs.model.paper import FIG4_X0, FIG4_XHAT0
 from frictobs.simulation import Sampling, simulate_design
-from frictobs.synthesis import synthesize
+from frictobs.synthesis.observer import synthesize
 
 from .sim_designs import arm_design
 
@@ -39,7 +39,7 @@ def _arm_ss(arm, **kw):
 
 def test_from_statespace_round_trip_and_synthesize_accepts_a_statespace(arm):
     sys = _arm_ss(arm)
-    plant = Plant.from_statespace(sys, E=[[0.0, 1.0]], friction=arm.friction, name="arm from control")
+    plant = plant_from_statespace(sys, E=[[0.0, 1.0]], friction=arm.friction, name="arm from control")
     for a in "ABCE":
         assert np.array_equal(getattr(plant, a), getattr(arm, a))
     assert plant.name == "arm from control" and plant.friction == arm.friction
@@ -57,15 +57,15 @@ def test_from_statespace_round_trip_and_synthesize_accepts_a_statespace(arm):
 
 def test_from_statespace_refuses_what_is_not_a_plant_of_eq_9(arm):
     with pytest.raises(InputError, match="direct feedthrough"):
-        Plant.from_statespace(control.ss(arm.A, arm.B, arm.C, 0.5), E=[[0.0, 1.0]])
+        plant_from_statespace(control.ss(arm.A, arm.B, arm.C, 0.5), E=[[0.0, 1.0]])
     with pytest.raises(InputError, match="2 inputs"):
-        Plant.from_statespace(control.ss(arm.A, np.hstack([arm.B, arm.B]), arm.C, 0), E=[[0.0, 1.0]])
+        plant_from_statespace(control.ss(arm.A, np.hstack([arm.B, arm.B]), arm.C, 0), E=[[0.0, 1.0]])
     with pytest.raises(InputError, match="discrete-time"):
-        Plant.from_statespace(_arm_ss(arm, dt=0.001), E=[[0.0, 1.0]])
+        plant_from_statespace(_arm_ss(arm, dt=0.001), E=[[0.0, 1.0]])
     with pytest.raises(InputError, match=r"control\.StateSpace"):
-        Plant.from_statespace(control.tf([1], [1, 1]), E=[[1.0]])
+        plant_from_statespace(control.tf([1], [1, 1]), E=[[1.0]])
     with pytest.raises(InputError, match="E"):
-        Plant.from_statespace(_arm_ss(arm), E=[[0.0, 1.0, 2.0]])
+        plant_from_statespace(_arm_ss(arm), E=[[0.0, 1.0, 2.0]])
 
 
 def test_sampled_controller_in_python_control_agrees_with_the_simulator(arm, design):

@@ -98,7 +98,7 @@ def files(tmp_path_factory) -> dict[str, str]:
             path.write_text(content, encoding="utf-8")
         paths[name] = str(path)
     from frictobs import rotating_arm
-    from frictobs.synthesis import synthesize
+    from frictobs.synthesis.observer import synthesize
 
     design = json.loads(synthesize(rotating_arm(), lam=LAMBDA_PAPER, max_pole_radius=50.0).to_json())
 
@@ -512,11 +512,11 @@ def test_cli_case(name, files, capsys):
 def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]:
     """name -> (call, the FrictobsError subclass it must raise, a phrase of the message)."""
     import frictobs
-    from frictobs.design import Design, load_design
+    from frictobs.checks.verification import verify
     from frictobs.errors import InputError, NonFiniteError, PlantFileError, ShapeError
-    from frictobs.friction import FrictionModel, StribeckBranch
-    from frictobs.plant import Plant
-    from frictobs.problem import Gains, Limits, Problem
+    from frictobs.model.friction import FrictionModel, StribeckBranch
+    from frictobs.model.plant import Plant
+    from frictobs.model.problem import Gains, Limits, Problem
     from frictobs.simulation import (
         Integrator,
         Recording,
@@ -525,8 +525,8 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
         simulate,
         simulate_design,
     )
-    from frictobs.synthesis import synthesize
-    from frictobs.verification import verify
+    from frictobs.synthesis.design import Design, load_design
+    from frictobs.synthesis.observer import synthesize
 
     arm = frictobs.rotating_arm()
     A, B_, C, E = arm.A, arm.B, arm.C, arm.E
@@ -634,7 +634,7 @@ def test_simulate_design_defaults_to_the_fig4_set_up():
     """The API's default initial state is the CLI's (Fig. 4): x(0) = [-1.57, 0], xh(0) = [-1.5, 0]."""
     from frictobs import rotating_arm
     from frictobs.simulation import simulate_design
-    from frictobs.synthesis import synthesize
+    from frictobs.synthesis.observer import synthesize
 
     design = synthesize(rotating_arm(), lam=LAMBDA_PAPER, max_pole_radius=20.0)
     res = simulate_design(design, T=0.05)

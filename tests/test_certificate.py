@@ -1,14 +1,14 @@
-"""The solver-independent re-check of certificates (frictobs.certificate) on the paper's arm."""
+"""The solver-independent re-check of certificates (frictobs.checks.certificate) on the paper's arm."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from frictobs.certificate import Certificate, check_certificate, repair_equality
-from frictobs.kyp import fixed_gain_certificate
-from frictobs.paper import NOMINAL_K, NOMINAL_L, PAPER_LAMBDA
-from frictobs.problem import Gains, Problem
+from frictobs.checks.certificate import Certificate, check_certificate, repair_equality
+from frictobs.model.paper import NOMINAL_K, NOMINAL_L, PAPER_LAMBDA
+from frictobs.model.problem import Gains, Problem
+from frictobs.synthesis.kyp import fixed_gain_certificate
 
 from .independent import independent_check
 
@@ -62,7 +62,7 @@ def test_units_of_the_states_do_not_change_the_verdict(nominal):
     p = problem.plant
     D = np.diag([1e-3, 1e4])
     Di = np.linalg.inv(D)
-    from frictobs.plant import Plant
+    from frictobs.model.plant import Plant
 
     scaled = Plant(A=Di @ p.A @ D, B=Di @ p.B, C=p.C @ D, E=p.E @ D, name="arm in other units")
     pr2 = Problem(scaled, problem.lam)

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from frictobs.certificate_plot import plot_certificate, plot_design, plot_verification
+from frictobs.checks.verification import verify
 from frictobs.errors import InputError
-from frictobs.problem import Gains, Limits, Problem
-from frictobs.verification import verify
+from frictobs.model.problem import Gains, Limits, Problem
+from frictobs.plotting.certificate import plot_certificate, plot_design, plot_verification
 
 from .cli_runner import run
 from .sim_designs import arm_design

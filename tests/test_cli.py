@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from frictobs.design import Design
+from frictobs.synthesis.design import Design
 
 from .cli_runner import run, run_usage
 from .independent import independent_check
@@ -230,7 +230,7 @@ def test_synthesize_out_writes_the_design_atomically(capsys, tmp_path):
     path = tmp_path / "design.json"
     code, out, _ = run(capsys, "synthesize", "--max-pole-radius", "50", "--out", str(path))
     assert code == 0 and "wrote the design" in out
-    from frictobs.design import load_design
+    from frictobs.synthesis.design import load_design
 
     assert load_design(path).recheck().passed
     assert not list(tmp_path.glob(".design.json.*"))  # no temporary file left behind

@@ -1,4 +1,4 @@
-"""Designs (frictobs.design): JSON round trip, re-check on load, tampered files refused."""
+"""Designs (frictobs.synthesis.design): JSON round trip, re-check on load, tampered files refused."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from frictobs.design import Design, load_design
 from frictobs.errors import CertificateError, InputError
-from frictobs.paper import PAPER_LAMBDA
-from frictobs.problem import Binding
-from frictobs.synthesis import synthesize
+from frictobs.model.paper import PAPER_LAMBDA
+from frictobs.model.problem import Binding
+from frictobs.synthesis.design import Design, load_design
+from frictobs.synthesis.observer import synthesize
 
 from .independent import independent_check
 

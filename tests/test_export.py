@@ -17,9 +17,11 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from frictobs.controller.discrete import discrete_controller
 from frictobs.errors import InputError
-from frictobs.export import c_header, discrete_controller, export_dict, load_controller
-from frictobs.paper import FIG4_XHAT0
+from frictobs.io.c_header import c_header
+from frictobs.io.export import export_dict, load_controller
+from frictobs.model.paper import FIG4_XHAT0
 from frictobs.simulation import Compensation, Integrator, Sampling, simulate_design
 
 from .cli_runner import run, run_usage
@@ -208,14 +210,14 @@ def _compile_and_run(tmp_path, header: str, main: str, feed: str) -> np.ndarray:
 def test_c_header_with_two_outputs_and_other_stribeck_forms(tmp_path):
     """m = 2 (``const double y[2]``), a rational branch with delta = 2 (pow) and an exp branch
     with delta = 1.5, against step on random measurements."""
-    from frictobs.friction import FrictionModel, StribeckBranch
+    from frictobs.model.friction import FrictionModel, StribeckBranch
 
     rng = np.random.default_rng(3)
     friction = FrictionModel.asymmetric(
         StribeckBranch(Fs=0.6, Fc=0.4, vs=0.05, delta=2.0, Fv=0.01, form="rational"),
         StribeckBranch(Fs=0.5, Fc=0.3, vs=0.09, delta=1.5, Fv=0.0, form="exp"),
     )
-    from frictobs.export import DiscreteController
+    from frictobs.controller.discrete import DiscreteController
 
     ctl = DiscreteController(
         rate=1000.0, Phi=[[0.99, 0.001, 0.0], [-0.02, 0.98, 0.001], [0.0, -0.01, 0.97]],

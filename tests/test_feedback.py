@@ -1,14 +1,14 @@
-"""The state-feedback gain N of Theorem 2 (frictobs.feedback): placement, LQR, defaults."""
+"""The state-feedback gain N of Theorem 2 (frictobs.synthesis.feedback): placement, LQR, defaults."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from frictobs.design import hurwitz_check
+from frictobs.checks.certificate import hurwitz_check
 from frictobs.errors import InfeasibleError, InputError
-from frictobs.feedback import default_feedback, lqr, place
-from frictobs.paper import ARM_FV_IN_A
+from frictobs.model.paper import ARM_FV_IN_A
+from frictobs.synthesis.feedback import default_feedback, lqr, place
 
 
 @pytest.mark.parametrize("seed", range(20))

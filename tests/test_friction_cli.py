@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from frictobs.errors import InputError
-from frictobs.friction import rho_exponential, sigma_rational
-from frictobs.identification import FrictionData, plot_friction, read_friction_csv
-from frictobs.paper import ARM_FV_IN_A, TABLE_I
-from frictobs.plant import rotating_arm
+from frictobs.identification import FrictionData, read_friction_csv
+from frictobs.model.friction import rho_exponential, sigma_rational
+from frictobs.model.paper import ARM_FV_IN_A, TABLE_I
+from frictobs.model.plant import rotating_arm
+from frictobs.plotting.identification import plot_friction
 
 from .cli_runner import run
 from .friction_cases import EXAMPLE, frictobs_subprocess
@@ -144,7 +145,7 @@ def test_plot_friction_api_draws_both_branches_and_the_stiction_bar():
 
 
 def test_plot_friction_symmetric_model_and_errors(tmp_path):
-    from frictobs.friction import FrictionModel
+    from frictobs.model.friction import FrictionModel
 
     m = FrictionModel.stribeck(Fs=0.5, Fc=0.3, vs=0.1, delta=2, form="rational")
     fig = plot_friction(m, path=tmp_path / "f.svg")

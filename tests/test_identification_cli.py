@@ -14,10 +14,10 @@ import pytest
 
 from frictobs.cli import main
 from frictobs.errors import AssumptionError, DataError
-from frictobs.friction import FrictionModel, StribeckBranch
 from frictobs.identification import fit_friction, synthetic_experiment, write_friction_csv
-from frictobs.paper import TABLE_I
-from frictobs.plant import load_plant
+from frictobs.model.friction import FrictionModel, StribeckBranch
+from frictobs.model.paper import TABLE_I
+from frictobs.model.plant import load_plant
 
 from .cli_runner import run
 from .friction_cases import EXAMPLE, SIDES, frictobs_subprocess
@@ -177,8 +177,8 @@ def test_cli_does_not_import_heavy_modules_for_help():
 
 # -- the whole path: fit, plant file, synthesise, verify ---------------------------------------
 def test_fit_plant_file_synthesize_verify(tmp_path, capsys):
-    from frictobs.synthesis import synthesize
-    from frictobs.verification import verify
+    from frictobs.checks.verification import verify
+    from frictobs.synthesis.observer import synthesize
 
     plant_file = tmp_path / "arm_fitted.toml"
     code, out, _ = run(capsys, *["fit", str(EXAMPLE), "--loss", "huber", "--out", str(plant_file), "--json"])

@@ -15,7 +15,7 @@ from frictobs.identification import (
     synthetic_experiment,
     write_friction_csv,
 )
-from frictobs.paper import TABLE_I
+from frictobs.model.paper import TABLE_I
 
 from .friction_cases import EXAMPLE, TOL, worst_error
 

@@ -19,7 +19,7 @@ from frictobs.identification import (
     read_friction_csv,
     synthetic_experiment,
 )
-from frictobs.paper import TABLE_I
+from frictobs.model.paper import TABLE_I
 
 from .cli_runner import run
 from .friction_cases import EXAMPLE, SIDES

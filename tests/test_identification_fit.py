@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from frictobs.identification import fit_friction, synthetic_experiment
-from frictobs.paper import TABLE_I
+from frictobs.model.paper import TABLE_I
 
 from .friction_cases import SIDES, TOL, TOL_RATIONAL, estimate, true_value, with_form, worst_error
 

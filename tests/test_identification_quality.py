@@ -21,7 +21,7 @@ from scipy.stats import t as student_t
 from frictobs.errors import DataError
 from frictobs.identification import fit_friction, synthetic_experiment, write_friction_csv
 from frictobs.identification.quality import NOISE_RATIO
-from frictobs.paper import TABLE_I
+from frictobs.model.paper import TABLE_I
 
 from .cli_runner import run
 

@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from frictobs.friction import StribeckBranch
 from frictobs.identification import fit_friction, shape_factor, shape_factor_derivative, synthetic_experiment
 from frictobs.identification.model import INTERNAL, jacobian, magnitude
-from frictobs.paper import TABLE_I
+from frictobs.model.friction import StribeckBranch
+from frictobs.model.paper import TABLE_I
 
 from .friction_cases import SIDES, estimate, true_value, with_form
 

@@ -13,8 +13,14 @@ import pytest
 
 import frictobs
 
+from .import_graph import cycles, imports, private_imports
+
 PACKAGE = Path(frictobs.__file__).resolve().parent
-MODULES = sorted(m.name for m in pkgutil.walk_packages([str(PACKAGE)], prefix="frictobs."))
+MODULES = sorted(
+    m.name
+    for m in pkgutil.walk_packages([str(PACKAGE)], prefix="frictobs.")
+    if not m.name.endswith("__main__")  # running it is the command itself
+)
 HEAVY = ("scipy", "cvxpy", "numba", "matplotlib", "control", "clarabel")
 
 
@@ -25,18 +31,55 @@ def test_every_module_imports_in_a_fresh_interpreter(module):
     assert res.returncode == 0, res.stderr[-2000:]
 
 
+def test_the_import_graph_has_no_cycle_even_through_imports_inside_functions():
+    graph = imports(PACKAGE)
+    assert len(graph) == len(list(PACKAGE.rglob("*.py")))
+    assert cycles(graph) == []
+
+
+def test_no_module_imports_a_private_module_of_another_subpackage():
+    assert private_imports(imports(PACKAGE)) == []
+
+
+def test_the_graph_reader_finds_a_cycle_and_a_private_import(tmp_path):
+    """The reader itself, on a small package with one cycle through a function-level import
+    and one private import across subpackages (the tests above pass only if it can see them)."""
+    pkg = tmp_path / "demo"
+    (pkg / "a").mkdir(parents=True)
+    (pkg / "b").mkdir()
+    for init in (pkg, pkg / "a", pkg / "b"):
+        (init / "__init__.py").write_text("")
+    (pkg / "a" / "x.py").write_text("from demo.b import y\n")
+    (pkg / "b" / "y.py").write_text("def f():\n    from ..a import x\n")
+    (pkg / "b" / "_hidden.py").write_text("")
+    (pkg / "a" / "z.py").write_text("from demo.b._hidden import *\nfrom typing import TYPE_CHECKING\n"
+                                   "if TYPE_CHECKING:\n    from demo.a import x\n")  # fmt: skip
+    graph = imports(pkg)
+    assert cycles(graph) == [["demo.a.x", "demo.b.y"]]
+    assert private_imports(graph) == [("demo.a.z", "demo.b._hidden")]
+    assert "demo.a.x" not in graph["demo.a.z"]  # annotations only
+
+
+def test_the_top_level_holds_only_the_front_door():
+    top = sorted(p.name for p in PACKAGE.glob("*.py"))
+    assert top == ["__init__.py", "_progress.py", "_validate.py", "errors.py"], top
+
+
+def test_the_version_has_one_source():
+    import tomllib
+    from importlib.metadata import version
+
+    project = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["project"]
+    assert frictobs.__version__ == version("frictobs") == project["version"]
+
+
 def test_the_library_does_not_import_the_command_line():
-    """Layers: only frictobs.cli and frictobs.commands import the command line, and no module
-    imports it at module level (a function may, lazily)."""
-    for path in PACKAGE.rglob("*.py"):
-        rel = path.relative_to(PACKAGE).parts
-        if rel[0] in ("cli.py", "commands"):
+    """Layers: only frictobs.cli imports the command line (at any level)."""
+    graph = imports(PACKAGE)
+    for src, targets in graph.items():
+        if src == "frictobs.cli" or src.startswith("frictobs.cli."):
             continue
-        tree = ast.parse(path.read_text(encoding="utf-8"))
-        for node in tree.body:
-            if isinstance(node, ast.ImportFrom):
-                target = (node.module or "").split(".")
-                assert "commands" not in target and "cli" not in target, f"{path}: imports {node.module}"
+        assert not any(t == "frictobs.cli" or t.startswith("frictobs.cli.") for t in targets), src
 
 
 @pytest.mark.parametrize(

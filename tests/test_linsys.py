@@ -1,11 +1,11 @@
-"""Structural tests (frictobs.linsys): the same verdict in any units, and the known cases."""
+"""Structural tests (frictobs.checks.linsys): the same verdict in any units, and the known cases."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from frictobs.linsys import (
+from frictobs.checks.linsys import (
     controllability_measure,
     fixed_zeros,
     hurwitz,
@@ -14,7 +14,7 @@ from frictobs.linsys import (
     observability_measure,
     siso_minimality,
 )
-from frictobs.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
+from frictobs.model.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
 
 
 def _arm_error_system(J_factor: float, k=123.6, L=(128.52, 114.62)):
@@ -75,7 +75,7 @@ def test_known_uncontrollable_and_unobservable():
 
 def test_arm_rule_cancellation_is_found():
     """The arm's T(s) = (s + a)/(J (s^2 + b s + c)) loses minimality exactly when
-    c = a (b - a) (a zero at -a cancels a pole); the closed form of frictobs.rules."""
+    c = a (b - a) (a zero at -a cancels a pole); the closed form of frictobs.checks.rules."""
     J, Fv, lam, k, l1 = ARM_INERTIA, ARM_FV_IN_A, PAPER_LAMBDA, 98.0, 100.0
     a, b = l1 - k, l1 + (lam + Fv) / J
     l2 = a * (b - a) - (l1 * (lam + Fv) - lam * k) / J
@@ -105,7 +105,7 @@ def test_hurwitz_verdicts():
 @pytest.mark.parametrize("n", [4, 8, 16])
 def test_random_controllable_systems_clear_the_threshold(n):
     """The PBH measure of seeded random pairs stays far above PBH_TOL (they are controllable)."""
-    from frictobs.linsys import PBH_TOL
+    from frictobs.checks.linsys import PBH_TOL
 
     rng = np.random.default_rng(n)
     worst = min(controllability_measure(rng.normal(size=(n, n)), rng.normal(size=(n, 1))) for _ in range(100))

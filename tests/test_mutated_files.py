@@ -83,7 +83,7 @@ def mutated_toml(draw) -> bytes:
 @pytest.fixture(scope="module")
 def design_text() -> str:
     from frictobs import rotating_arm
-    from frictobs.synthesis import synthesize
+    from frictobs.synthesis.observer import synthesize
 
     return synthesize(rotating_arm(), lam=-2.572, max_pole_radius=30.0).to_json()
 

@@ -1,4 +1,4 @@
-"""The noise gain and the predicted noise RMS (frictobs.noise).
+"""The noise gain and the predicted noise RMS (frictobs.analysis.noise).
 
 References that share no code with the package: T_w evaluated from its definition on a dense
 frequency grid, refined by golden-section search; the feedthrough bound gamma >= |k|; the
@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 
 from frictobs import rotating_arm
+from frictobs.analysis.noise import noise_gain, noise_rms
 from frictobs.bench import flexible_arm, random_plant
-from frictobs.noise import noise_gain, noise_rms
-from frictobs.paper import ENCODER_COUNTS, NOMINAL_K, NOMINAL_L, NOMINAL_N, PAPER_LAMBDA, SAMPLE_RATE
-from frictobs.problem import Gains, Problem
+from frictobs.model.paper import ENCODER_COUNTS, NOMINAL_K, NOMINAL_L, NOMINAL_N, PAPER_LAMBDA, SAMPLE_RATE
+from frictobs.model.problem import Gains, Problem
 from frictobs.simulation import Sampling, simulate
-from frictobs.synthesis import synthesize
+from frictobs.synthesis.observer import synthesize
 
 QUANTUM = 2 * math.pi / ENCODER_COUNTS
 SIGMA = QUANTUM / math.sqrt(12)

@@ -1,4 +1,4 @@
-"""Synthesis under a noise-gain limit (frictobs.noise_limit), against the arm's closed form and
+"""Synthesis under a noise-gain limit (frictobs.analysis.noise_limit), against the arm's closed form and
 a dense grid of limits decided by the exact noise gain."""
 
 from __future__ import annotations
@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from frictobs import InfeasibleError
+from frictobs.analysis.noise import noise_gain
+from frictobs.analysis.noise_limit import synthesize_noise_limited
 from frictobs.bench import random_plant
-from frictobs.noise import noise_gain
-from frictobs.noise_limit import synthesize_noise_limited
-from frictobs.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
-from frictobs.solve import LMICache
-from frictobs.synthesis import synthesize
+from frictobs.model.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
+from frictobs.synthesis.observer import synthesize
+from frictobs.synthesis.solve import LMICache
 
 from .test_noise import _dense_gamma
 

@@ -16,7 +16,7 @@ from frictobs import (
     load_plant,
     rotating_arm,
 )
-from frictobs.paper import ARM_FV_IN_A, ARM_INERTIA, TABLE_I
+from frictobs.model.paper import ARM_FV_IN_A, ARM_INERTIA, TABLE_I
 
 ARM = {"A": [[0, 1], [0, -3.0]], "B": [[0], [38.0]], "C": [[1, 0]], "E": [[0, 1]]}
 

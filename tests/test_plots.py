@@ -7,7 +7,8 @@ import pytest
 
 from frictobs import TABLE_I
 from frictobs.errors import InputError
-from frictobs.plots import plot_friction, plot_response
+from frictobs.plotting.identification import plot_friction
+from frictobs.plotting.simulation import plot_response
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -1,7 +1,7 @@
 """frictobs' synthesis against a separately written reference bisection on seeded random plants.
 
 The reference (tests/reference_synthesis.py) shares no code with the package: its own LMI,
-scaling and bisection; its designs are decided by frictobs.verification.verify (the exact
+scaling and bisection; its designs are decided by frictobs.checks.verification.verify (the exact
 frequency-domain test). On every plant where the reference finds a design, frictobs must
 find one too, with a decay rate of at least 99 % of the reference's, and every upper bound
 frictobs reports as proven must lie above the reference's design.
@@ -14,7 +14,7 @@ import pytest
 
 from frictobs import Plant, StructureError
 from frictobs.errors import InfeasibleError
-from frictobs.synthesis import synthesize
+from frictobs.synthesis.observer import synthesize
 
 from .reference_synthesis import reference_supremum
 

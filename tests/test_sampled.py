@@ -1,4 +1,4 @@
-"""The design at a sample rate (frictobs.sampled), against closed forms and the simulator."""
+"""The design at a sample rate (frictobs.analysis.sampled), against closed forms and the simulator."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from frictobs.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N, PAPER_LAMBDA
-from frictobs.problem import Gains, Problem
-from frictobs.sampled import sampled_check, sampled_loop, zoh
+from frictobs.analysis.sampled import sampled_check, sampled_loop, zoh
+from frictobs.model.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N, PAPER_LAMBDA
+from frictobs.model.problem import Gains, Problem
 from frictobs.simulation import Sampling, simulate
-from frictobs.synthesis import synthesize
+from frictobs.synthesis.observer import synthesize
 
 PAPER = Gains(L=NOMINAL_L, k=NOMINAL_K, N=NOMINAL_N)
 

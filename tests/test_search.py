@@ -1,4 +1,4 @@
-"""The search for the supremum (frictobs.search) against oracles with a known answer."""
+"""The search for the supremum (frictobs.synthesis.search) against oracles with a known answer."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from frictobs.search import Evaluation, UnboundedError, search_supremum
+from frictobs.synthesis.search import Evaluation, UnboundedError, search_supremum
 
 
 def _oracle(sup: float, *, proof: bool = True, jump: float = 0.0, unknown_above: float = math.inf):

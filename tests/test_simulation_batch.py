@@ -10,9 +10,17 @@ import pytest
 
 from frictobs import rotating_arm
 from frictobs.errors import InputError
-from frictobs.paper import ARM_INERTIA, ENCODER_COUNTS, FIG4_T, NOMINAL_K, NOMINAL_L, NOMINAL_N, SAMPLE_RATE
-from frictobs.plant import Plant
-from frictobs.problem import Gains
+from frictobs.model.paper import (
+    ARM_INERTIA,
+    ENCODER_COUNTS,
+    FIG4_T,
+    NOMINAL_K,
+    NOMINAL_L,
+    NOMINAL_N,
+    SAMPLE_RATE,
+)
+from frictobs.model.plant import Plant
+from frictobs.model.problem import Gains
 from frictobs.simulation import (
     Compensation,
     Integrator,

@@ -12,7 +12,7 @@ import sys
 import pytest
 
 from frictobs import rotating_arm
-from frictobs.paper import (
+from frictobs.model.paper import (
     ENCODER_COUNTS,
     FIG4_X0,
     FIG4_XHAT0,

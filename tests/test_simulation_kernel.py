@@ -11,7 +11,7 @@ import scipy.linalg as sla
 
 from frictobs import FrictionModel, Plant, StribeckBranch, rotating_arm
 from frictobs.errors import InputError
-from frictobs.paper import (
+from frictobs.model.paper import (
     ARM_INERTIA,
     ENCODER_COUNTS,
     FIG4_X0,
@@ -21,7 +21,7 @@ from frictobs.paper import (
     NOMINAL_N,
     SAMPLE_RATE,
 )
-from frictobs.problem import Gains
+from frictobs.model.problem import Gains
 from frictobs.simulation import Integrator, Recording, Sampling, Window, _driver, _layout, fig4, simulate
 from frictobs.simulation._friction import friction_rows
 from frictobs.simulation._kernel import magnitude, magnitude_slope
@@ -207,7 +207,7 @@ def test_pure_python_fallback_without_numba():
 
     code = (
         "import sys; sys.modules['numba'] = None\n"
-        "from frictobs.simulate import fig4\n"
+        "from frictobs.simulation import fig4\n"
         "r = fig4(T=0.2)\n"
         "print(r.setup.backend, repr(float(r.x[-1, 0])))\n"
     )

@@ -10,15 +10,8 @@ import numpy as np
 import pytest
 
 from frictobs import Plant, rotating_arm
-from frictobs.paper import (
-    ENCODER_COUNTS,
-    FIG4_X0,
-    FIG4_XHAT0,
-    NOMINAL_K,
-    NOMINAL_L,
-    SAMPLE_RATE,
-)
-from frictobs.problem import Gains
+from frictobs.model.paper import ENCODER_COUNTS, FIG4_X0, FIG4_XHAT0, NOMINAL_K, NOMINAL_L, SAMPLE_RATE
+from frictobs.model.problem import Gains
 from frictobs.simulation import Compensation, Recording, Sampling, fig4, simulate
 
 LAB = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS)

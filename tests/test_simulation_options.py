@@ -7,8 +7,8 @@ import math
 import pytest
 
 from frictobs.errors import InputError
-from frictobs.friction import FrictionModel
-from frictobs.paper import ENCODER_COUNTS, SAMPLE_RATE
+from frictobs.model.friction import FrictionModel
+from frictobs.model.paper import ENCODER_COUNTS, SAMPLE_RATE
 from frictobs.simulation import (
     DEFAULT_DT,
     DEFAULT_MAX_SAMPLES,

@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 
 from frictobs import FrictionModel, Plant, StribeckBranch, rotating_arm
-from frictobs.design import Design
 from frictobs.errors import CertificateError, InputError
-from frictobs.paper import (
+from frictobs.model.paper import (
     ENCODER_COUNTS,
     FIG4_T,
     FIG4_X0,
@@ -33,6 +32,7 @@ from frictobs.simulation import (
     fig4,
     simulate_design,
 )
+from frictobs.synthesis.design import Design
 
 from .sim_designs import arm_design, broken_design
 
@@ -158,7 +158,7 @@ def test_observer_error_stays_in_the_envelope_hand_certified(k, L):
 
 
 def test_observer_error_stays_in_the_envelope_synthesized():
-    synthesis = pytest.importorskip("frictobs.synthesis")
+    synthesis = pytest.importorskip("frictobs.synthesis.observer")
     arm = rotating_arm()
     for radius, fraction in ((20.0, 1.0), (100.0, 1.0), (400.0, 1.0), (1000.0, 0.9)):
         design = synthesis.synthesize(arm, max_pole_radius=radius, max_k=1e4, decay_fraction=fraction)

@@ -9,8 +9,8 @@ from __future__ import annotations
 import pytest
 
 from frictobs import rotating_arm
-from frictobs.paper import ENCODER_COUNTS, SAMPLE_RATE
-from frictobs.problem import Gains
+from frictobs.model.paper import ENCODER_COUNTS, SAMPLE_RATE
+from frictobs.model.problem import Gains
 from frictobs.simulation import Compensation, Integrator, Recording, Sampling, Window, fig4, simulate
 
 from .test_simulation_paper import scaled

@@ -7,9 +7,9 @@ import pytest
 
 from frictobs import rotating_arm
 from frictobs.errors import InputError
-from frictobs.paper import ENCODER_COUNTS, SAMPLE_RATE
+from frictobs.model.paper import ENCODER_COUNTS, SAMPLE_RATE
+from frictobs.plotting.simulation import plot_envelope, plot_response
 from frictobs.simulation import Sampling, fig4, simulate_design
-from frictobs.simulation.plots import plot_envelope, plot_response
 
 from .sim_designs import arm_design, broken_design
 
@@ -90,7 +90,7 @@ def test_figure_errors_are_input_errors(tmp_path):
 
 
 def test_long_series_are_drawn_reduced_with_every_extreme_kept():
-    from frictobs.simulation import plots
+    from frictobs.plotting import simulation as plots
 
     t = np.linspace(0.0, 1.0, 10 * plots.MAX_POINTS + 7)
     y = np.sin(2 * np.pi * 997 * t) * np.exp(-t)

@@ -5,7 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from frictobs.paper import (
+from frictobs.checks.rules import arm_rule, table_ii_bounds
+from frictobs.checks.spr import max_spr_decay_rate, re_transfer, spr_report, transfer_coefficients
+from frictobs.checks.verification import theorem1_holds
+from frictobs.model.paper import (
     ARM_FV_IN_A,
     ARM_INERTIA,
     NOMINAL_K,
@@ -14,10 +17,7 @@ from frictobs.paper import (
     TABLE_II_BOUND_MINUS,
     TABLE_II_BOUND_PLUS,
 )
-from frictobs.problem import Gains, Problem
-from frictobs.rules import arm_rule, table_ii_bounds
-from frictobs.spr import max_spr_decay_rate, re_transfer, spr_report, transfer_coefficients
-from frictobs.verification import theorem1_holds
+from frictobs.model.problem import Gains, Problem
 
 J, FV = ARM_INERTIA, ARM_FV_IN_A
 

@@ -17,9 +17,9 @@ import pytest
 
 from frictobs import rotating_arm
 from frictobs.errors import InputError
-from frictobs.friction import FrictionModel
-from frictobs.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
-from frictobs.problem import Gains
+from frictobs.model.friction import FrictionModel
+from frictobs.model.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
+from frictobs.model.problem import Gains
 from frictobs.simulation import Sampling, simulate
 from frictobs.sweep import Axis, SweepSpec, apply, margin, nominal_value, parse_axis, sweep
 from frictobs.sweep.table import table_csv
@@ -309,7 +309,7 @@ def test_progress_bars_on_a_terminal_only():
     pytest.importorskip("pty")
     batch = (
         "import frictobs; from frictobs.simulation import perturbed_frictions, simulate_batch; "
-        "from frictobs.problem import Gains; arm = frictobs.rotating_arm(); "
+        "from frictobs.model.problem import Gains; arm = frictobs.rotating_arm(); "
         "simulate_batch(arm, gains=Gains(L=[[100], [80]], k=[98], N=[[-8, -0.9]]), "
         "frictions=perturbed_frictions(arm.friction, 4), T=1.0, progress=True)"
     )

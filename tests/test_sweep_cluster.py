@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from frictobs.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
-from frictobs.problem import Gains
+from frictobs.model.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
+from frictobs.model.problem import Gains
 from frictobs.simulation import Sampling
 from frictobs.sweep import SweepSpec, SweepTask, chunk_spans, sweep
 from frictobs.sweep.schedulers import execute

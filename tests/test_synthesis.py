@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from frictobs import InfeasibleError, InputError, Plant
-from frictobs.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
-from frictobs.problem import Binding
-from frictobs.synthesis import max_decay_rate, synthesize
+from frictobs.model.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
+from frictobs.model.problem import Binding
+from frictobs.synthesis.observer import max_decay_rate, synthesize
 
 from .independent import independent_check
 
@@ -189,7 +189,7 @@ def test_flexible_arm_gains_never_beat_the_fixed_zero():
     """Independent of the synthesis: perturbed gains, decided by the exact SPR test, never
     certify a rate at or above -Re z."""
     from frictobs.bench import flexible_arm
-    from frictobs.verification import verify
+    from frictobs.checks.verification import verify
 
     pr = flexible_arm(1, 1)
     bound = float(np.min(-_zeros_of_the_position_channel(pr.plant).real))
@@ -209,7 +209,7 @@ def test_flexible_arm_gains_never_beat_the_fixed_zero():
 def test_a_right_half_plane_fixed_zero_is_refused_without_a_solve(monkeypatch):
     """C (sI - A)^-1 B = (s - 1) / (s^3 + 2 s^2 + s + 1), E = C A: T(s) has the zero s = 1 for
     every gain, so no design exists; the refusal needs no solver."""
-    from frictobs.solve import LMISolver
+    from frictobs.synthesis.solve import LMISolver
 
     def no_solve(*args, **kwargs):
         raise AssertionError("the solver was called")

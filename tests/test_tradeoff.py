@@ -1,4 +1,4 @@
-"""The trade-off curve (frictobs.tradeoff) and the lab options of the CLI (--rate, --quantize,
+"""The trade-off curve (frictobs.analysis.tradeoff) and the lab options of the CLI (--rate, --quantize,
 --max-noise-gain, frictobs tradeoff)."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import math
 
 import pytest
 
-from frictobs.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
-from frictobs.tradeoff import knee_index, pareto_front, tradeoff
+from frictobs.analysis.tradeoff import knee_index, pareto_front, tradeoff
+from frictobs.model.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
 
 from .cli_runner import run, run_usage
 

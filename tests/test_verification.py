@@ -1,4 +1,4 @@
-"""Verification of given gains (frictobs.verification): Theorem 1 and 2 decided exactly."""
+"""Verification of given gains (frictobs.checks.verification): Theorem 1 and 2 decided exactly."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from frictobs.paper import ARM_FV_IN_A, ARM_INERTIA, NOMINAL_K, NOMINAL_L, NOMINAL_N, PAPER_LAMBDA
-from frictobs.verification import verify
+from frictobs.checks.verification import verify
+from frictobs.model.paper import ARM_FV_IN_A, ARM_INERTIA, NOMINAL_K, NOMINAL_L, NOMINAL_N, PAPER_LAMBDA
 
 
 def test_nominal_gains(arm):
@@ -47,7 +47,7 @@ def test_examples_that_used_to_fail(arm, lam, k, L, beta_sup):
 def test_two_outputs(arm):
     """The arm measuring position and velocity (C = I): k = [98, 0], L = [[100, 0], [80, 0]] is
     the nominal design written for two outputs."""
-    from frictobs.plant import Plant
+    from frictobs.model.plant import Plant
 
     p = Plant(A=arm.A, B=arm.B, C=np.eye(2), E=arm.E, friction=arm.friction)
     v = verify(p, k=[98.0, 0.0], L=[100.0, 0.0, 80.0, 0.0], lam=PAPER_LAMBDA)

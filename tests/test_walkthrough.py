@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from frictobs.paper import TABLE_I
+from frictobs.model.paper import TABLE_I
 
 SCRIPT = Path(__file__).resolve().parents[1] / "examples" / "walkthrough.py"
 

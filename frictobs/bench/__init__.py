@@ -41,8 +41,8 @@ problems, user plants), ``_accuracy`` and ``_speed`` (the built-in cases), ``_re
 comparison, table).
 """
 
-from ._compare import Comparison, ComparisonRow, compare, format_report
-from ._model import (
+from frictobs.bench._compare import Comparison, ComparisonRow, compare, format_report
+from frictobs.bench._model import (
     DEFAULT_RATIO_FACTOR,
     FORMAT_VERSION,
     MODES,
@@ -52,7 +52,7 @@ from ._model import (
     SpeedUnit,
     within,
 )
-from ._plants import (
+from frictobs.bench._plants import (
     SYNTHESIS_PROBLEMS,
     SynthesisProblem,
     flexible_arm,
@@ -60,9 +60,9 @@ from ._plants import (
     random_plant,
     synthesis_problems,
 )
-from ._results import AccuracyResult, BenchReport, SpeedResult, load_report
-from ._run import all_case_names, cases, run_cases, select_cases
-from ._timing import Timings, single_threaded_blas, time_interleaved
+from frictobs.bench._results import AccuracyResult, BenchReport, SpeedResult, load_report
+from frictobs.bench._run import all_case_names, cases, run_cases, select_cases
+from frictobs.bench._timing import Timings, single_threaded_blas, time_interleaved
 
 __all__ = [
     "DEFAULT_RATIO_FACTOR",

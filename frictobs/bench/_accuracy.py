@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from ..paper import (
+from frictobs.bench._model import AccuracyCase, Context
+from frictobs.bench._plants import SYNTHESIS_PROBLEMS, arm_problem, design_cases
+from frictobs.model.paper import (
     ARM_FV_IN_A,
     ARM_INERTIA,
     HARDWARE_ERROR_COMPENSATED,
@@ -18,8 +20,6 @@ from ..paper import (
     TABLE_II_BOUND_MINUS,
     TABLE_II_BOUND_PLUS,
 )
-from ._model import AccuracyCase, Context
-from ._plants import SYNTHESIS_PROBLEMS, arm_problem, design_cases
 
 __all__ = ["identification_cases", "paper_cases", "supremum_cases", "synthesis_cases"]
 
@@ -29,7 +29,8 @@ ARM_FV = ARM_FV_IN_A
 # -- figures of the paper ----------------------------------------------------------------------
 def _stribeck_part(side: str) -> float:
     """lambda of the Stribeck part (no viscous term) of one branch of Table I."""
-    from ..friction import TABLE_I, FrictionModel, StribeckBranch
+    from frictobs.model.friction import FrictionModel, StribeckBranch
+    from frictobs.model.paper import TABLE_I
 
     b = getattr(TABLE_I, side)
     return FrictionModel(
@@ -38,20 +39,20 @@ def _stribeck_part(side: str) -> float:
 
 
 def _table_ii(i: int) -> float:
-    from ..rules import table_ii_bounds
+    from frictobs.checks.rules import table_ii_bounds
 
     return table_ii_bounds()[i]
 
 
 def _lambda_numeric(ctx: Context) -> float:
-    from ..friction import TABLE_I
+    from frictobs.model.paper import TABLE_I
 
     return TABLE_I.sector_constant(method="numeric")
 
 
 def _nominal(ctx: Context, l1: float = NOMINAL_L[0][0]):
-    from ..plant import rotating_arm
-    from ..verification import verify
+    from frictobs.checks.verification import verify
+    from frictobs.model.plant import rotating_arm
 
     def run():
         return verify(
@@ -75,7 +76,7 @@ def _fig4_error(compensation: bool) -> Callable[[Context], float]:
     """``ctx -> steady-state error`` of the simulation of Fig. 4 (simulated once per run)."""
 
     def run():
-        from ..simulate import fig4
+        from frictobs.simulation import fig4
 
         return fig4(compensation=compensation).metrics
 
@@ -85,8 +86,8 @@ def _fig4_error(compensation: bool) -> Callable[[Context], float]:
 # -- friction identification -------------------------------------------------------------------
 def _identification(ctx: Context, robust: bool):
     def run():
-        from ..identification import fit_friction, synthetic_experiment
-        from ..paper import TABLE_I
+        from frictobs.identification import fit_friction, synthetic_experiment
+        from frictobs.model.paper import TABLE_I
 
         if robust:
             v, tau = synthetic_experiment(TABLE_I, n_per_side=40, noise=0.005, outliers=4, seed=0)
@@ -121,7 +122,7 @@ def paper_cases() -> list[AccuracyCase]:
 
 def _sector_cases() -> list[AccuracyCase]:
     """lambda+-, the numeric lambda of Table I and the Table II bounds."""
-    from ..friction import TABLE_I
+    from frictobs.model.paper import TABLE_I
 
     return [
         AccuracyCase(
@@ -267,7 +268,7 @@ def _normalised_beta(J: float) -> Callable[[Context], float]:
     """beta / R of the arm with inertia and friction scaled by J, disk R = 100 (a unit change)."""
 
     def compute(ctx: Context) -> float:
-        from ..synthesis import synthesize
+        from frictobs.synthesis.observer import synthesize
 
         pr = arm_problem(max_pole_radius=100.0, max_k=1000.0, J=J)
         return (
@@ -279,8 +280,8 @@ def _normalised_beta(J: float) -> Callable[[Context], float]:
 
 def _multi_output(ctx: Context) -> float:
     """beta / R of the arm measuring position and velocity (C = I, k a row of two)."""
-    from ..plant import Plant, rotating_arm
-    from ..synthesis import synthesize
+    from frictobs.model.plant import Plant, rotating_arm
+    from frictobs.synthesis.observer import synthesize
 
     arm = rotating_arm()
     p = Plant(A=arm.A, B=arm.B, C=[[1.0, 0.0], [0.0, 1.0]], E=arm.E, friction=arm.friction, name="arm, C = I")
@@ -318,7 +319,7 @@ def supremum_cases() -> list[AccuracyCase]:
 
 def identification_cases() -> list[AccuracyCase]:
     """Table I fitted back from seeded synthetic data, without and with outliers."""
-    from ..paper import TABLE_I
+    from frictobs.model.paper import TABLE_I
 
     out = []
     for robust in (False, True):

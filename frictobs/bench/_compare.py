@@ -8,9 +8,9 @@ from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
-from ..errors import InputError
-from ._model import DEFAULT_RATIO_FACTOR, within
-from ._results import AccuracyResult, BenchReport, SpeedResult, finite_or_none
+from frictobs.bench._model import DEFAULT_RATIO_FACTOR, within
+from frictobs.bench._results import AccuracyResult, BenchReport, SpeedResult, finite_or_none
+from frictobs.errors import InputError
 
 __all__ = ["Comparison", "ComparisonRow", "compare", "format_report"]
 

@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from ..errors import InputError
+from frictobs.errors import InputError
 
 __all__ = [
     "CHECKS",

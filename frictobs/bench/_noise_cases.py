@@ -8,8 +8,16 @@ import math
 
 import numpy as np
 
-from ..paper import ARM_FV_IN_A, ARM_INERTIA, ENCODER_COUNTS, NOMINAL_K, NOMINAL_L, NOMINAL_N, PAPER_LAMBDA
-from ._model import AccuracyCase, Context
+from frictobs.bench._model import AccuracyCase, Context
+from frictobs.model.paper import (
+    ARM_FV_IN_A,
+    ARM_INERTIA,
+    ENCODER_COUNTS,
+    NOMINAL_K,
+    NOMINAL_L,
+    NOMINAL_N,
+    PAPER_LAMBDA,
+)
 
 __all__ = ["noise_cases"]
 
@@ -17,8 +25,8 @@ G = 150.0
 
 
 def _paper():
-    from ..plant import rotating_arm
-    from ..problem import Gains, Problem
+    from frictobs.model.plant import rotating_arm
+    from frictobs.model.problem import Gains, Problem
 
     return Problem(rotating_arm(), PAPER_LAMBDA), Gains(L=NOMINAL_L, k=NOMINAL_K, N=NOMINAL_N)
 
@@ -37,15 +45,15 @@ def _dense_gamma(ctx: Context) -> float:
 
 
 def _gamma(ctx: Context) -> float:
-    from ..noise import noise_gain
+    from frictobs.analysis.noise import noise_gain
 
     problem, g = _paper()
     return noise_gain(problem, g).gamma
 
 
 def _limited(ctx: Context):
-    from ..noise_limit import synthesize_noise_limited
-    from ..plant import rotating_arm
+    from frictobs.analysis.noise_limit import synthesize_noise_limited
+    from frictobs.model.plant import rotating_arm
 
     return ctx.memo(
         ("noise-limited", G),
@@ -56,8 +64,8 @@ def _limited(ctx: Context):
 def _rms_ratio(ctx: Context) -> float:
     """Simulated RMS of s = E x - z (seeded white noise of one count, 5 kHz, Table II gains)
     over the predicted one."""
-    from ..noise import noise_rms
-    from ..simulation import Sampling, simulate
+    from frictobs.analysis.noise import noise_rms
+    from frictobs.simulation import Sampling, simulate
 
     problem, g = _paper()
     sigma = 2 * math.pi / ENCODER_COUNTS / math.sqrt(12)
@@ -69,9 +77,9 @@ def _rms_ratio(ctx: Context) -> float:
 
 def _radius_r1000(rate: float):
     def compute(ctx: Context) -> float:
-        from ..plant import rotating_arm
-        from ..sampled import sampled_check
-        from ..synthesis import synthesize
+        from frictobs.analysis.sampled import sampled_check
+        from frictobs.model.plant import rotating_arm
+        from frictobs.synthesis.observer import synthesize
 
         d = ctx.memo(
             ("design", "arm r1000"),

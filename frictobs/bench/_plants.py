@@ -3,7 +3,7 @@
 A design is synthesised once per run and shared by the cases that need it
 (:func:`problem_design`); every design gives the same figures (:func:`design_cases`): its
 decay rate ``beta`` and the ratio of the exact decay rate its gains certify to ``beta``.
-Problems travel whole (:class:`frictobs.problem.Problem`: plant, lambda, limits).
+Problems travel whole (:class:`frictobs.model.problem.Problem`: plant, lambda, limits).
 """
 
 from __future__ import annotations
@@ -16,11 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import PlantFileError
-from ..paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
-from ..plant import Plant
-from ..problem import Problem
-from ._model import AccuracyCase, Context, Mode, check_mode
+from frictobs.bench._model import AccuracyCase, Context, Mode, check_mode
+from frictobs.errors import PlantFileError
+from frictobs.model.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
+from frictobs.model.plant import Plant
+from frictobs.model.problem import Problem
 
 __all__ = [
     "SYNTHESIS_PROBLEMS",
@@ -43,7 +43,7 @@ def arm_problem(
     J: float = 1.0,
 ) -> Problem:
     """The arm (eq. 27) with inertia and friction scaled by ``J`` (the same problem in other units)."""
-    from ..plant import rotating_arm
+    from frictobs.model.plant import rotating_arm
 
     arm = rotating_arm()
     if J != 1.0:  # J and every friction parameter times J: A is unchanged, B / J
@@ -56,7 +56,7 @@ def _memo_design(ctx: Context, key: Any, build: Callable[[], Problem]):
     """The design of ``build()``, synthesised once per run for ``key``."""
 
     def run():
-        from ..synthesis import synthesize
+        from frictobs.synthesis.observer import synthesize
 
         pr = build()
         lim = pr.limits
@@ -72,7 +72,7 @@ def _certified_ratio(problem: Problem, design) -> float:
 
     0 when the design fails its own re-check or the gains fail Theorem 1.
     """
-    from ..verification import verify
+    from frictobs.checks.verification import verify
 
     if not design.recheck().passed:
         return 0.0
@@ -205,7 +205,7 @@ class SynthesisProblem:
         None: the paper's arm; else the seed of :func:`random_plant` with ``n`` states.
     n : int
     max_pole_radius, max_k : float or None
-        Limits of :func:`frictobs.synthesis.synthesize`.
+        Limits of :func:`frictobs.synthesis.observer.synthesize`.
     reference : float or None
         Supremum of the decay rate when known in closed form [1/s].
     source : str
@@ -337,7 +337,7 @@ def plant_cases(
     * ``beta``: the decay rate synthesised under the limits (defaults of ``frictobs
       synthesize``), against the baseline's value (rtol 3e-3, three bisection tolerances);
     * ``certified``: the exact decay rate of the designed gains (frequency-domain test of
-      :func:`frictobs.verification.verify`, no solver) divided by beta, at least 1.
+      :func:`frictobs.checks.verification.verify`, no solver) divided by beta, at least 1.
 
     Raises
     ------
@@ -348,7 +348,7 @@ def plant_cases(
         p = plant
         default = p.name
     else:
-        from ..plant import load_plant
+        from frictobs.model.plant import load_plant
 
         p = load_plant(plant)
         default = Path(plant).stem

@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
-from ._model import CHECKS, FORMAT_VERSION, Grouped, duplicate_names, tolerance_text
+from frictobs.bench._model import CHECKS, FORMAT_VERSION, Grouped, duplicate_names, tolerance_text
+from frictobs.errors import InputError
 
 __all__ = ["AccuracyResult", "BenchReport", "SpeedResult", "finite_or_none", "load_report"]
 
@@ -248,7 +248,7 @@ class BenchReport:
 
 def load_report(path: str | Path) -> BenchReport:
     """Read a report or baseline written by ``frictobs bench --out`` (:class:`InputError` if unusable)."""
-    from .._jsonio import read_json
+    from frictobs.io.jsonio import read_json
 
     data = read_json(path, what="baseline file")
     return BenchReport.from_dict(data, source=f"baseline file {str(path)!r}")

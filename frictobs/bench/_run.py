@@ -11,9 +11,8 @@ from datetime import UTC, datetime
 from importlib import metadata
 from typing import Any
 
-from ..errors import InputError
-from ._accuracy import identification_cases, paper_cases, supremum_cases, synthesis_cases
-from ._model import (
+from frictobs.bench._accuracy import identification_cases, paper_cases, supremum_cases, synthesis_cases
+from frictobs.bench._model import (
     AccuracyCase,
     Case,
     Context,
@@ -23,10 +22,11 @@ from ._model import (
     duplicate_names,
     within,
 )
-from ._noise_cases import noise_cases
-from ._results import AccuracyResult, BenchReport, SpeedResult
-from ._speed import speed_cases
-from ._timing import single_threaded_blas, time_interleaved
+from frictobs.bench._noise_cases import noise_cases
+from frictobs.bench._results import AccuracyResult, BenchReport, SpeedResult
+from frictobs.bench._speed import speed_cases
+from frictobs.bench._timing import single_threaded_blas, time_interleaved
+from frictobs.errors import InputError
 
 __all__ = ["all_case_names", "cases", "run_cases", "select_cases"]
 

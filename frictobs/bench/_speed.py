@@ -8,11 +8,11 @@ from typing import Any
 
 import numpy as np
 
-from ..paper import NOMINAL_K, NOMINAL_L, NOMINAL_N, PAPER_LAMBDA
-from ..plant import Plant
-from ..problem import Gains, Problem
-from ._model import Context, SpeedCase, SpeedUnit
-from ._plants import SYNTHESIS_PROBLEMS, problem_design, synthesis_problems
+from frictobs.bench._model import Context, SpeedCase, SpeedUnit
+from frictobs.bench._plants import SYNTHESIS_PROBLEMS, problem_design, synthesis_problems
+from frictobs.model.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N, PAPER_LAMBDA
+from frictobs.model.plant import Plant
+from frictobs.model.problem import Gains, Problem
 
 __all__ = ["speed_cases"]
 
@@ -26,8 +26,8 @@ def _beta_agree(a, b) -> str | None:
 
 def _synthesis_units(path: str, baseline: str) -> Callable[[Context], list[SpeedUnit]]:
     def units(ctx: Context) -> list[SpeedUnit]:
-        from ..solve import LMICache
-        from ..synthesis import synthesize
+        from frictobs.synthesis.observer import synthesize
+        from frictobs.synthesis.solve import LMICache
 
         cache = LMICache()
 
@@ -49,8 +49,8 @@ def _synthesis_units(path: str, baseline: str) -> Callable[[Context], list[Speed
 
 def _solver_units(ctx: Context) -> list[SpeedUnit]:
     """One margin-LMI solve at half the design's decay rate, Clarabel and SCS, same data."""
-    from ..lmi import initial_coordinates
-    from ..solve import LMISolver
+    from frictobs.synthesis.lmi import initial_coordinates
+    from frictobs.synthesis.solve import LMISolver
 
     names = ("arm.r100", "random.n4s4")
     if ctx.full:
@@ -84,7 +84,7 @@ def _solver_agree(a: str, b: str) -> str | None:
 
 # -- verification ------------------------------------------------------------------------------
 def _verification_gains() -> list[tuple[str, Problem, Gains]]:
-    from ..plant import rotating_arm
+    from frictobs.model.plant import rotating_arm
 
     problem = Problem(rotating_arm(), PAPER_LAMBDA)
     l2 = NOMINAL_L[1][0]
@@ -96,7 +96,7 @@ def _verification_gains() -> list[tuple[str, Problem, Gains]]:
 
 def _minimal_observer(problem: Problem, gains: Gains):
     """(M, H) of the observer error system when (M, B, H) is minimal, else None."""
-    from ..linsys import siso_minimality
+    from frictobs.checks.linsys import siso_minimality
 
     M, H = problem.error_matrices(gains)
     return (M, H) if siso_minimality(M, problem.plant.B, H).minimal else None
@@ -105,7 +105,7 @@ def _minimal_observer(problem: Problem, gains: Gains):
 def _grid_theorem1(problem: Problem, gains: Gains, *, points: int = 100_000) -> bool:
     """Theorem 1 by sampling: minimality, Hurwitz M, H B > 0, -H M B > 0, Re T(jw) > 0 on a
     dense grid. Not exact (a dip of Re T between grid points is missed); the baseline."""
-    from ..spr import re_transfer
+    from frictobs.checks.spr import re_transfer
 
     minimal = _minimal_observer(problem, gains)
     if minimal is None:
@@ -124,7 +124,7 @@ def _grid_theorem1(problem: Problem, gains: Gains, *, points: int = 100_000) -> 
 
 def _sdp_theorem1(problem: Problem, gains: Gains) -> bool:
     """Theorem 1 by an SDP: minimality and a KYP matrix P for the gains (cvxpy + Clarabel)."""
-    from ..kyp import fixed_gain_certificate
+    from frictobs.synthesis.kyp import fixed_gain_certificate
 
     if _minimal_observer(problem, gains) is None:
         return False
@@ -133,7 +133,7 @@ def _sdp_theorem1(problem: Problem, gains: Gains) -> bool:
 
 def _verification_units(baseline: Callable[..., bool]) -> Callable[[Context], list[SpeedUnit]]:
     def units(ctx: Context) -> list[SpeedUnit]:
-        from ..verification import theorem1_holds
+        from frictobs.checks.verification import theorem1_holds
 
         return [
             SpeedUnit(
@@ -153,7 +153,7 @@ def _same_decision(a: bool, b: bool) -> str | None:
 
 # -- simulation --------------------------------------------------------------------------------
 def _simulation_one_units(ctx: Context) -> list[SpeedUnit]:
-    from ..simulation import Integrator, Recording, fig4
+    from frictobs.simulation import Integrator, Recording, fig4
 
     T = 10.0
 
@@ -182,9 +182,9 @@ def _simulation_batch_units(baseline: str) -> Callable[[Context], list[SpeedUnit
     """
 
     def units(ctx: Context) -> list[SpeedUnit]:
-        from ..paper import FIG4_X0, FIG4_XHAT0
-        from ..plant import rotating_arm
-        from ..simulation import Compensation, Recording, perturbed_frictions, simulate, simulate_batch
+        from frictobs.model.paper import FIG4_X0, FIG4_XHAT0
+        from frictobs.model.plant import rotating_arm
+        from frictobs.simulation import Compensation, Recording, perturbed_frictions, simulate, simulate_batch
 
         arm = rotating_arm()
         count, T = (32, 5.0) if ctx.full else (16, 5.0)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
+from frictobs.errors import InputError
 
 __all__ = ["Timings", "single_threaded_blas", "time_interleaved"]
 

@@ -10,17 +10,21 @@ Modules: :mod:`.data` (CSV and synthetic experiments), :mod:`.model` (the fitted
 and its derivatives), :mod:`.fit` (least squares), :mod:`.uncertainty` (covariance, Huber's
 M-estimator, delta method), :mod:`.quality` (sign and identifiability checks),
 :mod:`.results` (:class:`BranchFit`, :class:`FrictionFit`), :mod:`.draw` (Monte Carlo
-models) and :mod:`.plot` (figures like Fig. 3).
+models); the figures like Fig. 3 are in :mod:`frictobs.plotting.identification`.
 """
 
 from __future__ import annotations
 
-from .data import FrictionData, read_friction_csv, synthetic_experiment, write_friction_csv
-from .draw import draw_frictions
-from .fit import fit_friction
-from .model import PARAMETERS, UNITS, shape_factor, shape_factor_derivative
-from .plot import plot_fit, plot_friction
-from .results import BranchFit, FrictionFit
+from frictobs.identification.data import (
+    FrictionData,
+    read_friction_csv,
+    synthetic_experiment,
+    write_friction_csv,
+)
+from frictobs.identification.draw import draw_frictions
+from frictobs.identification.fit import fit_friction
+from frictobs.identification.model import PARAMETERS, UNITS, shape_factor, shape_factor_derivative
+from frictobs.identification.results import BranchFit, FrictionFit
 
 __all__ = [
     "PARAMETERS",
@@ -30,8 +34,6 @@ __all__ = [
     "FrictionFit",
     "draw_frictions",
     "fit_friction",
-    "plot_fit",
-    "plot_friction",
     "read_friction_csv",
     "shape_factor",
     "shape_factor_derivative",

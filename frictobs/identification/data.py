@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from .._io import write_text
-from ..errors import DataError, InputError
-from ..friction import FrictionModel
-from ..paper import TABLE_I
+from frictobs.errors import DataError, InputError
+from frictobs.io.atomic import write_text
+from frictobs.model.friction import FrictionModel
+from frictobs.model.paper import TABLE_I
 
 __all__ = ["FrictionData", "read_friction_csv", "synthetic_experiment", "write_friction_csv"]
 

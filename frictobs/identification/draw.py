@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import DataError, InputError
-from ..friction import FrictionModel, StribeckBranch
-from .model import PARAMETERS
+from frictobs.errors import DataError, InputError
+from frictobs.identification.model import PARAMETERS
+from frictobs.model.friction import FrictionModel, StribeckBranch
 
 __all__ = ["BranchLaw", "draw_frictions"]
 
@@ -160,7 +160,7 @@ def draw_frictions(fit: Any, count: int, *, seed: int = 0) -> tuple[FrictionMode
     -------
     tuple of FrictionModel
         Asymmetric models (eq. 28-30) with each branch's *full* viscous coefficient, like
-        :attr:`FrictionFit.model`; ``frictobs.plant.rotating_arm(friction=m)`` puts
+        :attr:`FrictionFit.model`; ``frictobs.model.plant.rotating_arm(friction=m)`` puts
         min(Fv+, Fv-) into A as :meth:`FrictionFit.plant` does.
 
     Raises

@@ -50,13 +50,13 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..errors import DataError
-from ..friction import stribeck_shape
-from .inputs import branch_data, check_options, split
-from .model import INTERNAL, branch_from_internal, jacobian, lambda_gradient, magnitude
-from .quality import NOISE_RATIO, assess
-from .results import BranchFit, FrictionFit
-from .uncertainty import HUBER_C, branch_uncertainty, robust_sigma
+from frictobs.errors import DataError
+from frictobs.identification.inputs import branch_data, check_options, split
+from frictobs.identification.model import INTERNAL, branch_from_internal, jacobian, lambda_gradient, magnitude
+from frictobs.identification.quality import NOISE_RATIO, assess
+from frictobs.identification.results import BranchFit, FrictionFit
+from frictobs.identification.uncertainty import HUBER_C, branch_uncertainty, robust_sigma
+from frictobs.model.friction import stribeck_shape
 
 __all__ = ["fit_friction"]
 

@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_finite, as_positive
-from ..errors import AssumptionError, DataError, InputError
-from .uncertainty import MAD_TO_SIGMA
+from frictobs._validate import as_finite, as_positive
+from frictobs.errors import AssumptionError, DataError, InputError
+from frictobs.identification.uncertainty import MAD_TO_SIGMA
 
 __all__ = ["FORMS", "LOSSES", "MISSIGN_Z", "branch_data", "check_options", "check_sign", "split"]
 

@@ -4,8 +4,8 @@ A branch magnitude (eq. 29, 30 with viscous friction) is
 
     g(|v|) = Fc + dF s(|v| / vs) + Fv |v|,    Fs = Fc + dF,
 
-with the Stribeck shape s of eq. (3) or (4) from :mod:`frictobs.friction` (one definition,
-:func:`~frictobs.friction.stribeck_magnitude`, and its derivatives next to it). The fit works
+with the Stribeck shape s of eq. (3) or (4) from :mod:`frictobs.model.friction` (one definition,
+:func:`~frictobs.model.friction.stribeck_magnitude`, and its derivatives next to it). The fit works
 in the *internal* parameters ``theta = (Fc, dF, vs, Fv, delta)``, in which ``Fs >= Fc >= 0``
 is the box ``Fc >= 0, dF >= 0``; results are reported in ``(Fs, Fc, vs, Fv, delta)``
 (:data:`PARAMETERS`), a linear map (:data:`TO_REPORTED`).
@@ -20,7 +20,12 @@ from typing import Literal
 
 import numpy as np
 
-from ..friction import StribeckBranch, shape_factor, stribeck_magnitude, stribeck_shape_derivatives
+from frictobs.model.friction import (
+    StribeckBranch,
+    shape_factor,
+    stribeck_magnitude,
+    stribeck_shape_derivatives,
+)
 
 __all__ = [
     "INTERNAL",
@@ -69,7 +74,7 @@ def jacobian(theta: np.ndarray, speed: np.ndarray, form: str) -> np.ndarray:
     """d g(|v|) / d(Fc, dF, vs, Fv, delta), shape (n, 5).
 
     With u = |v| / vs: ``dg/dvs = -dF s'(u) u / vs`` and ``dg/ddelta = dF ds/ddelta``
-    (:func:`~frictobs.friction.stribeck_shape_derivatives`).
+    (:func:`~frictobs.model.friction.stribeck_shape_derivatives`).
     """
     _, dF, vs, _, delta = theta
     u = speed / vs
@@ -104,7 +109,7 @@ def lambda_gradient(theta: np.ndarray, form: str, with_delta: bool) -> np.ndarra
 
 
 def branch_from_internal(theta: np.ndarray, form: str) -> StribeckBranch:
-    """The :class:`~frictobs.friction.StribeckBranch` of ``theta = (Fc, dF, vs, Fv, delta)``."""
+    """The :class:`~frictobs.model.friction.StribeckBranch` of ``theta = (Fc, dF, vs, Fv, delta)``."""
     Fc, dF, vs, Fv, delta = (float(x) for x in theta)
     return StribeckBranch(Fs=Fc + dF, Fc=Fc, vs=vs, delta=delta, Fv=Fv, form=form)  # type: ignore[arg-type]
 

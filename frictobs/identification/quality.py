@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import math
 
-from .model import UNITS
-from .results import BranchFit
+from frictobs.identification.model import UNITS
+from frictobs.identification.results import BranchFit
 
 __all__ = ["NOISE_RATIO", "assess"]
 

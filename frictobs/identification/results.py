@@ -12,15 +12,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import InputError
-from ..friction import FrictionModel, StribeckBranch
-from ..paper import ARM_INERTIA
-from ..plant import Plant, rotating_arm
-from .model import PARAMETERS, UNITS
-from .uncertainty import quad
+from frictobs.errors import InputError
+from frictobs.identification.model import PARAMETERS, UNITS
+from frictobs.identification.uncertainty import quad
+from frictobs.model.friction import FrictionModel, StribeckBranch
+from frictobs.model.paper import ARM_INERTIA
+from frictobs.model.plant import Plant, rotating_arm
 
 if TYPE_CHECKING:  # pragma: no cover
-    from matplotlib.figure import Figure
+    pass
 
 __all__ = ["BranchFit", "FrictionFit"]
 
@@ -302,12 +302,6 @@ class FrictionFit:
         See :func:`~frictobs.identification.draw_frictions` (the same draws as from
         ``fit.to_dict()``, the JSON of ``frictobs fit --json``).
         """
-        from .draw import draw_frictions
+        from frictobs.identification.draw import draw_frictions
 
         return draw_frictions(self.to_dict(), count, seed=seed)
-
-    def plot(self, path: str | Path | None = None) -> Figure:
-        """Data and fitted curve like the paper's Fig. 3, with residuals; saved if ``path``."""
-        from .plot import plot_fit
-
-        return plot_fit(self, path=path)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import INTERNAL, PARAMETERS, TO_REPORTED
+from frictobs.identification.model import INTERNAL, PARAMETERS, TO_REPORTED
 
 __all__ = [
     "HUBER_C",

@@ -99,10 +99,10 @@ Modules
 :mod:`~frictobs.simulation.options` (the option objects), :mod:`~frictobs.simulation.api`
 (:func:`simulate`, :func:`simulate_design`, :func:`fig4`), :mod:`~frictobs.simulation.batch`
 (:func:`simulate_batch` and its layout), :mod:`~frictobs.simulation.results` (set-up, series,
-batches), :mod:`~frictobs.simulation.metrics` (metrics, hunting), :mod:`~frictobs.simulation.plots`
+batches), :mod:`~frictobs.simulation.metrics` (metrics, hunting), :mod:`~frictobs.plotting.simulation`
 (figures); privately ``_prepare`` (checks, discretisation), ``_kernel`` (the compiled loop and the
 friction formula), ``_layout`` (the kernel's arguments), ``_driver`` (chunks), ``_evaluate``
-(metrics from the kernel's statistics), ``_friction`` (friction rows) and ``_text``.
+(metrics from the kernel's statistics), ``_friction`` (friction rows) and ``text``.
 
 References
 ----------
@@ -112,10 +112,17 @@ friction in finite freedom dynamics" (1988) for the time-stepping idea.
 
 from __future__ import annotations
 
-from .api import envelope_caveat, fig4, initial_state, perturbed_frictions, simulate, simulate_design
-from .batch import simulate_batch
-from .metrics import Hunting, SimulationMetrics
-from .options import (
+from frictobs.simulation.api import (
+    envelope_caveat,
+    fig4,
+    initial_state,
+    perturbed_frictions,
+    simulate,
+    simulate_design,
+)
+from frictobs.simulation.batch import simulate_batch
+from frictobs.simulation.metrics import Hunting, SimulationMetrics
+from frictobs.simulation.options import (
     DEFAULT_DT,
     DEFAULT_MAX_SAMPLES,
     DEFAULT_MAX_STEPS,
@@ -126,7 +133,7 @@ from .options import (
     Sampling,
     Window,
 )
-from .results import BatchResult, SimulationResult, SimulationSetup
+from frictobs.simulation.results import BatchResult, SimulationResult, SimulationSetup
 
 __all__ = [
     "DEFAULT_DT",

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
-from ._layout import CA_DONE, Record, fresh_carry, fresh_ranges, fresh_stats
-from ._prepare import Prepared
+from frictobs.errors import InputError
+from frictobs.simulation._layout import CA_DONE, Record, fresh_carry, fresh_ranges, fresh_stats
+from frictobs.simulation._prepare import Prepared
 
 __all__ = ["CHUNK_WORK", "COMPILE_NOTICE_AFTER", "KernelOutput", "Progress", "run"]
 
@@ -115,7 +115,7 @@ def run(
     ``seeds[i]`` seeds member i's noise generator (``numpy.random.default_rng``) when
     ``noise > 0``; ``progress`` is called after every chunk.
     """
-    from ._kernel import kernels
+    from frictobs.simulation._kernel import kernels
 
     if progress is not None and not callable(progress):
         raise InputError(f"progress must be a callable progress(done, total) or None, received {progress!r}")

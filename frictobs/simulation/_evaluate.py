@@ -17,10 +17,18 @@ import math
 
 import numpy as np
 
-from ._layout import RG_Y1_MAX, RG_Y1_MIN, RG_Y2_MAX, RG_Y2_MIN, RG_YM_MAX, RG_YM_MIN, Stats
-from ._prepare import Prepared
-from .metrics import Hunting, SimulationMetrics
-from .options import Window
+from frictobs.simulation._layout import (
+    RG_Y1_MAX,
+    RG_Y1_MIN,
+    RG_Y2_MAX,
+    RG_Y2_MIN,
+    RG_YM_MAX,
+    RG_YM_MIN,
+    Stats,
+)
+from frictobs.simulation._prepare import Prepared
+from frictobs.simulation.metrics import Hunting, SimulationMetrics
+from frictobs.simulation.options import Window
 
 __all__ = ["metrics"]
 

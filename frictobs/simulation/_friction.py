@@ -1,6 +1,6 @@
 """Friction models prepared for the kernel: friction rows and the constants of the implicit step.
 
-:func:`friction_rows` turns a :class:`~frictobs.friction.FrictionModel` into the rows the
+:func:`friction_rows` turns a :class:`~frictobs.model.friction.FrictionModel` into the rows the
 kernel evaluates (layout in :mod:`frictobs.simulation._layout`; the branch formula itself is
 :func:`frictobs.simulation._kernel.magnitude`), and :func:`uniqueness` checks that the implicit
 friction step has a unique solution and gives the Newton acceptance constants per branch.
@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 
-from ..errors import InputError
-from ..friction import FrictionModel, StribeckBranch
-from ._layout import FR_DELTA, FR_FC, FR_FS, FR_FV, FR_IVS, FR_RATIONAL, NFR
+from frictobs.errors import InputError
+from frictobs.model.friction import FrictionModel, StribeckBranch
+from frictobs.simulation._layout import FR_DELTA, FR_FC, FR_FS, FR_FV, FR_IVS, FR_RATIONAL, NFR
 
 __all__ = ["friction_rows", "uniqueness"]
 

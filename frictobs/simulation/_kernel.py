@@ -27,7 +27,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ._layout import (
+from frictobs.simulation._layout import (  # fmt: skip
     CA_A_PREV,
     CA_BOUND,
     CA_DONE,
@@ -81,7 +81,7 @@ from ._layout import (
     ST_W_VH_CROSS,
     ST_W_VH_MAX,
     ST_W_VH_MIN,
-)  # fmt: skip
+)
 
 __all__ = [
     "HAVE_NUMBA",
@@ -149,7 +149,7 @@ def magnitude_slope(fr: np.ndarray, b: int, s: float) -> tuple[float, float]:
 def compensation(fc: np.ndarray, vh: float, ulin: float, deadzone: float, gain: float) -> float:
     """The compensation of eq. (11) for the friction rows ``fc``: g+(vh), -g-(-vh), and at
     ``vh == 0`` (or ``|vh| < deadzone``) min(max(ulin, -Fs-), Fs+) (Remark 1); times ``gain``.
-    One definition for the simulator and the exported controller (:mod:`frictobs.export`)."""
+    One definition for the simulator and the exported controller (:mod:`frictobs.io`)."""
     if vh == 0.0 or abs(vh) < deadzone:
         w = min(max(ulin, -fc[1, FR_FS]), fc[0, FR_FS])  # eq. (11) at v_hat = 0
     elif vh > 0.0:

@@ -17,14 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import as_finite
-from ..errors import InputError, PlantFileError, StructureError
-from ..friction import FrictionModel
-from ..plant import Plant
-from ..problem import Gains
-from ._friction import friction_rows, uniqueness
-from ._layout import Dims, Loop, Members, Watch
-from .options import Compensation, Envelope, Integrator, Sampling, Window
+from frictobs._validate import as_finite
+from frictobs.errors import InputError, PlantFileError, StructureError
+from frictobs.model.friction import FrictionModel
+from frictobs.model.plant import Plant
+from frictobs.model.problem import Gains
+from frictobs.simulation._friction import friction_rows, uniqueness
+from frictobs.simulation._layout import Dims, Loop, Members, Watch
+from frictobs.simulation.options import Compensation, Envelope, Integrator, Sampling, Window
 
 __all__ = ["Member", "Prepared", "prepare", "resolve_backend"]
 
@@ -65,7 +65,7 @@ class Prepared:
 
 
 def resolve_backend(backend: str) -> str:
-    from ._kernel import HAVE_NUMBA
+    from frictobs.simulation._kernel import HAVE_NUMBA
 
     if backend == "numba" and not HAVE_NUMBA:
         raise InputError("backend='numba' needs the numba package; install it or use backend='python'")

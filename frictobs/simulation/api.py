@@ -7,18 +7,26 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_positive, as_vector
-from ..errors import CertificateError, InputError
-from ..friction import FrictionModel, StribeckBranch
-from ..paper import FIG4_T, FIG4_X0, FIG4_XHAT0, NOMINAL_K, NOMINAL_L, NOMINAL_N
-from ..plant import Plant
-from ..problem import Gains
-from . import _driver
-from ._evaluate import metrics
-from ._layout import CA_IR
-from ._prepare import Member, Prepared, envelope_reasons, prepare
-from .options import Compensation, Envelope, Integrator, Recording, Sampling, Window, recorded_count
-from .results import SimulationResult, SimulationSetup
+from frictobs._validate import as_positive, as_vector
+from frictobs.errors import CertificateError, InputError
+from frictobs.model.friction import FrictionModel, StribeckBranch
+from frictobs.model.paper import FIG4_T, FIG4_X0, FIG4_XHAT0, NOMINAL_K, NOMINAL_L, NOMINAL_N
+from frictobs.model.plant import Plant
+from frictobs.model.problem import Gains
+from frictobs.simulation import _driver
+from frictobs.simulation._evaluate import metrics
+from frictobs.simulation._layout import CA_IR
+from frictobs.simulation._prepare import Member, Prepared, envelope_reasons, prepare
+from frictobs.simulation.options import (
+    Compensation,
+    Envelope,
+    Integrator,
+    Recording,
+    Sampling,
+    Window,
+    recorded_count,
+)
+from frictobs.simulation.results import SimulationResult, SimulationSetup
 
 __all__ = ["envelope_caveat", "fig4", "initial_state", "perturbed_frictions", "simulate", "simulate_design"]
 
@@ -222,7 +230,7 @@ def simulate_design(
     uncertified: bool = False,
     progress: _driver.Progress | None = None,
 ) -> SimulationResult:
-    """Simulate a :class:`frictobs.design.Design` (the gains of ``frictobs synthesize``).
+    """Simulate a :class:`frictobs.synthesis.design.Design` (the gains of ``frictobs synthesize``).
 
     The design is re-checked first (independently of the solver): one that fails is refused
     with a :class:`~frictobs.errors.CertificateError` naming the failed check, unless
@@ -236,7 +244,7 @@ def simulate_design(
     Theorem 1's assumptions hold. ``x0`` and ``xhat0`` default to the Fig. 4 experiment's for a
     2-state plant (as ``frictobs simulate``); other keywords are those of :func:`simulate`.
     """
-    from ..design import Design
+    from frictobs.synthesis.design import Design
 
     if not isinstance(design, Design):
         raise InputError(f"design must be a frictobs Design, received {type(design).__name__}")
@@ -250,7 +258,7 @@ def simulate_design(
         raise InputError("the design has no feedback gain N; give N=... (--N), A + B N Hurwitz (Theorem 2)")
     gains = Gains.for_plant(model, L=design.L, k=design.k, N=N)
     if given_N:  # the re-check covered the design's own N: Theorem 2 for the one that runs
-        from ..design import hurwitz_check
+        from frictobs.checks.certificate import hurwitz_check
 
         theorem2 = hurwitz_check(model.A, model.B, gains.N)
         if not theorem2.passed:
@@ -281,7 +289,7 @@ def fig4(
     progress: _driver.Progress | None = None,
 ) -> SimulationResult:
     """The paper's Fig. 4 set-up: the arm (eq. 27), Table II nominal gains, x(0), xh(0), 10 s."""
-    from ..plant import rotating_arm
+    from frictobs.model.plant import rotating_arm
 
     return simulate(
         rotating_arm() if plant is None else plant, gains=Gains(L=NOMINAL_L, k=NOMINAL_K, N=NOMINAL_N),

@@ -34,17 +34,17 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
-from ..friction import FrictionModel
-from ..paper import FIG4_T
-from ..plant import Plant
-from ..problem import Gains
-from . import _driver
-from ._evaluate import metrics
-from ._prepare import Member, prepare
-from .api import _compensator, _option, _options, _setup, initial_state
-from .options import Compensation, Envelope, Integrator, Sampling, Window
-from .results import BatchResult
+from frictobs.errors import InputError
+from frictobs.model.friction import FrictionModel
+from frictobs.model.paper import FIG4_T
+from frictobs.model.plant import Plant
+from frictobs.model.problem import Gains
+from frictobs.simulation import _driver
+from frictobs.simulation._evaluate import metrics
+from frictobs.simulation._prepare import Member, prepare
+from frictobs.simulation.api import _compensator, _option, _options, _setup, initial_state
+from frictobs.simulation.options import Compensation, Envelope, Integrator, Sampling, Window
+from frictobs.simulation.results import BatchResult
 
 __all__ = ["simulate_batch"]
 
@@ -147,7 +147,7 @@ def simulate_batch(
     n_threads = _threads(threads, p.backend)
     shown = None
     if progress is True or isinstance(progress, str):
-        from .._progress import step_progress
+        from frictobs._progress import step_progress
 
         mode = "auto" if progress is True else progress
         progress, shown = step_progress(f"simulate_batch ({B} runs)", mode=mode)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from ._text import num
+from frictobs.simulation.text import num
 
 __all__ = ["METRIC_UNITS", "Hunting", "SimulationMetrics"]
 

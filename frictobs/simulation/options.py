@@ -22,9 +22,9 @@ from typing import Literal
 
 import numpy as np
 
-from .._validate import as_finite, as_positive
-from ..errors import InputError
-from ..friction import FrictionModel
+from frictobs._validate import as_finite, as_positive
+from frictobs.errors import InputError
+from frictobs.model.friction import FrictionModel
 
 __all__ = [
     "DEFAULT_DT",

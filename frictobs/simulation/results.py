@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from .._io import atomic_path
-from ..friction import FrictionModel
-from .metrics import SimulationMetrics
+from frictobs.io.atomic import atomic_path
+from frictobs.model.friction import FrictionModel
+from frictobs.simulation.metrics import SimulationMetrics
 
 __all__ = ["BatchResult", "SimulationResult", "SimulationSetup"]
 

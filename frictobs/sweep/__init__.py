@@ -14,16 +14,16 @@ table is identical bit for bit for every scheduler and chunk size.
 Layout: :mod:`~frictobs.sweep.params` (names and how a value changes a plant),
 :mod:`~frictobs.sweep.spec` (the runs), :mod:`~frictobs.sweep.task` (one chunk),
 :mod:`~frictobs.sweep.schedulers`, :mod:`~frictobs.sweep.summary` (tolerance, worst runs,
-margin), :mod:`~frictobs.sweep.table` (CSV / parquet), :mod:`~frictobs.sweep.plot`.
+margin), :mod:`~frictobs.sweep.table` (CSV / parquet), :mod:`~frictobs.plotting.sweep`.
 """
 
 from __future__ import annotations
 
-from .params import NAMES, apply, nominal_value
-from .run import DEFAULT_CHUNK, SweepResult, chunk_spans, sweep
-from .spec import Axis, SweepSpec, parse_axis
-from .summary import Margin, SweepSummary, margin, summarize, within
-from .task import METRIC_COLUMNS, VERDICTS, SweepTask, run_chunk
+from frictobs.sweep.params import NAMES, apply, nominal_value
+from frictobs.sweep.run import DEFAULT_CHUNK, SweepResult, chunk_spans, sweep
+from frictobs.sweep.spec import Axis, SweepSpec, parse_axis
+from frictobs.sweep.summary import Margin, SweepSummary, margin, summarize, within
+from frictobs.sweep.task import METRIC_COLUMNS, VERDICTS, SweepTask, run_chunk
 
 __all__ = [
     "DEFAULT_CHUNK",

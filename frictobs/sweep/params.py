@@ -4,7 +4,7 @@ A parameter name is one of
 
 * a friction parameter of the plant, ``Fs``, ``Fc``, ``vs``, ``Fv`` or ``delta`` (both
   branches set to the value), or of one branch, ``Fs+`` (v > 0, eq. 30) or ``Fs-`` (v < 0,
-  eq. 29), in the units of :class:`frictobs.friction.StribeckBranch` (N m, rad/s,
+  eq. 29), in the units of :class:`frictobs.model.friction.StribeckBranch` (N m, rad/s,
   N m s/rad, -); ``Fv`` is the viscous part of the friction element, not the one in A;
 * ``scale`` [-]: a factor multiplying Fs and Fc of both branches (1 is nominal);
 * ``J`` [kg m^2/rad]: the inertia seen by the friction, ``J = 1 / (E B)``; the rows of A and B
@@ -27,9 +27,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..errors import InputError
-from ..friction import FrictionModel, StribeckBranch
-from ..plant import Plant
+from frictobs.errors import InputError
+from frictobs.model.friction import FrictionModel, StribeckBranch
+from frictobs.model.plant import Plant
 
 __all__ = ["BRANCH_PARAMETERS", "COMPENSATOR_PREFIX", "NAMES", "apply", "check_name", "nominal_value"]
 

@@ -14,16 +14,16 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_positive
-from ..errors import InputError
-from ..friction import FrictionModel
-from ..plant import Plant
-from ..problem import Gains
-from .params import apply, nominal_value
-from .schedulers import check_scheduler, execute
-from .spec import SweepSpec
-from .summary import SweepSummary, summarize, within
-from .task import SweepTask
+from frictobs._validate import as_positive
+from frictobs.errors import InputError
+from frictobs.model.friction import FrictionModel
+from frictobs.model.plant import Plant
+from frictobs.model.problem import Gains
+from frictobs.sweep.params import apply, nominal_value
+from frictobs.sweep.schedulers import check_scheduler, execute
+from frictobs.sweep.spec import SweepSpec
+from frictobs.sweep.summary import SweepSummary, summarize, within
+from frictobs.sweep.task import SweepTask
 
 __all__ = ["DEFAULT_CHUNK", "SweepResult", "chunk_spans", "sweep"]
 
@@ -168,7 +168,7 @@ def sweep(
     parts: dict[int, dict] = {}
     shown = None
     if progress is not False:
-        from .._progress import bar
+        from frictobs._progress import bar
 
         mode = "auto" if progress is True else progress
         shown = bar(spec.size, unit="run", mode=mode, desc=f"frictobs sweep ({scheduler})")

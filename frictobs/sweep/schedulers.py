@@ -25,8 +25,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ..errors import InputError
-from .task import SweepTask, run_chunk
+from frictobs.errors import InputError
+from frictobs.sweep.task import SweepTask, run_chunk
 
 __all__ = ["LOCAL_SCHEDULERS", "check_scheduler", "execute"]
 

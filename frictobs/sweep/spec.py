@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
-from ..friction import FrictionModel, StribeckBranch
-from .params import BRANCH_PARAMETERS, check_name
+from frictobs.errors import InputError
+from frictobs.model.friction import FrictionModel, StribeckBranch
+from frictobs.sweep.params import BRANCH_PARAMETERS, check_name
 
 __all__ = ["Axis", "SweepSpec", "parse_axis"]
 
@@ -142,7 +142,7 @@ class SweepSpec:
             if (self.spread > 0) == (self.fit is not None):
                 raise InputError("--monte-carlo N needs exactly one law: --spread PCT or --from-fit FIT.json")
             if self.fit is not None:
-                from ..identification.draw import BranchLaw
+                from frictobs.identification.draw import BranchLaw
 
                 object.__setattr__(
                     self,

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .task import VERDICTS
+from frictobs.sweep.task import VERDICTS
 
 __all__ = ["Margin", "SweepSummary", "margin", "summarize", "within"]
 

@@ -4,7 +4,7 @@ One row per run: ``run``, the parameter columns, ``verdict``, ``within`` and the
 (:data:`frictobs.sweep.task.METRIC_COLUMNS`). Floats are written with 17 significant digits,
 so a CSV read back gives the same numbers bit for bit; a missing value (no settling time, no
 limit cycle) is ``nan``. The file is written to a temporary file in the same folder and
-renamed over the target (:func:`frictobs._io.atomic_path`): an interrupted or failed write
+renamed over the target (:func:`frictobs.io.atomic.atomic_path`): an interrupted or failed write
 leaves no partial file.
 """
 
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import atomic_path
-from ..errors import InputError
+from frictobs.errors import InputError
+from frictobs.io.atomic import atomic_path
 
 __all__ = ["check_output_path", "table_csv", "write_table"]
 

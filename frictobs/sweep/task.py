@@ -14,11 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from ..friction import FrictionModel
-from ..plant import Plant
-from ..problem import Gains
-from .params import apply
-from .spec import SweepSpec
+from frictobs.model.friction import FrictionModel
+from frictobs.model.plant import Plant
+from frictobs.model.problem import Gains
+from frictobs.sweep.params import apply
+from frictobs.sweep.spec import SweepSpec
 
 __all__ = ["METRIC_COLUMNS", "VERDICTS", "CancelledError", "SweepTask", "run_chunk", "verdict"]
 
@@ -100,7 +100,7 @@ def run_chunk(
     ``threads`` limits numba's threads (1 in a worker that runs chunks side by side);
     ``cancel``, when set, stops the chunk within one kernel chunk (:class:`CancelledError`).
     """
-    from ..simulation import simulate_batch
+    from frictobs.simulation import simulate_batch
 
     values, plants, frictions, comps = task.members(start, stop)
 

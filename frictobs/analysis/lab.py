@@ -1,0 +1,98 @@
+"""A design in the lab: its noise gain, the noise it puts on the friction argument at a sample
+rate with a given encoder, and whether it survives being sampled at that rate.
+
+:func:`lab_report` gathers :func:`frictobs.analysis.noise.noise_gain` (always), the predicted RMS of
+s = E x - z for the encoder's quantisation treated as white noise of one count, variance
+q^2 / 12 with q = 2 pi / (counts * gear_ratio) (:func:`frictobs.analysis.noise.noise_rms`, with
+``rate`` and ``quantize``), and the sampled-data check (:func:`frictobs.analysis.sampled.sampled_check`,
+with ``rate``). The white-noise model is exact for dithered quantisation and for noise; while
+the arm hunts, the encoder toggles between two counts and the quantisation error is larger
+than the model's (see the README).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from frictobs._validate import as_positive
+from frictobs.analysis.noise import NoiseGain, NoiseRMS, noise_gain, noise_rms
+from frictobs.analysis.sampled import SampledCheck, sampled_check
+from frictobs.model.problem import Gains, Problem
+
+__all__ = ["LabReport", "encoder_quantum", "lab_report"]
+
+
+def encoder_quantum(counts: float, gear_ratio: float = 1.0) -> float:
+    """One encoder count in units of y [rad]: 2 pi / (counts * gear_ratio)."""
+    return 2.0 * math.pi / (as_positive("quantize", counts) * as_positive("gear_ratio", gear_ratio))
+
+
+@dataclass(frozen=True)
+class LabReport:
+    """Noise gain, predicted noise RMS and sampled-data check of one set of gains.
+
+    Attributes
+    ----------
+    noise : NoiseGain
+        gamma = ||T_w||_inf [rad/s per rad].
+    rms : NoiseRMS or None
+        Predicted RMS of s for one count of white noise at the rate (with rate and quantize).
+    sampled : SampledCheck or None
+        The sampled-data check (with rate and N).
+    quantum : float or None
+        One count [rad] (with quantize).
+    """
+
+    noise: NoiseGain
+    rms: NoiseRMS | None
+    sampled: SampledCheck | None
+    quantum: float | None
+
+    def lines(self) -> list[str]:
+        """Readable lines, each starting with a label of the synthesize summary's width."""
+        ng = self.noise
+        where = (
+            "the feedthrough |k|, approached at high frequency"
+            if math.isinf(ng.frequency)
+            else f"peak at {ng.frequency:.4g} rad/s; |k| = {ng.feedthrough:.6g}"
+        )
+        out = [f"  noise gain   gamma = {ng.gamma:.6g} rad/s per rad ({where})"]
+        if self.rms is not None:
+            r = self.rms
+            value = "unbounded (the sampled loop is unstable)" if math.isinf(r.rms) else f"{r.rms:.4g} rad/s"
+            out.append(
+                f"  noise RMS    s = E x - z: {value} for one count of white noise ({self.quantum:.4g} rad) "
+                f"at {r.rate:g} Hz (|k| sigma alone: {r.feedthrough:.4g})"
+            )
+        if self.sampled is not None:
+            out.append(f"  sampled      {self.sampled.verdict.upper()} {self.sampled.describe()}")
+        return out
+
+    def to_dict(self) -> dict:
+        return {
+            "noise_gain": self.noise.to_dict(),
+            "noise_rms": None if self.rms is None else self.rms.to_dict(),
+            "sampled": None if self.sampled is None else self.sampled.to_dict(),
+            "quantum": self.quantum,
+        }
+
+
+def lab_report(
+    problem: Problem,
+    gains: Gains,
+    *,
+    rate: float | None = None,
+    quantize: float | None = None,
+    gear_ratio: float = 1.0,
+) -> LabReport:
+    """The lab figures of ``gains`` (module docstring); rate [Hz], quantize [counts per
+    revolution of the measured coordinate, times ``gear_ratio``]."""
+    q = None if quantize is None else encoder_quantum(quantize, gear_ratio)
+    rms = None
+    check = None
+    if rate is not None and gains.N is not None:
+        check = sampled_check(problem, gains, rate=rate)
+        if q is not None:
+            rms = noise_rms(problem, gains, rate=rate, sigma=q / math.sqrt(12.0))
+    return LabReport(noise=noise_gain(problem, gains), rms=rms, sampled=check, quantum=q)

@@ -1,0 +1,248 @@
+"""Decay rate against what it costs: the trade-off curve of the synthesis, and its knee.
+
+A faster observer (larger beta) needs larger gains: a larger overshoot constant alpha, a larger
+noise gain gamma and noise RMS, larger L, a larger torque in the Fig. 4 experiment. Each point
+of :func:`tradeoff` is one certified design, synthesised under a pole radius R (a list, or
+``points`` radii log-spaced up to ``max_pole_radius``) or under a noise-gain limit G
+(:func:`frictobs.analysis.noise_limit.synthesize_noise_limited`), all with one compiled LMI
+(:class:`~frictobs.synthesis.solve.LMICache`). For each: beta, alpha, the certified 1 % time
+t_1% = ln(100 alpha) / beta of eq. (15) (|e(t)| <= |e(0)| / 100 from then on), gamma, max |L|,
+and, with ``rate`` and ``quantize``, the predicted noise RMS and the sampled-data verdict; with
+``peak_torque=True`` the peak torque of the Fig. 4 run (simulated at ``rate`` with the encoder
+when given).
+
+The **Pareto front** keeps the points that no other point beats in beta at a lower or equal
+gamma. The **knee** is the front's point farthest from the straight line through its two ends,
+in (log gamma, log beta) normalised to the unit square (the "kneedle" rule): past it, gamma
+grows faster than beta. The paper's Table II gains can be placed on the same axes
+(``nominal``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from frictobs._validate import as_positive
+from frictobs.analysis.lab import lab_report
+from frictobs.errors import InfeasibleError, InputError
+from frictobs.model.plant import Plant
+from frictobs.model.problem import Gains, Problem
+from frictobs.synthesis.design import Design
+from frictobs.synthesis.solve import LMICache
+
+__all__ = ["DEFAULT_POINTS", "Tradeoff", "TradeoffPoint", "knee_index", "pareto_front", "tradeoff"]
+
+#: Radii of a default curve (``frictobs tradeoff`` and the knee of ``frictobs synthesize``).
+DEFAULT_POINTS = 12
+
+
+def _pole(z: complex) -> str:
+    """A pole as ``--poles`` reads it (``-20`` or ``-10+5j``), to 6 significant digits."""
+    if abs(z.imag) <= 1e-9 * max(abs(z), 1.0):
+        return f"{z.real:.6g}"
+    return f"{z.real:.6g}{z.imag:+.6g}j"
+
+
+@dataclass(frozen=True, eq=False)
+class TradeoffPoint:
+    """One design of the curve (units: 1/s, rad/s per rad, rad/s, s, N m).
+
+    ``label`` says what it was synthesised under ("R = 41.2", "G = 150", "Table II");
+    ``design`` is None for given gains (the nominal point)."""
+
+    label: str
+    radius: float | None
+    max_k: float | None
+    max_noise_gain: float | None
+    beta: float
+    alpha: float
+    t_1pct: float
+    gamma: float
+    max_L: float
+    k: float
+    noise_rms: float | None
+    sampled: str | None
+    peak_torque: float | None
+    gains: Gains
+    design: Design | None
+
+    def synthesize_flags(self) -> str | None:
+        """The ``frictobs synthesize`` options that reproduce this design (limits and the poles
+        of A + B N, which the curve shares), or None for given gains."""
+        if self.design is None:
+            return None
+        limit = (
+            f"--max-pole-radius {self.radius:.6g}"
+            if self.max_noise_gain is None
+            else f"--max-noise-gain {self.max_noise_gain:.6g} "
+            f"--max-pole-radius {self.design.limits.max_pole_radius:.6g}"
+        )
+        if self.max_k is not None:
+            limit += f" --max-k {self.max_k:.6g}"
+        plant = self.design.problem.plant
+        poles = np.linalg.eigvals(plant.A + plant.B @ np.atleast_2d(self.gains.N))
+        text = " ".join(_pole(p) for p in sorted(poles, key=lambda z: (z.real, z.imag)))
+        return f"{limit} --poles {text}"
+
+    def to_dict(self) -> dict:
+        out = {f: getattr(self, f) for f in self.__dataclass_fields__ if f not in ("gains", "design")}
+        out["gains"] = self.gains.to_dict()
+        return out
+
+
+CSV_COLUMNS = (
+    "label", "radius", "max_k", "max_noise_gain", "beta", "alpha", "t_1pct", "gamma", "max_L", "k",
+    "noise_rms", "sampled", "peak_torque",
+)  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class Tradeoff:
+    """The curve: ``points`` sorted by beta, the Pareto ``front`` (indices into points), the
+    ``knee`` (an index into points, None with fewer than 3 front points) and ``nominal``."""
+
+    points: tuple[TradeoffPoint, ...]
+    front: tuple[int, ...]
+    knee: int | None
+    nominal: TradeoffPoint | None
+    rate: float | None
+    quantize: float | None
+
+    @property
+    def knee_point(self) -> TradeoffPoint | None:
+        return None if self.knee is None else self.points[self.knee]
+
+    def to_dict(self) -> dict:
+        return {
+            "points": [p.to_dict() for p in self.points],
+            "front": list(self.front),
+            "knee": self.knee,
+            "nominal": None if self.nominal is None else self.nominal.to_dict(),
+            "rate": self.rate,
+            "quantize": self.quantize,
+            "units": {"beta": "1/s", "gamma": "rad/s per rad", "t_1pct": "s", "max_L": "1/s, 1/s^2",
+                      "noise_rms": "rad/s", "peak_torque": "N m", "radius": "rad/s"},
+        }  # fmt: skip
+
+    def csv_rows(self) -> list[list]:
+        rows = [[getattr(p, c) for c in CSV_COLUMNS] for p in self.points]
+        if self.nominal is not None:
+            rows.append([getattr(self.nominal, c) for c in CSV_COLUMNS])
+        return rows
+
+
+def pareto_front(beta: Sequence[float], cost: Sequence[float]) -> list[int]:
+    """Indices of the points that no other point beats (a higher beta at a cost no larger,
+    or a lower cost at a beta no smaller), sorted by cost."""
+    order = sorted(range(len(beta)), key=lambda i: (cost[i], -beta[i]))
+    front, best = [], -math.inf
+    for i in order:
+        if beta[i] > best:
+            front.append(i)
+            best = beta[i]
+    return front
+
+
+def knee_index(beta: Sequence[float], cost: Sequence[float], front: Sequence[int]) -> int | None:
+    """The front's point farthest from the chord through its ends in normalised
+    (log cost, log beta); None with fewer than three points."""
+    if len(front) < 3:
+        return None
+    x = np.log([cost[i] for i in front])
+    y = np.log([beta[i] for i in front])
+    x = (x - x[0]) / (x[-1] - x[0]) if x[-1] > x[0] else x * 0
+    y = (y - y[0]) / (y[-1] - y[0]) if y[-1] > y[0] else y * 0
+    dist = y - x  # distance above the chord y = x (up to a constant factor)
+    j = int(np.argmax(dist))
+    return front[j] if dist[j] > 0 else None
+
+
+def _point(
+    label: str, problem: Problem, gains: Gains, alpha: float, beta: float, design: Design | None,
+    limits: tuple, rate: float | None, quantize: float | None, peak: bool,
+) -> TradeoffPoint:  # fmt: skip
+    lab = lab_report(problem, gains, rate=rate, quantize=quantize)
+    torque = None
+    if peak:
+        from frictobs.simulation import Sampling, simulate
+
+        sampling = None if rate is None else Sampling(rate=rate, quantize=quantize)
+        run = simulate(problem.plant, gains=gains, sampling=sampling)
+        torque = run.metrics.peak_torque
+    return TradeoffPoint(
+        label=label, radius=limits[0], max_k=limits[1], max_noise_gain=limits[2], beta=beta, alpha=alpha,
+        t_1pct=math.log(100.0 * alpha) / beta, gamma=lab.noise.gamma, max_L=float(np.max(np.abs(gains.L))),
+        k=float(np.max(np.abs(gains.k))), noise_rms=None if lab.rms is None else lab.rms.rms,
+        sampled=None if lab.sampled is None else lab.sampled.verdict, peak_torque=torque, gains=gains,
+        design=design,
+    )  # fmt: skip
+
+
+def tradeoff(
+    plant: Plant,
+    *,
+    lam: float | None = None,
+    radii: Sequence[float] | None = None,
+    noise_gains: Sequence[float] | None = None,
+    max_pole_radius: float = 100.0,
+    max_k: float | None = 1000.0,
+    points: int = DEFAULT_POINTS,
+    rate: float | None = None,
+    quantize: float | None = None,
+    peak_torque: bool = False,
+    nominal: Gains | None = None,
+    cache: LMICache | None = None,
+) -> Tradeoff:
+    """The trade-off curve (module docstring). Infeasible radii or noise limits are skipped."""
+    from frictobs.analysis.noise_limit import synthesize_noise_limited
+    from frictobs.synthesis.observer import synthesize
+
+    if radii is not None and noise_gains is not None:
+        raise InputError("give radii or noise_gains, not both")
+    if not isinstance(points, int) or isinstance(points, bool) or not 2 <= points <= 200:
+        raise InputError(f"points must be an integer in [2, 200], received {points!r}")
+    R0 = as_positive("max_pole_radius", max_pole_radius)
+    if radii is None and noise_gains is None:
+        radii = list(np.geomspace(R0 / 50.0, R0, points))
+    cache = cache if cache is not None else LMICache()
+    bandwidth = R0 / 5.0  # one N for the whole curve: the points differ in L and k only
+    out: list[TradeoffPoint] = []
+    problem = Problem.of(plant, lam=lam)
+    for value in radii if radii is not None else noise_gains:  # type: ignore[union-attr]
+        v = as_positive("radius" if radii is not None else "noise gain", value)
+        try:
+            if radii is not None:
+                d = synthesize(plant, lam=problem.lam, max_pole_radius=v, max_k=max_k, binding=False,
+                               controller_bandwidth=bandwidth, cache=cache)  # fmt: skip
+                label, lim = f"R = {v:.4g}", (v, max_k, None)
+            else:
+                r = synthesize_noise_limited(
+                    plant, lam=problem.lam, max_noise_gain=v, max_pole_radius=R0, max_k=max_k,
+                    controller_bandwidth=bandwidth, cache=cache,
+                )  # fmt: skip
+                d = r.design
+                label, lim = f"G = {v:.4g}", (d.limits.max_pole_radius, d.limits.max_k, v)
+        except InfeasibleError:
+            continue
+        out.append(_point(label, d.problem, d.gains, d.alpha, d.beta, d, lim, rate, quantize, peak_torque))
+    if not out:
+        raise InfeasibleError("no point of the trade-off curve is feasible; widen the radii or noise limits")
+    out.sort(key=lambda p: p.beta)
+    betas, costs = [p.beta for p in out], [p.gamma for p in out]
+    front = pareto_front(betas, costs)
+    knee = knee_index(betas, costs, front)
+    nom = None
+    if nominal is not None:
+        from frictobs.checks.verification import verify
+
+        v = verify(plant, k=nominal.k, L=nominal.L, N=nominal.N, lam=problem.lam)
+        if v.passed and v.certificate is not None:
+            nom = _point(
+                "Table II", problem, nominal, v.certificate.alpha, v.certificate.beta, None,
+                (None, None, None), rate, quantize, peak_torque,
+            )  # fmt: skip
+    return Tradeoff(tuple(out), tuple(front), knee, nom, rate, quantize)

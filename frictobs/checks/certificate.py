@@ -1,0 +1,291 @@
+"""Certificates of Theorem 1 and their re-verification with plain numpy.
+
+A :class:`Certificate` is the KYP matrix P of eq. (18) together with the decay rate beta and
+the overshoot alpha of eq. (15). :func:`check_certificate` re-derives everything from the
+problem (plant, lambda), the gains L, k and P alone, without any solver:
+
+* P = P' > 0 (eigenvalues);
+* B'P = H, H = E - k C (eq. 18b; the residual, after the exact minimum-norm repair below,
+  relative to the size of the terms: both sides cancel when P or k is large);
+* Q_beta = -(P M + M'P + 2 beta P) > 0 (eq. 18a with decay rate beta);
+* (M, B) controllable and (H, M) observable (Theorem 1), by pole-zero cancellation, which is
+  invariant under any change of coordinates and units (:mod:`frictobs.checks.linsys`);
+* T(s - beta) SPR by the exact frequency-domain test of :mod:`frictobs.checks.spr`.
+
+The eigenvalue tests run in coordinates equilibrated by a diagonal congruence with powers of
+two (D P D with unit-order diagonal; exact in floating point), so that their margins do not
+depend on the units of the states, and Q = -(PM + M'P + 2 beta P) is formed in extended
+precision (longdouble): the strict inequalities must clear five times their worst-case
+rounding bound, which for a high-gain design (large L, hence cancellation in M and Q) is then
+some two thousand times smaller than in double precision.
+
+``B'P = H`` can hold only to rounding; a solver meets it to its own tolerance, so gain
+recovery applies :func:`repair_equality`, the minimum-norm symmetric correction that makes it
+hold to machine precision, and the check demands a relative residual of 1e-10.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from frictobs.checks.linsys import hurwitz, siso_minimality
+from frictobs.checks.spr import spr_report
+from frictobs.errors import InputError
+from frictobs.model.plant import MAX_ENTRY
+from frictobs.model.problem import Gains, Problem
+
+__all__ = [
+    "SAFETY",
+    "Certificate",
+    "CertificateReport",
+    "Check",
+    "check_certificate",
+    "hurwitz_check",
+    "lyapunov_checks",
+    "repair_equality",
+]
+
+
+def repair_equality(P: np.ndarray, B: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """Minimum-norm symmetric correction of P so that B'P = H holds to rounding.
+
+    With R = H - B'P, dP = (B R + R'B') / |B|^2 - B (R B) B' / |B|^4 gives B'dP = R.
+    """
+    P = 0.5 * (P + P.T)
+    R = H - B.T @ P
+    bb = (B.T @ B).item()
+    dP = (B @ R + R.T @ B.T) / bb - B @ (R @ B) @ B.T / bb**2
+    return P + dP
+
+
+@dataclass(frozen=True)
+class Check:
+    """One named verification check: the measured value, what it must satisfy, the verdict."""
+
+    name: str
+    passed: bool
+    value: float
+    requirement: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "passed": bool(self.passed),
+            "value": float(self.value),
+            "requirement": self.requirement,
+        }
+
+    def describe(self) -> str:
+        """``name = value (needs requirement)``, or ``name: no`` for a yes/no check."""
+        if self.requirement == "true":
+            return f"{self.name}: {'yes' if self.passed else 'no'}"
+        return f"{self.name} = {self.value:.4g} (needs {self.requirement})"
+
+
+@dataclass(frozen=True)
+class CertificateReport:
+    """All checks of one certificate; ``passed`` only if every check passed."""
+
+    checks: tuple[Check, ...]
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    @property
+    def failures(self) -> list[str]:
+        return [c.describe() for c in self.checks if not c.passed]
+
+    def extended(self, *checks: Check) -> CertificateReport:
+        return CertificateReport((*self.checks, *checks))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"passed": bool(self.passed), "checks": [c.to_dict() for c in self.checks]}
+
+
+@dataclass(frozen=True, eq=False)
+class Certificate:
+    """KYP certificate of Theorem 1 with decay rate (eq. 15, 18).
+
+    Attributes
+    ----------
+    P : (n, n) array
+        Lyapunov matrix of V(e) = e'Pe (eq. 19), normalised by B'P = H (units of H/B).
+    beta : float
+        Certified decay rate [1/s]: |e(t)| <= alpha |e(0)| exp(-beta t).
+    alpha : float
+        Overshoot bound sqrt(lambda_max(P) / lambda_min(P)) [-] (in the plant's units).
+    """
+
+    P: np.ndarray
+    beta: float
+
+    def __post_init__(self) -> None:
+        P = np.array(self.P, dtype=float)  # a private, read-only copy
+        big = float(np.max(np.abs(P))) if P.size else 0.0
+        if big > MAX_ENTRY:  # inf and NaN are the re-check's to refuse, with their own message
+            raise InputError(
+                f"P has an entry of magnitude {big:.3g}, beyond what double precision can check "
+                f"(at most {MAX_ENTRY:g}); synthesise the design again"
+            )
+        P.setflags(write=False)
+        object.__setattr__(self, "P", P)
+        object.__setattr__(self, "beta", float(self.beta))
+
+    @property
+    def alpha(self) -> float:
+        P = 0.5 * (self.P + self.P.T)
+        if not np.all(np.isfinite(P)):
+            return math.inf
+        ev = np.linalg.eigvalsh(P)
+        return float(np.sqrt(ev[-1] / ev[0])) if ev[0] > 0 else math.inf
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"P": self.P.tolist(), "beta": self.beta, "alpha": self.alpha}
+
+
+def _equilibrator(P: np.ndarray) -> np.ndarray:
+    """Powers of two d with d_i^2 P_ii ~ 1 (a diagonal congruence, exact in floating point)."""
+    diag = np.abs(np.diag(P))
+    diag = np.where(diag > 0, diag, 1.0)
+    return np.exp2(np.round(-0.5 * np.log2(diag)))
+
+
+#: A strict inequality must clear its worst-case rounding bound this many times over.
+SAFETY = 5.0
+_EPS = float(np.finfo(float).eps)
+_EPS_LD = float(np.finfo(np.longdouble).eps)
+
+
+def _decay_matrix(problem: Problem, gains: Gains, P: np.ndarray, beta: float, d: np.ndarray):
+    """Q = -(PM + M'P + 2 beta P) in the equilibrated coordinates (D P D, D^-1 M D; powers of
+    two, exact), formed in extended precision (longdouble), and a bound on its error.
+
+    The bound covers forming M = A - L C - lambda B (E - k C) and the products with P in
+    longdouble (entrywise, n + m + 4 roundings of eps_ld times the magnitudes of the terms),
+    then rounding Q to double and its symmetric eigenvalues ((2 n + 1) eps |Q|).
+    """
+    p = problem.plant
+    ld = np.longdouble
+    Dl = d.astype(ld)
+    A, B, C, E = (x.astype(ld) for x in (p.A, p.B, p.C, p.E))
+    L, k, lam = gains.L.astype(ld), gains.k.astype(ld)[None, :], ld(problem.lam)
+    H = E - k @ C
+    M = A - L @ C - lam * B @ H
+    M = M / Dl[:, None] * Dl[None, :]
+    Pl = P.astype(ld) * Dl[:, None] * Dl[None, :]
+    PM = Pl @ M
+    Q = -(PM + PM.T + 2 * ld(beta) * Pl)
+    absH = np.abs(p.E) + np.abs(gains.k)[None, :] @ np.abs(p.C)
+    absM = np.abs(p.A) + np.abs(gains.L) @ np.abs(p.C) + abs(problem.lam) * np.abs(p.B) @ absH
+    absM = absM / d[:, None] * d[None, :]
+    absP = np.abs(P) * d[:, None] * d[None, :]
+    n, m = p.n, p.m
+    entry = (n + m + 4) * _EPS_LD * (2.0 * absP @ absM + 2.0 * abs(beta) * absP)
+    Qd = np.asarray(Q, dtype=float)
+    Qd = 0.5 * (Qd + Qd.T)
+    bound = float(np.linalg.norm(entry, 2)) + (2 * n + 1) * _EPS * float(np.linalg.norm(Qd, 2))
+    return Qd, bound
+
+
+def lyapunov_checks(
+    problem: Problem, gains: Gains, cert: Certificate, *, safety: float = SAFETY
+) -> tuple[Check, ...]:
+    """P > 0, B'P = H, -(PM + M'P + 2 beta P) > 0 and beta > 0: alone they prove eq. (15)
+    through eq. (19)-(22). The strict inequalities must clear ``safety`` times their
+    worst-case rounding bound (equilibrated coordinates; Q formed in extended precision)."""
+    p = problem.plant
+    _, H = problem.error_matrices(gains)
+    P0 = np.asarray(cert.P, dtype=float)
+    beta = float(cert.beta)
+    finite = bool(np.all(np.isfinite(P0)) and math.isfinite(beta))
+    if not finite:
+        bad = Check("P and beta finite", False, math.nan, "finite entries")
+        return (bad,)
+    asym = float(np.linalg.norm(P0 - P0.T) / max(np.linalg.norm(P0), 1e-300))
+    P = 0.5 * (P0 + P0.T)
+    # B'P = H, relative to the size of the terms it is formed from: |B|'|P| and |E| + |k| |C|
+    # (both sides cancel when P or k is large; rounding then errs by eps times the terms)
+    terms = max(
+        float(np.linalg.norm(np.abs(p.B).T @ np.abs(P))),
+        float(np.linalg.norm(np.abs(p.E) + np.abs(gains.k)[None, :] @ np.abs(p.C))),
+    )
+    residual = float(np.linalg.norm(p.B.T @ P - H) / max(terms, 1e-300))
+    d = _equilibrator(P)
+    Pe = P * d[:, None] * d[None, :]
+    evP = np.linalg.eigvalsh(Pe)
+    p_bound = max(4 * p.n * _EPS * float(np.linalg.norm(Pe, 2)), 1e-300)
+    Q, q_bound = _decay_matrix(problem, gains, P, beta, d)
+    evQ = np.linalg.eigvalsh(Q)
+    q_bound = max(q_bound, 1e-300)
+    need = f"> {safety:g} (times the rounding bound)"
+    return (
+        Check("P symmetric (relative asymmetry)", asym <= 1e-8, asym, "<= 1e-8"),
+        Check(
+            "B'P = H (residual relative to |B||P| and |E| + |k||C|)", residual <= 1e-10, residual, "<= 1e-10"
+        ),
+        Check("lambda_min(P) / its rounding bound", evP[0] / p_bound > safety, float(evP[0] / p_bound), need),
+        Check(
+            "lambda_min(-(PM + M'P + 2 beta P)) / its rounding bound",
+            evQ[0] / q_bound > safety,
+            float(evQ[0] / q_bound),
+            need,
+        ),
+        Check("beta [1/s]", beta > 0, beta, "> 0"),
+    )
+
+
+def check_certificate(
+    problem: Problem, gains: Gains, cert: Certificate, *, safety: float = SAFETY, quick: bool = False
+) -> CertificateReport:
+    """Re-check a certificate from the problem, the gains L, k and P alone (numpy only).
+
+    Parameters
+    ----------
+    problem : Problem
+        Plant of eq. (9) and the sector constant lambda of eq. (5).
+    gains : Gains
+        Observer gain L and weighting k (eq. 10, 12); N is not used here.
+    cert : Certificate
+        P and beta to check.
+    safety : float
+        How many times over the strict inequalities must clear their worst-case rounding
+        bounds: for P, 4 n eps |P|; for Q = -(PM + M'P + 2 beta P), formed in extended precision,
+        the rounding of M and of the products (eps of longdouble times the magnitudes of the
+        terms, entrywise) plus rounding Q to double and its eigenvalues ((2n + 1) eps |Q|).
+    quick : bool
+        Only the Lyapunov checks (:func:`lyapunov_checks`), which alone prove eq. (15); skips
+        the frequency-domain and minimality cross-checks (used inside the search; final
+        designs get the full check).
+    """
+    checks = lyapunov_checks(problem, gains, cert, safety=safety)
+    if quick or len(checks) == 1:
+        return CertificateReport(checks)
+    M, H = problem.error_matrices(gains)
+    B = problem.plant.B
+    n = M.shape[0]
+    minimal = siso_minimality(M, B, H)
+    spr = spr_report(M + cert.beta * np.eye(n), B, H)
+    return CertificateReport(
+        (
+            *checks,
+            Check("(M, B) controllable", minimal.controllable, float(minimal.controllable), "true"),
+            Check("(H, M) observable", minimal.observable, float(minimal.observable), "true"),
+            Check(
+                "T(s - beta) SPR, frequency domain (normalised margin of Re T)",
+                spr.is_spr,
+                spr.min_weighted_re,
+                "> 0, no zero crossing" if spr.is_spr else spr.reason,
+            ),
+        )
+    )
+
+
+def hurwitz_check(A: np.ndarray, B: np.ndarray, N: np.ndarray) -> Check:
+    """Theorem 2: A + B N Hurwitz (max Re eig beyond its rounding bound, :mod:`frictobs.checks.linsys`)."""
+    st = hurwitz(A + B @ N)
+    return Check("A + B N Hurwitz (max Re eig) [1/s]", st.is_hurwitz, st.abscissa, "< 0 beyond rounding")

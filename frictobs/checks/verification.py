@@ -1,0 +1,252 @@
+"""Verification of given gains: Theorem 1 (and Theorem 2 when N is given), decided exactly.
+
+The decision uses no solver: (M, B, H) minimal by pole-zero cancellation (the same answer in
+any units, :mod:`frictobs.checks.linsys`) and T(s) = H (sI - M)^-1 B SPR by the frequency-domain test
+of :mod:`frictobs.checks.spr`. On top of the decision the result reports
+
+* the largest decay rate these gains certify, ``beta_sup`` (SPR of T(s - beta), exact);
+* a KYP certificate P at ``certificate_fraction * beta_sup`` (a small SDP,
+  :mod:`frictobs.synthesis.kyp`), re-checked with numpy like every certificate;
+* ``lambda_robust``: the most negative sector constant for which Theorem 1 still holds with
+  these gains, i.e. the gains stay certified for any friction whose slope never drops below
+  it (eq. 5 with a smaller lambda is a weaker assumption).
+
+Every numerical failure on the way is caught and reported as "not decided", never raised.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from frictobs.checks.certificate import (
+    Certificate,
+    CertificateReport,
+    Check,
+    check_certificate,
+    hurwitz_check,
+)
+from frictobs.checks.linsys import Minimality, siso_minimality
+from frictobs.checks.spr import SPRReport, max_spr_decay_rate, spr_report
+from frictobs.errors import InputError
+from frictobs.model.plant import Plant
+from frictobs.model.problem import Gains, Problem, ProblemAndGains
+
+__all__ = ["Verification", "lambda_robust", "theorem1_holds", "verify"]
+
+
+def _theorem1(problem: Problem, gains: Gains) -> tuple[Minimality, SPRReport]:
+    M, H = problem.error_matrices(gains)
+    B = problem.plant.B
+    return siso_minimality(M, B, H), spr_report(M, B, H)
+
+
+def theorem1_holds(problem: Problem, gains: Gains) -> bool:
+    """Exact decision of Theorem 1 for the gains (minimality and frequency-domain SPR)."""
+    minimal, spr = _theorem1(problem, gains)
+    return minimal.minimal and spr.is_spr
+
+
+@dataclass(frozen=True, eq=False)
+class Verification(ProblemAndGains):
+    """Outcome of :func:`verify`.
+
+    Attributes
+    ----------
+    problem : Problem
+        Plant and the sector constant lambda checked against [N m s/rad].
+    gains : Gains
+        L, k and N (None when not given).
+    minimality : Minimality
+        (M, B) controllable, (H, M) observable (pole-zero test).
+    spr : SPRReport
+        The frequency-domain test of T(s).
+    theorem2_check : Check or None
+        A + B N Hurwitz; None when N was not given.
+    beta_sup : float
+        Supremum of the decay rates the gains certify [1/s] (0 when Theorem 1 fails).
+    certificate : Certificate or None
+        P at ``certificate_fraction * beta_sup``, re-checked (``certificate_report``).
+    lambda_robust : float or None
+        Most negative lambda for which Theorem 1 still holds with these gains [N m s/rad].
+    """
+
+    problem: Problem
+    gains: Gains
+    minimality: Minimality
+    spr: SPRReport
+    theorem2_check: Check | None
+    beta_sup: float
+    certificate: Certificate | None
+    certificate_report: CertificateReport | None
+    lambda_robust: float | None
+
+    @property
+    def controllable(self) -> bool:
+        return self.minimality.controllable
+
+    @property
+    def observable(self) -> bool:
+        return self.minimality.observable
+
+    @property
+    def theorem1(self) -> bool:
+        return self.minimality.minimal and self.spr.is_spr
+
+    @property
+    def theorem2(self) -> bool | None:
+        return None if self.theorem2_check is None else bool(self.theorem2_check.passed)
+
+    @property
+    def passed(self) -> bool:
+        """Theorem 1 holds, and Theorem 2 too when N was given."""
+        return self.theorem1 and self.theorem2 is not False
+
+    @property
+    def reasons(self) -> list[str]:
+        out = []
+        m = self.minimality
+        if not m.minimal:
+            where = "" if m.cancellation is None else f" (a zero cancels the pole at {m.cancellation:.4g})"
+            if not m.controllable:
+                out.append("(M, B) is not controllable" + where)
+            if not m.observable:
+                out.append("(H, M) is not observable" + where)
+        if not self.spr.is_spr:
+            out.append("T(s) is not SPR: " + self.spr.reason)
+        if self.theorem2 is False:
+            out.append(f"A + B N is not Hurwitz (max Re eig = {self.theorem2_check.value:.4g})")
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        M, H = self.problem.error_matrices(self.gains)
+        p = self.plant
+        return {
+            "plant": p.to_dict(),
+            "A": p.A.tolist(),
+            "B": p.B.tolist(),
+            "C": p.C.tolist(),
+            "E": p.E.tolist(),
+            "lambda": self.lam,
+            **self.gains.to_dict(),
+            "H": H.tolist(),
+            "M": M.tolist(),
+            "theorem1": self.theorem1,
+            "theorem2": self.theorem2,
+            "passed": self.passed,
+            "reasons": self.reasons,
+            "controllable_M_B": self.controllable,
+            "observable_H_M": self.observable,
+            "pole_zero_gap": self.minimality.gap,
+            "spr": self.spr.to_dict(),
+            "beta_sup": self.beta_sup,
+            "P": None if self.certificate is None else self.certificate.P.tolist(),
+            "beta": None if self.certificate is None else self.certificate.beta,
+            "alpha": None if self.certificate is None else self.certificate.alpha,
+            "certificate_checks": None
+            if self.certificate_report is None
+            else self.certificate_report.to_dict(),
+            "theorem2_check": None if self.theorem2_check is None else self.theorem2_check.to_dict(),
+            "lambda_robust": self.lambda_robust,
+        }
+
+
+def lambda_robust(problem: Problem, gains: Gains) -> float:
+    """Most negative lambda' <= lambda with Theorem 1 at lambda' (bisection, exact decisions).
+
+    Returns -inf when Theorem 1 holds down to -1e8 |lambda|.
+    """
+
+    def holds(lam: float) -> bool:
+        return theorem1_holds(Problem(problem.plant, lam, problem.limits), gains)
+
+    lam = problem.lam
+    scale = max(abs(lam), 1.0)
+    ok, step, bad = lam, scale, None
+    for _ in range(60):
+        trial = ok - step
+        if holds(trial):
+            ok = trial
+            step *= 2.0
+            if step > 1e8 * scale:
+                return -math.inf
+        else:
+            bad = trial
+            break
+    while bad is not None and (ok - bad) > 1e-9 * scale:
+        mid = 0.5 * (ok + bad)
+        if holds(mid):
+            ok = mid
+        else:
+            bad = mid
+    return ok
+
+
+def verify(
+    plant: Plant,
+    *,
+    k: Any,
+    L: Any,
+    N: Any = None,
+    lam: float | None = None,
+    certificate_fraction: float = 0.9,
+    certificate: bool = True,
+) -> Verification:
+    """Decide Theorem 1 (and Theorem 2 when ``N`` is given) for given gains.
+
+    Parameters
+    ----------
+    plant : Plant
+    k : (m,) array_like
+        Weighting of eq. (10).
+    L : (n, m) array_like
+        Observer gain of eq. (12); a flat list of n*m numbers is read row by row.
+    N : (1, n) array_like, optional
+        State-feedback gain (Theorem 2).
+    lam : float, optional
+        Sector constant; default the plant's friction model's.
+    certificate_fraction : float
+        The KYP certificate is computed at this fraction of ``beta_sup``.
+    certificate : bool
+        Compute the KYP certificate P (needs cvxpy; the decision does not).
+    """
+    if not isinstance(plant, Plant):
+        raise InputError(f"plant must be a frictobs.Plant, received {type(plant).__name__}")
+    if lam is not None and (
+        isinstance(lam, bool) or not isinstance(lam, (int, float, np.integer, np.floating))
+    ):
+        raise InputError(f"lam must be a number or None, received {lam!r}")
+    problem = Problem.of(plant, lam=lam)
+    gains = Gains.for_plant(plant, L=L, k=k, N=N)
+    if (
+        isinstance(certificate_fraction, bool)
+        or not isinstance(certificate_fraction, (int, float, np.integer, np.floating))
+        or not 0 < certificate_fraction < 1
+    ):
+        raise InputError(f"certificate_fraction must be in (0, 1), received {certificate_fraction!r}")
+    minimal, spr = _theorem1(problem, gains)
+    thm1 = minimal.minimal and spr.is_spr
+    M, H = problem.error_matrices(gains)
+    beta_sup = max_spr_decay_rate(M, plant.B, H) if thm1 else 0.0
+    cert = report = None
+    if thm1 and certificate and beta_sup > 0:
+        from frictobs.synthesis.kyp import fixed_gain_certificate
+
+        beta = certificate_fraction * beta_sup
+        cert = fixed_gain_certificate(problem, gains, beta, rel_margin=0.5 * (1 - certificate_fraction))
+        if cert is not None:
+            report = check_certificate(problem, gains, cert)
+    return Verification(
+        problem=problem,
+        gains=gains,
+        minimality=minimal,
+        spr=spr,
+        theorem2_check=None if gains.N is None else hurwitz_check(plant.A, plant.B, gains.N),
+        beta_sup=beta_sup,
+        certificate=cert,
+        certificate_report=report,
+        lambda_robust=lambda_robust(problem, gains) if thm1 else None,
+    )

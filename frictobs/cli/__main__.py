@@ -1,0 +1,7 @@
+"""``python -m frictobs.cli``: the ``frictobs`` command."""
+
+import sys
+
+from frictobs.cli import main
+
+sys.exit(main())

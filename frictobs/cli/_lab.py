@@ -1,0 +1,55 @@
+"""Options and output shared by synthesize, verify and tradeoff: the sample rate and the
+encoder (noise gain, predicted noise RMS, sampled-data check)."""
+
+from __future__ import annotations
+
+import argparse
+
+from frictobs.cli._common import finite_float
+
+__all__ = ["add_lab_arguments", "lab_report_of", "refuse_if_sampled_fails"]
+
+
+def add_lab_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--rate",
+        type=finite_float,
+        metavar="HZ",
+        default=None,
+        help="sample rate of the controller [Hz]: check the design sampled at it (ZOH), refuse it "
+        "when unstable or marginal there",
+    )
+    parser.add_argument(
+        "--quantize",
+        type=finite_float,
+        metavar="COUNTS",
+        default=None,
+        help="encoder counts per revolution of the measured coordinate: predict the noise RMS of "
+        "the friction argument for one count of white noise at --rate",
+    )
+    parser.add_argument(
+        "--gear-ratio",
+        type=finite_float,
+        metavar="R",
+        default=1.0,
+        help="encoder revolutions per revolution of the measured coordinate (default 1)",
+    )
+
+
+def lab_report_of(problem, gains, args: argparse.Namespace):
+    """The :class:`frictobs.analysis.lab.LabReport` of the gains under the command's options."""
+    from frictobs.analysis.lab import lab_report
+    from frictobs.errors import InputError
+
+    if args.quantize is not None and args.rate is None:
+        raise InputError("--quantize needs --rate (the noise RMS is that of the sampled controller)")
+    return lab_report(problem, gains, rate=args.rate, quantize=args.quantize, gear_ratio=args.gear_ratio)
+
+
+def refuse_if_sampled_fails(report, *, what: str) -> None:
+    """Raise the exit-1 error when the sampled-data check fails."""
+    from frictobs.errors import SamplingError
+
+    check = report.sampled
+    if check is not None and not check.passed:
+        raise SamplingError(f"{what} {check.verdict.upper()} when sampled {check.describe()}")

@@ -1,0 +1,290 @@
+"""Design certified gains: L and k with maximal decay rate (KYP LMIs, Theorem 1) and N by
+pole placement (Theorem 2), re-verified with numpy independently of the solver.
+
+Without --plant the paper's 1-DOF arm (eq. 27, Table I) is used. The summary prints a
+supremum ("LMI supremum < X") only when it is proven (closed form or a re-checked dual
+certificate). Exit code 0 with a verified design, 1 when no design satisfies the limits (the
+message says which limit and what is proven about it; with --json one JSON object with the
+status and the reason), 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
+from frictobs.cli._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
+
+__all__ = ["add_arguments", "format_design", "run"]
+
+DEFAULT_RADIUS = 100.0
+DEFAULT_K = 1000.0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_plant_argument(parser)
+    parser.add_argument(
+        "--lambda",
+        dest="lam",
+        type=finite_float,
+        metavar="LAM",
+        default=None,
+        help="sector constant lambda of eq. (5) [N m s/rad]; default: that of the plant's friction model",
+    )
+    parser.add_argument(
+        "--max-pole-radius",
+        type=finite_float,
+        metavar="R",
+        default=DEFAULT_RADIUS,
+        help=f"observer poles inside |s| < R [rad/s] (default {DEFAULT_RADIUS:g})",
+    )
+    parser.add_argument(
+        "--max-k",
+        type=finite_float,
+        metavar="K",
+        default=DEFAULT_K,
+        help=f"bound |k| <= K on the weighting of eq. (10) (default {DEFAULT_K:g})",
+    )
+    parser.add_argument(
+        "--poles",
+        type=complex,
+        nargs="+",
+        metavar="P",
+        default=None,
+        help="closed-loop poles of A + B N [rad/s], e.g. -20 -24 or -10+5j -10-5j "
+        "(default: -R/5 * (1, 1.2, 1.4, ...))",
+    )
+    parser.add_argument(
+        "--decay-fraction",
+        type=finite_float,
+        metavar="F",
+        default=1.0,
+        help="design at this fraction of the maximal decay rate: below 1 trades speed for a "
+        "smaller alpha (default 1)",
+    )
+    parser.add_argument(
+        "--max-noise-gain",
+        type=finite_float,
+        metavar="G",
+        default=None,
+        help="the fastest design whose noise gain gamma = ||T_w||_inf (rad/s per rad of position "
+        "noise) is at most G, searched within --max-pole-radius and --max-k",
+    )
+    add_lab_arguments(parser)
+    parser.add_argument(
+        "--no-knee",
+        action="store_true",
+        help="skip the trade-off curve (12 syntheses) that names the knee of beta against gamma",
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+    parser.add_argument(
+        "--out", metavar="FILE.json", default=None, help="also write the design JSON to FILE (atomically)"
+    )
+    parser.add_argument(
+        "--plot", metavar="FILE.png", default=None,
+        help="save Re T(jw), Re T(jw - beta) and the pole map of M and A + B N with the disk and -beta",
+    )  # fmt: skip
+
+
+def _fmt_poles(z) -> str:
+    import numpy as np
+
+    out = []
+    for v in np.sort_complex(np.asarray(z)):
+        if abs(v.imag) < 1e-9 * max(abs(v), 1.0):
+            out.append(f"{v.real:.5g}")
+        elif v.imag > 0:
+            out.append(f"{v.real:.5g} ± {v.imag:.4g}j")
+    return ", ".join(out)
+
+
+def _vec(x) -> str:
+    import numpy as np
+
+    return "[" + ", ".join(f"{v:.6g}" for v in np.ravel(x)) + "]"
+
+
+def _decay_line(beta: float, bound, scope: str = "under the limits") -> str:
+    head = f"beta  = {beta:.6g} 1/s"
+    if bound is None:
+        return head + "   (no upper bound proven: how far below the supremum this is, is not known)"
+    kind = "closed form" if bound.source.startswith("closed form") else "dual certificate, re-checked"
+    gap = 1.0 - beta / bound.value
+    pct = f"{100 * gap:.2f}" if gap >= 1e-3 else f"{100 * gap:.1g}"  # 0.07 %, 0.003 %
+    return head + f"   (supremum {scope} < {bound.value:.6g}, {kind}; within {pct} %)"
+
+
+def format_design(design, *, lam_note: str, defaults: list[str], noise_limit=None) -> str:
+    """The readable summary of a design."""
+    import numpy as np
+
+    p = design.plant
+    lim = design.limits
+    report = design.recheck()
+    st = design.stats
+    lines = [
+        f"frictobs synthesize: {p.name} (n = {p.n} states, m = {p.m} output{'s' if p.m > 1 else ''})",
+        f"  lambda       {design.lam:.6g} N m s/rad ({lam_note})",
+        "  limits       observer poles |s| < "
+        + ("none" if lim.max_pole_radius is None else f"{lim.max_pole_radius:g} rad/s")
+        + ", |k| <= "
+        + ("none" if lim.max_k is None else f"{lim.max_k:g}")
+        + (f"   (defaults: {', '.join(defaults)})" if defaults else ""),
+        f"  binding      {design.binding.value}: {design.binding.advice}",
+        f"  decay rate   {_decay_line(design.beta, design.upper_bound)}",
+    ]
+    if noise_limit is not None:
+        G = noise_limit.max_noise_gain
+        lines[2] = lines[2].replace("  limits       ", "  limits used  ")
+        lines[3] = (
+            f"  noise limit  gamma <= {G:g}: the fastest design found in {len(noise_limit.trials)} "
+            "syntheses over the pole radius and the k limit"
+        )
+        lines[4] = "  decay rate   " + _decay_line(
+            design.beta, noise_limit.upper_bound, f"among gains with gamma <= {G:g}"
+        )
+    lines += [
+        f"  overshoot    alpha = {design.alpha:.4g}   |e(t)| <= alpha |e(0)| exp(-beta t)  (eq. 15)",
+        f"  observer     k = {_vec(design.k)}   L = {_vec(design.L)}"
+        + ("" if p.m == 1 else f" (rows of {p.m})"),
+        f"               poles of M = A - L C - lambda B H: {_fmt_poles(design.observer_poles)}",
+        f"  feedback     N = {_vec(design.N)}   poles of A + B N: {_fmt_poles(design.controller_poles)}"
+        + f"   ({st.feedback})",
+        "  P            " + np.array2string(design.certificate.P, precision=6, prefix="               "),
+        f"  verification (numpy, independent of the solver): {'PASSED' if report.passed else 'FAILED'}",
+    ]
+    for c in report.checks:
+        mark = "ok" if c.passed else "FAIL"
+        if c.requirement == "true":  # a yes/no check
+            lines.append(f"    [{mark}] {c.name}: {'yes' if c.passed else 'no'}")
+        else:
+            lines.append(f"    [{mark}] {c.name}: {c.value:.4g} (needs {c.requirement})")
+    lines.append(
+        f"  solver       {st.solver.title()} via cvxpy, {st.path} path: {st.solves} solves "
+        f"({st.search_solves} in the search over {st.evaluations} decay rates), "
+        f"{st.solve_seconds * 1e3:.0f} ms solving, {st.total_seconds * 1e3:.0f} ms in all"
+    )
+    if design.alpha > 100 and st.decay_fraction == 1.0:
+        lines.append(
+            "  note         alpha is large at the maximal decay rate; --decay-fraction 0.9 trades 10 % of "
+            "beta for a better conditioned certificate"
+        )
+    return "\n".join(lines)
+
+
+def _lambda_note(args: argparse.Namespace, plant) -> tuple[str, str | None]:
+    model_lam = None if plant.friction is None else plant.sector_constant
+    if args.lam is None:
+        return "sector constant of the plant's friction model", None
+    note = "given by --lambda"
+    warning = None
+    if model_lam is not None:
+        note += f"; friction model: {model_lam:.6g}"
+        if args.lam > model_lam + 1e-12 * abs(model_lam):
+            warning = (
+                f"frictobs synthesize: warning: --lambda {args.lam:g} is above the friction model's "
+                f"sector constant {model_lam:.6g}; the certificate holds only for friction whose "
+                f"slope never drops below {args.lam:g}"
+            )
+    return note, warning
+
+
+def _design(plant, args: argparse.Namespace):
+    """(design, the noise-limited search or None)."""
+    common = {
+        "lam": args.lam,
+        "max_pole_radius": args.max_pole_radius,
+        "max_k": args.max_k,
+        "poles": args.poles,
+    }
+    if args.max_noise_gain is None:
+        from frictobs.synthesis.observer import synthesize
+
+        return synthesize(plant, decay_fraction=args.decay_fraction, **common), None
+    from frictobs.analysis.noise_limit import synthesize_noise_limited
+    from frictobs.errors import InputError
+
+    if args.decay_fraction != 1.0:
+        raise InputError("--decay-fraction and --max-noise-gain do not combine (the noise limit sets beta)")
+    limited = synthesize_noise_limited(plant, max_noise_gain=args.max_noise_gain, **common)
+    return limited.design, limited
+
+
+def _knee(plant, design, args: argparse.Namespace):
+    """The knee of the default trade-off curve (radii up to --max-pole-radius), or None."""
+    if args.no_knee or args.max_noise_gain is not None or args.max_pole_radius is None:
+        return None
+    from frictobs.analysis.tradeoff import tradeoff
+
+    curve = tradeoff(plant, lam=design.lam, max_pole_radius=args.max_pole_radius, max_k=args.max_k)
+    return curve.knee_point
+
+
+def _knee_line(knee) -> str:
+    return (
+        f"  trade-off    knee of beta against gamma: beta = {knee.beta:.4g} 1/s, gamma = {knee.gamma:.4g}, "
+        f"alpha = {knee.alpha:.3g}, t_1% = {knee.t_1pct:.3g} s; "
+        f"frictobs synthesize {knee.synthesize_flags()} gets it (frictobs tradeoff draws the curve)"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from frictobs.errors import CertificateError, InfeasibleError, SamplingError
+
+    plant = load_plant_arg(args.plant)
+    defaults = []
+    if args.max_pole_radius == DEFAULT_RADIUS:
+        defaults.append(f"--max-pole-radius {DEFAULT_RADIUS:g}")
+    if args.max_k == DEFAULT_K:
+        defaults.append(f"--max-k {DEFAULT_K:g}")
+    if args.poles is None:
+        defaults.append("--poles -R/5*(1, 1.2, ...)")
+    lam_note, warning = _lambda_note(args, plant)
+    try:
+        design, limited = _design(plant, args)
+        lab = lab_report_of(design.problem, design.gains, args)
+        refuse_if_sampled_fails(lab, what="the design is")
+    except (InfeasibleError, CertificateError, SamplingError) as exc:
+        if args.json:  # one object on stdout, so that scripts can read why
+            status = {InfeasibleError: "infeasible", CertificateError: "certificate_failed"}.get(
+                type(exc), "sampled_unstable"
+            )
+            print_json({
+                "status": status,
+                "reason": " ".join(str(exc).split()),
+                "what_to_try": "a higher --rate or slower poles (smaller --max-pole-radius)"
+                if status == "sampled_unstable"
+                else "relax --max-pole-radius / --max-k / --max-noise-gain, or lower --decay-fraction",
+            })  # fmt: skip
+        raise
+    report = design.recheck()
+    if not report.passed:  # synthesize never returns such a design; refuse to print one anyway
+        raise CertificateError("design failed its re-check: " + "; ".join(report.failures))
+    if warning:
+        sys.stderr.write(warning + "\n")
+    knee = _knee(plant, design, args)
+    out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict(), "defaults_used": defaults}
+    if limited is not None:
+        out["noise_limit"] = limited.to_dict()
+    if knee is not None:
+        out["knee"] = {**knee.to_dict(), "synthesize_flags": knee.synthesize_flags()}
+    if args.out is not None:
+        write_output(args.out, out, what="design file")
+    if args.plot is not None:
+        from frictobs.plotting.certificate import plot_design
+
+        plot_design(design, path=args.plot)
+    if args.json:
+        print_json(out)
+        return 0
+    text = format_design(design, lam_note=lam_note, defaults=defaults, noise_limit=limited)
+    lines = text.split("\n")
+    at = next(i for i, line in enumerate(lines) if line.startswith("  P  "))
+    extra = lab.lines() + ([_knee_line(knee)] if knee is not None else [])
+    print("\n".join(lines[:at] + extra + lines[at:]))
+    if args.out is not None:
+        print(f"  wrote the design to {args.out}")
+    if args.plot is not None:
+        print(f"  wrote figure {args.plot}")
+    return 0

@@ -1,0 +1,102 @@
+"""Decide Theorem 1 (and Theorem 2 when --N is given) for given gains, exactly: minimality
+of (M, B, H) (no pole-zero cancellation) and SPR of T(s) by a frequency-domain test, plus the
+largest decay rate the gains certify, a re-checked KYP certificate and the most negative
+lambda they tolerate.
+
+Exit code 0 when the gains satisfy Theorem 1 (and 2), 1 when they do not, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json
+from frictobs.cli._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
+
+__all__ = ["add_arguments", "run"]
+
+#: (flag, metavar, required, help) of the number-list options.
+_LISTS = (
+    ("--k", "K", True, "weighting k of eq. (10), one number per output"),
+    ("--L", "L", True, "observer gain L of eq. (12), n*m numbers row by row"),
+    ("--N", "N", False, "state-feedback gain N (n numbers): also check Theorem 2"),
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_plant_argument(parser)
+    for flag, metavar, required, text in _LISTS:
+        parser.add_argument(flag, type=finite_float, nargs="+", required=required, metavar=metavar, help=text)
+    parser.add_argument(
+        "--lambda",
+        dest="lam",
+        type=finite_float,
+        default=None,
+        metavar="LAM",
+        help="sector constant lambda [N m s/rad]; default: the plant's friction model's",
+    )
+    add_lab_arguments(parser)
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--plot", metavar="FILE.png", default=None,
+        help="save Re T(jw), Re T(jw - beta) and the pole map of M and A + B N",
+    )  # fmt: skip
+
+
+def _lines(v) -> list[str]:
+    import numpy as np
+
+    yes = {True: "yes", False: "NO", None: "not checked"}
+    m = v.minimality
+    lines = [
+        f"frictobs verify: {v.plant.name}, lambda = {v.lam:.6g} N m s/rad",
+        f"  gains        k = {np.ravel(v.k).tolist()}   L = {np.ravel(v.L).tolist()}"
+        + ("" if v.N is None else f"   N = {np.ravel(v.N).tolist()}"),
+        f"  Theorem 1    {yes[v.theorem1]}",
+        f"    (M, B) controllable  {yes[v.controllable]}",
+        f"    (H, M) observable    {yes[v.observable]}"
+        + ("" if m.cancellation is None else f"  (a zero cancels the pole at {m.cancellation:.4g})"),
+        f"    T(s) SPR             {yes[v.spr.is_spr]}" + ("" if v.spr.is_spr else f"  ({v.spr.reason})"),
+        f"      H B = {v.spr.hb:.6g}, Re T(0) = {v.spr.re_at_zero:.6g}, "
+        f"lim w^2 Re T(jw) = {v.spr.tail:.6g}, M Hurwitz: {yes[v.spr.hurwitz]}",
+        f"  Theorem 2    {yes[v.theorem2]}"
+        + ("" if v.theorem2_check is None else f"  (max Re eig(A + B N) = {v.theorem2_check.value:.6g})"),
+    ]
+    if not v.theorem1:
+        lines.append("  not certified: " + "; ".join(v.reasons))
+        return lines
+    lines.append(f"  decay rate   these gains certify any beta < {v.beta_sup:.6g} 1/s")
+    if v.certificate is not None:
+        ok = v.certificate_report.passed
+        lines.append(
+            f"  certificate  P at beta = {v.certificate.beta:.6g}: alpha = {v.certificate.alpha:.4g}, "
+            f"numpy re-check {'passed' if ok else 'FAILED: ' + '; '.join(v.certificate_report.failures)}"
+        )
+    else:
+        lines.append("  certificate  the SDP found no P that passes the numpy re-check (the decision stands)")
+    lines.append(f"  robustness   Theorem 1 still holds for lambda down to {v.lambda_robust:.6g} N m s/rad")
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    from frictobs.checks.verification import verify
+    from frictobs.errors import InputError
+
+    plant = load_plant_arg(args.plant)
+    v = verify(plant, k=args.k, L=args.L, N=args.N, lam=args.lam)
+    if args.rate is not None and v.N is None:
+        raise InputError("--rate needs --N (the sampled loop includes the feedback)")
+    lab = lab_report_of(v.problem, v.gains, args) if v.theorem1 else None
+    if args.plot is not None:
+        from frictobs.plotting.certificate import plot_verification
+
+        plot_verification(v, path=args.plot)
+    if args.json:
+        print_json({**v.to_dict(), "lab": None if lab is None else lab.to_dict()})
+    else:
+        print("\n".join(_lines(v) + ([] if lab is None else lab.lines())))
+        if args.plot is not None:
+            print(f"  wrote figure {args.plot}")
+    if lab is not None:
+        refuse_if_sampled_fails(lab, what="the gains are")
+    return 0 if v.passed else 1

@@ -1,0 +1,281 @@
+"""The designed controller as a sampled-data controller: ZOH observer, eq. (11), one step per sample.
+
+A controller running at ``rate`` [Hz] (period Ts = 1 / rate) does, at each sample k
+(eq. 10-12 with the measurement held over the period):
+
+1. measure y_k (already quantised by the encoder);
+2. u_lin = N xh_k,  z_k = E xh_k + k (y_k - C xh_k)                          (eq. 10)
+3. w_k = g+(z_k) for z_k > 0, -g-(-z_k) for z_k < 0, and at z_k = 0 the value
+   min(max(u_lin, -Fs-), Fs+) of Remark 1 (the same at |z_k| < deadzone)     (eq. 11)
+4. output u_k = u_lin + c w_k (c = 1, the paper's), held over the period;
+5. xh_{k+1} = Phi xh_k + Gam y_k, (Phi, Gam) the zero-order hold of (A + B N - L C, L) (eq. 12).
+
+These are the operations, in this order and with the same summation order, of the sampled
+branch of the simulator's kernel (:mod:`frictobs.simulation._kernel`, ``--rate`` mode); the
+discretisation is the simulator's own (:func:`frictobs.simulation._prepare._zoh`) and the
+compensation its own :func:`~frictobs.simulation._kernel.compensation` (the function the kernel
+compiles), so :meth:`step` returns the torque the simulator applies, bit for bit
+(``tests/test_export.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from frictobs._validate import as_positive
+from frictobs.errors import InputError
+from frictobs.model.friction import FrictionModel
+
+__all__ = ["DiscreteController", "discrete_controller"]
+
+
+@dataclass(frozen=True, eq=False)
+class DiscreteController:
+    """A sampled-data observer-based friction compensator (module docstring).
+
+    Attributes
+    ----------
+    rate : float
+        Sample rate [Hz]; the period is ``Ts = 1 / rate`` [s].
+    Phi : (n, n) array
+        Observer transition over one period, exp((A + B N - L C) Ts) [-].
+    Gam : (n, m) array
+        Observer response to the held measurement, int_0^Ts exp((A + B N - L C) s) ds L.
+    C : (m, n) array
+        Output matrix of the model (the measured coordinates).
+    E : (1, n) array
+        Velocity row of the model (the friction argument z = E xh + k (y - C xh)).
+    k : (m,) array
+        Weighting of eq. (10).
+    N : (1, n) array
+        State feedback, u = N xh [N m per unit of state].
+    friction : FrictionModel
+        The compensator's friction model (eq. 28-30), both branches.
+    xh0 : (n,) array
+        Observer state after :meth:`reset`.
+    compensation_gain : float
+        c of the compensation, u = N xh + c F(z) (1: the paper's, the only value Theorem 1 covers).
+    deadzone : float
+        |z| < deadzone takes the z = 0 value of eq. (11) [rad/s] (0: none, Theorem 1's).
+    name : str
+        Name of the plant the controller was designed for.
+    """
+
+    rate: float
+    Phi: np.ndarray
+    Gam: np.ndarray
+    C: np.ndarray
+    E: np.ndarray
+    k: np.ndarray
+    N: np.ndarray
+    friction: FrictionModel
+    xh0: np.ndarray
+    compensation_gain: float = 1.0
+    deadzone: float = 0.0
+    name: str = ""
+    _xh: list = field(default_factory=list, init=False, repr=False)
+    _rows: Any = field(default=None, init=False, repr=False)
+    _flat: tuple = field(default=(), init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        from frictobs.simulation._friction import friction_rows
+
+        set_ = object.__setattr__
+        set_(self, "rate", as_positive("rate", self.rate))
+        n = np.asarray(self.Phi).shape[0] if np.ndim(self.Phi) == 2 else 0
+        if n == 0:
+            raise InputError(f"Phi must be an (n, n) matrix, received shape {np.shape(self.Phi)}")
+        k = np.atleast_1d(np.asarray(self.k, dtype=float))
+        m = k.size
+        shapes = {"Phi": (n, n), "Gam": (n, m), "C": (m, n), "E": (1, n), "N": (1, n), "xh0": (n,)}
+        for name, shape in shapes.items():
+            a = np.array(getattr(self, name), dtype=float)
+            if a.shape != shape:
+                raise InputError(f"{name} must have shape {shape} (n = {n}, m = {m}), received {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise InputError(f"{name} must be finite, received {a.tolist()}")
+            a.setflags(write=False)
+            set_(self, name, a)
+        k.setflags(write=False)
+        set_(self, "k", k)
+        if not isinstance(self.friction, FrictionModel):
+            raise InputError(
+                f"friction must be a frictobs FrictionModel, received {type(self.friction).__name__}"
+            )
+        from frictobs.simulation.options import Compensation
+
+        remedy = Compensation(gain=self.compensation_gain, deadzone=self.deadzone)  # the simulator's checks
+        set_(self, "compensation_gain", remedy.gain)
+        set_(self, "deadzone", remedy.deadzone)
+        rows = friction_rows(self.friction)
+        rows.setflags(write=False)
+        set_(self, "_rows", rows)
+        # plain floats for the scalar loop of step (the kernel's arithmetic, in its order)
+        set_(
+            self, "_flat",
+            (self.Phi.tolist(), self.Gam.tolist(), self.C.tolist(), self.E.ravel().tolist(),
+             self.k.tolist(), self.N.ravel().tolist()),
+        )  # fmt: skip
+        set_(self, "_xh", self.xh0.tolist())
+
+    # -- views ---------------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return self.Phi.shape[0]
+
+    @property
+    def m(self) -> int:
+        return self.k.size
+
+    @property
+    def Ts(self) -> float:
+        """Sample period 1 / rate [s]."""
+        return 1.0 / self.rate
+
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of the observer state xh_k (the state the next :meth:`step` uses)."""
+        return np.array(self._xh)
+
+    # -- stepping ------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Set the observer state to ``xh0``."""
+        self._xh[:] = self.xh0.tolist()
+
+    def step(self, y: float | Sequence[float]) -> float:
+        """One sample: measure ``y`` (m values, already quantised), return the torque u_k to hold
+        over the next period [N m], and advance the observer to xh_{k+1}."""
+        from frictobs.simulation._kernel import compensation
+
+        Phi, Gam, C, E, kv, N = self._flat
+        xh = self._xh
+        n, m = len(xh), len(kv)
+        ys = [float(y)] if m == 1 and np.ndim(y) == 0 else [float(v) for v in np.ravel(y)]
+        if len(ys) != m:
+            raise InputError(f"step needs {m} measured value(s), received {len(ys)}")
+        if not all(math.isfinite(v) for v in ys):
+            raise InputError(f"step needs finite measurements, received {ys}; check the encoder reading")
+        ulin = 0.0
+        for j in range(n):
+            ulin += N[j] * xh[j]
+        vh = 0.0
+        for j in range(n):
+            vh += E[j] * xh[j]
+        for io in range(m):
+            cx = 0.0
+            for j in range(n):
+                cx += C[io][j] * xh[j]
+            vh += kv[io] * (ys[io] - cx)
+        u = ulin + float(compensation(self._rows, vh, ulin, self.deadzone, self.compensation_gain))
+        new = []
+        for j in range(n):
+            acc = 0.0
+            for jj in range(n):
+                acc += Phi[j][jj] * xh[jj]
+            for io in range(m):
+                acc += Gam[j][io] * ys[io]
+            new.append(acc)
+        xh[:] = new
+        return u
+
+    def run(self, ys: Any) -> np.ndarray:
+        """:meth:`reset`, then :meth:`step` over a sequence of measurements ((K,) or (K, m));
+        returns the K torques [N m]."""
+        seq = np.asarray(ys, dtype=float)
+        if seq.ndim == 1 and self.m > 1:
+            raise InputError(f"run needs a (K, {self.m}) array of measurements, received shape {seq.shape}")
+        self.reset()
+        return np.array([self.step(v) for v in seq])
+
+    # -- JSON ----------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The controller's numbers (API shapes: Gam n x m, C m x n, E and N 1 x n, k m)."""
+        return {
+            "name": self.name,
+            "rate": self.rate,
+            "Ts": self.Ts,
+            "Phi": self.Phi.tolist(),
+            "Gam": self.Gam.tolist(),
+            "C": self.C.tolist(),
+            "E": self.E.tolist(),
+            "k": self.k.tolist(),
+            "N": self.N.tolist(),
+            "xh0": self.xh0.tolist(),
+            "friction": self.friction.to_dict(),
+            "compensation_gain": self.compensation_gain,
+            "deadzone": self.deadzone,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Any, *, source: str = "controller") -> DiscreteController:
+        if not isinstance(data, dict):
+            raise InputError(f"{source} must be a JSON object, received {type(data).__name__}")
+        keys = ("rate", "Phi", "Gam", "C", "E", "k", "N", "xh0", "friction")
+        missing = [key for key in keys if key not in data]
+        if missing:
+            raise InputError(f"{source} lacks {missing}; give the output of `frictobs export --format json`")
+        try:
+            friction = FrictionModel.from_dict(data["friction"])
+        except (TypeError, KeyError, AttributeError) as exc:
+            raise InputError(f"{source}: friction is malformed ({exc}); re-export the controller") from None
+        try:
+            return cls(
+                rate=data["rate"], Phi=data["Phi"], Gam=data["Gam"], C=data["C"], E=data["E"], k=data["k"],
+                N=data["N"], friction=friction, xh0=data["xh0"],
+                compensation_gain=data.get("compensation_gain", 1.0), deadzone=data.get("deadzone", 0.0),
+                name=str(data.get("name", "")),
+            )  # fmt: skip
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"{source}: a matrix is malformed ({exc}); re-export the controller") from None
+
+
+def discrete_controller(
+    design: Any,
+    rate: float,
+    *,
+    xh0: Any = None,
+    compensation_gain: float = 1.0,
+    deadzone: float = 0.0,
+) -> DiscreteController:
+    """The sampled controller of ``design`` at ``rate`` [Hz] (module docstring).
+
+    Parameters
+    ----------
+    design : Design
+        A design (``frictobs.synthesize``, ``frictobs.load_design``) with a feedback gain N.
+    rate : float
+        Sample rate [Hz].
+    xh0 : (n,) array_like, optional
+        Observer state after ``reset()`` (default zeros).
+    compensation_gain, deadzone : float
+        The lab remedies of ``frictobs simulate`` (outside Theorem 1); defaults are the paper's.
+    """
+    from frictobs.simulation._prepare import _zoh
+    from frictobs.synthesis.design import Design
+
+    if not isinstance(design, Design):
+        raise InputError(f"design must be a frictobs Design, received {type(design).__name__}")
+    if design.N is None:
+        raise InputError("the design has no feedback gain N; synthesise it with --poles (Theorem 2)")
+    model = design.plant
+    if model.friction is None:
+        raise InputError(f"plant {model.name!r} has no friction model; the compensation (11) needs one")
+    rate = as_positive("rate", rate)
+    Ts = 1.0 / rate
+    if not math.isfinite(Ts) or Ts <= 0.0:
+        raise InputError(f"rate = {rate:g} Hz gives no finite sample period")
+    L, N = design.L, design.N
+    Ao = model.A + model.B @ N - L @ model.C  # the simulator's expression, as written there
+    Phio, Gamo = _zoh(Ao, L, Ts, False)
+    if not (np.all(np.isfinite(Phio)) and np.all(np.isfinite(Gamo))):
+        raise InputError(f"the observer overflows over one period at {rate:g} Hz; raise the rate")
+    x0 = np.zeros(model.n) if xh0 is None else np.asarray(xh0, dtype=float).ravel()
+    return DiscreteController(
+        rate=rate, Phi=Phio, Gam=Gamo, C=model.C, E=model.E, k=design.k, N=N, friction=model.friction,
+        xh0=x0, compensation_gain=compensation_gain, deadzone=deadzone, name=model.name,
+    )  # fmt: skip

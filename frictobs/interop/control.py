@@ -1,0 +1,138 @@
+"""Bridge to python-control: plants from a ``StateSpace``, the designed controller as systems.
+
+python-control is imported inside the functions, so ``import frictobs`` and the command line do
+not pay for it. Conventions, the same as frictobs' API and JSON:
+
+* u = N x: N is (1, n) and is **minus** the K of ``control.place`` / ``control.lqr``
+  (which use u = -K x);
+* k is a row over the m outputs, shape (m,); L is (n, m); E is (1, n);
+* the observer of eq. (12) is xh' = (A + B N - L C) xh + L y; its outputs are N xh and the
+  friction argument z = E xh + k (y - C xh) = (E - k C) xh + k y (eq. 10);
+* the controller's output is u = N xh + F(z), the compensation of eq. (11), with
+  min(max(N xh, -Fs-), Fs+) at z = 0 (Remark 1).
+
+With ``rate`` the systems are discrete-time (dt = 1 / rate) with the observer discretised by
+zero-order hold exactly as the simulator's ``--rate`` mode and
+:func:`frictobs.controller.discrete.discrete_controller` do: the output at sample k uses y_k and xh_k, and
+the state update is xh_{k+1} = Phi xh_k + Gam y_k.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from frictobs._validate import as_matrix, as_positive
+from frictobs.errors import InputError
+from frictobs.model.friction import FrictionModel
+from frictobs.model.plant import Plant
+
+__all__ = ["controller_system", "is_statespace", "observer_system", "plant_from_statespace"]
+
+
+def is_statespace(obj: Any) -> bool:
+    """Whether ``obj`` is a python-control ``StateSpace`` (without importing python-control)."""
+    return any(c.__name__ == "StateSpace" and c.__module__.startswith("control") for c in type(obj).__mro__)
+
+
+def plant_from_statespace(
+    sys: Any, *, E: Any, friction: FrictionModel | None = None, name: str | None = None
+) -> Plant:
+    """The plant of eq. (9) with (A, B, C) of a continuous-time single-input ``StateSpace``.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        x' = A x + B u, y = C x: one input (the torque), D = 0, continuous time.
+    E : (1, n) array_like
+        The friction velocity v = E x [rad/s].
+    friction : FrictionModel, optional
+        The friction element F of eq. (1).
+    name : str, optional
+        Label (default: the system's name).
+    """
+    if not is_statespace(sys):
+        raise InputError(
+            f"expected a control.StateSpace, received {type(sys).__name__}; convert a transfer "
+            "function with control.ss(...)"
+        )
+    if sys.ninputs != 1:
+        raise InputError(
+            f"the system has {sys.ninputs} inputs; frictobs plants have one (the torque B u, "
+            "with the friction in the same direction); select it with sys[:, j]"
+        )
+    if sys.dt not in (0, None):
+        raise InputError(
+            f"the system is discrete-time (dt = {sys.dt}); give the continuous-time plant, frictobs "
+            "discretises it itself"
+        )
+    D = np.asarray(sys.D, dtype=float)
+    if np.any(D != 0.0):
+        raise InputError(
+            f"the system has a direct feedthrough D = {D.ravel().tolist()}; the plant of eq. (9) has "
+            "y = C x (D = 0); measure a state, not the input"
+        )
+    n = sys.nstates
+    E = as_matrix("E", E, (1, n))
+    label = name if name is not None else (sys.name or "plant")
+    return Plant(A=np.asarray(sys.A, float), B=np.asarray(sys.B, float), C=np.asarray(sys.C, float), E=E,
+                 friction=friction, name=str(label))  # fmt: skip
+
+
+def _signals(prefix: str, count: int) -> list[str]:
+    return [prefix] if count == 1 else [f"{prefix}[{i}]" for i in range(count)]
+
+
+def _observer_matrices(design: Any, rate: float | None) -> tuple[np.ndarray, np.ndarray, float]:
+    """(Ao or Phi, L or Gam, dt) of the observer; dt = 0 in continuous time."""
+    if design.N is None:
+        raise InputError("the design has no feedback gain N; synthesise it with poles (Theorem 2)")
+    p = design.plant
+    Ao = p.A + p.B @ design.N - design.L @ p.C  # the simulator's expression, as written there
+    if rate is None:
+        return Ao, design.L, 0
+    from frictobs.simulation._prepare import _zoh
+
+    Ts = 1.0 / as_positive("rate", rate)
+    Phi, Gam = _zoh(Ao, design.L, Ts, False)
+    return Phi, Gam, Ts
+
+
+def observer_system(design: Any, *, rate: float | None = None) -> Any:
+    """The linear observer-controller as a ``control.StateSpace``: input y (m), outputs
+    ``u_lin`` = N xh and ``z`` = E xh + k (y - C xh) (module docstring); discrete with ``rate``."""
+    import control
+
+    p = design.plant
+    F, G, dt = _observer_matrices(design, rate)
+    k = design.k.reshape(1, -1)
+    Cout = np.vstack([design.N, p.E - k @ p.C])
+    Dout = np.vstack([np.zeros((1, p.m)), k])
+    return control.ss(F, G, Cout, Dout, dt, inputs=_signals("y", p.m), outputs=["u_lin", "z"],
+                      states=_signals("xh", p.n), name="frictobs_observer")  # fmt: skip
+
+
+def controller_system(design: Any, *, rate: float | None = None) -> Any:
+    """The whole controller, eq. (10)-(12), as a ``control.NonlinearIOSystem`` (``control.nlsys``):
+    input y (m), output u = N xh + F(z) (module docstring); discrete with ``rate``."""
+    import control
+
+    p = design.plant
+    if p.friction is None:
+        raise InputError(f"plant {p.name!r} has no friction model; the compensation (11) needs one")
+    F, G, dt = _observer_matrices(design, rate)
+    N, E, C, k = design.N.ravel(), p.E.ravel(), p.C, design.k
+    friction = p.friction
+
+    def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
+        return F @ xh + G @ np.atleast_1d(y)
+
+    def output(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
+        y = np.atleast_1d(y)
+        ulin = float(N @ xh)
+        z = float(E @ xh + k @ (y - C @ xh))
+        return np.array([ulin + float(friction.compensation(z, ulin))])
+
+    return control.nlsys(update, output, inputs=_signals("y", p.m), outputs=["u"], states=_signals("xh", p.n),
+                         dt=dt, name="frictobs_controller")  # fmt: skip

@@ -1,0 +1,187 @@
+"""The discrete controller as one self-contained C99 header (``static inline``, ``<math.h>`` only).
+
+:func:`c_header` prints the numbers of a :class:`~frictobs.controller.discrete.DiscreteController`
+with round-trip precision (``%.17g``) and the step of :meth:`DiscreteController.step` in C, with
+the same operations in the same order (sums accumulated left to right from 0.0, the Stribeck
+shape by the simulator's formula: ``exp(-u)``, its Taylor polynomial below 1e-4, or
+``1 / (1 + u)``), so that a C99 compiler that neither contracts ``a * b + c`` into a fused
+multiply-add nor reassociates sums (``-std=c99`` without ``-ffast-math``; ``-ffp-contract=off``
+where the default differs) returns the torque of ``step`` to the last bit, up to the last-bit
+differences of the C library's ``exp`` and ``pow`` between machines.
+
+The header defines ``frictobs_state`` (the observer state, no allocation),
+``frictobs_reset(frictobs_state *)`` and ``double frictobs_step(frictobs_state *, double y)``
+(for m > 1 outputs ``const double y[FROBS_M]``). With ``prefix="axis1"`` every name the header
+defines is ``axis1_...`` (functions, types) or ``AXIS1_...`` (macros, constants, the include
+guard) instead, so that several controllers can live in one translation unit.
+"""
+
+from __future__ import annotations
+
+import re
+
+from frictobs.controller.discrete import DiscreteController
+from frictobs.errors import InputError
+
+__all__ = ["DEFAULT_PREFIX", "c_header"]
+
+#: The prefix of the names the header defines (``frictobs_step``, ``FROBS_PHI``, ...).
+DEFAULT_PREFIX = "frictobs"
+_IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}")
+
+
+def _renamed(text: str, prefix: str) -> str:
+    """``text`` with the names ``frictobs_*`` and ``FROBS_*`` under ``prefix``."""
+    if prefix == DEFAULT_PREFIX:
+        return text
+    text = re.sub(r"\bfrictobs_(?=[A-Za-z])", prefix + "_", text)
+    return re.sub(r"\bFROBS_", prefix.upper() + "_", text)
+
+
+def _g(x: float) -> str:
+    """``x`` in C with round-trip precision (%.17g), always with a decimal point or exponent."""
+    text = f"{float(x):.17g}"
+    if "e" not in text and "." not in text and "n" not in text:
+        text += ".0"
+    return text
+
+
+def _vec(values) -> str:
+    return "{" + ", ".join(_g(v) for v in values) + "}"
+
+
+def _mat(rows) -> str:
+    return "{" + ", ".join(_vec(r) for r in rows) + "}"
+
+
+def _branch(prefix: str, br) -> list[str]:
+    return [
+        f"#define {prefix}_FS {_g(br.Fs)}  /* static level [N m] */",
+        f"#define {prefix}_FC {_g(br.Fc)}  /* Coulomb level [N m] */",
+        f"#define {prefix}_IVS {_g(1.0 / br.vs)}  /* 1 / vs, vs = {_g(br.vs)} rad/s */",
+        f"#define {prefix}_DELTA {_g(br.delta)}  /* shape exponent [-] */",
+        f"#define {prefix}_FV {_g(br.Fv)}  /* viscous part [N m s/rad] */",
+        f"#define {prefix}_RATIONAL {0 if br.form == 'exp' else 1}  /* 0: eq. (3), 1: eq. (4) */",
+    ]
+
+
+def _magnitude(prefix: str, name: str) -> list[str]:
+    return [
+        f"static inline double {name}(double s)",
+        "{",
+        f"    double g = {prefix}_FC + {prefix}_FV * s;",
+        f"    if ({prefix}_FS != {prefix}_FC) {{",
+        f"        double uu = s * {prefix}_IVS;",
+        f"        double ud = ({prefix}_DELTA == 1.0) ? uu : pow(uu, {prefix}_DELTA);",
+        f"        g += ({prefix}_FS - {prefix}_FC) * frictobs_shape_(ud, {prefix}_RATIONAL);",
+        "    }",
+        "    return g;",
+        "}",
+    ]
+
+
+def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAULT_PREFIX) -> str:
+    """The C99 header of ``ctl`` (module docstring); ``summary`` is a comment block of what the
+    certificate covers (lines without ``*/``); ``prefix`` names what the header defines."""
+    if not isinstance(ctl, DiscreteController):
+        raise InputError(f"c_header needs a DiscreteController, received {type(ctl).__name__}")
+    if not isinstance(prefix, str) or not _IDENT.fullmatch(prefix):
+        raise InputError(
+            f"the C prefix must be a letter followed by up to 30 letters, digits or '_', received "
+            f"{prefix!r} (e.g. axis1)"
+        )
+    n, m = ctl.n, ctl.m
+    ydecl = "double y" if m == 1 else "const double y[FROBS_M]"
+    yval = "y" if m == 1 else "y[io]"
+    notes = [line.replace("*/", "* /") for line in summary.splitlines()]
+    out = [
+        "/* frictobs discrete-time observer-based friction compensator (eq. 10-12), generated.",
+        f" * plant: {ctl.name.replace('*/', '* /')}",
+        f" * rate {_g(ctl.rate)} Hz (Ts = {_g(ctl.Ts)} s), n = {n} states, m = {m} output(s).",
+        " * Per sample: u_lin = N xh, z = E xh + k (y - C xh), u = u_lin + c F(z) with F of eq. (11)",
+        " * (at z = 0 (or |z| < DEADZONE): min(max(u_lin, -Fs-), Fs+)), then xh = PHI xh + GAM y.",
+        " * The operations are those of frictobs' step, in the same order: compile as C99 without",
+        " * -ffast-math and without FMA contraction (-ffp-contract=off) to keep them so.",
+        *[f" * {line}".rstrip() for line in notes],
+        " */",
+        "#ifndef FROBS_CONTROLLER_H",
+        "#define FROBS_CONTROLLER_H",
+        "",
+        "#include <math.h>",
+        "",
+        f"#define FROBS_N {n}",
+        f"#define FROBS_M {m}",
+        f"#define FROBS_RATE {_g(ctl.rate)}  /* [Hz] */",
+        f"#define FROBS_COMP_GAIN {_g(ctl.compensation_gain)}  /* c, 1: eq. (11) as certified */",
+        f"#define FROBS_DEADZONE {_g(ctl.deadzone)}  /* [rad/s], 0: none */",
+        "#define FROBS_SIXTH " + _g(1.0 / 6.0),
+        "",
+        "/* positive branch g+ (v > 0) and negative branch g- (v < 0), eq. (28)-(30) */",
+        *_branch("FROBS_POS", ctl.friction.positive),
+        *_branch("FROBS_NEG", ctl.friction.negative),
+        "",
+        f"static const double FROBS_PHI[{n}][{n}] = {_mat(ctl.Phi.tolist())};",
+        f"static const double FROBS_GAM[{n}][{m}] = {_mat(ctl.Gam.tolist())};",
+        f"static const double FROBS_C[{m}][{n}] = {_mat(ctl.C.tolist())};",
+        f"static const double FROBS_E[{n}] = {_vec(ctl.E.ravel())};",
+        f"static const double FROBS_K[{m}] = {_vec(ctl.k)};",
+        f"static const double FROBS_NF[{n}] = {_vec(ctl.N.ravel())};",
+        f"static const double FROBS_XH0[{n}] = {_vec(ctl.xh0)};",
+        "",
+        "typedef struct {",
+        "    double xh[FROBS_N]; /* observer state xh_k */",
+        "} frictobs_state;",
+        "",
+        "static inline double frictobs_shape_(double ud, int rational)",
+        "{",
+        "    if (rational) return 1.0 / (1.0 + ud);",
+        "    if (ud < 1e-4) return 1.0 - ud * (1.0 - ud * (0.5 - ud * FROBS_SIXTH));",
+        "    return exp(-ud);",
+        "}",
+        "",
+        *_magnitude("FROBS_POS", "frictobs_gpos_"),
+        "",
+        *_magnitude("FROBS_NEG", "frictobs_gneg_"),
+        "",
+        "static inline void frictobs_reset(frictobs_state *s)",
+        "{",
+        "    int j;",
+        "    for (j = 0; j < FROBS_N; ++j) s->xh[j] = FROBS_XH0[j];",
+        "}",
+        "",
+        "/* One sample: y measured now, returns the torque u [N m] to hold over the next period. */",
+        f"static inline double frictobs_step(frictobs_state *s, {ydecl})",
+        "{",
+        "    double ulin = 0.0, vh = 0.0, w, u, xn[FROBS_N];",
+        "    int j, jj, io;",
+        "    for (j = 0; j < FROBS_N; ++j) ulin += FROBS_NF[j] * s->xh[j];",
+        "    for (j = 0; j < FROBS_N; ++j) vh += FROBS_E[j] * s->xh[j];",
+        "    for (io = 0; io < FROBS_M; ++io) {",
+        "        double cx = 0.0;",
+        "        for (j = 0; j < FROBS_N; ++j) cx += FROBS_C[io][j] * s->xh[j];",
+        f"        vh += FROBS_K[io] * ({yval} - cx);",
+        "    }",
+        "    if (vh == 0.0 || fabs(vh) < FROBS_DEADZONE) {",
+        "        w = ulin < -FROBS_NEG_FS ? -FROBS_NEG_FS : ulin; /* max(ulin, -Fs-) */",
+        "        w = FROBS_POS_FS < w ? FROBS_POS_FS : w; /* min(w, Fs+) */",
+        "    } else if (vh > 0.0) {",
+        "        w = frictobs_gpos_(vh);",
+        "    } else {",
+        "        w = -frictobs_gneg_(-vh);",
+        "    }",
+        "    w *= FROBS_COMP_GAIN;",
+        "    u = ulin + w;",
+        "    for (j = 0; j < FROBS_N; ++j) {",
+        "        double acc = 0.0;",
+        "        for (jj = 0; jj < FROBS_N; ++jj) acc += FROBS_PHI[j][jj] * s->xh[jj];",
+        f"        for (io = 0; io < FROBS_M; ++io) acc += FROBS_GAM[j][io] * {yval};",
+        "        xn[j] = acc;",
+        "    }",
+        "    for (j = 0; j < FROBS_N; ++j) s->xh[j] = xn[j];",
+        "    return u;",
+        "}",
+        "",
+        "#endif /* FROBS_CONTROLLER_H */",
+        "",
+    ]
+    return _renamed("\n".join(out), prefix)

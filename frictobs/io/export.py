@@ -1,0 +1,127 @@
+"""Export files: the controller's JSON (numbers and what the certificate covers), and its loader.
+
+:func:`export_dict` is the JSON object of ``frictobs export --format json``: the numbers of the
+:class:`~frictobs.controller.discrete.DiscreteController` (API shapes), and a ``certificate`` block
+with beta, alpha, lambda, what Theorem 1 covers (the continuous-time observer error, eq. 15,
+for friction whose incremental slope stays above lambda) and what it does not (sampling,
+quantisation, the lab remedies), with the sampled-data check of :mod:`frictobs.analysis.sampled` at the
+rate. :func:`load_controller` re-creates the controller from that file bit for bit (JSON floats
+are written with round-trip precision).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from frictobs.controller.discrete import DiscreteController
+from frictobs.errors import InputError
+
+__all__ = [
+    "FORMAT",
+    "certificate_summary",
+    "controller_json",
+    "export_dict",
+    "load_controller",
+    "summary_lines",
+]
+
+#: The ``format`` field of an exported controller file.
+FORMAT = "frictobs discrete controller 1"
+
+
+def certificate_summary(design: Any, ctl: DiscreteController) -> dict[str, Any]:
+    """What the design's certificate says about ``ctl`` (module docstring)."""
+    from frictobs.analysis.sampled import sampled_check
+
+    check = sampled_check(design.problem, design.gains, rate=ctl.rate)
+    not_covered = [
+        f"sampling at {ctl.rate:g} Hz with zero-order hold (Theorem 1 is a continuous-time result); "
+        f"the sampled-data check is a linear test with the friction at its sector slope, "
+        "not a proof",
+        "quantisation and noise of the measured position",
+    ]
+    if ctl.compensation_gain != 1.0:
+        not_covered.append(f"compensation gain c = {ctl.compensation_gain:g} != 1 (eq. 11 scaled)")
+    if ctl.deadzone > 0.0:
+        not_covered.append(f"dead-zone |z| < {ctl.deadzone:g} rad/s (eq. 11 modified)")
+    if design.covers_friction is False:
+        not_covered.append("the model's own friction: its sector constant lies below the certified lambda")
+    return {
+        "beta": design.beta,
+        "alpha": design.alpha,
+        "lambda": design.lam,
+        "lambda_source": design.lambda_source,
+        "recheck_passed": bool(design.recheck().passed),
+        "covers": (
+            "the continuous-time observer of eq. (12): |e(t)| <= alpha |e(0)| exp(-beta t) (eq. 15) "
+            "for every friction whose incremental slope is >= lambda (eq. 5), with the compensation "
+            "F(z) of eq. (11) of that friction; Theorem 2 with A + B N Hurwitz"
+        ),
+        "does_not_cover": not_covered,
+        "sampled_check": check.to_dict(),
+        "sampled_check_text": check.describe(),
+    }
+
+
+def export_dict(design: Any, ctl: DiscreteController) -> dict[str, Any]:
+    """The JSON object of ``frictobs export --format json``."""
+    return {
+        "format": FORMAT,
+        "equations": {
+            "z": "z = E xh + k (y - C xh)  (eq. 10)",
+            "u": "u = N xh + c F(z), F(z) = g+(z) (z > 0), -g-(-z) (z < 0), "
+            "min(max(N xh, -Fs-), Fs+) (z = 0)",
+            "xh": "xh <- Phi xh + Gam y  (ZOH of eq. 12 with y held: Phi = exp((A + B N - L C) Ts))",
+        },
+        **ctl.to_dict(),
+        "L": design.L.tolist(),
+        "units": {"rate": "Hz", "Ts": "s", "u": "N m", "deadzone": "rad/s"},
+        "certificate": certificate_summary(design, ctl),
+    }
+
+
+def controller_json(design: Any, ctl: DiscreteController) -> str:
+    """The strict JSON text of :func:`export_dict` (floats with round-trip precision)."""
+    from frictobs.io.jsonio import dumps
+
+    return dumps(export_dict(design, ctl)) + "\n"
+
+
+def summary_lines(data: dict[str, Any]) -> list[str]:
+    """The certificate block of an export as comment lines (the C header's)."""
+    cert = data["certificate"]
+    sc = cert["sampled_check"]
+    lines = [
+        f"certificate: beta = {cert['beta']:.6g} 1/s, alpha = {cert['alpha']:.4g}, "
+        f"lambda = {cert['lambda']:.6g} N m s/rad ({cert['lambda_source']}); numpy re-check "
+        + ("passed" if cert["recheck_passed"] else "FAILED"),
+        "covers: " + cert["covers"],
+        "does not cover: " + "; ".join(cert["does_not_cover"]),
+        f"sampled-data check: {str(sc['verdict']).upper()} {cert['sampled_check_text']}",
+    ]
+    out: list[str] = []
+    for line in lines:  # wrap at ~96 columns
+        words, cur = line.split(), ""
+        for w in words:
+            if cur and len(cur) + 1 + len(w) > 92:
+                out.append(cur)
+                cur = "  " + w
+            else:
+                cur = f"{cur} {w}" if cur else w
+        out.append(cur)
+    return out
+
+
+def load_controller(path: str | Path) -> DiscreteController:
+    """Re-create the controller of a file written by ``frictobs export --format json``."""
+    from frictobs.io.jsonio import read_json
+
+    data = read_json(path, what="controller file")
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        got = data.get("format") if isinstance(data, dict) else type(data).__name__
+        raise InputError(
+            f"{str(path)!r} is not a frictobs controller file (format {got!r}, expected {FORMAT!r}); "
+            "write one with `frictobs export --format json`"
+        )
+    return DiscreteController.from_dict(data, source=str(path))

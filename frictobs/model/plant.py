@@ -1,0 +1,273 @@
+"""Frictional plants of the paper's class (eq. 9) and the 1-DOF arm preset (eq. 27).
+
+    x' = A x - B F(E x) + B u,    y = C x,
+
+with x in R^n, one input u, m outputs y and one friction element F acting on the velocity
+v = E x. A :class:`Plant` is validated when built: shapes, finite entries, (A, B)
+controllable and (C, A) observable (the standing assumptions of section III).
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from frictobs._validate import as_finite, as_matrix, as_positive
+from frictobs.checks.linsys import is_controllable, is_observable
+from frictobs.errors import FrictobsError, InputError, PlantFileError, ShapeError, StructureError
+from frictobs.model.friction import FrictionModel, StribeckBranch
+from frictobs.model.paper import ARM_INERTIA, TABLE_I
+
+__all__ = [
+    "ARM_INERTIA",
+    "Plant",
+    "is_controllable",
+    "is_observable",
+    "load_plant",
+    "rotating_arm",
+]
+
+#: Largest magnitude of a plant entry frictobs designs with: beyond it, products of entries
+#: (the LMI data, eigenvalue problems) leave the range where double precision is meaningful.
+MAX_ENTRY = 1e100
+
+
+@dataclass(frozen=True, eq=False)
+class Plant:
+    """A frictional plant of eq. (9).
+
+    Parameters
+    ----------
+    A : (n, n) array
+        Linear dynamics (viscous friction that A holds is *not* repeated in ``friction``).
+    B : (n, 1) array
+        Input (and friction) direction.
+    C : (m, n) array
+        Measured outputs, y = C x.
+    E : (1, n) array
+        Friction velocity, v = E x [rad/s].
+    friction : FrictionModel, optional
+        The friction element F (eq. 1); needed for lambda and simulation, not for
+        verification with an explicit lambda.
+    name : str
+        Label used in reports.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    E: np.ndarray
+    friction: FrictionModel | None = None
+    name: str = "plant"
+    _lam: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        A = as_matrix("A", self.A, (None, None))
+        n = A.shape[0]
+        if A.shape != (n, n):
+            raise ShapeError(f"A must be square, received shape {A.shape}")
+        B = as_matrix("B", self.B, (n, 1))
+        C = as_matrix("C", self.C, (None, n))
+        E = as_matrix("E", self.E, (1, n))
+        for name, value in (("A", A), ("B", B), ("C", C), ("E", E)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        if self.friction is not None and not isinstance(self.friction, FrictionModel):
+            raise InputError(f"friction must be a FrictionModel, received {self.friction!r}")
+        if not isinstance(self.name, str):
+            raise InputError(f"the plant's name must be a string, received {self.name!r}")
+        for name, value in (("A", A), ("B", B), ("C", C), ("E", E)):
+            big = float(np.max(np.abs(value)))
+            if big > MAX_ENTRY:
+                raise InputError(
+                    f"{name} has an entry of magnitude {big:.3g}, beyond what double precision can "
+                    f"design with (at most {MAX_ENTRY:g}); change the units"
+                )
+        if not np.any(B):
+            raise StructureError(f"B of {self.name!r} is zero: the input acts on no state")
+        if not np.any(E):
+            raise StructureError(f"E of {self.name!r} is zero: the friction depends on no state")
+        if np.linalg.matrix_rank(C) < C.shape[0]:
+            raise StructureError(
+                f"the rows of C of {self.name!r} are linearly dependent (C = {C.tolist()}); "
+                "remove the redundant outputs"
+            )
+        if not is_controllable(A, B):
+            raise StructureError(
+                f"(A, B) of {self.name!r} is not controllable; the paper's class needs a "
+                "controllable pair (section III). Check A and B."
+            )
+        if not is_observable(C, A):
+            raise StructureError(
+                f"(C, A) of {self.name!r} is not observable from y = C x with C = {C.tolist()}; "
+                "measure another state or check C and A."
+            )
+
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return self.A.shape[0]
+
+    @property
+    def m(self) -> int:
+        """Number of measured outputs."""
+        return self.C.shape[0]
+
+    @property
+    def sector_constant(self) -> float:
+        """lambda of the friction element (eq. 5, closed form) [N m s/rad]."""
+        if self.friction is None:
+            raise InputError(f"plant {self.name!r} has no friction model; give lambda explicitly (--lambda)")
+        return self.friction.sector_constant()
+
+    def resolve_lambda(self, lam: float | None) -> float:
+        """``lam`` if given (checked finite), else the friction model's sector constant."""
+        if lam is None:
+            return self.sector_constant
+        if isinstance(lam, (bool, str)):
+            raise InputError(f"lambda must be a number, received {lam!r}")
+        return as_finite("lambda", lam)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON description in the plant-file layout."""
+        out: dict[str, Any] = {
+            "name": self.name,
+            "A": self.A.tolist(),
+            "B": self.B.tolist(),
+            "C": self.C.tolist(),
+            "E": self.E.tolist(),
+        }
+        if self.friction is not None:
+            out["friction"] = self.friction.to_dict()
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, source: str = "plant description") -> Plant:
+        """Build a plant from the plant-file layout (see the README)."""
+        if not isinstance(data, dict):
+            raise PlantFileError(f"{source} must be a table, received {type(data).__name__}")
+        missing = [k for k in ("A", "B", "C", "E") if k not in data]
+        if missing:
+            raise PlantFileError(f"{source} lacks {', '.join(missing)} (needs A, B, C and E)")
+        unknown = set(data) - {"A", "B", "C", "E", "friction", "name"}
+        if unknown:
+            raise PlantFileError(f"{source}: unknown key(s) {sorted(unknown)}")
+        friction = None
+        if "friction" in data:
+            try:
+                friction = FrictionModel.from_dict(data["friction"])
+            except (TypeError, ValueError) as exc:
+                raise type(exc)(f"{source}: {exc}") from None
+        name = data.get("name", Path(source).stem)
+        if not isinstance(name, str):
+            raise PlantFileError(f"{source}: name must be a string, received {name!r}")
+        for key in ("A", "B", "C", "E"):
+            _check_numeric(data[key], f"{source}: {key}")
+        try:
+            return cls(A=data["A"], B=data["B"], C=data["C"], E=data["E"], friction=friction, name=name)
+        except FrictobsError as exc:
+            raise type(exc)(f"{source}: {exc}") from None
+
+    def to_toml(self) -> str:
+        """The plant as a plant file (TOML text)."""
+        return _to_toml(self.to_dict())
+
+
+def _check_numeric(value: Any, where: str) -> None:
+    """Nested lists of real numbers only: no booleans, strings or tables (TOML would allow them)."""
+    if isinstance(value, (bool, str, dict)):
+        raise PlantFileError(f"{where} must be a matrix of numbers, received {value!r}")
+    if isinstance(value, (list, tuple)):
+        for v in value:
+            _check_numeric(v, where)
+
+
+def load_plant(path: str | Path) -> Plant:
+    """Read a plant file (TOML with A, B, C, E and a ``[friction]`` table)."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise PlantFileError(f"a plant file is named by a path (str or Path), received {path!r}")
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise PlantFileError(f"cannot read plant file {str(path)!r}: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise PlantFileError(
+            f"plant file {str(path)!r} is not UTF-8 text ({exc.reason} at byte {exc.start}); "
+            "a plant file is TOML"
+        ) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise PlantFileError(f"plant file {str(path)!r} is not valid TOML: {exc}") from None
+    return Plant.from_dict(data, source=str(path))
+
+
+def rotating_arm(
+    *, inertia: float = ARM_INERTIA, friction: FrictionModel = TABLE_I, viscous_in_A: float | None = None
+) -> Plant:
+    """The paper's 1-DOF rotating arm (eq. 27) with Table I friction.
+
+    A = [[0, 1], [0, -Fv/J]], B = [0, 1/J]', C = [1, 0] (position), E = [0, 1] (velocity).
+    As in section V.B, ``Fv = min(Fv+, Fv-)`` (= Fv-) goes into A and each branch keeps the
+    rest, (Fv+ - Fv-) v for the positive one.
+
+    Parameters
+    ----------
+    inertia : float
+        J [kg m^2/rad].
+    friction : FrictionModel
+        Friction with each branch's *full* viscous coefficient (default Table I).
+    viscous_in_A : float, optional
+        Viscous coefficient placed in A [N m s/rad]; default ``min(Fv+, Fv-)``.
+    """
+    J = as_positive("inertia", inertia)
+    fv = min(friction.positive.Fv, friction.negative.Fv) if viscous_in_A is None else viscous_in_A
+    fv = as_finite("viscous_in_A", fv)
+
+    def rest(b: StribeckBranch) -> StribeckBranch:
+        return StribeckBranch(Fs=b.Fs, Fc=b.Fc, vs=b.vs, delta=b.delta, Fv=b.Fv - fv, form=b.form)
+
+    return Plant(
+        A=[[0.0, 1.0], [0.0, -fv / J]],
+        B=[[0.0], [1.0 / J]],
+        C=[[1.0, 0.0]],
+        E=[[0.0, 1.0]],
+        friction=FrictionModel(rest(friction.positive), rest(friction.negative)),
+        name="1-DOF rotating arm (eq. 27, Table I)",
+    )
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v))
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} to TOML")
+
+
+def _to_toml(data: dict[str, Any], prefix: str = "") -> str:
+    """Minimal TOML writer for nested tables of numbers, strings and lists."""
+    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for k, v in data.items():
+        if isinstance(v, dict):
+            name = f"{prefix}{k}"
+            scalars = {kk: vv for kk, vv in v.items() if not isinstance(vv, dict)}
+            lines.append("")
+            lines.append(f"[{name}]")
+            lines.extend(f"{kk} = {_toml_value(vv)}" for kk, vv in scalars.items())
+            nested = {kk: vv for kk, vv in v.items() if isinstance(vv, dict)}
+            if nested:
+                lines.append(_to_toml(nested, prefix=f"{name}.").lstrip("\n"))
+    return "\n".join(lines).strip("\n") + "\n"

@@ -1,0 +1,175 @@
+"""The state-feedback gain N of Theorem 2 (A + B N Hurwitz), by pole placement or LQR.
+
+:func:`place` uses :func:`scipy.signal.place_poles` (the implementation python-control's
+``place`` wraps; imported lazily), which for a single input returns the unique gain with the
+requested poles; repeated poles, which it does not take for one input, go through Ackermann's
+formula in scaled units. Either way the achieved poles are compared with the requested ones,
+and an inaccurate placement is an error that says what to change. Sign convention of the
+paper: u = N x, so N = -K for the K of ``place_poles`` / ``control.place``.
+
+:func:`default_feedback` is what synthesis uses without ``poles`` or ``N``: real poles at
+-w_c (1, 1.2, 1.4, ...), checked, with the LQR gain (always stabilising for a controllable
+pair) as the fallback should the placement be inaccurate.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from frictobs._validate import as_matrix
+from frictobs.checks.linsys import hurwitz, is_controllable
+from frictobs.errors import InfeasibleError, InputError, StructureError
+
+__all__ = ["default_feedback", "default_poles", "lqr", "place"]
+
+#: Achieved closed-loop poles must match the requested ones to this relative accuracy.
+PLACEMENT_RTOL = 1e-6
+
+
+def default_poles(n: int, bandwidth: float) -> np.ndarray:
+    """Documented default: real poles at -bandwidth * (1, 1.2, 1.4, ...) [rad/s]."""
+    return -bandwidth * (1.0 + 0.2 * np.arange(n))
+
+
+def _check_poles(poles: object, n: int) -> np.ndarray:
+    if isinstance(poles, (str, bytes, dict)):
+        raise InputError(f"closed-loop poles must be a list of {n} numbers, received {poles!r}")
+    try:
+        arr = np.asarray(poles, dtype=complex)
+    except (TypeError, ValueError):
+        raise InputError(f"closed-loop poles must be a list of {n} numbers, received {poles!r}") from None
+    if arr.ndim > 1:
+        raise InputError(f"closed-loop poles must be a flat list of {n} numbers, received shape {arr.shape}")
+    arr = arr.ravel()
+    if arr.size != n:
+        raise InputError(f"need {n} closed-loop poles for a plant with {n} states, received {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"closed-loop poles must be finite, received {arr.tolist()}")
+    if np.max(np.abs(arr)) > 1e100:
+        raise InputError(
+            f"closed-loop poles of magnitude {np.max(np.abs(arr)):.3g} are beyond what double precision can "
+            "place (at most 1e100 rad/s); choose slower poles"
+        )
+    if np.any(arr.real >= 0):
+        raise InputError(
+            f"closed-loop poles must have negative real part (Theorem 2), received {arr.tolist()}"
+        )
+    for p in arr[np.abs(arr.imag) > 0]:
+        if not np.any(np.isclose(arr, np.conj(p))):
+            raise InputError(f"complex poles must come in conjugate pairs; {p} has no partner")
+    return arr
+
+
+def _ackermann(A: np.ndarray, B: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    n = A.shape[0]
+    w = float(np.max(np.abs(poles)))
+    As, Bs = A / w, B / w
+    ctrb = np.hstack([np.linalg.matrix_power(As, i) @ Bs for i in range(n)])
+    coeffs = np.real(np.poly(poles / w))
+    phi = sum(c * np.linalg.matrix_power(As, n - i) for i, c in enumerate(coeffs))
+    en = np.zeros((1, n))
+    en[0, -1] = 1.0
+    return -(en @ np.linalg.solve(ctrb, phi))
+
+
+def _placement_error(A: np.ndarray, B: np.ndarray, N: np.ndarray, poles: np.ndarray) -> float:
+    """Largest relative distance between requested and achieved poles (matched greedily)."""
+    got = list(np.linalg.eigvals(A + B @ N))
+    worst = 0.0
+    for p in sorted(poles, key=abs, reverse=True):
+        i = int(np.argmin([abs(g - p) for g in got]))
+        worst = max(worst, abs(got.pop(i) - p) / max(abs(p), 1e-300))
+    return worst
+
+
+def place(
+    A: np.ndarray,
+    B: np.ndarray,
+    poles: object,
+    *,
+    method: Literal["scipy", "ackermann", "python-control"] = "scipy",
+) -> np.ndarray:
+    """N (1, n) with eig(A + B N) = poles (u = N x), the achieved poles checked.
+
+    Parameters
+    ----------
+    A : (n, n) array, B : (n, 1) array
+    poles : n complex numbers with negative real parts, conjugate pairs together [rad/s]
+    method : "scipy" (default, ``scipy.signal.place_poles``; Ackermann for repeated poles),
+        "ackermann", or "python-control" (``control.place``, for comparison)
+
+    Raises
+    ------
+    InputError
+        Bad poles or method.
+    StructureError
+        (A, B) not controllable.
+    InfeasibleError
+        The achieved poles miss the requested ones (ill-conditioned placement).
+    """
+    A = as_matrix("A", A, (None, None))
+    n = A.shape[0]
+    B = as_matrix("B", B, (n, 1))
+    arr = _check_poles(poles, n)
+    if not is_controllable(A, B):
+        raise StructureError("(A, B) is not controllable: the poles cannot be placed")
+    repeated = len({complex(round(p.real, 12), round(p.imag, 12)) for p in arr}) < n
+    if method == "python-control":
+        import control
+
+        N = -np.atleast_2d(np.asarray(control.place(A, B, arr), dtype=float))
+    elif method == "ackermann" or (method == "scipy" and repeated):
+        N = _ackermann(A, B, arr)
+    elif method == "scipy":
+        from scipy.signal import place_poles
+
+        try:
+            with np.errstate(all="ignore"):
+                N = -np.atleast_2d(place_poles(A, B, arr).gain_matrix)
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            raise InfeasibleError(f"pole placement failed ({exc}); choose other poles") from None
+    else:
+        raise InputError(f"method must be 'scipy', 'ackermann' or 'python-control', received {method!r}")
+    err = _placement_error(A, B, N, arr)
+    if not err <= PLACEMENT_RTOL:
+        raise InfeasibleError(
+            f"pole placement is inaccurate: the achieved poles of A + B N miss the requested ones by "
+            f"{100 * err:.3g} % (relative); poles this far from the plant's own are ill-conditioned to "
+            "place: choose slower poles (--poles) or give N directly"
+        )
+    return N
+
+
+def lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: float) -> np.ndarray:
+    """N (1, n) of the LQR minimising the integral of x'Qx + R u^2 (u = N x)."""
+    from scipy.linalg import solve_continuous_are
+
+    A = as_matrix("A", A, (None, None))
+    n = A.shape[0]
+    B = as_matrix("B", B, (n, 1))
+    Q = as_matrix("Q", Q, (n, n))
+    if not (isinstance(R, (int, float)) and not isinstance(R, bool) and R > 0):
+        raise InputError(f"R must be a positive number, received {R!r}")
+    X = solve_continuous_are(A, B, Q, np.array([[R]]))
+    return -(B.T @ X) / R
+
+
+def default_feedback(A: np.ndarray, B: np.ndarray, bandwidth: float) -> tuple[np.ndarray, str]:
+    """(N, method): poles at ``-bandwidth (1, 1.2, ...)`` by :func:`place`, else the LQR gain with
+    Q = I in balanced units and R chosen for the bandwidth; the result is checked Hurwitz."""
+    n = A.shape[0]
+    try:
+        N = place(A, B, default_poles(n, bandwidth))
+    except InfeasibleError:
+        N = None  # an ill-conditioned placement: the LQR gain below is always stabilising
+    if N is not None and hurwitz(A + B @ N).is_hurwitz:
+        return N, "place (scipy)"
+    for q, r in ((bandwidth**2, 1.0 / bandwidth**2), (1.0, 1.0)):
+        N = lqr(A, B, np.eye(n) * q, r)
+        if hurwitz(A + B @ N).is_hurwitz:
+            return N, "lqr"
+    raise InfeasibleError(
+        "neither pole placement nor LQR gave a Hurwitz A + B N for this plant; give N or --poles"
+    )

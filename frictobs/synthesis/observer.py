@@ -1,0 +1,411 @@
+"""Certified synthesis: L and k with maximal decay rate (Theorem 1), N by pole placement.
+
+The decay rate is unbounded without limits (faster observers need larger gains), so every
+synthesis has explicit limits: observer poles in the disk |s| < ``max_pole_radius`` and
+|k_i| <= ``max_k``. The synthesis
+
+1. places N (Theorem 2) first, so that bad poles are input errors found before any solve;
+2. searches the supremal decay rate (:func:`frictobs.synthesis.search.search_supremum`) on the margin LMI
+   (:class:`frictobs.synthesis.oracle.MarginOracle`): feasibility, not conditioning, decides; the lower
+   end is the exact decay rate of certified gains, the upper end a closed form
+   (:func:`frictobs.synthesis.bounds.closed_form_bound`) or a re-checked dual certificate;
+3. at the chosen beta (``decay_fraction`` times the supremum found) solves once more for the
+   best-conditioned certificate (the conditioning LMI; alpha of eq. 15), falling back to the
+   best gains of the search with a fixed-gain certificate (:mod:`frictobs.synthesis.kyp`);
+4. re-checks the design with numpy (:meth:`frictobs.synthesis.design.Design.recheck`), or raises.
+
+A supremum ("beta_sup") is reported only when it is proven.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from frictobs._validate import as_matrix, as_positive
+from frictobs.checks.certificate import Certificate, check_certificate, hurwitz_check, repair_equality
+from frictobs.errors import CertificateError, InfeasibleError, InputError
+from frictobs.model.plant import Plant
+from frictobs.model.problem import Binding, Gains, Problem
+from frictobs.synthesis.bounds import DualBound, closed_form_bound
+from frictobs.synthesis.design import Design, SynthesisStats, UpperBound
+from frictobs.synthesis.diagnosis import explain_infeasible, structural_reason
+from frictobs.synthesis.feedback import default_feedback, place
+from frictobs.synthesis.kyp import Tally, fixed_gain_certificate
+from frictobs.synthesis.lmi import recover, time_scale
+from frictobs.synthesis.oracle import MarginOracle, certified_rate, minimal_nearby
+from frictobs.synthesis.search import Bracket, UnboundedError, search_supremum
+from frictobs.synthesis.solve import PATHS, LMICache, LMISolver
+
+__all__ = ["DEFAULT_MAX_K", "DEFAULT_MAX_POLE_RADIUS", "max_decay_rate", "synthesize"]
+
+#: Default observer bandwidth limit: poles of M inside |s| < 100 rad/s.
+DEFAULT_MAX_POLE_RADIUS = 100.0
+#: Default bound on the weighting: |k_i| <= 1000.
+DEFAULT_MAX_K = 1000.0
+
+
+def _limit(name: str, value: Any) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{name} must be a positive number or None, received {value!r}")
+    x = as_positive(name, value)
+    if x > 1e150:
+        raise InputError(
+            f"{name} = {x:g} is beyond what double precision can design with; give at most 1e150"
+        )
+    return x
+
+
+def _as_plant(plant: Any, E: Any, friction: Any) -> Any:
+    """A ``control.StateSpace`` converted with E (required) and friction; a Plant as it is."""
+    from frictobs.interop.control import is_statespace
+
+    if is_statespace(plant):
+        if E is None:
+            raise InputError("a control.StateSpace plant needs E=... (1 x n, the friction velocity v = E x)")
+        from frictobs.interop.control import plant_from_statespace
+
+        return plant_from_statespace(plant, E=E, friction=friction)
+    if E is not None or friction is not None:
+        raise InputError(
+            "E and friction are for a control.StateSpace plant; a frictobs Plant already has them "
+            "(build another with dataclasses.replace)"
+        )
+    return plant
+
+
+def _problem(plant: Any, lam: Any, max_pole_radius: Any, max_k: Any) -> Problem:
+    if not isinstance(plant, Plant):  # a control.StateSpace is converted by synthesize
+        raise InputError(f"plant must be a frictobs.Plant, received {type(plant).__name__}")
+    if lam is not None and (
+        isinstance(lam, bool) or not isinstance(lam, (int, float, np.integer, np.floating))
+    ):
+        raise InputError(f"lam must be a number or None, received {lam!r}")
+    problem = Problem.of(plant, lam=lam, max_pole_radius=_limit("max_pole_radius", max_pole_radius),
+                         max_k=_limit("max_k", max_k))  # fmt: skip
+    if abs(problem.lam) > 1e150:
+        raise InputError(f"lambda = {problem.lam:g} is beyond what double precision can design with")
+    if not problem.limits.bounded:
+        raise InputError(
+            "the decay rate is unbounded without limits: give max_pole_radius (--max-pole-radius) "
+            "and/or max_k (--max-k)"
+        )
+    return problem
+
+
+def _feedback(problem: Problem, poles: Any, N: Any, bandwidth: Any) -> tuple[np.ndarray, str, Any]:
+    """(N, how it was obtained, the poles requested) with A + B N checked Hurwitz."""
+    p = problem.plant
+    if N is not None:
+        if poles is not None:
+            raise InputError("give either poles or N, not both")
+        N = as_matrix("N", N, (1, p.n))
+        how = "given"
+    elif poles is not None:
+        N = place(p.A, p.B, poles)
+        how = "place (scipy)"
+    else:
+        R = problem.limits.max_pole_radius
+        wc = bandwidth if bandwidth is not None else (R / 5 if R else 10.0)
+        N, how = default_feedback(p.A, p.B, as_positive("controller_bandwidth", wc))
+    thm2 = hurwitz_check(p.A, p.B, N)
+    if not thm2.passed:
+        raise InfeasibleError(
+            f"A + B N is not Hurwitz (max Re eig = {thm2.value:.4g}), so Theorem 2 fails; choose N "
+            "or poles with negative real parts"
+        )
+    requested = None
+    if poles is not None:
+        requested = tuple(
+            (float(np.real(z)), float(np.imag(z))) for z in np.atleast_1d(np.asarray(poles, complex))
+        )
+    return N, how, requested
+
+
+def _search(problem: Problem, oracle: MarginOracle, rtol: float) -> Bracket:
+    closed = closed_form_bound(problem)
+    w0 = time_scale(problem)
+    hi = None if closed is None else closed.value
+    start = 0.5 * hi if hi is not None else w0
+    try:
+        return search_supremum(
+            oracle, start=start, hi=hi, hi_source="" if closed is None else closed.source, rtol=rtol,
+            cap=1e6 * max(w0, start),
+        )  # fmt: skip
+    except UnboundedError:
+        raise InfeasibleError(
+            "the decay rate is unbounded under these limits (designs kept certifying faster rates); "
+            "set a pole radius (--max-pole-radius)"
+        ) from None
+
+
+def _upper_bound(problem: Problem, bracket: Bracket) -> UpperBound | None:
+    """The proven bound to report: the search's, unless the design beat it (a dual bound of the
+    shared-P disk LMI can lie below gains found by their exact rate), then the closed form."""
+    closed = closed_form_bound(problem)
+    candidates = []
+    if bracket.hi_proven is not None and bracket.hi_proven >= bracket.lo:
+        cert = bracket.hi_certificate
+        candidates.append(
+            UpperBound(
+                bracket.hi_proven, bracket.hi_source, cert.to_dict() if isinstance(cert, DualBound) else None
+            )
+        )
+    if closed is not None and closed.value >= bracket.lo:
+        candidates.append(UpperBound(closed.value, closed.source))
+    return min(candidates, key=lambda b: b.value) if candidates else None
+
+
+def _binding(problem: Problem, bracket: Bracket, bound: UpperBound | None, rtol: float) -> Binding:
+    closed = closed_form_bound(problem)
+    if closed is not None and bracket.lo >= (1 - 10 * rtol) * closed.value:
+        return {"max_pole_radius": Binding.POLE_RADIUS, "max_k": Binding.K}.get(closed.limit, Binding.PLANT)
+    cert = bracket.hi_certificate
+    if bound is None or not isinstance(cert, DualBound) or bound.source != "dual certificate":
+        return Binding.UNKNOWN
+    if cert.uses_disk and cert.uses_k:
+        return Binding.BOTH
+    if cert.uses_disk:
+        return Binding.POLE_RADIUS
+    if cert.uses_k:
+        return Binding.K
+    return Binding.NONE
+
+
+def _conditioned(
+    problem: Problem, oracle: MarginOracle, cond: LMISolver, target: float, weight: float | None
+) -> tuple[Gains, Certificate] | None:
+    """One conditioning solve at ``target``: its gains and certificate if they pass the full check."""
+    point = cond.solve(oracle.best_coords, target, weight=weight)
+    if point is None or not point.t > 0:
+        return None
+    try:
+        rec = recover(oracle.best_coords, problem, point.P, point.Y, point.t, point.kappa)
+    except np.linalg.LinAlgError:
+        return None
+    gains = rec.gains
+    _, H = problem.error_matrices(gains)
+    cert = Certificate(P=repair_equality(rec.P, problem.plant.B, H), beta=target)
+    report = check_certificate(problem, gains, cert)
+    if not report.passed and all(c.passed for c in report.checks[:5]):  # only the minimality failed
+        gains = minimal_nearby(problem, gains, cert)
+        if gains is None:
+            return None
+        report = check_certificate(problem, gains, cert)
+    if report.passed and certified_rate(problem, gains, lower=0.5 * target, rtol=1e-2) > 0:  # limits, SPR
+        return gains, cert
+    return None
+
+
+def _best_point(problem: Problem, bracket: Bracket) -> tuple[Gains, Certificate] | None:
+    """The search point with the highest own certificate that passes the full check."""
+    points = sorted(
+        (e.payload for e in bracket.evaluations if e.kind == "feasible"), key=lambda gc: -gc[1].beta
+    )
+    for gains, cert in points:
+        if check_certificate(problem, gains, cert).passed:
+            return gains, cert
+    return None
+
+
+def _certify(
+    problem: Problem,
+    oracle: MarginOracle,
+    bracket: Bracket,
+    target: float,
+    cond: LMISolver,
+    rtol: float,
+    tally: Tally,
+) -> tuple[Gains, Certificate, str]:
+    """Gains and a certificate at ``target`` or a little below.
+
+    One conditioning solve at ``target`` (G weighted towards the plant's units). If that fails
+    and the search's points lie well above ``target`` (``decay_fraction`` < 1), the same a
+    little below ``target``. Then the best search point, whose own certificate passed the
+    re-check, when it is within 1 % of ``target``; otherwise, at ``target`` and at rates halfway
+    and a quarter of the way up from that point's, the conditioning LMI and a fixed-gain
+    certificate for the best gains of the search (:mod:`frictobs.synthesis.kyp`); and the point itself
+    when they all fail.
+    """
+    got = _conditioned(problem, oracle, cond, target, None)
+    if got is not None:
+        return *got, "conditioning LMI"
+    point = _best_point(problem, bracket)
+    if point is None:
+        raise CertificateError(
+            "no certificate of the search passes the full re-check (minimality, frequency-domain SPR); "
+            "try a smaller decay_fraction, wider limits, or another lambda"
+        )
+    base = point[1].beta
+    if base > target * (1.0 + 1e-2):  # decay_fraction < 1: new gains a little below the target
+        for fraction in (0.999, 0.99, 0.95):
+            got = _conditioned(problem, oracle, cond, fraction * target, None)
+            if got is not None:
+                return *got, "conditioning LMI"
+    if base >= (1.0 - max(10 * rtol, 1e-2)) * target:
+        return *point, "search point"
+    best_gains = bracket.best.payload[0]
+    for fraction in (1.0, 0.5, 0.25):
+        beta = base + fraction * (target - base)
+        got = _conditioned(problem, oracle, cond, beta, None)
+        if got is not None:
+            return *got, "conditioning LMI"
+        cert = fixed_gain_certificate(
+            problem, best_gains, beta * (1.0 - 1e-3), T=oracle.best_coords.T, tally=tally
+        )
+        if cert is not None and check_certificate(problem, best_gains, cert).passed:
+            return best_gains, cert, "fixed gains"
+    return *point, "search point"
+
+
+def _check_options(*, decay_fraction: Any, rtol: Any, path: Any, cache: Any) -> None:
+    def number(x: Any) -> bool:
+        return not isinstance(x, bool) and isinstance(x, (int, float, np.integer, np.floating))
+
+    if not number(decay_fraction) or not 0 < decay_fraction <= 1:
+        raise InputError(f"decay_fraction must be a number in (0, 1], received {decay_fraction!r}")
+    if not number(rtol) or not 1e-9 <= rtol < 0.5:
+        raise InputError(f"rtol must be a number in [1e-9, 0.5), received {rtol!r}")
+    if path not in PATHS:
+        raise InputError(f"path must be one of {PATHS}, received {path!r}")
+    if cache is not None and not isinstance(cache, LMICache):
+        raise InputError(f"cache must be a frictobs LMICache, received {type(cache).__name__}")
+
+
+def synthesize(
+    plant: Plant,
+    *,
+    lam: float | None = None,
+    max_pole_radius: float | None = DEFAULT_MAX_POLE_RADIUS,
+    max_k: float | None = DEFAULT_MAX_K,
+    poles: Any = None,
+    N: Any = None,
+    controller_bandwidth: float | None = None,
+    decay_fraction: float = 1.0,
+    rtol: float = 1e-3,
+    path: str = "direct",
+    solver: str = "CLARABEL",
+    binding: bool = True,
+    cache: LMICache | None = None,
+    E: Any = None,
+    friction: Any = None,
+) -> Design:
+    """Design L, k with maximal certified decay rate and N with A + B N Hurwitz.
+
+    Parameters
+    ----------
+    plant : Plant or control.StateSpace
+        A plant of eq. (9); a continuous-time single-input ``StateSpace`` (D = 0) is converted
+        with ``E`` and ``friction`` (:func:`frictobs.interop.control.plant_from_statespace`).
+    lam : float, optional
+        Sector constant lambda of eq. (5); default the plant's friction model's.
+    max_pole_radius : float or None
+        Observer poles (eig M) inside |s| < r [rad/s]; default 100.
+    max_k : float or None
+        |k_i| <= max_k; default 1000. At least one of the two limits is needed.
+    poles : sequence of complex, optional
+        Closed-loop poles of A + B N [rad/s]; default ``-w_c (1, 1.2, 1.4, ...)`` with
+        ``w_c = controller_bandwidth or max_pole_radius / 5`` (separation from the observer).
+    N : (1, n) array, optional
+        Give N directly instead of placing poles (checked for Theorem 2).
+    decay_fraction : float
+        Design at this fraction of the supremal decay rate (1: the maximum, within ``rtol``);
+        a smaller fraction gives a better conditioned P (smaller alpha).
+    rtol : float
+        The search stops when the certified lower end is within ``rtol`` of the upper end.
+    path : {"direct", "dpp", "rebuild"}
+        Solve path (:mod:`frictobs.synthesis.solve`); they pose the same problems.
+    solver : str
+        "CLARABEL" (default) or another cvxpy SDP solver such as "SCS".
+    binding : bool
+        Determine which limit is active (no extra solve: from the bounds).
+    cache : LMICache, optional
+        Re-use compiled problems across calls (many plants of one size, gain searches).
+    E : (1, n) array_like, optional
+        With a ``StateSpace`` plant only: the friction velocity row, v = E x (required then).
+    friction : FrictionModel, optional
+        With a ``StateSpace`` plant only: its friction element (eq. 1).
+
+    Returns
+    -------
+    Design
+        Whose :meth:`~frictobs.synthesis.design.Design.recheck` passes.
+
+    Raises
+    ------
+    InfeasibleError
+        No gains satisfy Theorem 1 under the limits; the message says which limit prevents it
+        and what is proven about it.
+    CertificateError
+        The solver's point failed the independent re-check even after backing off.
+    InputError
+        Bad limits, poles, N or options.
+    """
+    start_time = time.perf_counter()
+    plant = _as_plant(plant, E, friction)
+    problem = _problem(plant, lam, max_pole_radius, max_k)
+    _check_options(decay_fraction=decay_fraction, rtol=rtol, path=path, cache=cache)
+    Nmat, feedback, requested = _feedback(problem, poles, N, controller_bandwidth)
+    structural = structural_reason(problem)
+    if structural is not None:
+        raise InfeasibleError(structural)
+    oracle = MarginOracle(problem, path=path, solver=solver, cache=cache)
+    bracket = _search(problem, oracle, rtol)
+    if bracket.best is None:
+        raise InfeasibleError(explain_infeasible(problem, bracket, path=path, solver=solver))
+    target = decay_fraction * bracket.lo * (1.0 - 0.25 * rtol)
+    cond = LMISolver("conditioning", oracle.best_coords.structure, path=path, solver=solver, cache=cache)  # type: ignore[arg-type]
+    tally = Tally()
+    gains, cert, route = _certify(problem, oracle, bracket, target, cond, rtol, tally)
+    bound = _upper_bound(problem, bracket)
+    solvers = (oracle.solver, cond)
+    stats = SynthesisStats(
+        path=path, solver=solver, solves=sum(s.solves for s in solvers) + tally.solves,
+        search_solves=bracket.solves, evaluations=len(bracket.evaluations),
+        solver_failures=sum(s.failures for s in solvers),
+        compile_seconds=sum(s.compile_seconds for s in solvers),
+        solve_seconds=sum(s.solve_seconds for s in solvers) + tally.seconds,
+        total_seconds=time.perf_counter() - start_time, bracket=(bracket.lo, bracket.hi),
+        rtol=float(rtol), decay_fraction=float(decay_fraction),
+        exact_rate=certified_rate(problem, gains, lower=cert.beta, rtol=1e-6), certificate_route=route,
+        feedback=feedback, poles_requested=requested,
+    )  # fmt: skip
+    design = Design(
+        problem=problem,
+        lambda_source="friction model" if lam is None else "given",
+        gains=gains.with_N(Nmat),
+        certificate=cert,
+        binding=_binding(problem, bracket, bound, rtol) if binding else Binding.NOT_COMPUTED,
+        upper_bound=bound,
+        stats=stats,
+    )
+    report = design.recheck()
+    if not report.passed:  # every piece was checked; refuse to return a design that is not
+        raise CertificateError("the design failed its re-check: " + "; ".join(report.failures))
+    return design
+
+
+def max_decay_rate(
+    plant: Plant,
+    *,
+    lam: float | None = None,
+    max_pole_radius: float | None = DEFAULT_MAX_POLE_RADIUS,
+    max_k: float | None = DEFAULT_MAX_K,
+    rtol: float = 1e-3,
+    path: str = "direct",
+    solver: str = "CLARABEL",
+) -> tuple[float, float]:
+    """(beta_lo, beta_hi) [1/s]: the best certified decay rate under the limits and the upper
+    end the search stopped at (a proven bound, or the smallest rate the solver could not
+    decide; ``inf`` if neither). Raises InfeasibleError when no design exists."""
+    problem = _problem(plant, lam, max_pole_radius, max_k)
+    oracle = MarginOracle(problem, path=path, solver=solver)
+    bracket = _search(problem, oracle, rtol)
+    if bracket.best is None:
+        raise InfeasibleError(explain_infeasible(problem, bracket, path=path, solver=solver))
+    return bracket.lo, bracket.hi if math.isfinite(bracket.hi) else math.inf
