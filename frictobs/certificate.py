@@ -22,13 +22,23 @@ some two thousand times smaller than in double precision.
 ``B'P = H`` can hold only to rounding; a solver meets it to its own tolerance, so gain
 recovery applies :func:`repair_equality`, the minimum-norm symmetric correction that makes it
 hold to machine precision, and the check demands a relative residual of 1e-10.
+
+**Where floating point cannot decide**, the final judge is exact (:func:`exact_lyapunov_checks`,
+:mod:`frictobs.exact`): when lambda_min(P) or lambda_min(Q) does not clear ``SAFETY`` times
+its rounding bound (nor fall below minus that), the certificate is decided in rational
+arithmetic: the given P, its rational value, repaired so that B'P = H holds *exactly* (the
+same minimum-norm correction, in rationals), M and Q formed exactly from the plant, lambda, L
+and k, and P > 0, Q > 0 by LDL' (Sylvester). Likewise the SPR cross-check falls back to the
+exact polynomial test when the frequency-domain test fails or its margin is below
+``SPR_FLOAT_MARGIN``. Each check says whether it was decided exactly (``Check.exact``; the
+name says "exact").
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -44,6 +54,9 @@ __all__ = [
     "CertificateReport",
     "Check",
     "check_certificate",
+    "exact_error_matrices",
+    "exact_lyapunov_checks",
+    "exact_repair",
     "lyapunov_checks",
     "repair_equality",
 ]
@@ -69,6 +82,7 @@ class Check:
     passed: bool
     value: float
     requirement: str
+    exact: bool = False  # decided in exact rational arithmetic (not by a rounding bound)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -76,6 +90,7 @@ class Check:
             "passed": bool(self.passed),
             "value": float(self.value),
             "requirement": self.requirement,
+            "exact": bool(self.exact),
         }
 
     def describe(self) -> str:
@@ -191,6 +206,10 @@ def _decay_matrix(problem: Problem, gains: Gains, P: np.ndarray, beta: float, d:
     return Qd, bound
 
 
+_P_NAME = "lambda_min(P) / its rounding bound"
+_Q_NAME = "lambda_min(-(PM + M'P + 2 beta P)) / its rounding bound"
+
+
 def lyapunov_checks(
     problem: Problem, gains: Gains, cert: Certificate, *, safety: float = SAFETY
 ) -> tuple[Check, ...]:
@@ -227,9 +246,9 @@ def lyapunov_checks(
         Check(
             "B'P = H (residual relative to |B||P| and |E| + |k||C|)", residual <= 1e-10, residual, "<= 1e-10"
         ),
-        Check("lambda_min(P) / its rounding bound", evP[0] / p_bound > safety, float(evP[0] / p_bound), need),
+        Check(_P_NAME, evP[0] / p_bound > safety, float(evP[0] / p_bound), need),
         Check(
-            "lambda_min(-(PM + M'P + 2 beta P)) / its rounding bound",
+            _Q_NAME,
             evQ[0] / q_bound > safety,
             float(evQ[0] / q_bound),
             need,
@@ -238,8 +257,73 @@ def lyapunov_checks(
     )
 
 
+#: Below this normalised margin (or when it fails) the frequency-domain SPR test is redone exactly.
+SPR_FLOAT_MARGIN = 1e-6
+
+
+def exact_error_matrices(problem: Problem, gains: Gains) -> tuple[Any, Any, Any]:
+    """(M, B, H) of the problem as exact rational matrices (``fmpq_mat``), formed without rounding
+    from the doubles of A, B, C, E, lambda, L and k."""
+    from .exact import rational, rational_matrix
+
+    p = problem.plant
+    A, B, C, E = (rational_matrix(x) for x in (p.A, p.B, p.C, p.E))
+    L = rational_matrix(gains.L)
+    k = rational_matrix(np.asarray(gains.k, dtype=float).reshape(1, -1))
+    H = E - k * C
+    M = A - L * C - rational(problem.lam) * (B * H)
+    return M, B, H
+
+
+def exact_repair(P: np.ndarray, B: Any, H: Any) -> Any:
+    """The rational value of P, symmetrised and repaired so that B'P = H holds exactly (the
+    minimum-norm correction of :func:`repair_equality`, in rational arithmetic)."""
+    from .exact import rational_matrix
+
+    P0 = rational_matrix(P)
+    Pq = (P0 + P0.transpose()) / 2
+    Bt = B.transpose()
+    R = H - Bt * Pq
+    bb = (Bt * B)[0, 0]
+    rb = (R * B)[0, 0]
+    return Pq + (B * R + R.transpose() * Bt) / bb - (B * Bt) * (rb / bb**2)
+
+
+def exact_lyapunov_checks(problem: Problem, gains: Gains, cert: Certificate) -> tuple[Check, ...]:
+    """P > 0, B'P = H and -(PM + M'P + 2 beta P) > 0 decided in exact rational arithmetic, for
+    the given P repaired exactly (:func:`exact_repair`) and M formed exactly from the problem.
+
+    Together with beta > 0 they prove eq. (15) for the repaired P, which differs from the
+    given one by the B'P = H residual (checked in floating point, <= 1e-10 relative)."""
+    from .exact import positive_definite, rational
+
+    M, B, H = exact_error_matrices(problem, gains)
+    P = exact_repair(np.asarray(cert.P, dtype=float), B, H)
+    n = M.nrows()
+    PM = P * M
+    Q = -(PM + PM.transpose() + (2 * rational(cert.beta)) * P)
+    equal = B.transpose() * P == H
+    pd_p, pd_q = positive_definite(P), positive_definite(Q)
+    how = "exact: LDL' in rationals of P repaired to B'P = H exactly"
+    return (
+        Check("B'P = H after the exact repair", bool(equal), float(equal), "true", exact=True),
+        Check(f"P > 0 ({how}; n = {n})", pd_p, float(pd_p), "true", exact=True),
+        Check(f"-(PM + M'P + 2 beta P) > 0 ({how})", pd_q, float(pd_q), "true", exact=True),
+    )
+
+
+def _undecided(check: Check, safety: float) -> bool:
+    return not (check.value > safety or check.value < -safety)
+
+
 def check_certificate(
-    problem: Problem, gains: Gains, cert: Certificate, *, safety: float = SAFETY, quick: bool = False
+    problem: Problem,
+    gains: Gains,
+    cert: Certificate,
+    *,
+    safety: float = SAFETY,
+    quick: bool = False,
+    exact: Literal["auto", "always", "never"] = "auto",
 ) -> CertificateReport:
     """Re-check a certificate from the problem, the gains L, k and P alone (numpy only).
 
@@ -259,26 +343,58 @@ def check_certificate(
     quick : bool
         Only the Lyapunov checks (:func:`lyapunov_checks`), which alone prove eq. (15); skips
         the frequency-domain and minimality cross-checks (used inside the search; final
-        designs get the full check).
+        designs get the full check). Floating point only.
+    exact : {"auto", "always", "never"}
+        When to decide P > 0, Q > 0 and the SPR cross-check in exact rational arithmetic
+        (module docs): "auto" where floating point cannot decide (a margin within ``safety``
+        times its rounding bound of zero; an SPR test that fails or has a margin below
+        ``SPR_FLOAT_MARGIN``), "always", or "never". The exact checks replace the floating-point
+        ones they decide.
     """
+    if exact not in ("auto", "always", "never"):
+        raise InputError(f"exact must be 'auto', 'always' or 'never', received {exact!r}")
     checks = lyapunov_checks(problem, gains, cert, safety=safety)
     if quick or len(checks) == 1:
         return CertificateReport(checks)
+    by_name = {c.name: c for c in checks}
+    if exact == "always" or (
+        exact == "auto" and (_undecided(by_name[_P_NAME], safety) or _undecided(by_name[_Q_NAME], safety))
+    ):
+        checks = (
+            *(c for c in checks if c.name not in (_P_NAME, _Q_NAME)),
+            *exact_lyapunov_checks(problem, gains, cert),
+        )
     M, H = problem.error_matrices(gains)
     B = problem.plant.B
     n = M.shape[0]
     minimal = siso_minimality(M, B, H)
     spr = spr_report(M + cert.beta * np.eye(n), B, H)
+    spr_check = Check(
+        "T(s - beta) SPR, frequency domain (normalised margin of Re T)",
+        spr.is_spr,
+        spr.min_weighted_re,
+        "> 0, no zero crossing" if spr.is_spr else spr.reason,
+    )
+    if exact == "always" or (exact == "auto" and not (spr.is_spr and spr.min_weighted_re > SPR_FLOAT_MARGIN)):
+        from .exact import rational
+        from .exact import spr as exact_spr
+
+        Mq, Bq, Hq = exact_error_matrices(problem, gains)
+        shift = rational(cert.beta)
+        Ms = Mq + type(Mq)(n, n, [shift if i == j else 0 for i in range(n) for j in range(n)])
+        ok, why = exact_spr(Ms, Bq, Hq)
+        spr_check = Check(
+            "T(s - beta) SPR, exact (Routh and Sturm on the polynomials of T in rationals)",
+            ok,
+            float(ok),
+            "true" if ok else why,
+            exact=True,
+        )
     return CertificateReport(
         (
             *checks,
             Check("(M, B) controllable", minimal.controllable, float(minimal.controllable), "true"),
             Check("(H, M) observable", minimal.observable, float(minimal.observable), "true"),
-            Check(
-                "T(s - beta) SPR, frequency domain (normalised margin of Re T)",
-                spr.is_spr,
-                spr.min_weighted_re,
-                "> 0, no zero crossing" if spr.is_spr else spr.reason,
-            ),
+            spr_check,
         )
     )

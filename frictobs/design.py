@@ -20,9 +20,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._validate import as_finite, as_matrix, as_vector
-from .certificate import Certificate, CertificateReport, Check, check_certificate
+from .certificate import Certificate, CertificateReport, Check, check_certificate, exact_error_matrices
 from .errors import CertificateError, InputError
-from .linsys import hurwitz
+from .linsys import hurwitz, poles_within
 from .plant import Plant
 from .problem import Binding, Gains, Limits, Problem, ProblemAndGains
 
@@ -35,6 +35,14 @@ __all__ = ["Design", "Limits", "SynthesisStats", "UpperBound", "hurwitz_check", 
 def hurwitz_check(A: np.ndarray, B: np.ndarray, N: np.ndarray) -> Check:
     """Theorem 2: A + B N Hurwitz (max Re eig beyond its rounding bound, :mod:`frictobs.linsys`)."""
     st = hurwitz(A + B @ N)
+    if st.exact:
+        return Check(
+            "A + B N Hurwitz, exact (Routh array of det(sI - A - B N) in rationals; max Re eig) [1/s]",
+            st.is_hurwitz,
+            st.abscissa,
+            "< 0",
+            exact=True,
+        )
     return Check("A + B N Hurwitz (max Re eig) [1/s]", st.is_hurwitz, st.abscissa, "< 0 beyond rounding")
 
 
@@ -272,9 +280,19 @@ class Design(ProblemAndGains):
             kmax = float(np.max(np.abs(self.k)))
             extra.append(Check("|k| within max_k", kmax <= lim.max_k, kmax, f"<= {lim.max_k:g}"))
         if lim.max_pole_radius is not None:
-            rad = float(np.max(np.abs(self.observer_poles)))
             R = lim.max_pole_radius
-            extra.append(Check("observer poles within max_pole_radius [rad/s]", rad < R, rad, f"< {R:g}"))
+            inside, rad, exact = poles_within(
+                self.problem.error_matrices(self.gains)[0],
+                R,
+                exact_matrix=lambda: exact_error_matrices(self.problem, self.gains)[0],
+            )
+            name = "observer poles within max_pole_radius [rad/s]"
+            if exact:
+                name = (
+                    "observer poles within max_pole_radius, exact (Routh array of the Moebius image "
+                    "of det(sI - M) in rationals) [rad/s]"
+                )
+            extra.append(Check(name, inside, rad, f"< {R:g}", exact=exact))
         if self.plant.friction is not None and (plant_friction or self.lambda_source == "friction model"):
             own = self.plant.friction.sector_constant()
             extra.append(
