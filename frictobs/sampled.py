@@ -36,7 +36,7 @@ from ._validate import as_positive
 from .errors import InputError
 from .problem import Gains, Problem
 
-__all__ = ["SampledCheck", "SampledLoop", "sampled_check", "sampled_loop", "zoh"]
+__all__ = ["SampledCheck", "SampledLoop", "loop_decay_rate", "sampled_check", "sampled_loop", "zoh"]
 
 
 def zoh(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
@@ -65,7 +65,10 @@ class SampledLoop:
     Ts : float
         Sample period [s].
     spectral_radius : float
-        max |eig A| [-].
+        max |eig A| [-], from ``decay_rate`` (``exp(-decay_rate Ts)``).
+    decay_rate : float
+        -ln(max |eig A|) / Ts [1/s] (< 0: the loop grows), computed without forming 1 + O(Ts)
+        (:func:`loop_decay_rate`), so that it stays accurate where rho rounds to 1.
     """
 
     A: np.ndarray
@@ -73,6 +76,31 @@ class SampledLoop:
     Cs: np.ndarray
     Ts: float
     spectral_radius: float
+    decay_rate: float
+
+
+def _zoh_mean(A: np.ndarray, Ts: float) -> np.ndarray:
+    """W / Ts with W = int_0^Ts exp(A t) dt, the mean of exp(A t) over the period (-> I as
+    Ts -> 0): the upper right block of expm([[A Ts, I], [0, 0]]). Then exp(A Ts) - I = Ts A (W / Ts)
+    and the ZOH input matrix is Ts (W / Ts) B, both without cancellation."""
+    from scipy.linalg import expm
+
+    n = A.shape[0]
+    aug = np.zeros((2 * n, 2 * n))
+    aug[:n, :n], aug[:n, n:] = A * Ts, np.eye(n)
+    return expm(aug)[:n, n:]
+
+
+def loop_decay_rate(G: np.ndarray, Ts: float) -> float:
+    """-max_i ln|1 + Ts mu_i| / Ts [1/s] for the eigenvalues mu_i of G = (A_loop - I) / Ts:
+    the decay rate of the sampled loop, with ln|1 + Ts mu|^2 = log1p(2 Ts Re mu + Ts^2 |mu|^2)
+    evaluated without rounding 1 + Ts mu (accurate where the spectral radius rounds to 1)."""
+    mu = np.linalg.eigvals(G)
+    x = Ts * mu.real
+    arg = 2.0 * x + (Ts * mu.real) ** 2 + (Ts * mu.imag) ** 2
+    with np.errstate(divide="ignore"):
+        logs = 0.5 * np.log1p(np.maximum(arg, -1.0))
+    return float(-np.max(logs) / Ts)
 
 
 def sampled_loop(problem: Problem, gains: Gains, *, rate: float, friction_slope: float) -> SampledLoop:
@@ -93,8 +121,16 @@ def sampled_loop(problem: Problem, gains: Gains, *, rate: float, friction_slope:
     Cs = np.hstack([H, -H])
     if not np.all(np.isfinite(A)):
         raise InputError(f"the sampled loop at {rate:g} Hz overflows (gains or rate too large)")
-    rho = float(np.max(np.abs(np.linalg.eigvals(A))))
-    return SampledLoop(A=A, Bw=Bw, Cs=Cs, Ts=Ts, spectral_radius=rho)
+    # (A - I) / Ts, each block without the cancellation of exp(. Ts) - I (for the decay rate)
+    A_l, A_o = p.A - lam * p.B @ p.E, p.A + p.B @ N - L @ p.C
+    W_l, W_o = _zoh_mean(A_l, Ts), _zoh_mean(A_o, Ts)
+    WB = W_l @ p.B
+    G = np.block([[A_l @ W_l + lam * WB @ k @ p.C, WB @ (N + lam * H)], [W_o @ L @ p.C, A_o @ W_o]])
+    if not np.all(np.isfinite(G)):
+        raise InputError(f"the sampled loop at {rate:g} Hz overflows (gains or rate too large)")
+    decay = loop_decay_rate(G, Ts)
+    rho = math.exp(-decay * Ts) if decay * Ts < 700 else 0.0
+    return SampledLoop(A=A, Bw=Bw, Cs=Cs, Ts=Ts, spectral_radius=rho, decay_rate=decay)
 
 
 Verdict = Literal["ok", "marginal", "unstable"]
@@ -179,8 +215,8 @@ def _figures(problem: Problem, gains: Gains, rate: float) -> tuple[float, float,
         -float(np.max(np.linalg.eigvals(M).real)),
         -float(np.max(np.linalg.eigvals(problem.plant.A + problem.plant.B @ gains.N).real)),
     )
-    sampled = -math.log(rho) / loop.Ts if rho > 0 else math.inf  # < 0: the loop grows
-    verdict: Verdict = "unstable" if not rho < 1 else ("marginal" if sampled < 0.1 * cont else "ok")
+    sampled = loop.decay_rate  # -ln(rho) / Ts, accurate where rho rounds to 1; < 0: the loop grows
+    verdict: Verdict = "unstable" if not sampled > 0 else ("marginal" if sampled < 0.1 * cont else "ok")
     return rho, sampled, cont, verdict
 
 

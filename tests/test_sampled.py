@@ -88,3 +88,63 @@ def test_bad_rate_and_missing_feedback(arm):
         sampled_check(Problem(arm, PAPER_LAMBDA), PAPER, rate=0.0)
     with pytest.raises(InputError, match="needs N"):
         sampled_check(Problem(arm, PAPER_LAMBDA), Gains(L=NOMINAL_L, k=NOMINAL_K), rate=5000.0)
+
+
+def _mp_sampled_decay(plant, lam, L, k, N, rate, dps=60):
+    """Independent reference: the sampled loop of the module docstring in mpmath at ``dps``
+    digits (ZOH by the matrix exponential of the augmented matrix, eigenvalues by mpmath);
+    returns (spectral radius, -ln(rho) / Ts)."""
+    import mpmath as mp
+
+    with mp.workdps(dps):
+        Ts = 1 / mp.mpf(rate)
+        A, B, C, E = (mp.matrix(x.tolist()) for x in (plant.A, plant.B, plant.C, plant.E))
+        L, N = mp.matrix(np.asarray(L).tolist()), mp.matrix(np.asarray(N).tolist())
+        k = mp.matrix(np.asarray(k).reshape(1, -1).tolist())
+        lam = mp.mpf(lam)
+        n = A.rows
+
+        def zoh_mp(F, G):
+            m = G.cols
+            aug = mp.zeros(n + m, n + m)
+            for i in range(n):
+                for j in range(n):
+                    aug[i, j] = F[i, j] * Ts
+                for j in range(m):
+                    aug[i, n + j] = G[i, j] * Ts
+            ex = mp.expm(aug)
+            return ex[0:n, 0:n], ex[0:n, n : n + m]
+
+        H = E - k * C
+        Phi_l, Gam_l = zoh_mp(A - lam * B * E, B)
+        Phi_o, Gam_o = zoh_mp(A + B * N - L * C, L)
+        top_l, top_r = Phi_l + lam * Gam_l * k * C, Gam_l * (N + lam * H)
+        bot_l, bot_r = Gam_o * C, Phi_o
+        loop = mp.zeros(2 * n, 2 * n)
+        for i in range(n):
+            for j in range(n):
+                loop[i, j], loop[i, n + j] = top_l[i, j], top_r[i, j]
+                loop[n + i, j], loop[n + i, n + j] = bot_l[i, j], bot_r[i, j]
+        rho = max(abs(v) for v in mp.eig(loop, left=False, right=False))
+        return rho, -mp.log(rho) / Ts
+
+
+@pytest.mark.parametrize("rate", [1e14, 1e13, 1e10, 5e3, 100.0])
+def test_item6_sampled_verdict_at_extreme_rates_matches_mpmath(arm, rate):
+    """verify --k 98 --L 100 80 --N -8 -0.9 --rate 1e14 said UNSTABLE (rho rounded above 1) and
+    1e13 Hz reported 2.897 1/s: the decay rate against the 60-digit loop, at every rate."""
+    import mpmath as mp
+
+    problem = Problem(arm, PAPER_LAMBDA)
+    gains = Gains(L=[[100.0], [80.0]], k=[98.0], N=[[-8.0, -0.9]])
+    c = sampled_check(problem, gains, rate=rate)
+    rho, decay = _mp_sampled_decay(arm, PAPER_LAMBDA, gains.L, gains.k, gains.N, rate)
+    assert c.sampled_rate == pytest.approx(float(decay), rel=1e-7)
+    assert c.spectral_radius == pytest.approx(float(rho), rel=1e-12)
+    assert (c.verdict == "unstable") == (rho >= 1)
+    if rate >= 1e10:  # the truth decays (rho = 1 - 2.1e-14 at 1e14 Hz) at the continuous rate
+        assert rho < 1 and float(mp.mpf(1) - rho) < 1e-8
+        assert c.verdict == "ok"
+        assert c.sampled_rate == pytest.approx(c.continuous_rate, rel=1e-6)
+    if rate == 100.0:
+        assert rho > 1 and c.verdict == "unstable"
