@@ -158,3 +158,35 @@ def test_generic_plants_have_no_fixed_zero(seed):
     n = 2 + seed % 6
     A, B, C, E = (rng.normal(size=s) for s in ((n, n), (n, 1), (1, n), (1, n)))
     assert fixed_zeros(A, B, C, E).size == 0
+
+
+@pytest.mark.parametrize(
+    ("A", "verdict"),
+    [
+        ([[-20.0, 1.0], [0.0, -20.0]], "stable"),  # the double pole of --poles -20 -20
+        ([[-1e-3, 1.0, 0.0], [0.0, -1e-3, 1.0], [0.0, 0.0, -1e-3]], "stable"),  # eps^(1/3) ~ 6e-6 moves
+        ([[1e-3, 1.0, 0.0], [0.0, 1e-3, 1.0], [0.0, 0.0, 1e-3]], "unstable"),
+        ([[0.0, 1.0], [0.0, 0.0]], "marginal"),  # double integrator
+        (
+            [[0.0, 1.0, 1.0, 0.0], [-1.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, -1.0, 0.0]],
+            "marginal",
+        ),
+        ([[0.0, 1.0], [-1.0, -2.0]], "stable"),  # companion of (s + 1)^2
+    ],
+)
+def test_item5_defective_matrices_are_decided_exactly(A, verdict):
+    """Jordan blocks (eigenvalues known in closed form) defeat the first-order error bound."""
+    st = hurwitz(np.array(A))
+    assert st.verdict == verdict and st.exact
+    assert st.is_hurwitz is (verdict == "stable")
+
+
+def test_item5_a_similarity_transformed_jordan_block_is_hurwitz():
+    """T J T^-1 with J a 4 x 4 Jordan block at -0.5 (a seeded T): the float eigenvalues scatter
+    by eps^(1/4) |A| ~ 1e-4, yet the matrix (within rounding of one with eigenvalue -0.5) is
+    Hurwitz; the exact characteristic polynomial decides."""
+    rng = np.random.default_rng(18)
+    T = rng.normal(size=(4, 4))
+    J = -0.5 * np.eye(4) + np.diag(np.ones(3), 1)
+    st = hurwitz(T @ J @ np.linalg.inv(T))
+    assert st.verdict == "stable" and st.exact

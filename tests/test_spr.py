@@ -116,3 +116,14 @@ def test_decay_rate_is_the_boundary(arm):
     assert beta > 0
     assert spr_report(M + beta * (1 - 1e-6) * np.eye(2), arm.B, H).is_spr
     assert not spr_report(M + beta * (1 + 1e-6) * np.eye(2), arm.B, H).is_spr
+
+
+@pytest.mark.parametrize(("a", "expected"), [(0.5, True), (1.5, True), (2.5, False)])
+def test_item5_spr_of_the_double_pole_family(a, expected):
+    """T(s) = (s + a) / (s + 1)^2, M the companion matrix (defective): Re T(jw) = (a + (2 - a) w^2)
+    / |(jw + 1)^2|^2, SPR iff 0 < a < 2; it used to say "M is marginal"."""
+    M = np.array([[0.0, 1.0], [-1.0, -2.0]])
+    r = spr_report(M, np.array([[0.0], [1.0]]), np.array([[a, 1.0]]))
+    assert r.hurwitz and r.is_spr is expected
+    assert r.re_at_zero == pytest.approx(a, rel=1e-12)
+    assert "marginal" not in r.reason

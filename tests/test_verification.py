@@ -53,3 +53,21 @@ def test_two_outputs(arm):
     v = verify(p, k=[98.0, 0.0], L=[100.0, 0.0, 80.0, 0.0], lam=PAPER_LAMBDA)
     assert v.passed
     assert v.beta_sup == pytest.approx(2.0, rel=1e-7)
+
+
+def test_item5_repeated_feedback_poles_pass_theorem2(arm, capsys):
+    """--poles -20 -20: A + B N = [[0, 1], [b N1, -a + b N2]] has det(sI - A - B N) = (s + 20)^2
+    for N1 = -400 / b, N2 = (a - 40) / b (closed form); Theorem 2 holds, exactly decided."""
+    from frictobs.synthesis import synthesize
+
+    from .cli_runner import run
+
+    a, b = -arm.A[1, 1], arm.B[1, 0]
+    d = synthesize(arm, lam=-2.572, poles=[-20.0, -20.0], binding=False)
+    assert np.allclose(d.N, [[-400.0 / b, (a - 40.0) / b]], rtol=1e-9)
+    thm2 = next(c for c in d.recheck().checks if c.name.startswith("A + B N Hurwitz"))
+    assert thm2.passed and thm2.exact
+    v = verify(arm, k=98.0, L=[100.0, 80.0], N=[-10.4, -0.961])
+    assert v.theorem2 is True and v.passed
+    code, out, _ = run(capsys, "synthesize", "--lambda", "-2.572", "--poles", "-20", "-20", "--no-knee")
+    assert code == 0 and "PASSED" in out
