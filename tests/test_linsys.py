@@ -98,7 +98,9 @@ def test_stiff_systems_are_judged_by_their_own_rounding():
 def test_hurwitz_verdicts():
     assert hurwitz(np.array([[-1.0, 5.0], [0.0, -2.0]])).verdict == "stable"
     assert hurwitz(np.array([[1e-3, 0.0], [0.0, -2.0]])).verdict == "unstable"
-    assert hurwitz(np.array([[0.0, 1.0], [0.0, -1.0]])).verdict == "undecided"  # an integrator
+    # an integrator: an eigenvalue exactly at 0 (decided exactly: float cannot)
+    st = hurwitz(np.array([[0.0, 1.0], [0.0, -1.0]]))
+    assert st.verdict == "marginal" and st.exact and not st.is_hurwitz
     assert "marginal" in hurwitz(np.zeros((2, 2))).describe("M")
 
 

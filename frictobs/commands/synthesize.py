@@ -152,7 +152,12 @@ def format_design(design, *, lam_note: str, defaults: list[str], noise_limit=Non
         f"  feedback     N = {_vec(design.N)}   poles of A + B N: {_fmt_poles(design.controller_poles)}"
         + f"   ({st.feedback})",
         "  P            " + np.array2string(design.certificate.P, precision=6, prefix="               "),
-        f"  verification (numpy, independent of the solver): {'PASSED' if report.passed else 'FAILED'}",
+        f"  verification (numpy, independent of the solver): {'PASSED' if report.passed else 'FAILED'}"
+        + (
+            " (checks marked exact: in rationals, where float64 cannot decide)"
+            if any(c.exact for c in report.checks)
+            else ""
+        ),
     ]
     for c in report.checks:
         mark = "ok" if c.passed else "FAIL"

@@ -23,6 +23,12 @@ _LISTS = (
 )
 
 
+def _exact_note(report) -> str:
+    """Which checks were decided in exact rational arithmetic (float64 could not decide them)."""
+    n = sum(c.exact for c in report.checks)
+    return "" if not n else f" ({n} checks decided exactly in rationals where float64 could not)"
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_plant_argument(parser)
     for flag, metavar, required, text in _LISTS:
@@ -71,6 +77,7 @@ def _lines(v) -> list[str]:
         lines.append(
             f"  certificate  P at beta = {v.certificate.beta:.6g}: alpha = {v.certificate.alpha:.4g}, "
             f"numpy re-check {'passed' if ok else 'FAILED: ' + '; '.join(v.certificate_report.failures)}"
+            + _exact_note(v.certificate_report)
         )
     else:
         lines.append("  certificate  the SDP found no P that passes the numpy re-check (the decision stands)")
