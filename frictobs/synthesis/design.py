@@ -25,8 +25,10 @@ from frictobs.checks.certificate import (
     CertificateReport,
     Check,
     check_certificate,
+    exact_error_matrices,
     hurwitz_check,
 )
+from frictobs.checks.linsys import poles_within
 from frictobs.errors import CertificateError, InputError
 from frictobs.model.plant import Plant
 from frictobs.model.problem import Binding, Gains, Limits, Problem, ProblemAndGains
@@ -271,9 +273,19 @@ class Design(ProblemAndGains):
             kmax = float(np.max(np.abs(self.k)))
             extra.append(Check("|k| within max_k", kmax <= lim.max_k, kmax, f"<= {lim.max_k:g}"))
         if lim.max_pole_radius is not None:
-            rad = float(np.max(np.abs(self.observer_poles)))
             R = lim.max_pole_radius
-            extra.append(Check("observer poles within max_pole_radius [rad/s]", rad < R, rad, f"< {R:g}"))
+            inside, rad, exact = poles_within(
+                self.problem.error_matrices(self.gains)[0],
+                R,
+                exact_matrix=lambda: exact_error_matrices(self.problem, self.gains)[0],
+            )
+            name = "observer poles within max_pole_radius [rad/s]"
+            if exact:
+                name = (
+                    "observer poles within max_pole_radius, exact (Routh array of the Moebius image "
+                    "of det(sI - M) in rationals) [rad/s]"
+                )
+            extra.append(Check(name, inside, rad, f"< {R:g}", exact=exact))
         if self.plant.friction is not None and (plant_friction or self.lambda_source == "friction model"):
             own = self.plant.friction.sector_constant()
             extra.append(
