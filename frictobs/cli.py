@@ -5,7 +5,8 @@ Each sub-command lives in ``frictobs.commands.<name>`` with two functions,
 ``run`` so that ``frictobs --help`` stays fast. Errors of the library
 (:class:`frictobs.errors.FrictobsError`) become one line on stderr and the exit code of
 the error class: 2 for bad input or usage, 1 when no design satisfies the request or a
-check fails.
+check fails. All files one command writes are committed together at its end, or none
+(:func:`frictobs._io.output_transaction`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import threading
 import warnings
 from collections.abc import Iterator, Sequence
 
+from ._io import output_transaction
 from .errors import FrictobsError
 
 __all__ = ["Terminated", "build_parser", "main"]
@@ -101,11 +103,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        with warnings.catch_warnings(), _terminate_as_interrupt():
+        with warnings.catch_warnings(), _terminate_as_interrupt(), output_transaction():
             # numpy's overflow/invalid-value warnings are not messages for the user: every
             # decision compares against its own rounding bound and a non-finite value fails its
             # check, and what cannot be computed is refused with an error of its own
             warnings.simplefilter("ignore", RuntimeWarning)
+            # the files a command writes are staged and committed together when it ends (or
+            # when it calls commit_outputs, before saying what it wrote); none on an error,
+            # Ctrl-C or SIGTERM
             return int(args._module.run(args))
     except Terminated:
         sys.stderr.write("frictobs: terminated\n")

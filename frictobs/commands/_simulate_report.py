@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from .._io import commit_outputs
 from ..simulation._text import num, nums
 
 __all__ = ["REMEDY_SCOPE", "json_report", "text_report", "write_outputs"]
@@ -28,6 +29,7 @@ def write_outputs(args: argparse.Namespace, result: Any, other: Any) -> None:
         from ..simulation.plots import plot_envelope
 
         plot_envelope(result, path=args.envelope_plot)
+    commit_outputs()  # --csv, --plot and --envelope-plot in place together, or none
 
 
 def _mode(s: Any) -> str:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 
+from .._io import commit_outputs
 from ._common import finite_float, print_json
 
 __all__ = ["add_arguments", "run"]
@@ -192,6 +193,7 @@ def run(args: argparse.Namespace) -> int:
         else:  # the mode's cases: a baseline case that exists no more (or a missing --plant) fails
             skipped = (set(all_case_names()) | {c.name for c in extra}) - ran
         comparison = compare(report, baseline, ratio_factor=factor, skipped=skipped)
+    commit_outputs()  # --out in place before the report says anything
     if args.json:
         out = report.to_dict()
         if comparison is not None:

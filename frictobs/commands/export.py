@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._io import commit_outputs
 from ._common import finite_float
 
 __all__ = ["add_arguments", "run"]
@@ -88,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(text)
         return 0
     write_text(args.out, text, what="controller file")
+    commit_outputs()  # in place before the summary says it was written
     kind = "C99 header" if args.fmt == "c" else "JSON"
     print(
         f"frictobs export: wrote {args.out} ({kind}, {len(text.encode())} bytes): {design.plant.name}, "

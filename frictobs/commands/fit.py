@@ -18,6 +18,7 @@ import argparse
 import math
 import sys
 
+from .._io import commit_outputs
 from ._common import finite_float, print_json
 
 __all__ = ["add_arguments", "format_fit", "run"]
@@ -169,6 +170,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         fit.plot(args.plot)  # written atomically; an InputError names the file
         written.append(("figure", args.plot))
+    commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         out = fit.to_dict()
         out["inertia"] = args.inertia

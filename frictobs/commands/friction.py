@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._io import commit_outputs
 from ._common import finite_float, print_json
 
 __all__ = ["add_arguments", "run"]
@@ -119,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
         branches[side] = {**b.to_dict(), "lambda": b.sector_constant(), "rho_or_sigma": factor}
     if args.plot is not None:
         _plot(args, plant, model)
+    commit_outputs()  # the figure in place before the summary says it was written
     if args.json:
         print_json(
             {

@@ -19,6 +19,7 @@ import argparse
 import sys
 import time
 
+from .._io import commit_outputs
 from ._common import add_plant_argument, finite_float, positive_int, print_json
 
 __all__ = ["add_arguments", "run"]
@@ -167,6 +168,7 @@ def run(args: argparse.Namespace) -> int:
         from ..sweep.plot import plot_sweep
 
         plot_sweep(result, path=args.plot, title=args.source)
+    commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         out = result.to_dict()
         out.update(design=args.source, plant=plant.name, rate=args.rate, quantize=args.quantize, T=args.T,

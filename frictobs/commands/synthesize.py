@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._io import commit_outputs
 from ._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
 from ._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
 
@@ -275,6 +276,7 @@ def run(args: argparse.Namespace) -> int:
         from ..certificate_plot import plot_design
 
         plot_design(design, path=args.plot)
+    commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         print_json(out)
         return 0

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 
+from .._io import commit_outputs
 from ._common import add_plant_argument, finite_float, load_plant_arg, print_json
 from ._lab import add_lab_arguments
 
@@ -95,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
         from ..tradeoff_plot import plot_tradeoff
 
         plot_tradeoff(curve, args.plot, title=f"{plant.name}: decay rate against its costs")
+    commit_outputs()  # the figure in place before the summary says it was written
     if args.json:
         print_json(curve.to_dict())
     elif args.csv:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 
+from .._io import commit_outputs
 from ._common import add_plant_argument, finite_float, load_plant_arg, print_json
 from ._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
 
@@ -91,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
         from ..certificate_plot import plot_verification
 
         plot_verification(v, path=args.plot)
+    commit_outputs()  # the figure in place before the summary says it was written
     if args.json:
         print_json({**v.to_dict(), "lab": None if lab is None else lab.to_dict()})
     else:
