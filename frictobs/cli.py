@@ -79,6 +79,16 @@ def _terminate_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+#: The epilog of every sub-command's --help: how its output files are written.
+FILES_NOTE = (
+    "Output files (--out, --csv, --plot, --envelope-plot) are committed together when the command "
+    "has computed everything, or none of them (an error, Ctrl-C, SIGTERM): each is written to a "
+    "temporary file next to it and renamed over it. A symbolic link is followed (the file it points "
+    "to is replaced, the link stays); a character device (/dev/null) or a FIFO is written through; "
+    "a read-only file, a directory, a socket or a block device is refused."
+)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -90,7 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, help_text in COMMANDS:
         module = importlib.import_module(f"frictobs.commands.{name}")
-        p = sub.add_parser(name, help=help_text, description=(module.__doc__ or help_text).strip())
+        p = sub.add_parser(
+            name, help=help_text, description=(module.__doc__ or help_text).strip(), epilog=FILES_NOTE
+        )
         module.add_arguments(p)
         p.set_defaults(_module=module)
     return parser
