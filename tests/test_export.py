@@ -296,3 +296,175 @@ def test_two_prefixed_controllers_in_one_translation_unit(design, lab_run, desig
     code, _, err = run(capsys, "export", "--design", str(design_file), "--rate", "5000",
                          "--format", "json", "--prefix", "axis1")  # fmt: skip
     assert code == 2 and "--format c" in err
+
+
+# --- issue 18, items 11 and 12: nothing injects into the header, and every header compiles -------
+
+#: The compile matrix of item 12: each with -Wall -Wextra -pedantic -Werror.
+STANDARDS = (("-std=c99",), ("-std=gnu99", "-D_GNU_SOURCE"))
+STRICT = ("-Wall", "-Wextra", "-pedantic", "-Werror", "-O2")
+#: Included before the header: a clash with any of their names breaks the build.
+SYSTEM_HEADERS = ("math.h", "stdio.h", "stdlib.h", "string.h", "errno.h", "stdint.h", "inttypes.h",
+                  "float.h", "ctype.h", "signal.h", "locale.h", "fenv.h", "limits.h")  # fmt: skip
+
+#: Plant names that try to leave the header's comment (item 11): the issue's line splice
+#: through ``*\`` + newline + ``/``, a plain ``*/``, the trigraph ``??/`` (a backslash in C99),
+#: CR LF and CR splices, a directive after a newline, and a comment that nests.
+HOSTILE_NAMES = (
+    "arm *\\\n/ static int injected_by_name = 1; /*",
+    "arm */ static int injected_by_name = 1; /*",
+    "arm *??/\n/ static int injected_by_name = 1; /*",
+    "arm *\\\r\n/ static int injected_by_name = 1; /*",
+    "arm *\\\r/ static int injected_by_name = 1; /*",
+    "arm\n*/\n#define frictobs_step(s, y) injected_by_name\nstatic int injected_by_name = 1;\n/*",
+    "arm * / */ /* */ static int injected_by_name = 1; /* \u2217/ \x00 \x0b",
+)
+
+
+def _cc(
+    tmp_path, header: str, main: str, flags: tuple[str, ...], *, name: str = "ctl"
+) -> subprocess.CompletedProcess:
+    cc = shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler (cc) on this machine: the header cannot be compiled here")
+    (tmp_path / f"{name}.h").write_text(header, encoding="utf-8")
+    includes = "".join(f"#include <{h}>\n" for h in SYSTEM_HEADERS)
+    (tmp_path / f"{name}.c").write_text(includes + f'#include "{name}.h"\n' + main)
+    cmd = [cc, *flags, *STRICT, f"{name}.c", "-o", name, "-lm"]
+    return subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
+
+
+def _step_program(prefix: str = "frictobs") -> str:
+    return (
+        f"int main(void)\n{{\n    {prefix}_state s;\n    double y;\n    {prefix}_reset(&s);\n"
+        f'    while (scanf("%lf", &y) == 1) printf("%.17g\\n", {prefix}_step(&s, y));\n    return 0;\n}}\n'
+    )
+
+
+def _run_program(tmp_path, name: str, ys) -> np.ndarray:
+    feed = "\n".join(f"{v:.17g}" for v in ys) + "\n"
+    res = subprocess.run([str(tmp_path / name)], input=feed, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    return np.array([float(v) for v in res.stdout.split()])
+
+
+@pytest.mark.parametrize("hostile", HOSTILE_NAMES)
+def test_item11_a_hostile_plant_name_injects_nothing_into_the_header(design, tmp_path, hostile):
+    """The name goes into the comment reduced to safe characters: a program that uses the
+    injected symbol does not compile ('undeclared'), the same program without it compiles
+    strictly in both standards, and the object file defines no such symbol (nm)."""
+    import dataclasses
+
+    ctl = dataclasses.replace(discrete_controller(design, RATE), name=hostile)
+    header = c_header(ctl, summary="line one\nline two */ int injected_by_summary = 2; /* \\")
+    comment = header[: header.index("*/") + 2]
+    assert comment.count("/*") == 1 and "\\" not in comment and "??" not in comment
+    assert all(c == "\n" or " " <= c <= "~" for c in comment)
+    plant_lines = [ln for ln in header.splitlines() if ln.startswith(" * plant: ")]
+    assert len(plant_lines) == 1 and plant_lines[0].startswith(" * plant: arm")
+    for flags in STANDARDS:
+        res = _cc(
+            tmp_path, header, "int main(void) { return injected_by_name + injected_by_summary; }\n", flags
+        )
+        assert res.returncode != 0 and "injected_by_name" in res.stderr and "undeclared" in res.stderr
+        assert "injected_by_summary" in res.stderr
+        res = _cc(tmp_path, header, _step_program(), flags)
+        assert res.returncode == 0, res.stderr
+    nm = shutil.which("nm")
+    if nm is not None:
+        obj = subprocess.run([nm, str(tmp_path / "ctl")], capture_output=True, text=True, check=True).stdout
+        assert "injected" not in obj
+
+
+def test_item11_an_ordinary_name_keeps_its_characters(design):
+    import dataclasses
+
+    ctl = discrete_controller(design, RATE)
+    assert " * plant: 1-DOF rotating arm (eq. 27, Table I)\n" in c_header(ctl)
+    odd = dataclasses.replace(ctl, name="axis #2 [left], 50% <gear> {a|b} 'x' \"y\" @lab")
+    assert f" * plant: {odd.name}\n" in c_header(odd)
+    assert " * plant: arm_1_2_3\n" in c_header(dataclasses.replace(ctl, name="arm*1?2\\3"))
+
+
+def test_item11_a_hostile_name_through_the_cli(arm, tmp_path, capsys):
+    """The issue's plant name, from a design file to `frictobs export --format c --out`."""
+    import dataclasses
+
+    named = dataclasses.replace(arm, name=HOSTILE_NAMES[0])
+    path = tmp_path / "d.json"
+    path.write_text(arm_design(named, 98.0, (100.0, 80.0)).to_json())
+    out = tmp_path / "ctl.h"
+    code, _, err = run(
+        capsys, "export", "--design", str(path), "--rate", "5000", "--format", "c", "--out", str(out)
+    )
+    assert code == 0, err
+    for flags in STANDARDS:
+        res = _cc(
+            tmp_path, out.read_text(), "int main(void) { return injected_by_name; }\n", flags, name="cli"
+        )
+        assert res.returncode != 0 and "injected_by_name" in res.stderr
+
+
+def _subnormal_vs_controller(design, *, Fs: float):
+    import dataclasses
+
+    from frictobs.friction import FrictionModel, StribeckBranch
+
+    branch = StribeckBranch(Fs=Fs, Fc=0.39, vs=1e-320, delta=1.0, Fv=0.0, form="exp")
+    ctl = discrete_controller(design, RATE)
+    return dataclasses.replace(ctl, friction=FrictionModel.asymmetric(branch, branch))
+
+
+@pytest.mark.parametrize("Fs", [0.39, 0.57])
+def test_item12_a_subnormal_vs_gives_a_header_that_compiles_and_matches_step(design, lab_run, tmp_path, Fs):
+    """vs = 1e-320: 1 / vs overflows to inf (as in the simulator's kernel). The header writes
+    it as HUGE_VAL (it printed ``inf``, which does not compile) and returns step's torques bit
+    for bit, with Fs = Fc (the shape unused) and with Fs > Fc (exp(-inf) = 0)."""
+    ctl = _subnormal_vs_controller(design, Fs=Fs)
+    header = c_header(ctl)
+    assert "#define FROBS_POS_IVS HUGE_VAL " in header and " inf" not in header
+    ys = lab_run.y_meas[:3000, 0]
+    u_py = ctl.run(ys)
+    for flags in STANDARDS:
+        res = _cc(tmp_path, header, _step_program(), flags)
+        assert res.returncode == 0, res.stderr
+        assert np.array_equal(_run_program(tmp_path, "ctl", ys), u_py)
+
+
+def test_item12_the_default_and_prefixed_headers_compile_in_the_matrix(design, lab_run, tmp_path):
+    ys = lab_run.y_meas[:2000, 0]
+    ctl = discrete_controller(design, RATE)
+    u_py = ctl.run(ys)
+    for prefix in ("frictobs", "axis1", "Motor", "mx", "E_", "F"):
+        header = c_header(ctl, prefix=prefix)
+        for flags in STANDARDS:
+            res = _cc(tmp_path, header, _step_program(prefix), flags)
+            assert res.returncode == 0, (prefix, flags, res.stderr)
+            assert np.array_equal(_run_program(tmp_path, "ctl", ys), u_py)
+
+
+@pytest.mark.parametrize(
+    ("prefix", "name"),
+    [("M", "M_E"), ("m", "M_E"), ("FP", "FP_N"), ("DBL", "DBL_N"), ("Eaxis", "EAXIS_N"), ("isa", "isa_step"),
+     ("INT8", "INT8_C"), ("LC", "LC_N"), ("SIG", "SIG_N"), ("strx", "strx_step"), ("FE", "FE_N")],
+)  # fmt: skip
+def test_item12_a_prefix_whose_names_are_reserved_is_refused(design, prefix, name):
+    header_names = c_header(discrete_controller(design, RATE), prefix="axis1")
+    assert "AXIS1_E[" in header_names and "AXIS1_N " in header_names and "AXIS1_C[" in header_names
+    with pytest.raises(InputError, match=rf"prefix {prefix!r} gives the C name \w+, reserved by"):
+        c_header(discrete_controller(design, RATE), prefix=prefix)
+
+
+def test_item12_math_h_defines_M_E_under_gnu99_so_prefix_M_cannot_compile(tmp_path):
+    """Why ``M`` is refused (independent of frictobs): <math.h> defines M_E under
+    -std=gnu99 -D_GNU_SOURCE, and a header with ``static const double M_E[2]`` fails there."""
+    main = "int main(void) { return 0; }\n"
+    clash = "static const double M_E[2] = {0.0, 1.0};\n"
+    assert _cc(tmp_path, clash, main, STANDARDS[1]).returncode != 0
+    assert _cc(tmp_path, "", "int main(void) { return M_E > 2.7 ? 0 : 1; }\n", STANDARDS[1]).returncode == 0
+
+
+def test_item12_cli_prefix_M_is_one_line_and_exit_2(design_file, capsys):
+    code, out, err = run(capsys, "export", "--design", str(design_file), "--rate", "5000", "--format", "c",
+                         "--prefix", "M")  # fmt: skip
+    assert code == 2 and out == "" and err.count("\n") == 1 and "M_" in err and "<math.h>" in err

@@ -18,6 +18,7 @@ guard) instead, so that several controllers can live in one translation unit.
 
 from __future__ import annotations
 
+import math
 import re
 
 from ..errors import InputError
@@ -30,6 +31,53 @@ DEFAULT_PREFIX = "frictobs"
 _IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}")
 
 
+#: What a string keeps when it goes into the header's comments (the plant's name, the certificate
+#: summary): printable ASCII without the backslash (``\`` + newline splices lines before comments
+#: end), ``?`` (the trigraph ``??/`` is a backslash in C99) and ``*`` (``*/`` ends the comment,
+#: ``/*`` in it is a warning); control characters (newlines) and non-ASCII are not kept either.
+#: Every other character becomes ``_``.
+_COMMENT_UNSAFE = re.compile(r"[^ !\"#$%&'()+,\-./0-9:;<=>@A-Z\[\]^_`a-z{|}~]")
+
+#: Names reserved for the implementation or a standard header (C99 7.1.3 and 7.26, POSIX.1
+#: 2.2.2), which the header must not define: (pattern, where it is reserved). M_E of --prefix M,
+#: for instance, is <math.h>'s constant e under _GNU_SOURCE, _XOPEN_SOURCE or _DEFAULT_SOURCE.
+RESERVED_NAMES: tuple[tuple[str, str], ...] = (
+    (r"_[A-Z_].*", "the implementation (C99 7.1.3: an underscore and a capital or an underscore)"),
+    (r"M_.*", "<math.h> (POSIX: the M_ constants, M_E, M_PI, M_LN2, ...)"),
+    (r"FP_[A-Z].*", "<math.h> (C99 7.12: FP_NAN, FP_INFINITE, ...)"),
+    (r"MATH_ERR.*|math_errhandling", "<math.h> (C99 7.12)"),
+    (r"(DBL|FLT|LDBL)_.*", "<float.h> (POSIX: DBL_, FLT_, LDBL_)"),
+    (r"E[0-9A-Z].*", "<errno.h> (C99 7.26.3: E and a digit or a capital)"),
+    (r"(is|to)[a-z].*", "<ctype.h> (C99 7.26.2)"),
+    (r"LC_[A-Z].*", "<locale.h> (C99 7.26.5)"),
+    (r"SIG_?[A-Z].*", "<signal.h> (C99 7.26.9)"),
+    (r"(str|mem|wcs)[a-z].*", "<string.h> and <stdlib.h> (C99 7.26.10, 7.26.11)"),
+    (r"U?INT[A-Z0-9_]*_(MAX|MIN|C)", "<stdint.h> (C99 7.26.8)"),
+    (r"(PRI|SCN)[a-zX].*", "<inttypes.h> (C99 7.26.4)"),
+    (r"FE_[A-Z].*", "<fenv.h> (C99 7.6)"),
+    (r".*_t", "POSIX (the _t suffix, every header)"),
+)
+_RESERVED = tuple((re.compile(p), where) for p, where in RESERVED_NAMES)
+
+
+def _comment_text(text: str) -> str:
+    """``text`` reduced to the characters a C comment keeps as they are (:data:`_COMMENT_UNSAFE`)."""
+    return _COMMENT_UNSAFE.sub("_", str(text))
+
+
+def _check_names(header: str, prefix: str) -> None:
+    """Refuse a prefix under which a name the header defines is reserved (:data:`RESERVED_NAMES`)."""
+    upper = "FROBS" if prefix == DEFAULT_PREFIX else prefix.upper()
+    pattern = rf"\b(?:{re.escape(prefix)}|{re.escape(upper)})_\w*"
+    for name in sorted(set(re.findall(pattern, header))):
+        for rx, where in _RESERVED:
+            if rx.fullmatch(name):
+                raise InputError(
+                    f"prefix {prefix!r} gives the C name {name}, reserved by {where}: a standard "
+                    "header may define it and break the build; choose another prefix"
+                )
+
+
 def _renamed(text: str, prefix: str) -> str:
     """``text`` with the names ``frictobs_*`` and ``FROBS_*`` under ``prefix``."""
     if prefix == DEFAULT_PREFIX:
@@ -40,7 +88,12 @@ def _renamed(text: str, prefix: str) -> str:
 
 def _g(x: float) -> str:
     """``x`` in C with round-trip precision (%.17g), always with a decimal point or exponent."""
-    text = f"{float(x):.17g}"
+    x = float(x)
+    if math.isinf(x):  # 1 / vs of a subnormal vs: the kernel's value, as C99 <math.h> writes it
+        return "HUGE_VAL" if x > 0 else "(-HUGE_VAL)"
+    if math.isnan(x):
+        raise InputError("a number of the controller is NaN: it has no C constant (check the design)")
+    text = f"{x:.17g}"
     if "e" not in text and "." not in text and "n" not in text:
         text += ".0"
     return text
@@ -81,8 +134,21 @@ def _magnitude(prefix: str, name: str) -> list[str]:
 
 
 def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAULT_PREFIX) -> str:
-    """The C99 header of ``ctl`` (module docstring); ``summary`` is a comment block of what the
-    certificate covers (lines without ``*/``); ``prefix`` names what the header defines."""
+    """The C99 header of ``ctl`` (module docstring).
+
+    Parameters
+    ----------
+    ctl : DiscreteController
+        The controller.
+    summary : str
+        A comment block of what the certificate covers. It and the plant's name are reduced to
+        the characters a C comment keeps as they are (printable ASCII without ``\\``, ``?``
+        and ``*``; others become ``_``), so that no name can end the comment or splice a line.
+    prefix : str
+        Names what the header defines (``prefix_step``, ``PREFIX_PHI``, ...); refused when one
+        of them is reserved by the C standard or POSIX (:data:`RESERVED_NAMES`, e.g. ``M``,
+        whose ``M_E`` is <math.h>'s).
+    """
     if not isinstance(ctl, DiscreteController):
         raise InputError(f"c_header needs a DiscreteController, received {type(ctl).__name__}")
     if not isinstance(prefix, str) or not _IDENT.fullmatch(prefix):
@@ -93,10 +159,10 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
     n, m = ctl.n, ctl.m
     ydecl = "double y" if m == 1 else "const double y[FROBS_M]"
     yval = "y" if m == 1 else "y[io]"
-    notes = [line.replace("*/", "* /") for line in summary.splitlines()]
+    notes = [_comment_text(line) for line in str(summary).splitlines()]
     out = [
         "/* frictobs discrete-time observer-based friction compensator (eq. 10-12), generated.",
-        f" * plant: {ctl.name.replace('*/', '* /')}",
+        f" * plant: {_comment_text(ctl.name)}",
         f" * rate {_g(ctl.rate)} Hz (Ts = {_g(ctl.Ts)} s), n = {n} states, m = {m} output(s).",
         " * Per sample: u_lin = N xh, z = E xh + k (y - C xh), u = u_lin + c F(z) with F of eq. (11)",
         " * (at z = 0 (or |z| < DEADZONE): min(max(u_lin, -Fs-), Fs+)), then xh = PHI xh + GAM y.",
@@ -184,4 +250,6 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         "#endif /* FROBS_CONTROLLER_H */",
         "",
     ]
-    return _renamed("\n".join(out), prefix)
+    header = _renamed("\n".join(out), prefix)
+    _check_names(header, prefix)
+    return header
