@@ -444,15 +444,22 @@ def test_item12_the_default_and_prefixed_headers_compile_in_the_matrix(design, l
 
 
 @pytest.mark.parametrize(
-    ("prefix", "name"),
+    ("prefix", "clash"),
     [("M", "M_E"), ("m", "M_E"), ("FP", "FP_N"), ("DBL", "DBL_N"), ("Eaxis", "EAXIS_N"), ("isa", "isa_step"),
      ("INT8", "INT8_C"), ("LC", "LC_N"), ("SIG", "SIG_N"), ("strx", "strx_step"), ("FE", "FE_N")],
 )  # fmt: skip
-def test_item12_a_prefix_whose_names_are_reserved_is_refused(design, prefix, name):
-    header_names = c_header(discrete_controller(design, RATE), prefix="axis1")
-    assert "AXIS1_E[" in header_names and "AXIS1_N " in header_names and "AXIS1_C[" in header_names
-    with pytest.raises(InputError, match=rf"prefix {prefix!r} gives the C name \w+, reserved by"):
-        c_header(discrete_controller(design, RATE), prefix=prefix)
+def test_item12_a_prefix_whose_names_are_reserved_is_refused(design, prefix, clash):
+    """``clash`` is a name the header would define under ``prefix`` (seen under the harmless
+    prefix zq) and a reserved one; the prefix is refused with the name and where it is reserved."""
+    import re
+
+    ctl = discrete_controller(design, RATE)
+    seen = ("ZQ_" if clash.isupper() else "zq_") + clash.split("_", 1)[1]
+    assert re.search(rf"\b{seen}\b", c_header(ctl, prefix="zq")), seen
+    names = f"({re.escape(prefix)}|{re.escape(prefix.upper())})"
+    pattern = rf"prefix {prefix!r} gives the C name {names}_\w*, reserved by"
+    with pytest.raises(InputError, match=pattern):
+        c_header(ctl, prefix=prefix)
 
 
 def test_item12_math_h_defines_M_E_under_gnu99_so_prefix_M_cannot_compile(tmp_path):
