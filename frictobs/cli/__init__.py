@@ -5,7 +5,8 @@ Each sub-command lives in ``frictobs.cli.<name>`` with two functions,
 ``run`` so that ``frictobs --help`` stays fast. Errors of the library
 (:class:`frictobs.errors.FrictobsError`) become one line on stderr and the exit code of
 the error class: 2 for bad input or usage, 1 when no design satisfies the request or a
-check fails.
+check fails. All files one command writes are committed together at its end, or none
+(:func:`frictobs.io.atomic.output_transaction`).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import warnings
 from collections.abc import Iterator, Sequence
 
 from frictobs.errors import FrictobsError
+from frictobs.io.atomic import output_transaction
 
 __all__ = ["Terminated", "build_parser", "main"]
 
@@ -77,6 +79,16 @@ def _terminate_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+#: The epilog of every sub-command's --help: how its output files are written.
+FILES_NOTE = (
+    "Output files (--out, --csv, --plot, --envelope-plot) are committed together when the command "
+    "has computed everything, or none of them (an error, Ctrl-C, SIGTERM): each is written to a "
+    "temporary file next to it and renamed over it. A symbolic link is followed (the file it points "
+    "to is replaced, the link stays); a character device (/dev/null) or a FIFO is written through; "
+    "a read-only file, a directory, a socket or a block device is refused."
+)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from frictobs import __version__
 
@@ -88,7 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, help_text in COMMANDS:
         module = importlib.import_module(f"frictobs.cli.{name}")
-        p = sub.add_parser(name, help=help_text, description=(module.__doc__ or help_text).strip())
+        p = sub.add_parser(
+            name, help=help_text, description=(module.__doc__ or help_text).strip(), epilog=FILES_NOTE
+        )
         module.add_arguments(p)
         p.set_defaults(_module=module)
     return parser
@@ -101,11 +115,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        with warnings.catch_warnings(), _terminate_as_interrupt():
+        with warnings.catch_warnings(), _terminate_as_interrupt(), output_transaction():
             # numpy's overflow/invalid-value warnings are not messages for the user: every
             # decision compares against its own rounding bound and a non-finite value fails its
             # check, and what cannot be computed is refused with an error of its own
             warnings.simplefilter("ignore", RuntimeWarning)
+            # the files a command writes are staged and committed together when it ends (or
+            # when it calls commit_outputs, before saying what it wrote); none on an error,
+            # Ctrl-C or SIGTERM
             return int(args._module.run(args))
     except Terminated:
         sys.stderr.write("frictobs: terminated\n")

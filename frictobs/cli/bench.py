@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 
 from frictobs.cli._common import finite_float, print_json
+from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "run"]
 
@@ -193,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
         else:  # the mode's cases: a baseline case that exists no more (or a missing --plant) fails
             skipped = (set(all_case_names()) | {c.name for c in extra}) - ran
         comparison = compare(report, baseline, ratio_factor=factor, skipped=skipped)
+    commit_outputs()  # --out in place before the report says anything
     if args.json:
         out = report.to_dict()
         if comparison is not None:

@@ -16,6 +16,7 @@ import argparse
 import sys
 
 from frictobs.cli._common import finite_float
+from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "run"]
 
@@ -90,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(text)
         return 0
     write_text(args.out, text, what="controller file")
+    commit_outputs()  # in place before the summary says it was written
     kind = "C99 header" if args.fmt == "c" else "JSON"
     print(
         f"frictobs export: wrote {args.out} ({kind}, {len(text.encode())} bytes): {design.plant.name}, "

@@ -19,6 +19,7 @@ import math
 import sys
 
 from frictobs.cli._common import finite_float, print_json
+from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "format_fit", "run"]
 
@@ -171,6 +172,7 @@ def run(args: argparse.Namespace) -> int:
 
         plot_fit(fit, path=args.plot)  # written atomically; an InputError names the file
         written.append(("figure", args.plot))
+    commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         out = fit.to_dict()
         out["inertia"] = args.inertia

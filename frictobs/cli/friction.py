@@ -14,6 +14,7 @@ import argparse
 import sys
 
 from frictobs.cli._common import finite_float, print_json
+from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "run"]
 
@@ -120,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
         branches[side] = {**b.to_dict(), "lambda": b.sector_constant(), "rho_or_sigma": factor}
     if args.plot is not None:
         _plot(args, plant, model)
+    commit_outputs()  # the figure in place before the summary says it was written
     if args.json:
         print_json(
             {

@@ -20,6 +20,7 @@ import sys
 import time
 
 from frictobs.cli._common import add_plant_argument, finite_float, positive_int, print_json
+from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "run"]
 
@@ -173,6 +174,7 @@ def run(args: argparse.Namespace) -> int:
         from frictobs.plotting.sweep import plot_sweep
 
         plot_sweep(result, path=args.plot, title=args.source)
+    commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         out = result.to_dict()
         out.update(design=args.source, plant=plant.name, rate=args.rate, quantize=args.quantize, T=args.T,

@@ -15,6 +15,7 @@ import sys
 
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
 from frictobs.cli._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
+from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "format_design", "run"]
 
@@ -280,6 +281,7 @@ def run(args: argparse.Namespace) -> int:
         from frictobs.plotting.certificate import plot_design
 
         plot_design(design, path=args.plot)
+    commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         print_json(out)
         return 0

@@ -16,6 +16,7 @@ import argparse
 
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json
 from frictobs.cli._lab import add_lab_arguments
+from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "run"]
 
@@ -95,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
         from frictobs.plotting.tradeoff import plot_tradeoff
 
         plot_tradeoff(curve, args.plot, title=f"{plant.name}: decay rate against its costs")
+    commit_outputs()  # the figure in place before the summary says it was written
     if args.json:
         print_json(curve.to_dict())
     elif args.csv:

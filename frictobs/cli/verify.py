@@ -12,6 +12,7 @@ import argparse
 
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json
 from frictobs.cli._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
+from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "run"]
 
@@ -98,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
         from frictobs.plotting.certificate import plot_verification
 
         plot_verification(v, path=args.plot)
+    commit_outputs()  # the figure in place before the summary says it was written
     if args.json:
         print_json({**v.to_dict(), "lab": None if lab is None else lab.to_dict()})
     else:
