@@ -193,3 +193,95 @@ def test_ctrl_c_stops_a_sweep_within_two_seconds_and_writes_nothing(tmp_path, sc
     assert proc.returncode == 130 and "interrupted" in err and out == "", err
     assert latency < 2.0, latency
     assert list(tmp_path.iterdir()) == []
+
+
+class _Listener:
+    """A TCP server on 127.0.0.1 that is not a Dask scheduler: ``silent`` accepts and sends
+    nothing, ``banner`` sends a line of text at once (as SSH or SMTP servers do), ``http`` is
+    Python's HTTP server (it waits for a request). Stopped by :meth:`close`."""
+
+    def __init__(self, kind: str) -> None:
+        import http.server
+        import threading
+
+        self.kind, self._conns = kind, []
+        if kind == "http":
+            self._http = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+            self.port = self._http.server_address[1]
+            target = self._http.serve_forever
+        else:
+            self._sock = socket.socket()
+            self._sock.bind(("127.0.0.1", 0))
+            self._sock.listen(8)
+            self._sock.settimeout(0.2)
+            self.port = self._sock.getsockname()[1]
+            self._stop = threading.Event()
+            target = self._accept
+        self._thread = threading.Thread(target=target, daemon=True)
+        self._thread.start()
+
+    def _accept(self) -> None:
+        while not self._stop.is_set():
+            try:
+                conn, _ = self._sock.accept()
+            except TimeoutError:
+                continue
+            self._conns.append(conn)
+            if self.kind == "banner":
+                conn.sendall(b"SSH-2.0-OpenSSH_9.6 not a dask scheduler\r\n")
+
+    def close(self) -> None:
+        if self.kind == "http":
+            self._http.shutdown()
+            self._http.server_close()
+        else:
+            self._stop.set()
+            self._thread.join(5)
+            self._sock.close()
+        for c in self._conns:
+            c.close()
+
+
+@needs_dask
+@pytest.mark.parametrize(
+    ("kind", "why"),
+    [
+        ("silent", "nothing was received within 5 s of connecting"),
+        ("http", "nothing was received within 5 s of connecting"),
+        ("banner", "the first message announces 3256153323631825747 bytes, not a Dask handshake"),
+    ],
+)
+def test_item13_a_server_that_is_not_dask_is_refused_in_one_line(kind, why):
+    # before: the silent socket and the HTTP server hung forever in Client(); the banner made
+    # dask.distributed allocate the 2.82 EiB its first 8 bytes announce ('SSH-2.0-' read as a
+    # little-endian uint64 is 3256153323631825747). The subprocess is bounded by 120 s.
+    server = _Listener(kind)
+    try:
+        address = f"tcp://127.0.0.1:{server.port}"
+        proc = subprocess.run(
+            _cli("sweep", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9", "--vary", "scale=1:1:1",
+                 "--T", "0.1", "--quiet", "--scheduler", address),
+            capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+    finally:
+        server.close()
+    assert int.from_bytes(b"SSH-2.0-", "little") == 3256153323631825747
+    assert proc.returncode == 2 and proc.stdout == "", proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert f"no Dask scheduler at {address}: {why}" in proc.stderr
+
+
+@needs_dask
+def test_item13_a_scheduler_without_workers_is_refused_in_one_line(capsys, arm, monkeypatch):
+    from frictobs.errors import InputError
+    from frictobs.sweep import schedulers
+
+    monkeypatch.setattr(schedulers, "CONNECT_TIMEOUT", 1.0)
+    cluster = _Cluster(0)
+    try:
+        with pytest.raises(InputError, match=r"has no worker \(none joined within 1 s\)") as info:
+            sweep(arm, SweepSpec(axes=(), monte_carlo=2, spread=0.1), gains=GAINS, scheduler=cluster.address,
+                  T=0.1)  # fmt: skip
+    finally:
+        cluster.stop()
+    assert f"dask worker {cluster.address}" in str(info.value)

@@ -19,6 +19,8 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import socket
+import struct
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -28,10 +30,15 @@ import numpy as np
 from ..errors import InputError
 from .task import SweepTask, run_chunk
 
-__all__ = ["LOCAL_SCHEDULERS", "check_scheduler", "execute"]
+__all__ = ["CONNECT_TIMEOUT", "LOCAL_SCHEDULERS", "check_scheduler", "execute", "probe_scheduler"]
 
 LOCAL_SCHEDULERS = ("inline", "threads", "processes")
 _ADDRESS = re.compile(r"^tcp://([A-Za-z0-9.\-]+|\[[0-9a-fA-F:]+\]):(\d{1,5})$")
+
+#: [s] bound on reaching a ``tcp://`` scheduler: the TCP connect, its handshake, and a first worker.
+CONNECT_TIMEOUT = 5.0
+#: [bytes] the largest handshake a Dask scheduler is believed to send (it sends about 60).
+_MAX_HANDSHAKE = 65536
 
 #: ``on_chunk(start, stop, columns)``, called in the caller's thread as chunks complete.
 OnChunk = Callable[[int, int, dict], None]
@@ -138,12 +145,21 @@ def _dask(
         client = Client(cluster)
         pids = client.run(os.getpid)  # this machine's worker processes, to stop them at once
     else:
+        probe_scheduler(scheduler, timeout=CONNECT_TIMEOUT)
         try:
-            client = Client(scheduler, timeout="5s")
+            client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT}s")
         except OSError as exc:
             raise InputError(
                 f"cannot reach the Dask scheduler at {scheduler} ({exc}); start one with `dask scheduler` "
                 "and workers with `dask worker ADDRESS`, or use --scheduler processes"
+            ) from None
+        try:
+            client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
+        except (TimeoutError, OSError):
+            client.close(timeout=1)
+            raise InputError(
+                f"the Dask scheduler at {scheduler} has no worker (none joined within "
+                f"{CONNECT_TIMEOUT:g} s); start one with `dask worker {scheduler}`"
             ) from None
     token = f"{os.getpid()}-{np.random.SeedSequence().entropy:x}"[:40]
     futures = []
@@ -170,6 +186,87 @@ def _dask(
     client.close(timeout=10)
     if cluster is not None:
         cluster.close(timeout=10)
+
+
+def probe_scheduler(address: str, *, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Refuse ``address`` (``tcp://HOST:PORT``) unless a Dask peer answers there within ``timeout``.
+
+    A Dask scheduler sends its handshake as soon as a connection is accepted: an 8-byte
+    length, then frames whose first is a msgpack map with the keys ``python`` and
+    ``compression``. This reads at most :data:`_MAX_HANDSHAKE` bytes, each socket operation
+    bounded by ``timeout`` [s], so that a silent socket, an HTTP server or a server sending a
+    banner is an :class:`InputError` instead of a hang or a huge allocation in
+    ``dask.distributed``, which trusts the length it reads.
+
+    Raises
+    ------
+    InputError
+        Nothing listens there, nothing is sent within ``timeout``, or what is sent is not a
+        Dask handshake.
+    """
+    check_scheduler(address)
+    m = _ADDRESS.match(address)
+    if m is None:
+        raise InputError(f"address must be tcp://HOST:PORT, received {address!r}")
+    host, port = m.group(1).strip("[]"), int(m.group(2))
+    hint = "start one with `dask scheduler` (or use --scheduler processes)"
+
+    def refuse(why: str) -> InputError:
+        return InputError(f"no Dask scheduler at {address}: {why}; {hint}")
+
+    try:
+        sock = socket.create_connection((host, port), timeout=timeout)
+    except TimeoutError:
+        raise refuse(f"the TCP connection was not accepted within {timeout:g} s") from None
+    except OSError as exc:
+        why = exc.strerror or exc
+        raise InputError(f"cannot reach the Dask scheduler at {address} ({why}); {hint}") from None
+    try:
+        sock.settimeout(timeout)
+        size = struct.unpack("<Q", _recv_exactly(sock, 8))[0]
+        if not 16 <= size <= _MAX_HANDSHAKE:
+            raise refuse(f"the first message announces {size} bytes, not a Dask handshake")
+        body = _recv_exactly(sock, size)
+    except TimeoutError:
+        raise refuse(f"nothing was received within {timeout:g} s of connecting") from None
+    except (ConnectionError, EOFError) as exc:
+        raise refuse(f"the connection was closed before a handshake ({exc})") from None
+    except OSError as exc:
+        raise refuse(f"reading the handshake failed ({exc.strerror or exc})") from None
+    finally:
+        sock.close()
+    if not _is_handshake(body):
+        raise refuse("what it sent is not a Dask handshake")
+
+
+def _recv_exactly(sock: socket.socket, n: int) -> bytes:
+    parts, got = [], 0
+    while got < n:
+        part = sock.recv(n - got)
+        if not part:
+            raise EOFError(f"{got} of {n} bytes received")
+        parts.append(part)
+        got += len(part)
+    return b"".join(parts)
+
+
+def _is_handshake(body: bytes) -> bool:
+    """Whether ``body`` is Dask's framing (count, lengths, frames) of a msgpack map with the
+    keys of ``Comm.handshake_info`` (``python``, ``compression``)."""
+    import msgpack
+
+    (count,) = struct.unpack_from("<Q", body)
+    if not 1 <= count <= 64 or len(body) < 8 * (1 + count):
+        return False
+    lengths = struct.unpack_from(f"<{count}Q", body, 8)
+    start = 8 * (1 + count)
+    if start + sum(lengths) != len(body):
+        return False
+    try:
+        msg = msgpack.unpackb(body[start : start + lengths[0]], raw=False, strict_map_key=False)
+    except (ValueError, TypeError, msgpack.UnpackException):
+        return False
+    return isinstance(msg, dict) and "python" in msg and "compression" in msg
 
 
 def _stop(client, cluster, futures, pids: dict) -> None:
