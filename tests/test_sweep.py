@@ -450,3 +450,95 @@ def test_cli_remedies_and_noise_reach_every_run(capsys):
                          "--vary", "scale=1:1.05:2", "--rate", "5000", "--T", "0.2",
                          "--deadzone", "0.02")  # fmt: skip
     assert code == 0 and "dead-zone 0.02 rad/s (outside Theorem 1)" in out
+
+
+# -- issue 18 item 14: a run budget, lazy chunks, the --out folder checked first ------------
+def test_item14_a_huge_grid_is_refused_by_the_run_budget_before_anything_is_built(arm):
+    import tracemalloc
+
+    spec = SweepSpec(axes=(Axis("scale", 0.9, 1.1, 10**9),))
+    tracemalloc.start()
+    try:
+        with pytest.raises(InputError, match=r"1e\+09 runs .* beyond the run budget max_runs = 1e\+06"):
+            sweep(arm, spec, gains=GAINS, T=0.1)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    # before: the 31 250 000 chunk tuples alone took 2.7 GB; the refusal allocates next to nothing
+    assert peak < 20e6, peak
+    with pytest.raises(InputError, match=r"max_runs must be an integer >= 1"):
+        sweep(arm, SweepSpec(axes=(Axis("scale", 0.9, 1.1, 3),)), gains=GAINS, max_runs=True)
+
+
+def test_item14_the_run_budget_is_inclusive_and_the_spans_are_lazy(arm):
+    from frictobs.sweep import chunk_spans
+
+    spec = SweepSpec(axes=(Axis("scale", 0.9, 1.1, 3), Axis("Fv", 0.0, 0.01, 2)))
+    assert len(sweep(arm, spec, gains=GAINS, T=0.05, max_runs=6)) == 6
+    with pytest.raises(InputError, match=r"6 runs \(3 x 2\), beyond the run budget max_runs = 5"):
+        sweep(arm, spec, gains=GAINS, T=0.05, max_runs=5)
+    spans = chunk_spans(10**12, 32)  # a list of these would not fit in any memory
+    assert len(spans) == 31_250_000_000 and spans[-1] == (10**12 - 32, 10**12)
+    assert spans[123_456_789] == (123_456_789 * 32, 123_456_790 * 32)
+    for size, chunk in ((0, 3), (1, 3), (7, 3), (9, 3), (10, 1), (5, 8)):
+        expected, a = [], 0  # the spans written out by hand: [a, min(a + chunk, size))
+        while a < size:
+            expected.append((a, min(a + chunk, size)))
+            a += chunk
+        assert list(chunk_spans(size, chunk)) == expected
+
+
+def test_item14_an_axis_value_is_linspace_bit_for_bit_without_building_the_axis():
+    rng = np.random.default_rng(14)
+    for _ in range(300):
+        low = float(rng.normal() * 10.0 ** rng.integers(-5, 5))
+        count = int(rng.integers(2, 200))
+        width = 0.0 if rng.random() < 0.1 else abs(rng.normal()) * 10.0 ** rng.integers(-320, 5)
+        axis = Axis("scale", low, low + width, count)
+        ref = np.linspace(axis.low, axis.high, count)
+        assert [axis.value(i) for i in range(count)] == ref.tolist()
+    huge = Axis("scale", 0.9, 1.1, 10**9)
+    assert huge.value(0) == 0.9 and huge.value(10**9 - 1) == 1.1
+    assert huge.value(5 * 10**8) == pytest.approx(0.9 + 0.2 * 5e8 / (1e9 - 1), rel=1e-15)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ("--vary", "scale=0.9:1.1:1e9"),
+        ("--monte-carlo", "1e12", "--spread", "10"),
+        ("--vary", "scale=0.9:1.1:1e5", "--vary", "Fv=0:0.01:1e5"),
+    ],
+)
+def test_item14_cli_a_sweep_beyond_the_budget_is_one_line_naming_max_runs(capsys, argv):
+    code, out, err = run(capsys, "sweep", *TABLE_II, *argv, "--T", "0.1", "--quiet")
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert "beyond the run budget max_runs = 1e+06; raise it with --max-runs" in err
+
+
+def test_item14_cli_max_runs_raises_the_budget(capsys):
+    code, out, err = run(
+        capsys, "sweep", *TABLE_II, "--vary", "scale=0.9:1.1:3", "--T", "0.05", "--max-runs", "2"
+    )
+    assert code == 2 and "3 runs (3), beyond the run budget max_runs = 2" in err
+    code, out, err = run(
+        capsys, "sweep", *TABLE_II, "--vary", "scale=0.9:1.1:3", "--T", "0.05", "--max-runs", "3", "--json"
+    )
+    assert code == 0 and json.loads(out)["spec"]["runs"] == 3
+
+
+@pytest.mark.parametrize("where", ["missing-folder/t.csv", "folder.csv"])
+def test_item14_cli_an_unwritable_out_is_found_before_the_sweep(capsys, tmp_path, monkeypatch, where):
+    import frictobs.sweep
+
+    (tmp_path / "folder.csv").mkdir()
+    target = tmp_path / where
+
+    def never(*args, **kwargs):
+        raise AssertionError("the sweep ran although its --out cannot be written")
+
+    monkeypatch.setattr(frictobs.sweep, "sweep", never)
+    code, out, err = run(capsys, "sweep", *TABLE_II, "--vary", "scale=0.9:1.1:3", "--out", str(target))
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert f"cannot write the sweep table {str(target)!r}" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder.csv"]

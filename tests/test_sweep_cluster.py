@@ -147,7 +147,7 @@ def test_a_worker_killed_mid_sweep_loses_no_run_and_duplicates_none(arm):
     finally:
         cluster.stop()
     assert cluster.workers[0].returncode == -signal.SIGKILL
-    assert sorted(received) == spans  # every chunk delivered exactly once
+    assert sorted(received) == list(spans)  # every chunk delivered exactly once
     runs = np.concatenate([parts[a]["run"] for a, _ in spans])
     assert list(runs) == list(range(spec.size))
     ref = sweep(arm, spec, gains=GAINS, chunk=24, **options)
@@ -285,3 +285,10 @@ def test_item13_a_scheduler_without_workers_is_refused_in_one_line(capsys, arm, 
     finally:
         cluster.stop()
     assert f"dask worker {cluster.address}" in str(info.value)
+
+
+@pytest.mark.parametrize("scheduler", ["threads", pytest.param("processes", marks=needs_dask)])
+def test_item14_more_chunks_than_in_flight_give_the_inline_table(arm, reference, scheduler):
+    # 12 one-run chunks on 1 worker: 4 chunks are submitted ahead, the rest as they complete
+    got = sweep(arm, SPEC, gains=GAINS, chunk=1, scheduler=scheduler, workers=1, **OPTIONS)
+    assert table_csv(got.columns) == reference

@@ -70,6 +70,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="threads or LocalCluster workers (default: cores)",
     )
     add("--chunk", type=positive_int, metavar="N", default=None, help="runs per chunk (default 32)")
+    add("--max-runs", type=positive_int, metavar="N", default=None,
+        help="the run budget: a sweep of more runs is refused before it starts (default 1e6)")  # fmt: skip
     add("--tolerance", type=finite_float, metavar="RAD", default=1e-3,
         help="a run is within when max |y| over the final window <= RAD (default 1e-3)")  # fmt: skip
     add("--out", metavar="FILE.csv|.parquet", default=None, help="write the table, one row per run")
@@ -107,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import InputError
     from ..problem import Gains
     from ..simulation import Compensation, Sampling
-    from ..sweep import DEFAULT_CHUNK, sweep
+    from ..sweep import DEFAULT_CHUNK, DEFAULT_MAX_RUNS, sweep
     from ..sweep.schedulers import check_scheduler
     from ..sweep.table import check_output_path, write_table
     from ._common import load_plant_arg
@@ -152,6 +154,7 @@ def run(args: argparse.Namespace) -> int:
     result = sweep(
         plant, spec, gains=gains, model=model, tolerance=args.tolerance, scheduler=args.scheduler,
         chunk=chunk, workers=args.workers, progress=not (args.json or args.quiet), x0=args.x0,
+        max_runs=DEFAULT_MAX_RUNS if args.max_runs is None else args.max_runs,
         xhat0=args.xhat0, T=args.T, compensation=remedy,
         sampling=Sampling(rate=args.rate, quantize=args.quantize, noise=args.noise),
     )  # fmt: skip

@@ -20,17 +20,19 @@ margin), :mod:`~frictobs.sweep.table` (CSV / parquet), :mod:`~frictobs.sweep.plo
 from __future__ import annotations
 
 from .params import NAMES, apply, nominal_value
-from .run import DEFAULT_CHUNK, SweepResult, chunk_spans, sweep
+from .run import DEFAULT_CHUNK, DEFAULT_MAX_RUNS, ChunkSpans, SweepResult, chunk_spans, sweep
 from .spec import Axis, SweepSpec, parse_axis
 from .summary import Margin, SweepSummary, margin, summarize, within
 from .task import METRIC_COLUMNS, VERDICTS, SweepTask, run_chunk
 
 __all__ = [
     "DEFAULT_CHUNK",
+    "DEFAULT_MAX_RUNS",
     "METRIC_COLUMNS",
     "NAMES",
     "VERDICTS",
     "Axis",
+    "ChunkSpans",
     "Margin",
     "SweepResult",
     "SweepSpec",

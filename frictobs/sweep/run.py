@@ -9,6 +9,7 @@ bit for every scheduler and chunk size.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,17 +26,47 @@ from .spec import SweepSpec
 from .summary import SweepSummary, summarize, within
 from .task import SweepTask
 
-__all__ = ["DEFAULT_CHUNK", "SweepResult", "chunk_spans", "sweep"]
+__all__ = ["DEFAULT_CHUNK", "DEFAULT_MAX_RUNS", "ChunkSpans", "SweepResult", "chunk_spans", "sweep"]
 
 #: Runs per chunk by default.
 DEFAULT_CHUNK = 32
+#: The run budget of a sweep by default (``max_runs``, ``--max-runs``): the table of a million
+#: runs holds about 200 MB.
+DEFAULT_MAX_RUNS = 1_000_000
 
 
-def chunk_spans(size: int, chunk: int) -> list[tuple[int, int]]:
-    """``[(0, chunk), (chunk, 2 chunk), ...]`` covering ``0..size-1``."""
+class ChunkSpans(Sequence):
+    """The chunks ``(0, chunk), (chunk, 2 chunk), ...`` covering runs ``0..size-1``, made on
+    demand (nothing is stored, however many chunks there are)."""
+
+    def __init__(self, size: int, chunk: int) -> None:
+        self.size, self.chunk = int(size), int(chunk)
+        self._starts = range(0, self.size, self.chunk)
+
+    def __len__(self) -> int:
+        return len(self._starts)
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            raise TypeError("ChunkSpans does not slice; iterate it (itertools.islice)")
+        a = self._starts[i]
+        return (a, min(a + self.chunk, self.size))
+
+    def __iter__(self) -> Iterator[tuple[int, int]]:
+        for a in self._starts:
+            yield (a, min(a + self.chunk, self.size))
+
+    def __repr__(self) -> str:
+        return f"ChunkSpans(size={self.size}, chunk={self.chunk})"
+
+
+def chunk_spans(size: int, chunk: int) -> ChunkSpans:
+    """The chunks ``(0, chunk), (chunk, 2 chunk), ...`` covering ``0..size-1``, lazily."""
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise InputError(f"chunk must be an integer >= 1 (runs per chunk), received {chunk!r}")
-    return [(a, min(a + int(chunk), size)) for a in range(0, size, int(chunk))]
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 0:
+        raise InputError(f"size must be an integer >= 0 (runs), received {size!r}")
+    return ChunkSpans(size, chunk)
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,6 +138,7 @@ def sweep(
     chunk: int = DEFAULT_CHUNK,
     workers: int | None = None,
     progress: bool = False,
+    max_runs: int = DEFAULT_MAX_RUNS,
     **options: Any,
 ) -> SweepResult:
     """Run every run of ``spec`` against the nominal ``plant`` with ``gains``.
@@ -133,6 +165,9 @@ def sweep(
         Threads or LocalCluster workers (default: the cores).
     progress : bool
         A tqdm bar of runs on stderr when it is a terminal.
+    max_runs : int
+        The run budget: a spec with more runs is refused before anything is built or run
+        (default :data:`DEFAULT_MAX_RUNS`; ``--max-runs``).
     **options
         ``x0``, ``xhat0``, ``T``, ``sampling``, ``integrator``, ``compensation`` of
         :func:`frictobs.simulation.simulate_batch`.
@@ -140,9 +175,9 @@ def sweep(
     Raises
     ------
     InputError
-        A bad spec, scheduler, chunk or tolerance; a run whose parameters make no valid
-        friction model (a grid is checked at its corners, which decide it, before anything
-        runs; a Monte Carlo spec on its first chunk).
+        A bad spec, scheduler, chunk or tolerance; more runs than ``max_runs``; a run whose
+        parameters make no valid friction model (a grid is checked at its corners, which
+        decide it, before anything runs; a Monte Carlo spec on its first chunk).
     """
     if not isinstance(spec, SweepSpec):
         raise InputError(f"spec must be a frictobs.sweep.SweepSpec, received {type(spec).__name__}")
@@ -150,6 +185,14 @@ def sweep(
         raise InputError(f"plant must be a frictobs Plant, received {type(plant).__name__}")
     check_scheduler(scheduler)
     tolerance = as_positive("tolerance [rad]", tolerance)
+    if isinstance(max_runs, bool) or not isinstance(max_runs, (int, np.integer)) or max_runs < 1:
+        raise InputError(f"max_runs must be an integer >= 1 (the run budget), received {max_runs!r}")
+    if spec.size > max_runs:
+        shape = " x ".join(str(n) for n in spec.shape)
+        raise InputError(
+            f"the sweep has {spec.size:.4g} runs ({shape}), beyond the run budget max_runs = "
+            f"{int(max_runs):.4g}; raise it with --max-runs (sweep(max_runs=...)) or sweep fewer runs"
+        )
     allowed = {"x0", "xhat0", "T", "sampling", "integrator", "compensation"}
     extra = set(options) - allowed
     if extra:

@@ -17,13 +17,14 @@ cancelled and the interrupt is re-raised.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import os
 import re
 import socket
 import struct
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -35,6 +36,8 @@ __all__ = ["CONNECT_TIMEOUT", "LOCAL_SCHEDULERS", "check_scheduler", "execute", 
 LOCAL_SCHEDULERS = ("inline", "threads", "processes")
 _ADDRESS = re.compile(r"^tcp://([A-Za-z0-9.\-]+|\[[0-9a-fA-F:]+\]):(\d{1,5})$")
 
+#: Chunks submitted ahead, per worker: enough to keep every worker busy.
+_IN_FLIGHT = 4
 #: [s] bound on reaching a ``tcp://`` scheduler: the TCP connect, its handshake, and a first worker.
 CONNECT_TIMEOUT = 5.0
 #: [bytes] the largest handshake a Dask scheduler is believed to send (it sends about 60).
@@ -63,7 +66,7 @@ def _cores() -> int:
 
 def execute(
     task: SweepTask,
-    chunks: Sequence[tuple[int, int]],
+    chunks: Iterable[tuple[int, int]],
     *,
     scheduler: str = "inline",
     on_chunk: OnChunk,
@@ -80,17 +83,18 @@ def execute(
         _dask(task, chunks, on_chunk, scheduler, workers or _cores())
 
 
-def _threads(task: SweepTask, chunks: Sequence[tuple[int, int]], on_chunk: OnChunk, workers: int) -> None:
+def _threads(task: SweepTask, chunks: Iterable[tuple[int, int]], on_chunk: OnChunk, workers: int) -> None:
     from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
     import numba
 
-    if not chunks:
+    spans = iter(chunks)  # taken one by one: a long sweep's chunks are never all in memory
+    first = next(spans, None)
+    if first is None:
         return
     cancel = threading.Event()
-    a, b = chunks[0]  # the first chunk alone: compiles (or loads) the kernel and starts numba's threads
+    a, b = first  # the first chunk alone: compiles (or loads) the kernel and starts numba's threads
     on_chunk(a, b, run_chunk(task, a, b, threads=1))
-    chunks = chunks[1:]
     # numba's workqueue layer cannot run parallel kernels from two threads at once
     try:
         layer = numba.threading_layer()
@@ -105,13 +109,16 @@ def _threads(task: SweepTask, chunks: Sequence[tuple[int, int]], on_chunk: OnChu
             return run_chunk(task, a, b, threads=1, cancel=cancel)
 
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="frictobs-sweep")
-    futures = {pool.submit(one, a, b): (a, b) for a, b in chunks}
+    futures: dict = {}
     try:
-        pending = set(futures)
-        while pending:
-            done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+        while True:
+            for a, b in itertools.islice(spans, _IN_FLIGHT * workers - len(futures)):
+                futures[pool.submit(one, a, b)] = (a, b)
+            if not futures:
+                break
+            done, _ = wait(futures, timeout=0.1, return_when=FIRST_COMPLETED)
             for f in done:
-                a, b = futures[f]
+                a, b = futures.pop(f)
                 on_chunk(a, b, f.result())
     except BaseException:
         cancel.set()
@@ -123,7 +130,7 @@ def _threads(task: SweepTask, chunks: Sequence[tuple[int, int]], on_chunk: OnChu
 
 
 def _dask(
-    task: SweepTask, chunks: Sequence[tuple[int, int]], on_chunk: OnChunk, scheduler: str, workers: int
+    task: SweepTask, chunks: Iterable[tuple[int, int]], on_chunk: OnChunk, scheduler: str, workers: int
 ) -> None:
     try:
         from dask.distributed import Client, LocalCluster
@@ -162,23 +169,28 @@ def _dask(
                 f"{CONNECT_TIMEOUT:g} s); start one with `dask worker {scheduler}`"
             ) from None
     token = f"{os.getpid()}-{np.random.SeedSequence().entropy:x}"[:40]
-    futures = []
+    futures: list = []
+    span: dict = {}
+    spans = iter(chunks)  # submitted a window at a time: the chunks are never all in memory
+    window = _IN_FLIGHT * max(workers, len(client.scheduler_info().get("workers", ())))
     try:
-        futures = [
-            client.submit(run_chunk, task, a, b, threads=1, key=f"frictobs-sweep-{token}-{a}-{b}", retries=2)
-            for a, b in chunks
-        ]
-        span = {f.key: c for f, c in zip(futures, chunks, strict=True)}
-        pending = list(futures)
-        while pending:  # poll, so that Ctrl-C is seen within 0.05 s
-            ready = [f for f in pending if f.done()]
+        while True:
+            for a, b in itertools.islice(spans, window - len(futures)):
+                f = client.submit(
+                    run_chunk, task, a, b, threads=1, key=f"frictobs-sweep-{token}-{a}-{b}", retries=2
+                )
+                futures.append(f)
+                span[f.key] = (a, b)
+            if not futures:
+                break
+            ready = [f for f in futures if f.done()]  # polled, so that Ctrl-C is seen within 0.05 s
             if not ready:
                 time.sleep(0.05)
                 continue
             keys = {f.key for f in ready}
-            pending = [f for f in pending if f.key not in keys]
+            futures = [f for f in futures if f.key not in keys]
             for f in ready:
-                a, b = span[f.key]
+                a, b = span.pop(f.key)
                 on_chunk(a, b, f.result())
     except BaseException:
         _stop(client, cluster, futures, pids)

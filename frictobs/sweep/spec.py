@@ -73,6 +73,22 @@ class Axis:
         """The axis values (``numpy.linspace``)."""
         return np.linspace(self.low, self.high, self.count)
 
+    def value(self, i: int) -> float:
+        """``values[i]`` without building the axis: the same floating-point operations as
+        ``numpy.linspace`` (``i * step + low``, the last value ``high``), so a run's value is
+        the same bit for bit and costs O(1) however long the axis is."""
+        i = int(i)
+        if not 0 <= i < self.count:
+            raise InputError(f"{self.name}: index {i} outside 0..{self.count - 1}")
+        if self.count == 1:
+            return self.low
+        if i == self.count - 1:
+            return self.high
+        div = self.count - 1
+        delta = self.high - self.low
+        step = delta / div
+        return float(i / div * delta + self.low) if step == 0 else float(i * step + self.low)
+
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "low": self.low, "high": self.high, "count": self.count}
 
@@ -184,7 +200,7 @@ class SweepSpec:
             raise InputError(f"run index {index} outside 0..{self.size - 1}")
         if self.axes:
             idx = np.unravel_index(index, self.shape)
-            return {a.name: float(a.values[i]) for a, i in zip(self.axes, idx, strict=True)}
+            return {a.name: a.value(i) for a, i in zip(self.axes, idx, strict=True)}
         if friction is None:
             raise InputError("Monte Carlo friction needs a plant with a friction model")
         rng = self.rng(index)

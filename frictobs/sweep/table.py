@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import csv
 import io
+import os
+import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -24,10 +26,14 @@ __all__ = ["check_output_path", "table_csv", "write_table"]
 
 
 def check_output_path(path: str) -> str:
-    """``path`` if it ends in ``.csv`` or ``.parquet`` (and pyarrow is there for parquet)."""
+    """``path`` if it ends in ``.csv`` or ``.parquet`` (and pyarrow is there for parquet), is
+    not a folder, and a file can be created in its folder (tried, as the atomic write will:
+    a temporary file made and removed), so that a sweep does not run for nothing."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise InputError(f"path must be a file name, received {type(path).__name__}")
     suffix = Path(path).suffix.lower()
     if suffix not in (".csv", ".parquet"):
-        raise InputError(f"--out must end in .csv or .parquet, received {path!r}")
+        raise InputError(f"--out must end in .csv or .parquet, received {str(path)!r}")
     if suffix == ".parquet":
         try:
             import pyarrow  # noqa: F401
@@ -35,6 +41,18 @@ def check_output_path(path: str) -> str:
             raise InputError(
                 f"--out {path!r}: parquet needs pyarrow (pip install pyarrow); write .csv instead"
             ) from None
+    target = Path(path)
+    if target.is_dir():
+        raise InputError(f"cannot write the sweep table {str(path)!r}: it is a folder")
+    folder = target.parent if str(target.parent) else Path(".")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".probe", dir=folder)
+    except OSError as exc:
+        raise InputError(
+            f"cannot write the sweep table {str(path)!r}: {exc.strerror or exc} (checked before the sweep)"
+        ) from None
+    os.close(fd)
+    os.unlink(probe)
     return path
 
 
