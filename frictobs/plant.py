@@ -9,7 +9,6 @@ controllable and (C, A) observable (the standing assumptions of section III).
 
 from __future__ import annotations
 
-import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -199,13 +198,10 @@ def _check_numeric(value: Any, where: str) -> None:
 
 def load_plant(path: str | Path) -> Plant:
     """Read a plant file (TOML with A, B, C, E and a ``[friction]`` table)."""
-    if not isinstance(path, (str, os.PathLike)):
-        raise PlantFileError(f"a plant file is named by a path (str or Path), received {path!r}")
+    from ._jsonio import read_input_bytes
+
+    raw = read_input_bytes(path, what="plant file", error=PlantFileError)
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise PlantFileError(f"cannot read plant file {str(path)!r}: {exc.strerror or exc}") from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -217,6 +213,11 @@ def load_plant(path: str | Path) -> Plant:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise PlantFileError(f"plant file {str(path)!r} is not valid TOML: {exc}") from None
+    except ValueError as exc:  # an integer of more than sys.get_int_max_str_digits() digits
+        why = str(exc).split(";")[0].strip()
+        raise PlantFileError(f"plant file {str(path)!r} holds a number that cannot be read: {why}") from None
+    except RecursionError:
+        raise PlantFileError(f"plant file {str(path)!r} is nested too deeply to be a plant file") from None
     return Plant.from_dict(data, source=str(path))
 
 

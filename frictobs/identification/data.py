@@ -10,6 +10,7 @@ and optional gross outliers.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -97,11 +98,12 @@ def read_friction_csv(path: str | Path) -> FrictionData:
         that is not a finite number (the message names the line and the cell).
     """
     name = str(path)
+    from .._jsonio import read_input_bytes
+
+    raw = read_input_bytes(path, what="data file", error=DataError)
     try:
-        with open(path, encoding="utf-8-sig", newline="") as fh:
-            rows = [(i, row) for i, row in enumerate(csv.reader(fh), start=1) if any(c.strip() for c in row)]
-    except OSError as exc:
-        raise DataError(f"cannot read data file {name!r}: {exc.strerror or exc}") from None
+        fh = io.StringIO(raw.decode("utf-8-sig"), newline="")
+        rows = [(i, row) for i, row in enumerate(csv.reader(fh), start=1) if any(c.strip() for c in row)]
     except UnicodeDecodeError as exc:
         raise DataError(
             f"{name}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); need a CSV"

@@ -28,7 +28,7 @@ from ..errors import DataError, InputError
 from ..friction import FrictionModel, StribeckBranch
 from .model import PARAMETERS
 
-__all__ = ["BranchLaw", "draw_frictions"]
+__all__ = ["BranchLaw", "draw_frictions", "fit_laws"]
 
 #: Internal coordinates (Fc, Fs - Fc, vs, Fv, delta) from reported (Fs, Fc, vs, Fv, delta).
 _TO_INTERNAL = np.array(
@@ -47,8 +47,19 @@ def _float(where: str, x: Any) -> float:
     if isinstance(x, str) and x in ("inf", "-inf"):
         return math.inf if x == "inf" else -math.inf
     if isinstance(x, bool) or not isinstance(x, numbers.Real):
-        raise InputError(f"{where} must be a number, received {x!r}")
-    return float(x)
+        raise InputError(f"{where} must be a number, received {x!r}"[:300])
+    try:
+        return float(x)
+    except OverflowError:
+        digits = int(int(x).bit_length() * math.log10(2)) + 1
+        raise InputError(
+            f"{where} must be a double-precision number, received an integer of ~{digits} digits"
+        ) from None
+
+
+#: Relative tolerance on the symmetry and the smallest eigenvalue of a fit's covariance
+#: (the fit computes it as a product of a factor and its transpose: rounding only).
+_COVARIANCE_TOL = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,18 +105,41 @@ class BranchLaw:
             raise InputError(
                 f"{side}.covariance.parameters must be {list(PARAMETERS)}, received {list(order)}"
             )
+        if not all(math.isfinite(v) for v in values):
+            raise InputError(
+                f"{side}: the estimates {list(PARAMETERS)} must be finite, received {values.tolist()}"
+            )
+        if (
+            not isinstance(rows, list)
+            or not all(isinstance(r, list) and len(r) == 5 for r in rows)
+            or len(rows) != 5
+        ):
+            raise InputError(f"{side}.covariance.matrix must be 5 x 5 (a list of 5 lists of 5 numbers)")
         cov = np.array([[_float(f"{side}.covariance", x) for x in row] for row in rows])
-        if cov.shape != (5, 5):
-            raise InputError(f"{side}.covariance.matrix must be 5 x 5, received shape {cov.shape}")
         if not np.all(np.isfinite(cov)):
             bad = [p for p, var in zip(PARAMETERS, np.diag(cov), strict=True) if not np.isfinite(var)]
             raise DataError(
                 f"{side} velocities: {bad} have infinite variance (not identified by the data); "
                 "cannot draw friction models from this fit"
             )
+        var = np.diag(cov)
+        if np.any(var < 0):
+            bad = {p: float(v) for p, v in zip(PARAMETERS, var, strict=True) if v < 0}
+            raise InputError(f"{side}.covariance: negative variances {bad}; a covariance has none")
+        scale = max(float(var.max()), 1e-300)
+        if np.abs(cov - cov.T).max() > _COVARIANCE_TOL * scale:
+            raise InputError(f"{side}.covariance.matrix is not symmetric; a covariance is")
+        low = float(np.linalg.eigvalsh(0.5 * (cov + cov.T)).min())
+        if low < -_COVARIANCE_TOL * scale:
+            raise InputError(
+                f"{side}.covariance.matrix has the eigenvalue {low:.3g} < 0 (relative to its largest "
+                f"variance {scale:.3g}): not a covariance (positive semidefinite)"
+            )
+        form = d.get("form", "exp")
+        if form not in ("exp", "rational"):
+            raise InputError(f"{side}.form must be 'exp' or 'rational', received {form!r}"[:300])
         mean = _TO_INTERNAL @ values
         cov_int = _TO_INTERNAL @ cov @ _TO_INTERNAL.T
-        scale = max(float(np.abs(np.diag(cov)).max()), 1e-300)
         free = np.diag(cov_int) > 1e-12 * scale
         sub = cov_int[np.ix_(free, free)]
         sub = 0.5 * (sub + sub.T)
@@ -113,8 +147,7 @@ class BranchLaw:
             factor = np.linalg.cholesky(sub)
         except np.linalg.LinAlgError:
             w, V = np.linalg.eigh(sub)
-            factor = V * np.sqrt(np.clip(w, 0.0, None))
-        form = d.get("form", "exp")
+            factor = V * np.sqrt(np.clip(w, 0.0, None))  # eigenvalues >= -1e-9 scale: rounding
         return cls(side=side, form=form, mean=mean, free=free, factor=factor)
 
     def valid(self, theta: np.ndarray) -> bool:
@@ -135,6 +168,31 @@ class BranchLaw:
             f"{self.side} velocities: fewer than 1 in {_MAX_TRIES} draws from the covariance satisfy "
             "Fs >= Fc >= 0, vs > 0, delta >= 1; the fit is too uncertain to draw friction models from"
         )
+
+
+def fit_laws(fit: Any, *, what: str = "fit") -> tuple[BranchLaw, BranchLaw]:
+    """The laws of the positive and negative branches of the ``frictobs fit --json`` object ``fit``.
+
+    Raises
+    ------
+    InputError
+        ``fit`` is not a mapping with ``positive`` and ``negative`` branch tables (a design
+        file is named as such), or a branch is malformed (:meth:`BranchLaw.from_dict`).
+    """
+    if not isinstance(fit, Mapping):
+        raise InputError(
+            f"{what} must be the JSON object of `frictobs fit --json`, received {type(fit).__name__}"
+        )
+    missing = [s for s in ("positive", "negative") if s not in fit]
+    if missing:
+        looks = "; it looks like a design file (it has L and k)" if {"L", "k"} <= set(fit) else ""
+        raise InputError(
+            f"{what} is not the JSON of `frictobs fit --json`: it lacks the branch table(s) {missing}{looks}"
+        )
+    return (
+        BranchLaw.from_dict(fit["positive"], "positive"),
+        BranchLaw.from_dict(fit["negative"], "negative"),
+    )
 
 
 def _count(name: str, x: Any, low: int) -> int:
@@ -175,11 +233,7 @@ def draw_frictions(fit: Any, count: int, *, seed: int = 0) -> tuple[FrictionMode
     seed = _count("seed", seed, 0)
     if hasattr(fit, "to_dict") and not isinstance(fit, Mapping):
         fit = fit.to_dict()
-    if not isinstance(fit, Mapping) or "positive" not in fit or "negative" not in fit:
-        raise InputError(
-            "draw_frictions needs the JSON object of frictobs fit --json (with positive, negative)"
-        )
-    laws = [BranchLaw.from_dict(fit[side], side) for side in ("positive", "negative")]
+    laws = fit_laws(fit, what="fit")
     out = []
     for i in range(count):
         rng = np.random.default_rng([seed, i])

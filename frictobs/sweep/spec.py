@@ -158,13 +158,9 @@ class SweepSpec:
             if (self.spread > 0) == (self.fit is not None):
                 raise InputError("--monte-carlo N needs exactly one law: --spread PCT or --from-fit FIT.json")
             if self.fit is not None:
-                from ..identification.draw import BranchLaw
+                from ..identification.draw import fit_laws
 
-                object.__setattr__(
-                    self,
-                    "_laws",
-                    tuple(BranchLaw.from_dict(self.fit[s], s) for s in ("positive", "negative")),
-                )
+                object.__setattr__(self, "_laws", fit_laws(self.fit, what="fit"))
         elif self.spread or self.fit is not None:
             raise InputError("--spread and --from-fit apply to --monte-carlo N, not to a grid")
 
