@@ -20,7 +20,7 @@ import threading
 import warnings
 from collections.abc import Iterator, Sequence
 
-from .errors import FrictobsError
+from .errors import FrictobsError, InputError
 
 __all__ = ["Terminated", "build_parser", "main"]
 
@@ -94,25 +94,80 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _GuardedStdout:
+    """``sys.stdout`` while a command runs: a failed write or flush (a full disk, /dev/full, an
+    I/O error) becomes an :class:`InputError` naming standard output; a closed pipe stays a
+    ``BrokenPipeError`` (the reader went away: not an error)."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+
+    def _guard(self, method: str, *args):
+        try:
+            return getattr(self._stream, method)(*args)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise InputError(f"cannot write to standard output: {exc.strerror or exc}") from None
+        except ValueError as exc:  # the stream was closed (an I/O operation on a closed file)
+            raise InputError(f"cannot write to standard output: {exc}") from None
+
+    def write(self, text: str) -> int:
+        return self._guard("write", text)
+
+    def writelines(self, lines) -> None:
+        self._guard("writelines", lines)
+
+    def flush(self) -> None:
+        self._guard("flush")
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+def _discard_stdout(stream) -> None:
+    """After a failed write, point file descriptor 1 at /dev/null so that the interpreter's
+    final flush of what is still buffered neither fails nor prints a second message."""
+    import os
+
+    if stream is sys.__stdout__ and stream is not None:
+        with contextlib.suppress(OSError, ValueError):  # fd 1 may be gone: nothing is left to flush
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, stream.fileno())
+            os.close(devnull)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    if sys.stdout is None:  # started with file descriptor 1 closed (`frictobs ... >&-`)
+        if sys.stderr is not None:
+            sys.stderr.write(
+                "frictobs: error: standard output is closed; redirect it to a file or /dev/null\n"
+            )
+        return 2
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 2
+    stdout = sys.stdout
+    sys.stdout = _GuardedStdout(stdout)  # type: ignore[assignment]
     try:
         with warnings.catch_warnings(), _terminate_as_interrupt():
             # numpy's overflow/invalid-value warnings are not messages for the user: every
             # decision compares against its own rounding bound and a non-finite value fails its
             # check, and what cannot be computed is refused with an error of its own
             warnings.simplefilter("ignore", RuntimeWarning)
-            return int(args._module.run(args))
+            code = int(args._module.run(args))
+            sys.stdout.flush()  # inside the handlers: a full disk is reported, not lost at exit
+            return code
     except Terminated:
         sys.stderr.write("frictobs: terminated\n")
         return 143
     except FrictobsError as exc:
         msg = " ".join(str(exc).split())
         sys.stderr.write(f"frictobs {args.command}: error: {msg}\n")
+        if msg.startswith("cannot write to standard output"):
+            _discard_stdout(stdout)
         return exc.exit_code
     except KeyboardInterrupt:
         sys.stderr.write("frictobs: interrupted\n")
@@ -122,8 +177,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         import os
 
         devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        os.dup2(devnull, stdout.fileno())
         return 0
+    finally:
+        sys.stdout = stdout
 
 
 if __name__ == "__main__":  # pragma: no cover

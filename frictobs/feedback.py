@@ -52,6 +52,11 @@ def _check_poles(poles: object, n: int) -> np.ndarray:
             f"closed-loop poles of magnitude {np.max(np.abs(arr)):.3g} are beyond what double precision can "
             "place (at most 1e100 rad/s); choose slower poles"
         )
+    if np.min(np.abs(arr)) < 1e-100:
+        raise InputError(
+            f"closed-loop poles of magnitude {np.min(np.abs(arr)):.3g} are below what double precision can "
+            "place (at least 1e-100 rad/s); choose faster poles"
+        )
     if np.any(arr.real >= 0):
         raise InputError(
             f"closed-loop poles must have negative real part (Theorem 2), received {arr.tolist()}"
@@ -76,6 +81,8 @@ def _ackermann(A: np.ndarray, B: np.ndarray, poles: np.ndarray) -> np.ndarray:
 
 def _placement_error(A: np.ndarray, B: np.ndarray, N: np.ndarray, poles: np.ndarray) -> float:
     """Largest relative distance between requested and achieved poles (matched greedily)."""
+    if not np.all(np.isfinite(N)):
+        return np.inf
     got = list(np.linalg.eigvals(A + B @ N))
     worst = 0.0
     for p in sorted(poles, key=abs, reverse=True):
@@ -115,13 +122,18 @@ def place(
     arr = _check_poles(poles, n)
     if not is_controllable(A, B):
         raise StructureError("(A, B) is not controllable: the poles cannot be placed")
-    repeated = len({complex(round(p.real, 12), round(p.imag, 12)) for p in arr}) < n
+    scale = float(np.max(np.abs(arr)))  # repeated up to 12 digits relative to the fastest pole
+    repeated = len({complex(round(p.real / scale, 12), round(p.imag / scale, 12)) for p in arr}) < n
     if method == "python-control":
         import control
 
         N = -np.atleast_2d(np.asarray(control.place(A, B, arr), dtype=float))
     elif method == "ackermann" or (method == "scipy" and repeated):
-        N = _ackermann(A, B, arr)
+        with np.errstate(all="ignore"):
+            try:
+                N = _ackermann(A, B, arr)
+            except np.linalg.LinAlgError as exc:
+                raise InfeasibleError(f"pole placement failed ({exc}); choose other poles") from None
     elif method == "scipy":
         from scipy.signal import place_poles
 
@@ -162,13 +174,19 @@ def default_feedback(A: np.ndarray, B: np.ndarray, bandwidth: float) -> tuple[np
     n = A.shape[0]
     try:
         N = place(A, B, default_poles(n, bandwidth))
-    except InfeasibleError:
-        N = None  # an ill-conditioned placement: the LQR gain below is always stabilising
+    except (InfeasibleError, InputError):
+        # an ill-conditioned placement, or poles too slow or fast to place in double precision:
+        # the LQR gain below is always stabilising
+        N = None
     if N is not None and hurwitz(A + B @ N).is_hurwitz:
         return N, "place (scipy)"
     for q, r in ((bandwidth**2, 1.0 / bandwidth**2), (1.0, 1.0)):
-        N = lqr(A, B, np.eye(n) * q, r)
-        if hurwitz(A + B @ N).is_hurwitz:
+        try:
+            with np.errstate(all="ignore"):
+                N = lqr(A, B, np.eye(n) * q, r)
+        except (np.linalg.LinAlgError, ValueError, OverflowError):
+            continue  # a weighting beyond double precision (bandwidth near 1e-150): the next one
+        if np.all(np.isfinite(N)) and hurwitz(A + B @ N).is_hurwitz:
             return N, "lqr"
     raise InfeasibleError(
         "neither pole placement nor LQR gave a Hurwitz A + B N for this plant; give N or --poles"

@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 
 from ._validate import as_positive
+from .errors import InputError
 from .noise import NoiseGain, NoiseRMS, noise_gain, noise_rms
 from .problem import Gains, Problem
 from .sampled import SampledCheck, sampled_check
@@ -24,8 +25,21 @@ __all__ = ["LabReport", "encoder_quantum", "lab_report"]
 
 
 def encoder_quantum(counts: float, gear_ratio: float = 1.0) -> float:
-    """One encoder count in units of y [rad]: 2 pi / (counts * gear_ratio)."""
-    return 2.0 * math.pi / (as_positive("quantize", counts) * as_positive("gear_ratio", gear_ratio))
+    """One encoder count in units of y [rad]: 2 pi / (counts * gear_ratio).
+
+    Raises
+    ------
+    InputError
+        ``counts`` or ``gear_ratio`` not positive, or a count so coarse that it is not a finite
+        double (``quantize = 1e-300`` with ``gear_ratio = 1e-10``).
+    """
+    q = 2.0 * math.pi / (as_positive("quantize", counts) * as_positive("gear_ratio", gear_ratio))
+    if not math.isfinite(q):
+        raise InputError(
+            f"quantize = {counts:g} counts per revolution with gear_ratio = {gear_ratio:g} makes one count "
+            "larger than double precision holds; give more counts per revolution"
+        )
+    return q
 
 
 @dataclass(frozen=True)

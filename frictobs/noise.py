@@ -195,14 +195,19 @@ def noise_rms(problem: Problem, gains: Gains, *, rate: float, sigma: float) -> N
 
     if gains.N is None:
         raise InputError("the predicted noise RMS needs N (the sampled loop includes the feedback)")
+    if isinstance(sigma, bool) or not isinstance(sigma, (int, float, np.integer, np.floating)):
+        raise InputError(f"sigma must be a number [rad], received {sigma!r}")
+    sigma = float(sigma)
+    if not (math.isfinite(sigma) and sigma >= 0):
+        raise InputError(f"sigma must be finite and >= 0 [rad], received {sigma!r}")
     loop = sampled_loop(problem, gains, rate=rate, friction_slope=problem.lam)
+    # the RMS is linear in sigma: computed for sigma = 1 and scaled, so that no sigma**2 overflows
     k = gains.k.reshape(1, -1)
-    W = sigma**2 * np.eye(problem.plant.m)
     rho = loop.spectral_radius
-    feed = float(np.sqrt((k @ W @ k.T).item()))
+    feed = sigma * float(np.sqrt((k @ k.T).item()))
     if not rho < 1.0:
-        return NoiseRMS(math.inf, feed, float(sigma), float(rate), rho)
-    X = solve_discrete_lyapunov(loop.A, loop.Bw @ W @ loop.Bw.T)
+        return NoiseRMS(math.inf, feed, sigma, float(rate), rho)
+    X = solve_discrete_lyapunov(loop.A, loop.Bw @ loop.Bw.T)
     Cs = loop.Cs
-    var = float((Cs @ X @ Cs.T).item()) + float((k @ W @ k.T).item())
-    return NoiseRMS(math.sqrt(max(var, 0.0)), feed, float(sigma), float(rate), rho)
+    var = float((Cs @ X @ Cs.T).item()) + float((k @ k.T).item())
+    return NoiseRMS(sigma * math.sqrt(max(var, 0.0)), feed, sigma, float(rate), rho)

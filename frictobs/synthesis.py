@@ -58,6 +58,10 @@ def _limit(name: str, value: Any) -> float | None:
         raise InputError(
             f"{name} = {x:g} is beyond what double precision can design with; give at most 1e150"
         )
+    if x < 1e-150:
+        raise InputError(
+            f"{name} = {x:g} is below what double precision can design with; give at least 1e-150"
+        )
     return x
 
 

@@ -47,8 +47,41 @@ def empty_record(n: int, m: int) -> Record:
     )  # fmt: skip
 
 
+#: [bytes] the most the recorded time series of one run may take (the recording budget that
+#: ``max_samples`` sets is checked against it before anything is allocated).
+MAX_RECORD_BYTES = 4 * 2**30
+
+
+def record_bytes(n: int, m: int, count: int) -> int:
+    """Bytes of the arrays of :func:`new_record`: t, u, f, vh (8 each), z (16 n), ym (8 m), mode (1)."""
+    return int(count) * (8 * (4 + 2 * n + m) + 1)
+
+
 def new_record(n: int, m: int, count: int, stride: int) -> Record:
-    """Preallocated arrays for ``count`` recorded samples."""
+    """Preallocated arrays for ``count`` recorded samples.
+
+    Raises
+    ------
+    InputError
+        The arrays would take more than :data:`MAX_RECORD_BYTES`, or cannot be allocated.
+    """
+    need = record_bytes(n, m, count)
+    if need > MAX_RECORD_BYTES:
+        raise InputError(
+            f"recording {count} samples of {2 * n} states needs {need / 2**30:.3g} GiB, beyond the "
+            f"recording budget of {MAX_RECORD_BYTES / 2**30:g} GiB; lower max_samples (Recording("
+            f"max_samples=...), --max-samples) to at most {MAX_RECORD_BYTES // record_bytes(n, m, 1)}"
+        )
+    try:
+        return _allocate(n, m, count, stride)
+    except MemoryError:
+        raise InputError(
+            f"cannot allocate the {need / 2**30:.3g} GiB that recording {count} samples needs; lower "
+            "max_samples (Recording(max_samples=...), --max-samples)"
+        ) from None
+
+
+def _allocate(n: int, m: int, count: int, stride: int) -> Record:
     return Record(
         on=True, stride=stride, t=np.empty(count), z=np.empty((count, 2 * n)), u=np.empty(count),
         f=np.empty(count), vh=np.empty(count), ym=np.empty((count, m)), mode=np.empty(count, dtype=np.int8),
