@@ -30,16 +30,18 @@ def encoder_quantum(counts: float, gear_ratio: float = 1.0) -> float:
     Raises
     ------
     InputError
-        ``counts`` or ``gear_ratio`` not positive, or a count so coarse that it is not a finite
-        double (``quantize = 1e-300`` with ``gear_ratio = 1e-10``).
+        ``counts`` or ``gear_ratio`` not positive, or fewer than one count per revolution of y
+        (``counts * gear_ratio < 1``: such an encoder cannot tell two positions of y apart
+        within a revolution, and ``quantize = 1e-300`` makes a count of 6e300 rad).
     """
-    q = 2.0 * math.pi / (as_positive("quantize", counts) * as_positive("gear_ratio", gear_ratio))
-    if not math.isfinite(q):
+    counts = as_positive("quantize", counts)
+    gear_ratio = as_positive("gear_ratio", gear_ratio)
+    if not counts * gear_ratio >= 1.0:
         raise InputError(
-            f"quantize = {counts:g} counts per revolution with gear_ratio = {gear_ratio:g} makes one count "
-            "larger than double precision holds; give more counts per revolution"
+            f"quantize * gear_ratio = {counts:g} * {gear_ratio:g} counts per revolution of y is below "
+            "one count per revolution; give the encoder's counts per revolution (e.g. 20000)"
         )
-    return q
+    return 2.0 * math.pi / (counts * gear_ratio)
 
 
 @dataclass(frozen=True)

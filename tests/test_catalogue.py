@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -82,6 +83,9 @@ FILES: dict[str, str | bytes] = {
     "list.json": "[1, 2, 3]",
     "deep.json": "[" * 100_000 + "]" * 100_000,
     "null_format.json": '{"format": null}',
+    # issue 18 item 15: numbers Python will not convert, nesting beyond its recursion limit
+    "p_5000_digits.toml": _arm("Fs = 0.57", "Fs = " + "1" * 5000),
+    "deep3000.toml": "A = " + "[" * 3000 + "]" * 3000 + "\n",
 }
 
 
@@ -131,6 +135,31 @@ def files(tmp_path_factory) -> dict[str, str]:
     friction = json.loads(json.dumps(design["plant"]))
     friction["friction"]["positive"]["vs"] = 0.0027
     edited("d_friction.json", plant=friction, lambda_source="given")
+    text = json.dumps(design)  # k as an integer of 5000 digits (Python's limit is 4300)
+    (folder / "d_5000_digits.json").write_text(
+        text.replace(json.dumps(design["k"]), "[" + "9" * 5000 + "]", 1)
+    )
+    paths["d_5000_digits.json"] = str(folder / "d_5000_digits.json")
+    from frictobs.identification import read_friction_csv
+
+    fit = json.loads(json.dumps(_fit_of(read_friction_csv(ARM_CSV)).to_dict(), default=str))
+
+    def fit_file(name: str, edit: Callable[[dict], object]) -> None:
+        data = json.loads(json.dumps(fit))
+        edit(data)
+        (folder / name).write_text(json.dumps(data))
+        paths[name] = str(folder / name)
+
+    fit_file("fit.json", lambda d: None)
+    fit_file("f_no_negative.json", lambda d: d.pop("negative"))
+    fit_file(
+        "f_negative_variance.json", lambda d: d["negative"]["covariance"]["matrix"][2].__setitem__(2, -1e-6)
+    )
+    fit_file("f_5000_digits.json", lambda d: None)
+    raw = (folder / "f_5000_digits.json").read_text()
+    (folder / "f_5000_digits.json").write_text(raw.replace('"Fs": ', '"Fs": ' + "7" * 5000 + ', "x": ', 1))
+    paths["fifo"] = str(folder / "fifo")
+    os.mkfifo(folder / "fifo")
     base = json.loads(BASELINE.read_text())
     base["accuracy"][0]["value"] = None
     (folder / "b_null.json").write_text(json.dumps(base))
@@ -485,6 +514,71 @@ CASES: dict[str, Case] = {
     "tradeoff noise gain 0": Case((T, "--max-noise-gain", "0"), 2, "noise"),
     "tradeoff json and csv": Case((T, "--json", "--csv"), 2, "not allowed"),
     "tradeoff lambda nan": Case((T, "--lambda", "nan"), 2, "lambda"),
+    # -- issue 18 item 15: inputs that gave tracebacks, hangs or MemoryErrors
+    "item15 design with a 5000-digit integer": Case(
+        (SIM, "--design", "{d_5000_digits.json}", "--T", "0.01"), 2, "holds a number that cannot be read"
+    ),
+    "item15 plant with a 5000-digit integer": Case(
+        (S, *LAM, "--plant", "{p_5000_digits.toml}"), 2, "holds a number that cannot be read"
+    ),
+    "item15 fit with a 5000-digit integer": Case(
+        ("sweep", *GAINS, "--N", "-8", "-0.9", "--monte-carlo", "2", "--from-fit", "{f_5000_digits.json}"),
+        2,
+        "holds a number that cannot be read",
+    ),
+    "item15 toml nested 3000 deep": Case((S, *LAM, "--plant", "{deep3000.toml}"), 2, "nested too deeply"),
+    "item15 from-fit a design": Case(
+        ("sweep", *GAINS, "--N", "-8", "-0.9", "--monte-carlo", "2", "--from-fit", "{design.json}"),
+        2,
+        "it lacks the branch table(s) ['positive', 'negative']; it looks like a design file",
+    ),
+    "item15 from-fit a list": Case(
+        ("sweep", *GAINS, "--N", "-8", "-0.9", "--monte-carlo", "2", "--from-fit", "{list.json}"),
+        2,
+        "fit must be the JSON object of `frictobs fit --json`, received list",
+    ),
+    "item15 from-fit without negative": Case(
+        ("sweep", *GAINS, "--N", "-8", "-0.9", "--monte-carlo", "2", "--from-fit", "{f_no_negative.json}"),
+        2,
+        "it lacks the branch table(s) ['negative']",
+    ),
+    "item15 radius 1e-300": Case(
+        (S, *LAM, "--max-pole-radius", "1e-300"), 2, "max_pole_radius = 1e-300 is below what double precision"
+    ),
+    "item15 tradeoff radius 1e-300": Case(
+        (T, "--max-pole-radius", "1e-300"), 2, "is below what double precision"
+    ),
+    "item15 poles 1e-300": Case(
+        (S, *LAM, "--poles", "-1e-300", "-2e-300"),
+        2,
+        "magnitude 1e-300 are below what double precision can place",
+    ),
+    "item15 synthesize quantize 1e-300": Case(
+        (S, *LAM, "--rate", "1000", "--quantize", "1e-300"), 2, "below one count per revolution"
+    ),
+    "item15 verify quantize 1e-300": Case(
+        (V, *GAINS, "--N", "-8", "-0.9", "--rate", "1000", "--quantize", "1e-300"),
+        2,
+        "below one count per revolution",
+    ),
+    "item15 simulate quantize 1e-300": Case(
+        (SIM, "--rate", "1000", "--quantize", "1e-300", "--T", "0.01"), 2, "below one count per revolution"
+    ),
+    "item15 plant /dev/zero": Case(
+        (S, *LAM, "--plant", "/dev/zero"), 2, "is a character device, not a regular file"
+    ),
+    "item15 plant a FIFO": Case(
+        (S, *LAM, "--plant", "{fifo}"), 2, "is a FIFO (named pipe), not a regular file"
+    ),
+    "item15 plant a folder": Case((S, *LAM, "--plant", "{folder}"), 2, "is a folder, not a regular file"),
+    "item15 design /dev/zero": Case((SIM, "--design", "/dev/zero"), 2, "is a character device"),
+    "item15 fit data /dev/zero": Case((FIT, "/dev/zero"), 2, "is a character device"),
+    "item15 fit data a FIFO": Case((FIT, "{fifo}"), 2, "is a FIFO"),
+    "item15 simulate max-samples 1e9": Case(
+        (SIM, "--T", "1e5", "--max-steps", "1e10", "--max-samples", "1e9"),
+        2,
+        "needs 34 GiB, beyond the recording budget of 4 GiB; lower max_samples",
+    ),
 }
 
 
@@ -515,6 +609,8 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
     from frictobs.design import Design, load_design
     from frictobs.errors import InputError, NonFiniteError, PlantFileError, ShapeError
     from frictobs.friction import FrictionModel, StribeckBranch
+    from frictobs.identification import draw_frictions
+    from frictobs.lab import lab_report
     from frictobs.plant import Plant
     from frictobs.problem import Gains, Limits, Problem
     from frictobs.simulation import (
@@ -616,7 +712,46 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
         "load_design None": (lambda: load_design(None), InputError, "named by a path"),
         "load_plant int": (lambda: frictobs.load_plant(5), PlantFileError, "named by a path"),
         "simulate_design not a design": (lambda: simulate_design({"k": 1}), InputError, "Design"),
+        "item15 lab_report quantize below one count": (
+            lambda: lab_report(Problem(arm, -2.572), Gains(**tg, N=[[-8, -0.9]]), rate=1000, quantize=0.5),
+            InputError,
+            "below one count per revolution",
+        ),
+        "item16 fit negative variance": (
+            lambda: draw_frictions(
+                _fit_with(lambda d: d["positive"]["covariance"]["matrix"][0].__setitem__(0, -1e-4)), 2
+            ),
+            InputError,
+            "negative variances {'Fs': -0.0001}",
+        ),
+        "item16 fit covariance not PSD": (
+            lambda: draw_frictions(_fit_with(_not_psd), 2),
+            InputError,
+            "not a covariance (positive semidefinite)",
+        ),
+        "item16 fit list": (lambda: draw_frictions([1, 2], 2), InputError, "received list"),
     }
+
+
+def _fit_of(data):
+    from frictobs.identification import fit_friction
+
+    return fit_friction(data.velocity, data.torque, source=data.source)
+
+
+def _fit_with(edit: Callable[[dict], object]) -> dict:
+    from frictobs.identification import read_friction_csv
+
+    data = json.loads(json.dumps(_fit_of(read_friction_csv(ARM_CSV)).to_dict(), default=str))
+    edit(data)
+    return data
+
+
+def _not_psd(d: dict) -> None:
+    # variances 1 and a covariance 2 between Fs and Fc: the eigenvalues of [[1, 2], [2, 1]] are 3, -1
+    m = [[1.0 if i == j else 0.0 for j in range(5)] for i in range(5)]
+    m[0][1] = m[1][0] = 2.0
+    d["negative"]["covariance"]["matrix"] = m
 
 
 API_CASES = _api_cases()
@@ -641,3 +776,54 @@ def test_simulate_design_defaults_to_the_fig4_set_up():
     np.testing.assert_array_equal(res.setup.x0, [-1.57, 0.0])
     np.testing.assert_array_equal(res.setup.xhat0, [-1.5, 0.0])
     assert res.setup.certified is True and not res.metrics.diverged
+
+
+def test_item15_noise_rms_is_linear_in_sigma_without_overflow():
+    """sigma = 1e200 (sigma**2 overflows a double) gives 1e200 times the RMS of sigma = 1, and
+    sigma = 1e-3 a thousandth of it: the RMS of a linear system is linear in the noise level."""
+    from frictobs import rotating_arm
+    from frictobs.noise import noise_rms
+    from frictobs.problem import Gains, Problem
+
+    problem, gains = (
+        Problem(rotating_arm(), LAMBDA_PAPER),
+        Gains(L=[[100.0], [80.0]], k=[98.0], N=[[-8.0, -0.9]]),
+    )
+    one = noise_rms(problem, gains, rate=5000.0, sigma=1.0)
+    big = noise_rms(problem, gains, rate=5000.0, sigma=1e200)
+    small = noise_rms(problem, gains, rate=5000.0, sigma=1e-3)
+    assert math.isfinite(one.rms) and one.rms > one.feedthrough == 98.0
+    assert big.rms == pytest.approx(1e200 * one.rms, rel=1e-15) and big.feedthrough == pytest.approx(
+        98e200, rel=1e-15
+    )
+    assert small.rms == pytest.approx(1e-3 * one.rms, rel=1e-15)
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+@pytest.mark.parametrize("extra", [(), ("--json",)])
+def test_item15_stdout_on_dev_full_is_one_line_exit_2(extra):
+    import subprocess
+    import sys
+
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run(
+            [sys.executable, "-m", "frictobs.cli", "friction", "--model", "coulomb", "--Fc", "0.4", *extra],
+            stdout=full, stderr=subprocess.PIPE, text=True, timeout=120,
+        )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert (
+        proc.stderr == "frictobs friction: error: cannot write to standard output: No space left on device\n"
+    )
+
+
+def test_item15_a_closed_stdout_is_one_line_exit_2():
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "frictobs.cli", "friction", "--model", "coulomb", "--Fc", "0.4"],
+        stdout=None, stderr=subprocess.PIPE, text=True, timeout=120,
+        preexec_fn=lambda: os.close(1),
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr == "frictobs: error: standard output is closed; redirect it to a file or /dev/null\n"

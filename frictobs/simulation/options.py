@@ -112,6 +112,10 @@ class Sampling:
         _set(self, "gear_ratio", as_positive("gear_ratio", self.gear_ratio))
         _set(self, "noise", as_positive("noise", self.noise, allow_zero=True))
         _set(self, "seed", _seed(self.seed))
+        if self.quantize is not None:
+            from ..lab import encoder_quantum
+
+            encoder_quantum(self.quantize, self.gear_ratio)  # at least one count per revolution
         if self.rate is None and (self.quantize is not None or self.noise > 0):
             raise InputError(
                 "quantize and noise describe the sampled measurement; give a sample rate "
