@@ -23,10 +23,26 @@ def _describe(value: Any) -> str:
     return f"shape {arr.shape}" if arr.ndim else f"scalar {value!r}"
 
 
+def _holds_bool(value: Any) -> bool:
+    """Whether nested lists or tuples hold a boolean anywhere (numpy turns ``[[True], [1]]``
+    into the integers ``[[1], [1]]``, so the dtype alone does not show it)."""
+    stack, seen = [value], 0
+    while stack:
+        v = stack.pop()
+        if isinstance(v, (bool, np.bool_)):
+            return True
+        if isinstance(v, (list, tuple)):
+            seen += len(v)
+            if seen > 10_000_000:  # far beyond any matrix frictobs takes: numpy decides the rest
+                return False
+            stack.extend(v)
+    return False
+
+
 def _real_array(name: str, value: Any, what: str) -> np.ndarray:
     """``value`` as a float array; booleans, strings and complex numbers are refused (numpy
     would silently turn them into numbers or drop the imaginary part)."""
-    if isinstance(value, (str, bytes, bool, dict)):
+    if isinstance(value, (str, bytes, bool, dict)) or _holds_bool(value):
         raise InputError(f"{name} must be {what}, received {_shown(value)}")
     try:
         raw = np.asarray(value)

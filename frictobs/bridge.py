@@ -19,6 +19,7 @@ the state update is xh_{k+1} = Phi xh_k + Gam y_k.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -67,7 +68,7 @@ def plant_from_statespace(
             f"the system is discrete-time (dt = {sys.dt}); give the continuous-time plant, frictobs "
             "discretises it itself"
         )
-    D = np.asarray(sys.D, dtype=float)
+    D = as_matrix("D", sys.D, (None, None))  # a complex D is refused, not cast
     if np.any(D != 0.0):
         raise InputError(
             f"the system has a direct feedthrough D = {D.ravel().tolist()}; the plant of eq. (9) has "
@@ -76,8 +77,8 @@ def plant_from_statespace(
     n = sys.nstates
     E = as_matrix("E", E, (1, n))
     label = name if name is not None else (sys.name or "plant")
-    return Plant(A=np.asarray(sys.A, float), B=np.asarray(sys.B, float), C=np.asarray(sys.C, float), E=E,
-                 friction=friction, name=str(label))  # fmt: skip
+    # the matrices as they are: Plant refuses complex entries (a cast to float would drop them)
+    return Plant(A=sys.A, B=sys.B, C=sys.C, E=E, friction=friction, name=str(label))
 
 
 def _signals(prefix: str, count: int) -> list[str]:
@@ -95,7 +96,13 @@ def _observer_matrices(design: Any, rate: float | None) -> tuple[np.ndarray, np.
     from .simulation._prepare import _zoh
 
     Ts = 1.0 / as_positive("rate", rate)
-    Phi, Gam = _zoh(Ao, design.L, Ts, False)
+    with np.errstate(all="ignore"):
+        Phi, Gam = _zoh(Ao, design.L, Ts, False)
+    if not (math.isfinite(Ts) and np.all(np.isfinite(Phi)) and np.all(np.isfinite(Gam))):
+        raise InputError(
+            f"rate = {rate:g} Hz: the observer over one sample period ({Ts:.3g} s) is not finite in "
+            "double precision; give a rate the controller can run at"
+        )
     return Phi, Gam, Ts
 
 
@@ -132,7 +139,7 @@ def controller_system(design: Any, *, rate: float | None = None) -> Any:
         y = np.atleast_1d(y)
         ulin = float(N @ xh)
         z = float(E @ xh + k @ (y - C @ xh))
-        return np.array([ulin + float(friction.compensation(z, ulin))])
+        return np.array([ulin + float(friction.compensation(z, ulin))])  # NaN in, NaN out
 
     return control.nlsys(update, output, inputs=_signals("y", p.m), outputs=["u"], states=_signals("xh", p.n),
                          dt=dt, name="frictobs_controller")  # fmt: skip

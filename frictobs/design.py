@@ -372,16 +372,20 @@ class Design(ProblemAndGains):
         lambda_source = data.get("lambda_source", "friction model")
         if lambda_source == "argument":  # the name of earlier versions
             lambda_source = "given"
+        beta = as_finite(f"{source}: beta", data["beta"])
+        upper = UpperBound.from_dict(data.get("upper_bound"), source=f"{source}: upper_bound")
+        if upper is not None and not upper.value >= beta:
+            raise InputError(
+                f"{source}: upper_bound.value = {upper.value:.6g} is below beta = {beta:.6g}: a bound no "
+                "certificate reaches cannot lie below the design's own certified rate (the file was edited)"
+            )
         return cls(
             problem=problem,
             gains=gains,
             lambda_source=lambda_source,
-            certificate=Certificate(
-                P=as_matrix(f"{source}: P", data["P"], (n, n)),
-                beta=as_finite(f"{source}: beta", data["beta"]),
-            ),
+            certificate=Certificate(P=as_matrix(f"{source}: P", data["P"], (n, n)), beta=beta),
             binding=binding,
-            upper_bound=UpperBound.from_dict(data.get("upper_bound"), source=f"{source}: upper_bound"),
+            upper_bound=upper,
             stats=SynthesisStats.from_dict(stats, source=f"{source}: stats"),
         )
 

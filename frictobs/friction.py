@@ -290,11 +290,13 @@ class FrictionModel:
         v_hat = np.asarray(v_hat, dtype=float)
         u_lin = np.asarray(u_lin, dtype=float)
         at_zero = np.clip(u_lin, -self.negative.Fs, self.positive.Fs)
-        return np.where(
+        out = np.where(
             v_hat > 0,
             self.positive.magnitude(v_hat),
             np.where(v_hat < 0, -self.negative.magnitude(v_hat), at_zero),
         )
+        # a NaN v_hat is neither > 0 nor < 0: NaN, as the simulator's kernel gives, not the v = 0 value
+        return np.where(np.isnan(v_hat), np.nan, out)
 
     # -- incremental sector constant (eq. 5) ---------------------------------------------
     def sector_constant(self, *, method: Literal["closed-form", "numeric"] = "closed-form") -> float:

@@ -730,7 +730,82 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
             "not a covariance (positive semidefinite)",
         ),
         "item16 fit list": (lambda: draw_frictions([1, 2], 2), InputError, "received list"),
+        "item16 from_statespace complex A": (
+            lambda: Plant.from_statespace(_ss(A=A + 0.5j), E=E),
+            InputError,
+            "A must be real, received complex entries",
+        ),
+        "item16 from_statespace complex D": (
+            lambda: Plant.from_statespace(_ss(D=[[1j]]), E=E),
+            InputError,
+            "D must be real",
+        ),
+        "item16 controller_system rate 1e-300": (
+            lambda: _design().controller_system(1e-300),
+            InputError,
+            "is not finite in double precision",
+        ),
+        "item16 step None": (lambda: _controller().step(None), InputError, "received None"),
+        "item16 step 1j": (lambda: _controller().step(1j), InputError, "received 1j"),
+        "item16 step 10**400": (lambda: _controller().step(10**400), InputError, "1329-bit integer"),
+        "item16 step True": (lambda: _controller().step(True), InputError, "received True"),
+        "item16 step -1e308": (lambda: _controller().step(-1e308), InputError, "the observer state is left"),
+        "item16 design L bool": (
+            lambda: _edited_design(L=[[True], [1.0]]),
+            InputError,
+            "L must be a numeric",
+        ),
+        "item16 design N bool": (lambda: _edited_design(N=[[True, -1.0]]), InputError, "N must be a numeric"),
+        "item16 design P bool": (
+            lambda: _edited_design(P=[[True, 0], [0, 1]]),
+            InputError,
+            "P must be a numeric",
+        ),
+        "item16 design upper_bound below beta": (
+            lambda: _edited_design(upper_bound={"value": 1.0, "source": "edited"}),
+            InputError,
+            "upper_bound.value = 1 is below beta",
+        ),
+        "item16 xh0 1e101": (lambda: _controller(xh0=[1e101, 0.0]), InputError, "at most 1e+100"),
     }
+
+
+def _ss(**changes):
+    import control
+
+    from frictobs import rotating_arm
+
+    arm = rotating_arm()
+    sys = control.ss(arm.A, arm.B, arm.C, 0)
+    for name, value in changes.items():  # python-control's constructor casts to float itself
+        setattr(sys, name, np.asarray(value))
+    return sys
+
+
+_DESIGN: list = []
+
+
+def _design():
+    if not _DESIGN:
+        from frictobs import rotating_arm
+        from frictobs.synthesis import synthesize
+
+        _DESIGN.append(synthesize(rotating_arm(), lam=LAMBDA_PAPER, max_pole_radius=50.0))
+    return _DESIGN[0]
+
+
+def _controller(**kwargs):
+    from frictobs.export import discrete_controller
+
+    return discrete_controller(_design(), 5000.0, **kwargs)
+
+
+def _edited_design(**changes):
+    from frictobs.design import Design
+
+    data = json.loads(_design().to_json())
+    data.update(changes)
+    return Design.from_dict(data)
 
 
 def _fit_of(data):
@@ -827,3 +902,23 @@ def test_item15_a_closed_stdout_is_one_line_exit_2():
     )  # fmt: skip
     assert proc.returncode == 2
     assert proc.stderr == "frictobs: error: standard output is closed; redirect it to a file or /dev/null\n"
+
+
+def test_item16_a_step_that_would_overflow_leaves_the_state_and_a_nan_gives_nan():
+    """step(-1e308) is refused and the next step equals that of a fresh controller; the
+    controller_system's output for a NaN measurement is NaN, as the simulator's kernel's is."""
+    from frictobs.simulation._friction import friction_rows
+    from frictobs.simulation._kernel import compensation
+
+    ctl, fresh = _controller(), _controller()
+    ctl.step(0.01)
+    fresh.step(0.01)
+    with pytest.raises(Exception, match="left as it was"):
+        ctl.step(-1e308)
+    assert ctl.step(0.02) == fresh.step(0.02) and np.array_equal(ctl.state, fresh.state)
+    d = _design()
+    u = d.controller_system().output(0.0, np.zeros(2), np.array([np.nan]))
+    assert u.shape == (1,) and math.isnan(u[0])
+    assert math.isnan(compensation(friction_rows(d.plant.friction), math.nan, 0.0, 0.0, 1.0))
+    assert math.isnan(float(d.plant.friction.compensation(math.nan, 0.3)))
+    assert float(d.plant.friction.compensation(0.0, 0.3)) == 0.3  # v_hat = 0: clipped N xh (Remark 1)

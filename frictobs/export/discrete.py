@@ -103,6 +103,14 @@ class DiscreteController:
             set_(self, name, a)
         k.setflags(write=False)
         set_(self, "k", k)
+        from ..simulation.api import MAX_INITIAL
+
+        if float(np.max(np.abs(self.xh0))) > MAX_INITIAL:
+            raise InputError(
+                f"xh0 has an entry of magnitude {float(np.max(np.abs(self.xh0))):.3g}, beyond what the "
+                f"controller can follow in double precision (at most {MAX_INITIAL:g}, as for the "
+                "simulator's initial states); change the units"
+            )
         if not isinstance(self.friction, FrictionModel):
             raise InputError(
                 f"friction must be a frictobs FrictionModel, received {type(self.friction).__name__}"
@@ -155,11 +163,7 @@ class DiscreteController:
         Phi, Gam, C, E, kv, N = self._flat
         xh = self._xh
         n, m = len(xh), len(kv)
-        ys = [float(y)] if m == 1 and np.ndim(y) == 0 else [float(v) for v in np.ravel(y)]
-        if len(ys) != m:
-            raise InputError(f"step needs {m} measured value(s), received {len(ys)}")
-        if not all(math.isfinite(v) for v in ys):
-            raise InputError(f"step needs finite measurements, received {ys}; check the encoder reading")
+        ys = _measurements(y, m)
         ulin = 0.0
         for j in range(n):
             ulin += N[j] * xh[j]
@@ -171,7 +175,8 @@ class DiscreteController:
             for j in range(n):
                 cx += C[io][j] * xh[j]
             vh += kv[io] * (ys[io] - cx)
-        u = ulin + float(compensation(self._rows, vh, ulin, self.deadzone, self.compensation_gain))
+        with np.errstate(all="ignore"):  # an overflow is refused below, with the state unchanged
+            u = ulin + float(compensation(self._rows, vh, ulin, self.deadzone, self.compensation_gain))
         new = []
         for j in range(n):
             acc = 0.0
@@ -180,6 +185,12 @@ class DiscreteController:
             for io in range(m):
                 acc += Gam[j][io] * ys[io]
             new.append(acc)
+        if not (math.isfinite(u) and all(math.isfinite(v) for v in new)):
+            raise InputError(
+                f"step({ys if m > 1 else ys[0]!r}): the torque or the next observer state is not finite "
+                "in double precision (the measurement is out of any range the design can follow); "
+                "the observer state is left as it was"
+            )
         xh[:] = new
         return u
 
@@ -232,6 +243,28 @@ class DiscreteController:
             )  # fmt: skip
         except (TypeError, ValueError) as exc:
             raise InputError(f"{source}: a matrix is malformed ({exc}); re-export the controller") from None
+
+
+def _measurements(y: Any, m: int) -> list[float]:
+    """``y`` (a number, or m numbers) as m finite floats; anything else is an InputError."""
+    items = [y] if np.ndim(y) == 0 else list(np.ravel(np.asarray(y, dtype=object)))
+    if len(items) != m:
+        raise InputError(f"step needs {m} measured value(s), received {len(items)}")
+    out = []
+    for v in items:
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise InputError(f"step needs real numbers (the measured positions), received {repr(v)[:80]}")
+        try:
+            x = float(v)
+        except OverflowError:
+            bits = int(v).bit_length()
+            raise InputError(
+                f"step needs measurements within double precision, received {bits}-bit integer"
+            ) from None
+        if not math.isfinite(x):
+            raise InputError(f"step needs finite measurements, received {x}; check the encoder reading")
+        out.append(x)
+    return out
 
 
 def discrete_controller(
