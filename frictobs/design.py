@@ -251,7 +251,8 @@ class Design(ProblemAndGains):
     # -- checks --------------------------------------------------------------------------
     def recheck(self, *, plant_friction: bool = False) -> CertificateReport:
         """Re-derive every claim with numpy alone: the certificate (:func:`check_certificate`),
-        Theorem 2 when N is set, the limits on the gains, and, for a lambda taken from the
+        Theorem 2 when N is set, the limits on the gains, beta below the proven upper bound
+        (when there is one), and, for a lambda taken from the
         friction model, that the model still has a sector constant (eq. 5) no lower than it.
 
         Parameters
@@ -284,6 +285,11 @@ class Design(ProblemAndGains):
                     own,
                     f">= {self.lam:.6g}",
                 )
+            )
+        if self.upper_bound is not None:  # no certificate at >= the bound: beta must lie below it
+            ub = self.upper_bound.value
+            extra.append(
+                Check("beta below its proven upper bound [1/s]", self.beta < ub, self.beta, f"< {ub:.6g}")
             )
         return report.extended(*extra)
 
@@ -374,11 +380,6 @@ class Design(ProblemAndGains):
             lambda_source = "given"
         beta = as_finite(f"{source}: beta", data["beta"])
         upper = UpperBound.from_dict(data.get("upper_bound"), source=f"{source}: upper_bound")
-        if upper is not None and not upper.value >= beta:
-            raise InputError(
-                f"{source}: upper_bound.value = {upper.value:.6g} is below beta = {beta:.6g}: a bound no "
-                "certificate reaches cannot lie below the design's own certified rate (the file was edited)"
-            )
         return cls(
             problem=problem,
             gains=gains,

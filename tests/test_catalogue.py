@@ -761,11 +761,6 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
             InputError,
             "P must be a numeric",
         ),
-        "item16 design upper_bound below beta": (
-            lambda: _edited_design(upper_bound={"value": 1.0, "source": "edited"}),
-            InputError,
-            "upper_bound.value = 1 is below beta",
-        ),
         "item16 xh0 1e101": (lambda: _controller(xh0=[1e101, 0.0]), InputError, "at most 1e+100"),
     }
 
@@ -922,3 +917,19 @@ def test_item16_a_step_that_would_overflow_leaves_the_state_and_a_nan_gives_nan(
     assert math.isnan(compensation(friction_rows(d.plant.friction), math.nan, 0.0, 0.0, 1.0))
     assert math.isnan(float(d.plant.friction.compensation(math.nan, 0.3)))
     assert float(d.plant.friction.compensation(0.0, 0.3)) == 0.3  # v_hat = 0: clipped N xh (Remark 1)
+
+
+def test_item16_a_tampered_upper_bound_below_beta_fails_the_recheck(tmp_path):
+    from frictobs.design import load_design
+    from frictobs.errors import CertificateError
+
+    design = _design()
+    assert design.upper_bound is not None and design.beta < design.upper_bound.value  # 50: the disk
+    assert design.recheck(plant_friction=True).passed
+    data = json.loads(design.to_json())
+    data["upper_bound"] = {"value": 0.5 * design.beta, "source": "edited"}
+    path = tmp_path / "tampered.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(CertificateError, match=r"beta below its proven upper bound"):
+        load_design(path)
+    assert not load_design(path, recheck=False).recheck().passed
