@@ -17,21 +17,31 @@ cancelled and the interrupt is re-raised.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import os
 import re
+import socket
+import struct
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
 from frictobs.errors import InputError
 from frictobs.sweep.task import SweepTask, run_chunk
 
-__all__ = ["LOCAL_SCHEDULERS", "check_scheduler", "execute"]
+__all__ = ["CONNECT_TIMEOUT", "LOCAL_SCHEDULERS", "check_scheduler", "execute", "probe_scheduler"]
 
 LOCAL_SCHEDULERS = ("inline", "threads", "processes")
 _ADDRESS = re.compile(r"^tcp://([A-Za-z0-9.\-]+|\[[0-9a-fA-F:]+\]):(\d{1,5})$")
+
+#: Chunks submitted ahead, per worker: enough to keep every worker busy.
+_IN_FLIGHT = 4
+#: [s] bound on reaching a ``tcp://`` scheduler: the TCP connect, its handshake, and a first worker.
+CONNECT_TIMEOUT = 5.0
+#: [bytes] the largest handshake a Dask scheduler is believed to send (it sends about 60).
+_MAX_HANDSHAKE = 65536
 
 #: ``on_chunk(start, stop, columns)``, called in the caller's thread as chunks complete.
 OnChunk = Callable[[int, int, dict], None]
@@ -56,7 +66,7 @@ def _cores() -> int:
 
 def execute(
     task: SweepTask,
-    chunks: Sequence[tuple[int, int]],
+    chunks: Iterable[tuple[int, int]],
     *,
     scheduler: str = "inline",
     on_chunk: OnChunk,
@@ -73,17 +83,18 @@ def execute(
         _dask(task, chunks, on_chunk, scheduler, workers or _cores())
 
 
-def _threads(task: SweepTask, chunks: Sequence[tuple[int, int]], on_chunk: OnChunk, workers: int) -> None:
+def _threads(task: SweepTask, chunks: Iterable[tuple[int, int]], on_chunk: OnChunk, workers: int) -> None:
     from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
     import numba
 
-    if not chunks:
+    spans = iter(chunks)  # taken one by one: a long sweep's chunks are never all in memory
+    first = next(spans, None)
+    if first is None:
         return
     cancel = threading.Event()
-    a, b = chunks[0]  # the first chunk alone: compiles (or loads) the kernel and starts numba's threads
+    a, b = first  # the first chunk alone: compiles (or loads) the kernel and starts numba's threads
     on_chunk(a, b, run_chunk(task, a, b, threads=1))
-    chunks = chunks[1:]
     # numba's workqueue layer cannot run parallel kernels from two threads at once
     try:
         layer = numba.threading_layer()
@@ -98,13 +109,16 @@ def _threads(task: SweepTask, chunks: Sequence[tuple[int, int]], on_chunk: OnChu
             return run_chunk(task, a, b, threads=1, cancel=cancel)
 
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="frictobs-sweep")
-    futures = {pool.submit(one, a, b): (a, b) for a, b in chunks}
+    futures: dict = {}
     try:
-        pending = set(futures)
-        while pending:
-            done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+        while True:
+            for a, b in itertools.islice(spans, _IN_FLIGHT * workers - len(futures)):
+                futures[pool.submit(one, a, b)] = (a, b)
+            if not futures:
+                break
+            done, _ = wait(futures, timeout=0.1, return_when=FIRST_COMPLETED)
             for f in done:
-                a, b = futures[f]
+                a, b = futures.pop(f)
                 on_chunk(a, b, f.result())
     except BaseException:
         cancel.set()
@@ -116,7 +130,7 @@ def _threads(task: SweepTask, chunks: Sequence[tuple[int, int]], on_chunk: OnChu
 
 
 def _dask(
-    task: SweepTask, chunks: Sequence[tuple[int, int]], on_chunk: OnChunk, scheduler: str, workers: int
+    task: SweepTask, chunks: Iterable[tuple[int, int]], on_chunk: OnChunk, scheduler: str, workers: int
 ) -> None:
     try:
         from dask.distributed import Client, LocalCluster
@@ -138,31 +152,45 @@ def _dask(
         client = Client(cluster)
         pids = client.run(os.getpid)  # this machine's worker processes, to stop them at once
     else:
+        probe_scheduler(scheduler, timeout=CONNECT_TIMEOUT)
         try:
-            client = Client(scheduler, timeout="5s")
+            client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT}s")
         except OSError as exc:
             raise InputError(
                 f"cannot reach the Dask scheduler at {scheduler} ({exc}); start one with `dask scheduler` "
                 "and workers with `dask worker ADDRESS`, or use --scheduler processes"
             ) from None
+        try:
+            client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
+        except (TimeoutError, OSError):
+            client.close(timeout=1)
+            raise InputError(
+                f"the Dask scheduler at {scheduler} has no worker (none joined within "
+                f"{CONNECT_TIMEOUT:g} s); start one with `dask worker {scheduler}`"
+            ) from None
     token = f"{os.getpid()}-{np.random.SeedSequence().entropy:x}"[:40]
-    futures = []
+    futures: list = []
+    span: dict = {}
+    spans = iter(chunks)  # submitted a window at a time: the chunks are never all in memory
+    window = _IN_FLIGHT * max(workers, len(client.scheduler_info().get("workers", ())))
     try:
-        futures = [
-            client.submit(run_chunk, task, a, b, threads=1, key=f"frictobs-sweep-{token}-{a}-{b}", retries=2)
-            for a, b in chunks
-        ]
-        span = {f.key: c for f, c in zip(futures, chunks, strict=True)}
-        pending = list(futures)
-        while pending:  # poll, so that Ctrl-C is seen within 0.05 s
-            ready = [f for f in pending if f.done()]
+        while True:
+            for a, b in itertools.islice(spans, window - len(futures)):
+                f = client.submit(
+                    run_chunk, task, a, b, threads=1, key=f"frictobs-sweep-{token}-{a}-{b}", retries=2
+                )
+                futures.append(f)
+                span[f.key] = (a, b)
+            if not futures:
+                break
+            ready = [f for f in futures if f.done()]  # polled, so that Ctrl-C is seen within 0.05 s
             if not ready:
                 time.sleep(0.05)
                 continue
             keys = {f.key for f in ready}
-            pending = [f for f in pending if f.key not in keys]
+            futures = [f for f in futures if f.key not in keys]
             for f in ready:
-                a, b = span[f.key]
+                a, b = span.pop(f.key)
                 on_chunk(a, b, f.result())
     except BaseException:
         _stop(client, cluster, futures, pids)
@@ -170,6 +198,87 @@ def _dask(
     client.close(timeout=10)
     if cluster is not None:
         cluster.close(timeout=10)
+
+
+def probe_scheduler(address: str, *, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Refuse ``address`` (``tcp://HOST:PORT``) unless a Dask peer answers there within ``timeout``.
+
+    A Dask scheduler sends its handshake as soon as a connection is accepted: an 8-byte
+    length, then frames whose first is a msgpack map with the keys ``python`` and
+    ``compression``. This reads at most :data:`_MAX_HANDSHAKE` bytes, each socket operation
+    bounded by ``timeout`` [s], so that a silent socket, an HTTP server or a server sending a
+    banner is an :class:`InputError` instead of a hang or a huge allocation in
+    ``dask.distributed``, which trusts the length it reads.
+
+    Raises
+    ------
+    InputError
+        Nothing listens there, nothing is sent within ``timeout``, or what is sent is not a
+        Dask handshake.
+    """
+    check_scheduler(address)
+    m = _ADDRESS.match(address)
+    if m is None:
+        raise InputError(f"address must be tcp://HOST:PORT, received {address!r}")
+    host, port = m.group(1).strip("[]"), int(m.group(2))
+    hint = "start one with `dask scheduler` (or use --scheduler processes)"
+
+    def refuse(why: str) -> InputError:
+        return InputError(f"no Dask scheduler at {address}: {why}; {hint}")
+
+    try:
+        sock = socket.create_connection((host, port), timeout=timeout)
+    except TimeoutError:
+        raise refuse(f"the TCP connection was not accepted within {timeout:g} s") from None
+    except OSError as exc:
+        why = exc.strerror or exc
+        raise InputError(f"cannot reach the Dask scheduler at {address} ({why}); {hint}") from None
+    try:
+        sock.settimeout(timeout)
+        size = struct.unpack("<Q", _recv_exactly(sock, 8))[0]
+        if not 16 <= size <= _MAX_HANDSHAKE:
+            raise refuse(f"the first message announces {size} bytes, not a Dask handshake")
+        body = _recv_exactly(sock, size)
+    except TimeoutError:
+        raise refuse(f"nothing was received within {timeout:g} s of connecting") from None
+    except (ConnectionError, EOFError) as exc:
+        raise refuse(f"the connection was closed before a handshake ({exc})") from None
+    except OSError as exc:
+        raise refuse(f"reading the handshake failed ({exc.strerror or exc})") from None
+    finally:
+        sock.close()
+    if not _is_handshake(body):
+        raise refuse("what it sent is not a Dask handshake")
+
+
+def _recv_exactly(sock: socket.socket, n: int) -> bytes:
+    parts, got = [], 0
+    while got < n:
+        part = sock.recv(n - got)
+        if not part:
+            raise EOFError(f"{got} of {n} bytes received")
+        parts.append(part)
+        got += len(part)
+    return b"".join(parts)
+
+
+def _is_handshake(body: bytes) -> bool:
+    """Whether ``body`` is Dask's framing (count, lengths, frames) of a msgpack map with the
+    keys of ``Comm.handshake_info`` (``python``, ``compression``)."""
+    import msgpack
+
+    (count,) = struct.unpack_from("<Q", body)
+    if not 1 <= count <= 64 or len(body) < 8 * (1 + count):
+        return False
+    lengths = struct.unpack_from(f"<{count}Q", body, 8)
+    start = 8 * (1 + count)
+    if start + sum(lengths) != len(body):
+        return False
+    try:
+        msg = msgpack.unpackb(body[start : start + lengths[0]], raw=False, strict_map_key=False)
+    except (ValueError, TypeError, msgpack.UnpackException):
+        return False
+    return isinstance(msg, dict) and "python" in msg and "compression" in msg
 
 
 def _stop(client, cluster, futures, pids: dict) -> None:

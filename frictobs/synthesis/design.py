@@ -252,7 +252,8 @@ class Design(ProblemAndGains):
     # -- checks --------------------------------------------------------------------------
     def recheck(self, *, plant_friction: bool = False) -> CertificateReport:
         """Re-derive every claim with numpy alone: the certificate (:func:`check_certificate`),
-        Theorem 2 when N is set, the limits on the gains, and, for a lambda taken from the
+        Theorem 2 when N is set, the limits on the gains, beta below the proven upper bound
+        (when there is one), and, for a lambda taken from the
         friction model, that the model still has a sector constant (eq. 5) no lower than it.
 
         Parameters
@@ -295,6 +296,11 @@ class Design(ProblemAndGains):
                     own,
                     f">= {self.lam:.6g}",
                 )
+            )
+        if self.upper_bound is not None:  # no certificate at >= the bound: beta must lie below it
+            ub = self.upper_bound.value
+            extra.append(
+                Check("beta below its proven upper bound [1/s]", self.beta < ub, self.beta, f"< {ub:.6g}")
             )
         return report.extended(*extra)
 
@@ -383,16 +389,15 @@ class Design(ProblemAndGains):
         lambda_source = data.get("lambda_source", "friction model")
         if lambda_source == "argument":  # the name of earlier versions
             lambda_source = "given"
+        beta = as_finite(f"{source}: beta", data["beta"])
+        upper = UpperBound.from_dict(data.get("upper_bound"), source=f"{source}: upper_bound")
         return cls(
             problem=problem,
             gains=gains,
             lambda_source=lambda_source,
-            certificate=Certificate(
-                P=as_matrix(f"{source}: P", data["P"], (n, n)),
-                beta=as_finite(f"{source}: beta", data["beta"]),
-            ),
+            certificate=Certificate(P=as_matrix(f"{source}: P", data["P"], (n, n)), beta=beta),
             binding=binding,
-            upper_bound=UpperBound.from_dict(data.get("upper_bound"), source=f"{source}: upper_bound"),
+            upper_bound=upper,
             stats=SynthesisStats.from_dict(stats, source=f"{source}: stats"),
         )
 
