@@ -3,8 +3,9 @@
 Every error the library raises on purpose derives from :class:`FrictobsError`. The CLI
 turns any of them into a one-line message and an exit code: 2 for bad input
 (:class:`InputError` and its subclasses), 1 for a request that no design can satisfy
-(:class:`InfeasibleError`) or a design that fails its independent re-check
-(:class:`CertificateError`).
+(:class:`InfeasibleError`), a design that fails its independent re-check
+(:class:`CertificateError`), or a computation that double precision could not complete for
+valid input (:class:`NumericalError`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ __all__ = [
     "InfeasibleError",
     "InputError",
     "NonFiniteError",
+    "NumericalError",
     "PlantFileError",
     "SamplingError",
     "ShapeError",
@@ -66,6 +68,13 @@ class InfeasibleError(FrictobsError):
 
 class CertificateError(FrictobsError):
     """A design whose certificate failed the solver-independent re-check."""
+
+    exit_code = 1
+
+
+class NumericalError(FrictobsError):
+    """Valid input for which a computation did not complete in double precision (an iteration
+    that did not converge); the message says which. Not bad input: exit code 1."""
 
     exit_code = 1
 

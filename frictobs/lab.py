@@ -88,6 +88,7 @@ def lab_report(
 ) -> LabReport:
     """The lab figures of ``gains`` (module docstring); rate [Hz], quantize [counts per
     revolution of the measured coordinate, times ``gear_ratio``]."""
+    gear_ratio = as_positive("gear_ratio", gear_ratio)  # refused even without quantize
     q = None if quantize is None else encoder_quantum(quantize, gear_ratio)
     rms = None
     check = None

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, NumericalError
 from .problem import Gains, Problem
 
 __all__ = ["NoiseGain", "NoiseRMS", "noise_gain", "noise_rms", "noise_transfer"]
@@ -140,7 +140,7 @@ def hinf_norm(
         if best[0] <= lo * (1.0 + rtol):
             return lo, w_lo * w0, gamma
         lo, w_lo = best
-    raise InputError("the noise-gain iteration did not converge (ill-conditioned system)")
+    raise NumericalError("the noise-gain iteration did not converge (ill-conditioned system)")
 
 
 def noise_gain(problem: Problem, gains: Gains, *, rtol: float = 1e-9) -> NoiseGain:

@@ -32,7 +32,7 @@ from ._validate import as_positive
 from .bounds import closed_form_bound
 from .design import Design, UpperBound
 from .diagnosis import closed_form_k
-from .errors import InfeasibleError, InputError
+from .errors import InfeasibleError, InputError, NumericalError
 from .noise import NoiseGain, noise_gain
 from .plant import Plant
 from .problem import Problem
@@ -49,6 +49,8 @@ class Trial:
     max_k: float
     beta: float | None
     gamma: float | None
+    #: why the trial was skipped (its noise gain could not be computed), or None
+    note: str | None = None
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -85,6 +87,12 @@ class NoiseLimitedDesign:
         return self.design.beta
 
     @property
+    def skipped(self) -> tuple[Trial, ...]:
+        """The trials whose design was found but whose noise gain could not be computed
+        (:class:`~frictobs.errors.NumericalError`): treated as exceeding G."""
+        return tuple(t for t in self.trials if t.note is not None)
+
+    @property
     def gap(self) -> float | None:
         """1 - beta / bound (None: no proven bound)."""
         return None if self.upper_bound is None else 1.0 - self.beta / self.upper_bound.value
@@ -96,6 +104,7 @@ class NoiseLimitedDesign:
             "upper_bound": None if self.upper_bound is None else self.upper_bound.to_dict(),
             "limits_used": self.design.limits.to_dict(),
             "trials": [t.to_dict() for t in self.trials],
+            "skipped": len(self.skipped),
         }
 
 
@@ -123,7 +132,12 @@ class _Search:
         except InfeasibleError:
             out: tuple[float | None, float | None] = (None, None)
         else:
-            ng = noise_gain(d.problem, d.gains)
+            try:
+                ng = noise_gain(d.problem, d.gains)
+            except NumericalError as exc:  # skipped and said: not admissible, the search goes on
+                self.trials.append(Trial(R, K, d.beta, None, note=str(exc)))
+                self._memo[key] = (d.beta, None)
+                return d.beta, None
             out = (d.beta, ng.gamma)
             if ng.upper <= self.G and (self.best is None or d.beta > self.best[0].beta):
                 self.best = (d, ng)
@@ -146,7 +160,11 @@ class _Search:
             )  # fmt: skip
         except InfeasibleError:
             return
-        ng = noise_gain(d.problem, d.gains)
+        try:
+            ng = noise_gain(d.problem, d.gains)
+        except NumericalError as exc:  # the search's own design stands
+            self.trials.append(Trial(lim.max_pole_radius, lim.max_k, d.beta, None, note=str(exc)))
+            return
         self.trials.append(Trial(lim.max_pole_radius, lim.max_k, d.beta, ng.gamma))
         if ng.upper <= self.G and d.beta > self.best[0].beta:
             self.best = (d, ng)
@@ -229,13 +247,19 @@ def synthesize_noise_limited(
         if worse >= 2:
             break
     if search.best is None:
+        skipped = sum(t.note is not None for t in search.trials)
         raise InfeasibleError(
             f"no design with noise gain <= {G:g} was found (tried {len(search.trials)} limits; the "
             "smallest noise gain seen was "
             + (
                 f"{min(t.gamma for t in search.trials if t.gamma is not None):.6g}"
                 if any(t.gamma is not None for t in search.trials)
-                else "none: every synthesis was infeasible"
+                else "none"
+            )
+            + (
+                f"; {skipped} designs skipped: their noise gain could not be computed"
+                if skipped
+                else ("" if any(t.gamma is not None for t in search.trials) else ": every synthesis was infeasible")
             )
             + "); raise --max-noise-gain"
         )

@@ -11,8 +11,11 @@ and, with ``rate`` and ``quantize``, the predicted noise RMS and the sampled-dat
 ``peak_torque=True`` the peak torque of the Fig. 4 run (simulated at ``rate`` with the encoder
 when given).
 
-The **Pareto front** keeps the points that no other point beats in beta at a lower or equal
-gamma. The **knee** is the front's point farthest from the straight line through its two ends,
+A point that cannot be completed (its synthesis infeasible or failing its re-check, its noise
+gain not computable in double precision) is skipped, and said in ``skipped``. The **Pareto
+front** keeps the points that no other point beats in beta at a lower or equal gamma; with
+``rate``, only among the points whose sampled-data check passes at that rate (a design unstable
+or marginal when sampled is listed but never on the front, never the knee). The **knee** is the front's point farthest from the straight line through its two ends,
 in (log gamma, log beta) normalised to the unit square (the "kneedle" rule): past it, gamma
 grows faster than beta. The paper's Table II gains can be placed on the same axes
 (``nominal``).
@@ -28,7 +31,7 @@ import numpy as np
 
 from ._validate import as_positive
 from .design import Design
-from .errors import InfeasibleError, InputError
+from .errors import CertificateError, InfeasibleError, InputError, NumericalError
 from .lab import lab_report
 from .plant import Plant
 from .problem import Gains, Problem
@@ -103,7 +106,8 @@ CSV_COLUMNS = (
 @dataclass(frozen=True, eq=False)
 class Tradeoff:
     """The curve: ``points`` sorted by beta, the Pareto ``front`` (indices into points), the
-    ``knee`` (an index into points, None with fewer than 3 front points) and ``nominal``."""
+    ``knee`` (an index into points, None with fewer than 3 front points), ``nominal``, and
+    ``skipped``: (label, reason) of each point that could not be completed."""
 
     points: tuple[TradeoffPoint, ...]
     front: tuple[int, ...]
@@ -111,6 +115,8 @@ class Tradeoff:
     nominal: TradeoffPoint | None
     rate: float | None
     quantize: float | None
+    skipped: tuple[tuple[str, str], ...] = ()
+    gear_ratio: float = 1.0
 
     @property
     def knee_point(self) -> TradeoffPoint | None:
@@ -124,6 +130,8 @@ class Tradeoff:
             "nominal": None if self.nominal is None else self.nominal.to_dict(),
             "rate": self.rate,
             "quantize": self.quantize,
+            "gear_ratio": self.gear_ratio,
+            "skipped": [{"label": label, "reason": reason} for label, reason in self.skipped],
             "units": {"beta": "1/s", "gamma": "rad/s per rad", "t_1pct": "s", "max_L": "1/s, 1/s^2",
                       "noise_rms": "rad/s", "peak_torque": "N m", "radius": "rad/s"},
         }  # fmt: skip
@@ -163,14 +171,14 @@ def knee_index(beta: Sequence[float], cost: Sequence[float], front: Sequence[int
 
 def _point(
     label: str, problem: Problem, gains: Gains, alpha: float, beta: float, design: Design | None,
-    limits: tuple, rate: float | None, quantize: float | None, peak: bool,
+    limits: tuple, rate: float | None, quantize: float | None, peak: bool, gear_ratio: float = 1.0,
 ) -> TradeoffPoint:  # fmt: skip
-    lab = lab_report(problem, gains, rate=rate, quantize=quantize)
+    lab = lab_report(problem, gains, rate=rate, quantize=quantize, gear_ratio=gear_ratio)
     torque = None
     if peak:
         from .simulation import Sampling, simulate
 
-        sampling = None if rate is None else Sampling(rate=rate, quantize=quantize)
+        sampling = None if rate is None else Sampling(rate=rate, quantize=quantize, gear_ratio=gear_ratio)
         run = simulate(problem.plant, gains=gains, sampling=sampling)
         torque = run.metrics.peak_torque
     return TradeoffPoint(
@@ -193,11 +201,17 @@ def tradeoff(
     points: int = DEFAULT_POINTS,
     rate: float | None = None,
     quantize: float | None = None,
+    gear_ratio: float = 1.0,
     peak_torque: bool = False,
     nominal: Gains | None = None,
     cache: LMICache | None = None,
 ) -> Tradeoff:
-    """The trade-off curve (module docstring). Infeasible radii or noise limits are skipped."""
+    """The trade-off curve (module docstring).
+
+    ``rate`` [Hz], ``quantize`` [counts per revolution] and ``gear_ratio`` (encoder revolutions
+    per revolution of the measured coordinate) are those of :func:`frictobs.lab.lab_report`.
+    Points that cannot be completed are skipped and listed in ``Tradeoff.skipped``; raises
+    InfeasibleError when none can."""
     from .noise_limit import synthesize_noise_limited
     from .synthesis import synthesize
 
@@ -206,35 +220,49 @@ def tradeoff(
     if not isinstance(points, int) or isinstance(points, bool) or not 2 <= points <= 200:
         raise InputError(f"points must be an integer in [2, 200], received {points!r}")
     R0 = as_positive("max_pole_radius", max_pole_radius)
+    gear_ratio = as_positive("gear_ratio", gear_ratio)
     if radii is None and noise_gains is None:
         radii = list(np.geomspace(R0 / 50.0, R0, points))
     cache = cache if cache is not None else LMICache()
     bandwidth = R0 / 5.0  # one N for the whole curve: the points differ in L and k only
     out: list[TradeoffPoint] = []
+    skipped: list[tuple[str, str]] = []
     problem = Problem.of(plant, lam=lam)
     for value in radii if radii is not None else noise_gains:  # type: ignore[union-attr]
         v = as_positive("radius" if radii is not None else "noise gain", value)
         try:
+            label = f"R = {v:.4g}" if radii is not None else f"G = {v:.4g}"
             if radii is not None:
                 d = synthesize(plant, lam=problem.lam, max_pole_radius=v, max_k=max_k, binding=False,
                                controller_bandwidth=bandwidth, cache=cache)  # fmt: skip
-                label, lim = f"R = {v:.4g}", (v, max_k, None)
+                lim = (v, max_k, None)
             else:
                 r = synthesize_noise_limited(
                     plant, lam=problem.lam, max_noise_gain=v, max_pole_radius=R0, max_k=max_k,
                     controller_bandwidth=bandwidth, cache=cache,
                 )  # fmt: skip
                 d = r.design
-                label, lim = f"G = {v:.4g}", (d.limits.max_pole_radius, d.limits.max_k, v)
-        except InfeasibleError:
+                lim = (d.limits.max_pole_radius, d.limits.max_k, v)
+            point = _point(label, d.problem, d.gains, d.alpha, d.beta, d, lim, rate, quantize, peak_torque,
+                           gear_ratio)  # fmt: skip
+        except (InfeasibleError, CertificateError, NumericalError) as exc:
+            skipped.append((label, " ".join(str(exc).split())))
             continue
-        out.append(_point(label, d.problem, d.gains, d.alpha, d.beta, d, lim, rate, quantize, peak_torque))
+        out.append(point)
     if not out:
-        raise InfeasibleError("no point of the trade-off curve is feasible; widen the radii or noise limits")
+        raise InfeasibleError(
+            "no point of the trade-off curve could be completed; widen the radii or noise limits ("
+            + "; ".join(f"{label}: {reason}" for label, reason in skipped)
+            + ")"
+        )
     out.sort(key=lambda p: p.beta)
-    betas, costs = [p.beta for p in out], [p.gamma for p in out]
-    front = pareto_front(betas, costs)
-    knee = knee_index(betas, costs, front)
+    # with a rate, the front (and so the knee) only among designs that survive being sampled
+    eligible = [i for i, p in enumerate(out) if p.sampled is None or p.sampled == "ok"]
+    betas, costs = [out[i].beta for i in eligible], [out[i].gamma for i in eligible]
+    local = pareto_front(betas, costs)
+    front = [eligible[j] for j in local]
+    knee_local = knee_index(betas, costs, local)
+    knee = None if knee_local is None else eligible[knee_local]
     nom = None
     if nominal is not None:
         from .verification import verify
@@ -243,6 +271,6 @@ def tradeoff(
         if v.passed and v.certificate is not None:
             nom = _point(
                 "Table II", problem, nominal, v.certificate.alpha, v.certificate.beta, None,
-                (None, None, None), rate, quantize, peak_torque,
+                (None, None, None), rate, quantize, peak_torque, gear_ratio,
             )  # fmt: skip
-    return Tradeoff(tuple(out), tuple(front), knee, nom, rate, quantize)
+    return Tradeoff(tuple(out), tuple(front), knee, nom, rate, quantize, tuple(skipped), gear_ratio)

@@ -8,7 +8,8 @@ import sys
 from typing import Any
 
 __all__ = [
-    "add_plant_argument", "finite_float", "load_plant_arg", "positive_int", "print_json", "write_output",
+    "add_plant_argument", "finite_float", "load_plant_arg", "positive_float", "positive_int", "print_json",
+    "write_output",
 ]  # fmt: skip
 
 
@@ -20,6 +21,14 @@ def finite_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, received {text!r}") from None
     if not math.isfinite(x):
         raise argparse.ArgumentTypeError(f"expected a finite number, received {text!r}")
+    return x
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    x = finite_float(text)
+    if not x > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, received {text!r}")
     return x
 
 

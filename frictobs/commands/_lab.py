@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import finite_float
+from ._common import finite_float, positive_float
 
 __all__ = ["add_lab_arguments", "lab_report_of", "refuse_if_sampled_fails"]
 
@@ -29,7 +29,7 @@ def add_lab_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--gear-ratio",
-        type=finite_float,
+        type=positive_float,
         metavar="R",
         default=1.0,
         help="encoder revolutions per revolution of the measured coordinate (default 1)",

@@ -141,6 +141,12 @@ def format_design(design, *, lam_note: str, defaults: list[str], noise_limit=Non
             f"  noise limit  gamma <= {G:g}: the fastest design found in {len(noise_limit.trials)} "
             "syntheses over the pole radius and the k limit"
         )
+        skipped = noise_limit.skipped
+        if skipped:
+            lines[3] += (
+                f"; {len(skipped)} skipped, their noise gain not computable ({skipped[0].note}), "
+                "taken as above the limit"
+            )
         lines[4] = "  decay rate   " + _decay_line(
             design.beta, noise_limit.upper_bound, f"among gains with gamma <= {G:g}"
         )
@@ -212,13 +218,31 @@ def _design(plant, args: argparse.Namespace):
 
 
 def _knee(plant, design, args: argparse.Namespace):
-    """The knee of the default trade-off curve (radii up to --max-pole-radius), or None."""
+    """(the knee of the default trade-off curve (radii up to --max-pole-radius) or None, a note
+    or None). The knee is advice: when it cannot be computed the design stands and the note
+    says why; with --rate only designs that pass the sampled check at that rate can be it."""
     if args.no_knee or args.max_noise_gain is not None or args.max_pole_radius is None:
-        return None
+        return None, None
+    from ..errors import FrictobsError
     from ..tradeoff import tradeoff
 
-    curve = tradeoff(plant, lam=design.lam, max_pole_radius=args.max_pole_radius, max_k=args.max_k)
-    return curve.knee_point
+    try:
+        curve = tradeoff(
+            plant, lam=design.lam, max_pole_radius=args.max_pole_radius, max_k=args.max_k, rate=args.rate
+        )
+    except FrictobsError as exc:
+        return None, "the knee of the trade-off was not computed: " + " ".join(str(exc).split())
+    note = None
+    if curve.skipped:
+        note = f"{len(curve.skipped)} of the trade-off's designs were skipped (" + "; ".join(
+            f"{label}: {reason}" for label, reason in curve.skipped
+        ) + ")"
+    if curve.knee_point is None:
+        why = "fewer than 3 designs on the Pareto front" + (
+            f" that pass the sampled check at {args.rate:g} Hz" if args.rate is not None else ""
+        )
+        note = "no knee of the trade-off: " + why + ("" if note is None else "; " + note)
+    return curve.knee_point, note
 
 
 def _knee_line(knee) -> str:
@@ -263,12 +287,14 @@ def run(args: argparse.Namespace) -> int:
         raise CertificateError("design failed its re-check: " + "; ".join(report.failures))
     if warning:
         sys.stderr.write(warning + "\n")
-    knee = _knee(plant, design, args)
+    knee, knee_note = _knee(plant, design, args)
     out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict(), "defaults_used": defaults}
     if limited is not None:
         out["noise_limit"] = limited.to_dict()
     if knee is not None:
         out["knee"] = {**knee.to_dict(), "synthesize_flags": knee.synthesize_flags()}
+    if knee_note is not None:
+        out["knee_note"] = knee_note
     if args.out is not None:
         write_output(args.out, out, what="design file")
     if args.plot is not None:
@@ -282,6 +308,7 @@ def run(args: argparse.Namespace) -> int:
     lines = text.split("\n")
     at = next(i for i, line in enumerate(lines) if line.startswith("  P  "))
     extra = lab.lines() + ([_knee_line(knee)] if knee is not None else [])
+    extra += [f"  note         {knee_note}"] if knee_note is not None else []
     print("\n".join(lines[:at] + extra + lines[at:]))
     if args.out is not None:
         print(f"  wrote the design to {args.out}")

@@ -89,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
     curve = tradeoff(
         plant, lam=args.lam, radii=radii if radii is not None and len(radii) > 1 else None,
         noise_gains=args.max_noise_gain, max_pole_radius=R, max_k=args.max_k, points=args.points,
-        rate=args.rate, quantize=args.quantize, peak_torque=not args.no_simulation, nominal=nominal,
+        rate=args.rate, quantize=args.quantize, gear_ratio=args.gear_ratio, peak_torque=not args.no_simulation,
+        nominal=nominal,
     )  # fmt: skip
     if args.plot is not None:
         from ..tradeoff_plot import plot_tradeoff
@@ -101,11 +102,18 @@ def run(args: argparse.Namespace) -> int:
         w = csv.writer(sys.stdout, lineterminator="\n")
         w.writerow(CSV_COLUMNS)
         w.writerows(curve.csv_rows())
+        for label, reason in curve.skipped:  # the table stays a table; what is missing is said
+            sys.stderr.write(f"frictobs tradeoff: skipped {label}: {reason}\n")
     else:
         knee = curve.knee_point
         print(f"frictobs tradeoff: {plant.name}, lambda = {curve.points[0].design.lam:.6g} N m s/rad, "
               f"{len(curve.points)} certified designs (* Pareto front of beta against gamma)")  # fmt: skip
         print("\n".join(_table(curve)))
+        for label, reason in curve.skipped:
+            print(f"  skipped      {label}: {reason}")
+        if args.rate is not None:
+            print(f"  front        only designs whose sampled check passes at {args.rate:g} Hz are on the "
+                  "front and can be the knee")  # fmt: skip
         if knee is not None:
             flag = knee.synthesize_flags()
             print(f"  knee         {knee.label}: beta = {knee.beta:.4g} 1/s at gamma = {knee.gamma:.4g}; "
