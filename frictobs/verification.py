@@ -9,7 +9,14 @@ of :mod:`frictobs.spr`. On top of the decision the result reports
   :mod:`frictobs.kyp`), re-checked with numpy like every certificate;
 * ``lambda_robust``: the most negative sector constant for which Theorem 1 still holds with
   these gains, i.e. the gains stay certified for any friction whose slope never drops below
-  it (eq. 5 with a smaller lambda is a weaker assumption).
+  it (eq. 5 with a smaller lambda is a weaker assumption);
+* ``passivity_index``: the output-feedback passivity (OFP) index rho of the error system
+  without the loop transformation, T_0(s) = H (sI - (A - L C))^-1 B from the friction increment
+  to s (what python-control's ``get_output_fb_index`` computes by an LMI): the largest gain that
+  positive feedback around T_0 can have with the loop still passive. M = A - L C - lambda B H
+  is T_0 under positive feedback -lambda, so Theorem 1 holds exactly for lambda > -rho: rho =
+  -lambda_robust where Theorem 1 holds, and it is reported where it fails too (then lambda <=
+  -rho, and -rho is the smallest sector constant the gains would tolerate).
 
 Every numerical failure on the way is caught and reported as "not decided", never raised.
 """
@@ -30,7 +37,7 @@ from .plant import Plant
 from .problem import Gains, Problem, ProblemAndGains
 from .spr import SPRReport, max_spr_decay_rate, spr_report
 
-__all__ = ["Verification", "lambda_robust", "theorem1_holds", "verify"]
+__all__ = ["Verification", "lambda_robust", "passivity_index", "theorem1_holds", "verify"]
 
 
 def _theorem1(problem: Problem, gains: Gains) -> tuple[Minimality, SPRReport]:
@@ -67,6 +74,11 @@ class Verification(ProblemAndGains):
         P at ``certificate_fraction * beta_sup``, re-checked (``certificate_report``).
     lambda_robust : float or None
         Most negative lambda for which Theorem 1 still holds with these gains [N m s/rad].
+    passivity_index : float or None
+        Output-feedback passivity index of T_0 (module docstring) [N m s/rad]; ``math.inf``
+        when Theorem 1 holds for every lambda down to -1e8 |lambda|; None when no lambda makes
+        Theorem 1 hold (T_0 is not output-feedback passive for any gain: (M, B, H) not minimal,
+        or H B <= 0, or zeros in the right half-plane).
     """
 
     problem: Problem
@@ -78,6 +90,7 @@ class Verification(ProblemAndGains):
     certificate: Certificate | None
     certificate_report: CertificateReport | None
     lambda_robust: float | None
+    passivity_index: float | None = None
 
     @property
     def controllable(self) -> bool:
@@ -146,6 +159,7 @@ class Verification(ProblemAndGains):
             else self.certificate_report.to_dict(),
             "theorem2_check": None if self.theorem2_check is None else self.theorem2_check.to_dict(),
             "lambda_robust": self.lambda_robust,
+            "passivity_index": self.passivity_index,
         }
 
 
@@ -178,6 +192,48 @@ def lambda_robust(problem: Problem, gains: Gains) -> float:
         else:
             bad = mid
     return ok
+
+
+def passivity_index(problem: Problem, gains: Gains) -> float | None:
+    """The output-feedback passivity index rho of T_0(s) = H (sI - (A - L C))^-1 B (module
+    docstring): -(the boundary of the lambdas for which Theorem 1 holds), by bisection on the
+    exact decision of Theorem 1 to 1e-9 max(|lambda|, 1).
+
+    Returns ``math.inf`` when Theorem 1 holds down to -1e8 max(|lambda|, 1), None when it holds
+    for no lambda up to +1e8 max(|lambda|, 1)."""
+
+    def holds(lam: float) -> bool:
+        return theorem1_holds(Problem(problem.plant, lam, problem.limits), gains)
+
+    lam = problem.lam
+    scale = max(abs(lam), 1.0)
+    if holds(lam):
+        robust = lambda_robust(problem, gains)
+        return math.inf if math.isinf(robust) else -robust
+    if not siso_minimality(*_error_system(problem, gains)).minimal:
+        return None  # minimality does not depend on lambda (output injection, feedback)
+    bad, step, ok = lam, scale, None
+    while step <= 1e8 * scale:  # upwards: a larger lambda is stronger negative feedback
+        trial = bad + step
+        if holds(trial):
+            ok = trial
+            break
+        bad = trial
+        step *= 2.0
+    if ok is None:
+        return None
+    while (ok - bad) > 1e-9 * scale:
+        mid = 0.5 * (ok + bad)
+        if holds(mid):
+            ok = mid
+        else:
+            bad = mid
+    return -ok
+
+
+def _error_system(problem: Problem, gains: Gains) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    M, H = problem.error_matrices(gains)
+    return M, problem.plant.B, H
 
 
 def verify(
@@ -234,6 +290,7 @@ def verify(
         cert = fixed_gain_certificate(problem, gains, beta, rel_margin=0.5 * (1 - certificate_fraction))
         if cert is not None:
             report = check_certificate(problem, gains, cert)
+    robust = lambda_robust(problem, gains) if thm1 else None
     return Verification(
         problem=problem,
         gains=gains,
@@ -243,5 +300,8 @@ def verify(
         beta_sup=beta_sup,
         certificate=cert,
         certificate_report=report,
-        lambda_robust=lambda_robust(problem, gains) if thm1 else None,
+        lambda_robust=robust,
+        passivity_index=(-robust if robust is not None and not math.isinf(robust) else math.inf)
+        if thm1
+        else passivity_index(problem, gains),
     )

@@ -64,6 +64,7 @@ def _lines(v) -> list[str]:
     ]
     if not v.theorem1:
         lines.append("  not certified: " + "; ".join(v.reasons))
+        lines.append("  passivity    " + _passivity(v))
         return lines
     lines.append(f"  decay rate   these gains certify any beta < {v.beta_sup:.6g} 1/s")
     if v.certificate is not None:
@@ -75,7 +76,21 @@ def _lines(v) -> list[str]:
     else:
         lines.append("  certificate  the SDP found no P that passes the numpy re-check (the decision stands)")
     lines.append(f"  robustness   Theorem 1 still holds for lambda down to {v.lambda_robust:.6g} N m s/rad")
+    lines.append("  passivity    " + _passivity(v))
     return lines
+
+
+def _passivity(v) -> str:
+    """The output-feedback passivity index line (frictobs.verification.passivity_index)."""
+    what = "output-feedback passivity index of H (sI - A + L C)^-1 B: "
+    rho = v.passivity_index
+    if rho is None:
+        bound = 1e8 * max(abs(v.lam), 1.0)
+        return what + f"none found (Theorem 1 holds with these gains for no lambda up to {bound:.3g} N m s/rad)"
+    if rho == float("inf"):
+        return what + "unbounded (Theorem 1 holds for every lambda tried)"
+    tail = "" if v.theorem1 else f"; Theorem 1 would hold for lambda > {-rho:.6g} N m s/rad"
+    return what + f"rho = {rho:.6g} N m s/rad" + tail
 
 
 def run(args: argparse.Namespace) -> int:
