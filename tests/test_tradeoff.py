@@ -8,12 +8,14 @@ import io
 import json
 import math
 
+import numpy as np
 import pytest
 
 from frictobs.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
 from frictobs.tradeoff import knee_index, pareto_front, tradeoff
 
 from .cli_runner import run, run_usage
+from .independent import independent_check
 
 
 def test_pareto_front_drops_dominated_points():
@@ -142,3 +144,126 @@ def test_tradeoff_command_table_csv_json_and_figure(capsys, tmp_path):
     code, out, _ = run(capsys, *base, "--json")
     d = json.loads(out)
     assert len(d["points"]) == 5 and d["knee"] in d["front"]
+
+
+# -- issue 18, item 7: an advisory step never kills the main result -----------------------------
+def _dense_noise_gain(d: dict) -> float:
+    """max over a dense grid of |T_w(jw)| = |-H (jwI - M)^-1 L2 - k|, plain numpy."""
+    A, B, C, E = (np.array(d[x], float) for x in "ABCE")
+    L, k, lam = np.array(d["L"], float), np.array(d["k"], float).reshape(1, -1), d["lambda"]
+    H = E - k @ C
+    M = A - L @ C - lam * B @ H
+    L2 = L - lam * B @ k
+    n = A.shape[0]
+    w = np.geomspace(1e-3, 1e7, 20001)
+    return max(np.linalg.norm(-H @ np.linalg.solve(1j * x * np.eye(n) - M, L2) - k, 2) for x in w)
+
+
+def test_item7_max_noise_gain_100_on_the_arm_gives_a_design(capsys):
+    """It exited 2 ("the noise-gain iteration did not converge"), while 99 and 101 worked."""
+    code, out, err = run(capsys, "synthesize", "--max-noise-gain", "100", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["status"] == "ok" and d["verification"]["passed"]
+    assert independent_check(d["A"], d["B"], d["C"], d["E"], d["lambda"], d["L"], d["k"], d["P"], d["beta"]) == []
+    gamma = _dense_noise_gain(d)
+    assert 0.999 * np.max(np.abs(d["k"])) <= gamma <= 100.0 * (1 + 1e-9)  # |k| is approached at w -> inf
+
+
+def test_item7_a_trial_whose_noise_gain_fails_is_skipped_and_said(arm, monkeypatch):
+    """The first noise gain of the search raises: the trial is recorded with its reason and
+    taken as above the limit, the search still returns a design under the limit."""
+    import frictobs.noise_limit as nl
+    from frictobs.errors import NumericalError
+
+    calls = []
+
+    def failing_once(problem, gains):
+        calls.append(1)
+        if len(calls) == 1:
+            raise NumericalError("the noise-gain iteration did not converge (injected)")
+        return real(problem, gains)
+
+    real = nl.noise_gain
+    monkeypatch.setattr(nl, "noise_gain", failing_once)
+    r = nl.synthesize_noise_limited(arm, lam=PAPER_LAMBDA, max_noise_gain=150.0, max_pole_radius=1000.0)
+    assert len(r.skipped) == 1 and "injected" in r.skipped[0].note and r.skipped[0].gamma is None
+    assert r.trials[0] is r.skipped[0] and r.to_dict()["skipped"] == 1
+    assert r.noise.upper <= 150.0 and r.design.recheck().passed
+
+
+def test_item7_tradeoff_over_noise_limits_keeps_the_curve(capsys):
+    code, out, err = run(capsys, "tradeoff", "--max-noise-gain", "100", "150", "200", "--no-simulation", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    labels = [p["label"] for p in d["points"]] + [s["label"] for s in d["skipped"]]
+    assert sorted(labels) == ["G = 100", "G = 150", "G = 200"]
+    for p in d["points"]:
+        assert p["gamma"] <= p["max_noise_gain"] * (1 + 1e-9)
+
+
+def test_item7_a_failed_knee_is_a_note_and_the_design_stands(capsys, monkeypatch):
+    import frictobs.tradeoff as tr
+    from frictobs.errors import NumericalError
+
+    def failing(*args, **kwargs):
+        raise NumericalError("the noise-gain iteration did not converge (injected)")
+
+    monkeypatch.setattr(tr, "tradeoff", failing)
+    code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--max-pole-radius", "20")
+    assert code == 0, err
+    assert "  note         the knee of the trade-off was not computed: the noise-gain iteration did not " in out
+    assert "verification (numpy, independent of the solver): PASSED" in out
+    code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--max-pole-radius", "20", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["status"] == "ok" and "knee" not in d and "injected" in d["knee_note"]
+
+
+def test_item7_the_knee_passes_the_sampled_check_at_the_rate(arm):
+    """tradeoff --max-pole-radius 1000 --rate 250 named R = 118.4 (unstable at 250 Hz) the knee."""
+    curve = tradeoff(arm, lam=PAPER_LAMBDA, max_pole_radius=1000.0, points=6, rate=250.0)
+    verdicts = [p.sampled for p in curve.points]
+    assert "unstable" in verdicts and "ok" in verdicts  # the case is a real one
+    assert all(curve.points[i].sampled == "ok" for i in curve.front)
+    unsampled = tradeoff(arm, lam=PAPER_LAMBDA, max_pole_radius=1000.0, points=6)
+    assert unsampled.points[unsampled.knee].beta > max(p.beta for p in curve.points if p.sampled == "ok")
+    assert curve.knee is None or curve.points[curve.knee].sampled == "ok"
+
+
+# -- issue 18, item 8: the gear ratio ----------------------------------------------------------
+def test_item8_tradeoff_uses_the_gear_ratio(capsys):
+    base = ("tradeoff", "--max-pole-radius", "20", "40", "--no-simulation", "--rate", "5000",
+            "--quantize", "20000", "--json")  # fmt: skip
+    rms = {}
+    for ratio in ("1", "10"):
+        code, out, err = run(capsys, *base, "--gear-ratio", ratio)
+        assert code == 0, err
+        d = json.loads(out)
+        assert d["gear_ratio"] == float(ratio)
+        rms[ratio] = [p["noise_rms"] for p in d["points"]]
+    # one count is 2 pi / (counts * ratio): the RMS is linear in the noise's standard deviation
+    assert rms["10"] == pytest.approx([r / 10 for r in rms["1"]], rel=1e-12)
+    # the curve's N has its poles at -(40 / 5) (1, 1.2): synthesize the first point alone
+    code, out, _ = run(capsys, "synthesize", "--max-pole-radius", "20", "--poles", "-8", "-9.6", "--no-knee",
+                       "--rate", "5000", "--quantize", "20000", "--gear-ratio", "10", "--json")  # fmt: skip
+    assert json.loads(out)["lab"]["noise_rms"]["rms"] == pytest.approx(rms["10"][0], rel=1e-9)
+
+
+@pytest.mark.parametrize("command", ["tradeoff", "synthesize", "verify"])
+@pytest.mark.parametrize("ratio", ["-5", "0"])
+def test_item8_gear_ratio_zero_or_negative_is_refused(capsys, command, ratio):
+    extra = ("--k", "98", "--L", "100", "80") if command == "verify" else ()
+    code, _, err = run_usage(capsys, command, *extra, "--gear-ratio", ratio)
+    assert code == 2 and "--gear-ratio" in err and "positive" in err and err.count("\n") == 1
+
+
+def test_item8_library_refuses_a_bad_gear_ratio(arm):
+    from frictobs.errors import InputError
+    from frictobs.lab import lab_report
+    from frictobs.problem import Gains, Problem
+
+    gains = Gains.for_plant(arm, L=[100.0, 80.0], k=[98.0])
+    with pytest.raises(InputError, match="gear_ratio must be positive"):
+        lab_report(Problem.of(arm, lam=PAPER_LAMBDA), gains, gear_ratio=-5.0)
+    with pytest.raises(InputError, match="gear_ratio must be positive"):
+        tradeoff(arm, lam=PAPER_LAMBDA, radii=[20.0, 40.0], gear_ratio=0.0)
