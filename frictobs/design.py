@@ -101,7 +101,7 @@ class SynthesisStats:
         "conditioning LMI" (gains and P from one solve) or "fixed gains" (P for the search's
         best gains).
     feedback : str
-        How N was obtained ("given", "place (scipy)", "ackermann", "lqr").
+        How N was obtained ("given", "place", "ackermann", "lqr").
     poles_requested : list of [re, im] or None
         Closed-loop poles asked for [rad/s].
     """

@@ -1,11 +1,15 @@
 """The state-feedback gain N of Theorem 2 (A + B N Hurwitz), by pole placement or LQR.
 
-:func:`place` uses :func:`scipy.signal.place_poles` (the implementation python-control's
-``place`` wraps; imported lazily), which for a single input returns the unique gain with the
-requested poles; repeated poles, which it does not take for one input, go through Ackermann's
-formula in scaled units. Either way the achieved poles are compared with the requested ones,
-and an inaccurate placement is an error that says what to change. Sign convention of the
-paper: u = N x, so N = -K for the K of ``place_poles`` / ``control.place``.
+:func:`place` computes the unique single-input gain by the eigenvector method of Kautsky,
+Nichols and Van Dooren (step A of the algorithm behind :func:`scipy.signal.place_poles`, which
+python-control's ``place`` wraps): with B = U0 z (QR), each closed-loop eigenvector x_j spans the
+kernel of U1' (A - p_j I) (an orthonormal QR basis), A + B N = X diag(p) X^-1, and
+N = z^-1 U0' (X diag(p) X^-1 - A). It is implemented here with numpy (importing
+``scipy.signal`` costs more than a synthesis); ``method="scipy"`` calls ``place_poles`` itself.
+Repeated poles, which the method does not take for one input, go through Ackermann's formula
+in scaled units. Either way the achieved poles are compared with the requested ones, and an
+inaccurate placement is an error that says what to change. Sign convention of the paper:
+u = N x, so N = -K for the K of ``place_poles`` / ``control.place``.
 
 :func:`default_feedback` is what synthesis uses without ``poles`` or ``N``: real poles at
 -w_c (1, 1.2, 1.4, ...), checked, with the LQR gain (always stabilising for a controllable
@@ -74,6 +78,35 @@ def _ackermann(A: np.ndarray, B: np.ndarray, poles: np.ndarray) -> np.ndarray:
     return -(en @ np.linalg.solve(ctrb, phi))
 
 
+def _eigenvector_place(A: np.ndarray, B: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """N with eig(A + B N) = poles for one input (distinct poles; module docstring)."""
+    n = A.shape[0]
+    if n == 1:
+        return np.array([[(poles[0].real - A[0, 0]) / B[0, 0]]])
+    u, z = np.linalg.qr(B, mode="complete")
+    u0, u1, z0 = u[:, :1], u[:, 1:], z[0, 0]
+    # conjugate pairs adjacent, the one with positive imaginary part first
+    order = sorted(poles, key=lambda p: (p.real, abs(p.imag), -p.imag))
+    X = np.empty((n, n), dtype=complex)
+    j = 0
+    while j < n:
+        p = order[j]
+        S = (u1.T @ (A - p * np.eye(n))).T  # (n, n - 1): U1' (A - p I) x = S' x = 0
+        Q, _ = np.linalg.qr(S, mode="complete")
+        x = np.conj(Q[:, -1])  # Q[:, -1]^H S = 0, so S' conj(Q[:, -1]) = 0
+        X[:, j] = x / np.linalg.norm(x)
+        if abs(p.imag) > 0:  # the partner's eigenvector is the conjugate
+            order[j + 1] = np.conj(p)
+            X[:, j + 1] = np.conj(X[:, j])
+            j += 1
+        j += 1
+    try:
+        closed = np.linalg.solve(X.T, np.diag(order) @ X.T).T  # X diag(p) X^-1
+    except np.linalg.LinAlgError:
+        raise InfeasibleError("pole placement failed (singular eigenvector matrix); choose other poles") from None
+    return np.real(u0.T @ (closed - A) / z0).reshape(1, n)
+
+
 def _placement_error(A: np.ndarray, B: np.ndarray, N: np.ndarray, poles: np.ndarray) -> float:
     """Largest relative distance between requested and achieved poles (matched greedily)."""
     got = list(np.linalg.eigvals(A + B @ N))
@@ -89,7 +122,7 @@ def place(
     B: np.ndarray,
     poles: object,
     *,
-    method: Literal["scipy", "ackermann", "python-control"] = "scipy",
+    method: Literal["eigenvectors", "scipy", "ackermann", "python-control"] = "eigenvectors",
 ) -> np.ndarray:
     """N (1, n) with eig(A + B N) = poles (u = N x), the achieved poles checked.
 
@@ -97,8 +130,9 @@ def place(
     ----------
     A : (n, n) array, B : (n, 1) array
     poles : n complex numbers with negative real parts, conjugate pairs together [rad/s]
-    method : "scipy" (default, ``scipy.signal.place_poles``; Ackermann for repeated poles),
-        "ackermann", or "python-control" (``control.place``, for comparison)
+    method : "eigenvectors" (default: the single-input eigenvector method of the module
+        docstring; Ackermann for repeated poles), "scipy" (``scipy.signal.place_poles``, the
+        same for distinct poles), "ackermann", or "python-control" (``control.place``)
 
     Raises
     ------
@@ -120,8 +154,11 @@ def place(
         import control
 
         N = -np.atleast_2d(np.asarray(control.place(A, B, arr), dtype=float))
-    elif method == "ackermann" or (method == "scipy" and repeated):
+    elif method == "ackermann" or (method in ("scipy", "eigenvectors") and repeated):
         N = _ackermann(A, B, arr)
+    elif method == "eigenvectors":
+        with np.errstate(all="ignore"):
+            N = _eigenvector_place(A, B, arr)
     elif method == "scipy":
         from scipy.signal import place_poles
 
@@ -131,7 +168,9 @@ def place(
         except (ValueError, np.linalg.LinAlgError) as exc:
             raise InfeasibleError(f"pole placement failed ({exc}); choose other poles") from None
     else:
-        raise InputError(f"method must be 'scipy', 'ackermann' or 'python-control', received {method!r}")
+        raise InputError(
+            f"method must be 'eigenvectors', 'scipy', 'ackermann' or 'python-control', received {method!r}"
+        )
     err = _placement_error(A, B, N, arr)
     if not err <= PLACEMENT_RTOL:
         raise InfeasibleError(
@@ -165,7 +204,7 @@ def default_feedback(A: np.ndarray, B: np.ndarray, bandwidth: float) -> tuple[np
     except InfeasibleError:
         N = None  # an ill-conditioned placement: the LQR gain below is always stabilising
     if N is not None and hurwitz(A + B @ N).is_hurwitz:
-        return N, "place (scipy)"
+        return N, "place"
     for q, r in ((bandwidth**2, 1.0 / bandwidth**2), (1.0, 1.0)):
         N = lqr(A, B, np.eye(n) * q, r)
         if hurwitz(A + B @ N).is_hurwitz:

@@ -106,7 +106,7 @@ def _feedback(problem: Problem, poles: Any, N: Any, bandwidth: Any) -> tuple[np.
         how = "given"
     elif poles is not None:
         N = place(p.A, p.B, poles)
-        how = "place (scipy)"
+        how = "place"
     else:
         R = problem.limits.max_pole_radius
         wc = bandwidth if bandwidth is not None else (R / 5 if R else 10.0)

@@ -38,7 +38,7 @@ def test_default_feedback_is_always_hurwitz(seed):
     n = int(rng.integers(2, 9))
     A, B = rng.normal(size=(n, n)), rng.normal(size=(n, 1))
     N, how = default_feedback(A, B, 200.0)
-    assert how in ("place (scipy)", "lqr")
+    assert how in ("place", "lqr")
     assert hurwitz_check(A, B, N).passed
 
 
@@ -74,3 +74,41 @@ def test_paper_N_is_hurwitz_iff_n1_negative_and_n2_below_Fv(arm):
 def test_lqr_is_stabilising(arm):
     N = lqr(arm.A, arm.B, np.diag([100.0, 1.0]), 1e-2)
     assert np.all(np.linalg.eigvals(arm.A + arm.B @ N).real < 0)
+
+
+# -- issue 18, item 18: pole placement without scipy.signal -------------------------------------
+@pytest.mark.parametrize("seed", range(40))
+def test_item18_own_placement_matches_scipy_place_poles(seed):
+    """The numpy eigenvector method against scipy.signal.place_poles (real and complex poles,
+    n = 1 to 8): the same unique gain, the poles achieved."""
+    from scipy.signal import place_poles
+
+    rng = np.random.default_rng([18, seed])
+    n = int(rng.integers(1, 9))
+    A, B = rng.normal(size=(n, n)), rng.normal(size=(n, 1))
+    poles = list(-rng.uniform(0.5, 5.0, size=n))
+    for i in range(0, n - 1, 2):
+        if rng.uniform() < 0.5:  # a conjugate pair in place of two real poles
+            re, im = -rng.uniform(0.5, 5.0), rng.uniform(0.1, 3.0)
+            poles[i : i + 2] = [re + 1j * im, re - 1j * im]
+    poles = np.array(poles, dtype=complex)
+    K = place_poles(A, B, poles).gain_matrix
+    try:
+        N = place(A, B, poles)
+    except InfeasibleError:  # refused as inaccurate: then scipy's gain misses the poles as far
+        achieved = np.sort_complex(np.linalg.eigvals(A - B @ K))
+        assert np.max(np.abs(achieved - np.sort_complex(poles)) / np.abs(poles)) > 1e-6
+        return
+    np.testing.assert_allclose(N, -K, rtol=1e-7, atol=1e-9 * np.abs(K).max())
+    got = np.sort_complex(np.linalg.eigvals(A + B @ N))
+    np.testing.assert_allclose(got, np.sort_complex(poles), rtol=1e-6)
+    assert place(A, B, poles, method="scipy") == pytest.approx(N, rel=1e-7, abs=1e-9 * np.abs(K).max())
+
+
+def test_item18_placement_of_the_arm_by_closed_form(arm):
+    """For the arm (x = [position, velocity]) A + B N has the characteristic polynomial
+    s^2 - (a22 + b n2) s - (a21 + b n1): poles -20, -24 give n1 = -(480 + a21) / b and
+    n2 = -(44 + a22) / b."""
+    a21, a22, b = arm.A[1, 0], arm.A[1, 1], arm.B[1, 0]
+    N = place(arm.A, arm.B, [-20.0, -24.0])
+    np.testing.assert_allclose(N, [[-(480.0 + a21) / b, -(44.0 + a22) / b]], rtol=1e-12)

@@ -111,3 +111,16 @@ def test_the_static_import_graph_has_no_cycle():
     for name in MODULES:
         if name not in state:
             visit(name, [])
+
+
+def test_item18_synthesize_does_not_import_scipy_signal(tmp_path):
+    """scipy.signal pulls in scipy.stats (about 0.85 s of imports): the main command (with the
+    knee) places poles without it."""
+    code = (
+        "import sys, contextlib, io\nfrom frictobs.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    rc = main(['synthesize', '--lambda', '-2.572', '--max-pole-radius', '20'])\n"
+        "print(rc, sorted(m for m in ('scipy.signal', 'scipy.stats') if m in sys.modules))"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert res.stdout.strip().splitlines()[-1] == "0 []", res.stderr[-2000:]
