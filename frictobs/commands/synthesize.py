@@ -196,13 +196,14 @@ def _lambda_note(args: argparse.Namespace, plant) -> tuple[str, str | None]:
     return note, warning
 
 
-def _design(plant, args: argparse.Namespace):
-    """(design, the noise-limited search or None)."""
+def _design(plant, args: argparse.Namespace, cache):
+    """(design, the noise-limited search or None); ``cache`` (an LMICache) is shared with the knee."""
     common = {
         "lam": args.lam,
         "max_pole_radius": args.max_pole_radius,
         "max_k": args.max_k,
         "poles": args.poles,
+        "cache": cache,
     }
     if args.max_noise_gain is None:
         from ..synthesis import synthesize
@@ -217,7 +218,7 @@ def _design(plant, args: argparse.Namespace):
     return limited.design, limited
 
 
-def _knee(plant, design, args: argparse.Namespace):
+def _knee(plant, design, args: argparse.Namespace, cache):
     """(the knee of the default trade-off curve (radii up to --max-pole-radius) or None, a note
     or None). The knee is advice: when it cannot be computed the design stands and the note
     says why; with --rate only designs that pass the sampled check at that rate can be it."""
@@ -228,7 +229,8 @@ def _knee(plant, design, args: argparse.Namespace):
 
     try:
         curve = tradeoff(
-            plant, lam=design.lam, max_pole_radius=args.max_pole_radius, max_k=args.max_k, rate=args.rate
+            plant, lam=design.lam, max_pole_radius=args.max_pole_radius, max_k=args.max_k, rate=args.rate,
+            cache=cache,
         )
     except FrictobsError as exc:
         return None, "the knee of the trade-off was not computed: " + " ".join(str(exc).split())
@@ -266,7 +268,10 @@ def run(args: argparse.Namespace) -> int:
         defaults.append("--poles -R/5*(1, 1.2, ...)")
     lam_note, warning = _lambda_note(args, plant)
     try:
-        design, limited = _design(plant, args)
+        from ..solve import LMICache
+
+        cache = LMICache()  # one compiled LMI for the design and the 12 syntheses of the knee
+        design, limited = _design(plant, args, cache)
         lab = lab_report_of(design.problem, design.gains, args)
         refuse_if_sampled_fails(lab, what="the design is")
     except (InfeasibleError, CertificateError, SamplingError) as exc:
@@ -287,7 +292,7 @@ def run(args: argparse.Namespace) -> int:
         raise CertificateError("design failed its re-check: " + "; ".join(report.failures))
     if warning:
         sys.stderr.write(warning + "\n")
-    knee, knee_note = _knee(plant, design, args)
+    knee, knee_note = _knee(plant, design, args, cache)
     out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict(), "defaults_used": defaults}
     if limited is not None:
         out["noise_limit"] = limited.to_dict()
