@@ -55,7 +55,9 @@ def paired(cmd: list[str], pairs: int) -> dict:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--pairs", type=int, default=5, help="paired runs per variant (default 5, at least 5)")
+    parser.add_argument(
+        "--pairs", type=int, default=5, help="paired runs per variant (default 5, at least 5)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("extra", nargs="*", help="more synthesize arguments (after --)")
     args = parser.parse_args()
@@ -65,7 +67,7 @@ def main() -> int:
     if args.json:
         print(json.dumps({"base": " ".join(BASE[1:]), "command": " ".join(COMMAND[1:]), "results": results}))
         return 0
-    print(f"CPU of `{' '.join(COMMAND[1:] + args.extra)}` / CPU of `python -c \"import cvxpy, scipy.linalg\"`")
+    print(f'CPU of `{" ".join(COMMAND[1:] + args.extra)}` / CPU of `python -c "import cvxpy, scipy.linalg"`')
     print("(median of per-pair ratios; alternate runs; getrusage(RUSAGE_CHILDREN) deltas)")
     for name, r in results.items():
         spread = ", ".join(f"{x:.2f}" for x in r["ratios"])

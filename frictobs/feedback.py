@@ -103,7 +103,9 @@ def _eigenvector_place(A: np.ndarray, B: np.ndarray, poles: np.ndarray) -> np.nd
     try:
         closed = np.linalg.solve(X.T, np.diag(order) @ X.T).T  # X diag(p) X^-1
     except np.linalg.LinAlgError:
-        raise InfeasibleError("pole placement failed (singular eigenvector matrix); choose other poles") from None
+        raise InfeasibleError(
+            "pole placement failed (singular eigenvector matrix); choose other poles"
+        ) from None
     return np.real(u0.T @ (closed - A) / z0).reshape(1, n)
 
 

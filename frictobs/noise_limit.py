@@ -259,7 +259,11 @@ def synthesize_noise_limited(
             + (
                 f"; {skipped} designs skipped: their noise gain could not be computed"
                 if skipped
-                else ("" if any(t.gamma is not None for t in search.trials) else ": every synthesis was infeasible")
+                else (
+                    ""
+                    if any(t.gamma is not None for t in search.trials)
+                    else ": every synthesis was infeasible"
+                )
             )
             + "); raise --max-noise-gain"
         )

@@ -15,9 +15,10 @@ A point that cannot be completed (its synthesis infeasible or failing its re-che
 gain not computable in double precision) is skipped, and said in ``skipped``. The **Pareto
 front** keeps the points that no other point beats in beta at a lower or equal gamma; with
 ``rate``, only among the points whose sampled-data check passes at that rate (a design unstable
-or marginal when sampled is listed but never on the front, never the knee). The **knee** is the front's point farthest from the straight line through its two ends,
-in (log gamma, log beta) normalised to the unit square (the "kneedle" rule): past it, gamma
-grows faster than beta. The paper's Table II gains can be placed on the same axes
+or marginal when sampled is listed but never on the front, never the knee). The **knee** is
+the front's point farthest from the straight line through its two ends, in (log gamma,
+log beta) normalised to the unit square (the "kneedle" rule): past it, gamma grows faster
+than beta. The paper's Table II gains can be placed on the same axes
 (``nominal``).
 """
 

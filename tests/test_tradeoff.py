@@ -165,7 +165,10 @@ def test_item7_max_noise_gain_100_on_the_arm_gives_a_design(capsys):
     assert code == 0, err
     d = json.loads(out)
     assert d["status"] == "ok" and d["verification"]["passed"]
-    assert independent_check(d["A"], d["B"], d["C"], d["E"], d["lambda"], d["L"], d["k"], d["P"], d["beta"]) == []
+    assert (
+        independent_check(d["A"], d["B"], d["C"], d["E"], d["lambda"], d["L"], d["k"], d["P"], d["beta"])
+        == []
+    )
     gamma = _dense_noise_gain(d)
     assert 0.999 * np.max(np.abs(d["k"])) <= gamma <= 100.0 * (1 + 1e-9)  # |k| is approached at w -> inf
 
@@ -193,7 +196,9 @@ def test_item7_a_trial_whose_noise_gain_fails_is_skipped_and_said(arm, monkeypat
 
 
 def test_item7_tradeoff_over_noise_limits_keeps_the_curve(capsys):
-    code, out, err = run(capsys, "tradeoff", "--max-noise-gain", "100", "150", "200", "--no-simulation", "--json")
+    code, out, err = run(
+        capsys, "tradeoff", "--max-noise-gain", "100", "150", "200", "--no-simulation", "--json"
+    )
     assert code == 0, err
     d = json.loads(out)
     labels = [p["label"] for p in d["points"]] + [s["label"] for s in d["skipped"]]
@@ -212,7 +217,9 @@ def test_item7_a_failed_knee_is_a_note_and_the_design_stands(capsys, monkeypatch
     monkeypatch.setattr(tr, "tradeoff", failing)
     code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--max-pole-radius", "20")
     assert code == 0, err
-    assert "  note         the knee of the trade-off was not computed: the noise-gain iteration did not " in out
+    assert (
+        "  note         the knee of the trade-off was not computed: the noise-gain iteration did not " in out
+    )
     assert "verification (numpy, independent of the solver): PASSED" in out
     code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--max-pole-radius", "20", "--json")
     d = json.loads(out)

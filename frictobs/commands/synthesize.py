@@ -229,16 +229,22 @@ def _knee(plant, design, args: argparse.Namespace, cache):
 
     try:
         curve = tradeoff(
-            plant, lam=design.lam, max_pole_radius=args.max_pole_radius, max_k=args.max_k, rate=args.rate,
+            plant,
+            lam=design.lam,
+            max_pole_radius=args.max_pole_radius,
+            max_k=args.max_k,
+            rate=args.rate,
             cache=cache,
         )
     except FrictobsError as exc:
         return None, "the knee of the trade-off was not computed: " + " ".join(str(exc).split())
     note = None
     if curve.skipped:
-        note = f"{len(curve.skipped)} of the trade-off's designs were skipped (" + "; ".join(
-            f"{label}: {reason}" for label, reason in curve.skipped
-        ) + ")"
+        note = (
+            f"{len(curve.skipped)} of the trade-off's designs were skipped ("
+            + "; ".join(f"{label}: {reason}" for label, reason in curve.skipped)
+            + ")"
+        )
     if curve.knee_point is None:
         why = "fewer than 3 designs on the Pareto front" + (
             f" that pass the sampled check at {args.rate:g} Hz" if args.rate is not None else ""

@@ -86,7 +86,9 @@ def _passivity(v) -> str:
     rho = v.passivity_index
     if rho is None:
         bound = 1e8 * max(abs(v.lam), 1.0)
-        return what + f"none found (Theorem 1 holds with these gains for no lambda up to {bound:.3g} N m s/rad)"
+        return (
+            what + f"none found (Theorem 1 holds with these gains for no lambda up to {bound:.3g} N m s/rad)"
+        )
     if rho == float("inf"):
         return what + "unbounded (Theorem 1 holds for every lambda tried)"
     tail = "" if v.theorem1 else f"; Theorem 1 would hold for lambda > {-rho:.6g} N m s/rad"
