@@ -485,6 +485,11 @@ CASES: dict[str, Case] = {
     "tradeoff noise gain 0": Case((T, "--max-noise-gain", "0"), 2, "noise"),
     "tradeoff json and csv": Case((T, "--json", "--csv"), 2, "not allowed"),
     "tradeoff lambda nan": Case((T, "--lambda", "nan"), 2, "lambda"),
+    # issue 18, item 8: a gear ratio <= 0 was accepted (and tradeoff ignored any gear ratio)
+    "tradeoff gear ratio -5": Case((T, "--gear-ratio", "-5"), 2, "--gear-ratio: expected a positive number"),
+    "tradeoff gear ratio 0": Case((T, "--gear-ratio", "0"), 2, "--gear-ratio: expected a positive number"),
+    "synthesize gear ratio -5 without quantize": Case((S, *LAM, "--gear-ratio", "-5"), 2, "--gear-ratio"),
+    "verify gear ratio 0": Case((V, *GAINS, "--gear-ratio", "0"), 2, "--gear-ratio"),
 }
 
 
