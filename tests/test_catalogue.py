@@ -579,6 +579,11 @@ CASES: dict[str, Case] = {
         2,
         "needs 34 GiB, beyond the recording budget of 4 GiB; lower max_samples",
     ),
+    # issue 18, item 8: a gear ratio <= 0 was accepted (and tradeoff ignored any gear ratio)
+    "tradeoff gear ratio -5": Case((T, "--gear-ratio", "-5"), 2, "--gear-ratio: expected a positive number"),
+    "tradeoff gear ratio 0": Case((T, "--gear-ratio", "0"), 2, "--gear-ratio: expected a positive number"),
+    "synthesize gear ratio -5 without quantize": Case((S, *LAM, "--gear-ratio", "-5"), 2, "--gear-ratio"),
+    "verify gear ratio 0": Case((V, *GAINS, "--gear-ratio", "0"), 2, "--gear-ratio"),
 }
 
 
