@@ -17,9 +17,12 @@ from frictobs import rotating_arm
 from frictobs.bench import flexible_arm, random_plant
 from frictobs.noise import noise_gain, noise_rms
 from frictobs.paper import ENCODER_COUNTS, NOMINAL_K, NOMINAL_L, NOMINAL_N, PAPER_LAMBDA, SAMPLE_RATE
+from frictobs.plant import load_plant
 from frictobs.problem import Gains, Problem
 from frictobs.simulation import Sampling, simulate
 from frictobs.synthesis import synthesize
+
+from .independent_noise import dense_hinf, sigma_direct
 
 QUANTUM = 2 * math.pi / ENCODER_COUNTS
 SIGMA = QUANTUM / math.sqrt(12)
@@ -129,3 +132,143 @@ def test_predicted_rms_is_at_least_the_feedthrough_part_and_grows_with_the_noise
     assert a.rms >= a.feedthrough == pytest.approx(abs(d.k[0]) * SIGMA, rel=1e-12)
     assert b.rms == pytest.approx(2 * a.rms, rel=1e-9)  # linear in sigma
     assert a.spectral_radius < 1
+
+
+# -- issue 18, item 1: the noise gain of a mid-frequency peak is not missed -----------------------
+
+P3 = {  # the issue's three-state plant with the arm's friction, and the gains it reported
+    "A": [[0.0, 1.0, 0.0], [0.0, -3.0, 1.0], [0.0, -1.0, -5.0]],
+    "B": [[0.0], [38.46153846153846], [0.0]],
+    "C": [[1.0, 0.0, 0.0]],
+    "E": [[0.0, 1.0, 0.0]],
+}
+P3_FRICTION = '[friction]\nform = "exp"\nFs = 0.57\nFc = 0.39\nvs = 0.07\ndelta = 1.0\nFv = 0.0\n'
+P3_K = [101.38659862501954]
+P3_L = [[106.01133665798753], [212.88014206609606], [-100.24187322907763]]
+
+
+def _write_p3(tmp_path):
+    path = tmp_path / "p3.toml"
+    rows = "".join(f"{key} = {value!r}\n" for key, value in P3.items())
+    path.write_text('name = "p3"\n' + rows + P3_FRICTION)
+    return path
+
+
+def _siso_peak_by_polynomials(A, B, C, d):
+    """sup_w |G(jw)| of a SISO system with d != 0 from its poles and zeros (numpy polynomials, no
+    Hamiltonian, no grid): |G(jw)|^2 = d^2 |Z(jw)|^2 / |P(jw)|^2 with Z, P monic, the zeros the
+    eigenvalues of A - B C / d; the stationary points are the real roots of a polynomial."""
+    P = np.poly(A)
+    Z = np.poly(A - B @ C / d)
+
+    def sq(c):  # |c(jw)|^2 as a polynomial in x = w^2 (numpy.polynomial order: lowest first)
+        c = np.polynomial.Polynomial(c[::-1])
+        re = np.polynomial.Polynomial(
+            [c.coef[i] * (-1) ** (i // 2) if i % 2 == 0 else 0 for i in range(c.coef.size)]
+        )
+        im = np.polynomial.Polynomial(
+            [c.coef[i] * (-1) ** (i // 2) if i % 2 else 0 for i in range(c.coef.size)]
+        )
+        # re, im are in w; both are even / odd in w, so re^2 + im^2 is a polynomial in w^2
+        full = re**2 + im**2
+        return np.polynomial.Polynomial(full.coef[::2])
+
+    num, den = sq(Z), sq(P)
+    crit = (num.deriv() * den - num * den.deriv()).roots()
+    xs = [0.0] + [float(x.real) for x in crit if abs(x.imag) <= 1e-9 * abs(x) and x.real > 0]
+    vals = [(abs(d) * math.sqrt(num(x) / den(x)), math.sqrt(x)) for x in xs]
+    return max([*vals, (abs(d), math.inf)])
+
+
+def test_item1_noise_gain_peak_not_at_infinity(tmp_path):
+    """The issue's plant p3: the bisection that started at |D| reported gamma = |k| = 101.387 with
+    a 'proven' upper end 101.3866; the norm is 113.75 at 12.8 rad/s (the issue's 40-digit check).
+    Checked against the poles-and-zeros closed form and against the dense sweep."""
+    plant = load_plant(_write_p3(tmp_path))
+    lam = plant.sector_constant
+    assert lam == pytest.approx(-2.5714285714285703, rel=1e-12)  # what `frictobs verify` printed
+    gains = Gains(L=P3_L, k=P3_K)
+    ng = noise_gain(Problem(plant, lam), gains)
+    k = np.array(P3_K).reshape(1, -1)
+    H = plant.E - k @ plant.C
+    M = plant.A - np.array(P3_L) @ plant.C - lam * plant.B @ H
+    L2 = np.array(P3_L) - lam * plant.B @ k
+    exact, w_exact = _siso_peak_by_polynomials(M, -L2, H, -P3_K[0])
+    dense, _ = dense_hinf(M, -L2, H, -k)
+    assert exact >= 113.75 and 12.0 < w_exact < 13.5
+    assert dense == pytest.approx(exact, rel=1e-9)
+    assert ng.gamma == pytest.approx(exact, rel=1e-9)
+    assert ng.frequency == pytest.approx(w_exact, rel=1e-4)
+    assert ng.upper >= exact and ng.upper <= exact * (1 + 1e-6)
+
+
+def _place(A, c, poles):
+    """Observer gain l (n, 1) with eig(A - l c) = poles for one output row c (Ackermann)."""
+    n = A.shape[0]
+    O = np.vstack([c @ np.linalg.matrix_power(A, i) for i in range(n)])
+    phi = np.real(np.poly(poles))
+    phiA = sum(coef * np.linalg.matrix_power(A, n - i) for i, coef in enumerate(phi))
+    return phiA @ np.linalg.solve(O, np.eye(n)[:, -1:])
+
+
+def _random_pair(rng):
+    """A random plant of the paper's class, lambda, and gains whose error dynamics are stable:
+    L - lambda B k places the poles of M = (A - lambda B E) - (L - lambda B k) C (the second
+    output, if any, gets a random column first, then the first output places the poles)."""
+    n, m = int(rng.integers(2, 7)), int(rng.integers(1, 3))
+    A, B = rng.normal(size=(n, n)), rng.normal(size=(n, 1))
+    C, E = rng.normal(size=(m, n)), rng.normal(size=(1, n))
+    lam = float(rng.uniform(-2.0, 2.0))
+    k = rng.normal(size=m) * 10.0 ** rng.uniform(-1.0, 2.0)
+    poles = []
+    while len(poles) < n:
+        wn, zeta = 10.0 ** rng.uniform(-1.0, 1.0), rng.uniform(0.05, 1.0)
+        if n - len(poles) >= 2 and zeta < 0.95:
+            re, im = -zeta * wn, wn * math.sqrt(1 - zeta**2)
+            poles += [complex(re, im), complex(re, -im)]
+        else:
+            poles.append(-wn * (1.0 + 0.01 * len(poles)))
+    A0 = A - lam * B @ E
+    L2 = np.zeros((n, m))
+    if m == 2:
+        L2[:, 1] = rng.normal(size=n)
+    L2[:, :1] = _place(A0 - L2[:, 1:] @ C[1:], C[:1], poles)
+    L = L2 + lam * B @ k.reshape(1, -1)
+    return A, B, C, E, lam, L, k
+
+
+def test_item1_noise_gain_never_below_a_dense_sweep_on_500_random_pairs():
+    """Issue 18's 'Must show': 500 seeded random (plant, gains) pairs whose peak is at a finite
+    frequency (the dense sweep's norm above |k| (1 + 1e-6)); the noise gain is compared with the
+    independent sweep + golden-section refinement of tests/independent_noise.py: no
+    underestimate beyond 1e-9 relative, the proven upper end above the reference, gamma attained
+    at the frequency it names, and no overestimate beyond 1e-6 either."""
+    from frictobs.plant import Plant
+
+    rng = np.random.default_rng(20240518)
+    under, over, bad_upper, not_attained, checked, tried = [], [], [], [], 0, 0
+    while checked < 500:
+        tried += 1
+        assert tried < 5000, "too few random pairs with a finite-frequency peak"
+        A, B, C, E, lam, L, k = _random_pair(rng)
+        kk = k.reshape(1, -1)
+        H = E - kk @ C
+        M = A - L @ C - lam * B @ H
+        if np.max(np.linalg.eigvals(M).real) >= -1e-6 or np.abs(L).max() > 1e4:
+            continue  # (pole placement through a nearly unobservable C: gains beyond 1e4)
+        ref, w_ref = dense_hinf(M, -(L - lam * B @ kk), H, -kk)
+        if not ref > np.linalg.norm(k) * (1 + 1e-6):
+            continue
+        checked += 1
+        ng = noise_gain(Problem(Plant(A=A, B=B, C=C, E=E), lam), Gains(L=L, k=k))
+        if ng.gamma < ref * (1 - 1e-9):
+            under.append((tried, ng.gamma, ref, w_ref))
+        if ng.gamma > ref * (1 + 1e-6):
+            over.append((tried, ng.gamma, ref))
+        if not ng.gamma <= ng.upper or ng.upper < ref * (1 - 1e-12):
+            bad_upper.append((tried, ng.gamma, ng.upper, ref))
+        if math.isfinite(ng.frequency):
+            at = sigma_direct(M, -(L - lam * B @ kk), H, -kk, ng.frequency)[0]
+            if not at == pytest.approx(ng.gamma, rel=1e-9):
+                not_attained.append((tried, ng.gamma, at))
+    assert under == [] and bad_upper == [] and over == [] and not_attained == []
