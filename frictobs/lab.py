@@ -57,6 +57,8 @@ class LabReport:
             if math.isinf(ng.frequency)
             else f"peak at {ng.frequency:.4g} rad/s; |k| = {ng.feedthrough:.6g}"
         )
+        if ng.upper > ng.gamma * (1.0 + 1e-6):  # the six digits below are not all proven
+            where += f"; proven below {ng.upper:.6g}, double precision cannot decide closer"
         out = [f"  noise gain   gamma = {ng.gamma:.6g} rad/s per rad ({where})"]
         if self.rms is not None:
             r = self.rms

@@ -10,9 +10,10 @@ so the noise reaches s through T_w(s) = -H (sI - M)^-1 L2 - k [rad/s per rad]. T
 answer two questions:
 
 * the **noise gain** gamma = ||T_w||_inf = sup_w sigma_max(T_w(jw)), the worst amplification
-  at any frequency (>= |k|, the feedthrough), computed exactly for given gains by the
-  Hamiltonian test (Boyd-Balakrishnan / Bruinsma-Steinbuch): gamma is attained at the
-  returned frequency, and the Hamiltonian at gamma (1 + rtol) has no imaginary eigenvalue;
+  at any frequency (>= |k|, the feedthrough), bracketed for given gains: gamma is attained at
+  the returned frequency (a dense sweep with local refinement, then the two-step Hamiltonian
+  iteration of Boyd-Balakrishnan), and ``upper`` is a level at which the Hamiltonian has no
+  eigenvalue within its rounding bound of the imaginary axis, so gamma <= ||T_w||_inf < upper;
 * the **predicted RMS** of s for encoder quantisation sampled at ``rate``: white noise of one
   count (variance q^2 / 12 per output) through the sampled loop as the simulator implements it
   (plant and observer discretised with zero-order hold, the compensation held over the
@@ -24,7 +25,6 @@ smaller RMS than a design whose gamma = |k| = 196 is flat up to high frequency.
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -57,7 +57,8 @@ class NoiseGain:
     feedthrough : float
         |k| (2-norm over the outputs) [rad/s per rad], a lower bound of gamma.
     upper : float
-        gamma (1 + rtol): the Hamiltonian test proves ||T_w||_inf < upper.
+        Proven upper end, normally gamma (1 + 2 rtol): the Hamiltonian at this level has no
+        eigenvalue within its rounding bound of the imaginary axis, so ||T_w||_inf < upper.
     """
 
     gamma: float
@@ -78,8 +79,63 @@ class NoiseGain:
 def _sigma(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, w: float) -> float:
     if math.isinf(w):
         return float(np.linalg.norm(D, 2))
-    G = C @ np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, B) + D
-    return float(np.linalg.norm(G, 2))
+    Z = -A.astype(complex)
+    Z.flat[:: A.shape[0] + 1] += 1j * w
+    G = C @ np.linalg.solve(Z, B) + D
+    if G.shape[0] == 1 or G.shape[1] == 1:  # a row or a column: its 2-norm
+        return math.sqrt(float(np.sum(G.real**2 + G.imag**2)))
+    return float(np.linalg.svd(G, compute_uv=False)[0])
+
+
+def _sigmas(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """sigma_max(G(jw)) for an array of finite frequencies (one batched solve)."""
+    n = A.shape[0]
+    Z = 1j * w[:, None, None] * np.eye(n)[None] - A[None]
+    G = C[None] @ np.linalg.solve(Z, np.broadcast_to(B.astype(complex), (w.size, *B.shape))) + D[None]
+    if G.shape[1] == 1 or G.shape[2] == 1:
+        return np.sqrt(np.sum(G.real**2 + G.imag**2, axis=(1, 2)))
+    return np.linalg.svd(G, compute_uv=False)[:, 0]
+
+
+def _refine(A, B, C, D, intervals: list[tuple[float, float]]) -> tuple[float, float]:
+    """(sigma_max(G(jw)), w) at the best of local maxima searched in each interval [a, b]
+    (0 <= a < b < inf): six rounds of 33 evenly spaced points per interval (one batched
+    evaluation per round), each round keeping the two grid cells around its best point. Only a
+    lower bound of the maximum is claimed (every value returned was evaluated)."""
+    lo = np.array([a for a, _ in intervals], dtype=float)
+    hi = np.array([b for _, b in intervals], dtype=float)
+    t = np.linspace(0.0, 1.0, 33)
+    best = (-math.inf, math.nan)
+    for _ in range(6):
+        pts = lo[:, None] + (hi - lo)[:, None] * t[None, :]  # (K, 33)
+        vals = _sigmas(A, B, C, D, pts.ravel()).reshape(pts.shape)
+        j = np.argmax(vals, axis=1)
+        rows = np.arange(pts.shape[0])
+        k = int(np.argmax(vals[rows, j]))
+        if vals[k, j[k]] > best[0]:
+            best = (float(vals[k, j[k]]), float(pts[k, j[k]]))
+        lo, hi = pts[rows, np.maximum(j - 1, 0)], pts[rows, np.minimum(j + 1, t.size - 1)]
+    return best
+
+
+def _sweep_lower_bound(A, B, C, D) -> tuple[float, float]:
+    """(sigma_max(G(jw)), w) at the largest of: the feedthrough (w = inf), a dense sweep of 0,
+    400 log-spaced frequencies on [1e-3, 1e3], the poles' moduli and imaginary parts (A is
+    time-normalised: spectral radius 1), each of the three largest local maxima refined."""
+    ev = np.linalg.eigvals(A)
+    w = np.unique(np.concatenate(([0.0], np.geomspace(1e-3, 1e3, 400), np.abs(ev.imag), np.abs(ev))))
+    s = _sigmas(A, B, C, D, w)
+    best = (float(np.linalg.norm(D, 2)), math.inf)
+    i0 = int(np.argmax(s))
+    if s[i0] > best[0]:
+        best = (float(s[i0]), float(w[i0]))
+    inner = np.flatnonzero((s[1:-1] >= s[:-2]) & (s[1:-1] >= s[2:])) + 1
+    top = inner[np.argsort(-s[inner])][:3]
+    if top.size:
+        val, wi = _refine(A, B, C, D, [(float(w[i - 1]), float(w[i + 1])) for i in top])
+        if val > best[0]:
+            best = (val, wi)
+    return best
 
 
 def _hamiltonian(A, B, C, D, gamma):
@@ -96,21 +152,46 @@ def _hamiltonian(A, B, C, D, gamma):
     return np.vstack([top, bottom])
 
 
-def _imaginary_frequencies(Hm: np.ndarray, scale: float) -> np.ndarray:
-    ev = np.linalg.eigvals(Hm)
-    tol = 1e-8 * max(scale, 1.0)
-    on_axis = ev[np.abs(ev.real) <= tol * np.maximum(1.0, np.abs(ev))]
-    return np.unique(np.round(np.abs(on_axis.imag), 14))
+#: Safety factor on the first-order rounding bound of a computed eigenvalue
+#: (|computed - exact| <~ kappa eps |Hm|, kappa its condition number).
+_MARGIN = 100.0
+
+
+def _near_axis(Hm: np.ndarray) -> np.ndarray | None:
+    """|Im| of the eigenvalues of Hm that rounding cannot separate from the imaginary axis:
+    |Re lambda_i| <= 100 dim eps |Hm|_F kappa_i (kappa_i = 1 / |y_i' x_i|, unit left and right
+    eigenvectors). An empty array proves (to that margin) that no eigenvalue is imaginary;
+    None when the eigenvalues are not finite."""
+    from scipy.linalg import eig
+
+    if not np.all(np.isfinite(Hm)):
+        return None
+    ev, yl, xr = eig(Hm, left=True, right=True)
+    if not np.all(np.isfinite(ev)):
+        return None
+    s = np.abs(np.sum(yl.conj() * xr, axis=0)) / (np.linalg.norm(yl, axis=0) * np.linalg.norm(xr, axis=0))
+    kappa = 1.0 / np.maximum(s, 1e-300)
+    bound = _MARGIN * Hm.shape[0] * np.finfo(float).eps * np.linalg.norm(Hm, "fro") * kappa
+    return np.sort(np.abs(ev.imag[np.abs(ev.real) <= bound]))
 
 
 def hinf_norm(
     A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, *, rtol: float = 1e-9
 ) -> tuple[float, float, float]:
-    """(gamma, the frequency where it is attained, the proven upper end gamma (1 + 2 rtol))
-    of a stable (A, B, C, D), by the two-step Hamiltonian algorithm (quadratically convergent).
+    """(gamma, the frequency where it is attained, a proven upper end) of a stable (A, B, C, D).
+
+    The bracket gamma <= ||G||_inf < upper is proven: gamma is sigma_max(G(jw)) evaluated at
+    the returned frequency (math.inf: the feedthrough), the largest of a dense sweep with local
+    refinement (:func:`_sweep_lower_bound`) and of the two-step Hamiltonian iteration
+    (Boyd-Balakrishnan) started from there; ``upper`` is a level at which the Hamiltonian has no
+    eigenvalue within its rounding bound of the imaginary axis (:func:`_near_axis`), i.e.
+    sigma_max(G(jw)) < upper at every frequency. ``upper`` is gamma (1 + 2 rtol) unless rounding
+    cannot decide there (a tangency or an ill-conditioned system); then the margin is widened
+    (x 4 per step, up to upper = 2 gamma) and the wider bracket is what is proven.
 
     The system is first balanced and time-normalised (its transfer function is unchanged; the
-    frequencies are scaled back)."""
+    frequencies are scaled back). Raises InputError when A is not Hurwitz or no bracket is found.
+    """
     from .linsys import balance
 
     A, B, C, D = (np.asarray(x, dtype=float) for x in (A, B, C, D))
@@ -122,25 +203,39 @@ def hinf_norm(
     A, B, C = A * d[None, :] / d[:, None], B / d[:, None], C * d[None, :]
     w0 = max(float(np.max(np.abs(ev))), 1e-300)
     A, B = A / w0, B / w0
-    ev = ev / w0
-    # lower bound: the feedthrough, the gain at 0 and at the poles' frequencies
-    candidates = [math.inf, 0.0, *np.abs(ev.imag[ev.imag > 0]), *np.abs(ev)]
-    gains = [(_sigma(A, B, C, D, w), w) for w in candidates]
-    lo, w_lo = max(gains, key=lambda g: g[0])
-    scale = float(np.linalg.norm(A, 2)) + 1.0
-    for _ in range(60):
-        gamma = lo * (1.0 + 2.0 * rtol)
-        if gamma <= float(np.linalg.norm(D, 2)) * (1.0 + 1e-15):
-            gamma = float(np.linalg.norm(D, 2)) * (1.0 + 2.0 * rtol) + 1e-300
-        freqs = _imaginary_frequencies(_hamiltonian(A, B, C, D, gamma), scale)
-        if freqs.size == 0:
+    feed = float(np.linalg.norm(D, 2))
+    lo, w_lo = _sweep_lower_bound(A, B, C, D)
+    if lo == 0.0:  # zero at 400+ frequencies: a rational function of degree <= 2n is zero
+        return 0.0, math.inf, 0.0
+    excess = 2.0 * rtol
+    for _ in range(100):
+        gamma = max(lo, feed) * (1.0 + excess)
+        freqs = _near_axis(_hamiltonian(A, B, C, D, gamma))
+        if freqs is not None and freqs.size == 0:
             return lo, w_lo * w0, gamma
-        pts = [0.5 * (a + b) for a, b in itertools.pairwise(freqs)] + list(freqs)
-        best = max(((_sigma(A, B, C, D, w), w) for w in pts), key=lambda g: g[0])
-        if best[0] <= lo * (1.0 + rtol):
-            return lo, w_lo * w0, gamma
-        lo, w_lo = best
-    raise InputError("the noise-gain iteration did not converge (ill-conditioned system)")
+        found = []
+        if freqs is not None and freqs.size:
+            edges = np.unique(np.concatenate(([0.0], freqs)))
+            pts = np.concatenate((edges, 0.5 * (edges[:-1] + edges[1:]), np.sqrt(edges[:-1] * edges[1:])))
+            pts = pts[pts > 0] if np.any(pts > 0) else pts
+            vals = _sigmas(A, B, C, D, pts)
+            j = int(np.argmax(vals))
+            found = [(float(vals[j]), float(pts[j]))]
+            k = int(np.searchsorted(edges, pts[j]))  # refine inside the interval holding it
+            a, b = edges[max(k - 1, 0)], edges[min(k, edges.size - 1)]
+            if b > a:
+                found.append(_refine(A, B, C, D, [(float(a), float(b))]))
+        best = max(found, default=(-math.inf, math.nan))
+        if best[0] > lo * (1.0 + rtol):
+            lo, w_lo = best
+            continue
+        if excess >= 1.0:
+            break
+        excess = min(4.0 * excess, 1.0)  # rounding cannot decide at this level: widen the margin
+    raise InputError(
+        f"the noise gain could not be bracketed (gamma >= {lo:.6g}; the Hamiltonian test is not "
+        "decided by double precision for this ill-conditioned system)"
+    )
 
 
 def noise_gain(problem: Problem, gains: Gains, *, rtol: float = 1e-9) -> NoiseGain:

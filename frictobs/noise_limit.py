@@ -14,9 +14,9 @@ searched, with the *exact* noise gain of each design deciding (:func:`frictobs.n
   a smaller disk bounds L and with it the mid- and high-frequency gain of T_w. The largest R
   (<= max_pole_radius) whose maximal-rate design has gamma <= G is bracketed by halving and
   refined by bisection in log R to 1 %;
-* the design returned is the fastest one found with gamma <= G (the Hamiltonian upper end
-  gamma (1 + 2e-9) <= G), synthesised once more at its (R, K) with a tighter search, with its
-  ordinary KYP certificate.
+* the design returned is the fastest one found with gamma <= G (the proven upper end of its
+  noise gain, :attr:`frictobs.noise.NoiseGain.upper`, <= G), synthesised once more at its
+  (R, K) with a tighter search, with its ordinary KYP certificate.
 
 Every synthesis shares one :class:`~frictobs.solve.LMICache` (the compiled problem is the same
 for every R and K).
@@ -25,7 +25,7 @@ for every R and K).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from ._validate import as_positive
@@ -62,7 +62,9 @@ class NoiseLimitedDesign:
     ----------
     design : Design
         The fastest design found with gamma <= ``max_noise_gain``; its problem's limits are the
-        (R, K) it was synthesised under.
+        (R, K) it was synthesised under, its ``upper_bound`` is :attr:`upper_bound` (the
+        bound of that (R, K) sub-problem bounds only gains within it) and its
+        ``stats.bracket`` is (beta, that bound, inf when none is proven).
     noise : NoiseGain
         Its exact noise gain.
     max_noise_gain : float
@@ -107,6 +109,7 @@ class _Search:
         self.trials: list[Trial] = []
         self.best: tuple[Design, NoiseGain] | None = None
         self._memo: dict[tuple, tuple[float | None, float | None]] = {}
+        self._upper: dict[tuple, float] = {}  # the proven upper end of each design's noise gain
 
     def __call__(self, R: float | None, K: float) -> tuple[float | None, float | None]:
         """(beta, gamma) of the maximal-rate design under (R, K); (None, None) if infeasible."""
@@ -125,6 +128,7 @@ class _Search:
         else:
             ng = noise_gain(d.problem, d.gains)
             out = (d.beta, ng.gamma)
+            self._upper[key] = ng.upper
             if ng.upper <= self.G and (self.best is None or d.beta > self.best[0].beta):
                 self.best = (d, ng)
         self.trials.append(Trial(R, K, *out))
@@ -152,8 +156,10 @@ class _Search:
             self.best = (d, ng)
 
     def admissible(self, R: float | None, K: float) -> bool:
-        beta, gamma = self(R, K)
-        return beta is not None and gamma is not None and gamma * (1 + 2e-9) <= self.G
+        """The maximal-rate design under (R, K) has a noise gain proven <= G (its upper end)."""
+        beta, _ = self(R, K)
+        key = (None if R is None else round(math.log(R), 9), round(math.log(K), 9))
+        return beta is not None and self._upper.get(key, math.inf) <= self.G
 
     def radius(self, K: float, R_max: float | None, start: float) -> None:
         """The largest admissible R <= R_max for this K, bracketed then bisected to 1 %."""
@@ -242,6 +248,15 @@ def synthesize_noise_limited(
     search.polish()
     design, ng = search.best
     bound = None if closed is None else UpperBound(closed.value, closed.source + " (|k| <= gamma <= G)")
+    # The design was synthesised under narrower limits (R, K) than the user's: the bound and the
+    # bracket of that sub-problem (a dual certificate, say) bound only gains within (R, K), not
+    # every gain with gamma <= G. The design carries the noise-limited problem's proven bound
+    # (or none), and its stats bracket says the same.
+    design = replace(
+        design,
+        upper_bound=bound,
+        stats=replace(design.stats, bracket=(design.beta, math.inf if bound is None else bound.value)),
+    )
     return NoiseLimitedDesign(
         design=design, noise=ng, max_noise_gain=G, upper_bound=bound, trials=tuple(search.trials)
     )

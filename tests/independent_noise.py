@@ -1,9 +1,10 @@
 """An independent evaluation of an H-infinity norm, in plain numpy: no frictobs code.
 
 sup_w sigma_max(C (jw I - A)^-1 B + D) of a stable system by a dense frequency sweep in the
-modal form (A = V diag(p) V^-1: the sweep of 4,000 frequencies over eight decades, and those of the poles, is one broadcast), a
-golden-section refinement (in the modal form) of the sweep's largest local maxima, and the
-value at the refined frequency by a direct solve. Only values actually evaluated enter the
+modal form (A = V diag(p) V^-1: the sweep of 4,000 frequencies over eight decades and those of
+the poles is one broadcast), a golden-section refinement (in the modal form) of the sweep's
+largest local maxima, and the value at the refined frequency by a direct solve. Only values
+actually evaluated enter the
 result, so (up to rounding) it is a lower bound of the norm; the sweep makes it the norm itself
 for the peaks that such a grid resolves.
 """
@@ -60,7 +61,8 @@ def dense_hinf(A, B, C, D, *, points: int = 4_000, refine: int = 3) -> tuple[flo
     A, B, C, D = (np.asarray(x, dtype=float) for x in (A, B, C, D))
     g = _Modal(A, B, C, D)
     w0 = float(np.max(np.abs(g.p)))
-    w = np.unique(np.concatenate(([0.0], np.geomspace(1e-4 * w0, 1e4 * w0, points), np.abs(g.p.imag), np.abs(g.p))))
+    grid = np.geomspace(1e-4 * w0, 1e4 * w0, points)
+    w = np.unique(np.concatenate(([0.0], grid, np.abs(g.p.imag), np.abs(g.p))))
     s = g.sweep(w)
     inner = np.flatnonzero((s[1:-1] >= s[:-2]) & (s[1:-1] >= s[2:])) + 1
     peaks = inner[np.argsort(-s[inner])][:refine]

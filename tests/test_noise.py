@@ -242,7 +242,8 @@ def test_item1_noise_gain_never_below_a_dense_sweep_on_500_random_pairs():
     frequency (the dense sweep's norm above |k| (1 + 1e-6)); the noise gain is compared with the
     independent sweep + golden-section refinement of tests/independent_noise.py: no
     underestimate beyond 1e-9 relative, the proven upper end above the reference, gamma attained
-    at the frequency it names, and no overestimate beyond 1e-6 either."""
+    at the frequency it names, and no overestimate beyond 1e-6 either. (Pairs with cond M > 1e6
+    are left out: rounding alone puts any evaluation of T_w(jw) more than 1e-9 off there.)"""
     from frictobs.plant import Plant
 
     rng = np.random.default_rng(20240518)
@@ -254,8 +255,8 @@ def test_item1_noise_gain_never_below_a_dense_sweep_on_500_random_pairs():
         kk = k.reshape(1, -1)
         H = E - kk @ C
         M = A - L @ C - lam * B @ H
-        if np.max(np.linalg.eigvals(M).real) >= -1e-6 or np.abs(L).max() > 1e4:
-            continue  # (pole placement through a nearly unobservable C: gains beyond 1e4)
+        if np.max(np.linalg.eigvals(M).real) >= -1e-6 or np.abs(L).max() > 1e4 or np.linalg.cond(M) > 1e6:
+            continue  # gains beyond 1e4 (a nearly unobservable C), or G(jw) itself not accurate to 1e-9
         ref, w_ref = dense_hinf(M, -(L - lam * B @ kk), H, -kk)
         if not ref > np.linalg.norm(k) * (1 + 1e-6):
             continue
@@ -269,6 +270,6 @@ def test_item1_noise_gain_never_below_a_dense_sweep_on_500_random_pairs():
             bad_upper.append((tried, ng.gamma, ng.upper, ref))
         if math.isfinite(ng.frequency):
             at = sigma_direct(M, -(L - lam * B @ kk), H, -kk, ng.frequency)[0]
-            if not at == pytest.approx(ng.gamma, rel=1e-9):
+            if at != pytest.approx(ng.gamma, rel=1e-9):
                 not_attained.append((tried, ng.gamma, at))
     assert under == [] and bad_upper == [] and over == [] and not_attained == []
