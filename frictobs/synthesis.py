@@ -142,19 +142,20 @@ def _search(problem: Problem, oracle: MarginOracle, rtol: float) -> Bracket:
         ) from None
 
 
-def _upper_bound(problem: Problem, bracket: Bracket) -> UpperBound | None:
+def _upper_bound(problem: Problem, bracket: Bracket, lo: float) -> UpperBound | None:
     """The proven bound to report: the search's, unless the design beat it (a dual bound of the
-    shared-P disk LMI can lie below gains found by their exact rate), then the closed form."""
+    shared-P disk LMI can lie below gains found by their exact rate, ``lo`` the best such
+    rate), then the closed form."""
     closed = closed_form_bound(problem)
     candidates = []
-    if bracket.hi_proven is not None and bracket.hi_proven >= bracket.lo:
+    if bracket.hi_proven is not None and bracket.hi_proven >= lo:
         cert = bracket.hi_certificate
         candidates.append(
             UpperBound(
                 bracket.hi_proven, bracket.hi_source, cert.to_dict() if isinstance(cert, DualBound) else None
             )
         )
-    if closed is not None and closed.value >= bracket.lo:
+    if closed is not None and closed.value >= lo:
         candidates.append(UpperBound(closed.value, closed.source))
     return min(candidates, key=lambda b: b.value) if candidates else None
 
@@ -261,6 +262,39 @@ def _certify(
     return *point, "search point"
 
 
+def _at_own_rate(
+    problem: Problem,
+    oracle: MarginOracle,
+    bracket: Bracket,
+    found: tuple[Gains, Certificate, str],
+    rtol: float,
+    tally: Tally,
+) -> tuple[Gains, Certificate, str]:
+    """The gains that certify the highest exact rate among those found (the certified ones, the
+    search's best), with a certificate within ``rtol`` of their own exact rate.
+
+    A certificate (the search point's own, or one at the conditioning target) can lie below what
+    its gains certify (their exact rate, frequency domain), and the search's best gains can
+    certify more than the gains certified: the design reports beta = the rate of its own
+    certificate, so that is brought up to the exact rate of the best gains (a fixed-gain
+    certificate, :func:`frictobs.kyp.fixed_gain_certificate`, at 1 - rtol / 4 and 1 - rtol of
+    it). When none of that passes the re-check, ``found`` is returned unchanged."""
+    gains, cert, route = found
+    candidates = [(certified_rate(problem, gains, lower=cert.beta, rtol=1e-6), gains, cert, route)]
+    if bracket.best is not None and bracket.best.payload[0] is not gains:
+        best = bracket.best.payload[0]
+        candidates.append((certified_rate(problem, best, lower=0.5 * bracket.lo, rtol=1e-6), best, None, ""))
+    candidates.sort(key=lambda c: -c[0])
+    for rate, g, c, r in candidates:
+        if c is not None and c.beta >= (1.0 - rtol) * rate:
+            return g, c, r
+        for f in (0.25 * rtol, rtol):
+            new = fixed_gain_certificate(problem, g, rate * (1.0 - f), T=oracle.best_coords.T, tally=tally)
+            if new is not None and check_certificate(problem, g, new).passed:
+                return g, new, "fixed gains" if c is None else r + ", fixed-gain certificate at its rate"
+    return found
+
+
 def _check_options(*, decay_fraction: Any, rtol: Any, path: Any, cache: Any) -> None:
     def number(x: Any) -> bool:
         return not isinstance(x, bool) and isinstance(x, (int, float, np.integer, np.floating))
@@ -360,7 +394,14 @@ def synthesize(
     cond = LMISolver("conditioning", oracle.best_coords.structure, path=path, solver=solver, cache=cache)  # type: ignore[arg-type]
     tally = Tally()
     gains, cert, route = _certify(problem, oracle, bracket, target, cond, rtol, tally)
-    bound = _upper_bound(problem, bracket)
+    if decay_fraction == 1.0:  # the maximal rate: beta is what the best gains found certify
+        gains, cert, route = _at_own_rate(problem, oracle, bracket, (gains, cert, route), rtol, tally)
+    exact = certified_rate(problem, gains, lower=cert.beta, rtol=1e-6)
+    lo = max(bracket.lo, exact)
+    bound = _upper_bound(problem, bracket, lo)
+    # the search's upper end can lie below what gains certify (a dual bound of the shared-P disk
+    # LMI, a rate the solver gave no answer at): then it is no upper end; the proven bound is
+    hi = bracket.hi if bracket.hi >= lo else (math.inf if bound is None else max(bound.value, lo))
     solvers = (oracle.solver, cond)
     stats = SynthesisStats(
         path=path, solver=solver, solves=sum(s.solves for s in solvers) + tally.solves,
@@ -368,9 +409,9 @@ def synthesize(
         solver_failures=sum(s.failures for s in solvers),
         compile_seconds=sum(s.compile_seconds for s in solvers),
         solve_seconds=sum(s.solve_seconds for s in solvers) + tally.seconds,
-        total_seconds=time.perf_counter() - start_time, bracket=(bracket.lo, bracket.hi),
+        total_seconds=time.perf_counter() - start_time, bracket=(lo, hi),
         rtol=float(rtol), decay_fraction=float(decay_fraction),
-        exact_rate=certified_rate(problem, gains, lower=cert.beta, rtol=1e-6), certificate_route=route,
+        exact_rate=exact, certificate_route=route,
         feedback=feedback, poles_requested=requested,
     )  # fmt: skip
     design = Design(

@@ -222,3 +222,89 @@ def test_a_right_half_plane_fixed_zero_is_refused_without_a_solve(monkeypatch):
     expected = r"invariant zero .* at 1 is a zero of T\(s\) for every L and k"
     with pytest.raises(InfeasibleError, match=expected):
         synthesize(plant, lam=-1.0)
+
+
+# -- issue 18, item 3: the reported beta is the rate the returned gains certify ----------------
+
+Q_PLANT = {  # the issue's plant q (its friction's sector constant: lambda = -0.63763)
+    "A": [
+        [0.07905956171305975, -0.3322297779215921, 0.7905876903096001, -0.7286087815017119],
+        [1.3704509613822728, -0.3268318135795815, 0.1744490523398284, 0.5644801295436509],
+        [1.0954886110980548, -0.05060854918240739, -0.1631757240279804, 0.7920625682642312],
+        [0.11259415848939928, 0.33924466837779427, 1.0222175389147323, -0.476610761713855],
+    ],
+    "B": [[0.7060894557043609], [1.290100262075604], [1.189806862113682], [0.12407821291548159]],
+    "C": [[-0.4616100858845599, -0.3194081573611295, 0.6133441535782209, -1.5369771222916082]],
+    "E": [[0.4129853481111119, -0.8013569624210019, 0.05906075793137003, 0.5190726428851479]],
+}
+Q_FRICTION = '[friction]\nform = "exp"\nFs = 1.0637630384051833\nFc = 1.0\nvs = 0.1\ndelta = 1.0\nFv = 0.0\n'
+
+
+def _spr_at(M, B, H, beta) -> bool:
+    """T(s - beta) SPR from the definitions (numpy): M + beta I Hurwitz, H B > 0, the tail
+    -H (M + beta I) B > 0 and Re T(jw - beta) > 0 at 0 and 6,000 log-spaced frequencies."""
+    n = M.shape[0]
+    Mb = M + beta * np.eye(n)
+    if np.max(np.linalg.eigvals(Mb).real) >= 0 or not (H @ B).item() > 0 or not -(H @ Mb @ B).item() > 0:
+        return False
+    w0 = float(np.max(np.abs(np.linalg.eigvals(Mb)))) + 1.0
+    w = np.concatenate(([0.0], np.geomspace(1e-4 * w0, 1e4 * w0, 6000)))
+    Z = 1j * w[:, None, None] * np.eye(n)[None] - Mb[None]
+    T = (H[None] @ np.linalg.solve(Z, np.broadcast_to(B.astype(complex), (w.size, n, 1))))[:, 0, 0]
+    return bool(np.all(T.real > 0))
+
+
+def _independent_rate(design) -> float:
+    """Supremal decay rate of the design's gains by bisection on _spr_at (to 1e-7 relative)."""
+    p, lam = design.plant, design.lam
+    k = np.asarray(design.k, float).reshape(1, -1)
+    H = p.E - k @ p.C
+    M = p.A - np.asarray(design.L) @ p.C - lam * p.B @ H
+    lo, hi = 0.0, -float(np.max(np.linalg.eigvals(M).real))
+    if _spr_at(M, p.B, H, hi * (1 - 1e-9)):
+        return hi
+    while hi - lo > 1e-7 * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _spr_at(M, p.B, H, mid) else (lo, mid)
+    return lo
+
+
+def _assert_beta_is_the_gains_rate(design):
+    rate = _independent_rate(design)
+    rtol = design.stats.rtol
+    assert design.beta <= rate * (1 + 1e-6)  # the certificate is real (re-checked independently too)
+    assert design.beta >= rate * (1 - rtol), (design.beta, rate)  # and not below what the gains certify
+    lo, hi = design.stats.bracket
+    assert lo <= hi
+    assert design.stats.exact_rate == pytest.approx(rate, rel=1e-5)
+    if design.beta_sup is not None:
+        assert design.beta_sup >= rate * (1 - 1e-6)
+
+
+def test_item3_plant_q_reports_the_rate_its_gains_certify(tmp_path):
+    """Issue 18 item 3: `synthesize --plant q.toml --no-knee --json` reported beta = 0.24276 with
+    stats.bracket starting at 0.24488, the exact rate of the gains found."""
+    from frictobs.plant import load_plant
+
+    path = tmp_path / "q.toml"
+    path.write_text('name = "q"\n' + "".join(f"{k} = {v!r}\n" for k, v in Q_PLANT.items()) + Q_FRICTION)
+    plant = load_plant(path)
+    assert plant.sector_constant == pytest.approx(-0.63763, abs=1e-5)
+    d = synthesize(plant)
+    assert d.beta > 0.2448
+    _assert_beta_is_the_gains_rate(d)
+
+
+@pytest.mark.parametrize(("n", "seed"), [(3, 1), (3, 5), (4, 2), (4, 7), (5, 3)])
+def test_item3_random_plants_report_their_gains_rate_and_an_ordered_bracket(n, seed):
+    """Seeded random plants (frictobs.bench.random_plant, default limits R = 100, K = 1000): the
+    reported beta is within rtol of the rate the returned gains certify (independent bisection
+    in numpy) and stats.bracket is ordered."""
+    from frictobs.bench import random_plant
+
+    pr = random_plant(n, seed)
+    try:
+        d = synthesize(pr.plant, lam=pr.lam)
+    except InfeasibleError:
+        pytest.skip("no gains satisfy Theorem 1 for this plant")
+    _assert_beta_is_the_gains_rate(d)
