@@ -4,9 +4,8 @@ sup_w sigma_max(C (jw I - A)^-1 B + D) of a stable system by a dense frequency s
 modal form (A = V diag(p) V^-1: the sweep of 4,000 frequencies over eight decades and those of
 the poles is one broadcast), a golden-section refinement (in the modal form) of the sweep's
 largest local maxima, and the value at the refined frequency by a direct solve. Only values
-actually evaluated enter the
-result, so (up to rounding) it is a lower bound of the norm; the sweep makes it the norm itself
-for the peaks that such a grid resolves.
+actually evaluated enter the result, so (up to rounding) it is a lower bound of the norm; the
+sweep makes it the norm itself for the peaks that such a grid resolves.
 """
 
 from __future__ import annotations
