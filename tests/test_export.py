@@ -4,7 +4,8 @@ The reference run is the simulator's 5 kHz loop with the 2e4-count encoder over 
 samples, Fig. 4's initial state): its recorded measurements are fed to the exported controller,
 whose torques must be the torques the simulator applied. The discretisation is re-derived
 independently ((Phi - I) L = Ao Gam for the ZOH), and the step is re-computed from scratch with
-the friction model's own vectorised compensation (numpy, not the kernel's branch formula).
+eq. (11) written out in numpy with the friction model's vectorised branches (not the kernel's
+branch formula).
 """
 
 from __future__ import annotations
@@ -80,12 +81,15 @@ def test_step_is_the_pure_python_kernels_controller_as_well(design):
 
 def test_step_against_an_independent_numpy_recomputation(design, lab_run):
     """The same torques from numpy alone: z and N xh from the recorded observer state, the
-    compensation by FrictionModel.compensation (eq. 11, vectorised), u = N xh + F(z)."""
+    compensation of eq. (11) written out with the branches' vectorised ``magnitude``, u = N xh + F(z)."""
     r = lab_run
     p = design.plant
+    fr = p.friction
     z = r.xhat @ p.E.ravel() + design.k[0] * (r.y_meas[:, 0] - r.xhat @ p.C.ravel())
     ulin = r.xhat @ design.N.ravel()
-    u_ref = ulin + p.friction.compensation(z, ulin)
+    at_zero = np.clip(ulin, -fr.negative.Fs, fr.positive.Fs)
+    w = np.where(z > 0, fr.positive.magnitude(z), np.where(z < 0, -fr.negative.magnitude(-z), at_zero))
+    u_ref = ulin + w
     ctl = discrete_controller(design, RATE, xh0=r.xhat[0])
     u = ctl.run(r.y_meas[:, 0])
     assert np.max(np.abs(u - u_ref) / np.maximum(np.abs(u_ref), 1e-3)) < 1e-9

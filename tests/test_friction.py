@@ -17,6 +17,7 @@ from frictobs.model.friction import (
     stribeck_shape,
     stribeck_shape_derivatives,
 )
+from frictobs.controller.compensation import compensation, friction_rows
 from frictobs.model.paper import TABLE_I
 
 from .cli_runner import run
@@ -118,12 +119,24 @@ def test_force_is_set_valued_at_zero_and_asymmetric():
 
 
 def test_compensation_term_eq_11():
-    """g(v_hat) for v_hat != 0; min(|N xh|, Fs) sign(N xh) at v_hat = 0 (Fs+ / Fs-)."""
-    assert float(TABLE_I.compensation(0.0, 0.2)) == pytest.approx(0.2)
-    assert float(TABLE_I.compensation(0.0, 3.0)) == pytest.approx(0.57)
-    assert float(TABLE_I.compensation(0.0, -3.0)) == pytest.approx(-0.51)
-    assert float(TABLE_I.compensation(0.0, 0.0)) == 0.0
-    assert float(TABLE_I.compensation(0.5, -3.0)) == pytest.approx(float(TABLE_I.force(0.5)))
+    """g(v_hat) for v_hat != 0; min(|N xh|, Fs) sign(N xh) at v_hat = 0 (Fs+ / Fs-): the one
+    compensation (the simulator's and the controller's) on Table I's rows."""
+    rows = friction_rows(TABLE_I)
+
+    def comp(vh, ulin, deadzone=0.0, gain=1.0):
+        return compensation(rows, vh, ulin, deadzone, gain)
+
+    assert comp(0.0, 0.2) == pytest.approx(0.2)
+    assert comp(0.0, 3.0) == pytest.approx(0.57)
+    assert comp(0.0, -3.0) == pytest.approx(-0.51)
+    assert comp(0.0, 0.0) == 0.0
+    # eq. (30) at v = vs+ (Fc + (Fs - Fc) / e + Fv v) and at v = -vs-
+    assert comp(0.07, -3.0) == pytest.approx(0.39 + 0.18 * math.exp(-1) + 0.082 * 0.07, rel=1e-15)
+    assert comp(-0.08, 3.0) == pytest.approx(-(0.38 + 0.13 * math.exp(-1)) - 0.079 * 0.08, rel=1e-15)
+    # the remedies: |v_hat| < deadzone takes the v_hat = 0 value; c scales the whole term
+    assert comp(0.01, 3.0, deadzone=0.02) == pytest.approx(0.57)
+    assert comp(0.07, 0.0, gain=0.5) == pytest.approx(0.5 * (0.39 + 0.18 * math.exp(-1) + 0.082 * 0.07))
+    assert math.isnan(comp(math.nan, 0.2))  # a NaN measurement gives a NaN torque
 
 
 def test_sector_condition_holds_on_random_pairs():

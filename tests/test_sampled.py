@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from frictobs.analysis.sampled import sampled_check, sampled_loop, zoh
+from frictobs.analysis.sampled import sampled_check, sampled_loop
+from frictobs.controller.zoh import zoh
 from frictobs.model.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N, PAPER_LAMBDA
 from frictobs.model.problem import Gains, Problem
 from frictobs.simulation import Sampling, simulate

@@ -23,8 +23,7 @@ from frictobs.model.paper import (
 )
 from frictobs.model.problem import Gains
 from frictobs.simulation import Integrator, Recording, Sampling, Window, _driver, _layout, fig4, simulate
-from frictobs.simulation._friction import friction_rows
-from frictobs.simulation._kernel import magnitude, magnitude_slope
+from frictobs.controller.compensation import friction_rows, magnitude, magnitude_slope
 
 from .independent_sim import sampled_run
 

@@ -11,7 +11,8 @@ increment set to zero), the loop is linear in xi = [x; xh]:
     x_{k+1}  = Phi_l x_k + Gam_l (N xh_k + lambda z_k),   (Phi_l, Gam_l) = ZOH(A - lambda B E, B)
     xh_{k+1} = Phi_o xh_k + Gam_o (C x_k + w_k)
 
-(w_k: measurement noise). As Ts -> 0 its eigenvalues tend to exp(Ts eig M) and
+(w_k: measurement noise), with the zero-order hold and the observer of :mod:`frictobs.controller`
+(the simulator's and the exported controller's own). As Ts -> 0 its eigenvalues tend to exp(Ts eig M) and
 exp(Ts eig(A + B N)): the matrices of Theorems 1 and 2. :func:`sampled_check` reports the
 spectral radius of this loop (and of the friction-free loop, lambda = 0), the poles of M and of
 A + B N times Ts, and a verdict: **unstable** when the spectral radius is >= 1, **marginal**
@@ -33,21 +34,12 @@ from typing import Literal
 import numpy as np
 
 from frictobs._validate import as_positive
+from frictobs.controller.observer import sampled_observer
+from frictobs.controller.zoh import zoh
 from frictobs.errors import InputError
 from frictobs.model.problem import Gains, Problem
 
-__all__ = ["SampledCheck", "SampledLoop", "sampled_check", "sampled_loop", "zoh"]
-
-
-def zoh(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """(Phi, Gam) = (exp(A Ts), int_0^Ts exp(A t) dt B): x' = A x + B u with u held over Ts."""
-    from scipy.linalg import expm
-
-    n, m = A.shape[0], B.shape[1]
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n], aug[:n, n:] = A * Ts, B * Ts
-    ex = expm(aug)
-    return ex[:n, :n], ex[:n, n:]
+__all__ = ["SampledCheck", "SampledLoop", "sampled_check", "sampled_loop"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,10 +75,10 @@ def sampled_loop(problem: Problem, gains: Gains, *, rate: float, friction_slope:
     rate = as_positive("rate", rate)
     Ts = 1.0 / rate
     p = problem.plant
-    L, N, k = gains.L, gains.N, gains.k.reshape(1, -1)
+    N, k = gains.N, gains.k.reshape(1, -1)
     lam = float(friction_slope)
     Phi_l, Gam_l = zoh(p.A - lam * p.B @ p.E, p.B, Ts)
-    Phi_o, Gam_o = zoh(p.A + p.B @ N - L @ p.C, L, Ts)
+    Phi_o, Gam_o = sampled_observer(p, gains, Ts)
     H = p.E - k @ p.C
     A = np.block([[Phi_l + lam * Gam_l @ k @ p.C, Gam_l @ (N + lam * H)], [Gam_o @ p.C, Phi_o]])
     Bw = np.vstack([lam * Gam_l @ k, Gam_o])

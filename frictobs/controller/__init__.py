@@ -1,5 +1,16 @@
-"""The controller as it runs on the machine: the design at a sample rate.
+"""The controller as it runs on the machine: one home for the sampled controller.
 
+Everything the simulator, the export (:mod:`frictobs.io`), the python-control bridge
+(:mod:`frictobs.interop.control`) and the sampled-data check (:mod:`frictobs.analysis.sampled`)
+need of the controller of eq. (10)-(12) is written once here:
+
+* :mod:`~frictobs.controller.zoh`: the zero-order hold (exact, and the explicit Euler variant).
+* :mod:`~frictobs.controller.observer`: ``A + B N - L C``, its hold over a sample, and the
+  continuous-time loop blocks of plant and observer.
+* :mod:`~frictobs.controller.compensation`: the friction rows, the branch formula and the
+  compensation of eq. (11) as plain scalar functions (the ones the simulation kernel compiles).
 * :mod:`~frictobs.controller.discrete`: :class:`DiscreteController` with ``reset()`` and
   ``step(y) -> u``, exactly the controller of the simulator's sampled mode.
+
+It imports :mod:`frictobs.model` only (and numpy; scipy inside the hold).
 """

@@ -11,11 +11,13 @@ A controller running at ``rate`` [Hz] (period Ts = 1 / rate) does, at each sampl
 5. xh_{k+1} = Phi xh_k + Gam y_k, (Phi, Gam) the zero-order hold of (A + B N - L C, L) (eq. 12).
 
 These are the operations, in this order and with the same summation order, of the sampled
-branch of the simulator's kernel (:mod:`frictobs.simulation._kernel`, ``--rate`` mode); the
-discretisation is the simulator's own (:func:`frictobs.simulation._prepare._zoh`) and the
-compensation its own :func:`~frictobs.simulation._kernel.compensation` (the function the kernel
-compiles), so :meth:`step` returns the torque the simulator applies, bit for bit
-(``tests/test_export.py``).
+branch of the simulator's kernel (:mod:`frictobs.simulation`, ``Sampling(rate=...)``): steps 2-4
+are :func:`controller_output`, step 5 :func:`observer_step`, the discretisation is
+:func:`frictobs.controller.observer.sampled_observer` (the simulator's) and the compensation
+:func:`frictobs.controller.compensation.compensation` (the function the kernel compiles), so
+:meth:`step` returns the torque the simulator applies, bit for bit (``tests/test_export.py``).
+The python-control bridge (:func:`frictobs.interop.control.controller_system`) is built from the
+same two functions.
 """
 
 from __future__ import annotations
@@ -28,10 +30,75 @@ from typing import Any
 import numpy as np
 
 from frictobs._validate import as_positive
+from frictobs.controller.compensation import compensation, friction_rows, remedies
+from frictobs.controller.observer import sampled_observer
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
+from frictobs.model.problem import ProblemAndGains
 
-__all__ = ["DiscreteController", "discrete_controller"]
+__all__ = ["DiscreteController", "controller_output", "discrete_controller", "observer_step"]
+
+
+def controller_output(
+    N: Sequence[float],
+    E: Sequence[float],
+    C: Sequence[Sequence[float]],
+    k: Sequence[float],
+    xh: Sequence[float],
+    y: Sequence[float],
+    rows: np.ndarray,
+    *,
+    deadzone: float = 0.0,
+    gain: float = 1.0,
+) -> float:
+    """u = N xh + c F(z), z = E xh + k (y - C xh) (eq. 10, 11): the kernel's sums, in its order.
+
+    Parameters
+    ----------
+    N, E : sequences of n floats
+        Feedback gain and velocity row.
+    C : m rows of n floats
+        Output matrix of the model.
+    k : sequence of m floats
+        Weighting of eq. (10).
+    xh : sequence of n floats
+        Observer state.
+    y : sequence of m floats
+        Measurement (a NaN gives a NaN torque, as in the simulator).
+    rows : (2, NFR) array
+        The compensator's friction rows (:func:`~frictobs.controller.compensation.friction_rows`).
+    deadzone, gain : float
+        The lab remedies (0 and 1: the paper's).
+    """
+    n, m = len(xh), len(k)
+    ulin = 0.0
+    for j in range(n):
+        ulin += N[j] * xh[j]
+    vh = 0.0
+    for j in range(n):
+        vh += E[j] * xh[j]
+    for io in range(m):
+        cx = 0.0
+        for j in range(n):
+            cx += C[io][j] * xh[j]
+        vh += k[io] * (y[io] - cx)
+    return ulin + float(compensation(rows, vh, ulin, deadzone, gain))
+
+
+def observer_step(
+    Phi: Sequence[Sequence[float]], Gam: Sequence[Sequence[float]], xh: Sequence[float], y: Sequence[float]
+) -> list[float]:
+    """xh_{k+1} = Phi xh_k + Gam y_k (eq. 12 discretised), summed as the kernel does."""
+    n, m = len(xh), len(y)
+    new = []
+    for j in range(n):
+        acc = 0.0
+        for jj in range(n):
+            acc += Phi[j][jj] * xh[jj]
+        for io in range(m):
+            acc += Gam[j][io] * y[io]
+        new.append(acc)
+    return new
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,8 +150,6 @@ class DiscreteController:
     _flat: tuple = field(default=(), init=False, repr=False)
 
     def __post_init__(self) -> None:
-        from frictobs.simulation._friction import friction_rows
-
         set_ = object.__setattr__
         set_(self, "rate", as_positive("rate", self.rate))
         n = np.asarray(self.Phi).shape[0] if np.ndim(self.Phi) == 2 else 0
@@ -107,11 +172,9 @@ class DiscreteController:
             raise InputError(
                 f"friction must be a frictobs FrictionModel, received {type(self.friction).__name__}"
             )
-        from frictobs.simulation.options import Compensation
-
-        remedy = Compensation(gain=self.compensation_gain, deadzone=self.deadzone)  # the simulator's checks
-        set_(self, "compensation_gain", remedy.gain)
-        set_(self, "deadzone", remedy.deadzone)
+        gain, deadzone = remedies(self.compensation_gain, self.deadzone)  # the simulator's checks
+        set_(self, "compensation_gain", gain)
+        set_(self, "deadzone", deadzone)
         rows = friction_rows(self.friction)
         rows.setflags(write=False)
         set_(self, "_rows", rows)
@@ -150,37 +213,17 @@ class DiscreteController:
     def step(self, y: float | Sequence[float]) -> float:
         """One sample: measure ``y`` (m values, already quantised), return the torque u_k to hold
         over the next period [N m], and advance the observer to xh_{k+1}."""
-        from frictobs.simulation._kernel import compensation
-
         Phi, Gam, C, E, kv, N = self._flat
-        xh = self._xh
-        n, m = len(xh), len(kv)
+        m = len(kv)
         ys = [float(y)] if m == 1 and np.ndim(y) == 0 else [float(v) for v in np.ravel(y)]
         if len(ys) != m:
             raise InputError(f"step needs {m} measured value(s), received {len(ys)}")
         if not all(math.isfinite(v) for v in ys):
             raise InputError(f"step needs finite measurements, received {ys}; check the encoder reading")
-        ulin = 0.0
-        for j in range(n):
-            ulin += N[j] * xh[j]
-        vh = 0.0
-        for j in range(n):
-            vh += E[j] * xh[j]
-        for io in range(m):
-            cx = 0.0
-            for j in range(n):
-                cx += C[io][j] * xh[j]
-            vh += kv[io] * (ys[io] - cx)
-        u = ulin + float(compensation(self._rows, vh, ulin, self.deadzone, self.compensation_gain))
-        new = []
-        for j in range(n):
-            acc = 0.0
-            for jj in range(n):
-                acc += Phi[j][jj] * xh[jj]
-            for io in range(m):
-                acc += Gam[j][io] * ys[io]
-            new.append(acc)
-        xh[:] = new
+        xh = self._xh
+        c, dz = self.compensation_gain, self.deadzone
+        u = controller_output(N, E, C, kv, xh, ys, self._rows, deadzone=dz, gain=c)
+        xh[:] = observer_step(Phi, Gam, xh, ys)
         return u
 
     def run(self, ys: Any) -> np.ndarray:
@@ -255,13 +298,10 @@ def discrete_controller(
     compensation_gain, deadzone : float
         The lab remedies of ``frictobs simulate`` (outside Theorem 1); defaults are the paper's.
     """
-    from frictobs.simulation._prepare import _zoh
-    from frictobs.synthesis.design import Design
-
-    if not isinstance(design, Design):
+    if not isinstance(design, ProblemAndGains):
         raise InputError(f"design must be a frictobs Design, received {type(design).__name__}")
     if design.N is None:
-        raise InputError("the design has no feedback gain N; synthesise it with --poles (Theorem 2)")
+        raise InputError("the design has no feedback gain N; synthesise it with poles (Theorem 2)")
     model = design.plant
     if model.friction is None:
         raise InputError(f"plant {model.name!r} has no friction model; the compensation (11) needs one")
@@ -269,13 +309,11 @@ def discrete_controller(
     Ts = 1.0 / rate
     if not math.isfinite(Ts) or Ts <= 0.0:
         raise InputError(f"rate = {rate:g} Hz gives no finite sample period")
-    L, N = design.L, design.N
-    Ao = model.A + model.B @ N - L @ model.C  # the simulator's expression, as written there
-    Phio, Gamo = _zoh(Ao, L, Ts, False)
+    Phio, Gamo = sampled_observer(model, design.gains, Ts)
     if not (np.all(np.isfinite(Phio)) and np.all(np.isfinite(Gamo))):
         raise InputError(f"the observer overflows over one period at {rate:g} Hz; raise the rate")
     x0 = np.zeros(model.n) if xh0 is None else np.asarray(xh0, dtype=float).ravel()
     return DiscreteController(
-        rate=rate, Phi=Phio, Gam=Gamo, C=model.C, E=model.E, k=design.k, N=N, friction=model.friction,
+        rate=rate, Phi=Phio, Gam=Gamo, C=model.C, E=model.E, k=design.k, N=design.N, friction=model.friction,
         xh0=x0, compensation_gain=compensation_gain, deadzone=deadzone, name=model.name,
     )  # fmt: skip

@@ -12,9 +12,10 @@ not pay for it. Conventions, the same as frictobs' API and JSON:
   min(max(N xh, -Fs-), Fs+) at z = 0 (Remark 1).
 
 With ``rate`` the systems are discrete-time (dt = 1 / rate) with the observer discretised by
-zero-order hold exactly as the simulator's ``--rate`` mode and
-:func:`frictobs.controller.discrete.discrete_controller` do: the output at sample k uses y_k and xh_k, and
-the state update is xh_{k+1} = Phi xh_k + Gam y_k.
+zero-order hold exactly as the simulator's sampled mode and
+:func:`frictobs.controller.discrete.discrete_controller` do (:mod:`frictobs.controller`): the
+output at sample k uses y_k and xh_k, and the state update is xh_{k+1} = Phi xh_k + Gam y_k,
+computed by the functions the exported controller steps with.
 """
 
 from __future__ import annotations
@@ -24,9 +25,13 @@ from typing import Any
 import numpy as np
 
 from frictobs._validate import as_matrix, as_positive
+from frictobs.controller.compensation import friction_rows
+from frictobs.controller.discrete import controller_output, observer_step
+from frictobs.controller.observer import observer_matrix, sampled_observer
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.plant import Plant
+from frictobs.model.problem import ProblemAndGains
 
 __all__ = ["controller_system", "is_statespace", "observer_system", "plant_from_statespace"]
 
@@ -86,16 +91,14 @@ def _signals(prefix: str, count: int) -> list[str]:
 
 def _observer_matrices(design: Any, rate: float | None) -> tuple[np.ndarray, np.ndarray, float]:
     """(Ao or Phi, L or Gam, dt) of the observer; dt = 0 in continuous time."""
+    if not isinstance(design, ProblemAndGains):
+        raise InputError(f"design must be a frictobs Design, received {type(design).__name__}")
     if design.N is None:
         raise InputError("the design has no feedback gain N; synthesise it with poles (Theorem 2)")
-    p = design.plant
-    Ao = p.A + p.B @ design.N - design.L @ p.C  # the simulator's expression, as written there
     if rate is None:
-        return Ao, design.L, 0
-    from frictobs.simulation._prepare import _zoh
-
+        return observer_matrix(design.plant, design.gains), design.L, 0
     Ts = 1.0 / as_positive("rate", rate)
-    Phi, Gam = _zoh(Ao, design.L, Ts, False)
+    Phi, Gam = sampled_observer(design.plant, design.gains, Ts)
     return Phi, Gam, Ts
 
 
@@ -115,24 +118,39 @@ def observer_system(design: Any, *, rate: float | None = None) -> Any:
 
 def controller_system(design: Any, *, rate: float | None = None) -> Any:
     """The whole controller, eq. (10)-(12), as a ``control.NonlinearIOSystem`` (``control.nlsys``):
-    input y (m), output u = N xh + F(z) (module docstring); discrete with ``rate``."""
+    input y (m), output u = N xh + F(z) (module docstring); discrete with ``rate``.
+
+    The output is :func:`frictobs.controller.discrete.controller_output` and, with ``rate``, the
+    state update :func:`frictobs.controller.discrete.observer_step` on the matrices of
+    :func:`frictobs.controller.discrete.discrete_controller`: the simulator's controller, the
+    same torque to the last bit, a NaN measurement included (it gives a NaN torque, as in the
+    simulator; :meth:`DiscreteController.step` refuses it instead).
+    """
     import control
 
+    F, G, dt = _observer_matrices(design, rate)
     p = design.plant
     if p.friction is None:
         raise InputError(f"plant {p.name!r} has no friction model; the compensation (11) needs one")
-    F, G, dt = _observer_matrices(design, rate)
-    N, E, C, k = design.N.ravel(), p.E.ravel(), p.C, design.k
-    friction = p.friction
+    rows = friction_rows(p.friction)
+    N, E, C, k = design.N.ravel().tolist(), p.E.ravel().tolist(), p.C.tolist(), design.k.tolist()
+    if rate is None:
 
-    def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
-        return F @ xh + G @ np.atleast_1d(y)
+        def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
+            return F @ xh + G @ np.atleast_1d(y)
+
+    else:
+        Phi, Gam = F.tolist(), G.tolist()
+
+        def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
+            return np.array(observer_step(Phi, Gam, np.asarray(xh, float).tolist(), _floats(y)))
 
     def output(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
-        y = np.atleast_1d(y)
-        ulin = float(N @ xh)
-        z = float(E @ xh + k @ (y - C @ xh))
-        return np.array([ulin + float(friction.compensation(z, ulin))])
+        return np.array([controller_output(N, E, C, k, np.asarray(xh, float).tolist(), _floats(y), rows)])
 
     return control.nlsys(update, output, inputs=_signals("y", p.m), outputs=["u"], states=_signals("xh", p.n),
                          dt=dt, name="frictobs_controller")  # fmt: skip
+
+
+def _floats(y: Any) -> list[float]:
+    return np.atleast_1d(np.asarray(y, dtype=float)).ravel().tolist()

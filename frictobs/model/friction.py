@@ -281,21 +281,6 @@ class FrictionModel:
         f = float(self.force(v))
         return f, f
 
-    def compensation(self, v_hat: Any, u_lin: Any) -> np.ndarray:
-        """Compensation term of eq. (11): g(v_hat) for v_hat != 0, else the clipped ``N xh``.
-
-        At ``v_hat == 0`` the value is ``min(|N xh|, Fs) sign(N xh)``, with Fs+ for a positive
-        and Fs- for a negative ``N xh`` (any value in [-Fs-, Fs+] is admissible, Remark 1).
-        """
-        v_hat = np.asarray(v_hat, dtype=float)
-        u_lin = np.asarray(u_lin, dtype=float)
-        at_zero = np.clip(u_lin, -self.negative.Fs, self.positive.Fs)
-        return np.where(
-            v_hat > 0,
-            self.positive.magnitude(v_hat),
-            np.where(v_hat < 0, -self.negative.magnitude(v_hat), at_zero),
-        )
-
     # -- incremental sector constant (eq. 5) ---------------------------------------------
     def sector_constant(self, *, method: Literal["closed-form", "numeric"] = "closed-form") -> float:
         """The largest lambda with (F(v1) - F(v2))(v1 - v2) >= lambda (v1 - v2)**2 (eq. 5).

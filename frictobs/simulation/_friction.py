@@ -1,8 +1,7 @@
-"""Friction models prepared for the kernel: friction rows and the constants of the implicit step.
+"""Friction models prepared for the kernel: the constants of the implicit friction step.
 
-:func:`friction_rows` turns a :class:`~frictobs.model.friction.FrictionModel` into the rows the
-kernel evaluates (layout in :mod:`frictobs.simulation._layout`; the branch formula itself is
-:func:`frictobs.simulation._kernel.magnitude`), and :func:`uniqueness` checks that the implicit
+The friction rows the kernel evaluates and the branch formula are the controller's
+(:mod:`frictobs.controller.compensation`); :func:`uniqueness` checks that the implicit
 friction step has a unique solution and gives the Newton acceptance constants per branch.
 """
 
@@ -14,22 +13,8 @@ import numpy as np
 
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel, StribeckBranch
-from frictobs.simulation._layout import FR_DELTA, FR_FC, FR_FS, FR_FV, FR_IVS, FR_RATIONAL, NFR
 
-__all__ = ["friction_rows", "uniqueness"]
-
-
-def friction_rows(model: FrictionModel) -> np.ndarray:
-    """The (2, NFR) rows of ``model``: positive branch first."""
-
-    def row(br: StribeckBranch) -> list[float]:
-        out = [0.0] * NFR
-        out[FR_FS], out[FR_FC], out[FR_IVS] = br.Fs, br.Fc, 1.0 / br.vs
-        out[FR_DELTA], out[FR_FV] = br.delta, br.Fv
-        out[FR_RATIONAL] = 0.0 if br.form == "exp" else 1.0
-        return out
-
-    return np.array([row(model.positive), row(model.negative)], dtype=float)
+__all__ = ["uniqueness"]
 
 
 def _curvature(br: StribeckBranch) -> float:

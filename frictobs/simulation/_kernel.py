@@ -3,12 +3,16 @@
 :func:`run_chunk` advances one member over the outer steps ``k0 <= k < k1`` and leaves
 everything the next chunk needs in ``z``, ``carry``, ``stats`` and ``ranges`` (layout in
 :mod:`frictobs.simulation._layout`), so that a run cut into chunks is bit for bit the run in
-one piece; :func:`batch_chunk` does so for every member (numba ``prange``). The branch formula
-of the friction is written once, :func:`magnitude` and :func:`magnitude_slope`, and so is the
-compensation of eq. (11), :func:`compensation` (also the exported controller's). Everything
-here is scalar arithmetic, ``math`` and indexing of preallocated arrays: numba compiles these
-functions unchanged (:func:`kernels`), and the plain functions are the fallback without numba.
-They live in one file so that numba's cache is invalidated whenever any of them changes.
+one piece; :func:`batch_chunk` does so for every member (numba ``prange``). The friction's
+branch formula and the compensation of eq. (11) are the controller's own
+(:mod:`frictobs.controller.compensation`: ``magnitude``, ``magnitude_slope``, ``compensation``),
+written once there for the simulator, the exported controller and the python-control bridge.
+Everything here and there is scalar arithmetic, ``math`` and indexing of preallocated arrays:
+numba compiles these functions unchanged (:func:`kernels`, which rebinds the helpers'
+names to their compiled copies), and the plain functions are the fallback without numba.
+numba's cache checks only the source file of the function it caches (this one), so
+:func:`kernels` adds a digest of the helpers' source to that check: a change of either file
+recompiles.
 
 The step (derivation in :mod:`frictobs.simulation`) advances the linear part exactly with the
 inputs held over the step, ``z~ = Phi z + Gam inp``, then solves for the friction force ``f``
@@ -27,6 +31,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from frictobs.controller.compensation import FR_FS, compensation, magnitude, magnitude_slope, stribeck_shape
 from frictobs.simulation._layout import (  # fmt: skip
     CA_A_PREV,
     CA_BOUND,
@@ -40,12 +45,6 @@ from frictobs.simulation._layout import (  # fmt: skip
     CA_LAST_SV,
     CA_MODE,
     CA_S_PREV,
-    FR_DELTA,
-    FR_FC,
-    FR_FS,
-    FR_FV,
-    FR_IVS,
-    FR_RATIONAL,
     RG_Y1_MIN,
     RG_YM_MAX,
     RG_YM_MIN,
@@ -87,76 +86,12 @@ __all__ = [
     "HAVE_NUMBA",
     "Kernels",
     "batch_chunk",
-    "compensation",
     "kernels",
-    "magnitude",
-    "magnitude_slope",
     "run_chunk",
 ]
 
 _NEWTON_MAXIT = 60
 _NEWTON_RTOL = 2e-15
-_SIXTH = 1.0 / 6.0
-
-
-# -- the friction of one branch, g_b(s) for a speed s = |v| >= 0 -----------------------------------
-def stribeck_shape(ud: float, rational: bool) -> float:
-    """``1 / (1 + ud)`` (eq. 4) or ``exp(-ud)`` (eq. 3; Taylor below 1e-4, error < 5e-18)."""
-    if rational:
-        return 1.0 / (1.0 + ud)
-    if ud < 1e-4:
-        return 1.0 - ud * (1.0 - ud * (0.5 - ud * _SIXTH))
-    return math.exp(-ud)
-
-
-def magnitude(fr: np.ndarray, b: int, s: float) -> float:
-    """g_b(s) = Fc + (Fs - Fc) shape((s / vs)**delta) + Fv s of the friction rows ``fr``."""
-    Fs = fr[b, FR_FS]
-    Fc = fr[b, FR_FC]
-    g = Fc + fr[b, FR_FV] * s
-    if Fs != Fc:
-        uu = s * fr[b, FR_IVS]
-        delta = fr[b, FR_DELTA]
-        ud = uu if delta == 1.0 else uu**delta
-        g += (Fs - Fc) * stribeck_shape(ud, fr[b, FR_RATIONAL] != 0.0)
-    return g
-
-
-def magnitude_slope(fr: np.ndarray, b: int, s: float) -> tuple[float, float]:
-    """(g_b(s), dg_b/ds): the same g as :func:`magnitude`, and its slope for Newton's method."""
-    Fs = fr[b, FR_FS]
-    Fc = fr[b, FR_FC]
-    Fv = fr[b, FR_FV]
-    g = Fc + Fv * s
-    dg = Fv
-    if Fs != Fc:
-        ivs = fr[b, FR_IVS]
-        uu = s * ivs
-        delta = fr[b, FR_DELTA]
-        ud = uu
-        dud = 1.0
-        if delta != 1.0:
-            ud = uu**delta
-            dud = delta * uu ** (delta - 1.0)
-        rational = fr[b, FR_RATIONAL] != 0.0
-        sh = stribeck_shape(ud, rational)
-        dsh = -dud * sh * sh if rational else -dud * sh
-        g += (Fs - Fc) * sh
-        dg += (Fs - Fc) * dsh * ivs
-    return g, dg
-
-
-def compensation(fc: np.ndarray, vh: float, ulin: float, deadzone: float, gain: float) -> float:
-    """The compensation of eq. (11) for the friction rows ``fc``: g+(vh), -g-(-vh), and at
-    ``vh == 0`` (or ``|vh| < deadzone``) min(max(ulin, -Fs-), Fs+) (Remark 1); times ``gain``.
-    One definition for the simulator and the exported controller (:mod:`frictobs.io`)."""
-    if vh == 0.0 or abs(vh) < deadzone:
-        w = min(max(ulin, -fc[1, FR_FS]), fc[0, FR_FS])  # eq. (11) at v_hat = 0
-    elif vh > 0.0:
-        w = magnitude(fc, 0, vh)
-    else:
-        w = -magnitude(fc, 1, -vh)
-    return w * gain
 
 
 # -- the loop --------------------------------------------------------------------------------------
@@ -550,16 +485,49 @@ _prange = range
 
 
 class Kernels(NamedTuple):
-    """The single-run and the batch kernel of one backend."""
+    """The single-run and the batch kernel of one backend, and the compensation they compile."""
 
     run_chunk: Any
     batch_chunk: Any
+    compensation: Any
 
 
 def _rebound(fn: Any, **names: Any) -> Any:
     """A copy of ``fn`` that sees ``names`` instead of the module globals of those names (numba
     resolves globals at compile time, so the copy compiles to calls of the compiled helpers)."""
     return types.FunctionType(fn.__code__, {**fn.__globals__, **names}, fn.__name__, fn.__defaults__)
+
+
+#: The modules whose functions the kernels compile besides this one (their source is part of
+#: the cache check, see :func:`_stamp_helpers`).
+HELPER_MODULES = (compensation.__module__,)
+
+
+def helper_digest() -> str:
+    """SHA-256 of the source files of :data:`HELPER_MODULES` (hex)."""
+    import hashlib
+    import importlib
+
+    h = hashlib.sha256()
+    for name in HELPER_MODULES:
+        with open(importlib.import_module(name).__file__, "rb") as f:
+            h.update(f.read())
+    return h.hexdigest()
+
+
+def _stamp_helpers(dispatcher: Any, digest: str) -> Any:
+    """``dispatcher`` with its cache valid only for helpers of source ``digest``: numba compares
+    the stamp of the kernel's own file; the stamp becomes (that stamp, digest). Where numba's
+    cache does not have that shape, the dispatcher does not cache (rather than load a kernel
+    compiled from other helpers)."""
+    cache_file = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+    if cache_file is not None and hasattr(cache_file, "_source_stamp"):
+        cache_file._source_stamp = (cache_file._source_stamp, digest)
+    else:  # pragma: no cover - another numba layout
+        from numba.core.caching import NullCache
+
+        dispatcher._cache = NullCache()
+    return dispatcher
 
 
 try:  # numba is optional: without it the same functions run as plain Python
@@ -575,8 +543,9 @@ def kernels(backend: str) -> Kernels:
     """The kernels of ``backend``: ``"python"`` (the plain functions) or ``"numba"`` (compiled
     on first use, ``cache=True``, so later processes load them from numba's cache)."""
     if backend == "python":
-        return Kernels(run_chunk, batch_chunk)
+        return Kernels(run_chunk, batch_chunk, compensation)
     if not _COMPILED:
+        digest = helper_digest()
         jit = _numba.njit(cache=True, nogil=True)
         inline = _numba.njit(cache=True, nogil=True, inline="always")
         shape = inline(stribeck_shape)
@@ -587,5 +556,7 @@ def kernels(backend: str) -> Kernels:
         batch = _numba.njit(cache=True, parallel=True)(
             _rebound(batch_chunk, _run_chunk=run, _prange=_numba.prange)
         )
-        _COMPILED.append(Kernels(run, batch))
+        for dispatcher in (shape, mag, slope, comp, run, batch):
+            _stamp_helpers(dispatcher, digest)
+        _COMPILED.append(Kernels(run, batch, comp))
     return _COMPILED[0]

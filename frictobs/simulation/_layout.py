@@ -23,7 +23,8 @@ and named tuples of arrays and numbers. This module defines them all:
   rows ``RG_*``.
 * Friction rows ``(2, NFR)`` per model, ``[0]`` the positive and ``[1]`` the negative branch,
   columns ``FR_*``: ``[Fs, Fc, 1/vs, delta, Fv, rational]`` (rational = 1 for eq. (4), 0 for
-  eq. (3)); built by :func:`frictobs.simulation._friction.friction_rows`.
+  eq. (3)); built by :func:`frictobs.controller.compensation.friction_rows`, which defines
+  the columns.
 
 The integer constants are module globals so that numba compiles them as constants.
 """
@@ -119,11 +120,6 @@ class Record(NamedTuple):
     vh: np.ndarray  # (R,) argument of the compensation
     ym: np.ndarray  # (R, m) measured output (noise, quantisation)
     mode: np.ndarray  # (R,) int8: 0 stick, +1 / -1 sliding
-
-
-# -- friction rows --------------------------------------------------------------------------
-FR_FS, FR_FC, FR_IVS, FR_DELTA, FR_FV, FR_RATIONAL = range(6)
-NFR = 6
 
 
 # -- statistics -----------------------------------------------------------------------------

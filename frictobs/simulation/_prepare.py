@@ -18,11 +18,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from frictobs._validate import as_finite
+from frictobs.controller.compensation import friction_rows
+from frictobs.controller.observer import loop_blocks, sampled_observer
+from frictobs.controller.zoh import transition, zoh
 from frictobs.errors import InputError, PlantFileError, StructureError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.plant import Plant
 from frictobs.model.problem import Gains
-from frictobs.simulation._friction import friction_rows, uniqueness
+from frictobs.simulation._friction import uniqueness
 from frictobs.simulation._layout import Dims, Loop, Members, Watch
 from frictobs.simulation.options import Compensation, Envelope, Integrator, Sampling, Window
 
@@ -72,20 +75,6 @@ def resolve_backend(backend: str) -> str:
     if backend == "auto":
         return "numba" if HAVE_NUMBA else "python"
     return backend
-
-
-def _zoh(A: np.ndarray, B: np.ndarray, h: float, explicit: bool) -> tuple[np.ndarray, np.ndarray]:
-    """exp(A h) and int_0^h exp(A s) ds B (one exponential), or I + A h and B h (explicit)."""
-    if explicit:
-        return np.eye(A.shape[0]) + A * h, B * h
-    from scipy.linalg import expm
-
-    n, p = A.shape[0], B.shape[1]
-    aug = np.zeros((n + p, n + p))
-    aug[:n, :n] = A * h
-    aug[:n, n:] = B * h
-    ex = expm(aug)
-    return ex[:n, :n].copy(), ex[:n, n:].copy()
 
 
 def _count(x: float) -> str:
@@ -150,30 +139,20 @@ def _member_matrices(
     mem: Member, model: Plant, gains: Gains, h: float, sampled: bool, explicit: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Phi, Gam (flattened), Phis and E B of one member's plant over one substep."""
-    A, B, C, E = mem.plant.A, mem.plant.B, mem.plant.C, mem.plant.E
+    A, B, E = mem.plant.A, mem.plant.B, mem.plant.E
     EB = float((E @ B).item())
     if EB <= 0:
         raise StructureError(
             f"E B = {EB:.4g}: the friction must act on the velocity it depends on (E B > 0) "
             "for the plant to stick; check B and E"
         )
-    L, N = gains.L, gains.N
-    Ao = model.A + model.B @ N - L @ model.C
     As = (np.eye(A.shape[0]) - B @ E / EB) @ A  # stuck: E x' = 0, the friction absorbs u
     if sampled:
         Az, Bz, Ast = A, B, As
     else:
-        n = A.shape[0]
-        Az = np.block([[A, B @ N], [L @ C, Ao]])
-        Bz = np.vstack([B, np.zeros((n, 1))])
-        Ast = np.block([[As, np.zeros((n, n))], [L @ C, Ao]])
-    Phi, Gam = _zoh(Az, Bz, h, explicit)
-    if explicit:
-        Phis = np.eye(Ast.shape[0]) + Ast * h
-    else:
-        from scipy.linalg import expm
-
-        Phis = expm(Ast * h)
+        Az, Bz, Ast = loop_blocks(mem.plant, model, gains, As)
+    Phi, Gam = zoh(Az, Bz, h, explicit=explicit)
+    Phis = transition(Ast, h, explicit=explicit)
     return Phi, Gam.ravel(), Phis, EB
 
 
@@ -280,9 +259,11 @@ def prepare(
         )
     sampled, explicit = sampling.rate is not None, integrator.explicit
     mb = _members(members, model, gains, h, sampled, explicit)
-    L, N = gains.L, gains.N
-    Ao = model.A + model.B @ N - L @ model.C
-    Phio, Gamo = _zoh(Ao, L, Ts, explicit) if sampled else (np.zeros((n, n)), np.zeros((n, m)))
+    N = gains.N
+    if sampled:
+        Phio, Gamo = sampled_observer(model, gains, Ts, explicit=explicit)
+    else:
+        Phio, Gamo = np.zeros((n, n)), np.zeros((n, m))
     Ez = np.concatenate([plant.E.ravel(), np.zeros(0 if sampled else n)])
     c = np.ascontiguousarray
     loop = Loop(

@@ -23,6 +23,7 @@ from typing import Literal
 import numpy as np
 
 from frictobs._validate import as_finite, as_positive
+from frictobs.controller.compensation import remedies
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 
@@ -287,11 +288,9 @@ class Compensation:
             raise InputError(
                 f"the compensator's model must be a FrictionModel or None, received {self.model!r}"
             )
-        gain = as_finite("compensation gain", self.gain)
-        if not 0.0 < gain <= 1.0:
-            raise InputError(f"the compensation gain must satisfy 0 < c <= 1, received {gain}")
+        gain, deadzone = remedies(self.gain, self.deadzone)
         _set(self, "gain", gain)
-        _set(self, "deadzone", as_positive("deadzone", self.deadzone, allow_zero=True))
+        _set(self, "deadzone", deadzone)
 
     @classmethod
     def of(cls, value: Compensation | bool) -> Compensation:
