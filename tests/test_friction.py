@@ -11,13 +11,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from frictobs import AssumptionError, FrictionModel, InputError, StribeckBranch
+from frictobs.controller.compensation import compensation, friction_rows
 from frictobs.model.friction import (
     rho_exponential,
     sigma_rational,
     stribeck_shape,
     stribeck_shape_derivatives,
 )
-from frictobs.controller.compensation import compensation, friction_rows
 from frictobs.model.paper import TABLE_I
 
 from .cli_runner import run

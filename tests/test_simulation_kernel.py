@@ -10,6 +10,8 @@ import pytest
 import scipy.linalg as sla
 
 from frictobs import FrictionModel, Plant, StribeckBranch, rotating_arm
+from frictobs.controller import compensation as rows_module
+from frictobs.controller.compensation import friction_rows, magnitude, magnitude_slope
 from frictobs.errors import InputError
 from frictobs.model.paper import (
     ARM_INERTIA,
@@ -23,7 +25,6 @@ from frictobs.model.paper import (
 )
 from frictobs.model.problem import Gains
 from frictobs.simulation import Integrator, Recording, Sampling, Window, _driver, _layout, fig4, simulate
-from frictobs.controller.compensation import friction_rows, magnitude, magnitude_slope
 
 from .independent_sim import sampled_run
 
@@ -72,8 +73,12 @@ def test_the_layout_constants_follow_the_named_fields():
         assert getattr(_layout, short.get(field, "ST_" + field.upper())) == i, field
     consts = {k: v for k, v in vars(_layout).items() if k.startswith("ST_")}
     assert sorted(consts.values()) == list(range(_layout.NSTAT))
-    for prefix, size in (("CA_", _layout.NCARRY), ("RG_", _layout.NRANGE), ("FR_", _layout.NFR)):
-        values = sorted(v for k, v in vars(_layout).items() if k.startswith(prefix))
+    for where, prefix, size in (
+        (_layout, "CA_", _layout.NCARRY),
+        (_layout, "RG_", _layout.NRANGE),
+        (rows_module, "FR_", rows_module.NFR),
+    ):
+        values = sorted(v for k, v in vars(where).items() if k.startswith(prefix))
         assert values == list(range(size)), prefix
 
 
