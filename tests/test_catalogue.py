@@ -908,8 +908,7 @@ def test_item15_a_closed_stdout_is_one_line_exit_2():
 def test_item16_a_step_that_would_overflow_leaves_the_state_and_a_nan_gives_nan():
     """step(-1e308) is refused and the next step equals that of a fresh controller; the
     controller_system's output for a NaN measurement is NaN, as the simulator's kernel's is."""
-    from frictobs.simulation._friction import friction_rows
-    from frictobs.simulation._kernel import compensation
+    from frictobs.controller.compensation import compensation, friction_rows
 
     ctl, fresh = _controller(), _controller()
     ctl.step(0.01)
@@ -921,8 +920,8 @@ def test_item16_a_step_that_would_overflow_leaves_the_state_and_a_nan_gives_nan(
     u = d.controller_system().output(0.0, np.zeros(2), np.array([np.nan]))
     assert u.shape == (1,) and math.isnan(u[0])
     assert math.isnan(compensation(friction_rows(d.plant.friction), math.nan, 0.0, 0.0, 1.0))
-    assert math.isnan(float(d.plant.friction.compensation(math.nan, 0.3)))
-    assert float(d.plant.friction.compensation(0.0, 0.3)) == 0.3  # v_hat = 0: clipped N xh (Remark 1)
+    rows = friction_rows(d.plant.friction)
+    assert compensation(rows, 0.0, 0.3, 0.0, 1.0) == 0.3  # v_hat = 0: clipped N xh (Remark 1)
 
 
 def test_item16_a_tampered_upper_bound_below_beta_fails_the_recheck(tmp_path):

@@ -190,7 +190,8 @@ def hinf_norm(
     (x 4 per step, up to upper = 2 gamma) and the wider bracket is what is proven.
 
     The system is first balanced and time-normalised (its transfer function is unchanged; the
-    frequencies are scaled back). Raises InputError when A is not Hurwitz, NumericalError when no bracket is found.
+    frequencies are scaled back). Raises InputError when A is not Hurwitz,
+    NumericalError when no bracket is found.
     """
     from frictobs.checks.linsys import balance
 

@@ -11,7 +11,8 @@ increment set to zero), the loop is linear in xi = [x; xh]:
     x_{k+1}  = Phi_l x_k + Gam_l (N xh_k + lambda z_k),   (Phi_l, Gam_l) = ZOH(A - lambda B E, B)
     xh_{k+1} = Phi_o xh_k + Gam_o (C x_k + w_k)
 
-(w_k: measurement noise). As Ts -> 0 its eigenvalues tend to exp(Ts eig M) and
+(w_k: measurement noise), with the zero-order hold and the observer of :mod:`frictobs.controller`
+(the simulator's and the exported controller's own). As Ts -> 0 its eigenvalues tend to exp(Ts eig M) and
 exp(Ts eig(A + B N)): the matrices of Theorems 1 and 2. :func:`sampled_check` reports the
 spectral radius of this loop (and of the friction-free loop, lambda = 0), the poles of M and of
 A + B N times Ts, and a verdict: **unstable** when the spectral radius is >= 1, **marginal**
@@ -33,21 +34,12 @@ from typing import Literal
 import numpy as np
 
 from frictobs._validate import as_positive
+from frictobs.controller.observer import observer_matrix, sampled_observer
+from frictobs.controller.zoh import zoh
 from frictobs.errors import InputError
 from frictobs.model.problem import Gains, Problem
 
-__all__ = ["SampledCheck", "SampledLoop", "loop_decay_rate", "sampled_check", "sampled_loop", "zoh"]
-
-
-def zoh(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """(Phi, Gam) = (exp(A Ts), int_0^Ts exp(A t) dt B): x' = A x + B u with u held over Ts."""
-    from scipy.linalg import expm
-
-    n, m = A.shape[0], B.shape[1]
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n], aug[:n, n:] = A * Ts, B * Ts
-    ex = expm(aug)
-    return ex[:n, :n], ex[:n, n:]
+__all__ = ["SampledCheck", "SampledLoop", "loop_decay_rate", "sampled_check", "sampled_loop"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,13 +74,9 @@ class SampledLoop:
 def _zoh_mean(A: np.ndarray, Ts: float) -> np.ndarray:
     """W / Ts with W = int_0^Ts exp(A t) dt, the mean of exp(A t) over the period (-> I as
     Ts -> 0): the upper right block of expm([[A Ts, I], [0, 0]]). Then exp(A Ts) - I = Ts A (W / Ts)
-    and the ZOH input matrix is Ts (W / Ts) B, both without cancellation."""
-    from scipy.linalg import expm
-
-    n = A.shape[0]
-    aug = np.zeros((2 * n, 2 * n))
-    aug[:n, :n], aug[:n, n:] = A * Ts, np.eye(n)
-    return expm(aug)[:n, n:]
+    and the ZOH input matrix is Ts (W / Ts) B, both without cancellation. W is the input matrix
+    of the one ZOH (:func:`frictobs.controller.zoh.zoh`) for B = I."""
+    return zoh(A, np.eye(A.shape[0]), Ts)[1] / Ts
 
 
 def loop_decay_rate(G: np.ndarray, Ts: float) -> float:
@@ -111,10 +99,10 @@ def sampled_loop(problem: Problem, gains: Gains, *, rate: float, friction_slope:
     rate = as_positive("rate", rate)
     Ts = 1.0 / rate
     p = problem.plant
-    L, N, k = gains.L, gains.N, gains.k.reshape(1, -1)
+    N, k = gains.N, gains.k.reshape(1, -1)
     lam = float(friction_slope)
     Phi_l, Gam_l = zoh(p.A - lam * p.B @ p.E, p.B, Ts)
-    Phi_o, Gam_o = zoh(p.A + p.B @ N - L @ p.C, L, Ts)
+    Phi_o, Gam_o = sampled_observer(p, gains, Ts)
     H = p.E - k @ p.C
     A = np.block([[Phi_l + lam * Gam_l @ k @ p.C, Gam_l @ (N + lam * H)], [Gam_o @ p.C, Phi_o]])
     Bw = np.vstack([lam * Gam_l @ k, Gam_o])
@@ -122,7 +110,8 @@ def sampled_loop(problem: Problem, gains: Gains, *, rate: float, friction_slope:
     if not np.all(np.isfinite(A)):
         raise InputError(f"the sampled loop at {rate:g} Hz overflows (gains or rate too large)")
     # (A - I) / Ts, each block without the cancellation of exp(. Ts) - I (for the decay rate)
-    A_l, A_o = p.A - lam * p.B @ p.E, p.A + p.B @ N - L @ p.C
+    L = gains.L
+    A_l, A_o = p.A - lam * p.B @ p.E, observer_matrix(p, gains)
     W_l, W_o = _zoh_mean(A_l, Ts), _zoh_mean(A_o, Ts)
     WB = W_l @ p.B
     G = np.block([[A_l @ W_l + lam * WB @ k @ p.C, WB @ (N + lam * H)], [W_o @ L @ p.C, A_o @ W_o]])

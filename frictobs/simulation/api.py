@@ -11,7 +11,7 @@ from frictobs._validate import as_positive, as_vector
 from frictobs.errors import CertificateError, InputError
 from frictobs.model.friction import FrictionModel, StribeckBranch
 from frictobs.model.paper import FIG4_T, FIG4_X0, FIG4_XHAT0, NOMINAL_K, NOMINAL_L, NOMINAL_N
-from frictobs.model.plant import Plant
+from frictobs.model.plant import MAX_ENTRY, Plant
 from frictobs.model.problem import Gains
 from frictobs.simulation import _driver
 from frictobs.simulation._evaluate import metrics
@@ -42,7 +42,7 @@ def _option(name: str, value: Any, cls: type) -> Any:
 
 #: Largest initial state entry: 1e6 times it (the divergence bound), times gains and the
 #: plant's entries, stays far inside double precision.
-MAX_INITIAL = 1e100
+MAX_INITIAL = MAX_ENTRY  # the entry bound of the plant's matrices
 
 
 #: Most friction models :func:`perturbed_frictions` draws (each a batch member).
