@@ -5,6 +5,7 @@ What runs (see docs/developer.md, "How the docs test works"):
 * ```` ```console ```` blocks: every line that starts with ``$ `` is a command, the lines after
   it (up to the next ``$ `` line) are its expected output. ``$ frictobs ...`` runs in this process
   through :func:`frictobs.cli.main` (stdout and stderr into one stream, as a terminal shows them);
+  ``$ frictobs ... > FILE`` writes stdout to FILE (the block then shows stderr only);
   ``$ echo $?`` prints the exit code of the previous command and ``$ cat FILE`` a file. Any other
   command is an error: a block that must not run is marked ```` ```sh ```` or ```` ```text ````.
 * ```` ```python ```` blocks are executed, in order, sharing one namespace per Markdown file.
@@ -282,12 +283,18 @@ def run_command(command: str, last_code: int) -> tuple[str, int]:
         raise ValueError(f"cannot run `{command}` (only frictobs, echo $?, cat FILE); mark the block sh or text")
     from frictobs.cli import main
 
+    target = None
+    if len(argv) > 2 and argv[-2] == ">":  # `$ frictobs ... > FILE`: stdout into FILE
+        argv, target = argv[:-2], argv[-1]
     buf = io.StringIO()
-    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+    out = io.StringIO() if target is not None else buf
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(buf):
         try:
             code = main(argv[1:])
         except SystemExit as exc:  # --help, usage errors
             code = exc.code if isinstance(exc.code, int) else 0
+    if target is not None:
+        Path(target).write_text(out.getvalue(), encoding="utf-8")
     return buf.getvalue(), int(code)
 
 
