@@ -151,7 +151,7 @@ def _close(a: str, b: str, rtol: float) -> bool:
 
 def _line_match(expected: str, actual: str, rtol: float, numbers: bool) -> bool:
     exp = expected.rstrip()
-    prefix = exp.endswith(" " + ELISION) or exp.strip() != ELISION and exp.endswith(ELISION)
+    prefix = exp.strip() != ELISION and exp.endswith(ELISION)
     if prefix:
         exp = exp[: -len(ELISION)]
     t_exp, n_exp = _tokens(exp)
@@ -214,7 +214,11 @@ def compare(expected: str, actual: str, *, rtol: float = RTOL) -> str | None:
         k = next((jj for jj in range(j, len(act_lines)) if _line_match(e, act_lines[jj], rtol, True)), None)
         if k is None:
             near = next(
-                (act_lines[jj] for jj in range(j, len(act_lines)) if _line_match(e, act_lines[jj], rtol, False)),
+                (
+                    act_lines[jj]
+                    for jj in range(j, len(act_lines))
+                    if _line_match(e, act_lines[jj], rtol, False)
+                ),
                 None,
             )
             hint = f"\n  printed:  {near.strip()}" if near is not None else ""
@@ -280,7 +284,9 @@ def run_command(command: str, last_code: int) -> tuple[str, int]:
     if len(argv) == 2 and argv[0] == "cat":
         return Path(argv[1]).read_text(encoding="utf-8"), 0
     if not argv or argv[0] != "frictobs":
-        raise ValueError(f"cannot run `{command}` (only frictobs, echo $?, cat FILE); mark the block sh or text")
+        raise ValueError(
+            f"cannot run `{command}` (only frictobs, echo $?, cat FILE); mark the block sh or text"
+        )
     from frictobs.cli import main
 
     target = None
@@ -332,7 +338,9 @@ def run_file(path: Path, *, rtol: float = RTOL) -> FileReport:
                     try:
                         exec(code, namespace)
                     except Exception as exc:  # reported as the block's failure, with its place
-                        report.errors.append(f"{block.where}: python block raised {type(exc).__name__}: {exc}")
+                        report.errors.append(
+                            f"{block.where}: python block raised {type(exc).__name__}: {exc}"
+                        )
     return report
 
 
@@ -362,7 +370,9 @@ def update_file(report: FileReport) -> list[str]:
     lines = report.path.read_text(encoding="utf-8").splitlines()
     notes: list[str] = []
     # edit from the end of the file so that earlier line numbers stay valid
-    for run in sorted(report.commands, key=lambda r: (r.block.line, r.command.first_output_line), reverse=True):
+    for run in sorted(
+        report.commands, key=lambda r: (r.block.line, r.command.first_output_line), reverse=True
+    ):
         new, whole = updated_output(run.command.expected, run.output)
         if whole:
             notes.append(f"{run.block.where}: $ {run.command.command}: rewritten whole (re-add elisions)")
