@@ -1,15 +1,28 @@
-"""Input checks shared by the public functions: shapes, finiteness, numbers."""
+"""Input checks shared by the public functions: shapes, finiteness, numbers, counts, sizes.
+
+Every public function checks its inputs at its boundary with these helpers, once; values built
+from them (:class:`~frictobs.model.plant.Plant`, :class:`~frictobs.model.problem.Problem`,
+:class:`~frictobs.model.problem.Gains`) are passed on whole and not checked again. The plant's
+own check, ``as_plant``, lives beside the class (:func:`frictobs.model.plant.as_plant`): this
+module sits below the model in the import graph. Messages name the Python parameter.
+"""
 
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 import numpy as np
 
 from frictobs.errors import InputError, NonFiniteError, ShapeError
 
-__all__ = ["as_finite", "as_matrix", "as_positive", "as_vector"]
+__all__ = ["MAX_ENTRY", "as_count", "as_finite", "as_matrix", "as_positive", "as_vector", "check_magnitude"]
+
+#: Largest magnitude of an entry frictobs designs with or checks (plant matrices, gains, P,
+#: poles): beyond it, products of entries (the LMI data, eigenvalue problems, the polynomials
+#: of the SPR test) leave the range where double precision is meaningful.
+MAX_ENTRY = 1e100
 
 
 def _shown(value: Any, limit: int = 120) -> str:
@@ -101,3 +114,32 @@ def as_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
         need = "non-negative" if allow_zero else "positive"
         raise InputError(f"{name} must be {need}, received {x}")
     return x
+
+
+def as_count(name: str, value: Any, *, minimum: int = 1, maximum: int | None = None, what: str = "") -> int:
+    """Return ``value`` as an ``int`` in ``[minimum, maximum]``: ``"{name} must be an integer >=
+    {minimum} ({what}), received ..."`` otherwise (booleans and non-integral numbers such as
+    ``2.0`` are refused; ``what`` is an optional meaning, e.g. ``"runs per chunk"``)."""
+    need = f"an integer >= {minimum}" if maximum is None else f"an integer in [{minimum}, {maximum}]"
+    note = f" ({what})" if what else ""
+    if (
+        isinstance(value, (bool, np.bool_))
+        or not isinstance(value, numbers.Integral)
+        or value < minimum
+        or (maximum is not None and value > maximum)
+    ):
+        raise InputError(f"{name} must be {need}{note}, received {_shown(value)}")
+    return int(value)
+
+
+def check_magnitude(name: str, value: Any, *, action: str, remedy: str) -> None:
+    """Refuse an array with an entry of magnitude beyond :data:`MAX_ENTRY` (or infinite; NaN is
+    left to the caller's own check): ``"{name} has an entry of magnitude ..., beyond what double
+    precision can {action} (at most 1e+100); {remedy}"``."""
+    arr = np.abs(np.asarray(value))
+    big = float(np.max(arr)) if arr.size else 0.0
+    if big > MAX_ENTRY:
+        raise InputError(
+            f"{name} has an entry of magnitude {big:.3g}, beyond what double precision can {action} "
+            f"(at most {MAX_ENTRY:g}); {remedy}"
+        )

@@ -30,9 +30,9 @@ from typing import Any
 
 from frictobs._validate import as_positive
 from frictobs.analysis.noise import NoiseGain, noise_gain
-from frictobs.errors import InfeasibleError, InputError
+from frictobs.errors import InfeasibleError
 from frictobs.model.plant import Plant
-from frictobs.model.problem import Problem
+from frictobs.model.problem import DEFAULT_MAX_K, DEFAULT_MAX_POLE_RADIUS, Limits, Problem, as_problem
 from frictobs.synthesis.bounds import closed_form_bound
 from frictobs.synthesis.design import Design, UpperBound
 from frictobs.synthesis.diagnosis import closed_form_k
@@ -102,8 +102,8 @@ class NoiseLimitedDesign:
 class _Search:
     """Syntheses under (R, K) with their exact noise gains, memoised."""
 
-    def __init__(self, plant: Plant, lam: float, G: float, options: dict, cache: LMICache) -> None:
-        self.plant, self.lam, self.G, self.options, self.cache = plant, lam, G, options, cache
+    def __init__(self, problem: Problem, G: float, options: dict, cache: LMICache) -> None:
+        self.problem, self.G, self.options, self.cache = problem, G, options, cache
         self.trials: list[Trial] = []
         self.best: tuple[Design, NoiseGain] | None = None
         self._memo: dict[tuple, tuple[float | None, float | None]] = {}
@@ -117,9 +117,8 @@ class _Search:
 
         try:
             d = synthesize(
-                self.plant, lam=self.lam, max_pole_radius=R, max_k=K, binding=False, cache=self.cache,
-                **self.options,
-            )  # fmt: skip
+                self.problem.with_limits(Limits(R, K)), binding=False, cache=self.cache, **self.options
+            )
         except InfeasibleError:
             out: tuple[float | None, float | None] = (None, None)
         else:
@@ -141,9 +140,8 @@ class _Search:
         lim = self.best[0].limits
         try:
             d = synthesize(
-                self.plant, lam=self.lam, max_pole_radius=lim.max_pole_radius, max_k=lim.max_k,
-                binding=False, cache=self.cache, rtol=1e-5, **self.options,
-            )  # fmt: skip
+                self.problem.with_limits(lim), binding=False, cache=self.cache, rtol=1e-5, **self.options
+            )
         except InfeasibleError:
             return
         ng = noise_gain(d.problem, d.gains)
@@ -182,12 +180,12 @@ class _Search:
 
 
 def synthesize_noise_limited(
-    plant: Plant,
+    problem: Problem | Plant,
     *,
     max_noise_gain: float,
     lam: float | None = None,
-    max_pole_radius: float | None = 100.0,
-    max_k: float | None = 1000.0,
+    max_pole_radius: float | None = DEFAULT_MAX_POLE_RADIUS,
+    max_k: float | None = DEFAULT_MAX_K,
     poles: Any = None,
     N: Any = None,
     controller_bandwidth: float | None = None,
@@ -195,23 +193,26 @@ def synthesize_noise_limited(
 ) -> NoiseLimitedDesign:
     """The fastest certified design with noise gain gamma <= ``max_noise_gain`` (module
     docstring). Raises InfeasibleError when no design with gamma <= G is found, with the
-    closed-form reason when G is below what SPR needs of |k|."""
+    closed-form reason when G is below what SPR needs of |k|.
+
+    ``problem`` is a :class:`~frictobs.model.problem.Problem`, whose limits bound the search; or
+    a plant with ``lam``, ``max_pole_radius`` (default 100 rad/s) and ``max_k`` (default 1000),
+    from which the Problem is built once, as for :func:`frictobs.synthesize`."""
     G = as_positive("max_noise_gain", max_noise_gain)
-    if not isinstance(plant, Plant):
-        raise InputError(f"plant must be a frictobs.Plant, received {type(plant).__name__}")
-    K0 = G if max_k is None else min(as_positive("max_k", max_k), G)
-    R0 = None if max_pole_radius is None else as_positive("max_pole_radius", max_pole_radius)
-    problem = Problem.of(plant, lam=lam, max_pole_radius=R0, max_k=K0)
+    user = as_problem(problem, lam=lam, max_pole_radius=max_pole_radius, max_k=max_k)
+    R0 = user.limits.max_pole_radius
+    K0 = G if user.limits.max_k is None else min(user.limits.max_k, G)
+    problem = user.with_limits(Limits(R0, K0))
     kmin = closed_form_k(problem)
     if kmin is not None and kmin >= G:
         raise InfeasibleError(
-            f"--max-noise-gain {G:g} admits no design: the noise gain is at least |k| (the "
+            f"`max_noise_gain` = {G:g} admits no design: the noise gain is at least |k| (the "
             f"feedthrough of T_w), and SPR needs |k| > {kmin:.6g} (closed form)"
         )
     if controller_bandwidth is None and poles is None and N is None:
         controller_bandwidth = (R0 / 5.0) if R0 is not None else 10.0  # N independent of the search
     options = {"poles": poles, "N": N, "controller_bandwidth": controller_bandwidth}
-    search = _Search(plant, problem.lam, G, options, cache if cache is not None else LMICache())
+    search = _Search(problem, G, options, cache if cache is not None else LMICache())
     start = R0 if R0 is not None else 10.0 * G
     closed = closed_form_bound(problem)
     fractions = (1.0, 0.8, 0.6, 0.4, 0.25)
@@ -237,7 +238,7 @@ def synthesize_noise_limited(
                 if any(t.gamma is not None for t in search.trials)
                 else "none: every synthesis was infeasible"
             )
-            + "); raise --max-noise-gain"
+            + "); raise `max_noise_gain`"
         )
     search.polish()
     design, ng = search.best

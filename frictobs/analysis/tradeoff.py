@@ -26,11 +26,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from frictobs._validate import as_positive
+from frictobs._validate import as_count, as_positive
 from frictobs.analysis.lab import lab_report
 from frictobs.errors import InfeasibleError, InputError
 from frictobs.model.plant import Plant
-from frictobs.model.problem import Gains, Problem
+from frictobs.model.problem import DEFAULT_MAX_K, DEFAULT_MAX_POLE_RADIUS, Gains, Limits, Problem, as_problem
 from frictobs.synthesis.design import Design
 from frictobs.synthesis.solve import LMICache
 
@@ -41,7 +41,7 @@ DEFAULT_POINTS = 12
 
 
 def _pole(z: complex) -> str:
-    """A pole as ``--poles`` reads it (``-20`` or ``-10+5j``), to 6 significant digits."""
+    """A pole as ``complex()`` reads it (``-20`` or ``-10+5j``), to 6 significant digits."""
     if abs(z.imag) <= 1e-9 * max(abs(z), 1.0):
         return f"{z.real:.6g}"
     return f"{z.real:.6g}{z.imag:+.6g}j"
@@ -70,23 +70,24 @@ class TradeoffPoint:
     gains: Gains
     design: Design | None
 
-    def synthesize_flags(self) -> str | None:
-        """The ``frictobs synthesize`` options that reproduce this design (limits and the poles
-        of A + B N, which the curve shares), or None for given gains."""
+    def synthesize_options(self) -> dict | None:
+        """The keyword arguments of :func:`frictobs.synthesize` (and the options of ``frictobs
+        synthesize``) that reproduce this design: the limits and the poles of A + B N, which the
+        curve shares, each pole a string as ``complex()`` reads it (``"-20"``, ``"-10+5j"``);
+        None for given gains."""
         if self.design is None:
             return None
-        limit = (
-            f"--max-pole-radius {self.radius:.6g}"
+        out: dict = (
+            {"max_pole_radius": self.radius}
             if self.max_noise_gain is None
-            else f"--max-noise-gain {self.max_noise_gain:.6g} "
-            f"--max-pole-radius {self.design.limits.max_pole_radius:.6g}"
+            else {"max_noise_gain": self.max_noise_gain, "max_pole_radius": self.design.limits.max_pole_radius}
         )
         if self.max_k is not None:
-            limit += f" --max-k {self.max_k:.6g}"
+            out["max_k"] = self.max_k
         plant = self.design.problem.plant
         poles = np.linalg.eigvals(plant.A + plant.B @ np.atleast_2d(self.gains.N))
-        text = " ".join(_pole(p) for p in sorted(poles, key=lambda z: (z.real, z.imag)))
-        return f"{limit} --poles {text}"
+        out["poles"] = [_pole(p) for p in sorted(poles, key=lambda z: (z.real, z.imag))]
+        return out
 
     def to_dict(self) -> dict:
         out = {f: getattr(self, f) for f in self.__dataclass_fields__ if f not in ("gains", "design")}
@@ -183,13 +184,13 @@ def _point(
 
 
 def tradeoff(
-    plant: Plant,
+    problem: Problem | Plant,
     *,
     lam: float | None = None,
     radii: Sequence[float] | None = None,
     noise_gains: Sequence[float] | None = None,
-    max_pole_radius: float = 100.0,
-    max_k: float | None = 1000.0,
+    max_pole_radius: float | None = DEFAULT_MAX_POLE_RADIUS,
+    max_k: float | None = DEFAULT_MAX_K,
     points: int = DEFAULT_POINTS,
     rate: float | None = None,
     quantize: float | None = None,
@@ -197,33 +198,40 @@ def tradeoff(
     nominal: Gains | None = None,
     cache: LMICache | None = None,
 ) -> Tradeoff:
-    """The trade-off curve (module docstring). Infeasible radii or noise limits are skipped."""
+    """The trade-off curve (module docstring). Infeasible radii or noise limits are skipped.
+
+    ``problem`` is a :class:`~frictobs.model.problem.Problem`, whose pole radius is the top of
+    the default radii (and of the noise-limited searches) and whose k limit every point shares;
+    or a plant with ``lam``, ``max_pole_radius`` (default 100 rad/s) and ``max_k`` (default
+    1000), from which the Problem is built once, as for :func:`frictobs.synthesize`.
+    """
     from frictobs.analysis.noise_limit import synthesize_noise_limited
     from frictobs.synthesis.observer import synthesize
 
+    problem = as_problem(problem, lam=lam, max_pole_radius=max_pole_radius, max_k=max_k)
     if radii is not None and noise_gains is not None:
         raise InputError("give radii or noise_gains, not both")
-    if not isinstance(points, int) or isinstance(points, bool) or not 2 <= points <= 200:
-        raise InputError(f"points must be an integer in [2, 200], received {points!r}")
-    R0 = as_positive("max_pole_radius", max_pole_radius)
+    points = as_count("points", points, minimum=2, maximum=200)
+    R0 = problem.limits.max_pole_radius
+    if R0 is None:
+        raise InputError("the trade-off curve needs a pole radius: give `max_pole_radius`")
+    max_k = problem.limits.max_k
     if radii is None and noise_gains is None:
         radii = list(np.geomspace(R0 / 50.0, R0, points))
     cache = cache if cache is not None else LMICache()
     bandwidth = R0 / 5.0  # one N for the whole curve: the points differ in L and k only
     out: list[TradeoffPoint] = []
-    problem = Problem.of(plant, lam=lam)
     for value in radii if radii is not None else noise_gains:  # type: ignore[union-attr]
         v = as_positive("radius" if radii is not None else "noise gain", value)
         try:
             if radii is not None:
-                d = synthesize(plant, lam=problem.lam, max_pole_radius=v, max_k=max_k, binding=False,
+                d = synthesize(problem.with_limits(Limits(v, max_k)), binding=False,
                                controller_bandwidth=bandwidth, cache=cache)  # fmt: skip
                 label, lim = f"R = {v:.4g}", (v, max_k, None)
             else:
                 r = synthesize_noise_limited(
-                    plant, lam=problem.lam, max_noise_gain=v, max_pole_radius=R0, max_k=max_k,
-                    controller_bandwidth=bandwidth, cache=cache,
-                )  # fmt: skip
+                    problem, max_noise_gain=v, controller_bandwidth=bandwidth, cache=cache
+                )
                 d = r.design
                 label, lim = f"G = {v:.4g}", (d.limits.max_pole_radius, d.limits.max_k, v)
         except InfeasibleError:
@@ -239,7 +247,7 @@ def tradeoff(
     if nominal is not None:
         from frictobs.checks.verification import verify
 
-        v = verify(plant, k=nominal.k, L=nominal.L, N=nominal.N, lam=problem.lam)
+        v = verify(problem, nominal)
         if v.passed and v.certificate is not None:
             nom = _point(
                 "Table II", problem, nominal, v.certificate.alpha, v.certificate.beta, None,

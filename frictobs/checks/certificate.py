@@ -32,10 +32,10 @@ from typing import Any
 
 import numpy as np
 
+from frictobs._validate import check_magnitude
 from frictobs.checks.linsys import hurwitz, siso_minimality
 from frictobs.checks.spr import spr_report
 from frictobs.errors import InputError
-from frictobs.model.plant import MAX_ENTRY
 from frictobs.model.problem import Gains, Problem
 
 __all__ = [
@@ -126,12 +126,7 @@ class Certificate:
 
     def __post_init__(self) -> None:
         P = np.array(self.P, dtype=float)  # a private, read-only copy
-        big = float(np.max(np.abs(P))) if P.size else 0.0
-        if big > MAX_ENTRY:  # inf and NaN are the re-check's to refuse, with their own message
-            raise InputError(
-                f"P has an entry of magnitude {big:.3g}, beyond what double precision can check "
-                f"(at most {MAX_ENTRY:g}); synthesise the design again"
-            )
+        check_magnitude("P", P, action="check", remedy="synthesise the design again")  # NaN: the re-check's
         P.setflags(write=False)
         object.__setattr__(self, "P", P)
         object.__setattr__(self, "beta", float(self.beta))

@@ -20,8 +20,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
+from frictobs._validate import as_finite
 from frictobs.checks.certificate import (
     Certificate,
     CertificateReport,
@@ -33,7 +32,7 @@ from frictobs.checks.linsys import Minimality, siso_minimality
 from frictobs.checks.spr import SPRReport, max_spr_decay_rate, spr_report
 from frictobs.errors import InputError
 from frictobs.model.plant import Plant
-from frictobs.model.problem import Gains, Problem, ProblemAndGains
+from frictobs.model.problem import Gains, Problem, ProblemAndGains, as_problem
 
 __all__ = ["Verification", "lambda_robust", "theorem1_holds", "verify"]
 
@@ -186,20 +185,28 @@ def lambda_robust(problem: Problem, gains: Gains) -> float:
 
 
 def verify(
-    plant: Plant,
+    problem: Problem | Plant,
+    gains: Gains | None = None,
     *,
-    k: Any,
-    L: Any,
+    k: Any = None,
+    L: Any = None,
     N: Any = None,
     lam: float | None = None,
     certificate_fraction: float = 0.9,
     certificate: bool = True,
 ) -> Verification:
-    """Decide Theorem 1 (and Theorem 2 when ``N`` is given) for given gains.
+    """Decide Theorem 1 (and Theorem 2 when N is given) for given gains.
+
+    The values are a :class:`~frictobs.model.problem.Problem` and
+    :class:`~frictobs.model.problem.Gains`: ``verify(problem, gains)``; the convenience is a
+    plant with ``lam`` and the loose gains ``k``, ``L``, ``N``, from which the two are built once
+    (``verify(plant, k=[98], L=[100, 80])``). The problem's limits play no part.
 
     Parameters
     ----------
-    plant : Plant
+    problem : Problem or Plant
+    gains : Gains, optional
+        L, k and N; or give ``k``, ``L`` (and ``N``) instead.
     k : (m,) array_like
         Weighting of eq. (10).
     L : (n, m) array_like
@@ -207,25 +214,24 @@ def verify(
     N : (1, n) array_like, optional
         State-feedback gain (Theorem 2).
     lam : float, optional
-        Sector constant; default the plant's friction model's.
+        With a plant only: sector constant; default the plant's friction model's.
     certificate_fraction : float
         The KYP certificate is computed at this fraction of ``beta_sup``.
     certificate : bool
         Compute the KYP certificate P (needs cvxpy; the decision does not).
     """
-    if not isinstance(plant, Plant):
-        raise InputError(f"plant must be a frictobs.Plant, received {type(plant).__name__}")
-    if lam is not None and (
-        isinstance(lam, bool) or not isinstance(lam, (int, float, np.integer, np.floating))
-    ):
-        raise InputError(f"lam must be a number or None, received {lam!r}")
-    problem = Problem.of(plant, lam=lam)
-    gains = Gains.for_plant(plant, L=L, k=k, N=N)
-    if (
-        isinstance(certificate_fraction, bool)
-        or not isinstance(certificate_fraction, (int, float, np.integer, np.floating))
-        or not 0 < certificate_fraction < 1
-    ):
+    problem = as_problem(problem, lam=lam)
+    plant = problem.plant
+    if gains is not None:
+        if k is not None or L is not None or N is not None:
+            raise InputError("give either gains or k, L and N, not both")
+        gains = problem.check(gains)
+    elif k is None or L is None:
+        raise InputError("give gains, or k and L (and N for Theorem 2)")
+    else:
+        gains = Gains.for_plant(plant, L=L, k=k, N=N)
+    fraction = as_finite("certificate_fraction", certificate_fraction)
+    if not 0 < fraction < 1:
         raise InputError(f"certificate_fraction must be in (0, 1), received {certificate_fraction!r}")
     minimal, spr = _theorem1(problem, gains)
     thm1 = minimal.minimal and spr.is_spr
@@ -235,8 +241,8 @@ def verify(
     if thm1 and certificate and beta_sup > 0:
         from frictobs.synthesis.kyp import fixed_gain_certificate
 
-        beta = certificate_fraction * beta_sup
-        cert = fixed_gain_certificate(problem, gains, beta, rel_margin=0.5 * (1 - certificate_fraction))
+        beta = fraction * beta_sup
+        cert = fixed_gain_certificate(problem, gains, beta, rel_margin=0.5 * (1 - fraction))
         if cert is not None:
             report = check_certificate(problem, gains, cert)
     return Verification(

@@ -111,7 +111,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write("frictobs: terminated\n")
         return 143
     except FrictobsError as exc:
-        msg = " ".join(str(exc).split())
+        from frictobs.cli._flags import as_flags
+
+        msg = as_flags(" ".join(str(exc).split()))  # the library names parameters, the CLI flags
         sys.stderr.write(f"frictobs {args.command}: error: {msg}\n")
         return exc.exit_code
     except KeyboardInterrupt:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from frictobs.cli._flags import as_flags, option_flags
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
 from frictobs.cli._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
 
@@ -131,7 +132,7 @@ def format_design(design, *, lam_note: str, defaults: list[str], noise_limit=Non
         + ", |k| <= "
         + ("none" if lim.max_k is None else f"{lim.max_k:g}")
         + (f"   (defaults: {', '.join(defaults)})" if defaults else ""),
-        f"  binding      {design.binding.value}: {design.binding.advice}",
+        f"  binding      {design.binding.value}: {as_flags(design.binding.advice)}",
         f"  decay rate   {_decay_line(design.beta, design.upper_bound)}",
     ]
     if noise_limit is not None:
@@ -211,21 +212,20 @@ def _design(plant, args: argparse.Namespace):
     return limited.design, limited
 
 
-def _knee(plant, design, args: argparse.Namespace):
+def _knee(design, args: argparse.Namespace):
     """The knee of the default trade-off curve (radii up to --max-pole-radius), or None."""
     if args.no_knee or args.max_noise_gain is not None or args.max_pole_radius is None:
         return None
     from frictobs.analysis.tradeoff import tradeoff
 
-    curve = tradeoff(plant, lam=design.lam, max_pole_radius=args.max_pole_radius, max_k=args.max_k)
-    return curve.knee_point
+    return tradeoff(design.problem).knee_point  # the design's lambda and limits
 
 
 def _knee_line(knee) -> str:
     return (
         f"  trade-off    knee of beta against gamma: beta = {knee.beta:.4g} 1/s, gamma = {knee.gamma:.4g}, "
         f"alpha = {knee.alpha:.3g}, t_1% = {knee.t_1pct:.3g} s; "
-        f"frictobs synthesize {knee.synthesize_flags()} gets it (frictobs tradeoff draws the curve)"
+        f"frictobs synthesize {option_flags(knee.synthesize_options())} gets it (frictobs tradeoff draws the curve)"
     )
 
 
@@ -252,23 +252,20 @@ def run(args: argparse.Namespace) -> int:
             )
             print_json({
                 "status": status,
-                "reason": " ".join(str(exc).split()),
+                "reason": as_flags(" ".join(str(exc).split())),
                 "what_to_try": "a higher --rate or slower poles (smaller --max-pole-radius)"
                 if status == "sampled_unstable"
                 else "relax --max-pole-radius / --max-k / --max-noise-gain, or lower --decay-fraction",
             })  # fmt: skip
         raise
-    report = design.recheck()
-    if not report.passed:  # synthesize never returns such a design; refuse to print one anyway
-        raise CertificateError("design failed its re-check: " + "; ".join(report.failures))
     if warning:
         sys.stderr.write(warning + "\n")
-    knee = _knee(plant, design, args)
+    knee = _knee(design, args)
     out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict(), "defaults_used": defaults}
     if limited is not None:
         out["noise_limit"] = limited.to_dict()
     if knee is not None:
-        out["knee"] = {**knee.to_dict(), "synthesize_flags": knee.synthesize_flags()}
+        out["knee"] = {**knee.to_dict(), "synthesize_flags": option_flags(knee.synthesize_options())}
     if args.out is not None:
         write_output(args.out, out, what="design file")
     if args.plot is not None:
@@ -281,7 +278,7 @@ def run(args: argparse.Namespace) -> int:
     text = format_design(design, lam_note=lam_note, defaults=defaults, noise_limit=limited)
     lines = text.split("\n")
     at = next(i for i, line in enumerate(lines) if line.startswith("  P  "))
-    extra = lab.lines() + ([_knee_line(knee)] if knee is not None else [])
+    extra = [as_flags(line) for line in lab.lines()] + ([_knee_line(knee)] if knee is not None else [])
     print("\n".join(lines[:at] + extra + lines[at:]))
     if args.out is not None:
         print(f"  wrote the design to {args.out}")

@@ -74,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from frictobs.analysis.tradeoff import CSV_COLUMNS, tradeoff
+    from frictobs.cli._flags import option_flags
     from frictobs.errors import InputError
     from frictobs.model.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
     from frictobs.model.problem import Gains
@@ -107,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
               f"{len(curve.points)} certified designs (* Pareto front of beta against gamma)")  # fmt: skip
         print("\n".join(_table(curve)))
         if knee is not None:
-            flag = knee.synthesize_flags()
+            flag = option_flags(knee.synthesize_options())
             print(f"  knee         {knee.label}: beta = {knee.beta:.4g} 1/s at gamma = {knee.gamma:.4g}; "
                   f"frictobs synthesize {flag} gets it")  # fmt: skip
         if args.plot is not None:

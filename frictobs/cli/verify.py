@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 
+from frictobs.cli._flags import as_flags
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json
 from frictobs.cli._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
 
@@ -94,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json({**v.to_dict(), "lab": None if lab is None else lab.to_dict()})
     else:
-        print("\n".join(_lines(v) + ([] if lab is None else lab.lines())))
+        print("\n".join(_lines(v) + ([] if lab is None else [as_flags(line) for line in lab.lines()])))
         if args.plot is not None:
             print(f"  wrote figure {args.plot}")
     if lab is not None:

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from frictobs._validate import as_finite, as_matrix, as_positive
+from frictobs._validate import as_finite, as_matrix, as_positive, check_magnitude
 from frictobs.checks.linsys import is_controllable, is_observable
 from frictobs.errors import FrictobsError, InputError, PlantFileError, ShapeError, StructureError
 from frictobs.model.friction import FrictionModel, StribeckBranch
@@ -26,15 +26,13 @@ from frictobs.model.paper import ARM_INERTIA, TABLE_I
 __all__ = [
     "ARM_INERTIA",
     "Plant",
+    "as_plant",
     "is_controllable",
     "is_observable",
     "load_plant",
     "rotating_arm",
 ]
 
-#: Largest magnitude of a plant entry frictobs designs with: beyond it, products of entries
-#: (the LMI data, eigenvalue problems) leave the range where double precision is meaningful.
-MAX_ENTRY = 1e100
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,12 +80,7 @@ class Plant:
         if not isinstance(self.name, str):
             raise InputError(f"the plant's name must be a string, received {self.name!r}")
         for name, value in (("A", A), ("B", B), ("C", C), ("E", E)):
-            big = float(np.max(np.abs(value)))
-            if big > MAX_ENTRY:
-                raise InputError(
-                    f"{name} has an entry of magnitude {big:.3g}, beyond what double precision can "
-                    f"design with (at most {MAX_ENTRY:g}); change the units"
-                )
+            check_magnitude(name, value, action="design with", remedy="change the units")
         if not np.any(B):
             raise StructureError(f"B of {self.name!r} is zero: the input acts on no state")
         if not np.any(E):
@@ -122,16 +115,14 @@ class Plant:
     def sector_constant(self) -> float:
         """lambda of the friction element (eq. 5, closed form) [N m s/rad]."""
         if self.friction is None:
-            raise InputError(f"plant {self.name!r} has no friction model; give lambda explicitly (--lambda)")
+            raise InputError(f"plant {self.name!r} has no friction model; give lambda explicitly (`lam`)")
         return self.friction.sector_constant()
 
     def resolve_lambda(self, lam: float | None) -> float:
         """``lam`` if given (checked finite), else the friction model's sector constant."""
         if lam is None:
             return self.sector_constant
-        if isinstance(lam, (bool, str)):
-            raise InputError(f"lambda must be a number, received {lam!r}")
-        return as_finite("lambda", lam)
+        return as_finite("lam", lam)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON description in the plant-file layout."""
@@ -208,6 +199,15 @@ def load_plant(path: str | Path) -> Plant:
     except tomllib.TOMLDecodeError as exc:
         raise PlantFileError(f"plant file {str(path)!r} is not valid TOML: {exc}") from None
     return Plant.from_dict(data, source=str(path))
+
+
+def as_plant(name: str, value: Any, *, accepted: str = "a frictobs Plant") -> Plant:
+    """``value`` if it is a :class:`Plant`, else an :class:`~frictobs.errors.InputError` naming
+    the parameter ``name`` and what it ``accepted`` (the one type check of a plant: every public
+    boundary calls it, nothing behind one checks again)."""
+    if not isinstance(value, Plant):
+        raise InputError(f"{name} must be {accepted}, received {type(value).__name__}")
+    return value
 
 
 def rotating_arm(

@@ -14,17 +14,35 @@ k is a row over the m outputs (shape (m,)), L is n x m.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
-from frictobs._validate import as_finite, as_matrix, as_positive, as_vector
+from frictobs._validate import MAX_ENTRY, as_finite, as_matrix, as_positive, as_vector, check_magnitude
 from frictobs.errors import InputError, ShapeError
-from frictobs.model.plant import MAX_ENTRY, Plant
+from frictobs.model.plant import Plant, as_plant
 
-__all__ = ["Binding", "Gains", "Limits", "Problem", "ProblemAndGains"]
+__all__ = [
+    "DEFAULT_MAX_K", "DEFAULT_MAX_POLE_RADIUS", "Binding", "Gains", "Limits", "Problem", "ProblemAndGains",
+    "as_problem",
+]  # fmt: skip
+
+
+class _Default(float):
+    """A limit's default for an entry point called with a plant: the number itself, told apart by
+    identity from the same number given (a :class:`Problem` carries its own limits, and a limit
+    given beside one is refused by :func:`as_problem`)."""
+
+    __slots__ = ()
+
+
+#: Default observer bandwidth limit of a synthesis from a plant: poles of M inside |s| < 100 rad/s.
+DEFAULT_MAX_POLE_RADIUS: float = _Default(100.0)
+#: Default bound on the weighting of a synthesis from a plant: |k_i| <= 1000.
+DEFAULT_MAX_K: float = _Default(1000.0)
 
 
 class Binding(StrEnum):
@@ -40,11 +58,12 @@ class Binding(StrEnum):
 
     @property
     def advice(self) -> str:
-        """What to relax for a faster observer."""
+        """What to relax for a faster observer (parameters in backticks, as in every library
+        message; the command line shows its flags instead)."""
         return {
-            Binding.POLE_RADIUS: "the pole disk limits the decay rate: a larger --max-pole-radius is faster",
-            Binding.K: "the bound on |k| limits the decay rate: a larger --max-k is faster",
-            Binding.BOTH: "both limits are active: relax --max-pole-radius and --max-k together",
+            Binding.POLE_RADIUS: "the pole disk limits the decay rate: a larger `max_pole_radius` is faster",
+            Binding.K: "the bound on |k| limits the decay rate: a larger `max_k` is faster",
+            Binding.BOTH: "both limits are active: relax `max_pole_radius` and `max_k` together",
             Binding.PLANT: "an invariant zero of the plant limits the decay rate for every L and k: "
             "no limit helps (the zero is the plant's, for instance a lightly damped mode the sensor sees)",
             Binding.NONE: "neither limit is needed by the proof of the upper bound: relaxing one alone "
@@ -74,8 +93,6 @@ class Limits:
         for name in ("max_pole_radius", "max_k"):
             value = getattr(self, name)
             if value is not None:
-                if isinstance(value, bool):
-                    raise InputError(f"{name} must be a positive number or None, received {value!r}")
                 object.__setattr__(self, name, as_positive(name, value))
 
     @property
@@ -126,12 +143,7 @@ class Gains:
             if value is not None:
                 value = np.array(value, dtype=float)
                 value.setflags(write=False)
-                big = float(np.max(np.abs(value)))
-                if big > MAX_ENTRY:
-                    raise InputError(
-                        f"{name} has an entry of magnitude {big:.3g}, beyond what double precision "
-                        f"can check (at most {MAX_ENTRY:g}); give smaller gains or change the units"
-                    )
+                check_magnitude(name, value, action="check", remedy="give smaller gains or change the units")
             object.__setattr__(self, name, value)
 
     @property
@@ -185,22 +197,27 @@ class Problem:
         Sector constant lambda of eq. (5) that the certificate assumes [N m s/rad].
     limits : Limits
         Limits of a synthesis (empty for a verification).
+    lambda_source : {"given", "friction model"}
+        Where lambda came from (:meth:`of` without ``lam``: the plant's friction model's sector
+        constant); a design for the friction model's own lambda claims to cover the plant's
+        friction (:attr:`frictobs.synthesis.design.Design.lambda_source`).
     """
 
     plant: Plant
     lam: float
     limits: Limits = Limits()
+    lambda_source: str = "given"
 
     def __post_init__(self) -> None:
-        if not isinstance(self.plant, Plant):
-            raise InputError(f"plant must be a frictobs.Plant, received {type(self.plant).__name__}")
-        if isinstance(self.lam, bool):
-            raise InputError(f"lambda must be a number, received {self.lam!r}")
-        object.__setattr__(self, "lam", as_finite("lambda", self.lam))
+        as_plant("plant", self.plant)
+        object.__setattr__(self, "lam", as_finite("lam", self.lam))
         if abs(self.lam) > 1e150:
             raise InputError(f"lambda = {self.lam:g} is beyond what double precision can design with")
-        if not isinstance(self.limits, Limits):
-            raise InputError(f"limits must be a frictobs Limits, received {type(self.limits).__name__}")
+        _check_limits(self.limits)
+        if self.lambda_source not in ("friction model", "given"):
+            raise InputError(
+                f"lambda_source must be 'friction model' or 'given', received {self.lambda_source!r}"
+            )
 
     @classmethod
     def of(
@@ -212,12 +229,19 @@ class Problem:
         max_k: float | None = None,
     ) -> Problem:
         """The problem of ``plant`` with ``lam`` (default: its friction model's sector constant)."""
-        if not isinstance(plant, Plant):
-            raise InputError(f"plant must be a frictobs.Plant, received {type(plant).__name__}")
-        return cls(plant, plant.resolve_lambda(lam), Limits(max_pole_radius, max_k))
+        return cls(
+            as_plant("plant", plant),
+            plant.resolve_lambda(lam),
+            Limits(max_pole_radius, max_k),
+            "friction model" if lam is None else "given",
+        )
 
     def with_limits(self, limits: Limits) -> Problem:
-        return Problem(self.plant, self.lam, limits)
+        """The same plant and lambda (not checked again) under other limits."""
+        _check_limits(limits)
+        out = copy.copy(self)
+        object.__setattr__(out, "limits", limits)
+        return out
 
     @property
     def Abar(self) -> np.ndarray:
@@ -247,6 +271,49 @@ class Problem:
 
     def to_dict(self) -> dict[str, Any]:
         return {"plant": self.plant.to_dict(), "lambda": self.lam, "limits": self.limits.to_dict()}
+
+
+def _check_limits(limits: Any) -> None:
+    if not isinstance(limits, Limits):
+        raise InputError(f"limits must be a frictobs Limits, received {type(limits).__name__}")
+
+
+def as_problem(
+    problem: Any,
+    *,
+    lam: Any = None,
+    max_pole_radius: Any = None,
+    max_k: Any = None,
+) -> Problem:
+    """The boundary of the entry points that take a :class:`Problem` (the value) or a plant with
+    loose keywords (the convenience), built here once and passed on whole.
+
+    Parameters
+    ----------
+    problem : Problem or Plant
+        A Problem is returned as it is: it carries lambda and the limits, so ``lam``,
+        ``max_pole_radius`` or ``max_k`` given beside it are refused. A :class:`Plant` is made
+        the Problem of ``lam`` (default: its friction model's sector constant) and the limits
+        (a default of :data:`DEFAULT_MAX_POLE_RADIUS` or :data:`DEFAULT_MAX_K` is the number
+        itself).
+    lam, max_pole_radius, max_k : float or None
+        With a plant only.
+    """
+    if isinstance(problem, Problem):
+        given = [
+            name
+            for name, value in (("lam", lam), ("max_pole_radius", max_pole_radius), ("max_k", max_k))
+            if value is not None and not isinstance(value, _Default)
+        ]
+        if given:
+            raise InputError(
+                f"{', '.join(given)} cannot be given beside a Problem, which carries lambda and the "
+                "limits: build the Problem with them (Problem.of(plant, lam=..., max_pole_radius=..., "
+                "max_k=...), problem.with_limits(Limits(...))) or pass the plant"
+            )
+        return problem
+    plant = as_plant("problem", problem, accepted="a frictobs Problem or Plant")
+    return Problem.of(plant, lam=lam, max_pole_radius=max_pole_radius, max_k=max_k)
 
 
 class ProblemAndGains:

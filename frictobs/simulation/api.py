@@ -7,11 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from frictobs._validate import as_positive, as_vector
+from frictobs._validate import as_count, as_positive, as_vector, check_magnitude
 from frictobs.errors import CertificateError, InputError
 from frictobs.model.friction import FrictionModel, StribeckBranch
 from frictobs.model.paper import FIG4_T, FIG4_X0, FIG4_XHAT0, NOMINAL_K, NOMINAL_L, NOMINAL_N
-from frictobs.model.plant import Plant
+from frictobs.model.plant import Plant, as_plant
 from frictobs.model.problem import Gains
 from frictobs.simulation import _driver
 from frictobs.simulation._evaluate import metrics
@@ -40,11 +40,6 @@ def _option(name: str, value: Any, cls: type) -> Any:
     return value
 
 
-#: Largest initial state entry: 1e6 times it (the divergence bound), times gains and the
-#: plant's entries, stays far inside double precision.
-MAX_INITIAL = 1e100
-
-
 #: Most friction models :func:`perturbed_frictions` draws (each a batch member).
 MAX_MODELS = 10**6
 
@@ -58,17 +53,14 @@ def initial_state(plant: Plant, x0: Any = None, xhat0: Any = None) -> np.ndarray
             if plant.n != 2:
                 raise InputError(
                     f"{name} is needed: the default (the Fig. 4 experiment) is for 2 states, "
-                    f"{plant.name!r} has n = {plant.n} (give {name}=..., --{name} with {plant.n} numbers)"
+                    f"{plant.name!r} has n = {plant.n} (give `{name}` with {plant.n} numbers)"
                 )
             value = default
         vec = as_vector(name, value, plant.n)
-        big = float(np.max(np.abs(vec)))
-        if big > MAX_INITIAL:
-            raise InputError(
-                f"{name} has an entry of magnitude {big:.3g}, beyond what the simulation can follow in "
-                f"double precision (at most {MAX_INITIAL:g}: the divergence bound is 1e6 times the "
-                "initial scale); change the units"
-            )
+        check_magnitude(
+            name, vec, action="follow in a simulation",
+            remedy="the divergence bound is 1e6 times the initial scale: change the units",
+        )  # fmt: skip
         out.append(vec)
     return np.concatenate(out)
 
@@ -105,9 +97,7 @@ def _single(
     recording: Recording, envelope: Envelope | None, progress: Any, certified: bool | None = None,
     failures: Sequence[str] = (), caveats: Sequence[str] = (),
 ) -> SimulationResult:  # fmt: skip
-    model = plant if model is None else model
-    if not isinstance(plant, Plant):
-        raise InputError(f"plant must be a frictobs Plant, received {type(plant).__name__}")
+    model = plant if model is None else model  # plant: checked by the callers (as_plant)
     comp = _compensator(options["compensation"], model, plant)
     member = Member(plant=plant, friction=plant.friction, compensator=comp)
     p = prepare(
@@ -199,7 +189,8 @@ def simulate(
     times the initial scale, ``max(|[x0; xh0]|_inf, |(A + B N)^-1 B| max(Fs+, Fs-))`` (the
     displacement the static friction causes through the loop), or is not finite.
     """
-    z0 = initial_state(plant, x0, xhat0) if isinstance(plant, Plant) else None
+    plant = as_plant("plant", plant)
+    z0 = initial_state(plant, x0, xhat0)
     env = None if envelope is None else _option("envelope", envelope, Envelope)
     return _single(
         plant, gains, model=model, z0=z0, T=T, options=_options(sampling, integrator, compensation, window),
@@ -250,13 +241,13 @@ def simulate_design(
         raise InputError(f"design must be a frictobs Design, received {type(design).__name__}")
     passed, failures = _recheck(design)
     model = design.plant
-    sim = model if plant is None else plant
+    sim = model if plant is None else as_plant("plant", plant)
     given_N = N is not None
     if N is None:
         N = design.N
     if N is None:
-        raise InputError("the design has no feedback gain N; give N=... (--N), A + B N Hurwitz (Theorem 2)")
-    gains = Gains.for_plant(model, L=design.L, k=design.k, N=N)
+        raise InputError("the design has no feedback gain N; give `N`, A + B N Hurwitz (Theorem 2)")
+    gains = design.gains if not given_N else design.problem.check(design.gains.with_N(N))
     if given_N:  # the re-check covered the design's own N: Theorem 2 for the one that runs
         from frictobs.checks.certificate import hurwitz_check
 
@@ -266,7 +257,7 @@ def simulate_design(
     if not passed and not uncertified:
         raise CertificateError(
             "the design fails its independent re-check (" + "; ".join(failures) + "); "
-            "give uncertified=True (--uncertified) to simulate it anyway, marked as uncertified"
+            "give `uncertified` = True to simulate it anyway, marked as uncertified"
         )
     env = Envelope(alpha=design.alpha, beta=design.beta) if envelope else None
     return _single(
@@ -331,13 +322,11 @@ def perturbed_frictions(
     """
     if not isinstance(model, FrictionModel):
         raise InputError(f"model must be a FrictionModel, received {model!r}")
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
-        raise InputError(f"count must be a positive integer, received {count!r}")
+    count = as_count("count", count)
     if count > MAX_MODELS:
         shown = count if count < 1e15 else "more than 1e15"
         raise InputError(f"count must be at most {MAX_MODELS:g} friction models, received {shown}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InputError(f"seed must be a non-negative integer, received {seed!r}")
+    seed = as_count("seed", seed, minimum=0)
     spread = as_positive("spread", spread, allow_zero=True)
     if spread >= 1:
         raise InputError(f"spread must be below 1 (a relative perturbation), received {spread}")

@@ -34,10 +34,11 @@ from typing import Any
 
 import numpy as np
 
+from frictobs._validate import as_count
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.paper import FIG4_T
-from frictobs.model.plant import Plant
+from frictobs.model.plant import Plant, as_plant
 from frictobs.model.problem import Gains
 from frictobs.simulation import _driver
 from frictobs.simulation._evaluate import metrics
@@ -84,9 +85,7 @@ def _threads(threads: int | None, backend: str) -> int | None:
     import numba
 
     top = numba.config.NUMBA_NUM_THREADS
-    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or not 1 <= threads <= top:
-        raise InputError(f"threads must be an integer in 1..{top}, received {threads!r}")
-    return int(threads)
+    return as_count("threads", threads, minimum=1, maximum=top)
 
 
 def simulate_batch(
@@ -124,8 +123,7 @@ def simulate_batch(
         As :func:`~frictobs.simulation.simulate`, for missing or unequal member columns, or a
         bad ``threads``.
     """
-    if not isinstance(plant, Plant):
-        raise InputError(f"plant must be a frictobs Plant, received {type(plant).__name__}")
+    plant = as_plant("plant", plant)
     B, cols = _columns(frictions, plants, compensators, seeds)
     model = plant if model is None else model
     options = _options(sampling, integrator, compensation, window)

@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from frictobs._validate import as_positive
+from frictobs._validate import as_count, as_positive
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
-from frictobs.model.plant import Plant
+from frictobs.model.plant import Plant, as_plant
 from frictobs.model.problem import Gains
 from frictobs.sweep.params import apply, nominal_value
 from frictobs.sweep.schedulers import check_scheduler, execute
@@ -33,9 +33,8 @@ DEFAULT_CHUNK = 32
 
 def chunk_spans(size: int, chunk: int) -> list[tuple[int, int]]:
     """``[(0, chunk), (chunk, 2 chunk), ...]`` covering ``0..size-1``."""
-    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
-        raise InputError(f"chunk must be an integer >= 1 (runs per chunk), received {chunk!r}")
-    return [(a, min(a + int(chunk), size)) for a in range(0, size, int(chunk))]
+    chunk = as_count("chunk", chunk, what="runs per chunk")
+    return [(a, min(a + chunk, size)) for a in range(0, size, chunk)]
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,8 +146,7 @@ def sweep(
     """
     if not isinstance(spec, SweepSpec):
         raise InputError(f"spec must be a frictobs.sweep.SweepSpec, received {type(spec).__name__}")
-    if not isinstance(plant, Plant):
-        raise InputError(f"plant must be a frictobs Plant, received {type(plant).__name__}")
+    plant = as_plant("plant", plant)
     check_scheduler(scheduler)
     tolerance = as_positive("tolerance [rad]", tolerance)
     allowed = {"x0", "xhat0", "T", "sampling", "integrator", "compensation"}

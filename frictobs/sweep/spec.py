@@ -53,11 +53,7 @@ class Axis:
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not math.isfinite(v):
                 raise InputError(f"{self.name}: {what} must be a finite number, received {v!r}")
             object.__setattr__(self, what, float(v))
-        if isinstance(self.count, bool) or not isinstance(self.count, (int, np.integer)) or self.count < 1:
-            raise InputError(
-                f"{self.name}: the number of values N must be an integer >= 1, received {self.count!r}"
-            )
-        object.__setattr__(self, "count", int(self.count))
+        object.__setattr__(self, "count", as_count(f"{self.name}: the number of values N", self.count))
         if self.low > self.high:
             raise InputError(
                 f"{self.name}: LO = {self.low:g} is above HI = {self.high:g}; "
@@ -126,14 +122,12 @@ class SweepSpec:
         if len(set(names)) != len(names):
             raise InputError(f"a parameter is varied twice: {names}; give each NAME once")
         mc = self.monte_carlo
-        if isinstance(mc, bool) or not isinstance(mc, (int, np.integer)) or mc < 0:
-            raise InputError(f"the number of Monte Carlo runs must be an integer >= 1, received {mc!r}")
+        mc = as_count("monte_carlo", mc, minimum=0, what="the number of Monte Carlo runs; 0: a grid")
         if bool(self.axes) == bool(mc):
             raise InputError(
                 "a sweep is either a grid (--vary NAME=LO:HI:N ...) or --monte-carlo N, exactly one"
             )
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise InputError(f"seed must be an integer >= 0, received {self.seed!r}")
+        as_count("seed", self.seed, minimum=0)
         if not (
             isinstance(self.spread, (int, float)) and math.isfinite(self.spread) and 0 <= self.spread < 1
         ):

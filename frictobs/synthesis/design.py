@@ -34,7 +34,7 @@ from frictobs.model.problem import Binding, Gains, Limits, Problem, ProblemAndGa
 if TYPE_CHECKING:  # pragma: no cover
     from frictobs.checks.verification import Verification
 
-__all__ = ["Design", "Limits", "SynthesisStats", "UpperBound", "load_design"]
+__all__ = ["Design", "Limits", "SynthesisStats", "UpperBound", "load_design", "recheck_design"]
 
 
 @dataclass(frozen=True)
@@ -194,6 +194,8 @@ class Design(ProblemAndGains):
     binding: Binding = Binding.NOT_COMPUTED
     upper_bound: UpperBound | None = None
     stats: SynthesisStats = field(default_factory=SynthesisStats)
+    #: The reports of :meth:`recheck`, by whether they cover the plant's friction (computed once).
+    _rechecks: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.problem, Problem):
@@ -249,9 +251,9 @@ class Design(ProblemAndGains):
 
     # -- checks --------------------------------------------------------------------------
     def recheck(self, *, plant_friction: bool = False) -> CertificateReport:
-        """Re-derive every claim with numpy alone: the certificate (:func:`check_certificate`),
-        Theorem 2 when N is set, the limits on the gains, and, for a lambda taken from the
-        friction model, that the model still has a sector constant (eq. 5) no lower than it.
+        """Re-derive every claim with numpy alone (:func:`recheck_design`), once: the report is
+        carried with the design (it is frozen, so the answer cannot change), and later calls,
+        by the synthesis, its JSON, the command line or a plot, return it.
 
         Parameters
         ----------
@@ -262,29 +264,12 @@ class Design(ProblemAndGains):
             edited friction (or ``lambda_source``) cannot make the certificate claim a friction
             it does not cover.
         """
-        report = check_certificate(self.problem, self.gains, self.certificate)
-        extra = []
-        if self.N is not None:
-            extra.append(hurwitz_check(self.plant.A, self.plant.B, self.N))
-        lim = self.limits
-        if lim.max_k is not None:
-            kmax = float(np.max(np.abs(self.k)))
-            extra.append(Check("|k| within max_k", kmax <= lim.max_k, kmax, f"<= {lim.max_k:g}"))
-        if lim.max_pole_radius is not None:
-            rad = float(np.max(np.abs(self.observer_poles)))
-            R = lim.max_pole_radius
-            extra.append(Check("observer poles within max_pole_radius [rad/s]", rad < R, rad, f"< {R:g}"))
-        if self.plant.friction is not None and (plant_friction or self.lambda_source == "friction model"):
-            own = self.plant.friction.sector_constant()
-            extra.append(
-                Check(
-                    "friction model's lambda covered by the certificate [N m s/rad]",
-                    bool(self.covers_friction),
-                    own,
-                    f">= {self.lam:.6g}",
-                )
-            )
-        return report.extended(*extra)
+        covers = self.plant.friction is not None and (bool(plant_friction) or self.lambda_source == "friction model")
+        report = self._rechecks.get(covers)
+        if report is None:
+            report = recheck_design(self, plant_friction=covers)
+            self._rechecks[covers] = report
+        return report
 
     # -- python-control (frictobs.interop.control) ----------------------------------------------------
     def observer_system(self, rate: float | None = None) -> Any:
@@ -305,7 +290,7 @@ class Design(ProblemAndGains):
         """The exact decision of Theorems 1 and 2 for this design's gains (no solver)."""
         from frictobs.checks.verification import verify
 
-        return verify(self.plant, k=self.k, L=self.L, N=self.N, lam=self.lam, certificate=False)
+        return verify(self.problem, self.gains, certificate=False)
 
     # -- JSON ----------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -345,16 +330,20 @@ class Design(ProblemAndGains):
             raise InputError(f"{source} must be a JSON object, received {type(data).__name__}")
         missing = [k for k in ("plant", "lambda", "L", "k", "P", "beta") if k not in data]
         if missing:
-            raise InputError(f"{source} lacks {missing}; give the output of `frictobs synthesize --json`")
+            raise InputError(f"{source} lacks {missing}; give a design's JSON (Design.to_dict, `json`)")
         plant = Plant.from_dict(data["plant"], source=f"{source}: plant")
         n, m = plant.n, plant.m
         N = data.get("N")
         if isinstance(data["lambda"], bool):
             raise InputError(f"{source}: lambda must be a number, received {data['lambda']!r}")
+        lambda_source = data.get("lambda_source", "friction model")
+        if lambda_source == "argument":  # the name of earlier versions
+            lambda_source = "given"
         problem = Problem(
             plant,
             as_finite(f"{source}: lambda", data["lambda"]),
             Limits.from_dict(data.get("limits"), source=f"{source}: limits"),
+            lambda_source if lambda_source in ("friction model", "given") else "given",
         )
         gains = Gains(
             L=as_matrix(f"{source}: L", data["L"], (n, m)),
@@ -368,9 +357,6 @@ class Design(ProblemAndGains):
             known = ", ".join(b.value for b in Binding)
             raise InputError(f"{source}: binding must be one of {known}; received {binding!r}") from None
         stats = data.get("stats", data.get("info"))
-        lambda_source = data.get("lambda_source", "friction model")
-        if lambda_source == "argument":  # the name of earlier versions
-            lambda_source = "given"
         return cls(
             problem=problem,
             gains=gains,
@@ -383,6 +369,39 @@ class Design(ProblemAndGains):
             upper_bound=UpperBound.from_dict(data.get("upper_bound"), source=f"{source}: upper_bound"),
             stats=SynthesisStats.from_dict(stats, source=f"{source}: stats"),
         )
+
+
+def recheck_design(design: Design, *, plant_friction: bool = False) -> CertificateReport:
+    """Every claim of ``design`` re-derived with numpy alone: the certificate
+    (:func:`~frictobs.checks.certificate.check_certificate`), Theorem 2 when N is set, the limits
+    on the gains, and, with ``plant_friction`` (:meth:`Design.recheck` sets it for a lambda
+    taken from the friction model), that the plant's friction model has a sector constant
+    (eq. 5) no lower than the certified lambda. Call :meth:`Design.recheck`, which computes
+    this once per design."""
+    report = check_certificate(design.problem, design.gains, design.certificate)
+    extra = []
+    plant = design.plant
+    if design.N is not None:
+        extra.append(hurwitz_check(plant.A, plant.B, design.N))
+    lim = design.limits
+    if lim.max_k is not None:
+        kmax = float(np.max(np.abs(design.k)))
+        extra.append(Check("|k| within max_k", kmax <= lim.max_k, kmax, f"<= {lim.max_k:g}"))
+    if lim.max_pole_radius is not None:
+        rad = float(np.max(np.abs(design.observer_poles)))
+        R = lim.max_pole_radius
+        extra.append(Check("observer poles within max_pole_radius [rad/s]", rad < R, rad, f"< {R:g}"))
+    if plant.friction is not None and plant_friction:
+        own = plant.friction.sector_constant()
+        extra.append(
+            Check(
+                "friction model's lambda covered by the certificate [N m s/rad]",
+                bool(design.covers_friction),
+                own,
+                f">= {design.lam:.6g}",
+            )
+        )
+    return report.extended(*extra)
 
 
 def load_design(path: str | Path, *, recheck: bool = True) -> Design:
@@ -402,17 +421,16 @@ def load_design(path: str | Path, *, recheck: bool = True) -> Design:
     if recheck:
         report = design.recheck(plant_friction=True)
         if not report.passed:
-            again = "Synthesise it again (frictobs synthesize --out FILE)"
+            again = "Synthesise it again"
             if design.covers_friction is False:
                 own = design.plant.friction.sector_constant()
                 again = (
                     f"The plant's friction has lambda = {own:.6g} below the certified {design.lam:.6g}: "
-                    "synthesise it again for that friction (frictobs synthesize --out FILE without "
-                    "--lambda: the friction model's own)"
+                    "synthesise it again for that friction (without `lam`: the friction model's own)"
                 )
             raise CertificateError(
                 f"design file {str(path)!r} fails its re-check: {'; '.join(report.failures)}. "
                 f"{again}, or run it knowingly uncertified "
-                "(frictobs simulate --uncertified; load_design(..., recheck=False))."
+                "(`uncertified`; load_design(..., recheck=False))."
             )
     return design

@@ -18,7 +18,7 @@ from typing import Literal
 
 import numpy as np
 
-from frictobs._validate import as_matrix
+from frictobs._validate import as_matrix, as_positive, check_magnitude
 from frictobs.checks.linsys import hurwitz, is_controllable
 from frictobs.errors import InfeasibleError, InputError, StructureError
 
@@ -47,11 +47,7 @@ def _check_poles(poles: object, n: int) -> np.ndarray:
         raise InputError(f"need {n} closed-loop poles for a plant with {n} states, received {arr.size}")
     if not np.all(np.isfinite(arr)):
         raise InputError(f"closed-loop poles must be finite, received {arr.tolist()}")
-    if np.max(np.abs(arr)) > 1e100:
-        raise InputError(
-            f"closed-loop poles of magnitude {np.max(np.abs(arr)):.3g} are beyond what double precision can "
-            "place (at most 1e100 rad/s); choose slower poles"
-        )
+    check_magnitude("poles", arr, action="place [rad/s]", remedy="choose slower poles")
     if np.any(arr.real >= 0):
         raise InputError(
             f"closed-loop poles must have negative real part (Theorem 2), received {arr.tolist()}"
@@ -137,7 +133,7 @@ def place(
         raise InfeasibleError(
             f"pole placement is inaccurate: the achieved poles of A + B N miss the requested ones by "
             f"{100 * err:.3g} % (relative); poles this far from the plant's own are ill-conditioned to "
-            "place: choose slower poles (--poles) or give N directly"
+            "place: choose slower poles (`poles`) or give N directly"
         )
     return N
 
@@ -150,8 +146,7 @@ def lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: float) -> np.ndarray:
     n = A.shape[0]
     B = as_matrix("B", B, (n, 1))
     Q = as_matrix("Q", Q, (n, n))
-    if not (isinstance(R, (int, float)) and not isinstance(R, bool) and R > 0):
-        raise InputError(f"R must be a positive number, received {R!r}")
+    R = as_positive("R", R)
     X = solve_continuous_are(A, B, Q, np.array([[R]]))
     return -(B.T @ X) / R
 
@@ -171,5 +166,5 @@ def default_feedback(A: np.ndarray, B: np.ndarray, bandwidth: float) -> tuple[np
         if hurwitz(A + B @ N).is_hurwitz:
             return N, "lqr"
     raise InfeasibleError(
-        "neither pole placement nor LQR gave a Hurwitz A + B N for this plant; give N or --poles"
+        "neither pole placement nor LQR gave a Hurwitz A + B N for this plant; give N or `poles`"
     )

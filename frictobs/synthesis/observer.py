@@ -25,11 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from frictobs._validate import as_matrix, as_positive
+from frictobs._validate import as_finite, as_matrix, as_positive
 from frictobs.checks.certificate import Certificate, check_certificate, hurwitz_check, repair_equality
 from frictobs.errors import CertificateError, InfeasibleError, InputError
 from frictobs.model.plant import Plant
-from frictobs.model.problem import Binding, Gains, Problem
+from frictobs.model.problem import DEFAULT_MAX_K, DEFAULT_MAX_POLE_RADIUS, Binding, Gains, Problem, as_problem
 from frictobs.synthesis.bounds import DualBound, closed_form_bound
 from frictobs.synthesis.design import Design, SynthesisStats, UpperBound
 from frictobs.synthesis.diagnosis import explain_infeasible, structural_reason
@@ -42,59 +42,33 @@ from frictobs.synthesis.solve import PATHS, LMICache, LMISolver
 
 __all__ = ["DEFAULT_MAX_K", "DEFAULT_MAX_POLE_RADIUS", "max_decay_rate", "synthesize"]
 
-#: Default observer bandwidth limit: poles of M inside |s| < 100 rad/s.
-DEFAULT_MAX_POLE_RADIUS = 100.0
-#: Default bound on the weighting: |k_i| <= 1000.
-DEFAULT_MAX_K = 1000.0
 
 
-def _limit(name: str, value: Any) -> float | None:
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(f"{name} must be a positive number or None, received {value!r}")
-    x = as_positive(name, value)
-    if x > 1e150:
-        raise InputError(
-            f"{name} = {x:g} is beyond what double precision can design with; give at most 1e150"
-        )
-    return x
-
-
-def _as_plant(plant: Any, E: Any, friction: Any) -> Any:
-    """A ``control.StateSpace`` converted with E (required) and friction; a Plant as it is."""
+def _problem(problem: Any, lam: Any, max_pole_radius: Any, max_k: Any, E: Any, friction: Any) -> Problem:
+    """The boundary of :func:`synthesize` and :func:`max_decay_rate`: the Problem, built once
+    (a ``control.StateSpace`` converted with E and friction first), with limits a synthesis can
+    use."""
     from frictobs.interop.control import is_statespace
 
-    if is_statespace(plant):
+    if is_statespace(problem):
         if E is None:
             raise InputError("a control.StateSpace plant needs E=... (1 x n, the friction velocity v = E x)")
         from frictobs.interop.control import plant_from_statespace
 
-        return plant_from_statespace(plant, E=E, friction=friction)
-    if E is not None or friction is not None:
+        problem = plant_from_statespace(problem, E=E, friction=friction)
+    elif E is not None or friction is not None:
         raise InputError(
             "E and friction are for a control.StateSpace plant; a frictobs Plant already has them "
             "(build another with dataclasses.replace)"
         )
-    return plant
-
-
-def _problem(plant: Any, lam: Any, max_pole_radius: Any, max_k: Any) -> Problem:
-    if not isinstance(plant, Plant):  # a control.StateSpace is converted by synthesize
-        raise InputError(f"plant must be a frictobs.Plant, received {type(plant).__name__}")
-    if lam is not None and (
-        isinstance(lam, bool) or not isinstance(lam, (int, float, np.integer, np.floating))
-    ):
-        raise InputError(f"lam must be a number or None, received {lam!r}")
-    problem = Problem.of(plant, lam=lam, max_pole_radius=_limit("max_pole_radius", max_pole_radius),
-                         max_k=_limit("max_k", max_k))  # fmt: skip
-    if abs(problem.lam) > 1e150:
-        raise InputError(f"lambda = {problem.lam:g} is beyond what double precision can design with")
+    problem = as_problem(problem, lam=lam, max_pole_radius=max_pole_radius, max_k=max_k)
+    for name, value in problem.limits.to_dict().items():
+        if value is not None and value > 1e150:
+            raise InputError(
+                f"{name} = {value:g} is beyond what double precision can design with; give at most 1e150"
+            )
     if not problem.limits.bounded:
-        raise InputError(
-            "the decay rate is unbounded without limits: give max_pole_radius (--max-pole-radius) "
-            "and/or max_k (--max-k)"
-        )
+        raise InputError("the decay rate is unbounded without limits: give `max_pole_radius` and/or `max_k`")
     return problem
 
 
@@ -140,7 +114,7 @@ def _search(problem: Problem, oracle: MarginOracle, rtol: float) -> Bracket:
     except UnboundedError:
         raise InfeasibleError(
             "the decay rate is unbounded under these limits (designs kept certifying faster rates); "
-            "set a pole radius (--max-pole-radius)"
+            "set a pole radius (`max_pole_radius`)"
         ) from None
 
 
@@ -264,12 +238,11 @@ def _certify(
 
 
 def _check_options(*, decay_fraction: Any, rtol: Any, path: Any, cache: Any) -> None:
-    def number(x: Any) -> bool:
-        return not isinstance(x, bool) and isinstance(x, (int, float, np.integer, np.floating))
-
-    if not number(decay_fraction) or not 0 < decay_fraction <= 1:
+    fraction = as_finite("decay_fraction", decay_fraction)
+    if not 0 < fraction <= 1:
         raise InputError(f"decay_fraction must be a number in (0, 1], received {decay_fraction!r}")
-    if not number(rtol) or not 1e-9 <= rtol < 0.5:
+    tol = as_finite("rtol", rtol)
+    if not 1e-9 <= tol < 0.5:
         raise InputError(f"rtol must be a number in [1e-9, 0.5), received {rtol!r}")
     if path not in PATHS:
         raise InputError(f"path must be one of {PATHS}, received {path!r}")
@@ -278,7 +251,7 @@ def _check_options(*, decay_fraction: Any, rtol: Any, path: Any, cache: Any) -> 
 
 
 def synthesize(
-    plant: Plant,
+    problem: Problem | Plant | Any,
     *,
     lam: float | None = None,
     max_pole_radius: float | None = DEFAULT_MAX_POLE_RADIUS,
@@ -297,17 +270,25 @@ def synthesize(
 ) -> Design:
     """Design L, k with maximal certified decay rate and N with A + B N Hurwitz.
 
+    The value is a :class:`~frictobs.model.problem.Problem` (plant, lambda, limits); the
+    convenience is a plant with ``lam``, ``max_pole_radius`` and ``max_k``, from which the Problem
+    is built once (:func:`~frictobs.model.problem.as_problem`): ``synthesize(problem)`` and
+    ``synthesize(plant, lam=..., max_k=...)`` are the same synthesis.
+
     Parameters
     ----------
-    plant : Plant or control.StateSpace
-        A plant of eq. (9); a continuous-time single-input ``StateSpace`` (D = 0) is converted
-        with ``E`` and ``friction`` (:func:`frictobs.interop.control.plant_from_statespace`).
+    problem : Problem, Plant or control.StateSpace
+        The problem, or a plant of eq. (9); a continuous-time single-input ``StateSpace``
+        (D = 0) is converted with ``E`` and ``friction``
+        (:func:`frictobs.interop.control.plant_from_statespace`).
     lam : float, optional
-        Sector constant lambda of eq. (5); default the plant's friction model's.
+        With a plant only: sector constant lambda of eq. (5); default the plant's friction
+        model's.
     max_pole_radius : float or None
-        Observer poles (eig M) inside |s| < r [rad/s]; default 100.
+        With a plant only: observer poles (eig M) inside |s| < r [rad/s]; default 100.
     max_k : float or None
-        |k_i| <= max_k; default 1000. At least one of the two limits is needed.
+        With a plant only: |k_i| <= max_k; default 1000. At least one of the two limits is
+        needed (a Problem's limits likewise).
     poles : sequence of complex, optional
         Closed-loop poles of A + B N [rad/s]; default ``-w_c (1, 1.2, 1.4, ...)`` with
         ``w_c = controller_bandwidth or max_pole_radius / 5`` (separation from the observer).
@@ -347,8 +328,7 @@ def synthesize(
         Bad limits, poles, N or options.
     """
     start_time = time.perf_counter()
-    plant = _as_plant(plant, E, friction)
-    problem = _problem(plant, lam, max_pole_radius, max_k)
+    problem = _problem(problem, lam, max_pole_radius, max_k, E, friction)
     _check_options(decay_fraction=decay_fraction, rtol=rtol, path=path, cache=cache)
     Nmat, feedback, requested = _feedback(problem, poles, N, controller_bandwidth)
     structural = structural_reason(problem)
@@ -377,21 +357,21 @@ def synthesize(
     )  # fmt: skip
     design = Design(
         problem=problem,
-        lambda_source="friction model" if lam is None else "given",
+        lambda_source=problem.lambda_source,
         gains=gains.with_N(Nmat),
         certificate=cert,
         binding=_binding(problem, bracket, bound, rtol) if binding else Binding.NOT_COMPUTED,
         upper_bound=bound,
         stats=stats,
     )
-    report = design.recheck()
+    report = design.recheck()  # carried with the design: its later recheck() calls return it
     if not report.passed:  # every piece was checked; refuse to return a design that is not
         raise CertificateError("the design failed its re-check: " + "; ".join(report.failures))
     return design
 
 
 def max_decay_rate(
-    plant: Plant,
+    problem: Problem | Plant,
     *,
     lam: float | None = None,
     max_pole_radius: float | None = DEFAULT_MAX_POLE_RADIUS,
@@ -402,8 +382,9 @@ def max_decay_rate(
 ) -> tuple[float, float]:
     """(beta_lo, beta_hi) [1/s]: the best certified decay rate under the limits and the upper
     end the search stopped at (a proven bound, or the smallest rate the solver could not
-    decide; ``inf`` if neither). Raises InfeasibleError when no design exists."""
-    problem = _problem(plant, lam, max_pole_radius, max_k)
+    decide; ``inf`` if neither). Raises InfeasibleError when no design exists. ``problem`` is a
+    Problem or a plant with ``lam`` and the limits, as for :func:`synthesize`."""
+    problem = _problem(problem, lam, max_pole_radius, max_k, None, None)
     oracle = MarginOracle(problem, path=path, solver=solver)
     bracket = _search(problem, oracle, rtol)
     if bracket.best is None:
