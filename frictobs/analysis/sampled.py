@@ -79,7 +79,7 @@ def sampled_loop(problem: Problem, gains: Gains, *, rate: float, friction_slope:
     """The loop at ``rate`` [Hz] with the friction at slope ``friction_slope`` [N m s/rad]
     (the problem's lambda for the loop of Theorem 1, 0 for the friction-free loop)."""
     if gains.N is None:
-        raise InputError("the sampled loop needs N (give --N or --poles, or a design)")
+        raise InputError("the sampled loop needs N (give `N` or `poles`, or a design)")
     rate = as_positive("rate", rate)
     Ts = 1.0 / rate
     p = problem.plant
@@ -161,7 +161,7 @@ class SampledCheck:
             if self.passes_at is not None
             else "no rate up to 1000 times this one passes"
         )
-        slower = "design slower observer and feedback poles (a smaller --max-pole-radius, slower --poles)"
+        slower = "design slower observer and feedback poles (a smaller `max_pole_radius`, slower `poles`)"
         return f"{head}; {fix}, or {slower}"
 
     def to_dict(self) -> dict:
@@ -188,7 +188,7 @@ def sampled_check(problem: Problem, gains: Gains, *, rate: float) -> SampledChec
     """Check the gains at ``rate`` [Hz] (module docstring)."""
     rate = as_positive("rate", rate)
     if gains.N is None:
-        raise InputError("the sampled-data check needs N (give --N or --poles, or a design)")
+        raise InputError("the sampled-data check needs N (give `N` or `poles`, or a design)")
     rho, sampled, cont, verdict = _figures(problem, gains, rate)
     free = sampled_loop(problem, gains, rate=rate, friction_slope=0.0).spectral_radius
     Ts = 1.0 / rate

@@ -80,7 +80,10 @@ class TradeoffPoint:
         out: dict = (
             {"max_pole_radius": self.radius}
             if self.max_noise_gain is None
-            else {"max_noise_gain": self.max_noise_gain, "max_pole_radius": self.design.limits.max_pole_radius}
+            else {
+                "max_noise_gain": self.max_noise_gain,
+                "max_pole_radius": self.design.limits.max_pole_radius,
+            }
         )
         if self.max_k is not None:
             out["max_k"] = self.max_k

@@ -147,8 +147,8 @@ def compare(
         else:
             status = "missing"
             message = (
-                "in the baseline but not run (renamed or removed? a --plant missing? "
-                "regenerate the baseline with --out)"
+                "in the baseline but not run (renamed or removed? a `plant` missing? "
+                "regenerate the baseline with `out`)"
             )
         rows.append(ComparisonRow(name, kind, None, bval, "", status, message))
     notes = []

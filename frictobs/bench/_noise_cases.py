@@ -107,7 +107,7 @@ def noise_cases() -> list[AccuracyCase]:
         ),
         AccuracyCase(
             "noise.arm.g150.gamma", lambda ctx: _limited(ctx).noise.gamma, G, check="at_most",
-            unit="rad/s per rad", source="the noise limit --max-noise-gain 150 holds",
+            unit="rad/s per rad", source="the noise limit max_noise_gain = 150 holds",
         ),
         AccuracyCase(
             "noise.paper.rms_vs_simulation", _rms_ratio, 1.0, atol=0.1, unit="ratio",

@@ -354,7 +354,7 @@ def plant_cases(
         default = Path(plant).stem
     if p.friction is None:
         raise PlantFileError(
-            f"plant {default!r} has no friction model; `frictobs bench --plant` needs its [friction] table"
+            f"plant {default!r} has no friction model; the benchmarks (`plant`) need its [friction] table"
         )
     tag = _STEM.sub("_", label if label is not None else default).strip("_") or "plant"
     problem = Problem.of(p, max_pole_radius=max_pole_radius, max_k=max_k)

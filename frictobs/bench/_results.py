@@ -207,7 +207,7 @@ class BenchReport:
         if data.get("format") != FORMAT_VERSION:
             raise InputError(
                 f"{source}: not a frictobs bench report of format {FORMAT_VERSION} "
-                f"(format = {data.get('format')!r}); write one with `frictobs bench --out FILE.json`"
+                f"(format = {data.get('format')!r}); write one with frictobs bench `out` = FILE.json"
             )
         for key in ("mode", "accuracy", "speed"):
             if key not in data:
@@ -224,13 +224,13 @@ class BenchReport:
             if r.value is None and r.error is None:
                 raise InputError(
                     f"{source}: accuracy case {r.name!r} has value null and no error, so nothing could be "
-                    "compared with it; write the baseline again with `frictobs bench --out FILE.json`"
+                    "compared with it; write the baseline again with frictobs bench `out` = FILE.json"
                 )
         for r in spd:
             if r.ratio is None and r.error is None:
                 raise InputError(
                     f"{source}: speed case {r.name!r} has ratio null and no error, so nothing could be "
-                    "compared with it; write the baseline again with `frictobs bench --out FILE.json`"
+                    "compared with it; write the baseline again with frictobs bench `out` = FILE.json"
                 )
         dup = duplicate_names([r.name for r in acc] + [r.name for r in spd])
         if dup:

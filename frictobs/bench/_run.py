@@ -72,7 +72,9 @@ def select_cases(chosen: Sequence[Case], select: Sequence[str] | None) -> tuple[
     for pattern in select:
         hits = [c for c in chosen if fnmatch.fnmatchcase(c.name, pattern)]
         if not hits:
-            raise InputError(f"no case matches {pattern!r}; `frictobs bench --list` shows the names")
+            raise InputError(
+                f"no case matches {pattern!r}; all_case_names() has the names (frictobs bench `list`)"
+            )
         out.extend(c for c in hits if c not in out)
     return tuple(c for c in chosen if c in out)
 

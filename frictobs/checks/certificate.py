@@ -35,7 +35,6 @@ import numpy as np
 from frictobs._validate import check_magnitude
 from frictobs.checks.linsys import hurwitz, siso_minimality
 from frictobs.checks.spr import spr_report
-from frictobs.errors import InputError
 from frictobs.model.problem import Gains, Problem
 
 __all__ = [

@@ -13,8 +13,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from frictobs.cli._flags import as_flags, option_flags
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
+from frictobs.cli._flags import as_flags, option_flags
 from frictobs.cli._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
 
 __all__ = ["add_arguments", "format_design", "run"]
@@ -225,7 +225,8 @@ def _knee_line(knee) -> str:
     return (
         f"  trade-off    knee of beta against gamma: beta = {knee.beta:.4g} 1/s, gamma = {knee.gamma:.4g}, "
         f"alpha = {knee.alpha:.3g}, t_1% = {knee.t_1pct:.3g} s; "
-        f"frictobs synthesize {option_flags(knee.synthesize_options())} gets it (frictobs tradeoff draws the curve)"
+        f"frictobs synthesize {option_flags(knee.synthesize_options())} gets it "
+        "(frictobs tradeoff draws the curve)"
     )
 
 

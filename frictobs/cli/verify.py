@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import argparse
 
-from frictobs.cli._flags import as_flags
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json
+from frictobs.cli._flags import as_flags
 from frictobs.cli._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
 
 __all__ = ["add_arguments", "run"]

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from frictobs._validate import as_count
 from frictobs.errors import DataError, InputError
 from frictobs.identification.model import PARAMETERS
 from frictobs.model.friction import FrictionModel, StribeckBranch
@@ -137,12 +138,6 @@ class BranchLaw:
         )
 
 
-def _count(name: str, x: Any, low: int) -> int:
-    if isinstance(x, bool) or not isinstance(x, numbers.Integral) or x < low:
-        raise InputError(f"{name} must be an integer >= {low}, received {x!r}")
-    return int(x)
-
-
 def draw_frictions(fit: Any, count: int, *, seed: int = 0) -> tuple[FrictionModel, ...]:
     """``count`` friction models drawn from a fit's estimates and covariance.
 
@@ -171,13 +166,13 @@ def draw_frictions(fit: Any, count: int, *, seed: int = 0) -> tuple[FrictionMode
     InputError
         Not a fit JSON object, or a bad ``count`` or ``seed``.
     """
-    count = _count("count", count, 1)
-    seed = _count("seed", seed, 0)
+    count = as_count("count", count)
+    seed = as_count("seed", seed, minimum=0)
     if hasattr(fit, "to_dict") and not isinstance(fit, Mapping):
         fit = fit.to_dict()
     if not isinstance(fit, Mapping) or "positive" not in fit or "negative" not in fit:
         raise InputError(
-            "draw_frictions needs the JSON object of frictobs fit --json (with positive, negative)"
+            "draw_frictions needs the JSON object of a fit (FrictionFit.to_dict, with positive, negative)"
         )
     laws = [BranchLaw.from_dict(fit[side], side) for side in ("positive", "negative")]
     out = []

@@ -210,7 +210,7 @@ def _solve_branch(
                 "more samples per velocity or reduce the noise"
             )
         raise DataError(
-            f"{side} velocities: {why}; check the data (sign convention, units) or try --loss soft_l1"
+            f"{side} velocities: {why}; check the data (sign convention, units) or try `loss` = soft_l1"
         )
     th = prob.full(res.x)
     active = prob.active(th, res.active_mask)

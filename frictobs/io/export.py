@@ -122,6 +122,6 @@ def load_controller(path: str | Path) -> DiscreteController:
         got = data.get("format") if isinstance(data, dict) else type(data).__name__
         raise InputError(
             f"{str(path)!r} is not a frictobs controller file (format {got!r}, expected {FORMAT!r}); "
-            "write one with `frictobs export --format json`"
+            "write one with export_dict (frictobs export `format` = json)"
         )
     return DiscreteController.from_dict(data, source=str(path))

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from frictobs._validate import MAX_ENTRY, as_finite, as_matrix, as_positive, as_vector, check_magnitude
+from frictobs._validate import as_finite, as_matrix, as_positive, as_vector, check_magnitude
 from frictobs.errors import InputError, ShapeError
 from frictobs.model.plant import Plant, as_plant
 

@@ -162,7 +162,7 @@ def plot_envelope(
     m = result.metrics
     if m.alpha is None or m.beta is None:
         raise InputError(
-            "the run has no envelope constants: simulate a design (simulate_design, --design FILE) "
+            "the run has no envelope constants: simulate a design (simulate_design, `design` = FILE) "
             "or give envelope=Envelope(alpha, beta)"
         )
     e = np.linalg.norm(result.e, axis=1)

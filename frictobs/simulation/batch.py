@@ -32,8 +32,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
-
 from frictobs._validate import as_count
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel

@@ -22,7 +22,7 @@ from typing import Literal
 
 import numpy as np
 
-from frictobs._validate import as_finite, as_positive
+from frictobs._validate import as_count, as_finite, as_positive
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 
@@ -50,12 +50,6 @@ FrictionStep = Literal["implicit", "explicit"]
 Backend = Literal["auto", "numba", "python"]
 
 
-def _count(name: str, value: object, *, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise InputError(f"{name} must be an integer >= {minimum}, received {value!r}")
-    return int(value)
-
-
 def _set(obj: object, name: str, value: object) -> None:
     object.__setattr__(obj, name, value)
 
@@ -66,10 +60,7 @@ def _seed(value: object) -> int | tuple[int, ...] | None:
         return None
     items = value if isinstance(value, (tuple, list)) else (value,)
     for v in items:
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-            raise InputError(
-                f"seed must be a non-negative integer, a sequence of them, or None, received {value!r}"
-            )
+        as_count("seed", v, minimum=0, what="a sequence of them, or None")
     if isinstance(value, (tuple, list)):
         if not value:
             raise InputError("seed must not be an empty sequence")
@@ -115,7 +106,7 @@ class Sampling:
         if self.rate is None and (self.quantize is not None or self.noise > 0):
             raise InputError(
                 "quantize and noise describe the sampled measurement; give a sample rate "
-                "(Sampling(rate=...), --rate HZ) to use them"
+                "(`rate`: Sampling(rate=...)) to use them"
             )
 
     @property
@@ -171,7 +162,7 @@ class Integrator:
             )
         if self.backend not in ("auto", "numba", "python"):
             raise InputError(f"backend must be 'auto', 'numba' or 'python', received {self.backend!r}")
-        _set(self, "max_steps", _count("max_steps", self.max_steps))
+        _set(self, "max_steps", as_count("max_steps", self.max_steps))
         div = as_positive("divergence", self.divergence)
         if div <= 1.0:
             raise InputError(f"divergence must be a factor above 1, received {div}")
@@ -199,8 +190,8 @@ class Recording:
     max_samples: int = DEFAULT_MAX_SAMPLES
 
     def __post_init__(self) -> None:
-        _set(self, "every", _count("every", self.every))
-        _set(self, "max_samples", _count("max_samples", self.max_samples, minimum=2))
+        _set(self, "every", as_count("every", self.every))
+        _set(self, "max_samples", as_count("max_samples", self.max_samples, minimum=2))
 
     def stride(self, K: int) -> int:
         """The recording stride for the outer steps k = 0..K (every stride-th and the last)."""
@@ -248,7 +239,7 @@ class Window:
             _set(self, "length", as_positive("window", self.length))
         _set(self, "settle_fraction", as_positive("settle_fraction", self.settle_fraction, allow_zero=True))
         _set(self, "oscillation_rtol", as_positive("oscillation_rtol", self.oscillation_rtol))
-        _set(self, "min_reversals", _count("min_reversals", self.min_reversals))
+        _set(self, "min_reversals", as_count("min_reversals", self.min_reversals))
 
 
 @dataclass(frozen=True)

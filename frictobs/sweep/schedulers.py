@@ -122,8 +122,8 @@ def _dask(
         from dask.distributed import Client, LocalCluster
     except ImportError:
         raise InputError(
-            f"--scheduler {scheduler} needs dask.distributed: pip install 'dask[distributed]' "
-            "(or use --scheduler inline or threads)"
+            f"`scheduler` = {scheduler} needs dask.distributed: pip install 'dask[distributed]' "
+            "(or use `scheduler` = inline or threads)"
         ) from None
     import logging
 
@@ -143,7 +143,7 @@ def _dask(
         except OSError as exc:
             raise InputError(
                 f"cannot reach the Dask scheduler at {scheduler} ({exc}); start one with `dask scheduler` "
-                "and workers with `dask worker ADDRESS`, or use --scheduler processes"
+                "and workers with `dask worker ADDRESS`, or use `scheduler` = processes"
             ) from None
     token = f"{os.getpid()}-{np.random.SeedSequence().entropy:x}"[:40]
     futures = []

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from frictobs._validate import as_count, as_finite
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel, StribeckBranch
 from frictobs.sweep.params import BRANCH_PARAMETERS, check_name
@@ -50,9 +51,7 @@ class Axis:
         check_name(self.name)
         for what in ("low", "high"):
             v = getattr(self, what)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not math.isfinite(v):
-                raise InputError(f"{self.name}: {what} must be a finite number, received {v!r}")
-            object.__setattr__(self, what, float(v))
+            object.__setattr__(self, what, as_finite(f"{self.name}: {what}", v))
         object.__setattr__(self, "count", as_count(f"{self.name}: the number of values N", self.count))
         if self.low > self.high:
             raise InputError(
@@ -77,15 +76,15 @@ def parse_axis(text: str) -> Axis:
     """An :class:`Axis` from ``NAME=LO:HI:N`` (``scale=0.5:1.5:11``)."""
     m = _AXIS.match(text) if isinstance(text, str) else None
     if m is None:
-        raise InputError(f"--vary expects NAME=LO:HI:N (e.g. scale=0.5:1.5:11), received {text!r}")
+        raise InputError(f"`axes`: an axis expects NAME=LO:HI:N (e.g. scale=0.5:1.5:11), received {text!r}")
     name, lo, hi, n = m.groups()
     check_name(name)
     try:
         low, high, count = float(lo), float(hi), float(n)
     except ValueError:
-        raise InputError(f"--vary {text!r}: LO, HI and N must be numbers (e.g. scale=0.5:1.5:11)") from None
+        raise InputError(f"`axes`: {text!r}: LO, HI and N must be numbers (e.g. scale=0.5:1.5:11)") from None
     if not count.is_integer():
-        raise InputError(f"--vary {text!r}: N must be a whole number >= 1, received {n.strip()}")
+        raise InputError(f"`axes`: {text!r}: N must be a whole number >= 1, received {n.strip()}")
     return Axis(name, low, high, int(count))
 
 
@@ -125,7 +124,7 @@ class SweepSpec:
         mc = as_count("monte_carlo", mc, minimum=0, what="the number of Monte Carlo runs; 0: a grid")
         if bool(self.axes) == bool(mc):
             raise InputError(
-                "a sweep is either a grid (--vary NAME=LO:HI:N ...) or --monte-carlo N, exactly one"
+                "a sweep is either a grid (`axes`: NAME=LO:HI:N ...) or `monte_carlo` = N, exactly one"
             )
         as_count("seed", self.seed, minimum=0)
         if not (
@@ -134,7 +133,7 @@ class SweepSpec:
             raise InputError(f"spread must be in [0, 1) (0.2 = +-20 %), received {self.spread!r}")
         if mc:
             if (self.spread > 0) == (self.fit is not None):
-                raise InputError("--monte-carlo N needs exactly one law: --spread PCT or --from-fit FIT.json")
+                raise InputError("`monte_carlo` = N needs exactly one law: `spread` or `fit`")
             if self.fit is not None:
                 from frictobs.identification.draw import BranchLaw
 
@@ -144,7 +143,7 @@ class SweepSpec:
                     tuple(BranchLaw.from_dict(self.fit[s], s) for s in ("positive", "negative")),
                 )
         elif self.spread or self.fit is not None:
-            raise InputError("--spread and --from-fit apply to --monte-carlo N, not to a grid")
+            raise InputError("`spread` and `fit` apply to `monte_carlo` = N, not to a grid")
 
     @property
     def is_grid(self) -> bool:

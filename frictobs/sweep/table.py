@@ -27,13 +27,13 @@ def check_output_path(path: str) -> str:
     """``path`` if it ends in ``.csv`` or ``.parquet`` (and pyarrow is there for parquet)."""
     suffix = Path(path).suffix.lower()
     if suffix not in (".csv", ".parquet"):
-        raise InputError(f"--out must end in .csv or .parquet, received {path!r}")
+        raise InputError(f"`out` must end in .csv or .parquet, received {path!r}")
     if suffix == ".parquet":
         try:
             import pyarrow  # noqa: F401
         except ImportError:
             raise InputError(
-                f"--out {path!r}: parquet needs pyarrow (pip install pyarrow); write .csv instead"
+                f"`out` {path!r}: parquet needs pyarrow (pip install pyarrow); write .csv instead"
             ) from None
     return path
 

@@ -264,7 +264,9 @@ class Design(ProblemAndGains):
             edited friction (or ``lambda_source``) cannot make the certificate claim a friction
             it does not cover.
         """
-        covers = self.plant.friction is not None and (bool(plant_friction) or self.lambda_source == "friction model")
+        covers = self.plant.friction is not None and (
+            bool(plant_friction) or self.lambda_source == "friction model"
+        )
         report = self._rechecks.get(covers)
         if report is None:
             report = recheck_design(self, plant_friction=covers)
@@ -334,8 +336,6 @@ class Design(ProblemAndGains):
         plant = Plant.from_dict(data["plant"], source=f"{source}: plant")
         n, m = plant.n, plant.m
         N = data.get("N")
-        if isinstance(data["lambda"], bool):
-            raise InputError(f"{source}: lambda must be a number, received {data['lambda']!r}")
         lambda_source = data.get("lambda_source", "friction model")
         if lambda_source == "argument":  # the name of earlier versions
             lambda_source = "given"

@@ -86,10 +86,13 @@ def explain_infeasible(problem: Problem, bracket: Bracket, *, path: str, solver:
             kmin = closed_form_k(problem)
             k_used = float(np.max(np.abs(alone.payload[0].k)))
             if kmin is not None and lim.max_k <= kmin:
-                msgs.append(f"--max-k {lim.max_k:g} is below what SPR needs (|k| > {kmin:.5g}, closed form)")
+                msgs.append(
+                    f"`max_k` = {lim.max_k:g} is below what SPR needs (|k| > {kmin:.5g}, closed form)"
+                )
             else:
                 msgs.append(
-                    f"--max-k {lim.max_k:g} is too tight: without it a design exists with |k| = {k_used:.5g}"
+                    f"`max_k` = {lim.max_k:g} is too tight: without it a design exists with "
+                    f"|k| = {k_used:.5g}"
                 )
     if lim.max_pole_radius is not None:
         alone = _probe(problem.with_limits(Limits(None, lim.max_k)), beta, path=path, solver=solver)
@@ -109,13 +112,13 @@ def explain_infeasible(problem: Problem, bracket: Bracket, *, path: str, solver:
                 else ""
             )
             msgs.append(
-                f"--max-pole-radius {R:g} admits no design{proof}"
+                f"`max_pole_radius` = {R:g} admits no design{proof}"
                 + ("" if found is None else f"; a radius of {found:g} rad/s does")
             )
     if not msgs:
         msgs.append(
             "the limits together leave no gains that make T(s) SPR (each alone admits a design); "
-            "relax --max-k and --max-pole-radius together"
+            "relax `max_k` and `max_pole_radius` together"
         )
     closed = any("closed form" in m for m in msgs)
     if not closed and not any(math.isfinite(e.excludes_from) for e in proven):

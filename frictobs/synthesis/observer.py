@@ -43,7 +43,6 @@ from frictobs.synthesis.solve import PATHS, LMICache, LMISolver
 __all__ = ["DEFAULT_MAX_K", "DEFAULT_MAX_POLE_RADIUS", "max_decay_rate", "synthesize"]
 
 
-
 def _problem(problem: Any, lam: Any, max_pole_radius: Any, max_k: Any, E: Any, friction: Any) -> Problem:
     """The boundary of :func:`synthesize` and :func:`max_decay_rate`: the Problem, built once
     (a ``control.StateSpace`` converted with E and friction first), with limits a synthesis can
