@@ -406,7 +406,7 @@ CASES: dict[str, Case] = {
     "simulate design L string": Case((SIM, "--design", "{d_L_str.json}"), 2, "L must be a numeric matrix"),
     "simulate design L shape": Case((SIM, "--design", "{d_L_shape.json}"), 2, "L must have shape"),
     "simulate design lambda bool": Case(
-        (SIM, "--design", "{d_lambda_bool.json}"), 2, "lambda must be a number"
+        (SIM, "--design", "{d_lambda_bool.json}"), 2, "lambda must be a real number"
     ),
     "simulate design binding": Case((SIM, "--design", "{d_binding.json}"), 2, "binding must be one of"),
     "simulate design stats": Case((SIM, "--design", "{d_stats.json}"), 2, "stats must be an object"),
@@ -539,8 +539,8 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
         "B wrong shape": (lambda: Plant(A=A, B=[[1.0, 2.0]], C=C, E=E), ShapeError, "B"),
         "plant name int": (lambda: Plant(A=A, B=B_, C=C, E=E, name=5), InputError, "name"),
         "friction not a model": (lambda: Plant(A=A, B=B_, C=C, E=E, friction="x"), InputError, "friction"),
-        "lam True": (lambda: synthesize(arm, lam=True), InputError, "lam must be a number"),
-        "lam string": (lambda: synthesize(arm, lam="-2.5"), InputError, "lam must be a number"),
+        "lam True": (lambda: synthesize(arm, lam=True), InputError, "lam must be a real number"),
+        "lam string": (lambda: synthesize(arm, lam="-2.5"), InputError, "lam must be a real number"),
         "lam 1e200": (lambda: synthesize(arm, lam=-1e200), InputError, "beyond"),
         "poles string": (lambda: synthesize(arm, lam=-2.572, poles="-1 -2"), InputError, "poles"),
         "poles object": (lambda: synthesize(arm, lam=-2.572, poles=object()), InputError, "poles"),
@@ -551,7 +551,11 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
             "decay_fraction",
         ),
         "max_k string": (lambda: synthesize(arm, lam=-2.572, max_k="10"), InputError, "max_k"),
-        "plant not a Plant": (lambda: synthesize("arm"), InputError, "plant must be a frictobs.Plant"),
+        "plant not a Plant": (
+            lambda: synthesize("arm"),
+            InputError,
+            "problem must be a frictobs Problem or Plant, received str",
+        ),
         "verify lam True": (lambda: verify(arm, **tg, lam=True), InputError, "lam"),
         "verify complex k": (
             lambda: verify(arm, k=[98 + 1j], L=tg["L"], lam=-2.5),
@@ -560,7 +564,7 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
         ),
         "verify k 1e200": (lambda: verify(arm, k=[1e200], L=tg["L"], lam=-2.5), InputError, "beyond"),
         "Gains N shape": (lambda: Gains(L=tg["L"], k=tg["k"], N=[1.0]), ShapeError, "N"),
-        "Problem lam bool": (lambda: Problem(arm, True), InputError, "lambda"),
+        "Problem lam bool": (lambda: Problem(arm, True), InputError, "lam must be a real number"),
         "Limits bool": (lambda: Limits(max_k=True), InputError, "max_k"),
         "Stribeck vs 0": (lambda: StribeckBranch(Fs=0.5, Fc=0.3, vs=0.0), InputError, "vs"),
         "Stribeck delta 0.5": (

@@ -116,7 +116,7 @@ def test_a_given_lambda_above_the_model_is_refused_on_load(arm, tmp_path):
         ({"upper_bound": {"value": "abc"}}, "upper_bound.value must be a real number"),
         ({"binding": "sideways"}, "binding must be one of"),
         ({"L": [[1.0, 2.0]]}, "L must have shape"),
-        ({"lambda": True}, "lambda must be a number"),
+        ({"lambda": True}, "lambda must be a real number"),
     ],
 )
 def test_bad_fields_are_input_errors(design, change, match):

@@ -138,7 +138,7 @@ def test_bad_counts_and_seeds(args, kwargs, match):
 
 def test_bad_json_objects():
     d = _fit().to_dict()
-    with pytest.raises(InputError, match="needs the JSON object of frictobs fit"):
+    with pytest.raises(InputError, match="needs the JSON object of a fit"):
         draw_frictions({"positive": d["positive"]}, 3)
     broken = json.loads(json.dumps({**d, "positive": {**d["positive"], "Fs": "0.5"}}, default=str))
     with pytest.raises(InputError, match=r"positive\.Fs must be a number"):

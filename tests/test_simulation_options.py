@@ -51,7 +51,7 @@ def test_the_quantum_is_one_count_of_the_encoder():
         (lambda: Sampling(rate=math.nan), "rate must be finite"),
         (lambda: Sampling(quantize=2e4), "give a sample rate"),
         (lambda: Sampling(noise=1e-4), "give a sample rate"),
-        (lambda: Sampling(rate=1e3, seed=-3), "seed must be a non-negative integer"),
+        (lambda: Sampling(rate=1e3, seed=-3), "seed must be an integer >= 0"),
         (lambda: Sampling(rate=1e3, seed=1.5), "received 1.5"),
         (lambda: Sampling(rate=1e3, seed=()), "empty sequence"),
         (lambda: Integrator(dt=0), "dt must be positive, received 0"),

@@ -131,10 +131,10 @@ def test_from_fit_draws_are_the_fit_law_shifted_onto_the_plant():
     [
         ({}, "exactly one"),
         ({"axes": (Axis("scale", 1, 1, 1),), "monte_carlo": 3}, "exactly one"),
-        ({"monte_carlo": 3}, "--spread PCT or --from-fit"),
+        ({"monte_carlo": 3}, "`spread` or `fit`"),
         ({"monte_carlo": 3, "spread": 1.5}, "spread must be in"),
         ({"axes": (Axis("J", 1, 2, 2), Axis("J", 1, 2, 2))}, "varied twice"),
-        ({"axes": (Axis("J", 1, 2, 2),), "spread": 0.1}, "apply to --monte-carlo"),
+        ({"axes": (Axis("J", 1, 2, 2),), "spread": 0.1}, "apply to `monte_carlo`"),
     ],
 )
 def test_bad_specs_are_refused(kwargs, match):

@@ -95,7 +95,9 @@ def test_default_feedback_places_poles(arm):
 
 def test_max_k_below_spr_requirement_is_declined_with_the_closed_form(arm):
     """SPR needs k > -(lambda + Fv)/J = 95.88 for lambda = -2.572 (C B = 0: a closed form)."""
-    with pytest.raises(InfeasibleError, match=r"max-k 90 is below what SPR needs \(\|k\| > 95\.88") as info:
+    with pytest.raises(
+        InfeasibleError, match=r"`max_k` = 90 is below what SPR needs \(\|k\| > 95\.88"
+    ) as info:
         synthesize(arm, lam=PAPER_LAMBDA, max_pole_radius=None, max_k=90.0)
     assert "closed form" in str(info.value)
 
@@ -113,7 +115,7 @@ def test_negative_EB_is_structurally_infeasible():
         ({"max_pole_radius": -1.0}, "must be positive"),
         ({"max_k": float("nan")}, "finite"),
         ({"max_k": 1e308}, "double precision"),
-        ({"max_pole_radius": True}, "positive number"),
+        ({"max_pole_radius": True}, "max_pole_radius must be a real number"),
         ({"poles": [-1.0, 2.0]}, "negative real part"),
         ({"poles": [-1.0]}, "need 2 closed-loop poles"),
         ({"poles": "-1 -2"}, "list of 2 numbers"),

@@ -271,9 +271,7 @@ def _normalised_beta(J: float) -> Callable[[Context], float]:
         from frictobs.synthesis.observer import synthesize
 
         pr = arm_problem(max_pole_radius=100.0, max_k=1000.0, J=J)
-        return (
-            synthesize(pr.plant, lam=pr.lam, max_pole_radius=100.0, max_k=1000.0, binding=False).beta / 100.0
-        )
+        return synthesize(pr, binding=False).beta / 100.0
 
     return compute
 

@@ -19,7 +19,7 @@ import numpy as np
 from frictobs.bench._model import AccuracyCase, Context, Mode, check_mode
 from frictobs.errors import PlantFileError
 from frictobs.model.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
-from frictobs.model.plant import Plant
+from frictobs.model.plant import Plant, as_plant
 from frictobs.model.problem import Problem
 
 __all__ = [
@@ -58,11 +58,7 @@ def _memo_design(ctx: Context, key: Any, build: Callable[[], Problem]):
     def run():
         from frictobs.synthesis.observer import synthesize
 
-        pr = build()
-        lim = pr.limits
-        return synthesize(
-            pr.plant, lam=pr.lam, max_pole_radius=lim.max_pole_radius, max_k=lim.max_k, binding=False
-        )
+        return synthesize(build(), binding=False)
 
     return ctx.memo(key, run)
 
@@ -76,7 +72,7 @@ def _certified_ratio(problem: Problem, design) -> float:
 
     if not design.recheck().passed:
         return 0.0
-    v = verify(problem.plant, k=design.k, L=design.L, lam=problem.lam, certificate=False)
+    v = verify(problem, design.gains.with_N(None), certificate=False)  # Theorem 1 alone
     return v.beta_sup / design.beta if v.passed else 0.0
 
 
@@ -344,14 +340,14 @@ def plant_cases(
     PlantFileError
         An unreadable plant file, or a plant without a friction model.
     """
-    if isinstance(plant, Plant):
-        p = plant
-        default = p.name
-    else:
+    if isinstance(plant, (str, Path)):
         from frictobs.model.plant import load_plant
 
         p = load_plant(plant)
         default = Path(plant).stem
+    else:
+        p = as_plant("plant", plant, accepted="a frictobs Plant or a plant file's path")
+        default = p.name
     if p.friction is None:
         raise PlantFileError(
             f"plant {default!r} has no friction model; the benchmarks (`plant`) need its [friction] table"

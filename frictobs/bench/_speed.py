@@ -35,8 +35,7 @@ def _synthesis_units(path: str, baseline: str) -> Callable[[Context], list[Speed
             kw: dict[str, Any] = (
                 {"path": "direct", "cache": cache} if which == "direct+cache" else {"path": which}
             )
-            lim = pr.limits.to_dict()
-            return lambda: synthesize(pr.plant, lam=pr.lam, binding=False, **kw, **lim)
+            return lambda: synthesize(pr, binding=False, **kw)
 
         out = []
         for p in synthesis_problems(ctx.mode, speed=True):

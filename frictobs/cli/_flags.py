@@ -22,6 +22,7 @@ FLAGS: Mapping[str, str] = {
     "design": "--design",
     "fit": "--from-fit",
     "format": "--format",
+    "json": "--json",
     "lam": "--lambda",
     "list": "--list",
     "loss": "--loss",

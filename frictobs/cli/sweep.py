@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
             )
         model = design.plant
         plant = model if args.plant is None else load_plant_arg(args.plant)
-        gains = Gains.for_plant(model, L=design.L, k=design.k, N=design.N)
+        gains = design.gains
         args.source = args.design
     else:
         if not all(given):

@@ -117,12 +117,6 @@ class Plant:
             raise InputError(f"plant {self.name!r} has no friction model; give lambda explicitly (`lam`)")
         return self.friction.sector_constant()
 
-    def resolve_lambda(self, lam: float | None) -> float:
-        """``lam`` if given (checked finite), else the friction model's sector constant."""
-        if lam is None:
-            return self.sector_constant
-        return as_finite("lam", lam)
-
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON description in the plant-file layout."""
         out: dict[str, Any] = {

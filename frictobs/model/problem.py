@@ -194,7 +194,8 @@ class Problem:
     plant : Plant
         The plant of eq. (9).
     lam : float
-        Sector constant lambda of eq. (5) that the certificate assumes [N m s/rad].
+        Sector constant lambda of eq. (5) that the certificate assumes [N m s/rad] (None when
+        built: the plant's friction model's; :meth:`of` says so in ``lambda_source``).
     limits : Limits
         Limits of a synthesis (empty for a verification).
     lambda_source : {"given", "friction model"}
@@ -209,7 +210,9 @@ class Problem:
     lambda_source: str = "given"
 
     def __post_init__(self) -> None:
-        as_plant("plant", self.plant)
+        as_plant("plant", self.plant)  # the one check of the plant's type (also for Problem.of)
+        if self.lam is None:  # Problem.of without lam: the friction model's sector constant
+            object.__setattr__(self, "lam", self.plant.sector_constant)
         object.__setattr__(self, "lam", as_finite("lam", self.lam))
         if abs(self.lam) > 1e150:
             raise InputError(f"lambda = {self.lam:g} is beyond what double precision can design with")
@@ -229,12 +232,7 @@ class Problem:
         max_k: float | None = None,
     ) -> Problem:
         """The problem of ``plant`` with ``lam`` (default: its friction model's sector constant)."""
-        return cls(
-            as_plant("plant", plant),
-            plant.resolve_lambda(lam),
-            Limits(max_pole_radius, max_k),
-            "friction model" if lam is None else "given",
-        )
+        return cls(plant, lam, Limits(max_pole_radius, max_k), "friction model" if lam is None else "given")
 
     def with_limits(self, limits: Limits) -> Problem:
         """The same plant and lambda (not checked again) under other limits."""
@@ -312,8 +310,11 @@ def as_problem(
                 "max_k=...), problem.with_limits(Limits(...))) or pass the plant"
             )
         return problem
-    plant = as_plant("problem", problem, accepted="a frictobs Problem or Plant")
-    return Problem.of(plant, lam=lam, max_pole_radius=max_pole_radius, max_k=max_k)
+    try:  # Problem checks the plant's type, once
+        return Problem.of(problem, lam=lam, max_pole_radius=max_pole_radius, max_k=max_k)
+    except InputError:
+        as_plant("problem", problem, accepted="a frictobs Problem or Plant")  # say what this takes
+        raise
 
 
 class ProblemAndGains:
