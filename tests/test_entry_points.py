@@ -265,7 +265,7 @@ def test_item4_a_python_call_is_told_the_parameter_and_the_cli_its_flag(arm, cap
         synthesize(arm, lam=PAPER_LAMBDA, max_pole_radius=None, max_k=90.0)
     assert "`max_k` = 90 is below what SPR needs (|k| > 95.88" in str(info.value)
     assert "--max-k" not in str(info.value)
-    code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--max-k", "90", "--no-knee")
+    code, _, err = run(capsys, "synthesize", "--lambda", "-2.572", "--max-k", "90", "--no-knee")
     assert code == 1
     assert "--max-k 90 is below what SPR needs (|k| > 95.88" in err and "`" not in err
 
@@ -274,8 +274,8 @@ def test_item4_the_cli_prints_the_flag_in_the_binding_advice(arm, capsys):
     code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--no-knee")
     assert code == 0, err
     assert (
-        "binding      max_pole_radius: the pole disk limits the decay rate: a larger --max-pole-radius is faster"
-        in out
+        "binding      max_pole_radius: the pole disk limits the decay rate: "
+        "a larger --max-pole-radius is faster" in out
     )
     design = synthesize(arm, lam=PAPER_LAMBDA, binding=True)
     assert (
