@@ -14,6 +14,7 @@ import argparse
 import sys
 
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
+from frictobs.cli._flags import as_flags, option_flags
 from frictobs.cli._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
 from frictobs.io.atomic import commit_outputs
 
@@ -132,7 +133,7 @@ def format_design(design, *, lam_note: str, defaults: list[str], noise_limit=Non
         + ", |k| <= "
         + ("none" if lim.max_k is None else f"{lim.max_k:g}")
         + (f"   (defaults: {', '.join(defaults)})" if defaults else ""),
-        f"  binding      {design.binding.value}: {design.binding.advice}",
+        f"  binding      {design.binding.value}: {as_flags(design.binding.advice)}",
         f"  decay rate   {_decay_line(design.beta, design.upper_bound)}",
     ]
     if noise_limit is not None:
@@ -224,7 +225,7 @@ def _design(plant, args: argparse.Namespace, cache):
     return limited.design, limited
 
 
-def _knee(plant, design, args: argparse.Namespace, cache):
+def _knee(design, args: argparse.Namespace, cache):
     """(the knee of the default trade-off curve (radii up to --max-pole-radius) or None, a note
     or None). The knee is advice: when it cannot be computed the design stands and the note
     says why; with --rate only designs that pass the sampled check at that rate can be it."""
@@ -234,14 +235,7 @@ def _knee(plant, design, args: argparse.Namespace, cache):
     from frictobs.errors import FrictobsError
 
     try:
-        curve = tradeoff(
-            plant,
-            lam=design.lam,
-            max_pole_radius=args.max_pole_radius,
-            max_k=args.max_k,
-            rate=args.rate,
-            cache=cache,
-        )
+        curve = tradeoff(design.problem, rate=args.rate, cache=cache)  # the design's lambda and limits
     except FrictobsError as exc:
         return None, "the knee of the trade-off was not computed: " + " ".join(str(exc).split())
     note = None
@@ -263,7 +257,8 @@ def _knee_line(knee) -> str:
     return (
         f"  trade-off    knee of beta against gamma: beta = {knee.beta:.4g} 1/s, gamma = {knee.gamma:.4g}, "
         f"alpha = {knee.alpha:.3g}, t_1% = {knee.t_1pct:.3g} s; "
-        f"frictobs synthesize {knee.synthesize_flags()} gets it (frictobs tradeoff draws the curve)"
+        f"frictobs synthesize {option_flags(knee.synthesize_options())} gets it "
+        "(frictobs tradeoff draws the curve)"
     )
 
 
@@ -293,25 +288,22 @@ def run(args: argparse.Namespace) -> int:
             )
             print_json({
                 "status": status,
-                "reason": " ".join(str(exc).split()),
+                "reason": as_flags(" ".join(str(exc).split())),
                 "what_to_try": "a higher --rate or slower poles (smaller --max-pole-radius)"
                 if status == "sampled_unstable"
                 else "relax --max-pole-radius / --max-k / --max-noise-gain, or lower --decay-fraction",
             })  # fmt: skip
         raise
-    report = design.recheck()
-    if not report.passed:  # synthesize never returns such a design; refuse to print one anyway
-        raise CertificateError("design failed its re-check: " + "; ".join(report.failures))
     if warning:
         sys.stderr.write(warning + "\n")
-    knee, knee_note = _knee(plant, design, args, cache)
+    knee, knee_note = _knee(design, args, cache)
     out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict(), "defaults_used": defaults}
     if limited is not None:
         out["noise_limit"] = limited.to_dict()
     if knee is not None:
-        out["knee"] = {**knee.to_dict(), "synthesize_flags": knee.synthesize_flags()}
+        out["knee"] = {**knee.to_dict(), "synthesize_flags": option_flags(knee.synthesize_options())}
     if knee_note is not None:
-        out["knee_note"] = knee_note
+        out["knee_note"] = as_flags(knee_note)
     if args.out is not None:
         write_output(args.out, out, what="design file")
     if args.plot is not None:
@@ -325,8 +317,8 @@ def run(args: argparse.Namespace) -> int:
     text = format_design(design, lam_note=lam_note, defaults=defaults, noise_limit=limited)
     lines = text.split("\n")
     at = next(i for i, line in enumerate(lines) if line.startswith("  P  "))
-    extra = lab.lines() + ([_knee_line(knee)] if knee is not None else [])
-    extra += [f"  note         {knee_note}"] if knee_note is not None else []
+    extra = [as_flags(line) for line in lab.lines()] + ([_knee_line(knee)] if knee is not None else [])
+    extra += [f"  note         {as_flags(knee_note)}"] if knee_note is not None else []
     print("\n".join(lines[:at] + extra + lines[at:]))
     if args.out is not None:
         print(f"  wrote the design to {args.out}")

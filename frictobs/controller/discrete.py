@@ -29,12 +29,12 @@ from typing import Any
 
 import numpy as np
 
+from frictobs._validate import MAX_ENTRY as MAX_INITIAL
 from frictobs._validate import as_positive
 from frictobs.controller.compensation import compensation, friction_rows, remedies
 from frictobs.controller.observer import sampled_observer
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
-from frictobs.model.plant import MAX_ENTRY as MAX_INITIAL
 from frictobs.model.problem import ProblemAndGains
 
 __all__ = ["DiscreteController", "controller_output", "discrete_controller", "observer_step"]

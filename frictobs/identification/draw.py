@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from frictobs._validate import as_count
 from frictobs.errors import DataError, InputError
 from frictobs.identification.model import PARAMETERS
 from frictobs.model.friction import FrictionModel, StribeckBranch
@@ -229,8 +230,8 @@ def draw_frictions(fit: Any, count: int, *, seed: int = 0) -> tuple[FrictionMode
     InputError
         Not a fit JSON object, or a bad ``count`` or ``seed``.
     """
-    count = _count("count", count, 1)
-    seed = _count("seed", seed, 0)
+    count = as_count("count", count)
+    seed = as_count("seed", seed, minimum=0)
     if hasattr(fit, "to_dict") and not isinstance(fit, Mapping):
         fit = fit.to_dict()
     laws = fit_laws(fit, what="fit")

@@ -18,7 +18,7 @@ import numpy as np
 from frictobs._validate import as_positive
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
-from frictobs.model.plant import Plant
+from frictobs.model.plant import Plant, as_plant
 from frictobs.model.problem import Gains
 from frictobs.sweep.params import apply, nominal_value
 from frictobs.sweep.schedulers import check_scheduler, execute
@@ -182,8 +182,7 @@ def sweep(
     """
     if not isinstance(spec, SweepSpec):
         raise InputError(f"spec must be a frictobs.sweep.SweepSpec, received {type(spec).__name__}")
-    if not isinstance(plant, Plant):
-        raise InputError(f"plant must be a frictobs Plant, received {type(plant).__name__}")
+    plant = as_plant("plant", plant)
     check_scheduler(scheduler)
     tolerance = as_positive("tolerance [rad]", tolerance)
     if isinstance(max_runs, bool) or not isinstance(max_runs, (int, np.integer)) or max_runs < 1:

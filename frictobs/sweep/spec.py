@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from frictobs._validate import as_count, as_finite
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel, StribeckBranch
 from frictobs.sweep.params import BRANCH_PARAMETERS, check_name
@@ -50,14 +51,8 @@ class Axis:
         check_name(self.name)
         for what in ("low", "high"):
             v = getattr(self, what)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not math.isfinite(v):
-                raise InputError(f"{self.name}: {what} must be a finite number, received {v!r}")
-            object.__setattr__(self, what, float(v))
-        if isinstance(self.count, bool) or not isinstance(self.count, (int, np.integer)) or self.count < 1:
-            raise InputError(
-                f"{self.name}: the number of values N must be an integer >= 1, received {self.count!r}"
-            )
-        object.__setattr__(self, "count", int(self.count))
+            object.__setattr__(self, what, as_finite(f"{self.name}: {what}", v))
+        object.__setattr__(self, "count", as_count(f"{self.name}: the number of values N", self.count))
         if self.low > self.high:
             raise InputError(
                 f"{self.name}: LO = {self.low:g} is above HI = {self.high:g}; "
@@ -97,15 +92,15 @@ def parse_axis(text: str) -> Axis:
     """An :class:`Axis` from ``NAME=LO:HI:N`` (``scale=0.5:1.5:11``)."""
     m = _AXIS.match(text) if isinstance(text, str) else None
     if m is None:
-        raise InputError(f"--vary expects NAME=LO:HI:N (e.g. scale=0.5:1.5:11), received {text!r}")
+        raise InputError(f"`axes`: an axis expects NAME=LO:HI:N (e.g. scale=0.5:1.5:11), received {text!r}")
     name, lo, hi, n = m.groups()
     check_name(name)
     try:
         low, high, count = float(lo), float(hi), float(n)
     except ValueError:
-        raise InputError(f"--vary {text!r}: LO, HI and N must be numbers (e.g. scale=0.5:1.5:11)") from None
+        raise InputError(f"`axes`: {text!r}: LO, HI and N must be numbers (e.g. scale=0.5:1.5:11)") from None
     if not count.is_integer():
-        raise InputError(f"--vary {text!r}: N must be a whole number >= 1, received {n.strip()}")
+        raise InputError(f"`axes`: {text!r}: N must be a whole number >= 1, received {n.strip()}")
     return Axis(name, low, high, int(count))
 
 
@@ -142,27 +137,25 @@ class SweepSpec:
         if len(set(names)) != len(names):
             raise InputError(f"a parameter is varied twice: {names}; give each NAME once")
         mc = self.monte_carlo
-        if isinstance(mc, bool) or not isinstance(mc, (int, np.integer)) or mc < 0:
-            raise InputError(f"the number of Monte Carlo runs must be an integer >= 1, received {mc!r}")
+        mc = as_count("monte_carlo", mc, minimum=0, what="the number of Monte Carlo runs; 0: a grid")
         if bool(self.axes) == bool(mc):
             raise InputError(
-                "a sweep is either a grid (--vary NAME=LO:HI:N ...) or --monte-carlo N, exactly one"
+                "a sweep is either a grid (`axes`: NAME=LO:HI:N ...) or `monte_carlo` = N, exactly one"
             )
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise InputError(f"seed must be an integer >= 0, received {self.seed!r}")
+        as_count("seed", self.seed, minimum=0)
         if not (
             isinstance(self.spread, (int, float)) and math.isfinite(self.spread) and 0 <= self.spread < 1
         ):
             raise InputError(f"spread must be in [0, 1) (0.2 = +-20 %), received {self.spread!r}")
         if mc:
             if (self.spread > 0) == (self.fit is not None):
-                raise InputError("--monte-carlo N needs exactly one law: --spread PCT or --from-fit FIT.json")
+                raise InputError("`monte_carlo` = N needs exactly one law: `spread` or `fit`")
             if self.fit is not None:
                 from frictobs.identification.draw import fit_laws
 
                 object.__setattr__(self, "_laws", fit_laws(self.fit, what="fit"))
         elif self.spread or self.fit is not None:
-            raise InputError("--spread and --from-fit apply to --monte-carlo N, not to a grid")
+            raise InputError("`spread` and `fit` apply to `monte_carlo` = N, not to a grid")
 
     @property
     def is_grid(self) -> bool:

@@ -33,13 +33,13 @@ def check_output_path(path: str) -> str:
         raise InputError(f"path must be a file name, received {type(path).__name__}")
     suffix = Path(path).suffix.lower()
     if suffix not in (".csv", ".parquet"):
-        raise InputError(f"--out must end in .csv or .parquet, received {str(path)!r}")
+        raise InputError(f"`out` must end in .csv or .parquet, received {path!r}")
     if suffix == ".parquet":
         try:
             import pyarrow  # noqa: F401
         except ImportError:
             raise InputError(
-                f"--out {path!r}: parquet needs pyarrow (pip install pyarrow); write .csv instead"
+                f"`out` {path!r}: parquet needs pyarrow (pip install pyarrow); write .csv instead"
             ) from None
     target = Path(path)
     if target.is_dir():
