@@ -535,7 +535,7 @@ CASES: dict[str, Case] = {
     "item15 from-fit a list": Case(
         ("sweep", *GAINS, "--N", "-8", "-0.9", "--monte-carlo", "2", "--from-fit", "{list.json}"),
         2,
-        "fit must be the JSON object of `frictobs fit --json`, received list",
+        "fit must be the JSON object of a friction fit (FrictionFit.to_dict), received list",
     ),
     "item15 from-fit without negative": Case(
         ("sweep", *GAINS, "--N", "-8", "-0.9", "--monte-carlo", "2", "--from-fit", "{f_no_negative.json}"),
@@ -543,7 +543,7 @@ CASES: dict[str, Case] = {
         "it lacks the branch table(s) ['negative']",
     ),
     "item15 radius 1e-300": Case(
-        (S, *LAM, "--max-pole-radius", "1e-300"), 2, "max_pole_radius = 1e-300 is below what double precision"
+        (S, *LAM, "--max-pole-radius", "1e-300"), 2, "--max-pole-radius 1e-300 is below what double precision"
     ),
     "item15 tradeoff radius 1e-300": Case(
         (T, "--max-pole-radius", "1e-300"), 2, "is below what double precision"
@@ -577,7 +577,7 @@ CASES: dict[str, Case] = {
     "item15 simulate max-samples 1e9": Case(
         (SIM, "--T", "1e5", "--max-steps", "1e10", "--max-samples", "1e9"),
         2,
-        "needs 34 GiB, beyond the recording budget of 4 GiB; lower max_samples",
+        "needs 34 GiB, beyond the recording budget of 4 GiB; lower --max-samples",
     ),
     # issue 18, item 8: a gear ratio <= 0 was accepted (and tradeoff ignored any gear ratio)
     "tradeoff gear ratio -5": Case((T, "--gear-ratio", "-5"), 2, "--gear-ratio: expected a positive number"),

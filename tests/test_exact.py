@@ -89,14 +89,17 @@ def _q_ratio(d, cert):
 
 
 def test_item4_exact_judge_accepts_a_design_float64_cannot_decide(hard_design):
+    """The design's P at a decay rate 1e-10 below the boundary of that P (mpmath): valid, but
+    its float margin is within its rounding bound, so only the exact judge can accept it."""
     d = hard_design
-    assert abs(_q_ratio(d, d.certificate)) < SAFETY  # floating point cannot decide this one
-    assert not check_certificate(d.problem, d.gains, d.certificate, exact="never").passed
-    report = check_certificate(d.problem, d.gains, d.certificate)  # auto: the exact judge
+    cert = Certificate(P=d.certificate.P, beta=float(boundary_beta(*_args(d)) * (1 - 1e-10)))
+    assert abs(_q_ratio(d, cert)) < SAFETY  # floating point cannot decide this one
+    assert not check_certificate(d.problem, d.gains, cert, exact="never").passed
+    report = check_certificate(d.problem, d.gains, cert)  # auto: the exact judge
     exact_checks = [c for c in report.checks if c.exact]
     assert report.passed and len(exact_checks) >= 3
     assert all(c["exact"] for c in report.to_dict()["checks"] if "exact:" in c["name"])
-    assert exact_certificate_holds(*_args(d), d.certificate.beta) == (True, True, True)  # Fractions
+    assert exact_certificate_holds(*_args(d), cert.beta) == (True, True, True)  # Fractions
 
 
 @pytest.mark.parametrize("side", [-1, 1])

@@ -103,7 +103,7 @@ def test_unreadable_files_are_one_line_exit_2(tmp_path, capsys):
     binary.write_bytes(b"\xff\xfe\x00\x81velocity")
     for path, expected in (
         (tmp_path / "absent.csv", "cannot read data file"),
-        (tmp_path, "cannot read data file"),  # a directory
+        (tmp_path, "is a folder, not a regular file"),  # a directory
         (binary, "not a UTF-8 text file"),
     ):
         code, out, err = run(capsys, *["fit", str(path)])

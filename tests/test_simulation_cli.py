@@ -154,7 +154,7 @@ def test_divergence_is_detected_reported_and_exit_1(capsys):
         (("--T", "1e-9"), "T = 1e-09 s is shorter than one integration step (dt = 0.0001 s)"),
         (("--rate", "1e-6", "--T", "1"), "shorter than one sample period (1 / rate = 1e+06 s"),
         (("--T", "1e6"), "needs 1e+10 integration steps"),
-        (("--T", "1e6"), "raise it with --max-steps"),
+        (("--T", "1e6"), "raise --max-steps, or shorten T"),
         (("--T", "20", "--max-steps", "1e5"), "beyond the work budget of 1e+05 steps"),
         (("--dt", "0.05", "--T", "1"), "not unique"),
         (("--x0", "1", "2", "3"), "x0 must have 2 entries"),

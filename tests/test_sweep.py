@@ -459,7 +459,7 @@ def test_item14_a_huge_grid_is_refused_by_the_run_budget_before_anything_is_buil
     spec = SweepSpec(axes=(Axis("scale", 0.9, 1.1, 10**9),))
     tracemalloc.start()
     try:
-        with pytest.raises(InputError, match=r"1e\+09 runs .* beyond the run budget max_runs = 1e\+06"):
+        with pytest.raises(InputError, match=r"1e\+09 runs .* beyond the run budget `max_runs` = 1e\+06"):
             sweep(arm, spec, gains=GAINS, T=0.1)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
@@ -475,7 +475,7 @@ def test_item14_the_run_budget_is_inclusive_and_the_spans_are_lazy(arm):
 
     spec = SweepSpec(axes=(Axis("scale", 0.9, 1.1, 3), Axis("Fv", 0.0, 0.01, 2)))
     assert len(sweep(arm, spec, gains=GAINS, T=0.05, max_runs=6)) == 6
-    with pytest.raises(InputError, match=r"6 runs \(3 x 2\), beyond the run budget max_runs = 5"):
+    with pytest.raises(InputError, match=r"6 runs \(3 x 2\), beyond the run budget `max_runs` = 5"):
         sweep(arm, spec, gains=GAINS, T=0.05, max_runs=5)
     spans = chunk_spans(10**12, 32)  # a list of these would not fit in any memory
     assert len(spans) == 31_250_000_000 and spans[-1] == (10**12 - 32, 10**12)
@@ -513,14 +513,14 @@ def test_item14_an_axis_value_is_linspace_bit_for_bit_without_building_the_axis(
 def test_item14_cli_a_sweep_beyond_the_budget_is_one_line_naming_max_runs(capsys, argv):
     code, out, err = run(capsys, "sweep", *TABLE_II, *argv, "--T", "0.1", "--quiet")
     assert code == 2 and out == "" and err.count("\n") == 1
-    assert "beyond the run budget max_runs = 1e+06; raise it with --max-runs" in err
+    assert "beyond the run budget --max-runs 1e+06; raise --max-runs or sweep fewer runs" in err
 
 
 def test_item14_cli_max_runs_raises_the_budget(capsys):
     code, out, err = run(
         capsys, "sweep", *TABLE_II, "--vary", "scale=0.9:1.1:3", "--T", "0.05", "--max-runs", "2"
     )
-    assert code == 2 and "3 runs (3), beyond the run budget max_runs = 2" in err
+    assert code == 2 and "3 runs (3), beyond the run budget --max-runs 2" in err
     code, out, err = run(
         capsys, "sweep", *TABLE_II, "--vary", "scale=0.9:1.1:3", "--T", "0.05", "--max-runs", "3", "--json"
     )

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from frictobs._validate import as_finite
 from frictobs.errors import InputError, NumericalError
 from frictobs.model.problem import Gains, Problem
 
@@ -291,10 +292,8 @@ def noise_rms(problem: Problem, gains: Gains, *, rate: float, sigma: float) -> N
 
     if gains.N is None:
         raise InputError("the predicted noise RMS needs N (the sampled loop includes the feedback)")
-    if isinstance(sigma, bool) or not isinstance(sigma, (int, float, np.integer, np.floating)):
-        raise InputError(f"sigma must be a number [rad], received {sigma!r}")
-    sigma = float(sigma)
-    if not (math.isfinite(sigma) and sigma >= 0):
+    sigma = as_finite("sigma [rad]", sigma)
+    if sigma < 0:
         raise InputError(f"sigma must be finite and >= 0 [rad], received {sigma!r}")
     loop = sampled_loop(problem, gains, rate=rate, friction_slope=problem.lam)
     # the RMS is linear in sigma: computed for sigma = 1 and scaled, so that no sigma**2 overflows

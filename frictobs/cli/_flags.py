@@ -28,6 +28,7 @@ FLAGS: Mapping[str, str] = {
     "loss": "--loss",
     "max_k": "--max-k",
     "max_noise_gain": "--max-noise-gain",
+    "max_runs": "--max-runs",
     "max_pole_radius": "--max-pole-radius",
     "max_samples": "--max-samples",
     "max_steps": "--max-steps",

@@ -272,7 +272,10 @@ class DiscreteController:
         keys = ("rate", "Phi", "Gam", "C", "E", "k", "N", "xh0", "friction")
         missing = [key for key in keys if key not in data]
         if missing:
-            raise InputError(f"{source} lacks {missing}; give the output of `frictobs export --format json`")
+            raise InputError(
+                f"{source} lacks {missing}; give a controller JSON (frictobs.io.export.controller_json, "
+                "the export command's json format)"
+            )
         try:
             friction = FrictionModel.from_dict(data["friction"])
         except (TypeError, KeyError, AttributeError) as exc:

@@ -182,13 +182,15 @@ def fit_laws(fit: Any, *, what: str = "fit") -> tuple[BranchLaw, BranchLaw]:
     """
     if not isinstance(fit, Mapping):
         raise InputError(
-            f"{what} must be the JSON object of `frictobs fit --json`, received {type(fit).__name__}"
+            f"{what} must be the JSON object of a friction fit (FrictionFit.to_dict), "
+            f"received {type(fit).__name__}"
         )
     missing = [s for s in ("positive", "negative") if s not in fit]
     if missing:
         looks = "; it looks like a design file (it has L and k)" if {"L", "k"} <= set(fit) else ""
         raise InputError(
-            f"{what} is not the JSON of `frictobs fit --json`: it lacks the branch table(s) {missing}{looks}"
+            f"{what} is not the JSON of a friction fit (FrictionFit.to_dict): it lacks the branch "
+            f"table(s) {missing}{looks}"
         )
     return (
         BranchLaw.from_dict(fit["positive"], "positive"),

@@ -78,15 +78,15 @@ def new_record(n: int, m: int, count: int, stride: int) -> Record:
     if need > MAX_RECORD_BYTES:
         raise InputError(
             f"recording {count} samples of {2 * n} states needs {need / 2**30:.3g} GiB, beyond the "
-            f"recording budget of {MAX_RECORD_BYTES / 2**30:g} GiB; lower max_samples (Recording("
-            f"max_samples=...), --max-samples) to at most {MAX_RECORD_BYTES // record_bytes(n, m, 1)}"
+            f"recording budget of {MAX_RECORD_BYTES / 2**30:g} GiB; lower `max_samples` "
+            f"to at most {MAX_RECORD_BYTES // record_bytes(n, m, 1)}"
         )
     try:
         return _allocate(n, m, count, stride)
     except MemoryError:
         raise InputError(
             f"cannot allocate the {need / 2**30:.3g} GiB that recording {count} samples needs; lower "
-            "max_samples (Recording(max_samples=...), --max-samples)"
+            "`max_samples`"
         ) from None
 
 

@@ -106,7 +106,7 @@ def _steps(T: float, sampling: Sampling, integrator: Integrator) -> tuple[int, i
         raise InputError(
             f"T = {T:.4g} s needs {_count(steps)} integration steps ({_count(K)} samples x "
             f"{_count(sub)} substeps of {Ts / sub:.3g} s), beyond the work budget of "
-            f"{integrator.max_steps:.3g} steps; raise it with --max-steps (Integrator(max_steps=...)), "
+            f"{integrator.max_steps:.3g} steps; raise `max_steps`, "
             "or shorten T or lengthen the step"
         )
     return K, sub, Ts / sub, Ts

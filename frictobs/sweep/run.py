@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from frictobs._validate import as_positive
+from frictobs._validate import as_count, as_positive
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.plant import Plant, as_plant
@@ -62,10 +62,8 @@ class ChunkSpans(Sequence):
 
 def chunk_spans(size: int, chunk: int) -> ChunkSpans:
     """The chunks ``(0, chunk), (chunk, 2 chunk), ...`` covering ``0..size-1``, lazily."""
-    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
-        raise InputError(f"chunk must be an integer >= 1 (runs per chunk), received {chunk!r}")
-    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 0:
-        raise InputError(f"size must be an integer >= 0 (runs), received {size!r}")
+    chunk = as_count("chunk", chunk, what="runs per chunk")
+    size = as_count("size", size, minimum=0, what="runs")
     return ChunkSpans(size, chunk)
 
 
@@ -185,13 +183,12 @@ def sweep(
     plant = as_plant("plant", plant)
     check_scheduler(scheduler)
     tolerance = as_positive("tolerance [rad]", tolerance)
-    if isinstance(max_runs, bool) or not isinstance(max_runs, (int, np.integer)) or max_runs < 1:
-        raise InputError(f"max_runs must be an integer >= 1 (the run budget), received {max_runs!r}")
+    max_runs = as_count("max_runs", max_runs, what="the run budget")
     if spec.size > max_runs:
         shape = " x ".join(str(n) for n in spec.shape)
         raise InputError(
-            f"the sweep has {spec.size:.4g} runs ({shape}), beyond the run budget max_runs = "
-            f"{int(max_runs):.4g}; raise it with --max-runs (sweep(max_runs=...)) or sweep fewer runs"
+            f"the sweep has {spec.size:.4g} runs ({shape}), beyond the run budget `max_runs` = "
+            f"{int(max_runs):.4g}; raise `max_runs` or sweep fewer runs"
         )
     allowed = {"x0", "xhat0", "T", "sampling", "integrator", "compensation"}
     extra = set(options) - allowed

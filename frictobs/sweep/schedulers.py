@@ -221,7 +221,7 @@ def probe_scheduler(address: str, *, timeout: float = CONNECT_TIMEOUT) -> None:
     if m is None:
         raise InputError(f"address must be tcp://HOST:PORT, received {address!r}")
     host, port = m.group(1).strip("[]"), int(m.group(2))
-    hint = "start one with `dask scheduler` (or use --scheduler processes)"
+    hint = "start one with the dask scheduler command (or use the `scheduler` processes)"
 
     def refuse(why: str) -> InputError:
         return InputError(f"no Dask scheduler at {address}: {why}; {hint}")
