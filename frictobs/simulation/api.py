@@ -262,7 +262,7 @@ def simulate_design(
     if not passed and not uncertified:
         raise CertificateError(
             "the design fails its independent re-check (" + "; ".join(failures) + "); "
-            "give `uncertified` = True to simulate it anyway, marked as uncertified"
+            "simulate it anyway with `uncertified`, marked as uncertified"
         )
     env = Envelope(alpha=design.alpha, beta=design.beta) if envelope else None
     return _single(
