@@ -27,9 +27,8 @@ from tests.independent import independent_check
 
 PACKAGE = Path(__file__).resolve().parents[1] / "frictobs"
 
-#: Files another session owns while the sampled controller is unified (issue 17, the
-#: controller/simulation part): their messages and checks are left to that change.
-OWNED_ELSEWHERE = {"controller/discrete.py", "simulation/_prepare.py"}
+#: Files exempt from the counts below (none: every library module is counted).
+OWNED_ELSEWHERE: set[str] = set()
 
 
 def _library_files() -> list[Path]:

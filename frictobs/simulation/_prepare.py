@@ -23,7 +23,7 @@ from frictobs.controller.observer import loop_blocks, sampled_observer
 from frictobs.controller.zoh import transition, zoh
 from frictobs.errors import InputError, PlantFileError, StructureError
 from frictobs.model.friction import FrictionModel
-from frictobs.model.plant import Plant
+from frictobs.model.plant import Plant, as_plant
 from frictobs.model.problem import Gains
 from frictobs.simulation._friction import uniqueness
 from frictobs.simulation._layout import Dims, Loop, Members, Watch
@@ -113,9 +113,8 @@ def _steps(T: float, sampling: Sampling, integrator: Integrator) -> tuple[int, i
 
 
 def _check_model(plant: Plant, model: Plant, gains: Gains) -> None:
-    for p in (plant, model):
-        if not isinstance(p, Plant):
-            raise InputError(f"plant and model must be frictobs Plants, received {type(p).__name__}")
+    for name, p in (("plant", plant), ("model", model)):
+        as_plant(name, p)
     if (plant.n, plant.m) != (model.n, model.m):
         raise InputError(
             f"the plant has n = {plant.n}, m = {plant.m} but the controller's model has "
