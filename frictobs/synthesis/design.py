@@ -23,12 +23,8 @@ from frictobs._validate import as_finite, as_matrix, as_vector
 from frictobs.checks.certificate import (
     Certificate,
     CertificateReport,
-    Check,
-    check_certificate,
-    exact_error_matrices,
-    hurwitz_check,
 )
-from frictobs.checks.linsys import poles_within
+from frictobs.checks.recheck import recheck_design
 from frictobs.errors import CertificateError, InputError
 from frictobs.model.plant import Plant
 from frictobs.model.problem import Binding, Gains, Limits, Problem, ProblemAndGains
@@ -36,7 +32,7 @@ from frictobs.model.problem import Binding, Gains, Limits, Problem, ProblemAndGa
 if TYPE_CHECKING:  # pragma: no cover
     from frictobs.checks.verification import Verification
 
-__all__ = ["Design", "Limits", "SynthesisStats", "UpperBound", "load_design", "recheck_design"]
+__all__ = ["Design", "Limits", "SynthesisStats", "UpperBound", "load_design"]
 
 
 @dataclass(frozen=True)
@@ -370,53 +366,6 @@ class Design(ProblemAndGains):
             upper_bound=upper,
             stats=SynthesisStats.from_dict(stats, source=f"{source}: stats"),
         )
-
-
-def recheck_design(design: Design, *, plant_friction: bool = False) -> CertificateReport:
-    """Every claim of ``design`` re-derived with numpy alone: the certificate
-    (:func:`~frictobs.checks.certificate.check_certificate`), Theorem 2 when N is set, the limits
-    on the gains, beta below the proven upper bound (when there is one), and, with
-    ``plant_friction`` (:meth:`Design.recheck` sets it for a lambda taken from the friction
-    model), that the plant's friction model has a sector constant
-    (eq. 5) no lower than the certified lambda. Call :meth:`Design.recheck`, which computes
-    this once per design."""
-    report = check_certificate(design.problem, design.gains, design.certificate)
-    extra = []
-    plant = design.plant
-    if design.N is not None:
-        extra.append(hurwitz_check(plant.A, plant.B, design.N))
-    lim = design.limits
-    if lim.max_k is not None:
-        kmax = float(np.max(np.abs(design.k)))
-        extra.append(Check("|k| within max_k", kmax <= lim.max_k, kmax, f"<= {lim.max_k:g}"))
-    if lim.max_pole_radius is not None:
-        R = lim.max_pole_radius
-        inside, rad, exact = poles_within(
-            design.problem.error_matrices(design.gains)[0],
-            R,
-            exact_matrix=lambda: exact_error_matrices(design.problem, design.gains)[0],
-        )
-        name = "observer poles within max_pole_radius [rad/s]"
-        if exact:
-            name = (
-                "observer poles within max_pole_radius, exact (Routh array of the Moebius image "
-                "of det(sI - M) in rationals) [rad/s]"
-            )
-        extra.append(Check(name, inside, rad, f"< {R:g}", exact=exact))
-    if plant.friction is not None and plant_friction:
-        own = plant.friction.sector_constant()
-        extra.append(
-            Check(
-                "friction model's lambda covered by the certificate [N m s/rad]",
-                bool(design.covers_friction),
-                own,
-                f">= {design.lam:.6g}",
-            )
-        )
-    if design.upper_bound is not None:  # no certificate at >= the bound: beta must lie below it
-        ub, beta = design.upper_bound.value, design.beta
-        extra.append(Check("beta below its proven upper bound [1/s]", beta < ub, beta, f"< {ub:.6g}"))
-    return report.extended(*extra)
 
 
 def load_design(path: str | Path, *, recheck: bool = True) -> Design:

@@ -26,17 +26,18 @@ from typing import Any
 import numpy as np
 
 from frictobs._validate import as_finite, as_matrix, as_positive
-from frictobs.checks.certificate import Certificate, check_certificate, hurwitz_check, repair_equality
+from frictobs.checks.certificate import hurwitz_check
 from frictobs.errors import CertificateError, InfeasibleError, InputError
 from frictobs.model.plant import Plant
-from frictobs.model.problem import DEFAULT_MAX_K, DEFAULT_MAX_POLE_RADIUS, Binding, Gains, Problem, as_problem
+from frictobs.model.problem import DEFAULT_MAX_K, DEFAULT_MAX_POLE_RADIUS, Binding, Problem, as_problem
 from frictobs.synthesis.bounds import DualBound, closed_form_bound
 from frictobs.synthesis.design import Design, SynthesisStats, UpperBound
 from frictobs.synthesis.diagnosis import explain_infeasible, structural_reason
 from frictobs.synthesis.feedback import default_feedback, place
-from frictobs.synthesis.kyp import Tally, fixed_gain_certificate
-from frictobs.synthesis.lmi import recover, time_scale
-from frictobs.synthesis.oracle import MarginOracle, certified_rate, minimal_nearby
+from frictobs.synthesis.kyp import Tally
+from frictobs.synthesis.lmi import time_scale
+from frictobs.synthesis.oracle import MarginOracle, certified_rate
+from frictobs.synthesis.recovery import at_own_rate, certify
 from frictobs.synthesis.search import Bracket, UnboundedError, search_supremum
 from frictobs.synthesis.solve import PATHS, LMICache, LMISolver
 
@@ -155,125 +156,6 @@ def _binding(problem: Problem, bracket: Bracket, bound: UpperBound | None, rtol:
     return Binding.NONE
 
 
-def _conditioned(
-    problem: Problem, oracle: MarginOracle, cond: LMISolver, target: float, weight: float | None
-) -> tuple[Gains, Certificate] | None:
-    """One conditioning solve at ``target``: its gains and certificate if they pass the full check."""
-    point = cond.solve(oracle.best_coords, target, weight=weight)
-    if point is None or not point.t > 0:
-        return None
-    try:
-        rec = recover(oracle.best_coords, problem, point.P, point.Y, point.t, point.kappa)
-    except np.linalg.LinAlgError:
-        return None
-    gains = rec.gains
-    _, H = problem.error_matrices(gains)
-    cert = Certificate(P=repair_equality(rec.P, problem.plant.B, H), beta=target)
-    report = check_certificate(problem, gains, cert)
-    if not report.passed and all(c.passed for c in report.checks[:5]):  # only the minimality failed
-        gains = minimal_nearby(problem, gains, cert)
-        if gains is None:
-            return None
-        report = check_certificate(problem, gains, cert)
-    if report.passed and certified_rate(problem, gains, lower=0.5 * target, rtol=1e-2) > 0:  # limits, SPR
-        return gains, cert
-    return None
-
-
-def _best_point(problem: Problem, bracket: Bracket) -> tuple[Gains, Certificate] | None:
-    """The search point with the highest own certificate that passes the full check."""
-    points = sorted(
-        (e.payload for e in bracket.evaluations if e.kind == "feasible"), key=lambda gc: -gc[1].beta
-    )
-    for gains, cert in points:
-        if check_certificate(problem, gains, cert).passed:
-            return gains, cert
-    return None
-
-
-def _certify(
-    problem: Problem,
-    oracle: MarginOracle,
-    bracket: Bracket,
-    target: float,
-    cond: LMISolver,
-    rtol: float,
-    tally: Tally,
-) -> tuple[Gains, Certificate, str]:
-    """Gains and a certificate at ``target`` or a little below.
-
-    One conditioning solve at ``target`` (G weighted towards the plant's units). If that fails
-    and the search's points lie well above ``target`` (``decay_fraction`` < 1), the same a
-    little below ``target``. Then the best search point, whose own certificate passed the
-    re-check, when it is within 1 % of ``target``; otherwise, at ``target`` and at rates halfway
-    and a quarter of the way up from that point's, the conditioning LMI and a fixed-gain
-    certificate for the best gains of the search (:mod:`frictobs.synthesis.kyp`); and the point itself
-    when they all fail.
-    """
-    got = _conditioned(problem, oracle, cond, target, None)
-    if got is not None:
-        return *got, "conditioning LMI"
-    point = _best_point(problem, bracket)
-    if point is None:
-        raise CertificateError(
-            "no certificate of the search passes the full re-check (minimality, frequency-domain SPR); "
-            "try a smaller decay_fraction, wider limits, or another lambda"
-        )
-    base = point[1].beta
-    if base > target * (1.0 + 1e-2):  # decay_fraction < 1: new gains a little below the target
-        for fraction in (0.999, 0.99, 0.95):
-            got = _conditioned(problem, oracle, cond, fraction * target, None)
-            if got is not None:
-                return *got, "conditioning LMI"
-    if base >= (1.0 - max(10 * rtol, 1e-2)) * target:
-        return *point, "search point"
-    best_gains = bracket.best.payload[0]
-    for fraction in (1.0, 0.5, 0.25):
-        beta = base + fraction * (target - base)
-        got = _conditioned(problem, oracle, cond, beta, None)
-        if got is not None:
-            return *got, "conditioning LMI"
-        cert = fixed_gain_certificate(
-            problem, best_gains, beta * (1.0 - 1e-3), T=oracle.best_coords.T, tally=tally
-        )
-        if cert is not None and check_certificate(problem, best_gains, cert).passed:
-            return best_gains, cert, "fixed gains"
-    return *point, "search point"
-
-
-def _at_own_rate(
-    problem: Problem,
-    oracle: MarginOracle,
-    bracket: Bracket,
-    found: tuple[Gains, Certificate, str],
-    rtol: float,
-    tally: Tally,
-) -> tuple[Gains, Certificate, str]:
-    """The gains that certify the highest exact rate among those found (the certified ones, the
-    search's best), with a certificate within ``rtol`` of their own exact rate.
-
-    A certificate (the search point's own, or one at the conditioning target) can lie below what
-    its gains certify (their exact rate, frequency domain), and the search's best gains can
-    certify more than the gains certified: the design reports beta = the rate of its own
-    certificate, so that is brought up to the exact rate of the best gains (a fixed-gain
-    certificate, :func:`frictobs.synthesis.kyp.fixed_gain_certificate`, at 1 - rtol / 4 and 1 - rtol of
-    it). When none of that passes the re-check, ``found`` is returned unchanged."""
-    gains, cert, route = found
-    candidates = [(certified_rate(problem, gains, lower=cert.beta, rtol=1e-6), gains, cert, route)]
-    if bracket.best is not None and bracket.best.payload[0] is not gains:
-        best = bracket.best.payload[0]
-        candidates.append((certified_rate(problem, best, lower=0.5 * bracket.lo, rtol=1e-6), best, None, ""))
-    candidates.sort(key=lambda c: -c[0])
-    for rate, g, c, r in candidates:
-        if c is not None and c.beta >= (1.0 - rtol) * rate:
-            return g, c, r
-        for f in (0.25 * rtol, rtol):
-            new = fixed_gain_certificate(problem, g, rate * (1.0 - f), T=oracle.best_coords.T, tally=tally)
-            if new is not None and check_certificate(problem, g, new).passed:
-                return g, new, "fixed gains" if c is None else r + ", fixed-gain certificate at its rate"
-    return found
-
-
 def _check_options(*, decay_fraction: Any, rtol: Any, path: Any, cache: Any) -> None:
     fraction = as_finite("decay_fraction", decay_fraction)
     if not 0 < fraction <= 1:
@@ -378,9 +260,9 @@ def synthesize(
     target = decay_fraction * bracket.lo * (1.0 - 0.25 * rtol)
     cond = LMISolver("conditioning", oracle.best_coords.structure, path=path, solver=solver, cache=cache)  # type: ignore[arg-type]
     tally = Tally()
-    gains, cert, route = _certify(problem, oracle, bracket, target, cond, rtol, tally)
+    gains, cert, route = certify(problem, oracle, bracket, target, cond, rtol, tally)
     if decay_fraction == 1.0:  # the maximal rate: beta is what the best gains found certify
-        gains, cert, route = _at_own_rate(problem, oracle, bracket, (gains, cert, route), rtol, tally)
+        gains, cert, route = at_own_rate(problem, oracle, bracket, (gains, cert, route), rtol, tally)
     exact = certified_rate(problem, gains, lower=cert.beta, rtol=1e-6)
     lo = max(bracket.lo, exact)
     bound = _upper_bound(problem, bracket, lo)
