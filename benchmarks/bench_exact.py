@@ -31,7 +31,7 @@ import numpy as np
 from frictobs.bench import time_interleaved
 from frictobs.bench._plants import flexible_arm, random_plant
 from frictobs.checks.certificate import SAFETY, SPR_FLOAT_MARGIN, check_certificate, lyapunov_checks
-from frictobs.checks.linsys import poles_within
+from frictobs.checks.stability import poles_within
 from frictobs.errors import FrictobsError
 from frictobs.synthesis.observer import synthesize
 

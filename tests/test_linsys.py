@@ -8,12 +8,12 @@ import pytest
 from frictobs.checks.linsys import (
     controllability_measure,
     fixed_zeros,
-    hurwitz,
     is_controllable,
     is_observable,
     observability_measure,
     siso_minimality,
 )
+from frictobs.checks.stability import hurwitz
 from frictobs.model.paper import ARM_FV_IN_A, ARM_INERTIA, PAPER_LAMBDA
 
 

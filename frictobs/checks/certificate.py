@@ -43,8 +43,9 @@ from typing import Any, Literal
 import numpy as np
 
 from frictobs._validate import check_magnitude
-from frictobs.checks.linsys import hurwitz, siso_minimality
+from frictobs.checks.linsys import siso_minimality
 from frictobs.checks.spr import spr_report
+from frictobs.checks.stability import hurwitz
 from frictobs.errors import InputError
 from frictobs.model.problem import Gains, Problem
 

@@ -19,7 +19,7 @@ from frictobs.checks.certificate import (
     exact_error_matrices,
     hurwitz_check,
 )
-from frictobs.checks.linsys import poles_within
+from frictobs.checks.stability import poles_within
 
 __all__ = ["recheck_design"]
 

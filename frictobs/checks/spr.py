@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from frictobs.checks.linsys import Stability, balance, hurwitz
+from frictobs.checks.linsys import balance
+from frictobs.checks.stability import Stability, hurwitz
 
 __all__ = ["SPRReport", "max_spr_decay_rate", "re_transfer", "spr_report", "transfer_coefficients"]
 

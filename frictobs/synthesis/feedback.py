@@ -23,7 +23,8 @@ from typing import Literal
 import numpy as np
 
 from frictobs._validate import as_matrix, as_positive, check_magnitude
-from frictobs.checks.linsys import hurwitz, is_controllable
+from frictobs.checks.linsys import is_controllable
+from frictobs.checks.stability import hurwitz
 from frictobs.errors import InfeasibleError, InputError, StructureError
 
 __all__ = ["default_feedback", "default_poles", "lqr", "place"]
