@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from frictobs.checks.certificate import hurwitz_check
+from frictobs.checks.recheck import hurwitz_check
 from frictobs.errors import InfeasibleError, InputError
 from frictobs.model.paper import ARM_FV_IN_A
 from frictobs.synthesis.feedback import default_feedback, lqr, place

@@ -45,7 +45,6 @@ import numpy as np
 from frictobs._validate import check_magnitude
 from frictobs.checks.linsys import siso_minimality
 from frictobs.checks.spr import spr_report
-from frictobs.checks.stability import hurwitz
 from frictobs.errors import InputError
 from frictobs.model.problem import Gains, Problem
 
@@ -58,7 +57,6 @@ __all__ = [
     "exact_error_matrices",
     "exact_lyapunov_checks",
     "exact_repair",
-    "hurwitz_check",
     "lyapunov_checks",
     "repair_equality",
 ]
@@ -395,18 +393,3 @@ def check_certificate(
             spr_check,
         )
     )
-
-
-def hurwitz_check(A: np.ndarray, B: np.ndarray, N: np.ndarray) -> Check:
-    """Theorem 2: A + B N Hurwitz (max Re eig beyond its rounding bound, or decided exactly by the
-    Routh array in rationals where float64 cannot decide, :mod:`frictobs.checks.linsys`)."""
-    st = hurwitz(A + B @ N)
-    if st.exact:
-        return Check(
-            "A + B N Hurwitz, exact (Routh array of det(sI - A - B N) in rationals; max Re eig) [1/s]",
-            st.is_hurwitz,
-            st.abscissa,
-            "< 0",
-            exact=True,
-        )
-    return Check("A + B N Hurwitz (max Re eig) [1/s]", st.is_hurwitz, st.abscissa, "< 0 beyond rounding")

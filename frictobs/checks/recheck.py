@@ -12,16 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from frictobs.checks.certificate import (
-    CertificateReport,
-    Check,
-    check_certificate,
-    exact_error_matrices,
-    hurwitz_check,
-)
-from frictobs.checks.stability import poles_within
+from frictobs.checks.certificate import CertificateReport, Check, check_certificate, exact_error_matrices
+from frictobs.checks.stability import hurwitz, poles_within
 
-__all__ = ["recheck_design"]
+__all__ = ["hurwitz_check", "recheck_design"]
 
 
 def recheck_design(design: Any, *, plant_friction: bool = False) -> CertificateReport:
@@ -69,3 +63,18 @@ def recheck_design(design: Any, *, plant_friction: bool = False) -> CertificateR
         ub, beta = design.upper_bound.value, design.beta
         extra.append(Check("beta below its proven upper bound [1/s]", beta < ub, beta, f"< {ub:.6g}"))
     return report.extended(*extra)
+
+
+def hurwitz_check(A: np.ndarray, B: np.ndarray, N: np.ndarray) -> Check:
+    """Theorem 2: A + B N Hurwitz (max Re eig beyond its rounding bound, or decided exactly by the
+    Routh array in rationals where float64 cannot decide, :mod:`frictobs.checks.linsys`)."""
+    st = hurwitz(A + B @ N)
+    if st.exact:
+        return Check(
+            "A + B N Hurwitz, exact (Routh array of det(sI - A - B N) in rationals; max Re eig) [1/s]",
+            st.is_hurwitz,
+            st.abscissa,
+            "< 0",
+            exact=True,
+        )
+    return Check("A + B N Hurwitz (max Re eig) [1/s]", st.is_hurwitz, st.abscissa, "< 0 beyond rounding")

@@ -30,14 +30,9 @@ from typing import Any
 import numpy as np
 
 from frictobs._validate import as_finite
-from frictobs.checks.certificate import (
-    Certificate,
-    CertificateReport,
-    Check,
-    check_certificate,
-    hurwitz_check,
-)
+from frictobs.checks.certificate import Certificate, CertificateReport, Check, check_certificate
 from frictobs.checks.linsys import Minimality, siso_minimality
+from frictobs.checks.recheck import hurwitz_check
 from frictobs.checks.spr import SPRReport, max_spr_decay_rate, spr_report
 from frictobs.errors import InputError
 from frictobs.model.plant import Plant

@@ -254,7 +254,7 @@ def simulate_design(
         raise InputError("the design has no feedback gain N; give `N`, A + B N Hurwitz (Theorem 2)")
     gains = design.gains if not given_N else design.problem.check(design.gains.with_N(N))
     if given_N:  # the re-check covered the design's own N: Theorem 2 for the one that runs
-        from frictobs.checks.certificate import hurwitz_check
+        from frictobs.checks.recheck import hurwitz_check
 
         theorem2 = hurwitz_check(model.A, model.B, gains.N)
         if not theorem2.passed:

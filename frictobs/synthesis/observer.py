@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from frictobs._validate import as_finite, as_matrix, as_positive
-from frictobs.checks.certificate import hurwitz_check
+from frictobs.checks.recheck import hurwitz_check
 from frictobs.errors import CertificateError, InfeasibleError, InputError
 from frictobs.model.plant import Plant
 from frictobs.model.problem import DEFAULT_MAX_K, DEFAULT_MAX_POLE_RADIUS, Binding, Problem, as_problem
