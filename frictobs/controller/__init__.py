@@ -9,6 +9,9 @@ need of the controller of eq. (10)-(12) is written once here:
   continuous-time loop blocks of plant and observer.
 * :mod:`~frictobs.controller.compensation`: the friction rows, the branch formula and the
   compensation of eq. (11) as plain scalar functions (the ones the simulation kernel compiles).
+* :mod:`~frictobs.controller.zoh`: the one zero-order hold (exact, or explicit Euler).
+* :mod:`~frictobs.controller.observer`: the one builder of A + B N - L C and the loop blocks.
+* :mod:`~frictobs.controller.compensation`: the eq. (11) compensation (compiled by the kernel).
 * :mod:`~frictobs.controller.discrete`: :class:`DiscreteController` with ``reset()`` and
   ``step(y) -> u``, exactly the controller of the simulator's sampled mode.
 

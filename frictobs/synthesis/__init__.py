@@ -5,6 +5,7 @@
 * :mod:`~frictobs.synthesis.solve`: solving them (Clarabel via cvxpy, compiled once).
 * :mod:`~frictobs.synthesis.search`, :mod:`~frictobs.synthesis.oracle`,
   :mod:`~frictobs.synthesis.bounds`: the bisection over the decay rate and its proven bounds.
+* :mod:`~frictobs.synthesis.recovery`: gains and certificate at the chosen decay rate.
 * :mod:`~frictobs.synthesis.diagnosis`: why a request is infeasible, what to change.
 * :mod:`~frictobs.synthesis.feedback`: the state-feedback gain N (Theorem 2).
 * :mod:`~frictobs.synthesis.design`: the :class:`Design` result, its re-check and its JSON file.
