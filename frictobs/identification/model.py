@@ -33,7 +33,6 @@ __all__ = [
     "TO_REPORTED",
     "UNITS",
     "branch_from_internal",
-    "internal_from_branch",
     "jacobian",
     "lambda_gradient",
     "magnitude",
@@ -112,8 +111,3 @@ def branch_from_internal(theta: np.ndarray, form: str) -> StribeckBranch:
     """The :class:`~frictobs.model.friction.StribeckBranch` of ``theta = (Fc, dF, vs, Fv, delta)``."""
     Fc, dF, vs, Fv, delta = (float(x) for x in theta)
     return StribeckBranch(Fs=Fc + dF, Fc=Fc, vs=vs, delta=delta, Fv=Fv, form=form)  # type: ignore[arg-type]
-
-
-def internal_from_branch(branch: StribeckBranch) -> np.ndarray:
-    """``theta = (Fc, Fs - Fc, vs, Fv, delta)`` of a branch."""
-    return np.array([branch.Fc, branch.Fs - branch.Fc, branch.vs, branch.Fv, branch.delta])

@@ -10,7 +10,7 @@ controllable and (C, A) observable (the standing assumptions of section III).
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -60,7 +60,6 @@ class Plant:
     E: np.ndarray
     friction: FrictionModel | None = None
     name: str = "plant"
-    _lam: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         A = as_matrix("A", self.A, (None, None))

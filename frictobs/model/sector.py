@@ -36,7 +36,6 @@ __all__ = [
     "SteepestSlope",
     "check_sector_constant",
     "numeric_sector_constant",
-    "steepest_slope",
 ]
 
 _GRID_POINTS = 4000
@@ -138,13 +137,8 @@ def _zoom(branch: StribeckBranch, a: float, b: float, q0: float) -> SteepestSlop
     return best
 
 
-def steepest_slope(branch: StribeckBranch) -> SteepestSlope:
-    """The smallest slope dg/d|v| of one branch, from difference quotients of g alone."""
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        return _steepest_slope(branch)
-
-
 def _steepest_slope(branch: StribeckBranch) -> SteepestSlope:
+    """The smallest slope dg/d|v| of one branch, from difference quotients of g alone."""
     s = _grid(branch)
     q = np.diff(_values(branch, s)) / np.diff(s)
     # local minima of the grid quotients (the steepest few), each refined by zooming
@@ -163,7 +157,7 @@ def numeric_sector_constant(model: FrictionModel) -> float:
     """Infimum of (F(v1) - F(v2)) / (v1 - v2) over v1 != v2, by direct minimisation.
 
     Within each branch the infimum of difference quotients equals the infimum of the
-    derivative of F, found by :func:`steepest_slope` (zooming into the steepest interval of
+    derivative of F, found by :func:`_steepest_slope` (zooming into the steepest interval of
     a dense grid). Across v = 0 every pair of a negative and a positive grid speed is tried
     (the set-valued point v = 0 itself only adds non-negative jumps).
     """

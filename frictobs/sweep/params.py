@@ -142,7 +142,7 @@ def apply(
         A, B = plant.A.copy(), plant.B.copy()
         A[rows] *= ratio
         B[rows] *= ratio
-        sim = replace(plant, A=A, B=B, _lam={})
+        sim = replace(plant, A=A, B=B)
     friction = plant.friction
     if friction is None and plant_changes:
         raise InputError(f"{plant.name!r} has no friction model to vary")
