@@ -53,7 +53,7 @@ import numpy as np
 from frictobs.errors import DataError
 from frictobs.identification.inputs import branch_data, check_options, split
 from frictobs.identification.model import INTERNAL, branch_from_internal, jacobian, lambda_gradient, magnitude
-from frictobs.identification.quality import NOISE_RATIO, assess
+from frictobs.identification.quality import NOISE_RATIO, assess, bound_warnings
 from frictobs.identification.results import BranchFit, FrictionFit
 from frictobs.identification.uncertainty import HUBER_C, branch_uncertainty, robust_sigma
 from frictobs.model.friction import stribeck_shape
@@ -217,22 +217,6 @@ def _solve_branch(
     return prob.snap(th, active), active, scale, nfev
 
 
-def _bound_warnings(side: str, th: np.ndarray, active: set[str]) -> list[str]:
-    out = []
-    if th[1] == 0.0:  # no Stribeck drop: vs and delta do not enter the model
-        out.append(
-            f"{side} velocities: no Stribeck drop found (Fs = Fc), so vs and delta are not identifiable; "
-            "measure at lower speeds if a drop is expected"
-        )
-    for p in sorted(active - {"dF"}):
-        if th[1] == 0.0 and p in ("vs", "delta"):
-            continue  # irrelevant without a Stribeck drop (warned above)
-        if p == "delta" and th[4] == 1.0:
-            continue  # delta = 1 is the paper's value and the Assumption 1 limit; not a defect
-        out.append(f"{side} velocities: {p} ended on its bound ({th[INTERNAL.index(p)]:.6g})")
-    return out
-
-
 def _fit_branch(
     side: str,
     speed: np.ndarray,
@@ -258,7 +242,7 @@ def _fit_branch(
     theta0 = _start(speed, y, form, deltas, loss != "linear", prob.vs_bounds)
     th, active, scale, nfev = _solve_branch(prob, side, theta0, loss, f_scale)
     r = magnitude(th, speed, form) - y
-    warnings += _bound_warnings(side, th, active)
+    warnings += bound_warnings(side, th, active)
     estimable = prob.free & np.array([p not in active for p in INTERNAL])
     if th[1] == 0.0:
         estimable[2] = estimable[4] = False

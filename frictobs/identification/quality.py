@@ -22,10 +22,12 @@ from __future__ import annotations
 
 import math
 
-from frictobs.identification.model import UNITS
+import numpy as np
+
+from frictobs.identification.model import INTERNAL, UNITS
 from frictobs.identification.results import BranchFit
 
-__all__ = ["NOISE_RATIO", "assess"]
+__all__ = ["NOISE_RATIO", "assess", "bound_warnings"]
 
 #: sigma / RMS torque of a branch above which the fit explains little of the data.
 NOISE_RATIO = 0.5
@@ -105,3 +107,21 @@ def assess(
             "with it (measure more points, with less noise, at speeds around and below vs)"
         )
     return found, not (found or undetermined)
+
+
+def bound_warnings(side: str, th: np.ndarray, active: set[str]) -> list[str]:
+    """The warnings of one branch fit whose parameters ``th = (Fc, Fs - Fc, vs, Fv, delta)``
+    ended on a bound (``active``): what the data do not identify, and what to measure."""
+    out = []
+    if th[1] == 0.0:  # no Stribeck drop: vs and delta do not enter the model
+        out.append(
+            f"{side} velocities: no Stribeck drop found (Fs = Fc), so vs and delta are not identifiable; "
+            "measure at lower speeds if a drop is expected"
+        )
+    for p in sorted(active - {"dF"}):
+        if th[1] == 0.0 and p in ("vs", "delta"):
+            continue  # irrelevant without a Stribeck drop (warned above)
+        if p == "delta" and th[4] == 1.0:
+            continue  # delta = 1 is the paper's value and the Assumption 1 limit; not a defect
+        out.append(f"{side} velocities: {p} ended on its bound ({th[INTERNAL.index(p)]:.6g})")
+    return out
