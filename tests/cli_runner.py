@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
+import sys
 import threading
 import time
 
@@ -24,6 +26,12 @@ def run_usage(capsys, *argv: str) -> tuple[int, str, str]:
         main(list(argv))
     out = capsys.readouterr()
     return info.value.code, out.out, out.err
+
+
+def command(*argv: str) -> list[str]:
+    """The argument list that runs ``frictobs *argv`` in a new interpreter, with faulthandler on
+    (so that a hung child can be made to print its threads' stacks, see :func:`signal_when_running`)."""
+    return [sys.executable, "-X", "faulthandler", "-m", "frictobs.cli", *argv]
 
 
 def signal_when_running(
@@ -61,7 +69,19 @@ def signal_when_running(
     assert any(marker in line for line in lines), "".join(lines)
     sent = time.monotonic()
     proc.send_signal(sig)
-    proc.wait(timeout=120)
+    try:
+        proc.wait(timeout=120)
+    except subprocess.TimeoutExpired:
+        # a command started by `command` prints every thread's stack on SIGABRT (faulthandler)
+        proc.send_signal(signal.SIGABRT)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=30)
+        reader.join(timeout=10)
+        stacks = "".join(lines[-200:])
+        pytest.fail(f"no exit within 120 s of the signal; stderr (with the threads' stacks):\n{stacks}")
     latency = time.monotonic() - sent
     reader.join(timeout=30)
     out_reader.join(timeout=30)

@@ -7,7 +7,6 @@ import os
 import resource
 import signal
 import subprocess
-import sys
 
 import pytest
 
@@ -23,7 +22,7 @@ from frictobs.model.paper import (
     SAMPLE_RATE,
 )
 
-from .cli_runner import last_line, run, run_usage, signal_when_running
+from .cli_runner import command, last_line, run, run_usage, signal_when_running
 from .sim_designs import arm_design, broken_design, design_json
 
 LAB = ("--rate", f"{SAMPLE_RATE:g}", "--quantize", f"{ENCODER_COUNTS:g}")
@@ -200,7 +199,7 @@ def test_other_plants_need_their_gains_and_initial_state(capsys, tmp_path):
 
 # -- processes: write failures and Ctrl-C --------------------------------------------------------------
 def _cli(*argv: str) -> list[str]:
-    return [sys.executable, "-m", "frictobs.cli", "simulate", *argv]
+    return command("simulate", *argv)
 
 
 def test_a_failed_write_keeps_the_previous_file_and_is_one_line(tmp_path):

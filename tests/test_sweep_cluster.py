@@ -25,7 +25,7 @@ from frictobs.sweep import SweepSpec, SweepTask, chunk_spans, sweep
 from frictobs.sweep.schedulers import execute
 from frictobs.sweep.table import table_csv
 
-from .cli_runner import last_line, signal_when_running
+from .cli_runner import command, last_line, signal_when_running
 
 try:
     import distributed  # noqa: F401
@@ -171,7 +171,7 @@ def test_an_unreachable_scheduler_is_one_line_exit_2(capsys):
 
 
 def _cli(*argv: str) -> list[str]:
-    return [sys.executable, "-c", "import sys; from frictobs.cli import main; sys.exit(main())", *argv]
+    return command(*argv)
 
 
 @pytest.mark.parametrize("scheduler", ["inline", "threads", pytest.param("processes", marks=needs_dask)])

@@ -6,19 +6,18 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import sys
 
 from frictobs.cli import main
 
-from .cli_runner import last_line, signal_when_running
+from .cli_runner import command, last_line, signal_when_running
 
 
 def test_sigterm_stops_a_long_run_and_writes_nothing(tmp_path):
     csv_path = tmp_path / "run.csv"
     csv_path.write_text("previous csv\n")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "frictobs.cli", "simulate", "--T", "1e6", "--max-steps", "1e11",
-         "--progress", "lines", "--csv", str(csv_path)],
+        command("simulate", "--T", "1e6", "--max-steps", "1e11",
+         "--progress", "lines", "--csv", str(csv_path)),
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     out, err, latency = signal_when_running(proc, signal.SIGTERM, unit="step")

@@ -288,7 +288,17 @@ def _stop(client, cluster, futures, pids: dict) -> None:
 
     if cluster is not None:
         cluster.shutdown_on_close = False  # distributed's exit handler would wait 10 s to close it
-    for pid in pids.values():
+        for nanny in list(cluster.workers.values()):
+            # a nanny restarts a worker that dies unless told that the cluster is closing; a
+            # worker restarted since the start (a missed heartbeat on a loaded machine) has a
+            # new pid, which is taken from its nanny
+            close_gracefully = getattr(nanny, "close_gracefully", None)
+            if close_gracefully is not None:
+                close_gracefully()
+            pid = getattr(nanny, "pid", None)
+            if pid is not None:
+                pids = {**pids, f"nanny-{pid}": pid}
+    for pid in set(pids.values()):
         with contextlib.suppress(ProcessLookupError):
             os.kill(pid, signal.SIGKILL)
 
