@@ -40,7 +40,7 @@ def test_a_noise_limit_below_what_spr_needs_is_refused(arm):
         synthesize_noise_limited(arm, lam=PAPER_LAMBDA, max_noise_gain=0.999 * kmin)
 
 
-@pytest.mark.parametrize(("n", "seed"), [(2, 2), (3, 9)])
+@pytest.mark.parametrize(("n", "seed"), [(2, 2), pytest.param(3, 9, marks=pytest.mark.slow)])
 def test_random_plants_at_least_as_fast_as_a_grid_of_limits(n, seed):
     """On a 6 x 6 grid of (R, K) the best design with exact gamma <= G is no faster."""
     pr = random_plant(n, seed)

@@ -70,6 +70,14 @@ def _check(rows):
     return np.array(ratios)
 
 
+def test_twelve_plants():
+    """Seeds 0-11: n from 2 to 8, both m; four of them have a reference design."""
+    rows = {s: r for s in range(12) if (r := compare(s)) is not None}
+    ratios = _check(rows)
+    assert ratios.size >= 4
+
+
+@pytest.mark.slow
 def test_forty_plants():
     rows = {s: r for s in range(40) if (r := compare(s)) is not None}
     ratios = _check(rows)

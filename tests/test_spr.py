@@ -64,13 +64,13 @@ def test_printed_rule_is_not_sufficient(arm):
     assert not theorem1_holds(Problem(arm, PAPER_LAMBDA), Gains(L=[[l1], [l2]], k=[k]))
 
 
-def test_rule_and_numerical_spr_agree_on_10000_triples(arm):
-    """The closed-form rule against the exact frequency-domain decision, 10,000 seeded triples."""
+@pytest.mark.parametrize("n", [2_000, pytest.param(10_000, marks=pytest.mark.slow)])
+def test_rule_and_numerical_spr_agree_on_seeded_triples(arm, n):
+    """The closed-form rule against the exact frequency-domain decision on n seeded triples."""
     rng = np.random.default_rng(2024)
     lam = PAPER_LAMBDA
     problem = Problem(arm, lam)
     rule = arm_rule(J=J, Fv=FV, lam=lam)
-    n = 10_000
     k = rule.k_min + rng.normal(scale=20.0, size=n)
     l1 = k + rng.normal(scale=15.0, size=n)
     l2 = np.array([rule.phi(a, b) for a, b in zip(k, l1, strict=True)]) + rng.normal(scale=3e3, size=n)
@@ -97,7 +97,7 @@ def _dense_decision(M, B, H):
     return bool(np.all(re > 0) and (H @ B).item() > 0 and -(H @ M @ B).item() > 0)
 
 
-@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("seed", [0, 1, *(pytest.param(s, marks=pytest.mark.slow) for s in (2, 3))])
 def test_spr_test_against_dense_frequency_evaluation(seed):
     """The zero-based decision agrees with a dense evaluation of Re T(jw) on random systems
     (the old pencil test reported spurious zero crossings on some of these)."""
