@@ -142,10 +142,145 @@ def test_item6_sampled_verdict_at_extreme_rates_matches_mpmath(arm, rate):
     rho, decay = _mp_sampled_decay(arm, PAPER_LAMBDA, gains.L, gains.k, gains.N, rate)
     assert c.sampled_rate == pytest.approx(float(decay), rel=1e-7)
     assert c.spectral_radius == pytest.approx(float(rho), rel=1e-12)
-    assert (c.verdict == "unstable") == (rho >= 1)
+    # the loop at the friction's high-speed slopes (the model's Fv of each branch) decides "unstable"
+    fast = max(_mp_sampled_decay(arm, s, gains.L, gains.k, gains.N, rate)[0] for s in (0.003, 0.0))
+    assert c.spectral_radius_free == pytest.approx(float(fast), rel=1e-12)
+    assert (c.verdict == "unstable") == (fast >= 1)
     if rate >= 1e10:  # the truth decays (rho = 1 - 2.1e-14 at 1e14 Hz) at the continuous rate
         assert rho < 1 and float(mp.mpf(1) - rho) < 1e-8
-        assert c.verdict == "ok"
+        assert c.verdict == "ok" and c.runs is None and "too high to simulate" in c.not_simulated
         assert c.sampled_rate == pytest.approx(c.continuous_rate, rel=1e-6)
-    if rate == 100.0:
-        assert rho > 1 and c.verdict == "unstable"
+    if rate == 100.0:  # the loop at lambda grows, the high-speed one decays: the runs decide
+        assert rho > 1 and fast < 1 and c.runs is not None
+        assert c.verdict == {"settles": "ok", "hunts": "hunts", "diverges": "diverges"}[c.runs.outcome]
+        assert "cannot settle where the friction's slope is lambda" in c.describe()
+
+
+# -- issue 19, item 1: a sampled-data verdict that is true ----------------------------------------
+
+
+def _growth_by_hand(problem, gains, rate, slope):
+    """The spectral radius of the loop of :func:`_loop_by_hand` with the friction at ``slope``:
+    one sample written out by hand, applied to each unit vector of [x; xh] (its matrix, column
+    by column), then numpy's eigenvalues."""
+    p, Ts = problem.plant, 1.0 / rate
+    Phl, Gml = zoh(p.A - slope * p.B @ p.E, p.B, Ts)
+    Pho, Gmo = zoh(p.A + p.B @ gains.N - gains.L @ p.C, gains.L, Ts)
+
+    def step(xi):
+        x, xh = xi[: p.n], xi[p.n :]
+        y = p.C @ x
+        z = p.E @ xh + gains.k @ (y - p.C @ xh)
+        u = gains.N @ xh + slope * z
+        return np.concatenate([Phl @ x + Gml @ u, Pho @ xh + Gmo @ y])
+
+    loop = np.column_stack([step(e) for e in np.eye(2 * p.n)])
+    return float(np.max(np.abs(np.linalg.eigvals(loop))))
+
+
+def _servo():
+    """The small servo of issue 19: J = 2.5e-4 kg m^2, exp-form Stribeck friction."""
+    from frictobs.model.friction import FrictionModel, StribeckBranch
+    from frictobs.model.plant import Plant
+
+    return Plant(
+        A=[[0.0, 1.0], [0.0, -7.2]], B=[[0.0], [4000.0]], C=[[1.0, 0.0]], E=[[0.0, 1.0]],
+        friction=FrictionModel(
+            positive=StribeckBranch(Fs=0.080, Fc=0.050, vs=0.02, delta=1.0, Fv=0.0, form="exp"),
+            negative=StribeckBranch(Fs=0.075, Fc=0.046, vs=0.025, delta=1.0, Fv=0.0, form="exp"),
+        ),
+        name="servo",
+    )  # fmt: skip
+
+
+def test_issue19_item1_the_420_hz_design_is_refused(arm, capsys):
+    """synthesize --max-pole-radius 1000 --rate 420 said OK; the simulator diverges at 420 Hz."""
+    from .cli_runner import run
+
+    d = synthesize(arm, lam=PAPER_LAMBDA, max_pole_radius=1000.0, binding=False)
+    c = sampled_check(d.problem, d.gains, rate=420.0)
+    assert c.verdict == "unstable" and not c.passed
+    # the loop at the friction's high-speed slopes (Fv = 0.003 and 0), written out by hand, grows
+    assert max(_growth_by_hand(d.problem, d.gains, 420.0, s) for s in (0.003, 0.0)) > 1.0
+    run_ = simulate(arm, gains=d.gains, sampling=Sampling(rate=420.0), T=10.0)
+    assert run_.metrics.diverged
+    # the rate it names passes, the simulator settles there
+    assert c.passes_at is not None and sampled_check(d.problem, d.gains, rate=c.passes_at).passed
+    at = simulate(arm, gains=d.gains, sampling=Sampling(rate=c.passes_at), T=10.0)
+    assert not at.metrics.diverged and at.metrics.steady_state_error < 1e-3
+    argv = ("synthesize", "--lambda", "-2.572", "--max-pole-radius", "1000", "--rate", "420", "--no-knee")
+    code, _, err = run(capsys, *argv)
+    assert code == 1 and "UNSTABLE when sampled at 420 Hz" in err and "3 diverged" in err
+
+
+def test_issue19_item1_the_servo_at_5_khz_is_bounded_hunting():
+    """Refused as UNSTABLE at 5 kHz (radius 1.66 at the friction's steepest slope); the simulator
+    shows a bounded limit cycle of about a count."""
+    servo = _servo()
+    d = synthesize(servo, max_pole_radius=1000.0, max_k=20000.0, binding=False)
+    c = sampled_check(d.problem, d.gains, rate=5000.0, quantize=20000.0)
+    assert c.spectral_radius > 1.5 and _growth_by_hand(d.problem, d.gains, 5000.0, d.problem.lam) > 1.0
+    assert c.spectral_radius_free < 1.0
+    assert c.verdict == "hunts" and c.passed and c.runs.diverged == 0
+    assert (
+        "bounded limit cycle" in c.describe()
+        and "cannot settle where the friction's slope is lambda" in c.describe()
+    )
+    q = c.runs.quantum
+    assert q == pytest.approx(2 * math.pi / 20000.0) and 0.4 * q <= c.runs.amplitude <= 2.0 * q
+    # another start, not one of the check's: bounded too
+    other = simulate(servo, gains=d.gains, x0=[0.8, 0.0], xhat0=[0.75, 0.0], T=5.0,
+                     sampling=Sampling(rate=5000.0, quantize=20000.0))  # fmt: skip
+    assert not other.metrics.diverged and other.metrics.steady_state_error < 5 * q
+
+
+def _pairs():
+    """(label, plant, gains) of the verdict table: arm designs of three radii, Table II, the servo."""
+    from frictobs import rotating_arm
+    from frictobs.model.paper import PAPER_LAMBDA as LAM
+
+    arm = rotating_arm()
+    out = [("Table II", arm, Problem(arm, LAM), PAPER)]
+    for R in (20.0, 100.0, 1000.0):
+        d = synthesize(arm, lam=LAM, max_pole_radius=R, binding=False)
+        out.append((f"arm R={R:g}", arm, d.problem, d.gains))
+    servo = _servo()
+    d = synthesize(servo, max_pole_radius=1000.0, max_k=20000.0, binding=False)
+    out.append(("servo R=1000", servo, d.problem, d.gains))
+    return out
+
+
+TEN_RATES = tuple(float(r) for r in np.geomspace(10.0, 20000.0, 10))
+
+
+@pytest.mark.parametrize("rates", [(50.0, 420.0, 5000.0), pytest.param(TEN_RATES, marks=pytest.mark.slow)])
+def test_issue19_item1_verdict_against_simulation(rates, capsys):
+    """No OK that diverges from a start the check did not try; every UNSTABLE is a growing linear
+    loop (by hand), and says so when its runs stay bounded; 5 designs x len(rates) pairs."""
+    rows = []
+    for label, plant, problem, gains in _pairs():
+        for rate in rates:
+            c = sampled_check(problem, gains, rate=rate, quantize=20000.0)
+            other = simulate(plant, gains=gains, x0=[1.2, 0.0], xhat0=[1.15, 0.0], T=10.0,
+                             sampling=Sampling(rate=rate, quantize=20000.0))  # fmt: skip
+            slopes = {plant.friction.positive.Fv, plant.friction.negative.Fv}  # at high speed
+            fast = max(_growth_by_hand(problem, gains, rate, s) for s in slopes)
+            if c.passed:
+                assert not other.metrics.diverged, (label, rate, c.describe())
+            if c.verdict == "unstable":
+                assert fast > 1.0 - 1e-6, (label, rate)
+                if c.runs.outcome != "diverges":
+                    assert "from these starts" in c.describe()
+            else:
+                assert fast < 1.0 + 1e-6, (label, rate)
+            if c.verdict == "diverges":
+                assert c.runs.diverged > 0
+            rows.append((label, rate, c.verdict, c.runs.outcome if c.runs else "-", other.metrics.diverged))
+    assert len(rows) == 5 * len(rates)
+    with capsys.disabled():
+        print(f"\n  verdict vs simulation, {len(rows)} (design, rate) pairs")
+        for label, rate, verdict, outcome, diverged in rows:
+            print(
+                f"  {label:14s} {rate:9.4g} Hz  {verdict:9s} runs {outcome:8s} "
+                f"another start diverged {diverged}"
+            )

@@ -78,7 +78,8 @@ class LabReport:
         out = [f"  noise gain   gamma = {ng.gamma:.6g} rad/s per rad ({where})"]
         if self.rms is not None:
             r = self.rms
-            value = "unbounded (the sampled loop is unstable)" if math.isinf(r.rms) else f"{r.rms:.4g} rad/s"
+            grows = "unbounded (the linear loop at the slope lambda grows)"
+            value = grows if math.isinf(r.rms) else f"{r.rms:.4g} rad/s"
             out.append(
                 f"  noise RMS    s = E x - z: {value} for one count of white noise ({self.quantum:.4g} rad) "
                 f"at {r.rate:g} Hz (|k| sigma alone: {r.feedthrough:.4g})"
@@ -111,7 +112,7 @@ def lab_report(
     rms = None
     check = None
     if rate is not None and gains.N is not None:
-        check = sampled_check(problem, gains, rate=rate)
+        check = sampled_check(problem, gains, rate=rate, quantize=quantize, gear_ratio=gear_ratio)
         if q is not None:
             rms = noise_rms(problem, gains, rate=rate, sigma=q / math.sqrt(12.0))
     return LabReport(noise=noise_gain(problem, gains), rms=rms, sampled=check, quantum=q)

@@ -13,16 +13,30 @@ increment set to zero), the loop is linear in xi = [x; xh]:
 
 (w_k: measurement noise), with the zero-order hold and the observer of :mod:`frictobs.controller`
 (the simulator's and the exported controller's own). As Ts -> 0 its eigenvalues tend to exp(Ts eig M) and
-exp(Ts eig(A + B N)): the matrices of Theorems 1 and 2. :func:`sampled_check` reports the
-spectral radius of this loop (and of the friction-free loop, lambda = 0), the poles of M and of
-A + B N times Ts, and a verdict: **unstable** when the spectral radius is >= 1, **marginal**
-when the sampled loop keeps less than a tenth of the decay rate of its continuous-time
-counterpart (-ln rho / Ts < min(-max Re eig M, -max Re eig(A + B N)) / 10), **ok** otherwise.
+exp(Ts eig(A + B N)): the matrices of Theorems 1 and 2.
+
+:func:`sampled_check` separates what is proven from what is simulated:
+
+* **proven** (eigenvalues): the spectral radius of this linear loop with the friction at its
+  steepest slope lambda, and at its high-speed slope (the model's viscous Fv; 0, the
+  friction-free loop, without a model). The second at or above 1 is the verdict **unstable**:
+  where the friction is its linear part plus a bounded term, the loop grows. The first at or
+  above 1 means the loop cannot settle where the friction's slope is lambda (the Stribeck
+  region): it is not a divergence, the runs may hunt in a bounded limit cycle.
+* **simulated** (:class:`SampledRuns`): the simulator at the rate with the plant's own friction,
+  the encoder when given, from three starts; the verdict is then **diverges**, **hunts**
+  (bounded: it passes, with a warning giving the amplitude and the torque reversals per
+  second) or **ok** (they settle). Without a friction model, or at a rate too high to simulate,
+  the linear loops decide: **ok** when both are stable, **undecided** when the loop at lambda
+  grows.
+
+When the verdict does not pass, ``passes_at`` is the lowest rate found at which the whole check
+passes (tested there, not a proven threshold).
 
 The decay rate of the sampled loop can lie well below the continuous one even at small
 |poles| Ts: when the poles of M and of A + B N are close, the loop's eigenvalues are sensitive
 to the perturbation that sampling is (the arm's default design keeps 60 % of its rate at 5 kHz,
-a design with R = 24 about a third). :meth:`SampledCheck.describe` says so.
+a design with R = 24 about a third). :meth:`SampledCheck.describe` says so; it is not a failure.
 """
 
 from __future__ import annotations
@@ -39,7 +53,7 @@ from frictobs.controller.zoh import zoh
 from frictobs.errors import InputError
 from frictobs.model.problem import Gains, Problem
 
-__all__ = ["SampledCheck", "SampledLoop", "loop_decay_rate", "sampled_check", "sampled_loop"]
+__all__ = ["SampledCheck", "SampledLoop", "SampledRuns", "loop_decay_rate", "sampled_check", "sampled_loop"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,7 +136,83 @@ def sampled_loop(problem: Problem, gains: Gains, *, rate: float, friction_slope:
     return SampledLoop(A=A, Bw=Bw, Cs=Cs, Ts=Ts, spectral_radius=rho, decay_rate=decay)
 
 
-Verdict = Literal["ok", "marginal", "unstable"]
+Verdict = Literal["ok", "hunts", "diverges", "unstable", "undecided"]
+Outcome = Literal["settles", "hunts", "diverges"]
+
+#: The starts of the simulated runs: y(0) of the first output, as Fig. 4's -1.57 rad (the
+#: estimate starts at 1.5 / 1.57 of the state, as Fig. 4's), a smaller and a tiny step.
+START_OUTPUTS = (-1.57, 0.5, -0.05)
+_XHAT_FRACTION = 1.5 / 1.57
+#: A run is simulated over FIG4_T (10 s), shortened to at most this many samples (a run of
+#: under 1 s is not simulated: the rate is too high to simulate, the linear checks decide).
+MAX_SAMPLES = 1_000_000
+
+
+@dataclass(frozen=True)
+class SampledRuns:
+    """What the simulator shows at the rate, from :data:`START_OUTPUTS` (simulated, not proven).
+
+    The plant's own friction acts and is compensated (eq. 11), the controller is the sampled
+    one of :mod:`frictobs.controller` at ``rate`` with the encoder (``quantize``) when given.
+
+    Attributes
+    ----------
+    outcome : {"settles", "hunts", "diverges"}
+        "diverges" if a run left the divergence bound, "hunts" if a run hunts in its final window
+        (:class:`frictobs.simulation.metrics.Hunting`: persistent torque reversals that move the
+        position), "settles" otherwise.
+    runs, diverged, hunting : int
+        Runs simulated, runs that diverged, runs that hunt.
+    T : float
+        Duration of each run [s].
+    final_error : float
+        Largest |y(T)| over the runs that did not diverge [rad] (inf if all diverged).
+    quantum : float or None
+        One encoder count [rad] (None: exact position).
+    amplitude : float
+        Largest half peak-to-peak of the measured y (the encoder's counts) in the final window
+        of a hunting run [rad] (0: none hunts).
+    reversals_per_second : float
+        Most torque reversals per second in a final window [1/s].
+    peak_torque : float
+        Largest |u| over the runs [N m].
+    """
+
+    outcome: Outcome
+    runs: int
+    diverged: int
+    hunting: int
+    T: float
+    final_error: float
+    quantum: float | None
+    amplitude: float
+    reversals_per_second: float
+    peak_torque: float
+
+    def _counts(self, value: float) -> str:
+        if self.quantum is None:
+            return f"{value:.3g} rad"
+        return f"{value / self.quantum:.3g} count{'' if value == self.quantum else 's'}"
+
+    def describe(self) -> str:
+        """One clause: simulated, how many runs, what they did."""
+        head = f"simulated {self.runs} runs of {self.T:g} s"
+        if self.outcome == "diverges":
+            return f"{head}: {self.diverged} diverged"
+        tail = f"final error <= {self._counts(self.final_error)}, peak torque {self.peak_torque:.3g} N m"
+        if self.outcome == "hunts":
+            return (
+                f"{head}: {self.hunting} of them hunt in a bounded limit cycle "
+                f"(+-{self._counts(self.amplitude)}, {self.reversals_per_second:.3g} torque reversals per "
+                f"second), {tail}"
+            )
+        return f"{head}: all settle without hunting, {tail}"
+
+    def to_dict(self) -> dict:
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        out["units"] = {"T": "s", "final_error": "rad", "quantum": "rad", "amplitude": "rad",
+                        "reversals_per_second": "1/s", "peak_torque": "N m"}  # fmt: skip
+        return out
 
 
 @dataclass(frozen=True)
@@ -134,19 +224,31 @@ class SampledCheck:
     rate : float
         [Hz].
     spectral_radius : float
-        Of the sampled loop with the friction at its sector slope lambda [-].
+        Of the linear sampled loop with the friction at its steepest slope lambda [-] (proven:
+        an eigenvalue computation, :func:`loop_decay_rate`).
     spectral_radius_free : float
-        Of the friction-free sampled loop (lambda = 0) [-].
+        Of the linear sampled loop with the friction at its high-speed slope (the friction
+        model's viscous Fv, the larger radius of its two branches; 0 without a model: the
+        friction-free loop) [-]. At or above 1, the loop is unstable: the verdict.
     sampled_rate, continuous_rate : float
         -ln(spectral_radius) / Ts and min(-max Re eig M, -max Re eig(A + B N)) [1/s].
     observer_poles_ts, controller_poles_ts : float
         max |eig M| Ts and max |eig(A + B N)| Ts [-] (above ~0.2 the sampled loop is far
         from the continuous one).
-    verdict : {"ok", "marginal", "unstable"}
+    verdict : {"ok", "hunts", "diverges", "unstable", "undecided"}
+        "unstable": ``spectral_radius_free`` >= 1 (whatever the runs show, which are reported
+        too). Otherwise the simulated ``runs`` decide:
+        "diverges", "hunts" (bounded: passes, with a warning) or "ok" (they settle). Without
+        runs (no friction model, or a rate too high to simulate), "ok" when both linear loops
+        are stable, "undecided" when the loop at slope lambda grows.
+    runs : SampledRuns or None
+        The simulated runs (None: not simulated, ``not_simulated`` says why).
+    not_simulated : str
+        Why there are no runs ("" when there are).
     passes_at : float or None
-        When the verdict is not ok: the lowest rate found (geometric bisection up to 1000
-        times ``rate``) at which it is ok [Hz]; None if none was found. A tested rate, not a
-        proven threshold.
+        When the verdict does not pass: the lowest rate found at which the whole check (linear
+        loops and simulated runs) passes, up to 1000 times ``rate`` [Hz]; a rate tested, not a
+        proven threshold. None if none was found.
     """
 
     rate: float
@@ -157,14 +259,18 @@ class SampledCheck:
     observer_poles_ts: float
     controller_poles_ts: float
     verdict: Verdict
-    passes_at: float | None
+    runs: SampledRuns | None = None
+    not_simulated: str = ""
+    passes_at: float | None = None
 
     @property
     def passed(self) -> bool:
-        return self.verdict == "ok"
+        """ok, or bounded hunting (the runs stay bounded; the warning says how they hunt)."""
+        return self.verdict in ("ok", "hunts")
 
     def describe(self) -> str:
-        """One line: the figures and, if it fails, what to change."""
+        """One line: what is proven (the linear loops), what is simulated, and if it fails what
+        was tested to pass."""
         rate = (
             f"decay {self.sampled_rate:.4g} 1/s sampled vs {self.continuous_rate:.4g} 1/s continuous"
             if self.sampled_rate >= 0
@@ -172,75 +278,175 @@ class SampledCheck:
             "continuous)"
         )
         head = (
-            f"at {self.rate:g} Hz: spectral radius {self.spectral_radius:.6g} (friction-free "
-            f"{self.spectral_radius_free:.6g}), {rate}; |poles| Ts: observer "
-            f"{self.observer_poles_ts:.3g}, feedback {self.controller_poles_ts:.3g}"
+            f"at {self.rate:g} Hz: linear sampled loop with the friction at its slope lambda: spectral "
+            f"radius {self.spectral_radius:.6g}, {rate}; at its high-speed slope: "
+            f"{self.spectral_radius_free:.6g}; |poles| Ts: observer {self.observer_poles_ts:.3g}, feedback "
+            f"{self.controller_poles_ts:.3g}"
         )
+        if self.verdict != "unstable" and self.spectral_radius >= 1.0:
+            head += " (the loop cannot settle where the friction's slope is lambda)"
+        elif 0 <= self.sampled_rate < 0.5 * self.continuous_rate:
+            head += f" (sampling keeps {100 * self.sampled_rate / self.continuous_rate:.0f} % of the rate)"
+        if self.verdict == "unstable":
+            head += "; the loop is unstable at this rate"
+        runs = self.runs.describe() if self.runs is not None else f"not simulated: {self.not_simulated}"
+        head += "; " + runs
+        if self.verdict == "unstable" and self.runs is not None and self.runs.outcome != "diverges":
+            head += " (from these starts: the loop grows at large speeds, where the friction is linear)"
         if self.passed:
-            if self.sampled_rate < 0.5 * self.continuous_rate:
-                kept = 100 * self.sampled_rate / self.continuous_rate
-                head += f" (sampling keeps {kept:.0f} % of the rate)"
             return head
+        if self.verdict == "undecided":
+            head += "; the linear checks cannot decide"
         fix = (
-            f"the check passes at {self.passes_at:.4g} Hz"
+            f"the whole check passes at {self.passes_at:.4g} Hz (tested)"
             if self.passes_at is not None
-            else "no rate up to 1000 times this one passes"
+            else "no rate tested up to 1000 times this one passes"
         )
-        slower = "design slower observer and feedback poles (a smaller `max_pole_radius`, slower `poles`)"
-        return f"{head}; {fix}, or {slower}"
+        return f"{head}; {fix}"
 
     def to_dict(self) -> dict:
         out = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        out["runs"] = None if self.runs is None else self.runs.to_dict()
         out["passed"] = self.passed
         out["units"] = {"rate": "Hz", "sampled_rate": "1/s", "continuous_rate": "1/s", "passes_at": "Hz"}
         return out
 
 
-def _figures(problem: Problem, gains: Gains, rate: float) -> tuple[float, float, float, Verdict]:
+def _fast_slopes(problem: Problem) -> tuple[float, ...]:
+    """The friction's slopes at high speed: Fv of each branch of the model (0 without one)."""
+    fr = problem.plant.friction
+    if fr is None:
+        return (0.0,)
+    return tuple(sorted({float(fr.positive.Fv), float(fr.negative.Fv)}))
+
+
+def _linear(problem: Problem, gains: Gains, rate: float) -> tuple[float, float, float]:
+    """(radius at lambda, its decay rate [1/s], the largest radius at a high-speed slope)."""
     loop = sampled_loop(problem, gains, rate=rate, friction_slope=problem.lam)
-    rho = loop.spectral_radius
-    M, _ = problem.error_matrices(gains)
-    cont = min(
-        -float(np.max(np.linalg.eigvals(M).real)),
-        -float(np.max(np.linalg.eigvals(problem.plant.A + problem.plant.B @ gains.N).real)),
+    free = max(
+        sampled_loop(problem, gains, rate=rate, friction_slope=slope).spectral_radius
+        for slope in _fast_slopes(problem)
     )
-    sampled = loop.decay_rate  # -ln(rho) / Ts, accurate where rho rounds to 1; < 0: the loop grows
-    verdict: Verdict = "unstable" if not sampled > 0 else ("marginal" if sampled < 0.1 * cont else "ok")
-    return rho, sampled, cont, verdict
+    return loop.spectral_radius, loop.decay_rate, free
 
 
-def sampled_check(problem: Problem, gains: Gains, *, rate: float) -> SampledCheck:
-    """Check the gains at ``rate`` [Hz] (module docstring)."""
+def _simulate(
+    problem: Problem, gains: Gains, rate: float, quantize: float | None, gear_ratio: float
+) -> tuple[SampledRuns | None, str]:
+    """(the runs, "") or (None, why not)."""
+    from frictobs.model.paper import FIG4_T
+    from frictobs.simulation import Sampling, simulate
+
+    plant = problem.plant
+    if plant.friction is None:
+        return None, "the plant has no friction model"
+    T = min(FIG4_T, MAX_SAMPLES / rate)
+    if T < 1.0:
+        return None, f"{rate:g} Hz is too high to simulate 1 s within {MAX_SAMPLES:.0e} samples"
+    sampling = Sampling(rate=rate, quantize=quantize, gear_ratio=gear_ratio)
+    d = np.linalg.pinv(plant.C[:1]).ravel()  # y(0) of the first output, the rest of the state at 0
+    results = []
+    for y0 in START_OUTPUTS:
+        x0 = y0 * d
+        results.append(simulate(plant, gains=gains, x0=x0, xhat0=_XHAT_FRACTION * x0, T=T, sampling=sampling))
+    metrics = [r.metrics for r in results]
+    diverged = sum(m.diverged for m in metrics)
+    hunting = [m for m in metrics if not m.diverged and m.hunting.hunting]
+    settled = [m for m in metrics if not m.diverged]
+    outcome: Outcome = "diverges" if diverged else ("hunts" if hunting else "settles")
+    return SampledRuns(
+        outcome=outcome,
+        runs=len(metrics),
+        diverged=diverged,
+        hunting=len(hunting),
+        T=float(results[0].setup.T),
+        final_error=max((m.steady_state_error for m in settled), default=math.inf),
+        quantum=sampling.quantum if quantize is not None else None,
+        amplitude=max((m.hunting.amplitude_measured for m in hunting), default=0.0),
+        reversals_per_second=max(m.hunting.torque_reversals / m.window for m in settled) if settled else 0.0,
+        peak_torque=max(m.peak_torque for m in metrics),
+    ), ""
+
+
+def _verdict(
+    problem: Problem, gains: Gains, rate: float, quantize: float | None, gear_ratio: float, simulate: bool
+) -> tuple[tuple[float, float, float], Verdict, SampledRuns | None, str]:
+    rho, decay, free = _linear(problem, gains, rate)
+    runs, why = _simulate(problem, gains, rate, quantize, gear_ratio) if simulate else (None, "not asked")
+    if not free < 1.0:
+        verdict: Verdict = "unstable"
+    elif runs is None:
+        verdict = "ok" if rho < 1.0 else "undecided"
+    else:
+        verdict = {"settles": "ok", "hunts": "hunts", "diverges": "diverges"}[runs.outcome]
+    return (rho, decay, free), verdict, runs, why
+
+
+def sampled_check(
+    problem: Problem,
+    gains: Gains,
+    *,
+    rate: float,
+    quantize: float | None = None,
+    gear_ratio: float = 1.0,
+    simulate: bool = True,
+) -> SampledCheck:
+    """Check the gains at ``rate`` [Hz] (module docstring).
+
+    ``quantize`` [counts per revolution of the measured coordinate, times ``gear_ratio``] is
+    the encoder of the simulated runs (None: exact position); ``simulate=False`` decides from
+    the linear loops alone (the verdict is then "ok", "unstable" or "undecided").
+    """
     rate = as_positive("rate", rate)
     if gains.N is None:
         raise InputError("the sampled-data check needs N (give `N` or `poles`, or a design)")
-    rho, sampled, cont, verdict = _figures(problem, gains, rate)
-    free = sampled_loop(problem, gains, rate=rate, friction_slope=0.0).spectral_radius
+    (rho, decay, free), verdict, runs, why = _verdict(problem, gains, rate, quantize, gear_ratio, simulate)
     Ts = 1.0 / rate
     M, _ = problem.error_matrices(gains)
-    obs = float(np.max(np.abs(np.linalg.eigvals(M)))) * Ts
-    ctl = float(np.max(np.abs(np.linalg.eigvals(problem.plant.A + problem.plant.B @ gains.N)))) * Ts
-    passes_at = None
-    if verdict != "ok":
-        lo, hi = rate, rate * 1000.0
-        if _figures(problem, gains, hi)[3] == "ok":
-            for _ in range(40):
-                mid = math.sqrt(lo * hi)
-                if _figures(problem, gains, mid)[3] == "ok":
-                    hi = mid
-                else:
-                    lo = mid
-                if hi / lo < 1.01:
-                    break
-            passes_at = hi
-    return SampledCheck(
-        rate=float(rate),
-        spectral_radius=rho,
-        spectral_radius_free=free,
-        sampled_rate=sampled,
-        continuous_rate=cont,
-        observer_poles_ts=obs,
-        controller_poles_ts=ctl,
-        verdict=verdict,
-        passes_at=passes_at,
+    p = problem.plant
+    cont = min(
+        -float(np.max(np.linalg.eigvals(M).real)), -float(np.max(np.linalg.eigvals(p.A + p.B @ gains.N).real))
     )
+    obs = float(np.max(np.abs(np.linalg.eigvals(M)))) * Ts
+    ctl = float(np.max(np.abs(np.linalg.eigvals(p.A + p.B @ gains.N)))) * Ts
+    passes_at = None
+    if verdict not in ("ok", "hunts"):
+        passes_at = _passing_rate(problem, gains, rate, quantize, gear_ratio, simulate)
+    return SampledCheck(
+        rate=float(rate), spectral_radius=rho, spectral_radius_free=free, sampled_rate=decay,
+        continuous_rate=cont, observer_poles_ts=obs, controller_poles_ts=ctl, verdict=verdict, runs=runs,
+        not_simulated=why if runs is None else "", passes_at=passes_at,
+    )  # fmt: skip
+
+
+def _passing_rate(
+    problem: Problem, gains: Gains, rate: float, quantize: float | None, gear_ratio: float, simulate: bool
+) -> float | None:
+    """The lowest rate up to 1000 ``rate`` at which the whole check passes: a geometric
+    bisection on the linear condition (the high-speed loop stable, and the loop at lambda too
+    when it is all that decides), then the whole check there and at up to 11 rates 25 % apart above."""
+
+    def linear_ok(r: float) -> bool:
+        rho, _, free = _linear(problem, gains, r)
+        return free < 1.0 and (rho < 1.0 or simulate)
+
+    top = 1000.0 * rate
+    if not linear_ok(top):
+        return None
+    lo, hi = rate, top
+    if linear_ok(lo):
+        hi = lo
+    else:
+        for _ in range(40):
+            mid = math.sqrt(lo * hi)
+            lo, hi = (lo, mid) if linear_ok(mid) else (mid, hi)
+            if hi / lo < 1.01:
+                break
+    candidate = hi
+    for _ in range(12):  # rates 25 % apart above the linear one
+        if candidate > top:
+            break
+        if _verdict(problem, gains, candidate, quantize, gear_ratio, simulate)[1] in ("ok", "hunts"):
+            return candidate
+        candidate *= 1.25
+    return None

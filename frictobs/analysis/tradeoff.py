@@ -14,11 +14,12 @@ when given).
 A point that cannot be completed (its synthesis infeasible or failing its re-check, its noise
 gain not computable in double precision) is skipped, and said in ``skipped``. The **Pareto
 front** keeps the points that no other point beats in beta at a lower or equal gamma; with
-``rate``, only among the points whose sampled-data check passes at that rate (a design unstable
-or marginal when sampled is listed but never on the front, never the knee). The **knee** is
-the front's point farthest from the straight line through its two ends, in (log gamma,
-log beta) normalised to the unit square (the "kneedle" rule): past it, gamma grows faster
-than beta. The paper's Table II gains can be placed on the same axes
+``rate``, only among the points whose sampled-data check passes at that rate, and among those
+whose simulated runs settle when three or more do (a design unstable or diverging when sampled
+is listed but never on the front, never the knee; one that hunts only when fewer than three
+settle). The **knee** is the front's point farthest from the straight line through its two
+ends, in (log gamma, log beta) normalised to the unit square (the "kneedle" rule): past it,
+gamma grows faster than beta. The paper's Table II gains can be placed on the same axes
 (``nominal``).
 """
 
@@ -268,8 +269,11 @@ def tradeoff(
             + ")"
         )
     out.sort(key=lambda p: p.beta)
-    # with a rate, the front (and so the knee) only among designs that survive being sampled
-    eligible = [i for i, p in enumerate(out) if p.sampled is None or p.sampled == "ok"]
+    # with a rate, the front (and so the knee) only among designs that pass being sampled: those
+    # that settle when three or more do, else those that pass with bounded hunting too
+    settle = [i for i, p in enumerate(out) if p.sampled is None or p.sampled == "ok"]
+    passing = [i for i, p in enumerate(out) if p.sampled in (None, "ok", "hunts")]
+    eligible = settle if len(settle) >= 3 else passing
     betas, costs = [out[i].beta for i in eligible], [out[i].gamma for i in eligible]
     local = pareto_front(betas, costs)
     front = [eligible[j] for j in local]

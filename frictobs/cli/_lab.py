@@ -16,8 +16,8 @@ def add_lab_arguments(parser: argparse.ArgumentParser) -> None:
         type=finite_float,
         metavar="HZ",
         default=None,
-        help="sample rate of the controller [Hz]: check the design sampled at it (ZOH), refuse it "
-        "when unstable or marginal there",
+        help="sample rate of the controller [Hz]: check the design sampled at it (ZOH: the linear "
+        "loops and simulated runs), refuse it when the loop is unstable or its runs diverge there",
     )
     parser.add_argument(
         "--quantize",

@@ -235,7 +235,9 @@ def _knee(design, args: argparse.Namespace, cache):
     from frictobs.errors import FrictobsError
 
     try:
-        curve = tradeoff(design.problem, rate=args.rate, cache=cache)  # the design's lambda and limits
+        curve = tradeoff(  # the design's lambda and limits, the command's rate and encoder
+            design.problem, rate=args.rate, quantize=args.quantize, gear_ratio=args.gear_ratio, cache=cache
+        )
     except FrictobsError as exc:
         return None, "the knee of the trade-off was not computed: " + " ".join(str(exc).split())
     note = None
