@@ -45,6 +45,7 @@ __all__ = [
     "check_target",
     "commit_outputs",
     "output_transaction",
+    "own_transaction",
     "write_bytes",
     "write_text",
 ]
@@ -217,6 +218,18 @@ def output_transaction() -> Iterator[OutputTransaction]:
         txn.commit()
     finally:
         txn.rollback()
+        _ACTIVE.reset(token)
+
+
+@contextlib.contextmanager
+def own_transaction() -> Iterator[OutputTransaction]:
+    """A transaction of its own, apart from the active one: for files that are no output of
+    the command (a cache), committed when the block ends whether or not the command succeeds."""
+    token = _ACTIVE.set(None)
+    try:
+        with output_transaction() as txn:
+            yield txn
+    finally:
         _ACTIVE.reset(token)
 
 

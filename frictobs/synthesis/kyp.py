@@ -13,6 +13,8 @@ gains) and synthesis (a certificate for the search's best gains).
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -20,7 +22,7 @@ from frictobs.checks.certificate import Certificate, check_certificate, repair_e
 from frictobs.checks.linsys import balance, spectral_radius
 from frictobs.model.problem import Gains, Problem
 
-__all__ = ["Tally", "fixed_gain_certificate"]
+__all__ = ["FixedGainLMI", "Tally", "fixed_gain_certificate", "fixed_gain_lmi"]
 
 #: cond(G) is capped so: the plant's units can be far worse scaled than the LMI tolerates.
 _MAX_G_CONDITION = 1e4
@@ -52,6 +54,79 @@ def _weight(T: np.ndarray, weighted: bool) -> np.ndarray:
     return (V * (w / w[0]) ** p) @ V.T
 
 
+@dataclass(frozen=True, eq=False)
+class FixedGainLMI:
+    """Handles of the fixed-gain KYP LMI of order n, parametric in the scaled data:
+    minimise g subject to G <= P <= g G, t Hn = Bn P, P Ms + Ms' P <= -1e-9 I, t >= 0."""
+
+    problem: Any
+    P: Any
+    t: Any
+    g: Any
+    params: dict[str, Any]
+
+    @property
+    def variables(self) -> list[Any]:
+        return [self.P, self.t, self.g]
+
+
+def fixed_gain_lmi(n: int) -> FixedGainLMI:
+    """Pose the fixed-gain LMI of :class:`FixedGainLMI` (cvxpy, DPP in Ms, Bn, Hn, G)."""
+    import cvxpy as cp
+
+    par = {
+        "Ms": cp.Parameter((n, n), name="Ms"),
+        "Bn": cp.Parameter((1, n), name="Bn"),
+        "Hn": cp.Parameter((1, n), name="Hn"),
+        "G": cp.Parameter((n, n), symmetric=True, name="G"),
+    }
+    P = cp.Variable((n, n), symmetric=True, name="P")
+    t = cp.Variable(name="t")
+    g = cp.Variable(name="g")
+    cons = [
+        P >> par["G"],
+        P << g * par["G"],
+        t * par["Hn"] == par["Bn"] @ P,
+        P @ par["Ms"] + par["Ms"].T @ P << -1e-9 * np.eye(n),
+        t >= 0,
+    ]
+    return FixedGainLMI(cp.Problem(cp.Minimize(g), cons), P, t, g, par)
+
+
+def _compiled(n: int) -> Any:
+    """The stored map of the fixed-gain LMI of order n (None: refused, cvxpy solves)."""
+    from frictobs.synthesis import store
+
+    def handles() -> dict:
+        lmi = fixed_gain_lmi(n)
+        return {"problem": lmi.problem, "parameters": lmi.params, "variables": lmi.variables, "constraints": {}}
+
+    return store.compiled("fixed_gain", (n,), source_file=__file__, handles=handles)
+
+
+def _run_lmi(values: dict[str, np.ndarray], n: int, solver: str, path: str) -> tuple[np.ndarray, float] | None:
+    """(P, t) of one solve, or None: through the store ("direct", Clarabel), else cvxpy
+    ("rebuild": the problem posed again, the reference)."""
+    compiled = _compiled(n) if path == "direct" and solver == "CLARABEL" else None
+    if compiled is not None:
+        status, x, _ = compiled.solve(values)
+        if status not in ("optimal", "optimal_inaccurate") or x is None:
+            return None
+        P, t, _ = compiled.values(x)
+        return P, float(np.asarray(t).item())
+    import cvxpy as cp
+
+    lmi = fixed_gain_lmi(n)
+    for name, value in values.items():
+        lmi.params[name].value = value
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        lmi.problem.solve(solver=solver)
+    if lmi.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or lmi.t.value is None:
+        return None
+    return np.asarray(lmi.P.value, dtype=float), float(lmi.t.value)
+
+
 def _solve(
     M: np.ndarray,
     B: np.ndarray,
@@ -61,11 +136,10 @@ def _solve(
     solver: str,
     weighted: bool,
     tally: Tally | None = None,
+    path: str = "direct",
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """(P in the coordinates x = T z, P in the plant's units with B'P = H), or None."""
     import time
-
-    import cvxpy as cp
 
     start = time.perf_counter()
     if tally is not None:
@@ -78,21 +152,9 @@ def _solve(
     Bs, Hs = Ti @ B, H @ T
     nb, nh = float(np.linalg.norm(Bs)), float(np.linalg.norm(Hs))
     G = _weight(T, weighted)
-    P = cp.Variable((n, n), symmetric=True)
-    t = cp.Variable()
-    g = cp.Variable()
-    cons = [
-        P >> G,
-        P << g * G,
-        t * (Hs / nh) == (Bs / nb).T @ P,
-        P @ Ms + Ms.T @ P << -1e-9 * np.eye(n),
-        t >= 0,
-    ]
-    prob = cp.Problem(cp.Minimize(g), cons)
+    values = {"Ms": Ms, "Bn": (Bs / nb).T, "Hn": Hs / nh, "G": 0.5 * (G + G.T)}
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            prob.solve(solver=solver)
+        got = _run_lmi(values, n, solver, path)
     except BaseException as exc:
         if isinstance(exc, (KeyboardInterrupt, SystemExit)):
             raise
@@ -100,10 +162,10 @@ def _solve(
     finally:
         if tally is not None:
             tally.seconds += time.perf_counter() - start
-    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or t.value is None or not t.value > 0:
+    if got is None or not got[1] > 0:
         return None
-    Pz = np.asarray(P.value, dtype=float)
-    Pu = Ti.T @ Pz @ Ti * (nh / (nb * float(t.value)))
+    Pz, t = got
+    Pu = Ti.T @ Pz @ Ti * (nh / (nb * t))
     return Pz, 0.5 * (Pu + Pu.T)
 
 
@@ -124,6 +186,7 @@ def fixed_gain_certificate(
     rel_margin: float = 1e-4,
     T: np.ndarray | None = None,
     tally: Tally | None = None,
+    path: str = "direct",
 ) -> Certificate | None:
     """The best-conditioned KYP certificate of ``gains`` at decay rate ``beta`` [1/s], or None.
 
@@ -131,13 +194,19 @@ def fixed_gain_certificate(
     (M, B, H)), first with cond(P) weighted towards the plant's units, then in those
     coordinates, recentred up to twice at a certificate of a lower rate when both fail;
     None when no point passes the numpy re-check (Lyapunov conditions) at ``beta``.
+    ``path``: "direct" (the stored compiled LMI, :mod:`frictobs.synthesis.store`, when it has
+    it) or "rebuild" (cvxpy poses and compiles the LMI at every solve: the reference).
     """
+    if path not in ("direct", "rebuild"):
+        from frictobs.errors import InputError
+
+        raise InputError(f"path must be 'direct' or 'rebuild', received {path!r}")
     M, H = problem.error_matrices(gains)
     B = problem.plant.B
     T = _initial_T(M, B, H) if T is None else np.asarray(T, dtype=float)
     for lower in (None, 0.5, 0.9):
         if lower is not None:
-            low = _solve(M, B, H, lower * beta, T, solver, False, tally)
+            low = _solve(M, B, H, lower * beta, T, solver, False, tally, path)
             if low is None:
                 continue
             try:
@@ -145,7 +214,7 @@ def fixed_gain_certificate(
             except np.linalg.LinAlgError:
                 continue
         for weighted in (True, False):  # the plant's units first, the solver's if that fails
-            got = _solve(M, B, H, beta * (1 + rel_margin), T, solver, weighted, tally)
+            got = _solve(M, B, H, beta * (1 + rel_margin), T, solver, weighted, tally, path)
             if got is None:
                 continue
             cert = Certificate(P=repair_equality(got[1], B, H), beta=beta)

@@ -1,10 +1,14 @@
 """Solving the LMIs of :mod:`frictobs.synthesis.lmi`, along three paths, with an explicit cache.
 
-* ``"direct"`` (default): cvxpy compiles the parametric problem once; every solve puts the
-  new data and beta into the parameters, asks cvxpy for the conic data
-  (``get_problem_data``, a sparse product on the compiled tensor) and calls Clarabel through
-  ``solve_via_data``, reading the variables from the primal vector (a reader checked once
-  against cvxpy's ``unpack_results``); the dual values are unpacked only when asked for.
+* ``"direct"`` (default): the conic data of the parametric problem as an affine map of the
+  parameters, from the store of compiled LMIs (:mod:`frictobs.synthesis.store`: built once
+  per structure from cvxpy's own data and validated against it, kept on disk); every solve
+  forms ``A = map @ [p; 1]`` and calls Clarabel directly, and reads the variables and (when
+  asked for) the multipliers through the stored linear maps: cvxpy is not imported when the
+  store has the structure. When the store refuses a structure (cvxpy's data not reproduced),
+  cvxpy compiles the problem once and every solve asks it for the conic data
+  (``get_problem_data``) and calls Clarabel through ``solve_via_data``, reading the variables
+  from the primal vector (a reader checked once against cvxpy's ``unpack_results``).
 * ``"dpp"``: the same parameters, ``problem.solve`` (cvxpy's DPP cache).
 * ``"rebuild"``: the problem is built and compiled again at every solve (the baseline).
 
@@ -24,6 +28,7 @@ from typing import Any, Literal
 import numpy as np
 
 from frictobs.errors import InputError
+from frictobs.synthesis import store
 from frictobs.synthesis.lmi import (
     ConditioningLMI,
     Coordinates,
@@ -35,7 +40,7 @@ from frictobs.synthesis.lmi import (
     margin_values,
 )
 
-__all__ = ["PATHS", "LMICache", "LMISolver", "SolvePath", "SolverPoint"]
+__all__ = ["PATHS", "LMICache", "LMISolver", "SolvePath", "SolverPoint", "compiled_lmi"]
 
 SolvePath = Literal["direct", "dpp", "rebuild"]
 PATHS: tuple[str, ...] = ("direct", "dpp", "rebuild")
@@ -137,13 +142,21 @@ class LMISolver:
         self._reader: _PrimalReader | None = None
         self._last: tuple | None = None
         self._lmi: MarginLMI | ConditioningLMI | None = None
+        self._cache = cache
+        #: the stored map of the "direct" path (None: cvxpy's data per solve, or another path)
+        self.compiled: store.CompiledLMI | None = None
         if path != "rebuild":
             start = time.perf_counter()
-            if cache is None:
-                self._lmi = self._build(structure)
-            else:
-                self._lmi = cache.get(kind, structure, solver, self._build)
+            if path == "direct" and solver == "CLARABEL":
+                self.compiled = compiled_lmi(kind, structure, cache=cache)
+            if self.compiled is None:
+                self._lmi = self._problem()
             self.compile_seconds += time.perf_counter() - start
+
+    def _problem(self) -> MarginLMI | ConditioningLMI:
+        if self._cache is None:
+            return self._build(self.structure)
+        return self._cache.get(self.kind, self.structure, self.solver, self._build)
 
     def solve(self, coords: Coordinates, beta: float, **options: float) -> SolverPoint | None:
         """Solve at decay rate ``beta`` [1/s] in ``coords``; None when not (nearly) optimal.
@@ -183,6 +196,8 @@ class LMISolver:
         """Multipliers of the last solve by constraint name (margin LMI; empty if unavailable)."""
         if self._last is None:
             return {}
+        if self._last[0] == "store":
+            return self.compiled.multipliers(self._last[1]) if self._last[1] is not None else {}  # type: ignore[union-attr]
         lmi, raw = self._last[0], self._last[1]
         if raw is not None:
             chain, inverse = self._last[2], self._last[3]
@@ -208,6 +223,14 @@ class LMISolver:
         lmi.beta.value = max(float(b), 0.0)
 
     def _run(self, coords: Coordinates, b: float, options: dict) -> tuple[str, list | None]:
+        if self.compiled is not None:
+            values = {**self._values(coords, **options), "beta": max(float(b), 0.0)}
+            self._last = None
+            status, x, z = self.compiled.solve(values)
+            self._last = ("store", z)
+            if status not in _OK or x is None:
+                return status, None
+            return status, self.compiled.values(x)
         if self.path == "rebuild":
             start = time.perf_counter()
             lmi = self._build(self.structure)
@@ -248,6 +271,30 @@ class LMISolver:
         if self.solver == "SCS":
             return {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 20000}
         return {}
+
+
+def _handles(lmi: MarginLMI | ConditioningLMI) -> dict:
+    return {
+        "problem": lmi.problem,
+        "parameters": {**lmi.params, "beta": lmi.beta},
+        "variables": lmi.variables,
+        "constraints": dict(getattr(lmi, "constraints", {})),
+    }
+
+
+def compiled_lmi(kind: str, structure: Structure, *, cache: LMICache | None = None) -> store.CompiledLMI | None:
+    """The stored map of the margin or conditioning LMI of ``structure`` (built from cvxpy's
+    compilation, shared through ``cache``, when the store lacks it); None when refused."""
+    from frictobs.synthesis import lmi as lmi_module
+
+    build = _BUILDERS[kind][0]
+
+    def handles() -> dict:
+        problem = build(structure) if cache is None else cache.get(kind, structure, "CLARABEL", build)
+        return _handles(problem)
+
+    key = (structure.n, structure.m, structure.disk, structure.kbound)
+    return store.compiled(kind, key, source_file=lmi_module.__file__, handles=handles)
 
 
 class _PrimalReader:
