@@ -195,6 +195,31 @@ def _point(
     )  # fmt: skip
 
 
+def _reused(known: Design | None, problem: Problem, limits: Limits, bandwidth: float) -> Design | None:
+    """``known`` when it is the synthesis this point would run: the same plant and lambda, these
+    limits, the maximal rate, the default search, and the curve's N (poles at the bandwidth)."""
+    if known is None:
+        return None
+    st = known.stats
+    same = (
+        known.problem.plant is problem.plant
+        and known.lam == problem.lam
+        and known.limits == limits
+        and st.decay_fraction == 1.0
+        and st.rtol == 1e-3
+        and st.path == "direct"
+        and st.solver == "CLARABEL"
+        and known.N is not None
+    )
+    if not same:
+        return None
+    from frictobs.synthesis.feedback import default_feedback
+
+    p = problem.plant
+    N, _ = default_feedback(p.A, p.B, bandwidth)
+    return known if np.array_equal(np.asarray(known.N), N) else None
+
+
 def tradeoff(
     problem: Problem | Plant,
     *,
@@ -210,6 +235,7 @@ def tradeoff(
     peak_torque: bool = False,
     nominal: Gains | None = None,
     cache: LMICache | None = None,
+    known: Design | None = None,
 ) -> Tradeoff:
     """The trade-off curve (module docstring). Infeasible radii or noise limits are skipped.
 
@@ -222,6 +248,12 @@ def tradeoff(
     per revolution of the measured coordinate) are those of :func:`frictobs.analysis.lab.lab_report`.
     Points that cannot be completed are skipped and listed in ``Tradeoff.skipped``; raises
     InfeasibleError when none can.
+
+    Each radius's synthesis starts from the design of the largest smaller radius done before
+    it (``synthesize(..., warm_start=...)``: a design feasible under radius R is feasible under
+    any larger one, so its certified rate is a lower end of the next search). ``known``: a
+    design of this problem's plant and lambda (that of ``frictobs synthesize``); a radius
+    whose synthesis it already is (the same limits, the curve's N, the maximal rate) reuses it.
     """
     from frictobs.analysis.noise_limit import synthesize_noise_limited
     from frictobs.synthesis.observer import synthesize
@@ -241,13 +273,21 @@ def tradeoff(
     bandwidth = R0 / 5.0  # one N for the whole curve: the points differ in L and k only
     out: list[TradeoffPoint] = []
     skipped: list[tuple[str, str]] = []
+    if known is not None and not isinstance(known, Design):
+        raise InputError(f"known must be a frictobs Design, received {type(known).__name__}")
+    done: list[Design] = []  # the designs of the radii so far, warm starts of the next ones
     for value in radii if radii is not None else noise_gains:  # type: ignore[union-attr]
         v = as_positive("radius" if radii is not None else "noise gain", value)
         try:
             label = f"R = {v:.4g}" if radii is not None else f"G = {v:.4g}"
             if radii is not None:
-                d = synthesize(problem.with_limits(Limits(v, max_k)), binding=False,
-                               controller_bandwidth=bandwidth, cache=cache)  # fmt: skip
+                d = _reused(known, problem, Limits(v, max_k), bandwidth)
+                if d is None:
+                    below = [e for e in done if e.limits.max_pole_radius <= v]
+                    warm = max(below, key=lambda e: e.limits.max_pole_radius) if below else None
+                    d = synthesize(problem.with_limits(Limits(v, max_k)), binding=False,
+                                   controller_bandwidth=bandwidth, cache=cache, warm_start=warm)  # fmt: skip
+                done.append(d)
                 lim = (v, max_k, None)
             else:
                 r = synthesize_noise_limited(

@@ -254,23 +254,37 @@ def max_spr_decay_rate(
     (checked first), where the bisection starts.
     """
     M, B, H = (np.asarray(a, dtype=float) for a in (M, B, H))
-    if not spr_report(M, B, H).is_spr:
-        return 0.0
-    caps = [-float(np.max(np.linalg.eigvals(M).real))]
-    hb = float((H @ B).item())
-    caps.append(-float((H @ M @ B).item()) / hb)
     from frictobs.checks.linsys import invariant_zeros
 
-    z = invariant_zeros(M, B, H)
-    real = z[(np.abs(z.imag) <= 1e-9 * np.abs(z)) & (z.real < 0)].real
-    if real.size:
-        caps.append(-float(real.max()))
-    cap = min(c for c in caps if c > 0)
+    def caps() -> list[float]:
+        out = [-float(np.max(np.linalg.eigvals(M).real))]
+        hb = float((H @ B).item())
+        if hb != 0.0:
+            out.append(-float((H @ M @ B).item()) / hb)
+        z = invariant_zeros(M, B, H)
+        real = z[(np.abs(z.imag) <= 1e-9 * np.abs(z)) & (z.real < 0)].real
+        if real.size:
+            out.append(-float(real.max()))
+        return out
+
+    found = caps()
+    positive = [c for c in found if c > 0]
+    probed = False
+    if lower > 0.0 and positive and lower < min(positive):
+        # a rate known to be certified: the cap is tried first, and when T(s - probe) is SPR so
+        # is T(s - b) for every 0 <= b <= probe (the set is an interval), T itself included
+        probe = min(positive) * (1.0 - 10 * rtol)
+        if _is_spr_shifted(M, B, H, probe):
+            return probe
+        probed = True
+    if not spr_report(M, B, H).is_spr:
+        return 0.0
+    cap = min(c for c in found if c > 0)
     lo, hi = 0.0, cap
     if 0.0 < lower < cap and _is_spr_shifted(M, B, H, lower):
         lo = lower
     probe = cap * (1.0 - 10 * rtol)
-    if _is_spr_shifted(M, B, H, probe):
+    if not probed and _is_spr_shifted(M, B, H, probe):
         return probe
     while hi - lo > rtol * hi:
         mid = 0.5 * (lo + hi)

@@ -235,7 +235,7 @@ def _knee(design, args: argparse.Namespace, cache):
     from frictobs.errors import FrictobsError
 
     try:
-        curve = tradeoff(design.problem, rate=args.rate, cache=cache)  # the design's lambda and limits
+        curve = tradeoff(design.problem, rate=args.rate, cache=cache, known=design)  # its lambda and limits
     except FrictobsError as exc:
         return None, "the knee of the trade-off was not computed: " + " ".join(str(exc).split())
     note = None

@@ -36,7 +36,7 @@ from frictobs.synthesis.diagnosis import explain_infeasible, structural_reason
 from frictobs.synthesis.feedback import default_feedback, place
 from frictobs.synthesis.kyp import Tally
 from frictobs.synthesis.lmi import time_scale
-from frictobs.synthesis.oracle import MarginOracle, certified_rate
+from frictobs.synthesis.oracle import MarginOracle
 from frictobs.synthesis.recovery import at_own_rate, certify
 from frictobs.synthesis.search import Bracket, UnboundedError, search_supremum
 from frictobs.synthesis.solve import PATHS, LMICache, LMISolver
@@ -105,15 +105,16 @@ def _feedback(problem: Problem, poles: Any, N: Any, bandwidth: Any) -> tuple[np.
     return N, how, requested
 
 
-def _search(problem: Problem, oracle: MarginOracle, rtol: float) -> Bracket:
+def _search(problem: Problem, oracle: MarginOracle, rtol: float, warm_start: Any = None) -> Bracket:
     closed = closed_form_bound(problem)
     w0 = time_scale(problem)
     hi = None if closed is None else closed.value
     start = 0.5 * hi if hi is not None else w0
+    seed = None if warm_start is None else oracle.seed(warm_start.gains, warm_start.certificate)
     try:
         return search_supremum(
             oracle, start=start, hi=hi, hi_source="" if closed is None else closed.source, rtol=rtol,
-            cap=1e6 * max(w0, start),
+            cap=1e6 * max(w0, start), seed=seed,
         )  # fmt: skip
     except UnboundedError:
         raise InfeasibleError(
@@ -156,7 +157,7 @@ def _binding(problem: Problem, bracket: Bracket, bound: UpperBound | None, rtol:
     return Binding.NONE
 
 
-def _check_options(*, decay_fraction: Any, rtol: Any, path: Any, cache: Any) -> None:
+def _check_options(*, decay_fraction: Any, rtol: Any, path: Any, cache: Any, warm_start: Any = None) -> None:
     fraction = as_finite("decay_fraction", decay_fraction)
     if not 0 < fraction <= 1:
         raise InputError(f"decay_fraction must be a number in (0, 1], received {decay_fraction!r}")
@@ -167,6 +168,8 @@ def _check_options(*, decay_fraction: Any, rtol: Any, path: Any, cache: Any) -> 
         raise InputError(f"path must be one of {PATHS}, received {path!r}")
     if cache is not None and not isinstance(cache, LMICache):
         raise InputError(f"cache must be a frictobs LMICache, received {type(cache).__name__}")
+    if warm_start is not None and not isinstance(warm_start, Design):
+        raise InputError(f"warm_start must be a frictobs Design, received {type(warm_start).__name__}")
 
 
 def synthesize(
@@ -186,6 +189,7 @@ def synthesize(
     cache: LMICache | None = None,
     E: Any = None,
     friction: Any = None,
+    warm_start: Design | None = None,
 ) -> Design:
     """Design L, k with maximal certified decay rate and N with A + B N Hurwitz.
 
@@ -230,6 +234,12 @@ def synthesize(
         With a ``StateSpace`` plant only: the friction velocity row, v = E x (required then).
     friction : FrictionModel, optional
         With a ``StateSpace`` plant only: its friction element (eq. 1).
+    warm_start : Design, optional
+        A design whose gains and certificate also hold under this problem's limits (the same
+        plant and lambda under tighter limits: the previous point of a trade-off curve). When
+        they pass the search's re-check here (:meth:`MarginOracle.seed`), their certified rate
+        starts the search as the lower end of the bracket; otherwise it is not used. It changes
+        where the search starts, never what is certified.
 
     Returns
     -------
@@ -248,13 +258,13 @@ def synthesize(
     """
     start_time = time.perf_counter()
     problem = _problem(problem, lam, max_pole_radius, max_k, E, friction)
-    _check_options(decay_fraction=decay_fraction, rtol=rtol, path=path, cache=cache)
+    _check_options(decay_fraction=decay_fraction, rtol=rtol, path=path, cache=cache, warm_start=warm_start)
     Nmat, feedback, requested = _feedback(problem, poles, N, controller_bandwidth)
     structural = structural_reason(problem)
     if structural is not None:
         raise InfeasibleError(structural)
     oracle = MarginOracle(problem, path=path, solver=solver, cache=cache)
-    bracket = _search(problem, oracle, rtol)
+    bracket = _search(problem, oracle, rtol, warm_start)
     if bracket.best is None:
         raise InfeasibleError(explain_infeasible(problem, bracket, path=path, solver=solver))
     target = decay_fraction * bracket.lo * (1.0 - 0.25 * rtol)
@@ -263,7 +273,7 @@ def synthesize(
     gains, cert, route = certify(problem, oracle, bracket, target, cond, rtol, tally)
     if decay_fraction == 1.0:  # the maximal rate: beta is what the best gains found certify
         gains, cert, route = at_own_rate(problem, oracle, bracket, (gains, cert, route), rtol, tally)
-    exact = certified_rate(problem, gains, lower=cert.beta, rtol=1e-6)
+    exact = oracle.rate(gains, lower=cert.beta, rtol=1e-6)
     lo = max(bracket.lo, exact)
     bound = _upper_bound(problem, bracket, lo)
     # the search's upper end can lie below what gains certify (a dual bound of the shared-P disk

@@ -24,6 +24,7 @@ import numpy as np
 from frictobs.checks.certificate import Certificate, lyapunov_checks, repair_equality
 from frictobs.checks.linsys import siso_minimality
 from frictobs.checks.spr import max_spr_decay_rate
+from frictobs.errors import InputError
 from frictobs.model.problem import Gains, Problem
 from frictobs.synthesis.bounds import prove_infeasible
 from frictobs.synthesis.lmi import Coordinates, initial_coordinates, recentered, recover
@@ -37,10 +38,13 @@ __all__ = ["HEALTHY_MARGIN", "MarginOracle", "certified_rate", "minimal_nearby"]
 HEALTHY_MARGIN = 1e-4
 
 
-def certified_rate(problem: Problem, gains: Gains, *, lower: float = 0.0, rtol: float = 1e-9) -> float:
+def certified_rate(
+    problem: Problem, gains: Gains, *, lower: float = 0.0, rtol: float = 1e-9, minimal: bool = False
+) -> float:
     """The exact decay rate the gains certify under the problem's limits [1/s]; 0 when they
     violate a limit or Theorem 1 (frequency domain and pole-zero test, no solver). ``lower``
-    is a rate known to be certified (where the bisection starts), ``rtol`` its accuracy."""
+    is a rate known to be certified (where the bisection starts), ``rtol`` its accuracy;
+    ``minimal``: the caller has just found (M, B, H) minimal (the pole-zero test is skipped)."""
     lim = problem.limits
     if lim.max_k is not None and not float(np.max(np.abs(gains.k))) <= lim.max_k:
         return 0.0
@@ -53,7 +57,7 @@ def certified_rate(problem: Problem, gains: Gains, *, lower: float = 0.0, rtol: 
     ):
         return 0.0
     B = problem.plant.B
-    if not siso_minimality(M, B, H).minimal:
+    if not minimal and not siso_minimality(M, B, H).minimal:
         return 0.0
     return max_spr_decay_rate(M, B, H, lower=lower, rtol=rtol)
 
@@ -105,6 +109,20 @@ class MarginOracle:
         #: conditioning solve)
         self.best_coords: Coordinates = self.initial
         self._best_rate = 0.0
+        #: exact rates of the gains evaluated so far: (L, k) bytes -> (rate, rtol)
+        self._rates: dict[tuple[bytes, bytes], tuple[float, float]] = {}
+
+    def rate(self, gains: Gains, *, lower: float = 0.0, rtol: float = 1e-9, minimal: bool = False) -> float:
+        """:func:`certified_rate` of ``gains`` for this problem, computed once per gains: a rate
+        found before to within ``rtol`` or better is returned again (a certified rate within
+        ``rtol`` of the supremum, whichever ``lower`` it started from)."""
+        key = (np.ascontiguousarray(gains.L, dtype=float).tobytes(), np.ascontiguousarray(gains.k, dtype=float).tobytes())
+        known = self._rates.get(key)
+        if known is not None and known[1] <= rtol:
+            return known[0]
+        value = certified_rate(self.problem, gains, lower=lower, rtol=rtol, minimal=minimal)
+        self._rates[key] = (value, rtol)
+        return value
 
     def __call__(self, beta: float) -> Evaluation:
         coords = self.best_coords
@@ -139,6 +157,28 @@ class MarginOracle:
             coords = recentered(coords, point.P, self.problem, base=self.initial)
         return Evaluation(beta, "unknown", margin=margin, solves=3)
 
+    def seed(self, gains: Gains, cert: Certificate) -> Evaluation | None:
+        """A feasible evaluation from known gains and their certificate (a design under tighter
+        limits), accepted on the oracle's own terms: the Lyapunov re-check at the certificate's
+        rate, a minimal (M, B, H) and an exact rate under this problem's limits; else None."""
+        n = self.problem.plant.n
+        try:
+            gains = self.problem.check(Gains(L=np.asarray(gains.L, dtype=float), k=np.asarray(gains.k, dtype=float)))
+        except InputError:
+            return None
+        if np.shape(cert.P) != (n, n):
+            return None
+        beta = float(cert.beta)
+        if not (beta > 0 and all(c.passed for c in lyapunov_checks(self.problem, gains, cert))):
+            return None
+        M, H = self.problem.error_matrices(gains)
+        if not siso_minimality(M, self.problem.plant.B, H).minimal:
+            return None
+        rate = self.rate(gains, lower=beta, rtol=1e-6, minimal=True)
+        if not rate > 0:
+            return None
+        return Evaluation(beta, "feasible", rate=max(rate, beta), payload=(gains, cert), solves=0)
+
     def _feasible(self, coords: Coordinates, beta: float, point, attempt: int) -> Evaluation | None:
         try:
             rec = recover(coords, self.problem, point.P, point.Y, point.t, point.kappa)
@@ -152,10 +192,10 @@ class MarginOracle:
         if not all(c.passed for c in lyapunov_checks(self.problem, gains, cert)):
             return None
         if not siso_minimality(M, self.problem.plant.B, H).minimal:
-            gains = minimal_nearby(self.problem, gains, cert)
+            gains = minimal_nearby(self.problem, gains, cert)  # minimal, when not None
             if gains is None:
                 return None
-        rate = certified_rate(self.problem, gains, lower=beta, rtol=1e-6)
+        rate = self.rate(gains, lower=beta, rtol=1e-6, minimal=True)
         if not rate > 0:
             return None
         rate = max(rate, beta)

@@ -17,7 +17,7 @@ from frictobs.errors import CertificateError
 from frictobs.model.problem import Gains, Problem
 from frictobs.synthesis.kyp import Tally, fixed_gain_certificate
 from frictobs.synthesis.lmi import recover
-from frictobs.synthesis.oracle import MarginOracle, certified_rate, minimal_nearby
+from frictobs.synthesis.oracle import MarginOracle, minimal_nearby
 from frictobs.synthesis.search import Bracket
 from frictobs.synthesis.solve import LMISolver
 
@@ -44,7 +44,7 @@ def conditioned(
         if gains is None:
             return None
         report = check_certificate(problem, gains, cert)
-    if report.passed and certified_rate(problem, gains, lower=0.5 * target, rtol=1e-2) > 0:  # limits, SPR
+    if report.passed and oracle.rate(gains, lower=0.5 * target, rtol=1e-2) > 0:  # limits, SPR
         return gains, cert
     return None
 
@@ -128,10 +128,10 @@ def at_own_rate(
     certificate, :func:`frictobs.synthesis.kyp.fixed_gain_certificate`, at 1 - rtol / 4 and 1 - rtol of
     it). When none of that passes the re-check, ``found`` is returned unchanged."""
     gains, cert, route = found
-    candidates = [(certified_rate(problem, gains, lower=cert.beta, rtol=1e-6), gains, cert, route)]
+    candidates = [(oracle.rate(gains, lower=cert.beta, rtol=1e-6), gains, cert, route)]
     if bracket.best is not None and bracket.best.payload[0] is not gains:
         best = bracket.best.payload[0]
-        candidates.append((certified_rate(problem, best, lower=0.5 * bracket.lo, rtol=1e-6), best, None, ""))
+        candidates.append((oracle.rate(best, lower=0.5 * bracket.lo, rtol=1e-6), best, None, ""))
     candidates.sort(key=lambda c: -c[0])
     for rate, g, c, r in candidates:
         if c is not None and c.beta >= (1.0 - rtol) * rate:

@@ -196,6 +196,7 @@ def search_supremum(
     rtol: float,
     max_evaluations: int = 40,
     cap: float = math.inf,
+    seed: Evaluation | None = None,
 ) -> Bracket:
     """Shrink [lo, hi] around the supremal certified decay rate (module docstring).
 
@@ -216,9 +217,19 @@ def search_supremum(
         At most this many evaluations.
     cap : float
         Without an upper bound the search grows beta up to this, then raises UnboundedError.
+    seed : Evaluation, optional
+        A feasible evaluation known beforehand (certified gains from elsewhere, e.g. the design
+        under a smaller pole radius): recorded first, as the lower end of the bracket, and the
+        first evaluation is then the next step inside the bracket instead of ``start``.
     """
     st = _Search(rtol=rtol, hi_p=hi, source=hi_source if hi is not None else "")
     beta = start
+    if seed is not None and seed.kind == "feasible":
+        st.record(seed)
+        if st.done():
+            return st.bracket()
+        if math.isfinite(st.top) and st.lo < st.top:
+            beta = st.inside(seed)
     for _ in range(max_evaluations):
         ev = evaluate(beta)
         st.record(ev)
