@@ -56,13 +56,12 @@ _EPS = np.finfo(float).eps
 
 def balance(A: np.ndarray) -> np.ndarray:
     """Diagonal of D (powers of two) such that D^-1 A D is balanced (no permutation)."""
-    from scipy.linalg import matrix_balance
+    from frictobs.checks._lapack import balance_scaling
 
     A = np.asarray(A, dtype=float)
     if A.shape[0] == 1 or not np.any(A):
         return np.ones(A.shape[0])
-    _, (scale, _) = matrix_balance(A, permute=False, separate=True)
-    return np.asarray(scale, dtype=float)
+    return balance_scaling(A)
 
 
 def spectral_radius(A: np.ndarray) -> float:
@@ -167,7 +166,7 @@ CANCELLATION_TOL = 1e-9
 def invariant_zeros(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
     """Finite invariant zeros of the SISO system (A, B, C, 0): eigenvalues of the Rosenbrock
     pencil (QZ on the balanced realisation); decoupling zeros included."""
-    from scipy.linalg import eigvals
+    from frictobs.checks._lapack import pencil_eigvals
 
     n = A.shape[0]
     d = balance(np.abs(A) + 1e-300)
@@ -175,7 +174,7 @@ def invariant_zeros(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
     Bb, Cb = Bb / np.linalg.norm(Bb), Cb / np.linalg.norm(Cb)
     S = np.block([[Ab, Bb], [Cb, np.zeros((1, 1))]])
     T = np.block([[np.eye(n), np.zeros((n, 1))], [np.zeros((1, n + 1))]])
-    z = eigvals(S, T)
+    z = pencil_eigvals(S, T)
     return z[np.isfinite(z)]
 
 

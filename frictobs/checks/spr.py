@@ -142,7 +142,9 @@ def transfer_coefficients(M: np.ndarray, B: np.ndarray, H: np.ndarray) -> tuple[
 
 def _axis_candidates(bal: _Balanced) -> list[float]:
     """Frequencies w > 0 where a zero of Phi(s) = T(s) + T(-s) lies near the imaginary axis."""
-    from scipy.linalg import LinAlgError, eigvals
+    from scipy.linalg import LinAlgError
+
+    from frictobs.checks._lapack import pencil_eigvals
 
     M, B, H = bal.M, bal.B, bal.H
     n = M.shape[0]
@@ -152,7 +154,7 @@ def _axis_candidates(bal: _Balanced) -> list[float]:
     S = np.block([[A_phi, B_phi], [C_phi, np.zeros((1, 1))]])
     T = np.block([[np.eye(2 * n), np.zeros((2 * n, 1))], [np.zeros((1, 2 * n + 1))]])
     try:
-        z = eigvals(S, T)
+        z = pencil_eigvals(S, T)
     except (LinAlgError, ValueError):
         return []
     z = z[np.isfinite(z)]

@@ -71,7 +71,9 @@ def eigenvalue_bounds(
     """Eigenvalues w_i of A (balanced copy), ``factor`` times their first-order rounding bounds
     eps |A_bal| kappa_i, and the condition numbers kappa_i; None when A is not finite or the
     eigensolver fails. The bounds are meaningful only for kappa_i <= ``KAPPA_FLOAT``."""
-    from scipy.linalg import LinAlgError, eig
+    from scipy.linalg import LinAlgError
+
+    from frictobs.checks._lapack import eig_left_right
 
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
@@ -80,7 +82,7 @@ def eigenvalue_bounds(
     d = balance(A)
     Ab = A * d[None, :] / d[:, None]
     try:
-        w, vl, vr = eig(Ab, left=True, right=True)
+        w, vl, vr = eig_left_right(Ab)
     except (LinAlgError, ValueError):
         return None
     norm = float(np.linalg.norm(Ab, 2)) if n else 0.0

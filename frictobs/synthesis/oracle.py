@@ -31,11 +31,22 @@ from frictobs.synthesis.lmi import Coordinates, initial_coordinates, recentered,
 from frictobs.synthesis.search import Evaluation
 from frictobs.synthesis.solve import LMICache, LMISolver
 
-__all__ = ["HEALTHY_MARGIN", "MarginOracle", "certified_rate", "minimal_nearby"]
+__all__ = ["HEALTHY_MARGIN", "MarginOracle", "certified_rate", "minimal_nearby", "within_limits"]
 
 
 #: Margin (internal units, tr P + t = 1) from which a certified point may become the centre.
 HEALTHY_MARGIN = 1e-4
+
+
+def within_limits(problem: Problem, gains: Gains) -> bool:
+    """|k_i| <= max_k and every eigenvalue of M inside the pole disk (M finite)."""
+    lim = problem.limits
+    if lim.max_k is not None and not float(np.max(np.abs(gains.k))) <= lim.max_k:
+        return False
+    M, _ = problem.error_matrices(gains)
+    if not np.all(np.isfinite(M)):
+        return False
+    return lim.max_pole_radius is None or float(np.max(np.abs(np.linalg.eigvals(M)))) < lim.max_pole_radius
 
 
 def certified_rate(
@@ -45,17 +56,9 @@ def certified_rate(
     violate a limit or Theorem 1 (frequency domain and pole-zero test, no solver). ``lower``
     is a rate known to be certified (where the bisection starts), ``rtol`` its accuracy;
     ``minimal``: the caller has just found (M, B, H) minimal (the pole-zero test is skipped)."""
-    lim = problem.limits
-    if lim.max_k is not None and not float(np.max(np.abs(gains.k))) <= lim.max_k:
+    if not within_limits(problem, gains):
         return 0.0
     M, H = problem.error_matrices(gains)
-    if not np.all(np.isfinite(M)):
-        return 0.0
-    if (
-        lim.max_pole_radius is not None
-        and not float(np.max(np.abs(np.linalg.eigvals(M)))) < lim.max_pole_radius
-    ):
-        return 0.0
     B = problem.plant.B
     if not minimal and not siso_minimality(M, B, H).minimal:
         return 0.0
@@ -159,8 +162,9 @@ class MarginOracle:
 
     def seed(self, gains: Gains, cert: Certificate) -> Evaluation | None:
         """A feasible evaluation from known gains and their certificate (a design under tighter
-        limits), accepted on the oracle's own terms: the Lyapunov re-check at the certificate's
-        rate, a minimal (M, B, H) and an exact rate under this problem's limits; else None."""
+        limits), accepted on the oracle's own terms: this problem's limits, the Lyapunov
+        re-check at the certificate's rate and a minimal (M, B, H), which together certify that
+        rate (KYP); else None. The oracle's coordinates are recentred at the certificate."""
         n = self.problem.plant.n
         try:
             gains = self.problem.check(Gains(L=np.asarray(gains.L, dtype=float), k=np.asarray(gains.k, dtype=float)))
@@ -169,15 +173,18 @@ class MarginOracle:
         if np.shape(cert.P) != (n, n):
             return None
         beta = float(cert.beta)
-        if not (beta > 0 and all(c.passed for c in lyapunov_checks(self.problem, gains, cert))):
+        if not (beta > 0 and within_limits(self.problem, gains)):
+            return None
+        if not all(c.passed for c in lyapunov_checks(self.problem, gains, cert)):
             return None
         M, H = self.problem.error_matrices(gains)
         if not siso_minimality(M, self.problem.plant.B, H).minimal:
             return None
-        rate = self.rate(gains, lower=beta, rtol=1e-6, minimal=True)
-        if not rate > 0:
-            return None
-        return Evaluation(beta, "feasible", rate=max(rate, beta), payload=(gains, cert), solves=0)
+        T = self.initial.T
+        P_base = T.T @ np.asarray(cert.P, dtype=float) @ T  # the certificate in the base coordinates
+        self.best_coords = recentered(self.initial, P_base / np.max(np.abs(P_base)), self.problem, base=self.initial)
+        self._best_rate = beta
+        return Evaluation(beta, "feasible", rate=beta, payload=(gains, cert), solves=0)
 
     def _feasible(self, coords: Coordinates, beta: float, point, attempt: int) -> Evaluation | None:
         try:
