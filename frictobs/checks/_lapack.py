@@ -31,9 +31,10 @@ def balance_scaling(A: np.ndarray) -> np.ndarray:
 
         _, (scale, _) = matrix_balance(A, permute=False, separate=True)
         return np.asarray(scale, dtype=float)
-    from scipy.linalg.lapack import dgebal
+    from scipy.linalg.lapack import get_lapack_funcs
 
-    _, lo, hi, ps, info = dgebal(A, scale=1, permute=0)
+    (gebal,) = get_lapack_funcs(("gebal",), (A,))
+    _, lo, hi, ps, info = gebal(A, scale=1, permute=0)
     if info < 0:
         raise ValueError(f"illegal value in argument {-info} of internal gebal (matrix_balance)")
     scaling = np.ones_like(ps, dtype=float)
@@ -49,11 +50,12 @@ def pencil_eigvals(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
         return eigvals(a, b)
     from scipy.linalg import LinAlgError
-    from scipy.linalg.lapack import dggev
+    from scipy.linalg.lapack import get_lapack_funcs
 
-    query = dggev(a, b, lwork=-1)
+    (ggev,) = get_lapack_funcs(("ggev",), (a, b))
+    query = ggev(a, b, lwork=-1)
     lwork = query[-2][0].real.astype(np.int_)
-    alphar, alphai, beta, _, _, _, info = dggev(a, b, 0, 0, lwork, 0, 0)
+    alphar, alphai, beta, _, _, _, info = ggev(a, b, 0, 0, lwork, 0, 0)
     if info < 0:
         raise ValueError(f"illegal value in {-info}-th argument of internal generalized eig algorithm (ggev)")
     if info > 0:
@@ -76,10 +78,11 @@ def eig_left_right(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
         return eig(A, left=True, right=True)
     from scipy.linalg import LinAlgError
-    from scipy.linalg.lapack import _compute_lwork, dgeev, dgeev_lwork
+    from scipy.linalg.lapack import _compute_lwork, get_lapack_funcs
 
-    lwork = _compute_lwork(dgeev_lwork, A.shape[0], compute_vl=1, compute_vr=1)
-    wr, wi, vl, vr, info = dgeev(A, lwork=lwork, compute_vl=1, compute_vr=1, overwrite_a=0)
+    geev, geev_lwork = get_lapack_funcs(("geev", "geev_lwork"), (A,))
+    lwork = _compute_lwork(geev_lwork, A.shape[0], compute_vl=1, compute_vr=1)
+    wr, wi, vl, vr, info = geev(A, lwork=lwork, compute_vl=1, compute_vr=1, overwrite_a=0)
     if info < 0:
         raise ValueError(f"illegal value in argument {-info} of internal eig algorithm (geev)")
     if info > 0:
