@@ -195,9 +195,9 @@ def _point(
     )  # fmt: skip
 
 
-def _reused(known: Design | None, problem: Problem, limits: Limits, bandwidth: float) -> Design | None:
+def _reused(known: Design | None, problem: Problem, limits: Limits, N: np.ndarray) -> Design | None:
     """``known`` when it is the synthesis this point would run: the same plant and lambda, these
-    limits, the maximal rate, the default search, and the curve's N (poles at the bandwidth)."""
+    limits, the maximal rate, the default search, and the curve's N."""
     if known is None:
         return None
     st = known.stats
@@ -211,13 +211,7 @@ def _reused(known: Design | None, problem: Problem, limits: Limits, bandwidth: f
         and st.solver == "CLARABEL"
         and known.N is not None
     )
-    if not same:
-        return None
-    from frictobs.synthesis.feedback import default_feedback
-
-    p = problem.plant
-    N, _ = default_feedback(p.A, p.B, bandwidth)
-    return known if np.array_equal(np.asarray(known.N), N) else None
+    return known if same and np.array_equal(np.asarray(known.N), N) else None
 
 
 def tradeoff(
@@ -276,17 +270,22 @@ def tradeoff(
     if known is not None and not isinstance(known, Design):
         raise InputError(f"known must be a frictobs Design, received {type(known).__name__}")
     done: list[Design] = []  # the designs of the radii so far, warm starts of the next ones
+    N = None
+    if radii is not None:  # one N for the curve (Theorem 2 is checked by every synthesis)
+        from frictobs.synthesis.feedback import default_feedback
+
+        N, _ = default_feedback(problem.plant.A, problem.plant.B, bandwidth)
     for value in radii if radii is not None else noise_gains:  # type: ignore[union-attr]
         v = as_positive("radius" if radii is not None else "noise gain", value)
         try:
             label = f"R = {v:.4g}" if radii is not None else f"G = {v:.4g}"
             if radii is not None:
-                d = _reused(known, problem, Limits(v, max_k), bandwidth)
+                d = _reused(known, problem, Limits(v, max_k), N)
                 if d is None:
                     below = [e for e in done if e.limits.max_pole_radius <= v]
                     warm = max(below, key=lambda e: e.limits.max_pole_radius) if below else None
-                    d = synthesize(problem.with_limits(Limits(v, max_k)), binding=False,
-                                   controller_bandwidth=bandwidth, cache=cache, warm_start=warm)  # fmt: skip
+                    d = synthesize(problem.with_limits(Limits(v, max_k)), binding=False, N=N, cache=cache,
+                                   warm_start=warm)  # fmt: skip
                 done.append(d)
                 lim = (v, max_k, None)
             else:
