@@ -9,7 +9,6 @@ import pytest
 
 from frictobs import rotating_arm
 
-
 # the store of compiled LMIs (frictobs.synthesis.store) goes to a folder of this test session, never
 # to the user's ~/.cache; set before any test runs, so that the commands the tests start inherit it
 _CACHE = tempfile.TemporaryDirectory(prefix="frictobs-test-cache-")

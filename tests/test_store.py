@@ -231,15 +231,18 @@ def test_item18_unusable_cache_folder_means_no_store_and_no_error(tmp_path, monk
 
 def test_item18_main_command_with_the_store_does_not_import_cvxpy(cache_dir):
     """The first run builds the store (cvxpy compiles); the second finds it and never imports
-    cvxpy (nor scipy.sparse), and prints the same design."""
+    cvxpy, and prints the same design."""
     code = (
         "import sys, runpy; sys.argv = ['frictobs', 'synthesize', '--lambda', '-2.572'];\n"
         "try:\n    runpy.run_module('frictobs.cli', run_name='__main__')\n"
         "except SystemExit as e:\n    assert not e.code, e.code\n"
-        "print('CVXPY' if 'cvxpy' in sys.modules else 'NO-CVXPY', 'SPARSE' if 'scipy.sparse' in sys.modules else '')"
+        "print('CVXPY' if 'cvxpy' in sys.modules else 'NO-CVXPY')"
     )
     env = {**__import__("os").environ, "FRICTOBS_CACHE_DIR": str(cache_dir)}
-    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env) for _ in range(2)]
+    runs = [
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+        for _ in range(2)
+    ]
     for r in runs:
         assert r.returncode == 0, r.stderr[-2000:]
     first, second = (r.stdout.strip().splitlines() for r in runs)

@@ -59,7 +59,7 @@ def pencil_eigvals(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     if info < 0:
         raise ValueError(f"illegal value in {-info}-th argument of internal generalized eig algorithm (ggev)")
     if info > 0:
-        raise LinAlgError("generalized eig algorithm (ggev) did not converge (LAPACK info=%d)" % info)
+        raise LinAlgError(f"generalized eig algorithm (ggev) did not converge (LAPACK info={info})")
     alpha = alphar + 1j * alphai
     w = np.empty_like(alpha)
     alpha_zero, beta_zero = alpha == 0, beta == 0
@@ -86,7 +86,9 @@ def eig_left_right(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if info < 0:
         raise ValueError(f"illegal value in argument {-info} of internal eig algorithm (geev)")
     if info > 0:
-        raise LinAlgError(f"eig algorithm (geev) did not converge (only eigenvalues with order >= {info} have converged)")
+        raise LinAlgError(
+            f"eig algorithm (geev) did not converge (only eigenvalues with order >= {info} have converged)"
+        )
     w = wr + 1j * wi
     if not np.all(w.imag == 0.0):
         vl, vr = _complex_vectors(w, vl), _complex_vectors(w, vr)

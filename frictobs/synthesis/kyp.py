@@ -99,12 +99,19 @@ def _compiled(n: int) -> Any:
 
     def handles() -> dict:
         lmi = fixed_gain_lmi(n)
-        return {"problem": lmi.problem, "parameters": lmi.params, "variables": lmi.variables, "constraints": {}}
+        return {
+            "problem": lmi.problem,
+            "parameters": lmi.params,
+            "variables": lmi.variables,
+            "constraints": {},
+        }
 
     return store.compiled("fixed_gain", (n,), source_file=__file__, handles=handles)
 
 
-def _run_lmi(values: dict[str, np.ndarray], n: int, solver: str, path: str) -> tuple[np.ndarray, float] | None:
+def _run_lmi(
+    values: dict[str, np.ndarray], n: int, solver: str, path: str
+) -> tuple[np.ndarray, float] | None:
     """(P, t) of one solve, or None: through the store ("direct", Clarabel), else cvxpy
     ("rebuild": the problem posed again, the reference)."""
     compiled = _compiled(n) if path == "direct" and solver == "CLARABEL" else None

@@ -119,7 +119,10 @@ class MarginOracle:
         """:func:`certified_rate` of ``gains`` for this problem, computed once per gains: a rate
         found before to within ``rtol`` or better is returned again (a certified rate within
         ``rtol`` of the supremum, whichever ``lower`` it started from)."""
-        key = (np.ascontiguousarray(gains.L, dtype=float).tobytes(), np.ascontiguousarray(gains.k, dtype=float).tobytes())
+        key = (
+            np.ascontiguousarray(gains.L, dtype=float).tobytes(),
+            np.ascontiguousarray(gains.k, dtype=float).tobytes(),
+        )
         known = self._rates.get(key)
         if known is not None and known[1] <= rtol:
             return known[0]
@@ -167,7 +170,9 @@ class MarginOracle:
         rate (KYP); else None. The oracle's coordinates are recentred at the certificate."""
         n = self.problem.plant.n
         try:
-            gains = self.problem.check(Gains(L=np.asarray(gains.L, dtype=float), k=np.asarray(gains.k, dtype=float)))
+            gains = self.problem.check(
+                Gains(L=np.asarray(gains.L, dtype=float), k=np.asarray(gains.k, dtype=float))
+            )
         except InputError:
             return None
         if np.shape(cert.P) != (n, n):
@@ -182,7 +187,9 @@ class MarginOracle:
             return None
         T = self.initial.T
         P_base = T.T @ np.asarray(cert.P, dtype=float) @ T  # the certificate in the base coordinates
-        self.best_coords = recentered(self.initial, P_base / np.max(np.abs(P_base)), self.problem, base=self.initial)
+        self.best_coords = recentered(
+            self.initial, P_base / np.max(np.abs(P_base)), self.problem, base=self.initial
+        )
         self._best_rate = beta
         return Evaluation(beta, "feasible", rate=beta, payload=(gains, cert), solves=0)
 

@@ -44,7 +44,9 @@ def conditioned(
         if gains is None:
             return None
         report = check_certificate(problem, gains, cert)
-    if report.passed and oracle.rate(gains, lower=0.5 * target, rtol=1e-6) > 0:  # limits, SPR (its rate, for at_own_rate)
+    if (
+        report.passed and oracle.rate(gains, lower=0.5 * target, rtol=1e-6) > 0
+    ):  # limits, SPR (its rate, for at_own_rate)
         return gains, cert
     return None
 

@@ -282,7 +282,9 @@ def _handles(lmi: MarginLMI | ConditioningLMI) -> dict:
     }
 
 
-def compiled_lmi(kind: str, structure: Structure, *, cache: LMICache | None = None) -> store.CompiledLMI | None:
+def compiled_lmi(
+    kind: str, structure: Structure, *, cache: LMICache | None = None
+) -> store.CompiledLMI | None:
     """The stored map of the margin or conditioning LMI of ``structure`` (built from cvxpy's
     compilation, shared through ``cache``, when the store lacks it); None when refused."""
     from frictobs.synthesis import lmi as lmi_module

@@ -264,7 +264,9 @@ def _from_disk(layout: dict, arrays: dict[str, np.ndarray]) -> CompiledLMI:
             raise ValueError("the stored blocks do not cover the map")
         return tuple(out)
 
-    params = tuple(_Param(str(n), tuple(int(s) for s in shape), bool(sym)) for n, shape, sym in layout["params"])
+    params = tuple(
+        _Param(str(n), tuple(int(s) for s in shape), bool(sym)) for n, shape, sym in layout["params"]
+    )
     width = sum(p.size for p in params) + 1
     A_map, b_map, c_map = (np.asarray(arrays[k], dtype=float) for k in ("A_map", "b_map", "c_map"))
     indices, indptr = np.asarray(arrays["indices"]), np.asarray(arrays["indptr"])
@@ -364,8 +366,13 @@ def _write(folder: Path, name: str, key: str, lmi: CompiledLMI) -> bool:
     buffer = io.BytesIO()
     np.savez(buffer, **lmi._arrays())
     blob = buffer.getvalue()
-    meta = {"format": FORMAT, "key": key, "versions": _versions(), "npz_sha256": hashlib.sha256(blob).hexdigest(),
-            "layout": lmi._layout()}  # fmt: skip
+    meta = {
+        "format": FORMAT,
+        "key": key,
+        "versions": _versions(),
+        "npz_sha256": hashlib.sha256(blob).hexdigest(),
+        "layout": lmi._layout(),
+    }
     try:
         folder.mkdir(parents=True, exist_ok=True)
         with own_transaction():
@@ -408,7 +415,9 @@ class _Fake:
         self.iterations = 0
 
 
-def _unpacked(problem: Any, chain: Any, inverse: Any, x: np.ndarray, z: np.ndarray, handles: list, cons: dict):
+def _unpacked(
+    problem: Any, chain: Any, inverse: Any, x: np.ndarray, z: np.ndarray, handles: list, cons: dict
+):
     problem.unpack_results(_Fake(x, z), chain, inverse)
     values = [np.asarray(v.value, dtype=float) for v in handles]
     duals = {k: np.asarray(c.dual_value, dtype=float) for k, c in cons.items()}
@@ -520,7 +529,9 @@ def _close(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and bool(np.all(np.abs(a - b) <= _VALIDATE_RTOL * scale))
 
 
-def _validates(lmi: CompiledLMI, problem: Any, params: tuple, assign: Callable, variables: list, cons: dict) -> bool:
+def _validates(
+    lmi: CompiledLMI, problem: Any, params: tuple, assign: Callable, variables: list, cons: dict
+) -> bool:
     """The map against cvxpy at a seeded random parameter point and random x, z."""
     rng = np.random.default_rng(20240518)
     point = rng.standard_normal(sum(p.size for p in params))
