@@ -90,8 +90,9 @@ def test_item2_synthesize_rechecks_each_design_once_with_the_knee(recheck_counte
     capsys.readouterr()
     assert code == 0
     designs = {id(d) for d in recheck_counter}
-    # the printed design and the knee's 12 trade-off designs: each re-checked exactly once
-    assert len(designs) == len(recheck_counter) == 13
+    # the printed design and the knee's 12 trade-off designs, of which the last (R = 100, the
+    # design's own limits) is the printed design itself (issue 18, item 18): each re-checked once
+    assert len(designs) == len(recheck_counter) == 12
 
 
 def test_item2_the_plant_type_is_checked_once_per_synthesize_run(monkeypatch, capsys):
