@@ -24,36 +24,43 @@ import numpy as np
 from frictobs.checks.certificate import Certificate, lyapunov_checks, repair_equality
 from frictobs.checks.linsys import siso_minimality
 from frictobs.checks.spr import max_spr_decay_rate
+from frictobs.errors import InputError
 from frictobs.model.problem import Gains, Problem
 from frictobs.synthesis.bounds import prove_infeasible
 from frictobs.synthesis.lmi import Coordinates, initial_coordinates, recentered, recover
 from frictobs.synthesis.search import Evaluation
 from frictobs.synthesis.solve import LMICache, LMISolver
 
-__all__ = ["HEALTHY_MARGIN", "MarginOracle", "certified_rate", "minimal_nearby"]
+__all__ = ["HEALTHY_MARGIN", "MarginOracle", "certified_rate", "minimal_nearby", "within_limits"]
 
 
 #: Margin (internal units, tr P + t = 1) from which a certified point may become the centre.
 HEALTHY_MARGIN = 1e-4
 
 
-def certified_rate(problem: Problem, gains: Gains, *, lower: float = 0.0, rtol: float = 1e-9) -> float:
-    """The exact decay rate the gains certify under the problem's limits [1/s]; 0 when they
-    violate a limit or Theorem 1 (frequency domain and pole-zero test, no solver). ``lower``
-    is a rate known to be certified (where the bisection starts), ``rtol`` its accuracy."""
+def within_limits(problem: Problem, gains: Gains) -> bool:
+    """|k_i| <= max_k and every eigenvalue of M inside the pole disk (M finite)."""
     lim = problem.limits
     if lim.max_k is not None and not float(np.max(np.abs(gains.k))) <= lim.max_k:
+        return False
+    M, _ = problem.error_matrices(gains)
+    if not np.all(np.isfinite(M)):
+        return False
+    return lim.max_pole_radius is None or float(np.max(np.abs(np.linalg.eigvals(M)))) < lim.max_pole_radius
+
+
+def certified_rate(
+    problem: Problem, gains: Gains, *, lower: float = 0.0, rtol: float = 1e-9, minimal: bool = False
+) -> float:
+    """The exact decay rate the gains certify under the problem's limits [1/s]; 0 when they
+    violate a limit or Theorem 1 (frequency domain and pole-zero test, no solver). ``lower``
+    is a rate known to be certified (where the bisection starts), ``rtol`` its accuracy;
+    ``minimal``: the caller has just found (M, B, H) minimal (the pole-zero test is skipped)."""
+    if not within_limits(problem, gains):
         return 0.0
     M, H = problem.error_matrices(gains)
-    if not np.all(np.isfinite(M)):
-        return 0.0
-    if (
-        lim.max_pole_radius is not None
-        and not float(np.max(np.abs(np.linalg.eigvals(M)))) < lim.max_pole_radius
-    ):
-        return 0.0
     B = problem.plant.B
-    if not siso_minimality(M, B, H).minimal:
+    if not minimal and not siso_minimality(M, B, H).minimal:
         return 0.0
     return max_spr_decay_rate(M, B, H, lower=lower, rtol=rtol)
 
@@ -105,6 +112,23 @@ class MarginOracle:
         #: conditioning solve)
         self.best_coords: Coordinates = self.initial
         self._best_rate = 0.0
+        #: exact rates of the gains evaluated so far: (L, k) bytes -> (rate, rtol)
+        self._rates: dict[tuple[bytes, bytes], tuple[float, float]] = {}
+
+    def rate(self, gains: Gains, *, lower: float = 0.0, rtol: float = 1e-9, minimal: bool = False) -> float:
+        """:func:`certified_rate` of ``gains`` for this problem, computed once per gains: a rate
+        found before to within ``rtol`` or better is returned again (a certified rate within
+        ``rtol`` of the supremum, whichever ``lower`` it started from)."""
+        key = (
+            np.ascontiguousarray(gains.L, dtype=float).tobytes(),
+            np.ascontiguousarray(gains.k, dtype=float).tobytes(),
+        )
+        known = self._rates.get(key)
+        if known is not None and known[1] <= rtol:
+            return known[0]
+        value = certified_rate(self.problem, gains, lower=lower, rtol=rtol, minimal=minimal)
+        self._rates[key] = (value, rtol)
+        return value
 
     def __call__(self, beta: float) -> Evaluation:
         coords = self.best_coords
@@ -139,6 +163,36 @@ class MarginOracle:
             coords = recentered(coords, point.P, self.problem, base=self.initial)
         return Evaluation(beta, "unknown", margin=margin, solves=3)
 
+    def seed(self, gains: Gains, cert: Certificate) -> Evaluation | None:
+        """A feasible evaluation from known gains and their certificate (a design under tighter
+        limits), accepted on the oracle's own terms: this problem's limits, the Lyapunov
+        re-check at the certificate's rate and a minimal (M, B, H), which together certify that
+        rate (KYP); else None. The oracle's coordinates are recentred at the certificate."""
+        n = self.problem.plant.n
+        try:
+            gains = self.problem.check(
+                Gains(L=np.asarray(gains.L, dtype=float), k=np.asarray(gains.k, dtype=float))
+            )
+        except InputError:
+            return None
+        if np.shape(cert.P) != (n, n):
+            return None
+        beta = float(cert.beta)
+        if not (beta > 0 and within_limits(self.problem, gains)):
+            return None
+        if not all(c.passed for c in lyapunov_checks(self.problem, gains, cert)):
+            return None
+        M, H = self.problem.error_matrices(gains)
+        if not siso_minimality(M, self.problem.plant.B, H).minimal:
+            return None
+        T = self.initial.T
+        P_base = T.T @ np.asarray(cert.P, dtype=float) @ T  # the certificate in the base coordinates
+        self.best_coords = recentered(
+            self.initial, P_base / np.max(np.abs(P_base)), self.problem, base=self.initial
+        )
+        self._best_rate = beta
+        return Evaluation(beta, "feasible", rate=beta, payload=(gains, cert), solves=0)
+
     def _feasible(self, coords: Coordinates, beta: float, point, attempt: int) -> Evaluation | None:
         try:
             rec = recover(coords, self.problem, point.P, point.Y, point.t, point.kappa)
@@ -152,10 +206,10 @@ class MarginOracle:
         if not all(c.passed for c in lyapunov_checks(self.problem, gains, cert)):
             return None
         if not siso_minimality(M, self.problem.plant.B, H).minimal:
-            gains = minimal_nearby(self.problem, gains, cert)
+            gains = minimal_nearby(self.problem, gains, cert)  # minimal, when not None
             if gains is None:
                 return None
-        rate = certified_rate(self.problem, gains, lower=beta, rtol=1e-6)
+        rate = self.rate(gains, lower=beta, rtol=1e-6, minimal=True)
         if not rate > 0:
             return None
         rate = max(rate, beta)
