@@ -18,30 +18,10 @@ from dataclasses import dataclass
 from frictobs._validate import as_positive
 from frictobs.analysis.noise import NoiseGain, NoiseRMS, noise_gain, noise_rms
 from frictobs.analysis.sampled import SampledCheck, sampled_check
-from frictobs.errors import InputError
+from frictobs.model.encoder import encoder_quantum
 from frictobs.model.problem import Gains, Problem
 
 __all__ = ["LabReport", "encoder_quantum", "lab_report"]
-
-
-def encoder_quantum(counts: float, gear_ratio: float = 1.0) -> float:
-    """One encoder count in units of y [rad]: 2 pi / (counts * gear_ratio).
-
-    Raises
-    ------
-    InputError
-        ``counts`` or ``gear_ratio`` not positive, or fewer than one count per revolution of y
-        (``counts * gear_ratio < 1``: such an encoder cannot tell two positions of y apart
-        within a revolution, and ``quantize = 1e-300`` makes a count of 6e300 rad).
-    """
-    counts = as_positive("quantize", counts)
-    gear_ratio = as_positive("gear_ratio", gear_ratio)
-    if not counts * gear_ratio >= 1.0:
-        raise InputError(
-            f"quantize * gear_ratio = {counts:g} * {gear_ratio:g} counts per revolution of y is below "
-            "one count per revolution; give the encoder's counts per revolution (e.g. 20000)"
-        )
-    return 2.0 * math.pi / (counts * gear_ratio)
 
 
 @dataclass(frozen=True)

@@ -105,7 +105,7 @@ class Sampling:
         _set(self, "noise", as_positive("noise", self.noise, allow_zero=True))
         _set(self, "seed", _seed(self.seed))
         if self.quantize is not None:
-            from frictobs.analysis.lab import encoder_quantum
+            from frictobs.model.encoder import encoder_quantum
 
             encoder_quantum(self.quantize, self.gear_ratio)  # at least one count per revolution
         if self.rate is None and (self.quantize is not None or self.noise > 0):
