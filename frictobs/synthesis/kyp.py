@@ -106,7 +106,7 @@ def _compiled(n: int) -> Any:
             "constraints": {},
         }
 
-    return store.compiled("fixed_gain", (n,), source_file=__file__, handles=handles)
+    return store.compiled("fixed_gain", (n,), source_file=__file__, handles=handles, builder=fixed_gain_lmi)
 
 
 def _run_lmi(

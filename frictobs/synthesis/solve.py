@@ -296,7 +296,7 @@ def compiled_lmi(
         return _handles(problem)
 
     key = (structure.n, structure.m, structure.disk, structure.kbound)
-    return store.compiled(kind, key, source_file=lmi_module.__file__, handles=handles)
+    return store.compiled(kind, key, source_file=lmi_module.__file__, handles=handles, builder=build)
 
 
 class _PrimalReader:

@@ -17,11 +17,12 @@ reads the statuses as that interface does: no cvxpy import, no compilation, no
 The maps are kept on disk (``<name>.npz`` with the arrays, ``<name>.json`` with the layout and
 the npz's SHA-256, written together through :mod:`frictobs.io.atomic`) in the cache directory:
 ``FRICTOBS_CACHE_DIR`` if set, else the platform's user cache folder (``~/.cache/frictobs``).
-The name hashes the store format, the structure, the builder's source file and the versions
-of frictobs, cvxpy and clarabel: any change of those is a new entry. A file that cannot be
-read, is truncated, corrupt, of another version or inconsistent is ignored (and rebuilt); an
-unwritable or missing folder means no disk store, never an error. Nothing here is part of a
-certificate: every design is re-checked in numpy independently of the solver.
+The name hashes the store format, the structure, the builder's source file and compiled code,
+and the versions of Python, frictobs, cvxpy and clarabel: any change of those is a new entry.
+A file that cannot be read, is truncated, corrupt, of another version or inconsistent is
+ignored (and rebuilt); an unwritable or missing folder means no disk store, never an error.
+Nothing here is part of a certificate: every design is re-checked in numpy independently of
+the solver.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import marshal
 import os
 import sys
 import zipfile
@@ -328,11 +330,23 @@ def _source_digest(source_file: str) -> str:
     return digest
 
 
-def store_key(kind: str, structure: tuple, source_file: str) -> str:
-    """The hash naming one entry: format, kind, structure, the builder's source, versions."""
+def _code_digest(builder: Callable | None) -> str:
+    """The builder's own compiled code (so that a builder replaced at run time, a patched LMI,
+    never reads the map of another), with the Python version that marshals it."""
+    if builder is None:
+        return ""
+    code = getattr(builder, "__code__", None)
+    if code is None:
+        return repr(builder)
+    return sys.version + ":" + hashlib.sha256(marshal.dumps(code)).hexdigest()
+
+
+def store_key(kind: str, structure: tuple, source_file: str, builder: Callable | None = None) -> str:
+    """The hash naming one entry: format, kind, structure, the builder's source file and code,
+    versions."""
     text = json.dumps(
         {"format": FORMAT, "kind": kind, "structure": list(structure), "source": _source_digest(source_file),
-         "versions": _versions()},
+         "builder": _code_digest(builder), "versions": _versions()},
         sort_keys=True,
     )  # fmt: skip
     return hashlib.sha256(text.encode()).hexdigest()
@@ -570,7 +584,12 @@ _MEMORY: dict[tuple[str, str], CompiledLMI | None] = {}
 
 
 def compiled(
-    kind: str, structure: tuple, *, source_file: str, handles: Callable[[], dict]
+    kind: str,
+    structure: tuple,
+    *,
+    source_file: str,
+    handles: Callable[[], dict],
+    builder: Callable | None = None,
 ) -> CompiledLMI | None:
     """The compiled map of one (kind, structure): from this process, the disk store, or built.
 
@@ -582,6 +601,8 @@ def compiled(
         What fixes its shape (sizes, which limits).
     source_file : str
         The file of the LMI's builder (its content is part of the key).
+    builder : callable, optional
+        The function that builds the LMI (its compiled code is part of the key).
     handles : callable
         Builds (or returns the already compiled) cvxpy problem, called only when the entry must
         be built: a dict with ``problem``, ``parameters`` (name -> cvxpy Parameter, the
@@ -593,7 +614,7 @@ def compiled(
     CompiledLMI or None
         None when cvxpy's data could not be reproduced by an affine map (stay on cvxpy).
     """
-    key = store_key(kind, structure, source_file)
+    key = store_key(kind, structure, source_file, builder)
     folder = cache_dir()
     memo = (str(folder), key)
     if memo in _MEMORY:
