@@ -18,6 +18,12 @@ are :func:`controller_output`, step 5 :func:`observer_step`, the discretisation 
 :meth:`step` returns the torque the simulator applies, bit for bit (``tests/test_export.py``).
 The python-control bridge (:func:`frictobs.interop.control.controller_system`) is built from the
 same two functions.
+
+With ``scheme="implicit"`` the step is the backward-Euler, set-valued one of
+:mod:`frictobs.controller.implicit` instead (the observer advanced to the sample with that
+sample's y and the torque held over the period just ended, the friction estimate solved at the
+new friction argument, then ``u = N xh + c f``): :func:`~frictobs.controller.implicit.implicit_step`,
+the function the kernel compiles for ``Sampling(scheme="implicit")``.
 """
 
 from __future__ import annotations
@@ -32,12 +38,17 @@ import numpy as np
 from frictobs._validate import MAX_ENTRY as MAX_INITIAL
 from frictobs._validate import as_positive
 from frictobs.controller.compensation import compensation, friction_rows, remedies
+from frictobs.controller.implicit import ImplicitMatrices, branch_margins, implicit_matrices, implicit_step
 from frictobs.controller.observer import sampled_observer
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.problem import ProblemAndGains
 
-__all__ = ["DiscreteController", "controller_output", "discrete_controller", "observer_step"]
+__all__ = ["SCHEMES", "DiscreteController", "controller_output", "discrete_controller", "observer_step"]
+
+#: The controller schemes: ``"zoh"`` (eq. 12 by zero-order hold, eq. 11 at the held state) and
+#: ``"implicit"`` (backward Euler with the friction estimate set-valued and implicit).
+SCHEMES = ("zoh", "implicit")
 
 
 def controller_output(
@@ -132,6 +143,9 @@ class DiscreteController:
         |z| < deadzone takes the z = 0 value of eq. (11) [rad/s] (0: none, Theorem 1's).
     name : str
         Name of the plant the controller was designed for.
+    implicit : ImplicitMatrices or None
+        The constants of the implicit step (``scheme == "implicit"``); None: the ZOH step with
+        ``Phi`` and ``Gam``.
     """
 
     rate: float
@@ -146,7 +160,10 @@ class DiscreteController:
     compensation_gain: float = 1.0
     deadzone: float = 0.0
     name: str = ""
+    implicit: ImplicitMatrices | None = None
     _xh: list = field(default_factory=list, init=False, repr=False)
+    _u: list = field(default_factory=list, init=False, repr=False)
+    _imp: tuple = field(default=(), init=False, repr=False)
     _rows: Any = field(default=None, init=False, repr=False)
     _flat: tuple = field(default=(), init=False, repr=False)
 
@@ -192,6 +209,17 @@ class DiscreteController:
              self.k.tolist(), self.N.ravel().tolist()),
         )  # fmt: skip
         set_(self, "_xh", self.xh0.tolist())
+        set_(self, "_u", [0.0])
+        if self.implicit is not None:
+            imp = self.implicit
+            if not isinstance(imp, ImplicitMatrices):
+                raise InputError(f"implicit must be ImplicitMatrices or None, received {type(imp).__name__}")
+            if imp.G.shape != (n, n) or imp.GL.shape != (n, m):
+                raise InputError(f"implicit has G {imp.G.shape}, GL {imp.GL.shape}; needs n = {n}, m = {m}")
+            if deadzone > 0.0:
+                raise InputError("deadzone must be 0 with the implicit scheme (its observer sticks by itself)")
+            cr0, cr1 = branch_margins(self.friction, imp.b)
+            set_(self, "_imp", (*imp.flat(), 1.0 / imp.b, 1.0 / cr0, 1.0 / cr1))
 
     # -- views ---------------------------------------------------------------------------
     @property
@@ -201,6 +229,11 @@ class DiscreteController:
     @property
     def m(self) -> int:
         return self.k.size
+
+    @property
+    def scheme(self) -> str:
+        """``"implicit"`` or ``"zoh"``."""
+        return "zoh" if self.implicit is None else "implicit"
 
     @property
     def Ts(self) -> float:
@@ -214,20 +247,30 @@ class DiscreteController:
 
     # -- stepping ------------------------------------------------------------------------
     def reset(self) -> None:
-        """Set the observer state to ``xh0``."""
+        """Set the observer state to ``xh0`` (and, implicit scheme, the held torque to 0)."""
         self._xh[:] = self.xh0.tolist()
+        self._u[0] = 0.0
 
     def step(self, y: float | Sequence[float]) -> float:
         """One sample: measure ``y`` (m values, already quantised), return the torque u_k to hold
-        over the next period [N m], and advance the observer to xh_{k+1}."""
+        over the next period [N m], and advance the observer (ZOH: to xh_{k+1}; implicit: to
+        xh_k, solved with y_k and the previous torque)."""
         Phi, Gam, C, E, kv, N = self._flat
         xh = self._xh
         m = len(kv)
         ys = _measurements(y, m)
         c, dz = self.compensation_gain, self.deadzone
         with np.errstate(all="ignore"):  # an overflow is refused below, with the state unchanged
-            u = controller_output(N, E, C, kv, xh, ys, self._rows, deadzone=dz, gain=c)
-            new = observer_step(Phi, Gam, xh, ys)
+            if self.implicit is None:
+                u = controller_output(N, E, C, kv, xh, ys, self._rows, deadzone=dz, gain=c)
+                new = observer_step(Phi, Gam, xh, ys)
+            else:
+                G, GB, GL, H, ib, icr0, icr1 = self._imp
+                new = [0.0] * len(xh)
+                ulin, f, _ = implicit_step(
+                    G, GB, GL, H, kv, N, self._rows, self.implicit.b, ib, icr0, icr1, xh, ys, self._u[0], new
+                )
+                u = float(ulin + f * c)
         if not (math.isfinite(u) and all(math.isfinite(v) for v in new)):
             raise InputError(
                 f"step({ys if m > 1 else ys[0]!r}): the torque or the next observer state is not finite "
@@ -235,6 +278,7 @@ class DiscreteController:
                 "the observer state is left as it was"
             )
         xh[:] = new
+        self._u[0] = u
         return u
 
     def run(self, ys: Any) -> np.ndarray:
@@ -263,6 +307,8 @@ class DiscreteController:
             "friction": self.friction.to_dict(),
             "compensation_gain": self.compensation_gain,
             "deadzone": self.deadzone,
+            "scheme": self.scheme,
+            **({} if self.implicit is None else {"implicit": self.implicit.to_dict()}),
         }
 
     @classmethod
@@ -280,12 +326,21 @@ class DiscreteController:
             friction = FrictionModel.from_dict(data["friction"])
         except (TypeError, KeyError, AttributeError) as exc:
             raise InputError(f"{source}: friction is malformed ({exc}); re-export the controller") from None
+        scheme = data.get("scheme", "zoh")
+        if scheme not in SCHEMES:
+            raise InputError(f"{source}: scheme must be one of {list(SCHEMES)}, received {scheme!r}")
+        implicit = None
+        if scheme == "implicit":
+            if "implicit" not in data:
+                raise InputError(f"{source}: scheme 'implicit' without its 'implicit' matrices; re-export")
+            n, m = np.shape(data["Phi"])[0], len(np.atleast_1d(data["k"]))
+            implicit = ImplicitMatrices.from_dict(data["implicit"], n=n, m=m, source=source)
         try:
             return cls(
                 rate=data["rate"], Phi=data["Phi"], Gam=data["Gam"], C=data["C"], E=data["E"], k=data["k"],
                 N=data["N"], friction=friction, xh0=data["xh0"],
                 compensation_gain=data.get("compensation_gain", 1.0), deadzone=data.get("deadzone", 0.0),
-                name=str(data.get("name", "")),
+                name=str(data.get("name", "")), implicit=implicit,
             )  # fmt: skip
         except (TypeError, ValueError) as exc:
             raise InputError(f"{source}: a matrix is malformed ({exc}); re-export the controller") from None
@@ -320,6 +375,7 @@ def discrete_controller(
     xh0: Any = None,
     compensation_gain: float = 1.0,
     deadzone: float = 0.0,
+    scheme: str = "zoh",
 ) -> DiscreteController:
     """The sampled controller of ``design`` at ``rate`` [Hz] (module docstring).
 
@@ -332,8 +388,14 @@ def discrete_controller(
     xh0 : (n,) array_like, optional
         Observer state after ``reset()`` (default zeros).
     compensation_gain, deadzone : float
-        The lab remedies of ``frictobs simulate`` (outside Theorem 1); defaults are the paper's.
+        The lab remedies of ``frictobs simulate`` (outside Theorem 1); defaults are the paper's
+        (the implicit scheme takes no dead-zone).
+    scheme : {"zoh", "implicit"}
+        The step (module docstring): the ZOH observer with eq. (11), or the implicit
+        backward-Euler set-valued step of :mod:`frictobs.controller.implicit`.
     """
+    if scheme not in SCHEMES:
+        raise InputError(f"scheme must be one of {list(SCHEMES)}, received {scheme!r}")
     if not isinstance(design, ProblemAndGains):
         raise InputError(f"design must be a frictobs Design, received {type(design).__name__}")
     if design.N is None:
@@ -349,7 +411,10 @@ def discrete_controller(
     if not (np.all(np.isfinite(Phio)) and np.all(np.isfinite(Gamo))):
         raise InputError(f"the observer overflows over one period at {rate:g} Hz; raise the rate")
     x0 = np.zeros(model.n) if xh0 is None else np.asarray(xh0, dtype=float).ravel()
+    implicit = None
+    if scheme == "implicit":
+        implicit = implicit_matrices(model.A, model.B, model.C, model.E, design.L, design.k, Ts)
     return DiscreteController(
         rate=rate, Phi=Phio, Gam=Gamo, C=model.C, E=model.E, k=design.k, N=design.N, friction=model.friction,
-        xh0=x0, compensation_gain=compensation_gain, deadzone=deadzone, name=model.name,
+        xh0=x0, compensation_gain=compensation_gain, deadzone=deadzone, name=model.name, implicit=implicit,
     )  # fmt: skip

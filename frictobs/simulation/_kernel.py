@@ -32,6 +32,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from frictobs.controller.compensation import FR_FS, compensation, magnitude, magnitude_slope, stribeck_shape
+from frictobs.controller.implicit import implicit_step, inclusion
 from frictobs.simulation._layout import (  # fmt: skip
     CA_A_PREV,
     CA_BOUND,
@@ -45,6 +46,7 @@ from frictobs.simulation._layout import (  # fmt: skip
     CA_LAST_SV,
     CA_MODE,
     CA_S_PREV,
+    CA_U_PREV,
     RG_Y1_MIN,
     RG_YM_MAX,
     RG_YM_MIN,
@@ -123,6 +125,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     fc = mb.fc[i]
     crow = mb.crow[i]
     gam = mb.gam[i]
+    imp = mb.imp[i]
     n = len(nt)  # sizes as tuple lengths: compile-time constants, loops unrolled
     m = len(mt)
     nzs = len(nzt)
@@ -144,6 +147,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     mode, last_dir, s_prev, a_prev = int(ca[CA_MODE]), int(ca[CA_LAST_DIR]), ca[CA_S_PREV], ca[CA_A_PREV]
     idphi, drift, dprev, bound, ir = ca[CA_IDPHI], ca[CA_DRIFT], ca[CA_DPREV], ca[CA_BOUND], int(ca[CA_IR])
     last_su, last_sv = int(ca[CA_LAST_SU]), int(ca[CA_LAST_SV])
+    u_prev = ca[CA_U_PREV]
     zt = np.empty(nzs)
     pz = np.empty(nzs)
     zp = np.empty(nzs)
@@ -230,7 +234,18 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                 for jj in range(nzs):
                     acc += Phi[j, jj] * z[jj]
                 pz[j] = acc
-        if sampled or explicit:
+        fimp = 0.0
+        if loop.implicit:
+            # the implicit step (frictobs.controller.implicit): xh advanced to this sample with
+            # y_k and the torque held over the last period, the friction estimate set-valued
+            ulin, fimp, vh = implicit_step(
+                loop.Gi, loop.GBi, loop.GLi, loop.Hi, kv, N, fc, imp[0], imp[1], imp[2], imp[3],
+                z[n:], ym, u_prev, xo,
+            )  # fmt: skip
+            for j in range(n):
+                z[n + j] = xo[j]
+            ulc = ulin
+        elif sampled or explicit:
             # the controller sees y_k and its own state xh_k at the start of the step
             vh = 0.0
             for j in range(n):
@@ -259,8 +274,12 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                 vh += kv[io] * cx
         w = 0.0
         if comp_on:
-            w = compensation(fc, vh, ulc, deadzone, comp_gain)
+            if loop.implicit:
+                w = fimp * comp_gain
+            else:
+                w = compensation(fc, vh, ulc, deadzone, comp_gain)
         u = ulin + w
+        u_prev = u
         inp = u if sampled else w
         if k < K:
             au = abs(u)
@@ -446,7 +465,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
             rec.mode[ir] = mode
             ir += 1
         # -- sampled observer update (eq. 12 discretised with y held) --------------------
-        if sampled and k < K:
+        if sampled and k < K and not loop.implicit:
             for j in range(n):
                 acc = 0.0
                 for jj in range(n):
@@ -468,6 +487,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     ca[CA_MODE], ca[CA_LAST_DIR], ca[CA_S_PREV], ca[CA_A_PREV] = mode, last_dir, s_prev, a_prev
     ca[CA_IDPHI], ca[CA_DRIFT], ca[CA_DPREV], ca[CA_BOUND], ca[CA_IR] = idphi, drift, dprev, bound, ir
     ca[CA_LAST_SU], ca[CA_LAST_SV] = last_su, last_sv
+    ca[CA_U_PREV] = u_prev
     for io in range(m):
         rg[RG_YM_PREV, io] = yprev[io]
 
@@ -500,7 +520,7 @@ def _rebound(fn: Any, **names: Any) -> Any:
 
 #: The modules whose functions the kernels compile besides this one (their source is part of
 #: the cache check, see :func:`_stamp_helpers`).
-HELPER_MODULES = (compensation.__module__,)
+HELPER_MODULES = (compensation.__module__, implicit_step.__module__)
 
 
 def helper_digest() -> str:
@@ -552,11 +572,15 @@ def kernels(backend: str) -> Kernels:
         mag = inline(_rebound(magnitude, stribeck_shape=shape))
         slope = inline(_rebound(magnitude_slope, stribeck_shape=shape))
         comp = inline(_rebound(compensation, magnitude=mag))
-        run = jit(_rebound(run_chunk, magnitude=mag, magnitude_slope=slope, compensation=comp))
+        incl = jit(_rebound(inclusion, magnitude_slope=slope))
+        istep = jit(_rebound(implicit_step, inclusion=incl))
+        run = jit(
+            _rebound(run_chunk, magnitude=mag, magnitude_slope=slope, compensation=comp, implicit_step=istep)
+        )
         batch = _numba.njit(cache=True, parallel=True)(
             _rebound(batch_chunk, _run_chunk=run, _prange=_numba.prange)
         )
-        for dispatcher in (shape, mag, slope, comp, run, batch):
+        for dispatcher in (shape, mag, slope, comp, incl, istep, run, batch):
             _stamp_helpers(dispatcher, digest)
         _COMPILED.append(Kernels(run, batch, comp))
     return _COMPILED[0]

@@ -73,6 +73,11 @@ class Loop(NamedTuple):
     explicit: bool  # forward-Euler friction step (demonstration only)
     q: float  # quantum of the measured output (0: none)
     has_noise: bool  # measurement noise given per chunk
+    implicit: bool  # sampled mode with the implicit controller step (frictobs.controller.implicit)
+    Gi: np.ndarray  # (n*n,) G = (I - Ts (Am - L Cm))^-1, row-major (implicit scheme; else zeros)
+    GBi: np.ndarray  # (n,) Ts G Bm
+    GLi: np.ndarray  # (n*m,) Ts G L, row-major
+    Hi: np.ndarray  # (n,) Em - k Cm
 
 
 class Dims(NamedTuple):
@@ -93,6 +98,7 @@ class Members(NamedTuple):
     fr: np.ndarray  # (B, 2, NFR) plant friction rows
     fc: np.ndarray  # (B, 2, NFR) compensator friction rows
     crow: np.ndarray  # (B, 2, 2) per branch: 1 + gam lambda_b, Newton acceptance constant
+    imp: np.ndarray  # (B, 4) implicit scheme: b, 1 / b, 1 / (1 + b lambda_b) of both compensator branches
 
 
 class Watch(NamedTuple):
@@ -186,8 +192,9 @@ NSTAT = len(Stats._fields)
     CA_LAST_SU,  # sign of the last non-zero torque
     CA_LAST_SV,  # sign of the last non-zero v_hat
     CA_DONE,  # 1 after divergence: later chunks do nothing
-) = range(12)
-NCARRY = 12
+    CA_U_PREV,  # the torque held over the last sample (the implicit scheme's observer input)
+) = range(13)
+NCARRY = 13
 
 # -- rows of ``ranges`` ------------------------------------------------------------------------
 RG_Y1_MIN, RG_Y1_MAX, RG_Y2_MIN, RG_Y2_MAX, RG_YM_MIN, RG_YM_MAX, RG_YM_PREV = range(7)

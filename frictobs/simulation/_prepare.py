@@ -19,6 +19,7 @@ import numpy as np
 
 from frictobs._validate import as_finite
 from frictobs.controller.compensation import friction_rows
+from frictobs.controller.implicit import ImplicitMatrices, branch_margins, implicit_matrices
 from frictobs.controller.observer import loop_blocks, sampled_observer
 from frictobs.controller.zoh import transition, zoh
 from frictobs.errors import InputError, PlantFileError, StructureError
@@ -156,9 +157,15 @@ def _member_matrices(
 
 
 def _members(
-    members: Sequence[Member], model: Plant, gains: Gains, h: float, sampled: bool, explicit: bool
+    members: Sequence[Member],
+    model: Plant,
+    gains: Gains,
+    h: float,
+    sampled: bool,
+    explicit: bool,
+    implicit: ImplicitMatrices | None = None,
 ) -> Members:
-    Phi, Gam, gam, Phis, fr, fc, crow = [], [], [], [], [], [], []
+    Phi, Gam, gam, Phis, fr, fc, crow, imp = [], [], [], [], [], [], [], []
     cache: dict[int, tuple] = {}
     for i, mem in enumerate(members):
         key = id(mem.plant)
@@ -177,10 +184,15 @@ def _members(
         Phis.append(S)
         fr.append(friction_rows(mem.friction))
         fc.append(friction_rows(mem.compensator))
+        if implicit is None:
+            imp.append(np.zeros(4))
+        else:
+            cr0, cr1 = branch_margins(mem.compensator, implicit.b)
+            imp.append(np.array([implicit.b, 1.0 / implicit.b, 1.0 / cr0, 1.0 / cr1]))
     c = np.ascontiguousarray
     return Members(
         Phi=c(np.stack(Phi)), Gam=c(np.stack(Gam)), gam=np.array(gam), Phis=c(np.stack(Phis)),
-        fr=c(np.stack(fr)), fc=c(np.stack(fc)), crow=c(np.stack(crow)),
+        fr=c(np.stack(fr)), fc=c(np.stack(fc)), crow=c(np.stack(crow)), imp=c(np.stack(imp)),
     )  # fmt: skip
 
 
@@ -257,19 +269,31 @@ def prepare(
             f"window must lie between one sample ({Ts:.4g} s) and T = {T_eff:.6g} s, received {length:g}"
         )
     sampled, explicit = sampling.rate is not None, integrator.explicit
-    mb = _members(members, model, gains, h, sampled, explicit)
+    imp = None
+    if sampled and sampling.scheme == "implicit":
+        if compensation.deadzone > 0.0:
+            raise InputError(
+                "deadzone must be 0 with scheme='implicit' (its observer sticks by itself); "
+                "use scheme='zoh' for the dead-zone remedy"
+            )
+        imp = implicit_matrices(model.A, model.B, model.C, model.E, gains.L, gains.k, Ts)
+    mb = _members(members, model, gains, h, sampled, explicit, imp)
     N = gains.N
     if sampled:
         Phio, Gamo = sampled_observer(model, gains, Ts, explicit=explicit)
     else:
         Phio, Gamo = np.zeros((n, n)), np.zeros((n, m))
+    if imp is None:
+        Gi, GBi, GLi, Hi = np.zeros(n * n), np.zeros(n), np.zeros(n * m), np.zeros(n)
+    else:
+        Gi, GBi, GLi, Hi = (np.array(a, dtype=float) for a in imp.flat())
     Ez = np.concatenate([plant.E.ravel(), np.zeros(0 if sampled else n)])
     c = np.ascontiguousarray
     loop = Loop(
         K=K, sub=sub, h=h, Ts=Ts, Ez=c(Ez), sampled=sampled, Phio=c(Phio), Gamo=c(Gamo), C=c(plant.C),
         Cm=c(model.C), Em=c(model.E.ravel()), N=c(N.ravel()), kv=c(gains.k), comp_on=compensation.enabled,
         comp_gain=compensation.gain, deadzone=compensation.deadzone, explicit=explicit, q=sampling.quantum,
-        has_noise=sampling.noise > 0,
+        has_noise=sampling.noise > 0, implicit=imp is not None, Gi=c(Gi), GBi=c(GBi), GLi=c(GLi), Hi=c(Hi),
     )  # fmt: skip
     reasons = list(caveats)
     for mem in members:

@@ -88,6 +88,11 @@ class Sampling:
     seed : int, sequence of int, or None
         Seed of the noise, ``numpy.random.default_rng(seed)`` (default 0; a sweep passes
         ``(seed, run_index)``; None: not reproducible).
+    scheme : {"zoh", "implicit"}
+        The sampled controller's step (sampled mode; ignored in continuous time): ``"zoh"``
+        (eq. 12 by zero-order hold, eq. 11 at the held state) or ``"implicit"`` (backward Euler
+        with the friction estimate solved set-valued at the new friction argument,
+        :mod:`frictobs.controller.implicit`).
     """
 
     rate: float | None = None
@@ -95,8 +100,13 @@ class Sampling:
     gear_ratio: float = 1.0
     noise: float = 0.0
     seed: int | tuple[int, ...] | None = 0
+    scheme: str = "zoh"
 
     def __post_init__(self) -> None:
+        from frictobs.controller.discrete import SCHEMES
+
+        if self.scheme not in SCHEMES:
+            raise InputError(f"scheme must be one of {list(SCHEMES)}, received {self.scheme!r}")
         if self.rate is not None:
             _set(self, "rate", as_positive("rate", self.rate))
         if self.quantize is not None:
