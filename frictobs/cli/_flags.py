@@ -19,6 +19,7 @@ __all__ = ["FLAGS", "as_flags", "option_flags"]
 FLAGS: Mapping[str, str] = {
     "axes": "--vary",
     "decay_fraction": "--decay-fraction",
+    "deadzone": "--deadzone",
     "design": "--design",
     "fit": "--from-fit",
     "format": "--format",
@@ -39,6 +40,7 @@ FLAGS: Mapping[str, str] = {
     "poles": "--poles",
     "rate": "--rate",
     "scheduler": "--scheduler",
+    "scheme": "--scheme",
     "spread": "--spread",
     "uncertified": "--uncertified",
     "x0": "--x0",

@@ -36,7 +36,7 @@ def _mode(s: Any) -> str:
     if s.rate is None:
         mode = "continuous time"
     else:
-        mode = f"sampled at {num(s.rate)} Hz ({s.substeps} plant steps/sample)"
+        mode = f"sampled at {num(s.rate)} Hz, {s.scheme} scheme ({s.substeps} plant steps/sample)"
     if s.quantum > 0:
         mode += f", quantum {num(s.quantum)} rad"
     if s.noise > 0:

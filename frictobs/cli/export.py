@@ -48,6 +48,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--deadzone", type=finite_float, metavar="V", default=0.0,
         help="|z| < V [rad/s] takes the z = 0 value of eq. (11) (outside Theorem 1 unless 0)",
     )  # fmt: skip
+    from frictobs.cli.simulate import add_scheme_argument
+
+    add_scheme_argument(parser)
     parser.add_argument(
         "--prefix", metavar="NAME", default="frictobs",
         help="C names: NAME_step, NAME_state, NAME_reset, NAME_UPPER_* (default frictobs; --format c)",
@@ -73,8 +76,9 @@ def run(args: argparse.Namespace) -> int:
             f"--xhat0 needs {design.plant.n} numbers (the observer state), received {len(args.xhat0)}"
         )
     ctl = discrete_controller(
-        design, args.rate, xh0=args.xhat0, compensation_gain=args.compensation_gain, deadzone=args.deadzone
-    )
+        design, args.rate, xh0=args.xhat0, compensation_gain=args.compensation_gain, deadzone=args.deadzone,
+        scheme=args.scheme,
+    )  # fmt: skip
     data = export_dict(design, ctl)
     check = data["certificate"]["sampled_check"]
     text_check = data["certificate"]["sampled_check_text"]
@@ -95,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
     kind = "C99 header" if args.fmt == "c" else "JSON"
     print(
         f"frictobs export: wrote {args.out} ({kind}, {len(text.encode())} bytes): {design.plant.name}, "
-        f"n = {ctl.n}, m = {ctl.m}, {ctl.rate:g} Hz"
+        f"n = {ctl.n}, m = {ctl.m}, {ctl.rate:g} Hz, {ctl.scheme} scheme"
     )
     print(f"  certificate  beta = {design.beta:.6g} 1/s, alpha = {design.alpha:.4g} (continuous, eq. 15)")
     print(f"  sampled      {check['verdict']}: {text_check}")

@@ -92,7 +92,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="standard deviation of Gaussian measurement noise [rad] (needs --rate)",
     )
     add("--seed", type=int, default=0, help="seed of the measurement noise (default 0)")
+    add_scheme_argument(parser)
     _add_compensation_and_output_arguments(parser)
+
+
+def add_scheme_argument(parser: argparse.ArgumentParser) -> None:
+    """``--scheme {zoh,implicit}``: the sampled controller's step (simulate, sweep, export)."""
+    from frictobs.controller.discrete import DEFAULT_SCHEME, SCHEMES
+
+    parser.add_argument(
+        "--scheme", choices=SCHEMES, default=DEFAULT_SCHEME,
+        help="the sampled controller's step (with --rate): zoh (eq. 12 by zero-order hold, eq. 11 "
+        "at the held state) or implicit (backward Euler, friction estimate set-valued at the new "
+        f"argument); default {DEFAULT_SCHEME}",
+    )  # fmt: skip
 
 
 def _add_compensation_and_output_arguments(parser: argparse.ArgumentParser) -> None:
@@ -170,6 +183,7 @@ def _options(args: argparse.Namespace, *, compensation: bool) -> dict:
             gear_ratio=args.gear_ratio,
             noise=args.noise,
             seed=args.seed,
+            scheme=args.scheme,
         ),
         "integrator": Integrator(**integ),
         "recording": Recording(**rec),

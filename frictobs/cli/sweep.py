@@ -48,6 +48,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="encoder counts per revolution (needs --rate)")  # fmt: skip
     add("--noise", type=finite_float, metavar="STD", default=0.0,
         help="Gaussian measurement noise [rad] (needs --rate); run i's noise from (--seed, i)")  # fmt: skip
+    from frictobs.cli.simulate import add_scheme_argument
+
+    add_scheme_argument(parser)
     add("--compensation-gain", type=finite_float, metavar="C", default=1.0,
         help="scale the eq. (11) term by 0 < C <= 1 (outside Theorem 1; default 1)")  # fmt: skip
     add("--deadzone", type=finite_float, metavar="V", default=0.0,
@@ -163,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
             chunk=chunk, workers=args.workers, progress=progress, x0=args.x0,
             max_runs=DEFAULT_MAX_RUNS if args.max_runs is None else args.max_runs,
             xhat0=args.xhat0, T=args.T, compensation=remedy,
-            sampling=Sampling(rate=args.rate, quantize=args.quantize, noise=args.noise),
+            sampling=Sampling(rate=args.rate, quantize=args.quantize, noise=args.noise, scheme=args.scheme),
         )  # fmt: skip
     wall = time.perf_counter() - t0
     failures = result.recheck()
@@ -181,6 +184,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         out = result.to_dict()
         out.update(design=args.source, plant=plant.name, rate=args.rate, quantize=args.quantize, T=args.T,
+                   scheme=args.scheme if args.rate is not None else None,
                    noise=args.noise, compensation_gain=args.compensation_gain, deadzone=args.deadzone,
                    wall_time=wall)  # fmt: skip
         print_json(out)
@@ -196,7 +200,7 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
     else:
         law = f"+-{spec.spread * 100:g} % on Fs, Fc, vs" if spec.fit is None else f"fit {args.from_fit}"
         what = f"Monte Carlo {spec.monte_carlo} ({law}, seed {spec.seed})"
-    mode = "continuous" if args.rate is None else f"{args.rate:g} Hz"
+    mode = "continuous" if args.rate is None else f"{args.rate:g} Hz ({args.scheme})"
     if args.quantize is not None:
         mode += f", {args.quantize:g} counts"
     if args.noise:

@@ -44,11 +44,13 @@ from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.problem import ProblemAndGains
 
-__all__ = ["SCHEMES", "DiscreteController", "controller_output", "discrete_controller", "observer_step"]
+__all__ = ["DEFAULT_SCHEME", "SCHEMES", "DiscreteController", "controller_output", "discrete_controller", "observer_step"]
 
 #: The controller schemes: ``"zoh"`` (eq. 12 by zero-order hold, eq. 11 at the held state) and
 #: ``"implicit"`` (backward Euler with the friction estimate set-valued and implicit).
 SCHEMES = ("zoh", "implicit")
+#: The scheme of ``discrete_controller``, ``Sampling`` and the command line when none is given.
+DEFAULT_SCHEME = "zoh"
 
 
 def controller_output(
@@ -217,7 +219,9 @@ class DiscreteController:
             if imp.G.shape != (n, n) or imp.GL.shape != (n, m):
                 raise InputError(f"implicit has G {imp.G.shape}, GL {imp.GL.shape}; needs n = {n}, m = {m}")
             if deadzone > 0.0:
-                raise InputError("deadzone must be 0 with the implicit scheme (its observer sticks by itself)")
+                raise InputError(
+                    "`deadzone` must be 0 with the implicit scheme (its observer sticks by itself)"
+                )
             cr0, cr1 = branch_margins(self.friction, imp.b)
             set_(self, "_imp", (*imp.flat(), 1.0 / imp.b, 1.0 / cr0, 1.0 / cr1))
 
@@ -375,7 +379,7 @@ def discrete_controller(
     xh0: Any = None,
     compensation_gain: float = 1.0,
     deadzone: float = 0.0,
-    scheme: str = "zoh",
+    scheme: str | None = None,
 ) -> DiscreteController:
     """The sampled controller of ``design`` at ``rate`` [Hz] (module docstring).
 
@@ -390,10 +394,12 @@ def discrete_controller(
     compensation_gain, deadzone : float
         The lab remedies of ``frictobs simulate`` (outside Theorem 1); defaults are the paper's
         (the implicit scheme takes no dead-zone).
-    scheme : {"zoh", "implicit"}
+    scheme : {"zoh", "implicit"}, optional
         The step (module docstring): the ZOH observer with eq. (11), or the implicit
-        backward-Euler set-valued step of :mod:`frictobs.controller.implicit`.
+        backward-Euler set-valued step of :mod:`frictobs.controller.implicit` (default
+        :data:`DEFAULT_SCHEME`).
     """
+    scheme = DEFAULT_SCHEME if scheme is None else scheme
     if scheme not in SCHEMES:
         raise InputError(f"scheme must be one of {list(SCHEMES)}, received {scheme!r}")
     if not isinstance(design, ProblemAndGains):

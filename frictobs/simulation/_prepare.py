@@ -273,8 +273,8 @@ def prepare(
     if sampled and sampling.scheme == "implicit":
         if compensation.deadzone > 0.0:
             raise InputError(
-                "deadzone must be 0 with scheme='implicit' (its observer sticks by itself); "
-                "use scheme='zoh' for the dead-zone remedy"
+                "`deadzone` must be 0 with `scheme` = implicit (its observer sticks by itself); "
+                "use `scheme` = zoh for the dead-zone remedy"
             )
         imp = implicit_matrices(model.A, model.B, model.C, model.E, gains.L, gains.k, Ts)
     mb = _members(members, model, gains, h, sampled, explicit, imp)

@@ -93,7 +93,7 @@ def _setup(
         friction_step=i.friction_step, L=gains.L.tolist(), k=gains.k.tolist(), N=gains.N.ravel().tolist(),
         x0=z0[: p.n].tolist(), xhat0=z0[p.n :].tolist(), backend=p.backend, record_every=stride,
         max_steps=i.max_steps, divergence_bound=p.watch.zmax, envelope_caveat=p.env_caveat,
-        certified=certified, certificate_failures=tuple(failures),
+        certified=certified, certificate_failures=tuple(failures), scheme=s.scheme if s.sampled else None,
     )  # fmt: skip
 
 

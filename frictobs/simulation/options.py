@@ -92,7 +92,8 @@ class Sampling:
         The sampled controller's step (sampled mode; ignored in continuous time): ``"zoh"``
         (eq. 12 by zero-order hold, eq. 11 at the held state) or ``"implicit"`` (backward Euler
         with the friction estimate solved set-valued at the new friction argument,
-        :mod:`frictobs.controller.implicit`).
+        :mod:`frictobs.controller.implicit`); default (None)
+        :data:`frictobs.controller.discrete.DEFAULT_SCHEME`.
     """
 
     rate: float | None = None
@@ -100,11 +101,13 @@ class Sampling:
     gear_ratio: float = 1.0
     noise: float = 0.0
     seed: int | tuple[int, ...] | None = 0
-    scheme: str = "zoh"
+    scheme: str | None = None
 
     def __post_init__(self) -> None:
-        from frictobs.controller.discrete import SCHEMES
+        from frictobs.controller.discrete import DEFAULT_SCHEME, SCHEMES
 
+        if self.scheme is None:
+            _set(self, "scheme", DEFAULT_SCHEME)
         if self.scheme not in SCHEMES:
             raise InputError(f"scheme must be one of {list(SCHEMES)}, received {self.scheme!r}")
         if self.rate is not None:

@@ -62,6 +62,7 @@ class SimulationSetup:
     envelope_caveat: str
     certified: bool | None
     certificate_failures: tuple[str, ...] = ()
+    scheme: str | None = None  # the sampled controller's step ("zoh", "implicit"); None: continuous
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
