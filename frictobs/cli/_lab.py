@@ -7,7 +7,7 @@ import argparse
 
 from frictobs.cli._common import finite_float, positive_float
 
-__all__ = ["add_lab_arguments", "lab_report_of", "refuse_if_sampled_fails"]
+__all__ = ["add_lab_arguments", "implicit_certificate_of", "lab_report_of", "refuse_if_sampled_fails"]
 
 
 def add_lab_arguments(parser: argparse.ArgumentParser) -> None:
@@ -44,6 +44,16 @@ def lab_report_of(problem, gains, args: argparse.Namespace):
     if args.quantize is not None and args.rate is None:
         raise InputError("--quantize needs --rate (the noise RMS is that of the sampled controller)")
     return lab_report(problem, gains, rate=args.rate, quantize=args.quantize, gear_ratio=args.gear_ratio)
+
+
+def implicit_certificate_of(problem, gains, beta: float, rate: float | None):
+    """The :class:`frictobs.controller.implicit.ImplicitCertificate` at ``rate`` (None without one)."""
+    from frictobs.controller.implicit import implicit_certificate
+
+    if rate is None:
+        return None
+    p = problem.plant
+    return implicit_certificate(p.A, p.B, p.C, p.E, gains.L, gains.k, beta=beta, lam=problem.lam, rate=rate)
 
 
 def refuse_if_sampled_fails(report, *, what: str) -> None:

@@ -15,7 +15,7 @@ import sys
 
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
 from frictobs.cli._flags import as_flags, option_flags
-from frictobs.cli._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
+from frictobs.cli._lab import add_lab_arguments, implicit_certificate_of, lab_report_of, refuse_if_sampled_fails
 from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "format_design", "run"]
@@ -297,7 +297,10 @@ def run(args: argparse.Namespace) -> int:
     if warning:
         sys.stderr.write(warning + "\n")
     knee, knee_note = _knee(design, args, cache)
+    implicit = implicit_certificate_of(design.problem, design.gains, design.beta, args.rate)
     out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict(), "defaults_used": defaults}
+    if implicit is not None:
+        out["implicit_certificate"] = implicit.to_dict()
     if limited is not None:
         out["noise_limit"] = limited.to_dict()
     if knee is not None:
@@ -317,7 +320,8 @@ def run(args: argparse.Namespace) -> int:
     text = format_design(design, lam_note=lam_note, defaults=defaults, noise_limit=limited)
     lines = text.split("\n")
     at = next(i for i, line in enumerate(lines) if line.startswith("  P  "))
-    extra = [as_flags(line) for line in lab.lines()] + ([_knee_line(knee)] if knee is not None else [])
+    extra = [as_flags(line) for line in lab.lines()] + ([] if implicit is None else implicit.lines())
+    extra += [_knee_line(knee)] if knee is not None else []
     extra += [f"  note         {as_flags(knee_note)}"] if knee_note is not None else []
     print("\n".join(lines[:at] + extra + lines[at:]))
     if args.out is not None:

@@ -12,7 +12,7 @@ import argparse
 
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json
 from frictobs.cli._flags import as_flags
-from frictobs.cli._lab import add_lab_arguments, lab_report_of, refuse_if_sampled_fails
+from frictobs.cli._lab import add_lab_arguments, implicit_certificate_of, lab_report_of, refuse_if_sampled_fails
 from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "run"]
@@ -113,15 +113,20 @@ def run(args: argparse.Namespace) -> int:
     if args.rate is not None and v.N is None:
         raise InputError("--rate needs --N (the sampled loop includes the feedback)")
     lab = lab_report_of(v.problem, v.gains, args) if v.theorem1 else None
+    implicit = None
+    if lab is not None and v.certificate is not None and v.certificate_report.passed:
+        implicit = implicit_certificate_of(v.problem, v.gains, v.certificate.beta, args.rate)
     if args.plot is not None:
         from frictobs.plotting.certificate import plot_verification
 
         plot_verification(v, path=args.plot)
     commit_outputs()  # the figure in place before the summary says it was written
     if args.json:
-        print_json({**v.to_dict(), "lab": None if lab is None else lab.to_dict()})
+        print_json({**v.to_dict(), "lab": None if lab is None else lab.to_dict(),
+                    "implicit_certificate": None if implicit is None else implicit.to_dict()})  # fmt: skip
     else:
-        print("\n".join(_lines(v) + ([] if lab is None else [as_flags(line) for line in lab.lines()])))
+        lab_lines = [] if lab is None else [as_flags(line) for line in lab.lines()]
+        print("\n".join(_lines(v) + lab_lines + ([] if implicit is None else implicit.lines())))
         if args.plot is not None:
             print(f"  wrote figure {args.plot}")
     if lab is not None:

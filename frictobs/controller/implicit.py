@@ -52,9 +52,11 @@ from frictobs.model.friction import FrictionModel
 
 __all__ = [
     "INCLUSION_MAXIT",
+    "ImplicitCertificate",
     "ImplicitMatrices",
     "branch_margins",
     "contraction_factor",
+    "implicit_certificate",
     "implicit_matrices",
     "implicit_step",
     "inclusion",
@@ -284,3 +286,77 @@ def implicit_step(G, GB, GL, H, kv, N, fc, b, ib, icr0, icr1, xh, y, u_prev, xo)
         xo[j] = xo[j] - GB[j] * f
         ulin += N[j] * xo[j]
     return ulin, f, v
+
+
+@dataclass(frozen=True)
+class ImplicitCertificate:
+    """The discrete certificate of the implicit scheme at one rate (module docstring).
+
+    Attributes
+    ----------
+    rate : float
+        Sample rate [Hz]; ``h = 1 / rate``.
+    beta : float
+        The design's certified decay rate [1/s] (``P M + M'P + 2 beta P <= 0``, ``B'P = H``).
+    factor : float
+        ``1 / (1 + 2 beta h)``: ``V(e+) <= factor V(e)`` per sample, ``V = e'Pe``.
+    b : float
+        ``h H (I - h (A - L C))^-1 B`` (> 0).
+    margin : float
+        ``1 + b lambda`` (> 0) for the certified lambda.
+    """
+
+    rate: float
+    beta: float
+    factor: float
+    b: float
+    margin: float
+
+    @property
+    def scope(self) -> str:
+        return (
+            "the implicit scheme's discrete observer error map e = x - xh against a plant stepped by "
+            "the same backward Euler, for every friction whose incremental slope is >= lambda; against "
+            "the continuous plant it is an input-to-state statement (the intersample friction and the "
+            "encoder quantum enter as a disturbance; no bound is stated here)"
+        )
+
+    def lines(self) -> list[str]:
+        """Readable lines, labelled as the synthesize and verify summaries."""
+        return [
+            f"  implicit     at {self.rate:g} Hz: V(e+) <= V(e) / (1 + 2 beta h) = {self.factor:.9g} V(e) per "
+            f"sample (V = e'Pe; b = {self.b:.6g}, 1 + b lambda = {self.margin:.6g} > 0)",
+            f"    scope      {self.scope}",
+        ]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"rate": self.rate, "beta": self.beta, "factor": self.factor, "b": self.b,
+                "margin": self.margin, "scope": self.scope}  # fmt: skip
+
+
+def implicit_certificate(
+    A: Any, B: Any, C: Any, E: Any, L: Any, k: Any, *, beta: float, lam: float, rate: float
+) -> ImplicitCertificate:
+    """The contraction of the implicit error map at ``rate`` for a design certified at ``beta``
+    with sector constant ``lam`` (its ``P`` must satisfy the decay LMI and ``B'P = H``, which the
+    design's re-check establishes; ``b > 0`` and ``1 + b lam > 0`` are checked here).
+
+    Raises
+    ------
+    InputError
+        ``rate`` not finite and positive, or ``1 + b lam <= 0``.
+    StructureError
+        ``b <= 0`` (T is not SPR).
+    """
+    r = float(rate)
+    if not (math.isfinite(r) and r > 0.0):
+        raise InputError(f"rate must be finite and > 0, received {rate!r}")
+    mats = implicit_matrices(A, B, C, E, L, k, 1.0 / r)
+    margin = 1.0 + mats.b * float(lam)
+    if not margin > 0.0:
+        raise InputError(
+            f"1 + b lambda = {margin:.4g} <= 0 at {r:g} Hz (b = {mats.b:.4g}, lambda = {lam:.4g}): "
+            "T(1/h) = b / (1 + b lambda) is not positive, so T is not SPR for these gains"
+        )
+    return ImplicitCertificate(rate=r, beta=float(beta), factor=contraction_factor(beta, 1.0 / r), b=mats.b,
+                               margin=margin)  # fmt: skip
