@@ -15,7 +15,12 @@ import sys
 
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
 from frictobs.cli._flags import as_flags, option_flags
-from frictobs.cli._lab import add_lab_arguments, implicit_certificate_of, lab_report_of, refuse_if_sampled_fails
+from frictobs.cli._lab import (
+    add_lab_arguments,
+    implicit_certificate_of,
+    lab_report_of,
+    refuse_if_sampled_fails,
+)
 from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "format_design", "run"]

@@ -44,7 +44,14 @@ from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.problem import ProblemAndGains
 
-__all__ = ["DEFAULT_SCHEME", "SCHEMES", "DiscreteController", "controller_output", "discrete_controller", "observer_step"]
+__all__ = [
+    "DEFAULT_SCHEME",
+    "SCHEMES",
+    "DiscreteController",
+    "controller_output",
+    "discrete_controller",
+    "observer_step",
+]
 
 #: The controller schemes: ``"zoh"`` (eq. 12 by zero-order hold, eq. 11 at the held state) and
 #: ``"implicit"`` (backward Euler with the friction estimate set-valued and implicit).

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from frictobs.controller.compensation import FR_FS, magnitude_slope
+from frictobs.controller.compensation import FR_FS, magnitude, magnitude_slope
 from frictobs.errors import InputError, StructureError
 from frictobs.model.friction import FrictionModel
 
@@ -119,10 +119,15 @@ class ImplicitMatrices:
             except (TypeError, ValueError) as exc:
                 raise InputError(f"{source}: implicit.{key} is malformed ({exc})") from None
             if a.shape != shape or not np.all(np.isfinite(a)):
-                raise InputError(f"{source}: implicit.{key} must be finite of shape {shape}, received {a.shape}")
+                raise InputError(
+                    f"{source}: implicit.{key} must be finite of shape {shape}, received {a.shape}"
+                )
             a.setflags(write=False)
             arrays[key] = a
-        h, b = _finite_positive(data["h"], "implicit.h", source), _finite_positive(data["b"], "implicit.b", source)
+        h, b = (
+            _finite_positive(data["h"], "implicit.h", source),
+            _finite_positive(data["b"], "implicit.b", source),
+        )
         return cls(h=h, b=b, **arrays)
 
 
@@ -254,13 +259,13 @@ def inclusion(fc: Any, a: float, b: float, ib: float, icr0: float, icr1: float) 
             if not (sn > lo and sn < hi):
                 break  # the bracket is two adjacent doubles
         s = sn
-    f = (aa - s) * ib  # = g_b(s) by the step equation, to rounding
+    f = magnitude(fc, br, s)  # g_b at the root (not (|a| - s) / b, which cancels for small b)
     if br == 0:
         return s, f
     return -s, -f
 
 
-def implicit_step(G, GB, GL, H, kv, N, fc, b, ib, icr0, icr1, xh, y, u_prev, xo):  # noqa: ANN001, ANN201
+def implicit_step(G, GB, GL, H, kv, N, fc, b, ib, icr0, icr1, xh, y, u_prev, xo):
     """One implicit sample (module docstring): writes xh+ into ``xo``, returns ``(N xh+, f, v)``.
 
     ``G`` (n*n), ``GL`` (n*m) flat row-major, ``GB``, ``H``, ``N`` (n), ``kv`` (m), ``xh`` the
@@ -324,8 +329,8 @@ class ImplicitCertificate:
     def lines(self) -> list[str]:
         """Readable lines, labelled as the synthesize and verify summaries."""
         return [
-            f"  implicit     at {self.rate:g} Hz: V(e+) <= V(e) / (1 + 2 beta h) = {self.factor:.9g} V(e) per "
-            f"sample (V = e'Pe; b = {self.b:.6g}, 1 + b lambda = {self.margin:.6g} > 0)",
+            f"  implicit     at {self.rate:g} Hz: V(e+) <= V(e) / (1 + 2 beta h) = {self.factor:.9g} V(e) "
+            f"per sample (V = e'Pe; b = {self.b:.6g}, 1 + b lambda = {self.margin:.6g} > 0)",
             f"    scope      {self.scope}",
         ]
 

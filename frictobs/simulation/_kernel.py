@@ -274,10 +274,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                 vh += kv[io] * cx
         w = 0.0
         if comp_on:
-            if loop.implicit:
-                w = fimp * comp_gain
-            else:
-                w = compensation(fc, vh, ulc, deadzone, comp_gain)
+            w = fimp * comp_gain if loop.implicit else compensation(fc, vh, ulc, deadzone, comp_gain)
         u = ulin + w
         u_prev = u
         inp = u if sampled else w
@@ -572,7 +569,7 @@ def kernels(backend: str) -> Kernels:
         mag = inline(_rebound(magnitude, stribeck_shape=shape))
         slope = inline(_rebound(magnitude_slope, stribeck_shape=shape))
         comp = inline(_rebound(compensation, magnitude=mag))
-        incl = jit(_rebound(inclusion, magnitude_slope=slope))
+        incl = jit(_rebound(inclusion, magnitude=mag, magnitude_slope=slope))
         istep = jit(_rebound(implicit_step, inclusion=incl))
         run = jit(
             _rebound(run_chunk, magnitude=mag, magnitude_slope=slope, compensation=comp, implicit_step=istep)
