@@ -320,3 +320,94 @@ def test_item3_synthesize_and_verify_report_the_factor_and_its_scope(capsys, des
                          "--rate", "5000", "--json")  # fmt: skip
     data = json.loads(out)
     assert data["implicit_certificate"]["factor"] == pytest.approx(factor, rel=1e-8)
+
+
+# --- item 2: the export of the implicit scheme (C header and JSON) ----------------------------------
+def _compile(tmp_path, header: str, flags: tuple[str, ...], prefix: str = "frictobs"):
+    import shutil
+    import subprocess
+
+    cc = shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler (cc) on this machine: the header cannot be compiled here")
+    (tmp_path / "ctl.h").write_text(header)
+    (tmp_path / "main.c").write_text(
+        '#include <stdio.h>\n#include <stdlib.h>\n#include "ctl.h"\n'
+        f"int main(void)\n{{\n    {prefix}_state s;\n    double y;\n    {prefix}_reset(&s);\n"
+        f'    while (scanf("%lf", &y) == 1) printf("%.17g\\n", {prefix}_step(&s, y));\n    return 0;\n}}\n'
+    )
+    cmd = [cc, *flags, "-Wall", "-Wextra", "-pedantic", "-Werror", "-O2", "main.c", "-o", "ctl", "-lm"]
+    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+
+    def run_c(ys):
+        feed = "\n".join(f"{v:.17g}" for v in ys) + "\n"
+        out = subprocess.run([str(tmp_path / "ctl")], input=feed, capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0, out.stderr
+        return np.array([float(v) for v in out.stdout.split()])
+
+    return run_c
+
+
+@pytest.mark.parametrize("flags", [("-std=c99",), ("-std=gnu99", "-ffp-contract=off", "-D_GNU_SOURCE")])
+def test_item2_c_header_of_the_implicit_scheme_equals_step_and_simulator_bit_for_bit(
+    design, implicit_run, tmp_path, flags
+):
+    from frictobs.io.c_header import c_header
+
+    r = implicit_run
+    ctl = discrete_controller(design, RATE, xh0=FIG4_XHAT0, scheme="implicit")
+    header = c_header(ctl, summary="implicit test")
+    assert "frictobs_inclusion_" in header and "FROBS_PHI" not in header
+    run_c = _compile(tmp_path, header, flags)
+    ys = r.y_meas[:, 0]
+    u_c = run_c(ys)
+    assert u_c.size == ys.size == 50001
+    assert np.array_equal(u_c, ctl.run(ys)), float(np.max(np.abs(u_c - ctl.run(ys))))
+    assert np.array_equal(u_c, r.u)
+
+
+def test_item2_implicit_header_with_a_prefix_and_a_rational_two_sided_friction(arm, tmp_path):
+    """Another friction form (rational, delta = 2, viscous) and a prefix: still the step's torques."""
+    from frictobs.io.c_header import c_header
+    from frictobs.model.plant import Plant
+
+    fr = FrictionModel(StribeckBranch(Fs=0.5, Fc=0.35, vs=0.1, delta=2.0, Fv=0.01, form="rational"),
+                       StribeckBranch(Fs=0.45, Fc=0.3, vs=0.05, delta=1.5, Fv=0.0, form="exp"))  # fmt: skip
+    plant = Plant(A=arm.A, B=arm.B, C=arm.C, E=arm.E, friction=fr, name="rational arm")
+    d = arm_design(plant, 98.0, (100.0, 80.0))
+    s = Sampling(rate=2000.0, quantize=20000, scheme="implicit")
+    r = simulate_design(d, sampling=s, T=3.0)
+    ctl = discrete_controller(d, 2000.0, xh0=FIG4_XHAT0, scheme="implicit")
+    u_py = ctl.run(r.y_meas[:, 0])
+    assert np.array_equal(u_py, r.u)
+    run_c = _compile(tmp_path, c_header(ctl, prefix="axis1"), ("-std=c99",), prefix="axis1")
+    u_c = run_c(r.y_meas[:, 0])
+    # pow() of the C library may differ from numpy's in the last bit for delta != 1
+    assert np.max(np.abs(u_c - u_py) / np.maximum(np.abs(u_py), 1e-300)) <= 1e-12
+    assert np.any(r.v_hat > 0) and np.any(r.v_hat < 0) and np.any(r.v_hat == 0)
+
+
+def test_item2_json_of_the_implicit_scheme_reloads_bit_for_bit(design, implicit_run, tmp_path, capsys):
+    from frictobs.io.export import load_controller
+
+    path = tmp_path / "d.json"
+    path.write_text(design.to_json())
+    out = tmp_path / "ctl.json"
+    code, text, err = run(capsys, "export", "--design", str(path), "--rate", "5000", "--format", "json",
+                          "--scheme", "implicit", "--out", str(out), "--xhat0", "-1.5", "0")  # fmt: skip
+    assert code == 0, err
+    assert "implicit scheme" in text
+    data = json.loads(out.read_text())
+    assert data["scheme"] == "implicit" and set(data["implicit"]) == {"h", "G", "GB", "GL", "H", "b"}
+    imp = data["certificate"]["implicit_certificate"]
+    assert imp["factor"] == pytest.approx(1.0 / (1.0 + 2.0 * design.beta / RATE), rel=1e-15)
+    loaded = load_controller(out)
+    assert loaded.scheme == "implicit"
+    ys = implicit_run.y_meas[:, 0]
+    assert np.array_equal(loaded.run(ys), implicit_run.u)
+    data["implicit"]["G"] = [[1.0, 0.0]]
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    with pytest.raises(InputError, match="implicit.G"):
+        load_controller(bad)

@@ -247,6 +247,13 @@ class DiscreteController:
         return "zoh" if self.implicit is None else "implicit"
 
     @property
+    def implicit_constants(self) -> tuple[float, float, float]:
+        """``(1 / b, 1 / (1 + b lambda+), 1 / (1 + b lambda-))`` of the implicit step (as it uses them)."""
+        if self.implicit is None:
+            raise InputError("implicit_constants: the controller's scheme is 'zoh'")
+        return self._imp[4], self._imp[5], self._imp[6]
+
+    @property
     def Ts(self) -> float:
         """Sample period 1 / rate [s]."""
         return 1.0 / self.rate

@@ -133,6 +133,140 @@ def _magnitude(prefix: str, name: str) -> list[str]:
     ]
 
 
+def _magnitude_slope(prefix: str, name: str) -> list[str]:
+    """g and dg/ds of a branch, the operations of ``compensation.magnitude_slope`` in its order."""
+    return [
+        f"static inline double {name}(double s, double *dg)",
+        "{",
+        f"    double g = {prefix}_FC + {prefix}_FV * s;",
+        f"    *dg = {prefix}_FV;",
+        f"    if ({prefix}_FS != {prefix}_FC) {{",
+        f"        double uu = s * {prefix}_IVS, ud = uu, dud = 1.0, sh, dsh;",
+        f"        if ({prefix}_DELTA != 1.0) {{",
+        f"            ud = pow(uu, {prefix}_DELTA);",
+        f"            dud = {prefix}_DELTA * pow(uu, {prefix}_DELTA - 1.0);",
+        "        }",
+        f"        sh = frictobs_shape_(ud, {prefix}_RATIONAL);",
+        f"        dsh = {prefix}_RATIONAL ? -dud * sh * sh : -dud * sh;",
+        f"        g += ({prefix}_FS - {prefix}_FC) * sh;",
+        f"        *dg += ({prefix}_FS - {prefix}_FC) * dsh * {prefix}_IVS;",
+        "    }",
+        "    return g;",
+        "}",
+    ]
+
+
+def _implicit_parts(ctl: DiscreteController, ydecl: str, yval: str) -> tuple[list[str], list[str], list[str]]:
+    """(constants, state fields and reset, functions) of the implicit scheme's header."""
+    from frictobs.controller.implicit import INCLUSION_MAXIT
+
+    imp = ctl.implicit
+    n, m = ctl.n, ctl.m
+    ib, icr0, icr1 = ctl.implicit_constants
+    consts = [
+        f"static const double FROBS_G[{n * n}] = {_vec(imp.G.ravel())}; /* (I - h (A - L C))^-1, row-major */",
+        f"static const double FROBS_GB[{n}] = {_vec(imp.GB)}; /* h G B */",
+        f"static const double FROBS_GL[{n * m}] = {_vec(imp.GL.ravel())}; /* h G L, row-major */",
+        f"static const double FROBS_H[{n}] = {_vec(imp.H)}; /* E - k C */",
+        f"static const double FROBS_K[{m}] = {_vec(ctl.k)};",
+        f"static const double FROBS_NF[{n}] = {_vec(ctl.N.ravel())};",
+        f"static const double FROBS_XH0[{n}] = {_vec(ctl.xh0)};",
+        f"#define FROBS_B {_g(imp.b)}  /* b = H GB > 0 */",
+        f"#define FROBS_IB {_g(ib)}  /* 1 / b */",
+        f"#define FROBS_ICR0 {_g(icr0)}  /* 1 / (1 + b lambda+) */",
+        f"#define FROBS_ICR1 {_g(icr1)}  /* 1 / (1 + b lambda-) */",
+        f"#define FROBS_MAXIT {INCLUSION_MAXIT}",
+    ]
+    state = [
+        "typedef struct {",
+        "    double xh[FROBS_N]; /* observer state */",
+        "    double u; /* torque held over the last period */",
+        "} frictobs_state;",
+    ]
+    funcs = [
+        *_magnitude_slope("FROBS_POS", "frictobs_gspos_"),
+        "",
+        *_magnitude_slope("FROBS_NEG", "frictobs_gsneg_"),
+        "",
+        "/* v = a - b f, f in F(v): stick (v = 0, f = a / b) or the root of s + b g(s) = |a|. */",
+        "static inline double frictobs_inclusion_(double a, double *fout)",
+        "{",
+        "    double aa, lo, hi, s, g, dg, phi, sn, f;",
+        "    int br, it;",
+        "    if (a != a) {",
+        "        *fout = a;",
+        "        return a;",
+        "    }",
+        "    if (a <= FROBS_B * FROBS_POS_FS && a >= -FROBS_B * FROBS_NEG_FS) {",
+        "        *fout = a * FROBS_IB;",
+        "        return 0.0;",
+        "    }",
+        "    br = a > 0.0 ? 0 : 1;",
+        "    aa = fabs(a);",
+        "    lo = 0.0;",
+        "    hi = (aa - FROBS_B * (br == 0 ? FROBS_POS_FS : FROBS_NEG_FS)) * (br == 0 ? FROBS_ICR0 : FROBS_ICR1);",
+        "    s = hi;",
+        "    for (it = 0; it < FROBS_MAXIT; ++it) {",
+        "        g = br == 0 ? frictobs_gspos_(s, &dg) : frictobs_gsneg_(s, &dg);",
+        "        phi = s + FROBS_B * g - aa;",
+        "        if (fabs(phi) <= 4.5e-16 * aa) break;",
+        "        if (phi > 0.0) hi = s;",
+        "        else lo = s;",
+        "        sn = s - phi / (1.0 + FROBS_B * dg);",
+        "        if (sn > lo && sn < hi && fabs(sn - s) <= 4.5e-16 * hi) {",
+        "            s = sn;",
+        "            break;",
+        "        }",
+        "        if (!(sn > lo && sn < hi)) {",
+        "            sn = 0.5 * (lo + hi);",
+        "            if (!(sn > lo && sn < hi)) break;",
+        "        }",
+        "        s = sn;",
+        "    }",
+        "    f = br == 0 ? frictobs_gpos_(s) : frictobs_gneg_(s);",
+        "    if (br == 0) {",
+        "        *fout = f;",
+        "        return s;",
+        "    }",
+        "    *fout = -f;",
+        "    return -s;",
+        "}",
+        "",
+        "static inline void frictobs_reset(frictobs_state *s)",
+        "{",
+        "    int j;",
+        "    for (j = 0; j < FROBS_N; ++j) s->xh[j] = FROBS_XH0[j];",
+        "    s->u = 0.0;",
+        "}",
+        "",
+        "/* One sample: y measured now; the observer steps to now (backward Euler with y and the held",
+        " * torque), returns the torque u [N m] to hold over the next period. */",
+        f"static inline double frictobs_step(frictobs_state *s, {ydecl})",
+        "{",
+        "    double a = 0.0, f, ulin = 0.0, u, xn[FROBS_N];",
+        "    int j, jj, io;",
+        f"    for (io = 0; io < FROBS_M; ++io) a += FROBS_K[io] * {yval};",
+        "    for (j = 0; j < FROBS_N; ++j) {",
+        "        double acc = FROBS_GB[j] * s->u;",
+        "        for (jj = 0; jj < FROBS_N; ++jj) acc += FROBS_G[j * FROBS_N + jj] * s->xh[jj];",
+        f"        for (io = 0; io < FROBS_M; ++io) acc += FROBS_GL[j * FROBS_M + io] * {yval};",
+        "        xn[j] = acc;",
+        "        a += FROBS_H[j] * acc;",
+        "    }",
+        "    (void)frictobs_inclusion_(a, &f);",
+        "    for (j = 0; j < FROBS_N; ++j) {",
+        "        xn[j] = xn[j] - FROBS_GB[j] * f;",
+        "        ulin += FROBS_NF[j] * xn[j];",
+        "    }",
+        "    u = ulin + f * FROBS_COMP_GAIN;",
+        "    for (j = 0; j < FROBS_N; ++j) s->xh[j] = xn[j];",
+        "    s->u = u;",
+        "    return u;",
+        "}",
+    ]
+    return consts, state, funcs
+
+
 def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAULT_PREFIX) -> str:
     """The C99 header of ``ctl`` (module docstring).
 
@@ -160,6 +294,8 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
     ydecl = "double y" if m == 1 else "const double y[FROBS_M]"
     yval = "y" if m == 1 else "y[io]"
     notes = [_comment_text(line) for line in str(summary).splitlines()]
+    if ctl.implicit is not None:
+        return _finish(_implicit_header(ctl, notes, ydecl, yval), prefix)
     out = [
         "/* frictobs discrete-time observer-based friction compensator (eq. 10-12), generated.",
         f" * plant: {_comment_text(ctl.name)}",
@@ -250,6 +386,61 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         "#endif /* FROBS_CONTROLLER_H */",
         "",
     ]
-    header = _renamed("\n".join(out), prefix)
+    return _finish(out, prefix)
+
+
+def _finish(lines: list[str], prefix: str) -> str:
+    header = _renamed("\n".join(lines), prefix)
     _check_names(header, prefix)
     return header
+
+
+def _implicit_header(ctl: DiscreteController, notes: list[str], ydecl: str, yval: str) -> list[str]:
+    """The header of the implicit scheme (:mod:`frictobs.controller.implicit`), line by line."""
+    consts, state, funcs = _implicit_parts(ctl, ydecl, yval)
+    return [
+        "/* frictobs discrete-time observer-based friction compensator, implicit scheme, generated.",
+        f" * plant: {_comment_text(ctl.name)}",
+        f" * rate {_g(ctl.rate)} Hz (h = {_g(ctl.Ts)} s), n = {ctl.n} states, m = {ctl.m} output(s).",
+        " * Per sample: r = G xh + GB u_prev + GL y, a = H r + k y; v = a - b f with f in F(v) (stick:",
+        " * v = 0, f = a / b when -b Fs- <= a <= b Fs+; else the root of s + b g(s) = |a| by Newton",
+        " * safeguarded by bisection); xh = r - GB f, u = N xh + c f.",
+        " * The operations are those of frictobs' step, in the same order: compile as C99 without",
+        " * -ffast-math and without FMA contraction (-ffp-contract=off) to keep them so.",
+        *[f" * {line}".rstrip() for line in notes],
+        " */",
+        "#ifndef FROBS_CONTROLLER_H",
+        "#define FROBS_CONTROLLER_H",
+        "",
+        "#include <math.h>",
+        "",
+        f"#define FROBS_N {ctl.n}",
+        f"#define FROBS_M {ctl.m}",
+        f"#define FROBS_RATE {_g(ctl.rate)}  /* [Hz] */",
+        f"#define FROBS_COMP_GAIN {_g(ctl.compensation_gain)}  /* c, 1: as certified */",
+        "#define FROBS_SIXTH " + _g(1.0 / 6.0),
+        "",
+        "/* positive branch g+ (v > 0) and negative branch g- (v < 0), eq. (28)-(30) */",
+        *_branch("FROBS_POS", ctl.friction.positive),
+        *_branch("FROBS_NEG", ctl.friction.negative),
+        "",
+        *consts,
+        "",
+        *state,
+        "",
+        "static inline double frictobs_shape_(double ud, int rational)",
+        "{",
+        "    if (rational) return 1.0 / (1.0 + ud);",
+        "    if (ud < 1e-4) return 1.0 - ud * (1.0 - ud * (0.5 - ud * FROBS_SIXTH));",
+        "    return exp(-ud);",
+        "}",
+        "",
+        *_magnitude("FROBS_POS", "frictobs_gpos_"),
+        "",
+        *_magnitude("FROBS_NEG", "frictobs_gneg_"),
+        "",
+        *funcs,
+        "",
+        "#endif /* FROBS_CONTROLLER_H */",
+        "",
+    ]

@@ -35,12 +35,26 @@ def certificate_summary(design: Any, ctl: DiscreteController) -> dict[str, Any]:
     from frictobs.analysis.sampled import sampled_check
 
     check = sampled_check(design.problem, design.gains, rate=ctl.rate)
-    not_covered = [
-        f"sampling at {ctl.rate:g} Hz with zero-order hold (Theorem 1 is a continuous-time result); "
-        f"the sampled-data check is a linear test with the friction at its sector slope, "
-        "not a proof",
-        "quantisation and noise of the measured position",
-    ]
+    implicit = None
+    if ctl.scheme == "implicit":
+        from frictobs.controller.implicit import implicit_certificate
+
+        p = design.plant
+        implicit = implicit_certificate(
+            p.A, p.B, p.C, p.E, design.L, design.k, beta=design.beta, lam=design.lam, rate=ctl.rate
+        )
+        not_covered = [
+            f"the continuous plant between the samples at {ctl.rate:g} Hz: the implicit error map's "
+            "contraction (implicit_certificate) is proven against a plant stepped by the same backward "
+            "Euler; against the continuous plant it is an input-to-state statement, no bound stated",
+        ]
+    else:
+        not_covered = [
+            f"sampling at {ctl.rate:g} Hz with zero-order hold (Theorem 1 is a continuous-time result); "
+            f"the sampled-data check is a linear test with the friction at its sector slope, "
+            "not a proof",
+        ]
+    not_covered.append("quantisation and noise of the measured position")
     if ctl.compensation_gain != 1.0:
         not_covered.append(f"compensation gain c = {ctl.compensation_gain:g} != 1 (eq. 11 scaled)")
     if ctl.deadzone > 0.0:
@@ -61,19 +75,30 @@ def certificate_summary(design: Any, ctl: DiscreteController) -> dict[str, Any]:
         "does_not_cover": not_covered,
         "sampled_check": check.to_dict(),
         "sampled_check_text": check.describe(),
+        **({} if implicit is None else {"implicit_certificate": implicit.to_dict()}),
     }
 
 
 def export_dict(design: Any, ctl: DiscreteController) -> dict[str, Any]:
     """The JSON object of ``frictobs export --format json``."""
-    return {
-        "format": FORMAT,
-        "equations": {
+    if ctl.scheme == "implicit":
+        equations = {
+            "r": "r = G xh + GB u_prev + GL y, G = (I - Ts (A - L C))^-1, GB = Ts G B, GL = Ts G L",
+            "v": "a = H r + k y (H = E - k C); v = a - b f, f in F(v), b = H GB: v = 0, f = a / b when "
+            "-b Fs- <= a <= b Fs+, else the root of |v| + b g(|v|) = |a| on the side of sign(a)",
+            "xh": "xh <- r - GB f",
+            "u": "u = N xh + c f (held over the next period; it is u_prev of the next sample)",
+        }
+    else:
+        equations = {
             "z": "z = E xh + k (y - C xh)  (eq. 10)",
             "u": "u = N xh + c F(z), F(z) = g+(z) (z > 0), -g-(-z) (z < 0), "
             "min(max(N xh, -Fs-), Fs+) (z = 0)",
             "xh": "xh <- Phi xh + Gam y  (ZOH of eq. 12 with y held: Phi = exp((A + B N - L C) Ts))",
-        },
+        }
+    return {
+        "format": FORMAT,
+        "equations": equations,
         **ctl.to_dict(),
         "L": design.L.tolist(),
         "units": {"rate": "Hz", "Ts": "s", "u": "N m", "deadzone": "rad/s"},
@@ -100,6 +125,12 @@ def summary_lines(data: dict[str, Any]) -> list[str]:
         "does not cover: " + "; ".join(cert["does_not_cover"]),
         f"sampled-data check: {str(sc['verdict']).upper()} {cert['sampled_check_text']}",
     ]
+    imp = cert.get("implicit_certificate")
+    if imp is not None:
+        lines.append(
+            f"implicit scheme: V(e+) <= V(e) / (1 + 2 beta h) = {imp['factor']:.9g} V(e) per sample "
+            f"(V = e'Pe); scope: {imp['scope']}"
+        )
     out: list[str] = []
     for line in lines:  # wrap at ~96 columns
         words, cur = line.split(), ""
