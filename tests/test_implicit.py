@@ -409,5 +409,5 @@ def test_item2_json_of_the_implicit_scheme_reloads_bit_for_bit(design, implicit_
     data["implicit"]["G"] = [[1.0, 0.0]]
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(data))
-    with pytest.raises(InputError, match="implicit.G"):
+    with pytest.raises(InputError, match=r"implicit\.G"):
         load_controller(bad)

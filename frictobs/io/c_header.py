@@ -164,10 +164,11 @@ def _implicit_parts(ctl: DiscreteController, ydecl: str, yval: str) -> tuple[lis
     n, m = ctl.n, ctl.m
     ib, icr0, icr1 = ctl.implicit_constants
     consts = [
-        f"static const double FROBS_G[{n * n}] = {_vec(imp.G.ravel())}; /* (I - h (A - L C))^-1, row-major */",
-        f"static const double FROBS_GB[{n}] = {_vec(imp.GB)}; /* h G B */",
-        f"static const double FROBS_GL[{n * m}] = {_vec(imp.GL.ravel())}; /* h G L, row-major */",
-        f"static const double FROBS_H[{n}] = {_vec(imp.H)}; /* E - k C */",
+        "/* G = (I - h (A - L C))^-1 and GL = h G L row-major, GB = h G B, H = E - k C */",
+        f"static const double FROBS_G[{n * n}] = {_vec(imp.G.ravel())};",
+        f"static const double FROBS_GB[{n}] = {_vec(imp.GB)};",
+        f"static const double FROBS_GL[{n * m}] = {_vec(imp.GL.ravel())};",
+        f"static const double FROBS_H[{n}] = {_vec(imp.H)};",
         f"static const double FROBS_K[{m}] = {_vec(ctl.k)};",
         f"static const double FROBS_NF[{n}] = {_vec(ctl.N.ravel())};",
         f"static const double FROBS_XH0[{n}] = {_vec(ctl.xh0)};",
@@ -204,7 +205,8 @@ def _implicit_parts(ctl: DiscreteController, ydecl: str, yval: str) -> tuple[lis
         "    br = a > 0.0 ? 0 : 1;",
         "    aa = fabs(a);",
         "    lo = 0.0;",
-        "    hi = (aa - FROBS_B * (br == 0 ? FROBS_POS_FS : FROBS_NEG_FS)) * (br == 0 ? FROBS_ICR0 : FROBS_ICR1);",
+        "    hi = (aa - FROBS_B * (br == 0 ? FROBS_POS_FS : FROBS_NEG_FS))",
+        "         * (br == 0 ? FROBS_ICR0 : FROBS_ICR1); /* phi(hi) >= 0 */",
         "    s = hi;",
         "    for (it = 0; it < FROBS_MAXIT; ++it) {",
         "        g = br == 0 ? frictobs_gspos_(s, &dg) : frictobs_gsneg_(s, &dg);",
