@@ -502,11 +502,12 @@ _prange = range
 
 
 class Kernels(NamedTuple):
-    """The single-run and the batch kernel of one backend, and the compensation they compile."""
+    """The single-run and the batch kernel of one backend, and the controller steps they compile."""
 
     run_chunk: Any
     batch_chunk: Any
     compensation: Any
+    implicit_step: Any
 
 
 def _rebound(fn: Any, **names: Any) -> Any:
@@ -560,7 +561,7 @@ def kernels(backend: str) -> Kernels:
     """The kernels of ``backend``: ``"python"`` (the plain functions) or ``"numba"`` (compiled
     on first use, ``cache=True``, so later processes load them from numba's cache)."""
     if backend == "python":
-        return Kernels(run_chunk, batch_chunk, compensation)
+        return Kernels(run_chunk, batch_chunk, compensation, implicit_step)
     if not _COMPILED:
         digest = helper_digest()
         jit = _numba.njit(cache=True, nogil=True)
@@ -579,5 +580,5 @@ def kernels(backend: str) -> Kernels:
         )
         for dispatcher in (shape, mag, slope, comp, incl, istep, run, batch):
             _stamp_helpers(dispatcher, digest)
-        _COMPILED.append(Kernels(run, batch, comp))
+        _COMPILED.append(Kernels(run, batch, comp, istep))
     return _COMPILED[0]
