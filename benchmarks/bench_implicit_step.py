@@ -59,7 +59,8 @@ int main(int argc, char **argv)
         for (i = 0; i < K; ++i) acc += frictobs_step(&s, y[i]);
     }
     clock_gettime(CLOCK_MONOTONIC, &t1);
-    printf("%.6g %.17g\n", ((t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec)) / ((double)loops * K), acc);
+    v = (t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec);
+    printf("%.6g %.17g\n", v / ((double)loops * K), acc);
     free(y);
     return 0;
 }
@@ -172,8 +173,9 @@ def main() -> None:
     ap.add_argument("--c-loops", type=int, default=200)
     args = ap.parse_args()
     k = kernel_times(args.c_loops)
+    ratio = k["implicit"] / k["zoh"]
     print(f"kernel-compiled step (numba), per sample: zoh {k['zoh'] * 1e9:.1f} ns, "
-          f"implicit {k['implicit'] * 1e9:.1f} ns, ratio implicit/zoh {k['implicit'] / k['zoh']:.2f}")  # fmt: skip
+          f"implicit {k['implicit'] * 1e9:.1f} ns, ratio implicit/zoh {ratio:.2f}")  # fmt: skip
     c = c_times(args.c_loops)
     if c is None:
         print("C: no compiler (cc) on this machine")

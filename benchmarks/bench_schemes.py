@@ -103,7 +103,8 @@ def main() -> None:
                 r = measure(plant, gains, rate, scheme, args.starts, args.T)
                 hunt = f"{r['hunt']}/{args.starts}" + (f" ({r['diverged']} div)" if r["diverged"] else "")
                 print(
-                    f"{name:14s} {rate / 1000:5g}k {scheme:9s} {hunt:>6s} {r['rev_mean']:7.1f}/{r['rev_max']:<7.1f} "
+                    f"{name:14s} {rate / 1000:5g}k {scheme:9s} {hunt:>6s} "
+                    f"{r['rev_mean']:7.1f}/{r['rev_max']:<7.1f} "
                     f"{r['err_mean']:11.3f}/{r['err_max']:<11.3f} {r['peak']:8.4g}"
                 )
     print(f"wall time {time.perf_counter() - t0:.1f} s")
