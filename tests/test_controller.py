@@ -224,13 +224,16 @@ def test_item1_compiled_and_plain_compensation_agree_with_the_bridges_output(des
 
 def test_the_compiled_kernels_cache_is_keyed_on_the_helpers_source():
     """numba's cache checks only the kernel's own file; the stamp carries the SHA-256 of the
-    controller's compensation module as well, so an edit there recompiles the kernel."""
+    controller's compensation and implicit-step modules as well, so an edit there recompiles."""
     from frictobs.simulation._kernel import HAVE_NUMBA, kernels
 
     if not HAVE_NUMBA:
         pytest.skip("numba is not installed")
-    digest = hashlib.sha256((PACKAGE / "controller" / "compensation.py").read_bytes()).hexdigest()
+    h = hashlib.sha256()
+    for name in ("compensation.py", "implicit.py"):
+        h.update((PACKAGE / "controller" / name).read_bytes())
+    digest = h.hexdigest()
     kern = kernels("numba")
-    for dispatcher in (kern.run_chunk, kern.batch_chunk, kern.compensation):
+    for dispatcher in (kern.run_chunk, kern.batch_chunk, kern.compensation, kern.implicit_step):
         stamp = dispatcher._cache._cache_file._source_stamp
         assert stamp[1] == digest, dispatcher
