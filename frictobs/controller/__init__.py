@@ -12,8 +12,10 @@ need of the controller of eq. (10)-(12) is written once here:
 * :mod:`~frictobs.controller.zoh`: the one zero-order hold (exact, or explicit Euler).
 * :mod:`~frictobs.controller.observer`: the one builder of A + B N - L C and the loop blocks.
 * :mod:`~frictobs.controller.compensation`: the eq. (11) compensation (compiled by the kernel).
+* :mod:`~frictobs.controller.implicit`: the implicit (backward-Euler, set-valued) step of
+  ``scheme="implicit"`` (compiled by the kernel as well) and its discrete certificate.
 * :mod:`~frictobs.controller.discrete`: :class:`DiscreteController` with ``reset()`` and
-  ``step(y) -> u``, exactly the controller of the simulator's sampled mode.
+  ``step(y) -> u``, exactly the controller of the simulator's sampled mode (either scheme).
 
 It imports :mod:`frictobs.model` only (and numpy; scipy inside the hold).
 """
