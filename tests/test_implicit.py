@@ -411,3 +411,35 @@ def test_item2_json_of_the_implicit_scheme_reloads_bit_for_bit(design, implicit_
     bad.write_text(json.dumps(data))
     with pytest.raises(InputError, match=r"implicit\.G"):
         load_controller(bad)
+
+
+def test_item2_the_servo_at_5khz_settles_with_the_implicit_scheme_and_hunts_with_zoh():
+    """The issue's servo (J = 2.5e-4, A = [[0, 1], [0, -7.2]], B = [[0], [4000]], Fs 0.080 / 0.075,
+    Fc 0.050 / 0.046, vs 0.02 / 0.025), certified with max_k = 2e4 and pole radius 1000: at 5 kHz
+    with 2e4 counts the ZOH scheme hunts from every start, the implicit scheme from none and
+    ends within half a count."""
+    import frictobs
+    from frictobs.model.plant import Plant
+    from frictobs.simulation import simulate
+
+    fr = FrictionModel(
+        StribeckBranch(Fs=0.080, Fc=0.050, vs=0.02), StribeckBranch(Fs=0.075, Fc=0.046, vs=0.025)
+    )
+    plant = Plant(
+        A=[[0.0, 1.0], [0.0, -7.2]], B=[[0.0], [4000.0]], C=[[1.0, 0.0]], E=[[0.0, 1.0]], friction=fr
+    )
+    design = frictobs.synthesize(plant, max_k=20000.0, max_pole_radius=1000.0)
+    assert design.recheck().passed
+    q = 2 * math.pi / 20000
+    rng = np.random.default_rng(19)
+    for _ in range(4):
+        x0 = [rng.uniform(-math.pi / 2, math.pi / 2), rng.uniform(-1.0, 1.0)]
+        m = {}
+        for scheme in ("zoh", "implicit"):
+            s = Sampling(rate=RATE, quantize=20000, scheme=scheme)
+            m[scheme] = simulate(
+                plant, gains=design.gains, x0=x0, xhat0=[0.0, 0.0], T=2.0, sampling=s
+            ).metrics
+        assert m["zoh"].hunting.hunting and m["zoh"].hunting.torque_reversals >= 100  # ~ 280 per s
+        assert not m["implicit"].hunting.hunting and m["implicit"].hunting.encoder_flips == 0
+        assert m["implicit"].steady_state_error <= 0.5 * q
