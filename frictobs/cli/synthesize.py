@@ -303,9 +303,10 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(warning + "\n")
     knee, knee_note = _knee(design, args, cache)
     implicit = implicit_certificate_of(design.problem, design.gains, design.beta, args.rate)
-    out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict(), "defaults_used": defaults}
+    out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict()}
     if implicit is not None:
         out["implicit_certificate"] = implicit.to_dict()
+    out["defaults_used"] = defaults
     if limited is not None:
         out["noise_limit"] = limited.to_dict()
     if knee is not None:
