@@ -84,15 +84,19 @@ def lab_report(
     rate: float | None = None,
     quantize: float | None = None,
     gear_ratio: float = 1.0,
+    scheme: str = "zoh",
 ) -> LabReport:
     """The lab figures of ``gains`` (module docstring); rate [Hz], quantize [counts per
-    revolution of the measured coordinate, times ``gear_ratio``]."""
+    revolution of the measured coordinate, times ``gear_ratio``]; ``scheme`` the sampled
+    controller's step of the check's simulated runs."""
     gear_ratio = as_positive("gear_ratio", gear_ratio)  # refused even without quantize
     q = None if quantize is None else encoder_quantum(quantize, gear_ratio)
     rms = None
     check = None
     if rate is not None and gains.N is not None:
-        check = sampled_check(problem, gains, rate=rate, quantize=quantize, gear_ratio=gear_ratio)
+        check = sampled_check(
+            problem, gains, rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme
+        )
         if q is not None:
             rms = noise_rms(problem, gains, rate=rate, sigma=q / math.sqrt(12.0))
     return LabReport(noise=noise_gain(problem, gains), rms=rms, sampled=check, quantum=q)

@@ -249,6 +249,8 @@ class SampledCheck:
         When the verdict does not pass: the lowest rate found at which the whole check (linear
         loops and simulated runs) passes, up to 1000 times ``rate`` [Hz]; a rate tested, not a
         proven threshold. None if none was found.
+    scheme : str
+        The controller's step of the runs ("zoh" or "implicit"; the linear loops are ZOH's).
     """
 
     rate: float
@@ -262,6 +264,7 @@ class SampledCheck:
     runs: SampledRuns | None = None
     not_simulated: str = ""
     passes_at: float | None = None
+    scheme: str = "zoh"
 
     @property
     def passed(self) -> bool:
@@ -283,7 +286,13 @@ class SampledCheck:
             f"{self.spectral_radius_free:.6g}; |poles| Ts: observer {self.observer_poles_ts:.3g}, feedback "
             f"{self.controller_poles_ts:.3g}"
         )
-        if self.verdict != "unstable" and self.spectral_radius >= 1.0:
+        if self.scheme != "zoh":
+            head = (
+                f"at {self.rate:g} Hz, {self.scheme} scheme: its simulated runs decide (the linear loops "
+                f"of the ZOH controller, radius {self.spectral_radius:.6g} at the slope lambda, do not "
+                "describe it)"
+            )
+        elif self.verdict != "unstable" and self.spectral_radius >= 1.0:
             head += " (the loop cannot settle where the friction's slope is lambda)"
         elif 0 <= self.sampled_rate < 0.5 * self.continuous_rate:
             head += f" (sampling keeps {100 * self.sampled_rate / self.continuous_rate:.0f} % of the rate)"
@@ -296,7 +305,7 @@ class SampledCheck:
         if self.passed:
             return head
         if self.verdict == "undecided":
-            head += "; the linear checks cannot decide"
+            head += "; the linear checks cannot decide" if self.scheme == "zoh" else "; nothing decides"
         fix = (
             f"the whole check passes at {self.passes_at:.4g} Hz (tested)"
             if self.passes_at is not None
@@ -331,7 +340,7 @@ def _linear(problem: Problem, gains: Gains, rate: float) -> tuple[float, float, 
 
 
 def _simulate(
-    problem: Problem, gains: Gains, rate: float, quantize: float | None, gear_ratio: float
+    problem: Problem, gains: Gains, rate: float, quantize: float | None, gear_ratio: float, scheme: str
 ) -> tuple[SampledRuns | None, str]:
     """(the runs, "") or (None, why not)."""
     from frictobs.model.paper import FIG4_T
@@ -343,7 +352,7 @@ def _simulate(
     T = min(FIG4_T, MAX_SAMPLES / rate)
     if T < 1.0:
         return None, f"{rate:g} Hz is too high to simulate 1 s within {MAX_SAMPLES:.0e} samples"
-    sampling = Sampling(rate=rate, quantize=quantize, gear_ratio=gear_ratio)
+    sampling = Sampling(rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme)
     d = np.linalg.pinv(plant.C[:1]).ravel()  # y(0) of the first output, the rest of the state at 0
     results = []
     for y0 in START_OUTPUTS:
@@ -369,17 +378,28 @@ def _simulate(
 
 
 def _verdict(
-    problem: Problem, gains: Gains, rate: float, quantize: float | None, gear_ratio: float, simulate: bool
-) -> tuple[tuple[float, float, float], Verdict, SampledRuns | None, str]:
+    problem: Problem, gains: Gains, rate: float, quantize: float | None, gear_ratio: float, simulate: bool,
+    scheme: str = "zoh",
+) -> tuple[tuple[float, float, float], Verdict, SampledRuns | None, str]:  # fmt: skip
     rho, decay, free = _linear(problem, gains, rate)
-    runs, why = _simulate(problem, gains, rate, quantize, gear_ratio) if simulate else (None, "not asked")
+    if simulate:
+        runs, why = _simulate(problem, gains, rate, quantize, gear_ratio, scheme)
+    else:
+        runs, why = None, "not asked"
+    if scheme != "zoh":
+        # the linear loops are those of the ZOH controller: the runs of this scheme decide
+        verdict: Verdict = "undecided" if runs is None else _OUTCOME[runs.outcome]
+        return (rho, decay, free), verdict, runs, why
     if not free < 1.0:
         verdict: Verdict = "unstable"
     elif runs is None:
         verdict = "ok" if rho < 1.0 else "undecided"
     else:
-        verdict = {"settles": "ok", "hunts": "hunts", "diverges": "diverges"}[runs.outcome]
+        verdict = _OUTCOME[runs.outcome]
     return (rho, decay, free), verdict, runs, why
+
+
+_OUTCOME: dict[str, Verdict] = {"settles": "ok", "hunts": "hunts", "diverges": "diverges"}
 
 
 def sampled_check(
@@ -390,17 +410,28 @@ def sampled_check(
     quantize: float | None = None,
     gear_ratio: float = 1.0,
     simulate: bool = True,
+    scheme: str = "zoh",
 ) -> SampledCheck:
     """Check the gains at ``rate`` [Hz] (module docstring).
 
     ``quantize`` [counts per revolution of the measured coordinate, times ``gear_ratio``] is
     the encoder of the simulated runs (None: exact position); ``simulate=False`` decides from
-    the linear loops alone (the verdict is then "ok", "unstable" or "undecided").
+    the linear loops alone (the verdict is then "ok", "unstable" or "undecided"). ``scheme``
+    is the controller's step (:data:`frictobs.controller.discrete.SCHEMES`): the linear loops
+    are the ZOH controller's, so for another scheme its simulated runs alone decide
+    ("undecided" without them; its own proven statement is the implicit certificate,
+    :func:`frictobs.controller.implicit.implicit_certificate`).
     """
+    from frictobs.controller.discrete import SCHEMES
+
+    if scheme not in SCHEMES:
+        raise InputError(f"scheme must be one of {list(SCHEMES)}, received {scheme!r}")
     rate = as_positive("rate", rate)
     if gains.N is None:
         raise InputError("the sampled-data check needs N (give `N` or `poles`, or a design)")
-    (rho, decay, free), verdict, runs, why = _verdict(problem, gains, rate, quantize, gear_ratio, simulate)
+    (rho, decay, free), verdict, runs, why = _verdict(
+        problem, gains, rate, quantize, gear_ratio, simulate, scheme
+    )
     Ts = 1.0 / rate
     M, _ = problem.error_matrices(gains)
     p = problem.plant
@@ -411,22 +442,25 @@ def sampled_check(
     ctl = float(np.max(np.abs(np.linalg.eigvals(p.A + p.B @ gains.N)))) * Ts
     passes_at = None
     if verdict not in ("ok", "hunts"):
-        passes_at = _passing_rate(problem, gains, rate, quantize, gear_ratio, simulate)
+        passes_at = _passing_rate(problem, gains, rate, quantize, gear_ratio, simulate, scheme)
     return SampledCheck(
         rate=float(rate), spectral_radius=rho, spectral_radius_free=free, sampled_rate=decay,
         continuous_rate=cont, observer_poles_ts=obs, controller_poles_ts=ctl, verdict=verdict, runs=runs,
-        not_simulated=why if runs is None else "", passes_at=passes_at,
+        not_simulated=why if runs is None else "", passes_at=passes_at, scheme=scheme,
     )  # fmt: skip
 
 
 def _passing_rate(
-    problem: Problem, gains: Gains, rate: float, quantize: float | None, gear_ratio: float, simulate: bool
-) -> float | None:
+    problem: Problem, gains: Gains, rate: float, quantize: float | None, gear_ratio: float, simulate: bool,
+    scheme: str,
+) -> float | None:  # fmt: skip
     """The lowest rate up to 1000 ``rate`` at which the whole check passes: a geometric
     bisection on the linear condition (the high-speed loop stable, and the loop at lambda too
     when it is all that decides), then the whole check there and at up to 11 rates 25 % apart above."""
 
     def linear_ok(r: float) -> bool:
+        if scheme != "zoh":
+            return True  # the ZOH loops do not describe this scheme: its runs decide
         rho, _, free = _linear(problem, gains, r)
         return free < 1.0 and (rho < 1.0 or simulate)
 
@@ -446,7 +480,7 @@ def _passing_rate(
     for _ in range(12):  # rates 25 % apart above the linear one
         if candidate > top:
             break
-        if _verdict(problem, gains, candidate, quantize, gear_ratio, simulate)[1] in ("ok", "hunts"):
+        if _verdict(problem, gains, candidate, quantize, gear_ratio, simulate, scheme)[1] in ("ok", "hunts"):
             return candidate
         candidate *= 1.25
     return None

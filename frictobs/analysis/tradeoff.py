@@ -178,13 +178,16 @@ def knee_index(beta: Sequence[float], cost: Sequence[float], front: Sequence[int
 def _point(
     label: str, problem: Problem, gains: Gains, alpha: float, beta: float, design: Design | None,
     limits: tuple, rate: float | None, quantize: float | None, peak: bool, gear_ratio: float = 1.0,
+    scheme: str = "zoh",
 ) -> TradeoffPoint:  # fmt: skip
-    lab = lab_report(problem, gains, rate=rate, quantize=quantize, gear_ratio=gear_ratio)
+    lab = lab_report(problem, gains, rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme)
     torque = None
     if peak:
         from frictobs.simulation import Sampling, simulate
 
-        sampling = None if rate is None else Sampling(rate=rate, quantize=quantize, gear_ratio=gear_ratio)
+        sampling = None
+        if rate is not None:
+            sampling = Sampling(rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme)
         run = simulate(problem.plant, gains=gains, sampling=sampling)
         torque = run.metrics.peak_torque
     return TradeoffPoint(
@@ -227,6 +230,7 @@ def tradeoff(
     rate: float | None = None,
     quantize: float | None = None,
     gear_ratio: float = 1.0,
+    scheme: str = "zoh",
     peak_torque: bool = False,
     nominal: Gains | None = None,
     cache: LMICache | None = None,
@@ -239,6 +243,7 @@ def tradeoff(
     or a plant with ``lam``, ``max_pole_radius`` (default 100 rad/s) and ``max_k`` (default
     1000), from which the Problem is built once, as for :func:`frictobs.synthesize`.
 
+    ``scheme`` is the sampled controller's step of the sampled check and the peak-torque run.
     ``rate`` [Hz], ``quantize`` [counts per revolution] and ``gear_ratio`` (encoder revolutions
     per revolution of the measured coordinate) are those of :func:`frictobs.analysis.lab.lab_report`.
     Points that cannot be completed are skipped and listed in ``Tradeoff.skipped``; raises
@@ -296,7 +301,7 @@ def tradeoff(
                 d = r.design
                 lim = (d.limits.max_pole_radius, d.limits.max_k, v)
             point = _point(label, d.problem, d.gains, d.alpha, d.beta, d, lim, rate, quantize, peak_torque,
-                           gear_ratio)  # fmt: skip
+                           gear_ratio, scheme)  # fmt: skip
         except (InfeasibleError, CertificateError, NumericalError) as exc:
             skipped.append((label, " ".join(str(exc).split())))
             continue
@@ -326,6 +331,6 @@ def tradeoff(
         if v.passed and v.certificate is not None:
             nom = _point(
                 "Table II", problem, nominal, v.certificate.alpha, v.certificate.beta, None,
-                (None, None, None), rate, quantize, peak_torque, gear_ratio,
+                (None, None, None), rate, quantize, peak_torque, gear_ratio, scheme,
             )  # fmt: skip
     return Tradeoff(tuple(out), tuple(front), knee, nom, rate, quantize, tuple(skipped), gear_ratio)

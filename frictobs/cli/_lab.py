@@ -34,6 +34,9 @@ def add_lab_arguments(parser: argparse.ArgumentParser) -> None:
         default=1.0,
         help="encoder revolutions per revolution of the measured coordinate (default 1)",
     )
+    from frictobs.cli.simulate import add_scheme_argument
+
+    add_scheme_argument(parser)  # the step of the sampled check's simulated runs
 
 
 def lab_report_of(problem, gains, args: argparse.Namespace):
@@ -43,7 +46,9 @@ def lab_report_of(problem, gains, args: argparse.Namespace):
 
     if args.quantize is not None and args.rate is None:
         raise InputError("--quantize needs --rate (the noise RMS is that of the sampled controller)")
-    return lab_report(problem, gains, rate=args.rate, quantize=args.quantize, gear_ratio=args.gear_ratio)
+    return lab_report(
+        problem, gains, rate=args.rate, quantize=args.quantize, gear_ratio=args.gear_ratio, scheme=args.scheme
+    )
 
 
 def implicit_certificate_of(problem, gains, beta: float, rate: float | None):

@@ -242,7 +242,7 @@ def _knee(design, args: argparse.Namespace, cache):
     try:
         curve = tradeoff(  # the design's lambda and limits, the command's rate and encoder
             design.problem, rate=args.rate, quantize=args.quantize, gear_ratio=args.gear_ratio, cache=cache,
-            known=design,
+            known=design, scheme=args.scheme,
         )  # fmt: skip
     except FrictobsError as exc:
         return None, "the knee of the trade-off was not computed: " + " ".join(str(exc).split())

@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     curve = tradeoff(
         plant, lam=args.lam, radii=radii if radii is not None and len(radii) > 1 else None,
         noise_gains=args.max_noise_gain, max_pole_radius=R, max_k=args.max_k, points=args.points,
-        rate=args.rate, quantize=args.quantize, gear_ratio=args.gear_ratio,
+        rate=args.rate, quantize=args.quantize, gear_ratio=args.gear_ratio, scheme=args.scheme,
         peak_torque=not args.no_simulation, nominal=nominal,
     )  # fmt: skip
     if args.plot is not None:

@@ -34,7 +34,7 @@ def certificate_summary(design: Any, ctl: DiscreteController) -> dict[str, Any]:
     """What the design's certificate says about ``ctl`` (module docstring)."""
     from frictobs.analysis.sampled import sampled_check
 
-    check = sampled_check(design.problem, design.gains, rate=ctl.rate)
+    check = sampled_check(design.problem, design.gains, rate=ctl.rate, scheme=ctl.scheme)
     implicit = None
     if ctl.scheme == "implicit":
         from frictobs.controller.implicit import implicit_certificate
@@ -51,8 +51,8 @@ def certificate_summary(design: Any, ctl: DiscreteController) -> dict[str, Any]:
     else:
         not_covered = [
             f"sampling at {ctl.rate:g} Hz with zero-order hold (Theorem 1 is a continuous-time result); "
-            f"the sampled-data check is a linear test with the friction at its sector slope, "
-            "not a proof",
+            "the sampled-data check proves the linear loops at the friction's slopes and simulates "
+            "the rest, it is not a proof of the loop with friction",
         ]
     not_covered.append("quantisation and noise of the measured position")
     if ctl.compensation_gain != 1.0:
