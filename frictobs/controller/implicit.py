@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from frictobs._validate import as_positive
 from frictobs.controller.compensation import FR_FS, magnitude, magnitude_slope
 from frictobs.errors import InputError, StructureError
 from frictobs.model.friction import FrictionModel
@@ -132,12 +133,7 @@ class ImplicitMatrices:
 
 
 def _finite_positive(value: Any, name: str, source: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{source}: {name} must be a number, received {value!r}")
-    x = float(value)
-    if not (math.isfinite(x) and x > 0.0):
-        raise InputError(f"{source}: {name} must be finite and > 0, received {x}")
-    return x
+    return as_positive(f"{source}: {name}", value)
 
 
 def implicit_matrices(A: Any, B: Any, C: Any, E: Any, L: Any, k: Any, h: float) -> ImplicitMatrices:
