@@ -2,10 +2,11 @@
 
 The arm's synthesis (``frictobs synthesize --lambda -2.572``: the design, then one synthesis
 for each of the knee's 12 radii, each warm-started from the previous) through the stored conic
-data (path "direct", Clarabel called directly; the store is built first if it is missing) and through cvxpy (path "dpp": cvxpy's
-parameter cache and ``problem.solve``), alternated so that a change of the machine's load
-hits both alike. Printed: the median of the per-repeat CPU ratios store / cvxpy and the median
-CPU seconds of each. A benchmark, not a test: nothing here asserts a time.
+data (path "direct", Clarabel called directly; the store is built first if it is missing) and
+through cvxpy (path "dpp": cvxpy's parameter cache and ``problem.solve``), alternated so that a
+change of the machine's load hits both alike. Printed: the median of the per-repeat CPU ratios
+store / cvxpy and the median CPU seconds of each. A benchmark, not a test: nothing here asserts
+a time.
 
 Usage: python benchmarks/bench_store.py [--repeats N]
 """

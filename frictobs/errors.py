@@ -80,6 +80,6 @@ class NumericalError(FrictobsError):
 
 
 class SamplingError(FrictobsError):
-    """The design is unstable or marginal when sampled at the requested rate."""
+    """The design is unstable, or its simulated runs diverge, when sampled at the requested rate."""
 
     exit_code = 1

@@ -146,6 +146,9 @@ _XHAT_FRACTION = 1.5 / 1.57
 #: A run is simulated over FIG4_T (10 s), shortened to at most this many samples (a run of
 #: under 1 s is not simulated: the rate is too high to simulate, the linear checks decide).
 MAX_SAMPLES = 1_000_000
+#: A run whose |y| in the final window exceeds this many times its start has grown: it counts
+#: with the diverged ones (a slow divergence that has not left the divergence bound by T).
+GROWN = 2.0
 
 
 @dataclass(frozen=True)
@@ -158,11 +161,12 @@ class SampledRuns:
     Attributes
     ----------
     outcome : {"settles", "hunts", "diverges"}
-        "diverges" if a run left the divergence bound, "hunts" if a run hunts in its final window
+        "diverges" if a run left the divergence bound or grew (|y| in its final window above
+        :data:`GROWN` times its start: not bounded by its start), "hunts" if a run hunts in its final window
         (:class:`frictobs.simulation.metrics.Hunting`: persistent torque reversals that move the
         position), "settles" otherwise.
     runs, diverged, hunting : int
-        Runs simulated, runs that diverged, runs that hunt.
+        Runs simulated, runs that diverged or grew, runs that hunt (and did not grow).
     T : float
         Duration of each run [s].
     final_error : float
@@ -198,7 +202,7 @@ class SampledRuns:
         """One clause: simulated, how many runs, what they did."""
         head = f"simulated {self.runs} runs of {self.T:g} s"
         if self.outcome == "diverges":
-            return f"{head}: {self.diverged} diverged"
+            return f"{head}: {self.diverged} diverged (or grew past {GROWN:g} times their start)"
         tail = f"final error <= {self._counts(self.final_error)}, peak torque {self.peak_torque:.3g} N m"
         if self.outcome == "hunts":
             return (
@@ -359,9 +363,13 @@ def _simulate(
         x0 = y0 * d
         results.append(simulate(plant, gains=gains, x0=x0, xhat0=_XHAT_FRACTION * x0, T=T, sampling=sampling))
     metrics = [r.metrics for r in results]
-    diverged = sum(m.diverged for m in metrics)
-    hunting = [m for m in metrics if not m.diverged and m.hunting.hunting]
-    settled = [m for m in metrics if not m.diverged]
+    grown = [
+        m.diverged or m.final_window_error > GROWN * abs(y0)
+        for m, y0 in zip(metrics, START_OUTPUTS, strict=True)
+    ]
+    diverged = sum(grown)
+    settled = [m for m, g in zip(metrics, grown, strict=True) if not g]
+    hunting = [m for m in settled if m.hunting.hunting]
     outcome: Outcome = "diverges" if diverged else ("hunts" if hunting else "settles")
     return SampledRuns(
         outcome=outcome,

@@ -3,7 +3,7 @@
 The observer of eq. (12) is discretised with zero-order hold at --rate exactly as the
 simulator's --rate mode does, and the step (measure y, output u = N xh + F(z) of eq. (11),
 update xh) is the simulator's, so that firmware and simulation agree. The design file is
-re-checked on load, and the sampled-data check at --rate must pass (unstable or marginal: exit
+re-checked on load, and the sampled-data check at --rate must pass (unstable or diverging: exit
 1, unless --ignore-sampled-check). The file says what the certificate covers and what it does
 not (sampling, quantisation).
 
