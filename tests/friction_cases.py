@@ -11,6 +11,7 @@ The rational form (eq. 4) spreads Fc and vs about twice as much; its tolerances 
 
 from __future__ import annotations
 
+import os
 import resource
 import signal
 import subprocess
@@ -52,11 +53,19 @@ def with_form(model: FrictionModel, form: str, delta: float | None = None) -> Fr
     return FrictionModel(conv(model.positive), conv(model.negative))
 
 
+#: The environment of a child under a file-size limit: no bytecode written. CPython renames a
+#: .pyc into place without checking that the whole file was written, so a child that imports a
+#: module under RLIMIT_FSIZE would leave a truncated .pyc ("marshal data too short") that breaks
+#: every later import of that module.
+LIMITED_ENV = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+
+
 def frictobs_subprocess(*argv: str, fsize: int | None = None) -> subprocess.CompletedProcess:
     """``python -m frictobs.cli *argv`` in a subprocess, optionally under a file-size limit.
 
     With ``fsize`` the child ignores SIGXFSZ and has RLIMIT_FSIZE = fsize bytes, so that a
-    write beyond the limit fails with EFBIG (an OSError) instead of killing the process.
+    write beyond the limit fails with EFBIG (an OSError) instead of killing the process; it
+    writes no bytecode then (:data:`LIMITED_ENV`).
     """
 
     def limit() -> None:
@@ -68,5 +77,6 @@ def frictobs_subprocess(*argv: str, fsize: int | None = None) -> subprocess.Comp
         capture_output=True,
         text=True,
         preexec_fn=None if fsize is None else limit,
+        env=None if fsize is None else LIMITED_ENV,
         check=False,
     )

@@ -23,6 +23,7 @@ from frictobs.model.paper import (
 )
 
 from .cli_runner import command, last_line, run, run_usage, signal_when_running
+from .friction_cases import LIMITED_ENV
 from .sim_designs import arm_design, broken_design, design_json
 
 LAB = ("--rate", f"{SAMPLE_RATE:g}", "--quantize", f"{ENCODER_COUNTS:g}")
@@ -212,7 +213,12 @@ def test_a_failed_write_keeps_the_previous_file_and_is_one_line(tmp_path):
 
     for argv in (("--csv", str(csv_path)), ("--plot", str(png))):
         proc = subprocess.run(
-            _cli("--T", "1", *argv), capture_output=True, text=True, preexec_fn=limit, timeout=300
+            _cli("--T", "1", *argv),
+            capture_output=True,
+            text=True,
+            preexec_fn=limit,
+            timeout=300,
+            env=LIMITED_ENV,  # no bytecode written under the limit (a truncated .pyc breaks imports)
         )
         assert proc.returncode == 2, proc.stderr
         assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
