@@ -211,6 +211,10 @@ def test_a_failed_write_keeps_the_previous_file_and_is_one_line(tmp_path):
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
 
+    # the same run once without the limit, so that numba's cache of its kernel is written (under
+    # the limit a cold cache fails first, with its own one-line error: the next test)
+    warm = subprocess.run(_cli("--T", "1"), capture_output=True, text=True, timeout=900)
+    assert warm.returncode == 0, warm.stderr
     for argv in (("--csv", str(csv_path)), ("--plot", str(png))):
         proc = subprocess.run(
             _cli("--T", "1", *argv),
@@ -225,6 +229,22 @@ def test_a_failed_write_keeps_the_previous_file_and_is_one_line(tmp_path):
         assert "cannot write" in proc.stderr and "File too large" in proc.stderr
     assert csv_path.read_text() == "previous csv\n" and png.read_bytes() == b"previous png"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png", "run.csv"]  # no temporary left
+
+
+def test_numba_unable_to_write_its_cache_is_one_line(tmp_path):
+    """A cold numba cache on a full disk (here RLIMIT_FSIZE = 20 kB: the kernel's cache files are
+    larger): exit 2 and one line naming NUMBA_CACHE_DIR, not numba's traceback."""
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+
+    env = {**LIMITED_ENV, "NUMBA_CACHE_DIR": str(tmp_path / "cold-cache")}
+    proc = subprocess.run(
+        _cli("--T", "1"), capture_output=True, text=True, preexec_fn=limit, timeout=900, env=env
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "numba could not write its cache" in proc.stderr and "NUMBA_CACHE_DIR" in proc.stderr
 
 
 def test_item17_ctrl_c_during_the_first_compilation_stops_promptly(tmp_path):

@@ -109,7 +109,12 @@ def _interruptible(call: Callable[[], None]) -> None:
     compiler runs C++ code that returns to the interpreter only every few seconds. Announce a
     first call that takes longer than :data:`COMPILE_NOTICE_AFTER` seconds."""
     if threading.current_thread() is not threading.main_thread():
-        call()  # signals are handled by the main thread only: nothing to gain
+        try:
+            call()  # signals are handled by the main thread only: nothing to gain
+        except OSError as exc:
+            if _from_numba_cache(exc):
+                raise _cache_error(exc) from None
+            raise
         return
     import numba
 
@@ -131,7 +136,28 @@ def _interruptible(call: Callable[[], None]) -> None:
     while worker.is_alive():
         worker.join(0.05)
     if failure:
-        raise failure[0]
+        exc = failure[0]
+        if isinstance(exc, OSError) and _from_numba_cache(exc):
+            raise _cache_error(exc) from None
+        raise exc
+
+
+def _from_numba_cache(exc: BaseException) -> bool:
+    """Whether ``exc`` was raised while numba wrote its cache of the kernel (a full disk, a
+    file-size limit): the kernel itself compiled."""
+    tb = exc.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code.co_filename.replace("\\", "/").endswith("numba/core/caching.py"):
+            return True
+        tb = tb.tb_next
+    return False
+
+
+def _cache_error(exc: OSError) -> InputError:
+    return InputError(
+        f"numba could not write its cache of the simulation kernel ({exc.strerror or exc}); free "
+        "disk space, or set NUMBA_CACHE_DIR to a writable folder with room"
+    )
 
 
 def run(
