@@ -265,6 +265,7 @@ def tradeoff(
     R0 = problem.limits.max_pole_radius
     if R0 is None:
         raise InputError("the trade-off curve needs a pole radius: give `max_pole_radius`")
+    problem.limits.require_designable()  # before the curve's N is placed for R0 / 5
     max_k = problem.limits.max_k
     gear_ratio = as_positive("gear_ratio", gear_ratio)
     if radii is None and noise_gains is None:

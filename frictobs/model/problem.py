@@ -100,6 +100,21 @@ class Limits:
         """At least one limit is set (without one the decay rate is unbounded)."""
         return self.max_pole_radius is not None or self.max_k is not None
 
+    def require_designable(self) -> None:
+        """Raise InputError for a limit outside [1e-150, 1e150], which double precision cannot
+        design with (the gains and P of such a design overflow or underflow)."""
+        for name, value in self.to_dict().items():
+            if value is not None and value > 1e150:
+                raise InputError(
+                    f"`{name}` = {value:g} is beyond what double precision can design with; "
+                    "give at most 1e150"
+                )
+            if value is not None and value < 1e-150:
+                raise InputError(
+                    f"`{name}` = {value:g} is below what double precision can design with; "
+                    "give at least 1e-150"
+                )
+
     def relaxed(self, which: str, factor: float) -> Limits:
         """These limits with ``which`` ("max_pole_radius" or "max_k") multiplied by ``factor``."""
         value = getattr(self, which)

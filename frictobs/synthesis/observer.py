@@ -62,15 +62,7 @@ def _problem(problem: Any, lam: Any, max_pole_radius: Any, max_k: Any, E: Any, f
             "(build another with dataclasses.replace)"
         )
     problem = as_problem(problem, lam=lam, max_pole_radius=max_pole_radius, max_k=max_k)
-    for name, value in problem.limits.to_dict().items():
-        if value is not None and value > 1e150:
-            raise InputError(
-                f"`{name}` = {value:g} is beyond what double precision can design with; give at most 1e150"
-            )
-        if value is not None and value < 1e-150:
-            raise InputError(
-                f"`{name}` = {value:g} is below what double precision can design with; give at least 1e-150"
-            )
+    problem.limits.require_designable()
     if not problem.limits.bounded:
         raise InputError("the decay rate is unbounded without limits: give `max_pole_radius` and/or `max_k`")
     return problem
