@@ -122,12 +122,14 @@ def _grid_theorem1(problem: Problem, gains: Gains, *, points: int = 100_000) -> 
 
 
 def _sdp_theorem1(problem: Problem, gains: Gains) -> bool:
-    """Theorem 1 by an SDP: minimality and a KYP matrix P for the gains (cvxpy + Clarabel)."""
+    """Theorem 1 by an SDP: minimality and a KYP matrix P for the gains (cvxpy + Clarabel: the
+    LMI built by cvxpy for each decision, ``path="rebuild"``, as the baseline measured it; the
+    store's direct path is the synthesis' business, not this reference's)."""
     from frictobs.synthesis.kyp import fixed_gain_certificate
 
     if _minimal_observer(problem, gains) is None:
         return False
-    return fixed_gain_certificate(problem, gains, 1e-6) is not None
+    return fixed_gain_certificate(problem, gains, 1e-6, path="rebuild") is not None
 
 
 def _verification_units(baseline: Callable[..., bool]) -> Callable[[Context], list[SpeedUnit]]:
