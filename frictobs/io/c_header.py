@@ -133,6 +133,31 @@ def _magnitude(prefix: str, name: str) -> list[str]:
     ]
 
 
+def _friction_rows(ctl: DiscreteController) -> list[str]:
+    """The compensator's two Stribeck branches as constants (both schemes' headers)."""
+    return [
+        "/* positive branch g+ (v > 0) and negative branch g- (v < 0), eq. (28)-(30) */",
+        *_branch("FROBS_POS", ctl.friction.positive),
+        *_branch("FROBS_NEG", ctl.friction.negative),
+    ]
+
+
+def _friction_functions() -> list[str]:
+    """The Stribeck shape and the two branch magnitudes g+(s), g-(s) (both schemes' headers)."""
+    return [
+        "static inline double frictobs_shape_(double ud, int rational)",
+        "{",
+        "    if (rational) return 1.0 / (1.0 + ud);",
+        "    if (ud < 1e-4) return 1.0 - ud * (1.0 - ud * (0.5 - ud * FROBS_SIXTH));",
+        "    return exp(-ud);",
+        "}",
+        "",
+        *_magnitude("FROBS_POS", "frictobs_gpos_"),
+        "",
+        *_magnitude("FROBS_NEG", "frictobs_gneg_"),
+    ]
+
+
 def _magnitude_slope(prefix: str, name: str) -> list[str]:
     """g and dg/ds of a branch, the operations of ``compensation.magnitude_slope`` in its order."""
     return [
@@ -320,9 +345,7 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         f"#define FROBS_DEADZONE {_g(ctl.deadzone)}  /* [rad/s], 0: none */",
         "#define FROBS_SIXTH " + _g(1.0 / 6.0),
         "",
-        "/* positive branch g+ (v > 0) and negative branch g- (v < 0), eq. (28)-(30) */",
-        *_branch("FROBS_POS", ctl.friction.positive),
-        *_branch("FROBS_NEG", ctl.friction.negative),
+        *_friction_rows(ctl),
         "",
         f"static const double FROBS_PHI[{n}][{n}] = {_mat(ctl.Phi.tolist())};",
         f"static const double FROBS_GAM[{n}][{m}] = {_mat(ctl.Gam.tolist())};",
@@ -336,16 +359,7 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         "    double xh[FROBS_N]; /* observer state xh_k */",
         "} frictobs_state;",
         "",
-        "static inline double frictobs_shape_(double ud, int rational)",
-        "{",
-        "    if (rational) return 1.0 / (1.0 + ud);",
-        "    if (ud < 1e-4) return 1.0 - ud * (1.0 - ud * (0.5 - ud * FROBS_SIXTH));",
-        "    return exp(-ud);",
-        "}",
-        "",
-        *_magnitude("FROBS_POS", "frictobs_gpos_"),
-        "",
-        *_magnitude("FROBS_NEG", "frictobs_gneg_"),
+        *_friction_functions(),
         "",
         "static inline void frictobs_reset(frictobs_state *s)",
         "{",
@@ -422,24 +436,13 @@ def _implicit_header(ctl: DiscreteController, notes: list[str], ydecl: str, yval
         f"#define FROBS_COMP_GAIN {_g(ctl.compensation_gain)}  /* c, 1: as certified */",
         "#define FROBS_SIXTH " + _g(1.0 / 6.0),
         "",
-        "/* positive branch g+ (v > 0) and negative branch g- (v < 0), eq. (28)-(30) */",
-        *_branch("FROBS_POS", ctl.friction.positive),
-        *_branch("FROBS_NEG", ctl.friction.negative),
+        *_friction_rows(ctl),
         "",
         *consts,
         "",
         *state,
         "",
-        "static inline double frictobs_shape_(double ud, int rational)",
-        "{",
-        "    if (rational) return 1.0 / (1.0 + ud);",
-        "    if (ud < 1e-4) return 1.0 - ud * (1.0 - ud * (0.5 - ud * FROBS_SIXTH));",
-        "    return exp(-ud);",
-        "}",
-        "",
-        *_magnitude("FROBS_POS", "frictobs_gpos_"),
-        "",
-        *_magnitude("FROBS_NEG", "frictobs_gneg_"),
+        *_friction_functions(),
         "",
         *funcs,
         "",
