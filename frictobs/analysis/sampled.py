@@ -484,8 +484,9 @@ def _passing_rate(
             lo, hi = (lo, mid) if linear_ok(mid) else (mid, hi)
             if hi / lo < 1.01:
                 break
-    candidate = hi
-    for _ in range(12):  # rates 25 % apart above the linear one
+    # ``rate`` itself was checked by the caller and failed: not checked again
+    candidate, tries = (hi, 12) if hi > rate else (1.25 * rate, 11)
+    for _ in range(tries):  # rates 25 % apart above the linear one
         if candidate > top:
             break
         if _verdict(problem, gains, candidate, quantize, gear_ratio, simulate, scheme)[1] in ("ok", "hunts"):
