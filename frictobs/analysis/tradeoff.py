@@ -37,9 +37,19 @@ from frictobs.errors import CertificateError, InfeasibleError, InputError, Numer
 from frictobs.model.plant import Plant
 from frictobs.model.problem import DEFAULT_MAX_K, DEFAULT_MAX_POLE_RADIUS, Gains, Limits, Problem, as_problem
 from frictobs.synthesis.design import Design
+from frictobs.synthesis.observer import SearchedDesign
 from frictobs.synthesis.solve import LMICache
 
-__all__ = ["DEFAULT_POINTS", "Tradeoff", "TradeoffPoint", "knee_index", "pareto_front", "tradeoff"]
+__all__ = [
+    "DEFAULT_POINTS",
+    "Knee",
+    "Tradeoff",
+    "TradeoffPoint",
+    "knee",
+    "knee_index",
+    "pareto_front",
+    "tradeoff",
+]
 
 #: Radii of a default curve (``frictobs tradeoff`` and the knee of ``frictobs synthesize``).
 DEFAULT_POINTS = 12
@@ -175,12 +185,28 @@ def knee_index(beta: Sequence[float], cost: Sequence[float], front: Sequence[int
     return front[j] if dist[j] > 0 else None
 
 
+def _front_and_knee(points: Sequence) -> tuple[list[int], int | None]:
+    """(the Pareto front, the knee) of points with ``beta``, ``gamma`` and ``sampled``, as indices.
+
+    With a rate, the front (and so the knee) only among designs that pass being sampled: those
+    that settle when three or more do, else those that pass with bounded hunting too."""
+    settle = [i for i, p in enumerate(points) if p.sampled is None or p.sampled == "ok"]
+    passing = [i for i, p in enumerate(points) if p.sampled in (None, "ok", "hunts")]
+    eligible = settle if len(settle) >= 3 else passing
+    betas, costs = [points[i].beta for i in eligible], [points[i].gamma for i in eligible]
+    local = pareto_front(betas, costs)
+    front = [eligible[j] for j in local]
+    knee_local = knee_index(betas, costs, local)
+    return front, None if knee_local is None else eligible[knee_local]
+
+
 def _point(
     label: str, problem: Problem, gains: Gains, alpha: float, beta: float, design: Design | None,
     limits: tuple, rate: float | None, quantize: float | None, peak: bool, gear_ratio: float = 1.0,
-    scheme: str = "zoh",
+    scheme: str = "zoh", lab=None,
 ) -> TradeoffPoint:  # fmt: skip
-    lab = lab_report(problem, gains, rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme)
+    if lab is None:
+        lab = lab_report(problem, gains, rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme)
     torque = None
     if peak:
         from frictobs.simulation import Sampling, simulate
@@ -314,16 +340,7 @@ def tradeoff(
             + ")"
         )
     out.sort(key=lambda p: p.beta)
-    # with a rate, the front (and so the knee) only among designs that pass being sampled: those
-    # that settle when three or more do, else those that pass with bounded hunting too
-    settle = [i for i, p in enumerate(out) if p.sampled is None or p.sampled == "ok"]
-    passing = [i for i, p in enumerate(out) if p.sampled in (None, "ok", "hunts")]
-    eligible = settle if len(settle) >= 3 else passing
-    betas, costs = [out[i].beta for i in eligible], [out[i].gamma for i in eligible]
-    local = pareto_front(betas, costs)
-    front = [eligible[j] for j in local]
-    knee_local = knee_index(betas, costs, local)
-    knee = None if knee_local is None else eligible[knee_local]
+    front, knee = _front_and_knee(out)
     nom = None
     if nominal is not None:
         from frictobs.checks.verification import verify
@@ -335,3 +352,157 @@ def tradeoff(
                 (None, None, None), rate, quantize, peak_torque, gear_ratio, scheme,
             )  # fmt: skip
     return Tradeoff(tuple(out), tuple(front), knee, nom, rate, quantize, tuple(skipped), gear_ratio)
+
+
+@dataclass(frozen=True, eq=False)
+class Knee:
+    """The knee of the default trade-off curve, located from the curve's searches and certified
+    alone (:func:`knee`).
+
+    ``knee_point`` is the knee's certified design as a point of the curve (None when fewer than
+    three points make the Pareto front); ``located_among`` the number of points it was located
+    among; ``skipped``: (label, reason) of each point that could not be completed."""
+
+    knee_point: TradeoffPoint | None
+    located_among: int
+    skipped: tuple[tuple[str, str], ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class _Located:
+    """A point of the curve located by its search: ``beta`` the exact rate of its gains."""
+
+    label: str
+    radius: float
+    beta: float
+    gamma: float
+    sampled: str | None
+    found: Design | SearchedDesign
+    lab: object
+
+
+def _exact_rate(found: Design | SearchedDesign) -> float:
+    """The exact decay rate of the gains (frequency domain): what locates a point."""
+    if isinstance(found, SearchedDesign):
+        return found.rate
+    rate = found.stats.exact_rate
+    return rate if math.isfinite(rate) else found.beta
+
+
+def _locate(
+    problem: Problem, radii: Sequence[float], N: np.ndarray, cache: LMICache, known: Design | None,
+    lab_options: dict,
+) -> tuple[list[_Located], list[tuple[str, str]]]:  # fmt: skip
+    """The searches of the curve's radii (each warm-started from the last one done, as in
+    :func:`tradeoff`; a radius whose synthesis ``known`` is reuses it), with the noise gain
+    and, with a rate, the sampled verdict of their gains."""
+    from frictobs.synthesis.observer import search_design
+
+    max_k = problem.limits.max_k
+    located: list[_Located] = []
+    skipped: list[tuple[str, str]] = []
+    done: list[Design | SearchedDesign] = []
+    for v in radii:
+        label = f"R = {v:.4g}"
+        try:
+            found: Design | SearchedDesign | None = _reused(known, problem, Limits(v, max_k), N)
+            if found is None:
+                found = search_design(problem.with_limits(Limits(v, max_k)), binding=False, N=N, cache=cache,
+                                      warm_start=done[-1] if done else None)  # fmt: skip
+            done.append(found)
+            lab = lab_report(found.problem, found.gains, **lab_options)
+        except (InfeasibleError, CertificateError, NumericalError) as exc:
+            skipped.append((label, " ".join(str(exc).split())))
+            continue
+        verdict = None if lab.sampled is None else lab.sampled.verdict
+        located.append(_Located(label, v, _exact_rate(found), lab.noise.gamma, verdict, found, lab))
+    return located, skipped
+
+
+def _certify_knee(loc: _Located, lab_options: dict) -> TradeoffPoint:
+    """The certified design of a located knee as a curve point; raises CertificateError when it
+    fails its re-check or, with a rate, is sampled worse than its search's gains were."""
+    design = loc.found if isinstance(loc.found, Design) else loc.found.design()
+    g, h = design.gains, loc.found.gains
+    same = all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in ((g.L, h.L), (g.k, h.k), (g.N, h.N)))
+    limits = (loc.radius, design.limits.max_k, None)
+    point = _point(
+        loc.label, design.problem, g, design.alpha, design.beta, design, limits,
+        lab_options["rate"], lab_options["quantize"], False, lab_options["gear_ratio"], lab_options["scheme"],
+        lab=loc.lab if same else None,
+    )  # fmt: skip
+    if point.sampled not in (loc.sampled, "ok"):
+        raise CertificateError(f"its certified design is {point.sampled} at {lab_options['rate']:g} Hz")
+    return point
+
+
+def knee(
+    problem: Problem | Plant,
+    *,
+    lam: float | None = None,
+    max_pole_radius: float | None = DEFAULT_MAX_POLE_RADIUS,
+    max_k: float | None = DEFAULT_MAX_K,
+    points: int = DEFAULT_POINTS,
+    rate: float | None = None,
+    quantize: float | None = None,
+    gear_ratio: float = 1.0,
+    scheme: str = "zoh",
+    cache: LMICache | None = None,
+    known: Design | None = None,
+) -> Knee:
+    """The knee of the default curve of :func:`tradeoff` (``points`` radii log-spaced from
+    R / 50 to the problem's pole radius R), certifying only the knee.
+
+    Each radius is searched as in :func:`tradeoff` (``synthesize``'s search, warm-started from
+    the radius below: :func:`frictobs.synthesis.observer.search_design`), and its point is
+    placed at the exact decay rate of the search's best gains (the largest beta with T(s -
+    beta) SPR, Theorem 1) and their noise gain gamma; with ``rate``, their sampled verdict.
+    The Pareto front and the knee are taken among these points by the rules of
+    :func:`tradeoff`; then only the knee's design is certified (the conditioning LMI, the
+    certificate at its own rate and the re-check of :func:`~frictobs.synthesis.observer.synthesize`),
+    and every number of the returned point is that design's. A knee whose certification fails
+    (or, with a rate, whose certified gains are sampled worse than the searched ones) is
+    skipped, said in ``skipped``, and the knee is located again without it.
+
+    The arguments are those of :func:`tradeoff`; ``known`` is reused at its own radius.
+
+    Returns
+    -------
+    Knee
+        Raises InfeasibleError when no point can be completed.
+    """
+    from frictobs.synthesis.feedback import default_feedback
+
+    problem = as_problem(problem, lam=lam, max_pole_radius=max_pole_radius, max_k=max_k)
+    points = as_count("points", points, minimum=2, maximum=200)
+    R0 = problem.limits.max_pole_radius
+    if R0 is None:
+        raise InputError("the trade-off curve needs a pole radius: give `max_pole_radius`")
+    problem.limits.require_designable()  # before the curve's N is placed for R0 / 5
+    gear_ratio = as_positive("gear_ratio", gear_ratio)
+    if known is not None and not isinstance(known, Design):
+        raise InputError(f"known must be a frictobs Design, received {type(known).__name__}")
+    if cache is not None and not isinstance(cache, LMICache):
+        raise InputError(f"cache must be a frictobs LMICache, received {type(cache).__name__}")
+    N, _ = default_feedback(problem.plant.A, problem.plant.B, R0 / 5.0)  # the curve's one N
+    lab_options = {"rate": rate, "quantize": quantize, "gear_ratio": gear_ratio, "scheme": scheme}
+    radii = [float(v) for v in np.geomspace(R0 / 50.0, R0, points)]
+    cache = cache if cache is not None else LMICache()
+    located, skipped = _locate(problem, radii, N, cache, known, lab_options)
+    if not located:
+        raise InfeasibleError(
+            "no point of the trade-off curve could be completed ("
+            + "; ".join(f"{label}: {reason}" for label, reason in skipped)
+            + ")"
+        )
+    located.sort(key=lambda p: p.beta)
+    count = len(located)
+    while True:
+        _, at = _front_and_knee(located)
+        if at is None:
+            return Knee(None, count, tuple(skipped))
+        try:
+            return Knee(_certify_knee(located[at], lab_options), count, tuple(skipped))
+        except (InfeasibleError, CertificateError, NumericalError) as exc:
+            skipped.append((located[at].label, " ".join(str(exc).split())))
+            del located[at]

@@ -236,11 +236,11 @@ def _knee(design, args: argparse.Namespace, cache):
     says why; with --rate only designs that pass the sampled check at that rate can be it."""
     if args.no_knee or args.max_noise_gain is not None or args.max_pole_radius is None:
         return None, None
-    from frictobs.analysis.tradeoff import tradeoff
+    from frictobs.analysis.tradeoff import knee
     from frictobs.errors import FrictobsError
 
-    try:
-        curve = tradeoff(  # the design's lambda and limits, the command's rate and encoder
+    try:  # located from the curve's searches; only the knee's design is certified
+        curve = knee(  # the design's lambda and limits, the command's rate and encoder
             design.problem, rate=args.rate, quantize=args.quantize, gear_ratio=args.gear_ratio, cache=cache,
             known=design, scheme=args.scheme,
         )  # fmt: skip

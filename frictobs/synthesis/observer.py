@@ -21,15 +21,17 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from frictobs._validate import as_finite, as_matrix, as_positive
+from frictobs.checks.certificate import Certificate
 from frictobs.checks.recheck import hurwitz_check
 from frictobs.errors import CertificateError, InfeasibleError, InputError
 from frictobs.model.plant import Plant
-from frictobs.model.problem import DEFAULT_MAX_K, DEFAULT_MAX_POLE_RADIUS, Binding, Problem, as_problem
+from frictobs.model.problem import DEFAULT_MAX_K, DEFAULT_MAX_POLE_RADIUS, Binding, Gains, Problem, as_problem
 from frictobs.synthesis.bounds import DualBound, closed_form_bound
 from frictobs.synthesis.design import Design, SynthesisStats, UpperBound
 from frictobs.synthesis.diagnosis import explain_infeasible, structural_reason
@@ -41,7 +43,14 @@ from frictobs.synthesis.recovery import at_own_rate, certify
 from frictobs.synthesis.search import Bracket, UnboundedError, search_supremum
 from frictobs.synthesis.solve import PATHS, LMICache, LMISolver
 
-__all__ = ["DEFAULT_MAX_K", "DEFAULT_MAX_POLE_RADIUS", "max_decay_rate", "synthesize"]
+__all__ = [
+    "DEFAULT_MAX_K",
+    "DEFAULT_MAX_POLE_RADIUS",
+    "SearchedDesign",
+    "max_decay_rate",
+    "search_design",
+    "synthesize",
+]
 
 
 def _problem(problem: Any, lam: Any, max_pole_radius: Any, max_k: Any, E: Any, friction: Any) -> Problem:
@@ -160,8 +169,10 @@ def _check_options(*, decay_fraction: Any, rtol: Any, path: Any, cache: Any, war
         raise InputError(f"path must be one of {PATHS}, received {path!r}")
     if cache is not None and not isinstance(cache, LMICache):
         raise InputError(f"cache must be a frictobs LMICache, received {type(cache).__name__}")
-    if warm_start is not None and not isinstance(warm_start, Design):
-        raise InputError(f"warm_start must be a frictobs Design, received {type(warm_start).__name__}")
+    if warm_start is not None and not isinstance(warm_start, (Design, SearchedDesign)):
+        raise InputError(
+            f"warm_start must be a frictobs Design or SearchedDesign, received {type(warm_start).__name__}"
+        )
 
 
 def synthesize(
@@ -226,9 +237,10 @@ def synthesize(
         With a ``StateSpace`` plant only: the friction velocity row, v = E x (required then).
     friction : FrictionModel, optional
         With a ``StateSpace`` plant only: its friction element (eq. 1).
-    warm_start : Design, optional
-        A design whose gains and certificate also hold under this problem's limits (the same
-        plant and lambda under tighter limits: the previous point of a trade-off curve). When
+    warm_start : Design or SearchedDesign, optional
+        A design (or a searched design, :func:`search_design`) whose gains and certificate also
+        hold under this problem's limits (the same plant and lambda under tighter limits: the
+        previous point of a trade-off curve). When
         they pass the search's re-check here (:meth:`MarginOracle.seed`), their certified rate
         starts the search as the lower end of the bracket; otherwise it is not used. It changes
         where the search starts, never what is certified.
@@ -248,6 +260,87 @@ def synthesize(
     InputError
         Bad limits, poles, N or options.
     """
+    return search_design(
+        problem, lam=lam, max_pole_radius=max_pole_radius, max_k=max_k, poles=poles, N=N,
+        controller_bandwidth=controller_bandwidth, decay_fraction=decay_fraction, rtol=rtol, path=path,
+        solver=solver, binding=binding, cache=cache, E=E, friction=friction, warm_start=warm_start,
+    ).design()  # fmt: skip
+
+
+@dataclass(eq=False)
+class _Stage:
+    """What the certification of a searched design needs (private; ``design`` once computed)."""
+
+    oracle: MarginOracle
+    bracket: Bracket
+    N: np.ndarray
+    feedback: str
+    requested: Any
+    options: dict
+    start_time: float
+    design: Design | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class SearchedDesign:
+    """Steps 1 and 2 of :func:`synthesize` (module docstring) done, steps 3 and 4 not yet.
+
+    ``gains`` (with N) are the best the search certified: their certificate, the repaired P
+    of the margin LMI at the decay rate it was solved at, passed the Lyapunov re-check there,
+    (M, B, H) is minimal and the limits hold; ``rate`` is their exact decay rate (the largest
+    beta with T(s - beta) SPR, frequency domain; Theorem 1), the lower end of the search's
+    bracket. This is what locates a point of a trade-off curve; :meth:`design` certifies it.
+    """
+
+    problem: Problem
+    gains: Gains
+    certificate: Certificate
+    rate: float
+    _stage: _Stage = field(repr=False, compare=False)
+
+    def design(self) -> Design:
+        """The certified design (steps 3 and 4): the one :func:`synthesize` returns for the same
+        arguments. Computed once; raises CertificateError when it fails its re-check."""
+        st = self._stage
+        if st.design is None:
+            st.design = _certified(self.problem, st)
+        return st.design
+
+
+def search_design(
+    problem: Problem | Plant | Any,
+    *,
+    lam: float | None = None,
+    max_pole_radius: float | None = DEFAULT_MAX_POLE_RADIUS,
+    max_k: float | None = DEFAULT_MAX_K,
+    poles: Any = None,
+    N: Any = None,
+    controller_bandwidth: float | None = None,
+    decay_fraction: float = 1.0,
+    rtol: float = 1e-3,
+    path: str = "direct",
+    solver: str = "CLARABEL",
+    binding: bool = True,
+    cache: LMICache | None = None,
+    E: Any = None,
+    friction: Any = None,
+    warm_start: Design | SearchedDesign | None = None,
+) -> SearchedDesign:
+    """The search of :func:`synthesize` alone (its arguments, the same checks of them): N
+    placed and checked (Theorem 2), the supremal decay rate searched. ``warm_start`` may be a
+    design or a searched design (its gains and the certificate of the search).
+
+    Returns
+    -------
+    SearchedDesign
+        ``.design()`` is ``synthesize(...)`` of the same arguments; ``decay_fraction`` and
+        ``binding`` are used there.
+
+    Raises
+    ------
+    InfeasibleError, InputError
+        As :func:`synthesize` (before any certification).
+    """
     start_time = time.perf_counter()
     problem = _problem(problem, lam, max_pole_radius, max_k, E, friction)
     _check_options(decay_fraction=decay_fraction, rtol=rtol, path=path, cache=cache, warm_start=warm_start)
@@ -259,8 +352,20 @@ def synthesize(
     bracket = _search(problem, oracle, rtol, warm_start)
     if bracket.best is None:
         raise InfeasibleError(explain_infeasible(problem, bracket, path=path, solver=solver))
+    gains, cert = bracket.best.payload
+    options = {"decay_fraction": float(decay_fraction), "rtol": float(rtol), "path": path, "solver": solver,
+               "binding": binding, "cache": cache}  # fmt: skip
+    stage = _Stage(oracle, bracket, Nmat, feedback, requested, options, start_time)
+    return SearchedDesign(problem, gains.with_N(Nmat), cert, float(bracket.lo), stage)
+
+
+def _certified(problem: Problem, st: _Stage) -> Design:
+    """Steps 3 and 4 of :func:`synthesize` on a finished search."""
+    oracle, bracket, opt = st.oracle, st.bracket, st.options
+    decay_fraction, rtol, path, solver = opt["decay_fraction"], opt["rtol"], opt["path"], opt["solver"]
     target = decay_fraction * bracket.lo * (1.0 - 0.25 * rtol)
-    cond = LMISolver("conditioning", oracle.best_coords.structure, path=path, solver=solver, cache=cache)  # type: ignore[arg-type]
+    structure = oracle.best_coords.structure
+    cond = LMISolver("conditioning", structure, path=path, solver=solver, cache=opt["cache"])  # type: ignore[arg-type]
     tally = Tally()
     gains, cert, route = certify(problem, oracle, bracket, target, cond, rtol, tally)
     if decay_fraction == 1.0:  # the maximal rate: beta is what the best gains found certify
@@ -278,17 +383,17 @@ def synthesize(
         solver_failures=sum(s.failures for s in solvers),
         compile_seconds=sum(s.compile_seconds for s in solvers),
         solve_seconds=sum(s.solve_seconds for s in solvers) + tally.seconds,
-        total_seconds=time.perf_counter() - start_time, bracket=(lo, hi),
-        rtol=float(rtol), decay_fraction=float(decay_fraction),
+        total_seconds=time.perf_counter() - st.start_time, bracket=(lo, hi),
+        rtol=rtol, decay_fraction=decay_fraction,
         exact_rate=exact, certificate_route=route,
-        feedback=feedback, poles_requested=requested,
+        feedback=st.feedback, poles_requested=st.requested,
     )  # fmt: skip
     design = Design(
         problem=problem,
         lambda_source=problem.lambda_source,
-        gains=gains.with_N(Nmat),
+        gains=gains.with_N(st.N),
         certificate=cert,
-        binding=_binding(problem, bracket, bound, rtol) if binding else Binding.NOT_COMPUTED,
+        binding=_binding(problem, bracket, bound, rtol) if opt["binding"] else Binding.NOT_COMPUTED,
         upper_bound=bound,
         stats=stats,
     )
