@@ -407,8 +407,10 @@ def _locate(
         try:
             found: Design | SearchedDesign | None = _reused(known, problem, Limits(v, max_k), N)
             if found is None:
-                found = search_design(problem.with_limits(Limits(v, max_k)), binding=False, N=N, cache=cache,
-                                      warm_start=done[-1] if done else None)  # fmt: skip
+                found = search_design(
+                    problem.with_limits(Limits(v, max_k)), binding=False, N=N, cache=cache,
+                    warm_start=done[-1] if done else None, rate_every_step=False,
+                )  # fmt: skip
             done.append(found)
             lab = lab_report(found.problem, found.gains, **lab_options)
         except (InfeasibleError, CertificateError, NumericalError) as exc:

@@ -19,6 +19,7 @@ A supremum ("beta_sup") is reported only when it is proven.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -325,16 +326,22 @@ def search_design(
     E: Any = None,
     friction: Any = None,
     warm_start: Design | SearchedDesign | None = None,
+    rate_every_step: bool = True,
 ) -> SearchedDesign:
     """The search of :func:`synthesize` alone (its arguments, the same checks of them): N
     placed and checked (Theorem 2), the supremal decay rate searched. ``warm_start`` may be a
     design or a searched design (its gains and the certificate of the search).
 
+    ``rate_every_step=False`` locates instead of designing: each feasible point of the search
+    counts at the rate its re-checked certificate proves (:class:`MarginOracle`), and the exact
+    rate is computed for the best gains only (``SearchedDesign.rate``); the search then takes
+    its steps from those rates, so its points can differ from ``synthesize``'s.
+
     Returns
     -------
     SearchedDesign
-        ``.design()`` is ``synthesize(...)`` of the same arguments; ``decay_fraction`` and
-        ``binding`` are used there.
+        With ``rate_every_step`` (the default) ``.design()`` is ``synthesize(...)`` of the same
+        arguments; ``decay_fraction`` and ``binding`` are used there.
 
     Raises
     ------
@@ -348,15 +355,30 @@ def search_design(
     structural = structural_reason(problem)
     if structural is not None:
         raise InfeasibleError(structural)
-    oracle = MarginOracle(problem, path=path, solver=solver, cache=cache)
+    oracle = MarginOracle(problem, path=path, solver=solver, cache=cache, rate_every_step=rate_every_step)
     bracket = _search(problem, oracle, rtol, warm_start)
     if bracket.best is None:
         raise InfeasibleError(explain_infeasible(problem, bracket, path=path, solver=solver))
     gains, cert = bracket.best.payload
+    if not rate_every_step:
+        bracket = _with_exact_rate(problem, oracle, bracket)
     options = {"decay_fraction": float(decay_fraction), "rtol": float(rtol), "path": path, "solver": solver,
                "binding": binding, "cache": cache}  # fmt: skip
     stage = _Stage(oracle, bracket, Nmat, feedback, requested, options, start_time)
     return SearchedDesign(problem, gains.with_N(Nmat), cert, float(bracket.lo), stage)
+
+
+def _with_exact_rate(problem: Problem, oracle: MarginOracle, bracket: Bracket) -> Bracket:
+    """The bracket with its lower end at the exact rate of its best gains (frequency domain,
+    from the certificate's rate up); CertificateError when they fail that test."""
+    best = bracket.best
+    # minimal: the oracle checked (M, B, H) of every gains it accepted (its evaluations, its seed)
+    rate = oracle.rate(best.payload[0], lower=best.beta, rtol=1e-6, minimal=True)  # type: ignore[union-attr]
+    if not rate > 0:
+        raise CertificateError(
+            f"the search's best gains fail the frequency-domain SPR test at beta = {best.beta:.6g}"  # type: ignore[union-attr]
+        )
+    return dataclasses.replace(bracket, lo=max(rate, bracket.lo))
 
 
 def _certified(problem: Problem, st: _Stage) -> Design:

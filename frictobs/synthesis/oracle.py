@@ -95,6 +95,10 @@ class MarginOracle:
     Every evaluation starts from the coordinates centred at the best certified point so far
     (``best_coords``; at first a balancing of the plant); retries within an evaluation
     recentre at the point just found, but only a certified point moves ``best_coords``.
+    ``rate_every_step=False``: a feasible evaluation reports the beta its re-checked
+    certificate proves (P > 0, B'P = H and the decay LMI at beta: T(s - beta) SPR by the KYP
+    lemma) instead of the exact rate of its gains (one frequency-domain test fewer per
+    evaluation; the caller computes the exact rate of the gains it keeps, :meth:`rate`).
     """
 
     def __init__(
@@ -104,8 +108,12 @@ class MarginOracle:
         path: str = "direct",
         solver: str = "CLARABEL",
         cache: LMICache | None = None,
+        rate_every_step: bool = True,
     ) -> None:
         self.problem = problem
+        #: False: a feasible evaluation's rate is the beta its re-checked certificate proves
+        #: (KYP: T(s - beta) is then SPR), the exact rate is left to the caller
+        self.rate_every_step = bool(rate_every_step)
         self.initial: Coordinates = initial_coordinates(problem)
         self.solver = LMISolver("margin", self.initial.structure, path=path, solver=solver, cache=cache)  # type: ignore[arg-type]
         #: coordinates recentred at the best certified point (for the next solves and the
@@ -209,10 +217,13 @@ class MarginOracle:
             gains = minimal_nearby(self.problem, gains, cert)  # minimal, when not None
             if gains is None:
                 return None
-        rate = self.rate(gains, lower=beta, rtol=1e-6, minimal=True)
-        if not rate > 0:
-            return None
-        rate = max(rate, beta)
+        if self.rate_every_step:
+            rate = self.rate(gains, lower=beta, rtol=1e-6, minimal=True)
+            if not rate > 0:
+                return None
+            rate = max(rate, beta)
+        else:  # the certificate, re-checked at beta, proves beta
+            rate = beta
         if rate > self._best_rate:
             self._best_rate = rate
             self.best_coords = recentered(coords, point.P, self.problem, base=self.initial)
