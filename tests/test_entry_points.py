@@ -90,9 +90,13 @@ def test_item2_synthesize_rechecks_each_design_once_with_the_knee(recheck_counte
     capsys.readouterr()
     assert code == 0
     designs = {id(d) for d in recheck_counter}
-    # the printed design and the knee's 12 trade-off designs, of which the last (R = 100, the
-    # design's own limits) is the printed design itself (issue 18, item 18): each re-checked once
-    assert len(designs) == len(recheck_counter) == 12
+    # the printed design and the knee's design: the knee is located from the searches of the 12
+    # radii (R = 100, the design's own limits, is the printed design itself) and only the knee,
+    # the one design of the curve that is printed, is certified (issue 18, item 18)
+    assert len(designs) == len(recheck_counter) == 2
+    printed, knee = recheck_counter
+    assert printed.limits.max_pole_radius == 100.0
+    assert knee.limits.max_pole_radius == pytest.approx(2.0 * 50.0 ** (7 / 11))  # the 8th of 12 radii
 
 
 def test_item2_the_plant_type_is_checked_once_per_synthesize_run(monkeypatch, capsys):

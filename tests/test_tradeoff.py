@@ -221,7 +221,7 @@ def test_item7_a_failed_knee_is_a_note_and_the_design_stands(capsys, monkeypatch
     def failing(*args, **kwargs):
         raise NumericalError("the noise-gain iteration did not converge (injected)")
 
-    monkeypatch.setattr(tr, "tradeoff", failing)
+    monkeypatch.setattr(tr, "knee", failing)  # what synthesize computes its knee with
     code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--max-pole-radius", "20")
     assert code == 0, err
     assert (
