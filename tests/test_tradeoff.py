@@ -282,3 +282,106 @@ def test_item8_library_refuses_a_bad_gear_ratio(arm):
         lab_report(Problem.of(arm, lam=PAPER_LAMBDA), gains, gear_ratio=-5.0)
     with pytest.raises(InputError, match="gear_ratio must be positive"):
         tradeoff(arm, lam=PAPER_LAMBDA, radii=[20.0, 40.0], gear_ratio=0.0)
+
+
+# -- issue 18, item 18: the knee of synthesize, located from the searches, only the knee certified --
+def _kneedle(beta: list[float], gamma: list[float]) -> int:
+    """The knee by the rule of the docs, written apart from the package: the points no other
+    beats (higher beta at a gamma no larger), the farthest above the chord through the ends of
+    that front in (log gamma, log beta) normalised to the unit square."""
+    order = sorted(range(len(beta)), key=lambda i: (gamma[i], -beta[i]))
+    front, best = [], -math.inf
+    for i in order:
+        if beta[i] > best:
+            front.append(i)
+            best = beta[i]
+    x = np.log(np.array([gamma[i] for i in front]))
+    y = np.log(np.array([beta[i] for i in front]))
+    x, y = (x - x[0]) / (x[-1] - x[0]), (y - y[0]) / (y[-1] - y[0])
+    return front[int(np.argmax(y - x))]
+
+
+def _spr_shifted(M, B, H, b: float) -> bool:
+    """T(s - b) = H (sI - M - bI)^-1 B strictly positive real, decided on a dense grid with plain
+    numpy: M + bI Hurwitz, Re T(jw - b) > 0 from w = 0 to far above every pole, H B > 0."""
+    Mb = M + b * np.eye(M.shape[0])
+    if np.max(np.linalg.eigvals(Mb).real) >= 0 or not (H @ B).item() > 0:
+        return False
+    w = np.concatenate(([0.0], np.geomspace(1e-4, 1e7, 4000)))
+    re = [np.real(H @ np.linalg.solve(1j * x * np.eye(M.shape[0]) - Mb, B)).item() for x in w]
+    return min(re) > 0
+
+
+@pytest.mark.parametrize("radius", [100.0, 20.0])
+def test_issue18_item18_the_knee_of_synthesize_is_the_knee_of_the_certified_curve(arm, radius):
+    """The knee that synthesize prints is located from the searches of the 12 radii and only its
+    design is certified: it is the knee of the curve of 12 certified designs (the knee rule
+    applied here, apart from the package), with the same beta and gamma to the search's
+    tolerance, and its certificate holds (independent numpy check)."""
+    from frictobs.analysis.tradeoff import knee
+    from frictobs.model.problem import as_problem
+
+    problem = as_problem(arm, lam=PAPER_LAMBDA, max_pole_radius=radius, max_k=1000.0)
+    curve = tradeoff(problem)
+    assert not curve.skipped and len(curve.points) == 12
+    full = curve.points[_kneedle([p.beta for p in curve.points], [p.gamma for p in curve.points])]
+    got = knee(problem)
+    point = got.knee_point
+    assert point is not None and got.located_among == 12 and not got.skipped
+    assert point.label == full.label and point.radius == pytest.approx(full.radius, rel=1e-12)
+    assert point.beta == pytest.approx(full.beta, rel=1e-3)
+    assert point.gamma == pytest.approx(full.gamma, rel=1e-3)
+    d = point.design
+    assert d.recheck().passed and point.beta == d.beta and point.alpha == d.alpha
+    assert independent_check(arm.A, arm.B, arm.C, arm.E, PAPER_LAMBDA, d.L, d.k, d.certificate.P, d.beta) == []
+
+
+def test_issue18_item18_a_knee_that_fails_its_certification_is_skipped_and_located_again(arm, monkeypatch):
+    from frictobs.analysis.tradeoff import knee
+    from frictobs.errors import CertificateError
+    from frictobs.model.problem import as_problem
+    from frictobs.synthesis.observer import SearchedDesign
+
+    problem = as_problem(arm, lam=PAPER_LAMBDA, max_pole_radius=100.0, max_k=1000.0)
+    first = knee(problem).knee_point.label
+    original = SearchedDesign.design
+    refused: list[str] = []
+
+    def failing_once(self):
+        if not refused:
+            refused.append(f"R = {self.problem.limits.max_pole_radius:.4g}")
+            raise CertificateError("the design failed its re-check: injected")
+        return original(self)
+
+    monkeypatch.setattr(SearchedDesign, "design", failing_once)
+    got = knee(problem)
+    assert refused == [first]
+    assert got.skipped == ((first, "the design failed its re-check: injected"),) and got.located_among == 12
+    # the knee of the certified curve without that radius
+    radii = [r for r in np.geomspace(2.0, 100.0, 12) if f"R = {r:.4g}" != first]
+    curve = tradeoff(problem, radii=radii)
+    assert len(curve.points) == 11
+    other = curve.points[_kneedle([p.beta for p in curve.points], [p.gamma for p in curve.points])]
+    assert got.knee_point.label == other.label != first
+    assert got.knee_point.design.recheck().passed
+
+
+def test_issue18_item18_a_located_point_sits_at_the_exact_rate_of_its_gains(arm):
+    """rate_every_step=False: the search's steps count at the rate each certificate proves, and
+    the point's rate is the exact decay rate of the best gains (the largest beta with
+    T(s - beta) SPR), checked on a dense grid here; the pole disk binds (beta -> R)."""
+    from frictobs.model.problem import as_problem
+    from frictobs.synthesis.observer import search_design
+
+    R = 24.11
+    problem = as_problem(arm, lam=PAPER_LAMBDA, max_pole_radius=R, max_k=1000.0)
+    found = search_design(problem, rate_every_step=False)
+    M, H = problem.error_matrices(found.gains)
+    rate = found.rate
+    assert found.certificate.beta <= rate <= R
+    assert rate >= (1 - 1e-3) * R
+    assert _spr_shifted(M, arm.B, H, rate * (1 - 1e-5))
+    assert not _spr_shifted(M, arm.B, H, rate * (1 + 1e-4))
+    # and the certification of that point is a design of its own exact rate, as synthesize's
+    d = found.design()
+    assert d.recheck().passed and d.beta == pytest.approx(rate, rel=1e-3) and d.beta <= rate * (1 + 1e-9)
