@@ -82,7 +82,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-knee",
         action="store_true",
-        help="skip the trade-off curve (12 syntheses) that names the knee of beta against gamma",
+        help="skip the trade-off curve (12 searches, the knee's design certified) that names the knee "
+        "of beta against gamma",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
     parser.add_argument(
