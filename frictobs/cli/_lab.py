@@ -7,7 +7,13 @@ import argparse
 
 from frictobs.cli._common import finite_float, positive_float
 
-__all__ = ["add_lab_arguments", "implicit_certificate_of", "lab_report_of", "refuse_if_sampled_fails"]
+__all__ = [
+    "add_lab_arguments",
+    "implicit_certificate_of",
+    "implicit_iss_of",
+    "lab_report_of",
+    "refuse_if_sampled_fails",
+]
 
 
 def add_lab_arguments(parser: argparse.ArgumentParser) -> None:
@@ -59,6 +65,24 @@ def implicit_certificate_of(problem, gains, beta: float, rate: float | None):
         return None
     p = problem.plant
     return implicit_certificate(p.A, p.B, p.C, p.E, gains.L, gains.k, beta=beta, lam=problem.lam, rate=rate)
+
+
+def implicit_iss_of(problem, gains, certificate, args: argparse.Namespace):
+    """The :class:`frictobs.controller.iss.ImplicitISSBound` of the implicit scheme at ``--rate``
+    behind the ``--quantize`` encoder (the paper's 20000 counts when not given); None without a
+    rate or for a plant with several outputs (the bound is stated for one encoder)."""
+    from frictobs.controller.iss import implicit_iss_bound
+    from frictobs.model.encoder import encoder_quantum
+    from frictobs.model.paper import ENCODER_COUNTS
+
+    p = problem.plant
+    if args.rate is None or p.C.shape[0] != 1:
+        return None
+    counts = ENCODER_COUNTS if args.quantize is None else args.quantize
+    return implicit_iss_bound(
+        p.A, p.B, p.C, p.E, gains.L, gains.k, certificate.P, beta=certificate.beta, lam=problem.lam,
+        rate=args.rate, quantum=encoder_quantum(counts, args.gear_ratio),
+    )  # fmt: skip
 
 
 def refuse_if_sampled_fails(report, *, what: str) -> None:

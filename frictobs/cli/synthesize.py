@@ -18,6 +18,7 @@ from frictobs.cli._flags import as_flags, option_flags
 from frictobs.cli._lab import (
     add_lab_arguments,
     implicit_certificate_of,
+    implicit_iss_of,
     lab_report_of,
     refuse_if_sampled_fails,
 )
@@ -307,8 +308,11 @@ def run(args: argparse.Namespace) -> int:
     knee, knee_note = _knee(design, args, cache)
     implicit = implicit_certificate_of(design.problem, design.gains, design.beta, args.rate)
     out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict()}
+    iss = None if implicit is None else implicit_iss_of(design.problem, design.gains, design.certificate, args)
     if implicit is not None:
         out["implicit_certificate"] = implicit.to_dict()
+    if iss is not None:
+        out["implicit_iss_bound"] = iss.to_dict()
     out["defaults_used"] = defaults
     if limited is not None:
         out["noise_limit"] = limited.to_dict()
@@ -330,6 +334,7 @@ def run(args: argparse.Namespace) -> int:
     lines = text.split("\n")
     at = next(i for i, line in enumerate(lines) if line.startswith("  P  "))
     extra = [as_flags(line) for line in lab.lines()] + ([] if implicit is None else implicit.lines())
+    extra += [] if iss is None else iss.lines()
     extra += [_knee_line(knee)] if knee is not None else []
     extra += [f"  note         {as_flags(knee_note)}"] if knee_note is not None else []
     print("\n".join(lines[:at] + extra + lines[at:]))

@@ -15,6 +15,7 @@ from frictobs.cli._flags import as_flags
 from frictobs.cli._lab import (
     add_lab_arguments,
     implicit_certificate_of,
+    implicit_iss_of,
     lab_report_of,
     refuse_if_sampled_fails,
 )
@@ -121,6 +122,7 @@ def run(args: argparse.Namespace) -> int:
     implicit = None
     if lab is not None and v.certificate is not None and v.certificate_report.passed:
         implicit = implicit_certificate_of(v.problem, v.gains, v.certificate.beta, args.rate)
+    iss = None if implicit is None else implicit_iss_of(v.problem, v.gains, v.certificate, args)
     if args.plot is not None:
         from frictobs.plotting.certificate import plot_verification
 
@@ -128,10 +130,12 @@ def run(args: argparse.Namespace) -> int:
     commit_outputs()  # the figure in place before the summary says it was written
     if args.json:
         print_json({**v.to_dict(), "lab": None if lab is None else lab.to_dict(),
-                    "implicit_certificate": None if implicit is None else implicit.to_dict()})  # fmt: skip
+                    "implicit_certificate": None if implicit is None else implicit.to_dict(),
+                    "implicit_iss_bound": None if iss is None else iss.to_dict()})  # fmt: skip
     else:
         lab_lines = [] if lab is None else [as_flags(line) for line in lab.lines()]
-        print("\n".join(_lines(v) + lab_lines + ([] if implicit is None else implicit.lines())))
+        extra = ([] if implicit is None else implicit.lines()) + ([] if iss is None else iss.lines())
+        print("\n".join(_lines(v) + lab_lines + extra))
         if args.plot is not None:
             print(f"  wrote figure {args.plot}")
     if lab is not None:
