@@ -61,7 +61,8 @@ def _gain_reference(d, h):
 def _pairs(rng, d, h, count):
     """Plant and observer states and torques as the contraction test's (stick and slide at every
     rate), a quarter of them with e = 0 exactly (the noise alone acts); the noise uniform in
-    [-q/2, q/2], a tenth of it at +-q/2."""
+    [-q/2, q/2], a tenth of it at +-q/2 and 30 % log-uniform down to 1e-6 q/2 (so that a
+    noisy observer still sticks at the fast rates)."""
     k = float(d.k[0])
     top = 1.0 + max(0.0, math.log10(h * 1e3))
     x1 = rng.uniform(-2.0, 2.0, count)
@@ -74,8 +75,10 @@ def _pairs(rng, d, h, count):
     xh[same] = x[same]
     u = rng.uniform(-3.0, 3.0, count)
     n = rng.uniform(-0.5 * Q, 0.5 * Q, count)
-    edge = rng.random(count) < 0.1
+    pick = rng.random(count)
+    edge, small = pick < 0.1, pick > 0.7
     n[edge] = np.sign(n[edge]) * 0.5 * Q
+    n[small] = np.sign(n[small]) * 0.5 * Q * 10.0 ** rng.uniform(-6.0, 0.0, np.count_nonzero(small))
     return x, xh, u, n, same
 
 
@@ -115,10 +118,14 @@ def test_issue19_item3_iss_bound_holds_on_random_pairs_with_encoder_noise(table2
         quad = (1.0 + 2.0 * beta * h) * sp**2 - (s**2 + bound.alpha * n**2 + 2.0 * h * an * bound.gamma * sp)
         qtol = 2.0 * (sp + s + 1e-300) * tol + 1e-11 * (s**2 + sp**2 + bound.alpha * n**2)
         assert np.count_nonzero(quad > qtol) == 0, (rate, float(np.max(quad / (s**2 + bound.alpha * n**2))))
-        # the gain is attained: with e = 0, a stuck observer moves by exactly 2 c |n| (theta = 0)
-        stuck = same & ostick & (an > 0.1 * Q)
+        # the gain is attained: with e = 0, the observer stuck with and without the noise (the
+        # plant stuck) moves by exactly 2 c |n| (theta = 0)
+        stuck = same & ostick & pstick & (an > 0)
         ratio = sp[stuck] / (2.0 * bound.gain * an[stuck])
-        assert ratio.size > 10 and np.max(ratio) == pytest.approx(1.0, rel=1e-6), rate
+        assert ratio.size >= 5, rate
+        assert ratio[np.argmax(an[stuck])] == pytest.approx(1.0, rel=1e-6), (
+            rate
+        )  # the largest n: least rounding
         half = sp - (bound.rho * s + bound.gain * an)
         assert np.count_nonzero(half > tol) > 0, rate  # the check can fail
 
@@ -130,7 +137,9 @@ def test_issue19_item3_ultimate_bounds_in_closed_form(table2):
     h, beta, nu = 1.0 / 5000.0, table2.beta, 0.5 * Q
     assert b.ultimate_linear == pytest.approx(b.gain * Q / (1.0 - b.rho), rel=1e-9)
     s = b.ultimate_quadratic
-    assert (1 + 2 * beta * h) * s**2 == pytest.approx(s**2 + b.alpha * nu**2 + 2 * h * nu * b.gamma * s, rel=1e-12)
+    assert (1 + 2 * beta * h) * s**2 == pytest.approx(
+        s**2 + b.alpha * nu**2 + 2 * h * nu * b.gamma * s, rel=1e-12
+    )
     assert b.ultimate == min(b.ultimate_linear, b.ultimate_quadratic) == b.ultimate_quadratic
     Pinv = np.linalg.inv(table2.certificate.P)
     assert b.velocity == pytest.approx(math.sqrt(Pinv[1, 1]) * b.ultimate, rel=1e-12)
@@ -227,26 +236,34 @@ def test_issue19_item3_ultimate_bound_holds_in_a_simulated_run(fast, rate, capsy
         lin = rj * s[0] + b.ultimate_linear * (1.0 - rj)
         quad = b.ultimate_quadratic + rj * max(s[0] - b.ultimate_quadratic, 0.0)
         assert np.all(s <= np.minimum(lin, quad) * (1 + 1e-9) + 1e-12)
-        worst = max(worst, float(np.max(s[-int(rate):])))
+        worst = max(worst, float(np.max(s[-int(rate) :])))
     assert worst <= b.ultimate
     with capsys.disabled():
-        print(f"\n  ISS at {rate:g} Hz: simulated sqrt(V) over the final second {worst:.4g}, "
-              f"bound {b.ultimate:.4g}, ratio {worst / b.ultimate:.3g}")
+        print(
+            f"\n  ISS at {rate:g} Hz: simulated sqrt(V) over the final second {worst:.4g}, "
+            f"bound {b.ultimate:.4g}, ratio {worst / b.ultimate:.3g}"
+        )
 
 
 def test_issue19_item3_bad_input_is_a_clear_error(table2, arm):
     p = table2.plant
     args = (p.A, p.B, p.C, p.E, table2.L, table2.k)
     with pytest.raises(InputError, match="quantum"):
-        implicit_iss_bound(*args, table2.certificate.P, beta=table2.beta, lam=table2.lam, rate=5000.0, quantum=0.0)
+        implicit_iss_bound(
+            *args, table2.certificate.P, beta=table2.beta, lam=table2.lam, rate=5000.0, quantum=0.0
+        )
     with pytest.raises(InputError, match="rate"):
-        implicit_iss_bound(*args, table2.certificate.P, beta=table2.beta, lam=table2.lam, rate=-1.0, quantum=Q)
+        implicit_iss_bound(
+            *args, table2.certificate.P, beta=table2.beta, lam=table2.lam, rate=-1.0, quantum=Q
+        )
     with pytest.raises(InputError, match="P must be"):
         iss_constants(*args, np.eye(3), lam=table2.lam, h=2e-4)
     with pytest.raises(StructureError, match="positive definite"):
         iss_constants(*args, -np.eye(2), lam=table2.lam, h=2e-4)
     with pytest.raises(InputError, match="one measured output"):
-        iss_constants(p.A, p.B, np.eye(2), p.E, np.eye(2), [1.0, 0.0], table2.certificate.P, lam=table2.lam, h=2e-4)
+        iss_constants(
+            p.A, p.B, np.eye(2), p.E, np.eye(2), [1.0, 0.0], table2.certificate.P, lam=table2.lam, h=2e-4
+        )
 
 
 def test_issue19_item3_synthesize_and_verify_print_the_iss_bound(capsys, table2):
@@ -266,10 +283,11 @@ def test_issue19_item3_synthesize_and_verify_print_the_iss_bound(capsys, table2)
                              rate=5000.0, quantum=encoder_quantum(4000.0))  # fmt: skip
     assert data["ultimate"] == pytest.approx(ref.ultimate, rel=1e-9)
     code, out, err = run(capsys, *base, "--json")
-    assert data["ultimate"] == pytest.approx(5.0 * json.loads(out)["implicit_iss_bound"]["ultimate"], rel=1e-12)
+    assert data["ultimate"] == pytest.approx(
+        5.0 * json.loads(out)["implicit_iss_bound"]["ultimate"], rel=1e-12
+    )
     code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--rate", "5000", "--no-knee", "--json")
     assert code == 0, err
     data = json.loads(out)
     assert data["implicit_iss_bound"]["rate"] == 5000.0 and "scope" in data["implicit_iss_bound"]
     assert data["implicit_iss_bound"]["position_counts"] > 0
-

@@ -308,7 +308,9 @@ def run(args: argparse.Namespace) -> int:
     knee, knee_note = _knee(design, args, cache)
     implicit = implicit_certificate_of(design.problem, design.gains, design.beta, args.rate)
     out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict()}
-    iss = None if implicit is None else implicit_iss_of(design.problem, design.gains, design.certificate, args)
+    iss = (
+        None if implicit is None else implicit_iss_of(design.problem, design.gains, design.certificate, args)
+    )
     if implicit is not None:
         out["implicit_certificate"] = implicit.to_dict()
     if iss is not None:

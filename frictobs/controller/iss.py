@@ -103,7 +103,9 @@ def _p_factor(P: Any, n: int) -> np.ndarray:
     try:
         return np.linalg.cholesky(0.5 * (P + P.T)).T
     except np.linalg.LinAlgError:
-        raise StructureError("P is not positive definite: it is not a certificate (re-check the design)") from None
+        raise StructureError(
+            "P is not positive definite: it is not a certificate (re-check the design)"
+        ) from None
 
 
 def iss_constants(
@@ -122,7 +124,9 @@ def iss_constants(
     """
     Cm = np.atleast_2d(np.asarray(C, dtype=float))
     if Cm.shape[0] != 1:
-        raise InputError(f"C has {Cm.shape[0]} outputs; the bound is stated for one measured output (the encoder)")
+        raise InputError(
+            f"C has {Cm.shape[0]} outputs; the bound is stated for one measured output (the encoder)"
+        )
     mats = implicit_matrices(A, B, Cm, E, L, k, h)
     b = mats.b
     margin = 1.0 + b * float(lam)
@@ -136,12 +140,19 @@ def iss_constants(
     kk = float(np.atleast_1d(np.asarray(k, dtype=float)).ravel()[0])
     GL = mats.GL[:, 0]
     w = float(mats.H @ GL) + kk  # how y moves the friction argument a
-    c = max(0.5 * float(np.linalg.norm(R @ (GL - ((1.0 - theta) / b) * w * mats.GB))) for theta in (0.0, 1.0 / margin))
+    c = max(
+        0.5 * float(np.linalg.norm(R @ (GL - ((1.0 - theta) / b) * w * mats.GB)))
+        for theta in (0.0, 1.0 / margin)
+    )
     Bv, H = np.asarray(B, dtype=float).ravel(), mats.H
     Pm = 0.5 * (np.asarray(P, dtype=float) + np.asarray(P, dtype=float).T)
     HB = float(H @ Bv)
     L2 = np.asarray(L, dtype=float).ravel() - float(lam) * kk * Bv
-    M = np.asarray(A, dtype=float) - np.outer(np.asarray(L, dtype=float).ravel(), Cm[0]) - float(lam) * np.outer(Bv, H)
+    M = (
+        np.asarray(A, dtype=float)
+        - np.outer(np.asarray(L, dtype=float).ravel(), Cm[0])
+        - float(lam) * np.outer(Bv, H)
+    )
     alpha = (kk * kk + 2.0 * h * kk * float(H @ L2)) / HB
     g = Pm @ L2 + (kk / HB) * (M.T @ H)
     gamma = math.sqrt(max(float(g @ np.linalg.solve(Pm, g)), 0.0))
