@@ -41,8 +41,10 @@ def fast(arm):
 
 def _bound(d, rate, quantum=Q):
     p = d.plant
-    return implicit_iss_bound(p.A, p.B, p.C, p.E, d.L, d.k, d.certificate.P, beta=d.beta, lam=d.lam, rate=rate,
-                              quantum=quantum)  # fmt: skip
+    P = d.certificate.P
+    return implicit_iss_bound(
+        p.A, p.B, p.C, p.E, d.L, d.k, P, beta=d.beta, lam=d.lam, rate=rate, quantum=quantum
+    )
 
 
 def _gain_reference(d, h):
@@ -209,7 +211,7 @@ def _closed_loop(d, rate, T, x0, xh0):
     x, xh, u = np.array(x0, float), np.array(xh0, float), 0.0
     P = d.certificate.P
     out = [math.sqrt((x - xh) @ P @ (x - xh))]
-    for _ in range(int(round(T * rate))):
+    for _ in range(round(T * rate)):
         r = Gp @ x + GBp * u
         _, fx = _solve(float(E @ r), bp, pos, neg)
         x = r - GBp * fx
@@ -278,9 +280,10 @@ def test_issue19_item3_synthesize_and_verify_print_the_iss_bound(capsys, table2)
     data = json.loads(out)["implicit_iss_bound"]
     assert data["quantum"] == pytest.approx(encoder_quantum(4000.0), rel=1e-15)
     beta = json.loads(out)["implicit_certificate"]["beta"]
-    ref = implicit_iss_bound(table2.plant.A, table2.plant.B, table2.plant.C, table2.plant.E, table2.L, table2.k,
-                             np.array(json.loads(out)["P"]), beta=beta, lam=table2.lam,
-                             rate=5000.0, quantum=encoder_quantum(4000.0))  # fmt: skip
+    p = table2.plant
+    P = np.array(json.loads(out)["P"])
+    ref = implicit_iss_bound(p.A, p.B, p.C, p.E, table2.L, table2.k, P, beta=beta,
+                             lam=table2.lam, rate=5000.0, quantum=encoder_quantum(4000.0))  # fmt: skip
     assert data["ultimate"] == pytest.approx(ref.ultimate, rel=1e-9)
     code, out, err = run(capsys, *base, "--json")
     assert data["ultimate"] == pytest.approx(

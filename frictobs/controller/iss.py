@@ -30,7 +30,8 @@ and in the position error ``|C_i e| <= sqrt(C_i P^-1 C_i') |e|_P`` (Cauchy-Schwa
 (``L C xh+ = L y`` cancels and the friction argument is ``H x+ + k C x+ = E x+``), and the
 solution is unique. (ii) So ``e+ = [Phi(x, u, y0) - Phi(xh, u, y0)] + [Phi(xh, u, y0) -
 Phi(xh, u, y0 + n)]`` with ``y0 = C x+``, and by the triangle inequality in ``|.|_P`` the first
-bracket is at most ``rho |e|_P``: the noise-free certificate (:func:`~frictobs.controller.implicit.contraction_factor`;
+bracket is at most ``rho |e|_P``: the noise-free certificate
+(:func:`~frictobs.controller.implicit.contraction_factor`;
 ``V(e) = (1 + 2 beta h) V(e+) + 2 h phi H e+ + h^2 |M e+ - B phi|_P^2 + h e+'Q e+`` with
 ``phi H e+ >= 0`` by the incremental sector condition and ``Q >= 0``). (iii) The second bracket:
 ``y`` enters ``r`` through ``h G L`` and ``a`` through ``w``, so ``Δr = h G L n`` and
@@ -215,7 +216,8 @@ class ImplicitISSBound:
         """Readable lines, labelled as the synthesize and verify summaries."""
         return [
             f"  ISS bound    implicit at {self.rate:g} Hz, q = {self.quantum:.6g} rad: sqrt(V(e+)) <= "
-            f"{self.rho:.9g} sqrt(V(e)) + {self.gain:.6g} q per sample; ultimately sqrt(V) <= {self.ultimate:.4g}, "
+            f"{self.rho:.9g} sqrt(V(e)) + {self.gain:.6g} q per sample; "
+            f"ultimately sqrt(V) <= {self.ultimate:.4g}, "
             f"|E e| <= {self.velocity:.4g} rad/s, |C e| <= {self.position_counts:.4g} counts (proven)",
             f"    scope      {self.scope}",
         ]
