@@ -33,13 +33,23 @@ import numpy as np
 
 from frictobs._validate import as_count, as_positive
 from frictobs.analysis.lab import lab_report
+from frictobs.analysis.sampled import SampledRuns
 from frictobs.errors import CertificateError, InfeasibleError, InputError, NumericalError
 from frictobs.model.plant import Plant
 from frictobs.model.problem import DEFAULT_MAX_K, DEFAULT_MAX_POLE_RADIUS, Gains, Limits, Problem, as_problem
 from frictobs.synthesis.design import Design
 from frictobs.synthesis.solve import LMICache
 
-__all__ = ["DEFAULT_POINTS", "Tradeoff", "TradeoffPoint", "knee_index", "pareto_front", "tradeoff"]
+__all__ = [
+    "DEFAULT_POINTS",
+    "KNEE_TIE",
+    "Tradeoff",
+    "TradeoffPoint",
+    "knee_distances",
+    "knee_index",
+    "pareto_front",
+    "tradeoff",
+]
 
 #: Radii of a default curve (``frictobs tradeoff`` and the knee of ``frictobs synthesize``).
 DEFAULT_POINTS = 12
@@ -57,7 +67,8 @@ class TradeoffPoint:
     """One design of the curve (units: 1/s, rad/s per rad, rad/s, s, N m).
 
     ``label`` says what it was synthesised under ("R = 41.2", "G = 150", "Table II");
-    ``design`` is None for given gains (the nominal point)."""
+    ``design`` is None for given gains (the nominal point); ``runs`` the sampled check's
+    simulated runs at the curve's rate and encoder (None without a rate, or not simulated)."""
 
     label: str
     radius: float | None
@@ -74,6 +85,28 @@ class TradeoffPoint:
     peak_torque: float | None
     gains: Gains
     design: Design | None
+    runs: SampledRuns | None = None
+
+    @property
+    def hunting_runs(self) -> str | None:
+        """``"hunting of runs"`` of the sampled check (``"2/3"``; diverged ones count as not settled)."""
+        return None if self.runs is None else f"{self.runs.hunting + self.runs.diverged}/{self.runs.runs}"
+
+    @property
+    def final_error_counts(self) -> float | None:
+        """The runs' largest final error in encoder counts (in rad with an exact encoder)."""
+        if self.runs is None:
+            return None
+        q = self.runs.quantum
+        return self.runs.final_error if q is None else self.runs.final_error / q
+
+    @property
+    def reversals_per_second(self) -> float | None:
+        return None if self.runs is None else self.runs.reversals_per_second
+
+    @property
+    def runs_peak_torque(self) -> float | None:
+        return None if self.runs is None else self.runs.peak_torque
 
     def synthesize_options(self) -> dict | None:
         """The keyword arguments of :func:`frictobs.synthesize` (and the options of ``frictobs
@@ -98,14 +131,16 @@ class TradeoffPoint:
         return out
 
     def to_dict(self) -> dict:
-        out = {f: getattr(self, f) for f in self.__dataclass_fields__ if f not in ("gains", "design")}
+        out = {f: getattr(self, f) for f in self.__dataclass_fields__ if f not in ("gains", "design", "runs")}
         out["gains"] = self.gains.to_dict()
+        out.update(_sampled_columns(self))
         return out
 
 
 CSV_COLUMNS = (
     "label", "radius", "max_k", "max_noise_gain", "beta", "alpha", "t_1pct", "gamma", "max_L", "k",
-    "noise_rms", "sampled", "peak_torque",
+    "noise_rms", "sampled", "peak_torque", "hunting_runs", "final_error_counts", "reversals_per_second",
+    "runs_peak_torque",
 )  # fmt: skip
 
 
@@ -123,6 +158,8 @@ class Tradeoff:
     quantize: float | None
     skipped: tuple[tuple[str, str], ...] = ()
     gear_ratio: float = 1.0
+    best_hunting: int | None = None
+    ranking_note: str = ""
 
     @property
     def knee_point(self) -> TradeoffPoint | None:
@@ -138,6 +175,8 @@ class Tradeoff:
             "quantize": self.quantize,
             "gear_ratio": self.gear_ratio,
             "skipped": [{"label": label, "reason": reason} for label, reason in self.skipped],
+            "best_hunting": self.best_hunting,
+            "ranking_note": self.ranking_note,
             "units": {"beta": "1/s", "gamma": "rad/s per rad", "t_1pct": "s", "max_L": "1/s, 1/s^2",
                       "noise_rms": "rad/s", "peak_torque": "N m", "radius": "rad/s"},
         }  # fmt: skip
@@ -161,16 +200,22 @@ def pareto_front(beta: Sequence[float], cost: Sequence[float]) -> list[int]:
     return front
 
 
+def knee_distances(beta: Sequence[float], cost: Sequence[float], front: Sequence[int]) -> np.ndarray:
+    """Each front point's height above the chord through the front's ends, in (log cost,
+    log beta) normalised to the unit square (the knee rule's criterion, up to a constant factor)."""
+    x = np.log([cost[i] for i in front])
+    y = np.log([beta[i] for i in front])
+    x = (x - x[0]) / (x[-1] - x[0]) if x[-1] > x[0] else x * 0
+    y = (y - y[0]) / (y[-1] - y[0]) if y[-1] > y[0] else y * 0
+    return y - x
+
+
 def knee_index(beta: Sequence[float], cost: Sequence[float], front: Sequence[int]) -> int | None:
     """The front's point farthest from the chord through its ends in normalised
     (log cost, log beta); None with fewer than three points."""
     if len(front) < 3:
         return None
-    x = np.log([cost[i] for i in front])
-    y = np.log([beta[i] for i in front])
-    x = (x - x[0]) / (x[-1] - x[0]) if x[-1] > x[0] else x * 0
-    y = (y - y[0]) / (y[-1] - y[0]) if y[-1] > y[0] else y * 0
-    dist = y - x  # distance above the chord y = x (up to a constant factor)
+    dist = knee_distances(beta, cost, front)
     j = int(np.argmax(dist))
     return front[j] if dist[j] > 0 else None
 
@@ -195,7 +240,7 @@ def _point(
         t_1pct=math.log(100.0 * alpha) / beta, gamma=lab.noise.gamma, max_L=float(np.max(np.abs(gains.L))),
         k=float(np.max(np.abs(gains.k))), noise_rms=None if lab.rms is None else lab.rms.rms,
         sampled=None if lab.sampled is None else lab.sampled.verdict, peak_torque=torque, gains=gains,
-        design=design,
+        design=design, runs=None if lab.sampled is None else lab.sampled.runs,
     )  # fmt: skip
 
 
@@ -314,16 +359,14 @@ def tradeoff(
             + ")"
         )
     out.sort(key=lambda p: p.beta)
-    # with a rate, the front (and so the knee) only among designs that pass being sampled: those
-    # that settle when three or more do, else those that pass with bounded hunting too
-    settle = [i for i, p in enumerate(out) if p.sampled is None or p.sampled == "ok"]
-    passing = [i for i, p in enumerate(out) if p.sampled in (None, "ok", "hunts")]
-    eligible = settle if len(settle) >= 3 else passing
-    betas, costs = [out[i].beta for i in eligible], [out[i].gamma for i in eligible]
-    local = pareto_front(betas, costs)
-    front = [eligible[j] for j in local]
-    knee_local = knee_index(betas, costs, local)
-    knee = None if knee_local is None else eligible[knee_local]
+    if rate is None:
+        betas, costs = [p.beta for p in out], [p.gamma for p in out]
+        local = pareto_front(betas, costs)
+        front = local
+        knee = knee_index(betas, costs, local)
+        best_hunting, note = None, ""
+    else:
+        front, knee, best_hunting, note = _rank_sampled(out, rate)
     nom = None
     if nominal is not None:
         from frictobs.checks.verification import verify
@@ -334,4 +377,93 @@ def tradeoff(
                 "Table II", problem, nominal, v.certificate.alpha, v.certificate.beta, None,
                 (None, None, None), rate, quantize, peak_torque, gear_ratio, scheme,
             )  # fmt: skip
-    return Tradeoff(tuple(out), tuple(front), knee, nom, rate, quantize, tuple(skipped), gear_ratio)
+    return Tradeoff(
+        tuple(out), tuple(front), knee, nom, rate, quantize, tuple(skipped), gear_ratio, best_hunting, note
+    )
+
+
+# -- the rate path: the designs ranked by their sampled behaviour -------------------------------------
+#: Front points whose knee criterion (:func:`knee_distances`) lies within this of the largest are
+#: tied on it; the tie goes to the smaller final error of the sampled runs (then the larger beta).
+KNEE_TIE = 0.02
+
+
+def _sampled_columns(p: TradeoffPoint) -> dict:
+    """The sampled behaviour of one row (JSON): hunting runs of how many, final error in counts,
+    torque reversals per second, peak torque of the runs, and the runs themselves."""
+    return {"hunting_runs": p.hunting_runs, "final_error_counts": p.final_error_counts,
+            "reversals_per_second": p.reversals_per_second, "runs_peak_torque": p.runs_peak_torque,
+            "sampled_runs": None if p.runs is None else p.runs.to_dict()}  # fmt: skip
+
+
+def _settles(p: TradeoffPoint) -> bool:
+    """Passes the sampled check and does not hunt (verdict "ok": its runs settle, or, not
+    simulated, both linear loops are stable)."""
+    return p.sampled == "ok"
+
+
+def _error_key(p: TradeoffPoint) -> float:
+    v = p.final_error_counts
+    return math.inf if v is None else v
+
+
+def _rank_sampled(out: list[TradeoffPoint], rate: float) -> tuple[list[int], int | None, int | None, str]:
+    """(front, knee, best hunting row, note) at ``rate``: the front among the rows that pass and
+    do not hunt; the knee the front point of largest knee criterion, ties (within
+    :data:`KNEE_TIE`) to the smaller final error; with no settling row, the passing hunting row
+    of the smallest amplitude (then final error) is named instead."""
+    eligible = [i for i, p in enumerate(out) if _settles(p)]
+    betas, costs = [out[i].beta for i in eligible], [out[i].gamma for i in eligible]
+    local = pareto_front(betas, costs)
+    front = [eligible[j] for j in local]
+    at = f"at {rate:g} Hz"
+    if len(front) >= 3:
+        dist = knee_distances(betas, costs, local)
+        top = float(np.max(dist))
+        if top <= 0:
+            return (
+                front,
+                None,
+                None,
+                f"the front of the designs that settle {at} has no knee (it is straight)",
+            )
+        tied = [front[j] for j in range(len(front)) if dist[j] >= top - KNEE_TIE]
+        knee = min(tied, key=lambda i: (_error_key(out[i]), -out[i].beta))
+        return front, knee, None, ""
+    if front:
+        best = min(front, key=lambda i: (_error_key(out[i]), -out[i].beta))
+        return (
+            front,
+            None,
+            None,
+            (
+                f"only {len(eligible)} design(s) settle {at} (fewer than 3 on the front: no knee); of them "
+                f"{out[best].label} has the least final error ({_error_text(out[best])})"
+            ),
+        )
+    hunting = [i for i, p in enumerate(out) if p.sampled == "hunts" and p.runs is not None]
+    if not hunting:
+        return front, None, None, f"no design passes the sampled check {at}: none is named"
+    best = min(hunting, key=lambda i: (out[i].runs.amplitude, _error_key(out[i]), -out[i].beta))
+    r = out[best].runs
+    return (
+        front,
+        None,
+        best,
+        (
+            f"no design settles {at}: every passing one hunts; the best hunting one is {out[best].label} "
+            f"(hunts in {r.hunting} of {r.runs} runs, +-{_amount(r.amplitude, r.quantum)}, "
+            f"{r.reversals_per_second:.3g} torque reversals per second, {_error_text(out[best])}; simulated)"
+        ),
+    )
+
+
+def _amount(value: float, quantum: float | None) -> str:
+    return f"{value:.3g} rad" if quantum is None else f"{value / quantum:.3g} counts"
+
+
+def _error_text(p: TradeoffPoint) -> str:
+    r = p.runs
+    if r is None:
+        return "not simulated"
+    return f"final error {_amount(r.final_error, r.quantum)}"

@@ -255,9 +255,7 @@ def _knee(design, args: argparse.Namespace, cache):
             + ")"
         )
     if curve.knee_point is None:
-        why = "fewer than 3 designs on the Pareto front" + (
-            f" that pass the sampled check at {args.rate:g} Hz" if args.rate is not None else ""
-        )
+        why = curve.ranking_note or "fewer than 3 designs on the Pareto front"
         note = "no knee of the trade-off: " + why + ("" if note is None else "; " + note)
     return curve.knee_point, note
 

@@ -57,6 +57,9 @@ def _fmt(value, spec: str = ".4g") -> str:
 def _table(curve) -> list[str]:
     head = f"  {'design':>12} {'beta':>9} {'alpha':>9} {'t_1%':>8} {'gamma':>8} {'max|L|':>9} {'|k|':>8}"
     head += f" {'noise RMS':>10} {'sampled':>9} {'peak u':>7}"
+    runs = curve.rate is not None  # the sampled behaviour at the rate: the check's own runs
+    if runs:
+        head += f" {'hunting':>7} {'final':>7} {'rev/s':>7} {'runs |u|':>8}"
     lines = [head]
     rows = [(i, p) for i, p in enumerate(curve.points)] + ([(None, curve.nominal)] if curve.nominal else [])
     for i, p in rows:
@@ -65,7 +68,14 @@ def _table(curve) -> list[str]:
         lines.append(
             f" {star}{p.label:>12} {p.beta:>9.4g} {p.alpha:>9.3g} {p.t_1pct:>8.3g} {p.gamma:>8.4g} "
             f"{p.max_L:>9.4g} {p.k:>8.4g} {_fmt(p.noise_rms, '.3g'):>10} {_fmt(p.sampled, 's'):>9} "
-            f"{_fmt(p.peak_torque, '.3g'):>7}{mark}"
+            f"{_fmt(p.peak_torque, '.3g'):>7}"
+            + (
+                f" {_fmt(p.hunting_runs, 's'):>7} {_fmt(p.final_error_counts, '.3g'):>7} "
+                f"{_fmt(p.reversals_per_second, '.3g'):>7} {_fmt(p.runs_peak_torque, '.3g'):>8}"
+                if runs
+                else ""
+            )
+            + mark
         )
     return lines
 
@@ -115,8 +125,13 @@ def run(args: argparse.Namespace) -> int:
         for label, reason in curve.skipped:
             print(f"  skipped      {label}: {reason}")
         if args.rate is not None:
-            print(f"  front        only designs whose sampled check passes at {args.rate:g} Hz are on the "
-                  "front and can be the knee")  # fmt: skip
+            unit = "counts" if args.quantize is not None else "rad"
+            print(f"  front        only designs that pass the sampled check at {args.rate:g} Hz without "
+                  "hunting are on the front; the knee: the largest knee criterion, ties to the least final "
+                  f"error (final: of the check's simulated runs, in {unit}; hunting: runs that hunt or "
+                  "grow)")  # fmt: skip
+            if curve.ranking_note:
+                print(f"  ranking      {curve.ranking_note}")
         if knee is not None:
             flag = option_flags(knee.synthesize_options())
             print(f"  knee         {knee.label}: beta = {knee.beta:.4g} 1/s at gamma = {knee.gamma:.4g}; "
