@@ -34,7 +34,8 @@ def test_knee_of_a_curve_with_a_known_corner():
 
 
 def test_arm_curve_is_certified_and_monotone(arm):
-    curve = tradeoff(arm, lam=PAPER_LAMBDA, points=6, rate=5000.0, quantize=20000.0)
+    # the implicit scheme at 5 kHz behind 2e4 counts: every design settles, so the knee is the curve's
+    curve = tradeoff(arm, lam=PAPER_LAMBDA, points=6, rate=5000.0, quantize=20000.0, scheme="implicit")
     betas = [p.beta for p in curve.points]
     assert betas == sorted(betas) and len(curve.points) == 6
     for p in curve.points:
@@ -55,13 +56,19 @@ def test_noise_limited_points_reach_the_closed_form(arm):
 
 # -- command line ---------------------------------------------------------------------------------
 def test_synthesize_reports_noise_rms_sampled_check_and_knee(capsys):
-    code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--rate", "5000", "--quantize", "20000")
+    code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--rate", "5000", "--quantize", "20000",
+                         "--scheme", "zoh")  # fmt: skip
     assert code == 0, err
     # ZOH at 5 kHz behind 2e4 counts: the default design hunts in a bounded half-count cycle
     assert "noise gain   gamma = 195.8" in out and "noise RMS" in out
     assert "sampled      HUNTS at 5000 Hz" in out
     assert "3 of them hunt in a bounded limit cycle (+-0.5 counts" in out
-    assert "knee of beta against gamma: beta = " in out
+    # so does every design of the curve (issue 19 item 4): no knee, the best hunting one is named
+    assert (
+        "no knee of the trade-off: no design settles at 5000 Hz" in out
+        and "the best hunting one is R = " in out
+    )
+    assert "knee of beta against gamma: beta = " not in out
 
 
 def test_the_printed_flags_reproduce_the_knee(capsys):
