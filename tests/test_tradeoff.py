@@ -340,7 +340,9 @@ def test_issue18_item18_the_knee_of_synthesize_is_the_knee_of_the_certified_curv
     assert point.gamma == pytest.approx(full.gamma, rel=1e-3)
     d = point.design
     assert d.recheck().passed and point.beta == d.beta and point.alpha == d.alpha
-    assert independent_check(arm.A, arm.B, arm.C, arm.E, PAPER_LAMBDA, d.L, d.k, d.certificate.P, d.beta) == []
+    assert (
+        independent_check(arm.A, arm.B, arm.C, arm.E, PAPER_LAMBDA, d.L, d.k, d.certificate.P, d.beta) == []
+    )
 
 
 def test_issue18_item18_a_knee_that_fails_its_certification_is_skipped_and_located_again(arm, monkeypatch):
