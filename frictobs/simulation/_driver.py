@@ -91,9 +91,29 @@ def new_record(n: int, m: int, count: int, stride: int) -> Record:
 
 
 def _allocate(n: int, m: int, count: int, stride: int) -> Record:
+    """The record's arrays as C-contiguous views of one block of memory.
+
+    One block rather than seven arrays: the allocator hands a freed block of that size back to
+    the next run (or, from 4 MiB, numpy asks for huge pages), where seven separate arrays were
+    returned to the system at every run and paid about one page fault per 4 KiB written by
+    the next one, a cost of the order of the whole loop at 5 kHz.
+    """
+    widths = (1, 2 * n, 1, 1, 1, m)  # float64 columns of t, z, u, f, vh, ym
+    sizes = [8 * count * w for w in widths] + [count]  # + mode (int8)
+    offsets, total = [], 0
+    for size in sizes:
+        offsets.append(total)
+        total += -(-size // 64) * 64  # each array starts on a 64-byte line
+    block = np.empty(total + 64, dtype=np.uint8)
+    start = -block.ctypes.data % 64
+
+    def part(i: int, dtype: type, shape: tuple[int, ...]) -> np.ndarray:
+        return block[start + offsets[i] : start + offsets[i] + sizes[i]].view(dtype).reshape(shape)
+
     return Record(
-        on=True, stride=stride, t=np.empty(count), z=np.empty((count, 2 * n)), u=np.empty(count),
-        f=np.empty(count), vh=np.empty(count), ym=np.empty((count, m)), mode=np.empty(count, dtype=np.int8),
+        on=True, stride=stride, t=part(0, np.float64, (count,)), z=part(1, np.float64, (count, 2 * n)),
+        u=part(2, np.float64, (count,)), f=part(3, np.float64, (count,)), vh=part(4, np.float64, (count,)),
+        ym=part(5, np.float64, (count, m)), mode=part(6, np.int8, (count,)),
     )  # fmt: skip
 
 

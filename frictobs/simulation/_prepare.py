@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Sequence
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,10 +137,52 @@ def _check_model(plant: Plant, model: Plant, gains: Gains) -> None:
         )
 
 
+#: Most discretisations :func:`_held` keeps (each a few small matrices).
+_HOLD_CACHE_SIZE = 64
+_hold_cache: OrderedDict[tuple, tuple] = OrderedDict()
+_hold_lock = threading.Lock()
+
+
+def _held(key: tuple, build: Callable[[], tuple]) -> tuple:
+    """``build()``, kept for later runs under ``key`` (least recently used dropped first).
+
+    The matrix exponentials of a run depend only on the matrices, the step and the step kind,
+    all in ``key`` (arrays by shape and bytes): a later run with the same ones reuses them
+    (the same numbers, bit for bit), so that repeated runs of one loop (sweeps, retries, a
+    loop of :func:`~frictobs.simulation.simulate` calls) do not pay them again. Arrays are
+    handed out as fresh writable copies.
+    """
+    with _hold_lock:
+        hit = _hold_cache.get(key)
+        if hit is not None:
+            _hold_cache.move_to_end(key)
+    if hit is None:
+        hit = build()
+        with _hold_lock:
+            _hold_cache[key] = hit
+            while len(_hold_cache) > _HOLD_CACHE_SIZE:
+                _hold_cache.popitem(last=False)
+    return tuple(a.copy() if isinstance(a, np.ndarray) else a for a in hit)
+
+
+def _key(*arrays: np.ndarray) -> tuple:
+    """The exact content of ``arrays``: shapes, dtypes and bytes."""
+    return tuple((a.shape, a.dtype.str, a.tobytes()) for a in arrays)
+
+
 def _member_matrices(
     mem: Member, model: Plant, gains: Gains, h: float, sampled: bool, explicit: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Phi, Gam (flattened), Phis and E B of one member's plant over one substep."""
+    p = mem.plant
+    arrays = (p.A, p.B, p.E) if sampled else (p.A, p.B, p.C, p.E, model.A, model.B, model.C, gains.L, gains.N)
+    key = ("plant step", float(h), bool(sampled), bool(explicit), *_key(*arrays))
+    return _held(key, lambda: _member_step(mem, model, gains, h, sampled, explicit))
+
+
+def _member_step(
+    mem: Member, model: Plant, gains: Gains, h: float, sampled: bool, explicit: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     A, B, E = mem.plant.A, mem.plant.B, mem.plant.E
     EB = float((E @ B).item())
     if EB <= 0:
@@ -280,7 +324,8 @@ def prepare(
     mb = _members(members, model, gains, h, sampled, explicit, imp)
     N = gains.N
     if sampled:
-        Phio, Gamo = sampled_observer(model, gains, Ts, explicit=explicit)
+        key = ("observer", float(Ts), bool(explicit), *_key(model.A, model.B, model.C, gains.L, gains.N))
+        Phio, Gamo = _held(key, lambda: sampled_observer(model, gains, Ts, explicit=explicit))
     else:
         Phio, Gamo = np.zeros((n, n)), np.zeros((n, m))
     if imp is None:

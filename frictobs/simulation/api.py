@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from typing import Any
 
@@ -273,6 +274,15 @@ def simulate_design(
     )  # fmt: skip
 
 
+@functools.cache
+def _fig4_parts() -> tuple[Plant, Gains]:
+    """The arm of eq. (27) and the Table II gains, built (and checked) once: both are immutable
+    (frozen, read-only arrays), so every :func:`fig4` call may share them."""
+    from frictobs.model.plant import rotating_arm
+
+    return rotating_arm(), Gains(L=NOMINAL_L, k=NOMINAL_K, N=NOMINAL_N)
+
+
 def fig4(
     *,
     compensation: Compensation | bool = True,
@@ -285,10 +295,9 @@ def fig4(
     progress: _driver.Progress | None = None,
 ) -> SimulationResult:
     """The paper's Fig. 4 set-up: the arm (eq. 27), Table II nominal gains, x(0), xh(0), 10 s."""
-    from frictobs.model.plant import rotating_arm
-
+    arm, gains = _fig4_parts()
     return simulate(
-        rotating_arm() if plant is None else plant, gains=Gains(L=NOMINAL_L, k=NOMINAL_K, N=NOMINAL_N),
+        arm if plant is None else plant, gains=gains,
         x0=FIG4_X0, xhat0=FIG4_XHAT0, T=T, sampling=sampling, integrator=integrator,
         compensation=compensation, recording=recording, window=window, progress=progress,
     )  # fmt: skip
