@@ -33,11 +33,12 @@ from frictobs.simulation.options import Window
 __all__ = ["metrics"]
 
 
-def _half_range(lo: np.ndarray, hi: np.ndarray) -> float:
-    """max over outputs of (hi - lo) / 2, 0 when the range is empty."""
-    d = hi - lo
-    d = d[np.isfinite(d)]
-    return float(d.max() / 2.0) if d.size else 0.0
+def _half_range(lo: list[float], hi: list[float]) -> float:
+    """max over outputs of (hi - lo) / 2, 0 when the range is empty (rows of ``ranges`` as
+    lists: a few floats per member, cheaper in plain Python than in numpy)."""
+    d = [b - a for a, b in zip(lo, hi, strict=True)]
+    d = [v for v in d if math.isfinite(v)]
+    return max(d) / 2.0 if d else 0.0
 
 
 def _persistent(total: float, second: float, need: int) -> bool:
@@ -46,7 +47,7 @@ def _persistent(total: float, second: float, need: int) -> bool:
     return total >= need and second >= each and total - second >= each
 
 
-def _hunting(p: Prepared, s: Stats, ranges: np.ndarray, window: Window, threshold: float) -> Hunting:
+def _hunting(p: Prepared, s: Stats, ranges: list[list[float]], window: Window, threshold: float) -> Hunting:
     q = p.loop.q
     need = window.min_reversals
     amplitude = _half_range(ranges[RG_Y1_MIN], ranges[RG_Y1_MAX])
@@ -59,9 +60,9 @@ def _hunting(p: Prepared, s: Stats, ranges: np.ndarray, window: Window, threshol
     flips = counts = amp_counts = None
     if q > 0:
         flips = int(s.w_flips)
-        d = ranges[RG_YM_MAX] - ranges[RG_YM_MIN]
-        d = d[np.isfinite(d)]
-        counts = round(d.max() / q) + 1 if d.size else 0
+        d = [b - a for a, b in zip(ranges[RG_YM_MIN], ranges[RG_YM_MAX], strict=True)]
+        d = [v for v in d if math.isfinite(v)]
+        counts = round(max(d) / q) + 1 if d else 0
         amp_counts = measured / q
     torque = _persistent(s.w_u_rev, s.w_u_rev2, need)
     follows = (flips is not None and _persistent(s.w_flips, s.w_flips2, need)) or amplitude > threshold
@@ -79,16 +80,16 @@ def metrics(
     p: Prepared, stats: np.ndarray, ranges: np.ndarray, z_final: np.ndarray, window: Window
 ) -> SimulationMetrics:
     """The metrics of one member from its ``stats`` and ``ranges`` rows and final ``[x; xh]``."""
-    s = Stats.of(stats)
+    s = Stats._make(stats.tolist())
+    ranges = ranges.tolist()
     n, Ts = p.n, p.loop.Ts
     x = z_final[:n]
     y_end = p.loop.C @ x
     ess = float(np.abs(y_end).max())
     amp1 = _half_range(ranges[RG_Y1_MIN], ranges[RG_Y1_MAX])
     amp2 = _half_range(ranges[RG_Y2_MIN], ranges[RG_Y2_MAX])
-    win = ranges[RG_Y1_MIN : RG_Y2_MAX + 1].ravel()
-    win = np.abs(win[np.isfinite(win)])
-    final_window_error = float(win.max()) if win.size else ess
+    win = [abs(v) for row in ranges[RG_Y1_MIN : RG_Y2_MAX + 1] for v in row if math.isfinite(v)]
+    final_window_error = max(win) if win else ess
     threshold = max(window.oscillation_rtol * s.peak_y, p.loop.q / 2.0)
     rev = int(s.w_rev)
     limit_cycle = (

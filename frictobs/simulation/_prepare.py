@@ -210,29 +210,39 @@ def _members(
     implicit: ImplicitMatrices | None = None,
 ) -> Members:
     Phi, Gam, gam, Phis, fr, fc, crow, imp = [], [], [], [], [], [], [], []
-    cache: dict[int, tuple] = {}
+    # per plant and per friction model object, built once (the members of a batch share them)
+    plants: dict[int, tuple] = {}
+    rows: dict[int, np.ndarray] = {}
+    comp_rows: dict[int, np.ndarray] = {}
+    no_imp = np.zeros(4)
     for i, mem in enumerate(members):
         key = id(mem.plant)
-        if key not in cache:
-            cache[key] = _member_matrices(mem, model, gains, h, sampled, explicit)
-        P, G, S, EB = cache[key]
-        Ez = np.concatenate([mem.plant.E.ravel(), np.zeros(0 if sampled else mem.plant.n)])
-        g = float(Ez @ G)
-        if g <= 0:
-            raise InputError(f"gam = E Gam = {g:.4g} <= 0 for the step {h:.3g} s; use a smaller dt")
+        if key not in plants:
+            P, G, S, EB = _member_matrices(mem, model, gains, h, sampled, explicit)
+            Ez = np.concatenate([mem.plant.E.ravel(), np.zeros(0 if sampled else mem.plant.n)])
+            g = float(Ez @ G)
+            if g <= 0:
+                raise InputError(f"gam = E Gam = {g:.4g} <= 0 for the step {h:.3g} s; use a smaller dt")
+            plants[key] = (P, G, S, EB, g)
+        P, G, S, EB, g = plants[key]
         what = "the plant friction" if len(members) == 1 else f"the plant friction of member {i}"
         crow.append(np.ones((2, 2)) if explicit else uniqueness(mem.friction, g, EB, what))
         Phi.append(P)
         Gam.append(G)
         gam.append(g)
         Phis.append(S)
-        fr.append(friction_rows(mem.friction))
-        fc.append(friction_rows(mem.compensator))
+        for model_f, out in ((mem.friction, fr), (mem.compensator, fc)):
+            if id(model_f) not in rows:
+                rows[id(model_f)] = friction_rows(model_f)
+            out.append(rows[id(model_f)])
         if implicit is None:
-            imp.append(np.zeros(4))
+            imp.append(no_imp)
         else:
-            cr0, cr1 = branch_margins(mem.compensator, implicit.b)
-            imp.append(np.array([implicit.b, 1.0 / implicit.b, 1.0 / cr0, 1.0 / cr1]))
+            ck = id(mem.compensator)
+            if ck not in comp_rows:
+                cr0, cr1 = branch_margins(mem.compensator, implicit.b)
+                comp_rows[ck] = np.array([implicit.b, 1.0 / implicit.b, 1.0 / cr0, 1.0 / cr1])
+            imp.append(comp_rows[ck])
     c = np.ascontiguousarray
     return Members(
         Phi=c(np.stack(Phi)), Gam=c(np.stack(Gam)), gam=np.array(gam), Phis=c(np.stack(Phis)),
@@ -273,7 +283,7 @@ def envelope_reasons(
             reasons.append("the compensator's friction model differs from the plant's")
         if compensation.remedies:
             reasons.append(compensation.remedies)
-    same = all(np.array_equal(getattr(plant, a), getattr(model, a)) for a in "ABCE")
+    same = plant is model or all(np.array_equal(getattr(plant, a), getattr(model, a)) for a in "ABCE")
     if not same:
         reasons.append("the plant's matrices differ from the controller's model")
     return reasons
@@ -301,7 +311,9 @@ def prepare(
     for mem in members:
         if mem.friction is None:
             raise PlantFileError(f"plant {mem.plant.name!r} has no friction model; simulation needs one")
-        if not (np.array_equal(mem.plant.C, plant.C) and np.array_equal(mem.plant.E, plant.E)):
+        if mem.plant is not plant and not (
+            np.array_equal(mem.plant.C, plant.C) and np.array_equal(mem.plant.E, plant.E)
+        ):
             raise InputError("every member's plant needs the C and E of the nominal plant")
     n, m = plant.n, plant.m
     T_req = as_finite("T", T)
