@@ -7,8 +7,11 @@ A controller running at ``rate`` [Hz] (period Ts = 1 / rate) does, at each sampl
 2. u_lin = N xh_k,  z_k = E xh_k + k (y_k - C xh_k)                          (eq. 10)
 3. w_k = g+(z_k) for z_k > 0, -g-(-z_k) for z_k < 0, and at z_k = 0 the value
    min(max(u_lin, -Fs-), Fs+) of Remark 1 (the same at |z_k| < deadzone)     (eq. 11)
-4. output u_k = u_lin + c w_k (c = 1, the paper's), held over the period;
-5. xh_{k+1} = Phi xh_k + Gam y_k, (Phi, Gam) the zero-order hold of (A + B N - L C, L) (eq. 12).
+4. output u_k = sat(u_lin + c w_k) (c = 1, the paper's; sat the drive's torque limit, the
+   identity without one: :mod:`frictobs.controller.saturation`), held over the period;
+5. xh_{k+1} = Phi xh_k + Gam y_k + GamB d_k, (Phi, Gam, GamB) the zero-order hold of
+   (A + B N - L C, [L, B]) (eq. 12) and d_k = u_k - (u_lin + c w_k) the saturation deficit: the
+   observer is fed the applied torque (d_k = 0, and no GamB term, below the limit).
 
 These are the operations, in this order and with the same summation order, of the sampled
 branch of the simulator's kernel (:mod:`frictobs.simulation`, ``Sampling(rate=...)``): steps 2-4
@@ -39,7 +42,8 @@ from frictobs._validate import MAX_ENTRY as MAX_INITIAL
 from frictobs._validate import as_positive
 from frictobs.controller.compensation import compensation, friction_rows, remedies
 from frictobs.controller.implicit import ImplicitMatrices, branch_margins, implicit_matrices, implicit_step
-from frictobs.controller.observer import sampled_observer
+from frictobs.controller.observer import sampled_observer, sampled_observer_input
+from frictobs.controller.saturation import NO_LIMIT, saturate, torque_limits
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.problem import ProblemAndGains
@@ -155,6 +159,12 @@ class DiscreteController:
     implicit : ImplicitMatrices or None
         The constants of the implicit step (``scheme == "implicit"``); None: the ZOH step with
         ``Phi`` and ``Gam``.
+    max_torque : (lo, hi) or None
+        The drive's torque limit [N m] (or ``U`` for ``[-U, U]``): the output is saturated to it
+        and the observer fed the saturated torque. None: no limit.
+    GamB : (n,) array or None
+        ZOH scheme with a limit: the observer's response over one period to the deficit held
+        through B, int_0^Ts exp((A + B N - L C) s) ds B (needed with ``max_torque``).
     """
 
     rate: float
@@ -170,6 +180,8 @@ class DiscreteController:
     deadzone: float = 0.0
     name: str = ""
     implicit: ImplicitMatrices | None = None
+    max_torque: tuple[float, float] | None = None
+    GamB: np.ndarray | None = None
     _xh: list = field(default_factory=list, init=False, repr=False)
     _u: list = field(default_factory=list, init=False, repr=False)
     _imp: tuple = field(default=(), init=False, repr=False)
@@ -217,6 +229,15 @@ class DiscreteController:
             (self.Phi.tolist(), self.Gam.tolist(), self.C.tolist(), self.E.ravel().tolist(),
              self.k.tolist(), self.N.ravel().tolist()),
         )  # fmt: skip
+        set_(self, "max_torque", torque_limits(self.max_torque, name="max_torque"))
+        if self.GamB is not None:
+            gb = np.array(self.GamB, dtype=float).ravel()
+            if gb.shape != (n,) or not np.all(np.isfinite(gb)):
+                raise InputError(f"GamB must be finite of shape ({n},), received {np.shape(self.GamB)}")
+            gb.setflags(write=False)
+            set_(self, "GamB", gb)
+        elif self.max_torque is not None and self.implicit is None:
+            raise InputError("GamB is needed with max_torque (the ZOH observer is fed the applied torque)")
         set_(self, "_xh", self.xh0.tolist())
         set_(self, "_u", [0.0])
         if self.implicit is not None:
@@ -279,16 +300,21 @@ class DiscreteController:
         ys = _measurements(y, m)
         c, dz = self.compensation_gain, self.deadzone
         with np.errstate(all="ignore"):  # an overflow is refused below, with the state unchanged
+            lo, hi = NO_LIMIT if self.max_torque is None else self.max_torque
             if self.implicit is None:
-                u = controller_output(N, E, C, kv, xh, ys, self._rows, deadzone=dz, gain=c)
+                ud = controller_output(N, E, C, kv, xh, ys, self._rows, deadzone=dz, gain=c)
+                u = saturate(ud, lo, hi)
                 new = observer_step(Phi, Gam, xh, ys)
+                if u != ud:  # fed the applied torque (the kernel adds GamB d, d = 0 below the limit)
+                    d = u - ud
+                    new = [v + g * d for v, g in zip(new, self.GamB.tolist(), strict=True)]
             else:
                 G, GB, GL, H, ib, icr0, icr1 = self._imp
                 new = [0.0] * len(xh)
                 ulin, f, _ = implicit_step(
                     G, GB, GL, H, kv, N, self._rows, self.implicit.b, ib, icr0, icr1, xh, ys, self._u[0], new
                 )
-                u = float(ulin + f * c)
+                u = saturate(float(ulin + f * c), lo, hi)
         if not (math.isfinite(u) and all(math.isfinite(v) for v in new)):
             raise InputError(
                 f"step({ys if m > 1 else ys[0]!r}): the torque or the next observer state is not finite "
@@ -327,6 +353,8 @@ class DiscreteController:
             "deadzone": self.deadzone,
             "scheme": self.scheme,
             **({} if self.implicit is None else {"implicit": self.implicit.to_dict()}),
+            **({} if self.max_torque is None else {"max_torque": list(self.max_torque)}),
+            **({} if self.GamB is None else {"GamB": self.GamB.tolist()}),
         }
 
     @classmethod
@@ -358,7 +386,8 @@ class DiscreteController:
                 rate=data["rate"], Phi=data["Phi"], Gam=data["Gam"], C=data["C"], E=data["E"], k=data["k"],
                 N=data["N"], friction=friction, xh0=data["xh0"],
                 compensation_gain=data.get("compensation_gain", 1.0), deadzone=data.get("deadzone", 0.0),
-                name=str(data.get("name", "")), implicit=implicit,
+                name=str(data.get("name", "")), implicit=implicit, max_torque=data.get("max_torque"),
+                GamB=data.get("GamB"),
             )  # fmt: skip
         except (TypeError, ValueError) as exc:
             raise InputError(f"{source}: a matrix is malformed ({exc}); re-export the controller") from None
@@ -432,9 +461,13 @@ def discrete_controller(
         raise InputError(f"the observer overflows over one period at {rate:g} Hz; raise the rate")
     x0 = np.zeros(model.n) if xh0 is None else np.asarray(xh0, dtype=float).ravel()
     implicit = None
+    GamB = None
     if scheme == "implicit":
         implicit = implicit_matrices(model.A, model.B, model.C, model.E, design.L, design.k, Ts)
+    elif model.max_torque is not None:
+        GamB = sampled_observer_input(model, design.gains, Ts)
     return DiscreteController(
         rate=rate, Phi=Phio, Gam=Gamo, C=model.C, E=model.E, k=design.k, N=design.N, friction=model.friction,
         xh0=x0, compensation_gain=compensation_gain, deadzone=deadzone, name=model.name, implicit=implicit,
+        max_torque=model.max_torque, GamB=GamB,
     )  # fmt: skip

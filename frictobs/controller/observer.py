@@ -20,7 +20,7 @@ from frictobs.errors import InputError
 from frictobs.model.plant import Plant
 from frictobs.model.problem import Gains
 
-__all__ = ["loop_blocks", "observer_matrix", "sampled_observer"]
+__all__ = ["loop_blocks", "observer_matrix", "sampled_observer", "sampled_observer_input"]
 
 
 def observer_matrix(model: Plant, gains: Gains) -> np.ndarray:
@@ -44,6 +44,14 @@ def sampled_observer(
     """(Phi, Gam): the observer over one sample period ``Ts`` [s] with the measurement held,
     the zero-order hold of (``A + B N - L C``, ``L``) (forward Euler with ``explicit``)."""
     return zoh(observer_matrix(model, gains), gains.L, Ts, explicit=explicit)
+
+
+def sampled_observer_input(model: Plant, gains: Gains, Ts: float, *, explicit: bool = False) -> np.ndarray:
+    """(n,) ``GamB``: the observer's response over one sample to a torque held through B, the
+    zero-order hold of (``A + B N - L C``, ``B``). With a torque limit the observer is advanced by
+    ``Phi xh + Gam y + GamB (sat(u) - u)``, so that it is fed the applied torque
+    (:mod:`frictobs.controller.saturation`)."""
+    return zoh(observer_matrix(model, gains), model.B, Ts, explicit=explicit)[1].ravel()
 
 
 def loop_blocks(

@@ -28,7 +28,8 @@ import numpy as np
 from frictobs._validate import as_matrix, as_positive
 from frictobs.controller.compensation import friction_rows
 from frictobs.controller.discrete import controller_output, observer_step
-from frictobs.controller.observer import observer_matrix, sampled_observer
+from frictobs.controller.observer import observer_matrix, sampled_observer, sampled_observer_input
+from frictobs.controller.saturation import saturate
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.plant import Plant
@@ -141,19 +142,33 @@ def controller_system(design: Any, *, rate: float | None = None) -> Any:
         raise InputError(f"plant {p.name!r} has no friction model; the compensation (11) needs one")
     rows = friction_rows(p.friction)
     N, E, C, k = design.N.ravel().tolist(), p.E.ravel().tolist(), p.C.tolist(), design.k.tolist()
+    lo, hi = p.torque_bounds  # the drive's limit: the output is the applied torque, the observer fed it
+
+    def torques(xh: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+        ud = controller_output(N, E, C, k, np.asarray(xh, float).tolist(), _floats(y), rows)
+        return ud, saturate(ud, lo, hi)
+
     if rate is None:
+        Bm = p.B.ravel()
 
         def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
-            return F @ xh + G @ np.atleast_1d(y)
+            ud, u = torques(xh, y)
+            out = F @ xh + G @ np.atleast_1d(y)
+            return out if u == ud else out + Bm * (u - ud)
 
     else:
         Phi, Gam = F.tolist(), G.tolist()
+        GamB = None if p.max_torque is None else sampled_observer_input(p, design.gains, 1.0 / rate).tolist()
 
         def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
-            return np.array(observer_step(Phi, Gam, np.asarray(xh, float).tolist(), _floats(y)))
+            new = observer_step(Phi, Gam, np.asarray(xh, float).tolist(), _floats(y))
+            ud, u = torques(xh, y)
+            if u != ud:
+                new = [v + g * (u - ud) for v, g in zip(new, GamB, strict=True)]
+            return np.array(new)
 
     def output(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
-        return np.array([controller_output(N, E, C, k, np.asarray(xh, float).tolist(), _floats(y), rows)])
+        return np.array([torques(xh, y)[1]])
 
     return control.nlsys(update, output, inputs=_signals("y", p.m), outputs=["u"], states=_signals("xh", p.n),
                          dt=dt, name="frictobs_controller")  # fmt: skip

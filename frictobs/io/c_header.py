@@ -202,6 +202,7 @@ def _implicit_parts(ctl: DiscreteController, ydecl: str, yval: str) -> tuple[lis
         f"#define FROBS_ICR0 {_g(icr0)}  /* 1 / (1 + b lambda+) */",
         f"#define FROBS_ICR1 {_g(icr1)}  /* 1 / (1 + b lambda-) */",
         f"#define FROBS_MAXIT {INCLUSION_MAXIT}",
+        *_limit_defines(ctl),
     ]
     state = [
         "typedef struct {",
@@ -286,12 +287,29 @@ def _implicit_parts(ctl: DiscreteController, ydecl: str, yval: str) -> tuple[lis
         "        ulin += FROBS_NF[j] * xn[j];",
         "    }",
         "    u = ulin + f * FROBS_COMP_GAIN;",
+        *_saturation_lines(ctl),
         "    for (j = 0; j < FROBS_N; ++j) s->xh[j] = xn[j];",
         "    s->u = u;",
         "    return u;",
         "}",
     ]
     return consts, state, funcs
+
+
+def _limit_defines(ctl: DiscreteController) -> list[str]:
+    """The torque limit's constants (none without a limit: the header is unchanged)."""
+    if ctl.max_torque is None:
+        return []
+    lo, hi = ctl.max_torque
+    return [f"#define FROBS_U_LO ({_g(lo)})  /* torque limit [N m] */", f"#define FROBS_U_HI {_g(hi)}"]
+
+
+def _saturation_lines(ctl: DiscreteController) -> list[str]:
+    """u = min(max(u, lo), hi) as frictobs.controller.saturation.saturate (none without a limit)."""
+    if ctl.max_torque is None:
+        return []
+    return ["    if (u > FROBS_U_HI) u = FROBS_U_HI; /* the drive's limit: the applied torque */",
+            "    else if (u < FROBS_U_LO) u = FROBS_U_LO;"]  # fmt: skip
 
 
 def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAULT_PREFIX) -> str:
@@ -323,6 +341,7 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
     notes = [_comment_text(line) for line in str(summary).splitlines()]
     if ctl.implicit is not None:
         return _finish(_implicit_header(ctl, notes, ydecl, yval), prefix)
+    limited = ctl.max_torque is not None
     out = [
         "/* frictobs discrete-time observer-based friction compensator (eq. 10-12), generated.",
         f" * plant: {_comment_text(ctl.name)}",
@@ -354,6 +373,9 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         f"static const double FROBS_K[{m}] = {_vec(ctl.k)};",
         f"static const double FROBS_NF[{n}] = {_vec(ctl.N.ravel())};",
         f"static const double FROBS_XH0[{n}] = {_vec(ctl.xh0)};",
+        *([f"static const double FROBS_GAMB[{n}] = {_vec(ctl.GamB)};  /* observer input of sat(u) - u */"]
+          if limited else []),
+        *_limit_defines(ctl),
         "",
         "typedef struct {",
         "    double xh[FROBS_N]; /* observer state xh_k */",
@@ -370,7 +392,8 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         "/* One sample: y measured now, returns the torque u [N m] to hold over the next period. */",
         f"static inline double frictobs_step(frictobs_state *s, {ydecl})",
         "{",
-        "    double ulin = 0.0, vh = 0.0, w, u, xn[FROBS_N];",
+        "    double ulin = 0.0, vh = 0.0, w, u, xn[FROBS_N];" if not limited
+        else "    double ulin = 0.0, vh = 0.0, w, u, ud, xn[FROBS_N];",
         "    int j, jj, io;",
         "    for (j = 0; j < FROBS_N; ++j) ulin += FROBS_NF[j] * s->xh[j];",
         "    for (j = 0; j < FROBS_N; ++j) vh += FROBS_E[j] * s->xh[j];",
@@ -389,11 +412,15 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         "    }",
         "    w *= FROBS_COMP_GAIN;",
         "    u = ulin + w;",
+        *(["    ud = u;"] if limited else []),
+        *_saturation_lines(ctl),
         "    for (j = 0; j < FROBS_N; ++j) {",
         "        double acc = 0.0;",
         "        for (jj = 0; jj < FROBS_N; ++jj) acc += FROBS_PHI[j][jj] * s->xh[jj];",
         f"        for (io = 0; io < FROBS_M; ++io) acc += FROBS_GAM[j][io] * {yval};",
         "        xn[j] = acc;",
+        *(["        if (u != ud) xn[j] = acc + FROBS_GAMB[j] * (u - ud); /* fed the applied torque */"]
+          if limited else []),
         "    }",
         "    for (j = 0; j < FROBS_N; ++j) s->xh[j] = xn[j];",
         "    return u;",

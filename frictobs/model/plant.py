@@ -18,6 +18,7 @@ import numpy as np
 
 from frictobs._validate import as_finite, as_matrix, as_positive, check_magnitude
 from frictobs.checks.linsys import is_controllable, is_observable
+from frictobs.controller.saturation import NO_LIMIT, torque_limits
 from frictobs.errors import FrictobsError, InputError, PlantFileError, ShapeError, StructureError
 from frictobs.model.friction import FrictionModel, StribeckBranch
 from frictobs.model.paper import ARM_INERTIA, TABLE_I
@@ -52,6 +53,11 @@ class Plant:
         verification with an explicit lambda.
     name : str
         Label used in reports.
+    max_torque : float or (lo, hi), optional
+        The drive's torque limit [N m]: ``U`` (the range ``[-U, U]``) or ``(lo, hi)`` with
+        ``lo < 0 < hi``; kept as ``(lo, hi)``. Every controller saturates the applied torque
+        to it (:mod:`frictobs.controller.saturation`); with a friction model both bounds must
+        exceed the compensation's largest torque at rest, ``max(Fs+, Fs-)``. None: no limit.
     """
 
     A: np.ndarray
@@ -60,6 +66,7 @@ class Plant:
     E: np.ndarray
     friction: FrictionModel | None = None
     name: str = "plant"
+    max_torque: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         A = as_matrix("A", self.A, (None, None))
@@ -78,6 +85,16 @@ class Plant:
             raise InputError(f"the plant's name must be a string, received {self.name!r}")
         for name, value in (("A", A), ("B", B), ("C", C), ("E", E)):
             check_magnitude(name, value, action="design with", remedy="change the units")
+        limits = torque_limits(self.max_torque, name="max_torque")
+        object.__setattr__(self, "max_torque", limits)
+        if limits is not None and self.friction is not None:
+            fs = max(self.friction.static_limits)
+            if min(-limits[0], limits[1]) <= fs:
+                raise InputError(
+                    f"`max_torque` = [{limits[0]:g}, {limits[1]:g}] N m of {self.name!r} does not exceed the "
+                    f"compensation's largest torque at rest, max(Fs+, Fs-) = {fs:g} N m: the drive could "
+                    "not even cancel the static friction; give a larger limit"
+                )
         if not np.any(B):
             raise StructureError(f"B of {self.name!r} is zero: the input acts on no state")
         if not np.any(E):
@@ -126,7 +143,19 @@ class Plant:
         }
         if self.friction is not None:
             out["friction"] = self.friction.to_dict()
+        if self.max_torque is not None:
+            out["max_torque"] = list(self.max_torque)
         return out
+
+    @property
+    def torque_bounds(self) -> tuple[float, float]:
+        """``(lo, hi)`` of the torque limit; infinite without one [N m]."""
+        return NO_LIMIT if self.max_torque is None else self.max_torque
+
+    def with_max_torque(self, max_torque: Any) -> Plant:
+        """The same plant with another torque limit (``U``, ``(lo, hi)`` or None)."""
+        return Plant(A=self.A, B=self.B, C=self.C, E=self.E, friction=self.friction, name=self.name,
+                     max_torque=max_torque)  # fmt: skip
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "plant description") -> Plant:
@@ -136,7 +165,7 @@ class Plant:
         missing = [k for k in ("A", "B", "C", "E") if k not in data]
         if missing:
             raise PlantFileError(f"{source} lacks {', '.join(missing)} (needs A, B, C and E)")
-        unknown = set(data) - {"A", "B", "C", "E", "friction", "name"}
+        unknown = set(data) - {"A", "B", "C", "E", "friction", "name", "max_torque"}
         if unknown:
             raise PlantFileError(f"{source}: unknown key(s) {sorted(unknown)}")
         friction = None
@@ -151,7 +180,8 @@ class Plant:
         for key in ("A", "B", "C", "E"):
             _check_numeric(data[key], f"{source}: {key}")
         try:
-            return cls(A=data["A"], B=data["B"], C=data["C"], E=data["E"], friction=friction, name=name)
+            return cls(A=data["A"], B=data["B"], C=data["C"], E=data["E"], friction=friction, name=name,
+                       max_torque=data.get("max_torque"))  # fmt: skip
         except FrictobsError as exc:
             raise type(exc)(f"{source}: {exc}") from None
 

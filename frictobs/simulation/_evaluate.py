@@ -122,4 +122,6 @@ def metrics(
         envelope_not_checked=p.env_caveat if envelope is not None else "",
         newton_max_iterations=int(s.newton_max_it), newton_failures=int(s.newton_fails), steps=int(s.steps),
         diverged=bool(s.diverged), diverged_at=s.t_end if s.diverged else None,
+        torque_limit=None if math.isinf(p.loop.u_hi) else (p.loop.u_lo, p.loop.u_hi),
+        peak_torque_demanded=s.peak_demand, time_saturated=s.t_saturated,
     )  # fmt: skip

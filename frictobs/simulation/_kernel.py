@@ -33,6 +33,7 @@ import numpy as np
 
 from frictobs.controller.compensation import FR_FS, compensation, magnitude, magnitude_slope, stribeck_shape
 from frictobs.controller.implicit import implicit_step, inclusion
+from frictobs.controller.saturation import saturate
 from frictobs.simulation._layout import (  # fmt: skip
     CA_A_PREV,
     CA_BOUND,
@@ -57,6 +58,7 @@ from frictobs.simulation._layout import (  # fmt: skip
     ST_FINAL_MODE,
     ST_NEWTON_FAILS,
     ST_NEWTON_MAX_IT,
+    ST_PEAK_DEMAND,
     ST_PEAK_U,
     ST_PEAK_Y,
     ST_SLIP,
@@ -66,6 +68,7 @@ from frictobs.simulation._layout import (  # fmt: skip
     ST_T_END,
     ST_T_LAST_OUT,
     ST_T_LAST_STICK,
+    ST_T_SAT,
     ST_W_FLIPS,
     ST_W_FLIPS2,
     ST_W_REV,
@@ -126,6 +129,8 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     crow = mb.crow[i]
     gam = mb.gam[i]
     imp = mb.imp[i]
+    Gamd = mb.Gamd[i]
+    u_lo, u_hi = loop.u_lo, loop.u_hi
     n = len(nt)  # sizes as tuple lengths: compile-time constants, loops unrolled
     m = len(mt)
     nzs = len(nzt)
@@ -148,6 +153,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     idphi, drift, dprev, bound, ir = ca[CA_IDPHI], ca[CA_DRIFT], ca[CA_DPREV], ca[CA_BOUND], int(ca[CA_IR])
     last_su, last_sv = int(ca[CA_LAST_SU]), int(ca[CA_LAST_SV])
     u_prev = ca[CA_U_PREV]
+    st_dem, st_tsat = st[ST_PEAK_DEMAND], st[ST_T_SAT]
     zt = np.empty(nzs)
     pz = np.empty(nzs)
     zp = np.empty(nzs)
@@ -275,10 +281,16 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
         w = 0.0
         if comp_on:
             w = fimp * comp_gain if loop.implicit else compensation(fc, vh, ulc, deadzone, comp_gain)
-        u = ulin + w
+        ud = ulin + w
+        u = saturate(ud, u_lo, u_hi)  # the applied torque; the observer is fed it too
+        dsat = 0.0 if u == ud else u - ud  # the deficit sat(u) - u (0 without a limit)
         u_prev = u
         inp = u if sampled else w
         if k < K:
+            if abs(ud) > st_dem:
+                st_dem = abs(ud)
+            if dsat != 0.0:
+                st_tsat += Ts
             au = abs(u)
             if au > st_peak:
                 st_peak = au
@@ -334,7 +346,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                     for jj in range(nzs):
                         acc += Phi[j, jj] * z[jj]
                 else:
-                    acc = pz[j] + Gam[j] * inp
+                    acc = pz[j] + Gam[j] * inp + Gamd[j] * dsat
                 zt[j] = acc
                 vt += Ez[j] * acc
                 vold += Ez[j] * z[j]
@@ -412,7 +424,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                 newmode = 1 if b == 0 else -1
             else:
                 f = vt * igam  # stick: the force that keeps v+ = 0, inside [-Fs-, Fs+]
-            if newmode == 0 and mode == 0 and not explicit:
+            if newmode == 0 and mode == 0 and not explicit and dsat == 0.0:
                 # persisting stick: the exact stuck dynamics z' = A_s z (u and f drop out,
                 # the velocity stays zero through the step, not only at its end)
                 for j in range(nzs):
@@ -469,7 +481,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                     acc += loop.Phio[j, jj] * z[n + jj]
                 for io in range(m):
                     acc += loop.Gamo[j, io] * ym[io]
-                xo[j] = acc
+                xo[j] = acc + loop.GamBo[j] * dsat
             for j in range(n):
                 z[n + j] = xo[j]
     st[ST_PEAK_U], st[ST_SUM_U2], st[ST_PEAK_Y] = st_peak, st_u2, st_peak_y
@@ -485,6 +497,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     ca[CA_IDPHI], ca[CA_DRIFT], ca[CA_DPREV], ca[CA_BOUND], ca[CA_IR] = idphi, drift, dprev, bound, ir
     ca[CA_LAST_SU], ca[CA_LAST_SV] = last_su, last_sv
     ca[CA_U_PREV] = u_prev
+    st[ST_PEAK_DEMAND], st[ST_T_SAT] = st_dem, st_tsat
     for io in range(m):
         rg[RG_YM_PREV, io] = yprev[io]
 
@@ -518,7 +531,7 @@ def _rebound(fn: Any, **names: Any) -> Any:
 
 #: The modules whose functions the kernels compile besides this one (their source is part of
 #: the cache check, see :func:`_stamp_helpers`).
-HELPER_MODULES = (compensation.__module__, implicit_step.__module__)
+HELPER_MODULES = (compensation.__module__, implicit_step.__module__, saturate.__module__)
 
 
 def helper_digest() -> str:
@@ -570,15 +583,17 @@ def kernels(backend: str) -> Kernels:
         mag = inline(_rebound(magnitude, stribeck_shape=shape))
         slope = inline(_rebound(magnitude_slope, stribeck_shape=shape))
         comp = inline(_rebound(compensation, magnitude=mag))
+        sat = inline(saturate)
         incl = jit(_rebound(inclusion, magnitude=mag, magnitude_slope=slope))
         istep = jit(_rebound(implicit_step, inclusion=incl))
         run = jit(
-            _rebound(run_chunk, magnitude=mag, magnitude_slope=slope, compensation=comp, implicit_step=istep)
+            _rebound(run_chunk, magnitude=mag, magnitude_slope=slope, compensation=comp, implicit_step=istep,
+                     saturate=sat)  # fmt: skip
         )
         batch = _numba.njit(cache=True, parallel=True)(
             _rebound(batch_chunk, _run_chunk=run, _prange=_numba.prange)
         )
-        for dispatcher in (shape, mag, slope, comp, incl, istep, run, batch):
+        for dispatcher in (shape, mag, slope, comp, sat, incl, istep, run, batch):
             _stamp_helpers(dispatcher, digest)
         _COMPILED.append(Kernels(run, batch, comp, istep))
     return _COMPILED[0]

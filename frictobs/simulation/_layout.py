@@ -78,6 +78,9 @@ class Loop(NamedTuple):
     GBi: np.ndarray  # (n,) Ts G Bm
     GLi: np.ndarray  # (n*m,) Ts G L, row-major
     Hi: np.ndarray  # (n,) Em - k Cm
+    u_lo: float  # torque limit [N m] (frictobs.controller.saturation; -inf: none)
+    u_hi: float  # (inf: none)
+    GamBo: np.ndarray  # (n,) observer response over one sample to the held saturation deficit (ZOH)
 
 
 class Dims(NamedTuple):
@@ -98,6 +101,7 @@ class Members(NamedTuple):
     fr: np.ndarray  # (B, 2, NFR) plant friction rows
     fc: np.ndarray  # (B, 2, NFR) compensator friction rows
     crow: np.ndarray  # (B, 2, 2) per branch: 1 + gam lambda_b, Newton acceptance constant
+    Gamd: np.ndarray  # (B, nzs) continuous mode: response of [x; xh] to the deficit sat(u) - u through [B; Bm]
     imp: np.ndarray  # (B, 4) implicit scheme: b, 1 / b, 1 / (1 + b lambda_b) of both compensator branches
 
 
@@ -163,6 +167,8 @@ class Stats(NamedTuple):
     w_vh_max: float
     w_flips: float  # samples in the window at which the measured y changed
     w_flips2: float  # ... in its second half
+    peak_demand: float  # max |u| demanded by the controller, before the torque limit [N m]
+    t_saturated: float  # time the demand was beyond the torque limit [s]
 
     @classmethod
     def of(cls, row: np.ndarray) -> Stats:
@@ -175,7 +181,7 @@ NSTAT = len(Stats._fields)
     ST_ENV_T, ST_FINAL_MODE, ST_NEWTON_MAX_IT, ST_NEWTON_FAILS, ST_STEPS, ST_DIVERGED, ST_T_END,
     ST_W_TRANSITIONS, ST_W_REV, ST_W_REV2, ST_W_T_FIRST_REV, ST_W_T_LAST_REV, ST_W_U_REV, ST_W_U_REV2,
     ST_W_U_T_FIRST, ST_W_U_T_LAST, ST_W_U_MIN, ST_W_U_MAX, ST_W_VH_CROSS, ST_W_VH_MIN, ST_W_VH_MAX,
-    ST_W_FLIPS, ST_W_FLIPS2,
+    ST_W_FLIPS, ST_W_FLIPS2, ST_PEAK_DEMAND, ST_T_SAT,
 ) = range(NSTAT)  # fmt: skip
 
 # -- loop state carried from one chunk to the next --------------------------------------------

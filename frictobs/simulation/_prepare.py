@@ -20,7 +20,7 @@ import numpy as np
 from frictobs._validate import as_finite
 from frictobs.controller.compensation import friction_rows
 from frictobs.controller.implicit import ImplicitMatrices, branch_margins, implicit_matrices
-from frictobs.controller.observer import loop_blocks, sampled_observer
+from frictobs.controller.observer import loop_blocks, sampled_observer, sampled_observer_input
 from frictobs.controller.zoh import transition, zoh
 from frictobs.errors import InputError, PlantFileError, StructureError
 from frictobs.model.friction import FrictionModel
@@ -153,7 +153,10 @@ def _member_matrices(
         Az, Bz, Ast = loop_blocks(mem.plant, model, gains, As)
     Phi, Gam = zoh(Az, Bz, h, explicit=explicit)
     Phis = transition(Ast, h, explicit=explicit)
-    return Phi, Gam.ravel(), Phis, EB
+    Gamd = np.zeros(Gam.size)
+    if not sampled and model.max_torque is not None:  # the deficit sat(u) - u enters plant and observer
+        Gamd = zoh(Az, np.vstack([B, model.B]), h, explicit=explicit)[1].ravel()
+    return Phi, Gam.ravel(), Phis, EB, Gamd
 
 
 def _members(
@@ -165,13 +168,13 @@ def _members(
     explicit: bool,
     implicit: ImplicitMatrices | None = None,
 ) -> Members:
-    Phi, Gam, gam, Phis, fr, fc, crow, imp = [], [], [], [], [], [], [], []
+    Phi, Gam, gam, Phis, fr, fc, crow, imp, Gamd = [], [], [], [], [], [], [], [], []
     cache: dict[int, tuple] = {}
     for i, mem in enumerate(members):
         key = id(mem.plant)
         if key not in cache:
             cache[key] = _member_matrices(mem, model, gains, h, sampled, explicit)
-        P, G, S, EB = cache[key]
+        P, G, S, EB, Gd = cache[key]
         Ez = np.concatenate([mem.plant.E.ravel(), np.zeros(0 if sampled else mem.plant.n)])
         g = float(Ez @ G)
         if g <= 0:
@@ -180,6 +183,7 @@ def _members(
         crow.append(np.ones((2, 2)) if explicit else uniqueness(mem.friction, g, EB, what))
         Phi.append(P)
         Gam.append(G)
+        Gamd.append(Gd)
         gam.append(g)
         Phis.append(S)
         fr.append(friction_rows(mem.friction))
@@ -193,6 +197,7 @@ def _members(
     return Members(
         Phi=c(np.stack(Phi)), Gam=c(np.stack(Gam)), gam=np.array(gam), Phis=c(np.stack(Phis)),
         fr=c(np.stack(fr)), fc=c(np.stack(fc)), crow=c(np.stack(crow)), imp=c(np.stack(imp)),
+        Gamd=c(np.stack(Gamd)),
     )  # fmt: skip
 
 
@@ -279,10 +284,14 @@ def prepare(
         imp = implicit_matrices(model.A, model.B, model.C, model.E, gains.L, gains.k, Ts)
     mb = _members(members, model, gains, h, sampled, explicit, imp)
     N = gains.N
+    GamBo = np.zeros(n)
     if sampled:
         Phio, Gamo = sampled_observer(model, gains, Ts, explicit=explicit)
+        if model.max_torque is not None:
+            GamBo = sampled_observer_input(model, gains, Ts, explicit=explicit)
     else:
         Phio, Gamo = np.zeros((n, n)), np.zeros((n, m))
+    u_lo, u_hi = model.torque_bounds
     if imp is None:
         Gi, GBi, GLi, Hi = np.zeros(n * n), np.zeros(n), np.zeros(n * m), np.zeros(n)
     else:
@@ -294,6 +303,7 @@ def prepare(
         Cm=c(model.C), Em=c(model.E.ravel()), N=c(N.ravel()), kv=c(gains.k), comp_on=compensation.enabled,
         comp_gain=compensation.gain, deadzone=compensation.deadzone, explicit=explicit, q=sampling.quantum,
         has_noise=sampling.noise > 0, implicit=imp is not None, Gi=c(Gi), GBi=c(GBi), GLi=c(GLi), Hi=c(Hi),
+        u_lo=u_lo, u_hi=u_hi, GamBo=c(GamBo),
     )  # fmt: skip
     reasons = list(caveats)
     for mem in members:

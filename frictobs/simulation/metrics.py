@@ -18,7 +18,7 @@ METRIC_UNITS = {
     "steady_state_error": "rad", "final_window_error": "rad", "oscillation_amplitude": "rad",
     "oscillation_threshold": "rad", "peak_output": "rad", "band": "rad", "settling_time": "s",
     "rest_time": "s", "oscillation_period": "s", "window": "s", "envelope_time": "s", "diverged_at": "s",
-    "peak_torque": "N m", "rms_torque": "N m", "beta": "1/s", "final_velocity": "rad/s",
+    "peak_torque": "N m", "rms_torque": "N m", "peak_torque_demanded": "N m", "time_saturated": "s", "beta": "1/s", "final_velocity": "rad/s",
     "hunting.frequency": "Hz", "hunting.amplitude": "rad", "hunting.amplitude_measured": "rad",
     "hunting.amplitude_counts": "counts", "hunting.torque_amplitude": "N m",
     "hunting.velocity_estimate_amplitude": "rad/s",
@@ -150,6 +150,12 @@ class SimulationMetrics:
         The state left the divergence bound (or was not finite) and the run stopped.
     diverged_at : float or None
         Time at which it did [s].
+    torque_limit : (lo, hi) or None
+        The drive's torque limit of the run [N m] (:mod:`frictobs.controller.saturation`).
+    peak_torque_demanded : float
+        ``max |u|`` the controller demanded before the limit [N m] (``peak_torque`` is applied).
+    time_saturated : float
+        Time during which the demand was beyond the limit [s] (0: never saturated).
     """
 
     steady_state_error: float
@@ -184,6 +190,14 @@ class SimulationMetrics:
     steps: int
     diverged: bool
     diverged_at: float | None
+    torque_limit: tuple[float, float] | None = None
+    peak_torque_demanded: float = 0.0
+    time_saturated: float = 0.0
+
+    @property
+    def saturated(self) -> bool:
+        """The drive saturated at some sample of the run."""
+        return self.time_saturated > 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON dictionary (units in :data:`METRIC_UNITS`; ``hunting`` nested)."""
@@ -215,6 +229,12 @@ class SimulationMetrics:
             + ("not settled" if self.settling_time is None else f"{num(self.settling_time)} s"),
             f"at rest                     {rest}",
             f"peak / RMS torque           {num(self.peak_torque)} / {num(self.rms_torque)} N m",
+            *(
+                [f"torque limit                SATURATED for {num(self.time_saturated)} s (peak demanded "
+                 f"{num(self.peak_torque_demanded)} N m, limit [{num(self.torque_limit[0])}, "
+                 f"{num(self.torque_limit[1])}] N m)"]
+                if self.saturated else []
+            ),
             f"stick/slip transitions      {self.transitions} "
             f"({self.stick_events} stick, {self.slip_events} slip)",
             f"limit cycle                 {lc}",
