@@ -233,8 +233,9 @@ def synthesize_noise_limited(
             f"`max_noise_gain` = {G:g} admits no design: the noise gain is at least |k| (the "
             f"feedthrough of T_w), and SPR needs |k| > {kmin:.6g} (closed form)"
         )
-    if controller_bandwidth is None and poles is None and N is None:
-        controller_bandwidth = (R0 / 5.0) if R0 is not None else 10.0  # N independent of the search
+    default_N = controller_bandwidth is None and poles is None and N is None
+    if default_N:
+        controller_bandwidth = (R0 / 5.0) if R0 is not None else 10.0  # N during the search (not used)
     options = {"poles": poles, "N": N, "controller_bandwidth": controller_bandwidth}
     search = _Search(problem, G, options, cache if cache is not None else LMICache())
     start = R0 if R0 is not None else 10.0 * G
@@ -281,11 +282,17 @@ def synthesize_noise_limited(
     # bracket of that sub-problem (a dual certificate, say) bound only gains within (R, K), not
     # every gain with gamma <= G. The design carries the noise-limited problem's proven bound
     # (or none), and its stats bracket says the same.
-    design = replace(
-        design,
-        upper_bound=bound,
-        stats=replace(design.stats, bracket=(design.beta, math.inf if bound is None else bound.value)),
-    )
+    stats = replace(design.stats, bracket=(design.beta, math.inf if bound is None else bound.value))
+    R = design.limits.max_pole_radius
+    if default_N and R is not None and R != R0:
+        # the default poles -R/5 (1, 1.2, ...) follow the radius the design uses, not the one the
+        # noise limit replaced (else N would be placed for an observer up to R0 / R times faster)
+        from frictobs.synthesis.feedback import default_feedback
+
+        N_R, how = default_feedback(design.plant.A, design.plant.B, R / 5.0)
+        design = replace(design, gains=design.gains.with_N(N_R))
+        stats = replace(stats, feedback=how)
+    design = replace(design, upper_bound=bound, stats=stats)
     return NoiseLimitedDesign(
         design=design, noise=ng, max_noise_gain=G, upper_bound=bound, trials=tuple(search.trials)
     )
