@@ -9,9 +9,9 @@ invariant-ellipsoid certificate of :mod:`frictobs.synthesis.saturation`, re-deri
 fastest feedback (largest decay of ``V = xh'Q^-1 xh + e'S e``) whose bound stays below the
 limit from the start.
 
-The certificate is the continuous-time loop's (eq. 9-12, Theorem 1's error bound with P and
-the observer error's ellipsoid chosen with it); a sampled controller is simulated, not covered by it. Below the limit the loop is the
-unsaturated one, so Theorems 1 and 2 apply as they are.
+The certificate is the continuous-time loop's (eq. 9-12, with the observer error's ellipsoid
+chosen with Q); a sampled controller is simulated, not covered by it. Below the limit the loop
+is the unsaturated one, so Theorems 1 and 2 apply as they are.
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ from frictobs.errors import CertificateError, InputError
 from frictobs.model.paper import FIG4_X0, FIG4_XHAT0
 from frictobs.model.problem import Problem
 
-__all__ = ["TorqueReport", "compensation_bounds", "design_for_limit", "start_vertices", "torque_report"]
+__all__ = ["TorqueReport", "compensation_bounds", "design_for_limit", "limited_design", "start_vertices",
+           "torque_report"]  # fmt: skip
 
 
 def compensation_bounds(friction: Any, gain: float = 1.0) -> tuple[float, float]:
@@ -105,18 +106,24 @@ class TorqueReport:
         """Readable lines, labelled as the synthesize and verify summaries."""
         c = self.check
         lo, hi = self.limit
-        start = "x0 = " + str(list(self.x0_vertices[0])) if len(self.x0_vertices) == 1 else (
-            f"x0 in a box of {len(self.x0_vertices)} corners")
+        start = (
+            "x0 = " + str(list(self.x0_vertices[0]))
+            if len(self.x0_vertices) == 1
+            else (f"x0 in a box of {len(self.x0_vertices)} corners")
+        )
         out = [
             f"  torque limit [{lo:g}, {hi:g}] N m; start {start}, xhat0 = {list(self.xhat0)}",
             f"    region     certified no-saturation region: {c.scale:.4g} x the start (V = xh'Q^-1 xh + "
             f"e'S e <= {c.start_level * c.scale**2:.4g}, decay {c.decay:.4g} 1/s; re-checked in numpy)"
-            if c.valid else "    region     no certified region (the ellipsoid failed its numpy re-check)",
+            if c.valid
+            else "    region     no certified region (the ellipsoid failed its numpy re-check)",
             f"    peak       predicted peak torque from the start <= {c.peak_bound:.4g} N m (proven bound, "
             + ("inside the limit)" if self.inside else "BEYOND the limit: the start is outside the region)"),
             f"    feedback   N = {[float(f'{v:.4g}') for v in self.N]} ({self.feedback}); decay of A + B N "
             f"{self.feedback_decay:.4g} 1/s"
-            + ("" if self.unlimited_decay is None else f" (unlimited design: {self.unlimited_decay:.4g} 1/s)"),
+            + (
+                "" if self.unlimited_decay is None else f" (unlimited design: {self.unlimited_decay:.4g} 1/s)"
+            ),
         ]
         return out
 
@@ -128,7 +135,7 @@ class TorqueReport:
             "Q": [list(r) for r in self.Q], "S": [list(r) for r in self.S], "inside": self.inside,
             "region_scale": c.scale, "peak_torque_bound": c.peak_bound, "start_level": c.start_level,
             "decay": c.decay, "feedback_decay": self.feedback_decay, "unlimited_decay": self.unlimited_decay,
-            "scope": "continuous-time loop of eq. (9)-(12) below the limit; a sampled controller is simulated",
+            "scope": "continuous-time loop of eq. (9)-(12) below the limit; a sampled one is simulated",
         }  # fmt: skip
 
 
@@ -143,7 +150,17 @@ def _data(design: Any, xhat0: np.ndarray, vertices: np.ndarray) -> Any:
     M, H = design.problem.error_matrices(design.gains)
     fs, fv = compensation_bounds(p.friction)
     return TorqueData(A=p.A, B=p.B, C=p.C, E=p.E, L=design.L, k=design.k, M=M, H=H.ravel(),
-                      beta=float(design.beta), xhat0=xhat0, e0=vertices - xhat0, Fs=fs, Fv=fv)  # fmt: skip
+                      beta=_beta(design), xhat0=xhat0, e0=vertices - xhat0, Fs=fs, Fv=fv)  # fmt: skip
+
+
+def _beta(design: Any) -> float:
+    """The design's certified decay rate (a verification's: its certificate's, or its supremum)."""
+    beta = getattr(design, "beta", None)
+    if beta is None and getattr(design, "certificate", None) is not None:
+        beta = design.certificate.beta
+    if beta is None:
+        beta = getattr(design, "beta_sup", None)
+    return float(beta) if beta is not None and math.isfinite(beta) else math.inf
 
 
 def _start(design: Any, x0: Any, xhat0: Any, x0_box: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -166,7 +183,8 @@ def _report(design: Any, data: Any, pt: Any, vertices: np.ndarray, feedback: str
     N = np.asarray(pt.N, dtype=float).ravel()
     decay = -float(np.max(np.linalg.eigvals(p.A + p.B @ N.reshape(1, -1)).real))
     return TorqueReport(
-        limit=(lo, hi), xhat0=tuple(data.xhat0.tolist()), x0_vertices=tuple(tuple(v) for v in vertices.tolist()),
+        limit=(lo, hi), xhat0=tuple(data.xhat0.tolist()),
+        x0_vertices=tuple(tuple(v) for v in vertices.tolist()),
         N=tuple(N.tolist()), feedback=feedback, Q=tuple(tuple(r) for r in pt.Q.tolist()),
         S=tuple(tuple(r) for r in pt.S.tolist()), check=chk,
         feedback_decay=decay, unlimited_decay=unlimited, solves=solves,
@@ -178,8 +196,9 @@ def torque_report(design: Any, *, x0: Any = None, xhat0: Any = None, x0_box: Any
 
     Parameters
     ----------
-    design : Design
-        With a feedback gain N and a plant with ``max_torque``.
+    design : Design or Verification
+        With a feedback gain N and a plant with ``max_torque`` (any result with ``problem`` and
+        ``gains``).
     x0, xhat0 : (n,) array_like, optional
         Plant and observer start (default the Fig. 4 experiment's for n = 2).
     x0_box : (n,) array_like, optional
@@ -192,12 +211,16 @@ def torque_report(design: Any, *, x0: Any = None, xhat0: Any = None, x0_box: Any
     vertices, xh0 = _start(design, x0, xhat0, x0_box)
     data = _data(design, xh0, vertices)
     decay = -float(np.max(np.linalg.eigvals(design.plant.A + design.plant.B @ design.N).real))
+    if not decay > 0.0:
+        raise InputError(f"A + B N is not Hurwitz (decay {decay:.4g} 1/s): no no-saturation region exists")
     a = 1e-3 * min(decay, data.beta)  # a little decay: the numpy re-check needs room (Weyl)
     pt = solve_torque_lmi(region_lmi(data, design.N), a)
     if pt is None:
         from frictobs.errors import NumericalError
 
-        raise NumericalError("the region LMI found no answer (Clarabel); no no-saturation region is certified")
+        raise NumericalError(
+            "the region LMI found no answer (Clarabel); no no-saturation region is certified"
+        )
     return _report(design, data, pt, vertices, "design", 1, None)
 
 
@@ -225,14 +248,19 @@ def design_for_limit(
     report = _report(design, data, pt, vertices, "chosen for the limit", solves, unlimited)
     if not report.inside:
         raise CertificateError(
-            f"the feedback chosen for the torque limit fails its numpy re-check (decay {report.check.decay:.3g}, "
+            "the feedback chosen for the torque limit fails its numpy re-check "
+            f"(decay {report.check.decay:.3g}, "
             f"peak bound {report.check.peak_bound:.4g} N m, region scale {report.check.scale:.4g})"
         )
     gains = design.gains.with_N(pt.N)
-    out = replace(design, gains=gains)
-    _ = Problem  # the design's problem is kept as it is (its plant carries the limit)
-    return out, report
+    stats = replace(design.stats, feedback="torque-limit LMI")
+    return replace(design, gains=gains, stats=stats), report
 
 
-def _finite(x: float) -> bool:
-    return math.isfinite(x)
+def limited_design(design: Any, max_torque: Any) -> Any:
+    """``design`` with its plant's torque limit replaced (``U``, ``(lo, hi)``; None keeps it)."""
+    if max_torque is None:
+        return design
+    prob = design.problem
+    plant = prob.plant.with_max_torque(max_torque)
+    return replace(design, problem=Problem(plant, prob.lam, prob.limits, prob.lambda_source))

@@ -33,6 +33,7 @@ FLAGS: Mapping[str, str] = {
     "max_pole_radius": "--max-pole-radius",
     "max_samples": "--max-samples",
     "max_steps": "--max-steps",
+    "max_torque": "--max-torque",
     "monte_carlo": "--monte-carlo",
     "N": "--N",
     "out": "--out",

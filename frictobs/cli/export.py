@@ -51,6 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from frictobs.cli.simulate import add_scheme_argument
 
     add_scheme_argument(parser)
+    from frictobs.cli._torque import add_max_torque
+
+    add_max_torque(parser)
     parser.add_argument(
         "--prefix", metavar="NAME", default="frictobs",
         help="C names: NAME_step, NAME_state, NAME_reset, NAME_UPPER_* (default frictobs; --format c)",
@@ -62,6 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from frictobs.cli._torque import design_with_limit
     from frictobs.controller.discrete import discrete_controller
     from frictobs.errors import InputError, SamplingError
     from frictobs.io.atomic import write_text
@@ -70,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     from frictobs.io.jsonio import dumps
     from frictobs.synthesis.design import load_design
 
-    design = load_design(args.design)
+    design = design_with_limit(load_design(args.design), args)
     if args.xhat0 is not None and len(args.xhat0) != design.plant.n:
         raise InputError(
             f"--xhat0 needs {design.plant.n} numbers (the observer state), received {len(args.xhat0)}"

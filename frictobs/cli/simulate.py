@@ -93,6 +93,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add("--seed", type=int, default=0, help="seed of the measurement noise (default 0)")
     add_scheme_argument(parser)
+    from frictobs.cli._torque import add_max_torque
+
+    add_max_torque(parser)
     _add_compensation_and_output_arguments(parser)
 
 
@@ -197,6 +200,7 @@ def _runner(args: argparse.Namespace):
     """``run(compensation: bool, progress) -> SimulationResult`` for the plant, gains and design of
     ``args``."""
     from frictobs.cli._common import load_plant_arg
+    from frictobs.cli._torque import design_with_limit, plant_with_limit
     from frictobs.errors import InputError
     from frictobs.model.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
     from frictobs.model.problem import Gains
@@ -210,13 +214,13 @@ def _runner(args: argparse.Namespace):
     if args.design is not None:
         if args.k is not None or args.L is not None:
             raise InputError("give either --design FILE or --k/--L, not both")
-        design = load_checked_design(args.design, uncertified=args.uncertified)
+        design = design_with_limit(load_checked_design(args.design, uncertified=args.uncertified), args)
         plant = None if args.plant is None else load_plant_arg(args.plant)
         return lambda comp, progress: simulate_design(
             design, plant=plant, N=args.N, uncertified=args.uncertified, **init,
             **_options(args, compensation=comp), progress=progress,
         )  # fmt: skip
-    plant = load_plant_arg(args.plant)
+    plant = plant_with_limit(load_plant_arg(args.plant), args)
     given = {"k": args.k, "L": args.L, "N": args.N}
     if plant.n == 2 and plant.m == 1:
         defaults = {"k": NOMINAL_K, "L": NOMINAL_L, "N": NOMINAL_N}

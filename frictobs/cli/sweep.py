@@ -51,6 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from frictobs.cli.simulate import add_scheme_argument
 
     add_scheme_argument(parser)
+    from frictobs.cli._torque import add_max_torque
+
+    add_max_torque(parser)
     add("--compensation-gain", type=finite_float, metavar="C", default=1.0,
         help="scale the eq. (11) term by 0 < C <= 1 (outside Theorem 1; default 1)")  # fmt: skip
     add("--deadzone", type=finite_float, metavar="V", default=0.0,
@@ -114,6 +117,7 @@ def _spec(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     from frictobs._progress import notices
     from frictobs.cli._common import load_plant_arg
+    from frictobs.cli._torque import plant_with_limit
     from frictobs.errors import InputError
     from frictobs.model.problem import Gains
     from frictobs.simulation import Compensation, Sampling
@@ -142,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(
                 f"design {args.design!r} has no feedback gain N; synthesise it with N (Theorem 2)"
             )
-        model = design.plant
+        model = plant_with_limit(design.plant, args)
         plant = model if args.plant is None else load_plant_arg(args.plant)
         gains = design.gains
         args.source = args.design
@@ -152,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
                 "give --design FILE, or all of --k, --L and --N "
                 "(e.g. Table II: --k 98 --L 100 80 --N -8 -0.9)"
             )
-        plant = model = load_plant_arg(args.plant)
+        plant = model = plant_with_limit(load_plant_arg(args.plant), args)
         gains = Gains.for_plant(model, L=args.L, k=args.k, N=args.N)
         args.source = "k = {}, L = {}, N = {}".format(
             *(" ".join(f"{x:g}" for x in v) for v in (args.k, args.L, args.N))

@@ -21,6 +21,7 @@ from frictobs.cli._lab import (
     lab_report_of,
     refuse_if_sampled_fails,
 )
+from frictobs.cli._torque import add_max_torque, add_start, plant_with_limit, torque_report_of
 from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "format_design", "run"]
@@ -79,6 +80,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "noise) is at most G, searched within --max-pole-radius and --max-k",
     )
     add_lab_arguments(parser)
+    add_max_torque(parser)
+    add_start(parser)
     parser.add_argument(
         "--no-knee",
         action="store_true",
@@ -273,7 +276,7 @@ def _knee_line(knee) -> str:
 def run(args: argparse.Namespace) -> int:
     from frictobs.errors import CertificateError, InfeasibleError, SamplingError
 
-    plant = load_plant_arg(args.plant)
+    plant = plant_with_limit(load_plant_arg(args.plant), args)
     defaults = []
     if args.max_pole_radius == DEFAULT_RADIUS:
         defaults.append(f"--max-pole-radius {DEFAULT_RADIUS:g}")
@@ -287,6 +290,8 @@ def run(args: argparse.Namespace) -> int:
 
         cache = LMICache()  # one compiled LMI for the design and the 12 syntheses of the knee
         design, limited = _design(plant, args, cache)
+        # with a torque limit: N chosen for it (no --poles), or the region of the given poles' N
+        design, torque = torque_report_of(design, args, choose=args.poles is None)
         lab = lab_report_of(design.problem, design.gains, args)
         refuse_if_sampled_fails(lab, what="the design is")
     except (InfeasibleError, CertificateError, SamplingError) as exc:
@@ -304,11 +309,17 @@ def run(args: argparse.Namespace) -> int:
         raise
     if warning:
         sys.stderr.write(warning + "\n")
-    knee, knee_note = _knee(design, args, cache)
+    knee, knee_note = _knee(design, args, cache) if torque is None else (None, None)
+    if torque is not None and not args.no_knee:
+        knee_note = (
+            "the knee is not computed under a torque limit here (frictobs tradeoff --max-torque marks it)"
+        )
     implicit = implicit_certificate_of(design.problem, design.gains, design.beta, args.rate)
     out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict()}
     if implicit is not None:
         out["implicit_certificate"] = implicit.to_dict()
+    if torque is not None:
+        out["torque"] = torque.to_dict()
     out["defaults_used"] = defaults
     if limited is not None:
         out["noise_limit"] = limited.to_dict()
@@ -329,7 +340,8 @@ def run(args: argparse.Namespace) -> int:
     text = format_design(design, lam_note=lam_note, defaults=defaults, noise_limit=limited)
     lines = text.split("\n")
     at = next(i for i, line in enumerate(lines) if line.startswith("  P  "))
-    extra = [as_flags(line) for line in lab.lines()] + ([] if implicit is None else implicit.lines())
+    extra = [] if torque is None else torque.lines()
+    extra += [as_flags(line) for line in lab.lines()] + ([] if implicit is None else implicit.lines())
     extra += [_knee_line(knee)] if knee is not None else []
     extra += [f"  note         {as_flags(knee_note)}"] if knee_note is not None else []
     print("\n".join(lines[:at] + extra + lines[at:]))

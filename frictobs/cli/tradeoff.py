@@ -45,6 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_lab_arguments(parser)
     add("--no-simulation", action="store_true", help="skip the Fig. 4 run of each design (peak torque)")
     add("--plot", metavar="FILE.png", default=None, help="write the figure (atomically)")
+    from frictobs.cli._torque import add_max_torque, add_start
+
+    add_max_torque(parser)
+    add_start(parser)
     out = parser.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print one JSON object")
     out.add_argument("--csv", action="store_true", help="print the table as CSV")
@@ -84,7 +88,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--quantize needs --rate (the noise RMS is that of the sampled controller)")
     if args.max_pole_radius is not None and args.max_noise_gain is not None and len(args.max_pole_radius) > 1:
         raise InputError("give several --max-pole-radius or several --max-noise-gain, not both")
-    plant = load_plant_arg(args.plant)
+    from frictobs.cli._torque import plant_with_limit
+
+    plant = plant_with_limit(load_plant_arg(args.plant), args)
     radii = args.max_pole_radius
     R = radii[0] if radii is not None and len(radii) == 1 else (max(radii) if radii else 100.0)
     nominal = Gains(L=NOMINAL_L, k=NOMINAL_K, N=NOMINAL_N) if args.plant is None else None
@@ -94,13 +100,22 @@ def run(args: argparse.Namespace) -> int:
         rate=args.rate, quantize=args.quantize, gear_ratio=args.gear_ratio, scheme=args.scheme,
         peak_torque=not args.no_simulation, nominal=nominal,
     )  # fmt: skip
+    regions, limited_knee = _torque_regions(curve, args) if plant.max_torque is not None else ({}, None)
     if args.plot is not None:
         from frictobs.plotting.tradeoff import plot_tradeoff
 
         plot_tradeoff(curve, args.plot, title=f"{plant.name}: decay rate against its costs")
     commit_outputs()  # the figure in place before the summary says it was written
     if args.json:
-        print_json(curve.to_dict())
+        out = curve.to_dict()
+        if plant.max_torque is not None:
+            out["torque"] = {
+                "regions": {
+                    curve.points[i].label: (None if r is None else r.to_dict()) for i, r in regions.items()
+                },
+                "knee_under_limit": None if limited_knee is None else curve.points[limited_knee].label,
+            }
+        print_json(out)
     elif args.csv:
         w = csv.writer(sys.stdout, lineterminator="\n")
         w.writerow(CSV_COLUMNS)
@@ -121,6 +136,49 @@ def run(args: argparse.Namespace) -> int:
             flag = option_flags(knee.synthesize_options())
             print(f"  knee         {knee.label}: beta = {knee.beta:.4g} 1/s at gamma = {knee.gamma:.4g}; "
                   f"frictobs synthesize {flag} gets it")  # fmt: skip
+        if plant.max_torque is not None:
+            print("\n".join(_torque_lines(curve, regions, limited_knee, plant.max_torque)))
         if args.plot is not None:
             print(f"  wrote the figure to {args.plot}")
     return 0
+
+
+def _torque_regions(curve, args: argparse.Namespace) -> tuple[dict, int | None]:
+    """The certified no-saturation region of each design's N from the start, and the knee under
+    the limit: the knee if its start is certified, else the fastest such design of the front."""
+    from frictobs.analysis.torque import torque_report
+    from frictobs.errors import FrictobsError
+
+    start = {"x0": args.x0, "xhat0": args.xhat0, "x0_box": args.x0_box}
+    regions = {}
+    for i, p in enumerate(curve.points):
+        if p.design is None:
+            continue
+        try:
+            regions[i] = torque_report(p.design, **start)
+        except FrictobsError:
+            regions[i] = None
+    inside = [i for i in curve.front if regions.get(i) is not None and regions[i].inside]
+    if curve.knee in inside:
+        return regions, curve.knee
+    return regions, max(inside, key=lambda i: curve.points[i].beta) if inside else None
+
+
+def _torque_lines(curve, regions: dict, knee: int | None, limit) -> list[str]:
+    lo, hi = limit
+    parts = [
+        f"{curve.points[i].label}: {'-' if r is None else format(r.check.scale, '.3g')}x"
+        for i, r in regions.items()
+    ]
+    lines = [f"  torque       limit [{lo:g}, {hi:g}] N m; certified no-saturation region of each N "
+             "(multiple of the start): " + ", ".join(parts)]  # fmt: skip
+    if knee is None:
+        lines.append(
+            "  knee (limit) no design of the front keeps the torque provably below the limit from the start"
+        )
+    else:
+        r = regions[knee]
+        pt = curve.points[knee]
+        lines.append(f"  knee (limit) {pt.label}: beta = {pt.beta:.4g} 1/s, proven peak torque <= "
+                     f"{r.check.peak_bound:.4g} N m from the start")  # fmt: skip
+    return lines

@@ -49,6 +49,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="sector constant lambda [N m s/rad]; default: the plant's friction model's",
     )
     add_lab_arguments(parser)
+    from frictobs.cli._torque import add_max_torque, add_start
+
+    add_max_torque(parser)
+    add_start(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument(
         "--plot", metavar="FILE.png", default=None,
@@ -111,10 +115,18 @@ def _passivity(v) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from frictobs.checks.verification import verify
+    from frictobs.cli._torque import plant_with_limit, torque_report_of
     from frictobs.errors import InputError
 
-    plant = load_plant_arg(args.plant)
+    plant = plant_with_limit(load_plant_arg(args.plant), args)
     v = verify(plant, k=args.k, L=args.L, N=args.N, lam=args.lam)
+    torque = None
+    if plant.max_torque is not None:
+        if v.N is None:
+            raise InputError("--max-torque needs --N (the region is that of the feedback)")
+        if not v.theorem1:
+            raise InputError("--max-torque: the gains do not satisfy Theorem 1, so no region is certified")
+        _, torque = torque_report_of(v, args, choose=False)
     if args.rate is not None and v.N is None:
         raise InputError("--rate needs --N (the sampled loop includes the feedback)")
     lab = lab_report_of(v.problem, v.gains, args) if v.theorem1 else None
@@ -128,10 +140,14 @@ def run(args: argparse.Namespace) -> int:
     commit_outputs()  # the figure in place before the summary says it was written
     if args.json:
         print_json({**v.to_dict(), "lab": None if lab is None else lab.to_dict(),
+                    "torque": None if torque is None else torque.to_dict(),
                     "implicit_certificate": None if implicit is None else implicit.to_dict()})  # fmt: skip
     else:
         lab_lines = [] if lab is None else [as_flags(line) for line in lab.lines()]
-        print("\n".join(_lines(v) + lab_lines + ([] if implicit is None else implicit.lines())))
+        torque_lines = [] if torque is None else torque.lines()
+        print(
+            "\n".join(_lines(v) + torque_lines + lab_lines + ([] if implicit is None else implicit.lines()))
+        )
         if args.plot is not None:
             print(f"  wrote figure {args.plot}")
     if lab is not None:

@@ -74,6 +74,7 @@ def torque_limits(value: Any, *, name: str = "max_torque") -> tuple[float, float
         raise InputError(f"`{name}` must be finite, received [{lo}, {hi}] N m")
     if not lo < 0.0 < hi:
         raise InputError(
-            f"`{name}` must satisfy lo < 0 < hi (the drive gives torque both ways), received [{lo:g}, {hi:g}] N m"
+            f"`{name}` must satisfy lo < 0 < hi (the drive gives torque both ways), "
+            f"received [{lo:g}, {hi:g}] N m"
         )
     return lo, hi

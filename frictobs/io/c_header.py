@@ -373,8 +373,11 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         f"static const double FROBS_K[{m}] = {_vec(ctl.k)};",
         f"static const double FROBS_NF[{n}] = {_vec(ctl.N.ravel())};",
         f"static const double FROBS_XH0[{n}] = {_vec(ctl.xh0)};",
-        *([f"static const double FROBS_GAMB[{n}] = {_vec(ctl.GamB)};  /* observer input of sat(u) - u */"]
-          if limited else []),
+        *(
+            [f"static const double FROBS_GAMB[{n}] = {_vec(ctl.GamB)};  /* observer input of sat(u) - u */"]
+            if limited
+            else []
+        ),
         *_limit_defines(ctl),
         "",
         "typedef struct {",
@@ -392,7 +395,8 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         "/* One sample: y measured now, returns the torque u [N m] to hold over the next period. */",
         f"static inline double frictobs_step(frictobs_state *s, {ydecl})",
         "{",
-        "    double ulin = 0.0, vh = 0.0, w, u, xn[FROBS_N];" if not limited
+        "    double ulin = 0.0, vh = 0.0, w, u, xn[FROBS_N];"
+        if not limited
         else "    double ulin = 0.0, vh = 0.0, w, u, ud, xn[FROBS_N];",
         "    int j, jj, io;",
         "    for (j = 0; j < FROBS_N; ++j) ulin += FROBS_NF[j] * s->xh[j];",
@@ -419,8 +423,11 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         "        for (jj = 0; jj < FROBS_N; ++jj) acc += FROBS_PHI[j][jj] * s->xh[jj];",
         f"        for (io = 0; io < FROBS_M; ++io) acc += FROBS_GAM[j][io] * {yval};",
         "        xn[j] = acc;",
-        *(["        if (u != ud) xn[j] = acc + FROBS_GAMB[j] * (u - ud); /* fed the applied torque */"]
-          if limited else []),
+        *(
+            ["        if (u != ud) xn[j] = acc + FROBS_GAMB[j] * (u - ud); /* fed the applied torque */"]
+            if limited
+            else []
+        ),
         "    }",
         "    for (j = 0; j < FROBS_N; ++j) s->xh[j] = xn[j];",
         "    return u;",

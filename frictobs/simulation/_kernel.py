@@ -586,10 +586,8 @@ def kernels(backend: str) -> Kernels:
         sat = inline(saturate)
         incl = jit(_rebound(inclusion, magnitude=mag, magnitude_slope=slope))
         istep = jit(_rebound(implicit_step, inclusion=incl))
-        run = jit(
-            _rebound(run_chunk, magnitude=mag, magnitude_slope=slope, compensation=comp, implicit_step=istep,
-                     saturate=sat)  # fmt: skip
-        )
+        helpers = {"magnitude": mag, "magnitude_slope": slope, "compensation": comp, "implicit_step": istep}
+        run = jit(_rebound(run_chunk, saturate=sat, **helpers))
         batch = _numba.njit(cache=True, parallel=True)(
             _rebound(batch_chunk, _run_chunk=run, _prange=_numba.prange)
         )

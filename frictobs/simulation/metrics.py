@@ -18,10 +18,11 @@ METRIC_UNITS = {
     "steady_state_error": "rad", "final_window_error": "rad", "oscillation_amplitude": "rad",
     "oscillation_threshold": "rad", "peak_output": "rad", "band": "rad", "settling_time": "s",
     "rest_time": "s", "oscillation_period": "s", "window": "s", "envelope_time": "s", "diverged_at": "s",
-    "peak_torque": "N m", "rms_torque": "N m", "peak_torque_demanded": "N m", "time_saturated": "s", "beta": "1/s", "final_velocity": "rad/s",
+    "peak_torque": "N m", "rms_torque": "N m", "beta": "1/s", "final_velocity": "rad/s",
     "hunting.frequency": "Hz", "hunting.amplitude": "rad", "hunting.amplitude_measured": "rad",
     "hunting.amplitude_counts": "counts", "hunting.torque_amplitude": "N m",
-    "hunting.velocity_estimate_amplitude": "rad/s",
+    "hunting.velocity_estimate_amplitude": "rad/s", "peak_torque_demanded": "N m", "time_saturated": "s",
+    "torque_limit": "N m",
 }  # fmt: skip
 
 
@@ -230,10 +231,13 @@ class SimulationMetrics:
             f"at rest                     {rest}",
             f"peak / RMS torque           {num(self.peak_torque)} / {num(self.rms_torque)} N m",
             *(
-                [f"torque limit                SATURATED for {num(self.time_saturated)} s (peak demanded "
-                 f"{num(self.peak_torque_demanded)} N m, limit [{num(self.torque_limit[0])}, "
-                 f"{num(self.torque_limit[1])}] N m)"]
-                if self.saturated else []
+                [
+                    f"torque limit                SATURATED for {num(self.time_saturated)} s (peak demanded "
+                    f"{num(self.peak_torque_demanded)} N m, limit [{num(self.torque_limit[0])}, "
+                    f"{num(self.torque_limit[1])}] N m)"
+                ]
+                if self.saturated
+                else []
             ),
             f"stick/slip transitions      {self.transitions} "
             f"({self.stick_events} stick, {self.slip_events} slip)",

@@ -38,6 +38,7 @@ apart from the solve (:func:`solve_torque_lmi`) and the recovery of ``N = Y Q^-1
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -142,7 +143,7 @@ def torque_lmi(data: TorqueData, *, N: np.ndarray | None = None) -> TorqueLMI:
     BY = B @ NQ
     top = A @ Q + Q @ A.T + BY + BY.T + 2 * a * Q
     D = cp.bmat([[top, LC], [LC.T, S @ M + M.T @ S + 2 * a * S]])
-    cons = [0.5 * (D + D.T) << 0, S @ B == t * data.H.reshape(n, 1), Q >> 1e-12 * np.eye(n)]
+    cons = [0.5 * (D + D.T) << 0, t * data.H.reshape(n, 1) == S @ B, Q >> 1e-12 * np.eye(n)]
     x0 = data.xhat0.reshape(n, 1)
     for e in data.e0:
         c = cp.reshape(1 - e @ S @ e, (1, 1), order="C")
@@ -174,7 +175,9 @@ def solve_torque_lmi(lmi: TorqueLMI, a: float) -> TorquePoint | None:
 
     lmi.a.value = float(a)
     try:
-        lmi.problem.solve(solver=cp.CLARABEL)
+        with warnings.catch_warnings():  # "inaccurate": the numpy re-check decides, not the solver
+            warnings.simplefilter("ignore", UserWarning)
+            lmi.problem.solve(solver=cp.CLARABEL)
     except (cp.error.SolverError, ArithmeticError):
         return None
     except BaseException as exc:  # Clarabel's Rust panic derives from BaseException
