@@ -38,7 +38,8 @@ def arm() -> Plant:
 
 
 CASES = {
-    "arm, 20 N m, R = 20": (arm, {"lam": -2.572, "max_pole_radius": 20.0}, {"x0": [-1.57, 0.0], "xhat0": [-1.5, 0.0]}),
+    "arm, 20 N m, R = 20": (arm, {"lam": -2.572, "max_pole_radius": 20.0},
+                            {"x0": [-1.57, 0.0], "xhat0": [-1.5, 0.0]}),
     "servo, 0.3 N m, R = 200": (servo, {"max_pole_radius": 200.0}, {"x0": [0.5, 0.0], "xhat0": [0.5, 0.0]}),
 }  # fmt: skip
 
