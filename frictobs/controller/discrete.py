@@ -305,7 +305,7 @@ class DiscreteController:
                 ud = controller_output(N, E, C, kv, xh, ys, self._rows, deadzone=dz, gain=c)
                 u = saturate(ud, lo, hi)
                 new = observer_step(Phi, Gam, xh, ys)
-                if u != ud:  # fed the applied torque (the kernel adds GamB d, d = 0 below the limit)
+                if self.max_torque is not None and u != ud:  # fed the applied torque (the kernel adds GamB d, d = 0 below the limit)
                     d = u - ud
                     new = [v + g * d for v, g in zip(new, self.GamB.tolist(), strict=True)]
             else:

@@ -154,7 +154,7 @@ def controller_system(design: Any, *, rate: float | None = None) -> Any:
         def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
             ud, u = torques(xh, y)
             out = F @ xh + G @ np.atleast_1d(y)
-            return out if u == ud else out + Bm * (u - ud)
+            return out if p.max_torque is None or u == ud else out + Bm * (u - ud)
 
     else:
         Phi, Gam = F.tolist(), G.tolist()
@@ -163,7 +163,7 @@ def controller_system(design: Any, *, rate: float | None = None) -> Any:
         def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
             new = observer_step(Phi, Gam, np.asarray(xh, float).tolist(), _floats(y))
             ud, u = torques(xh, y)
-            if u != ud:
+            if GamB is not None and u != ud:
                 new = [v + g * (u - ud) for v, g in zip(new, GamB, strict=True)]
             return np.array(new)
 

@@ -283,7 +283,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
             w = fimp * comp_gain if loop.implicit else compensation(fc, vh, ulc, deadzone, comp_gain)
         ud = ulin + w
         u = saturate(ud, u_lo, u_hi)  # the applied torque; the observer is fed it too
-        dsat = 0.0 if u == ud else u - ud  # the deficit sat(u) - u (0 without a limit)
+        dsat = 0.0 if u == ud or u != u else u - ud  # the deficit sat(u) - u (0 without a limit)
         u_prev = u
         inp = u if sampled else w
         if k < K:
