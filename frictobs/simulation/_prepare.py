@@ -22,7 +22,7 @@ import numpy as np
 from frictobs._validate import as_finite
 from frictobs.controller.compensation import friction_rows
 from frictobs.controller.implicit import ImplicitMatrices, branch_margins, implicit_matrices
-from frictobs.controller.observer import loop_blocks, sampled_observer
+from frictobs.controller.observer import loop_blocks, sampled_observer, sampled_observer_input
 from frictobs.controller.zoh import transition, zoh
 from frictobs.errors import InputError, PlantFileError, StructureError
 from frictobs.model.friction import FrictionModel
@@ -172,17 +172,19 @@ def _key(*arrays: np.ndarray) -> tuple:
 
 def _member_matrices(
     mem: Member, model: Plant, gains: Gains, h: float, sampled: bool, explicit: bool
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """Phi, Gam (flattened), Phis and E B of one member's plant over one substep."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
+    """Phi, Gam (flattened), Phis, E B and the deficit's column Gamd of one member's plant over
+    one substep."""
     p = mem.plant
     arrays = (p.A, p.B, p.E) if sampled else (p.A, p.B, p.C, p.E, model.A, model.B, model.C, gains.L, gains.N)
-    key = ("plant step", float(h), bool(sampled), bool(explicit), *_key(*arrays))
+    limited = model.max_torque is not None  # the deficit's column (zeros without a limit)
+    key = ("plant step", float(h), bool(sampled), bool(explicit), limited, *_key(*arrays))
     return _held(key, lambda: _member_step(mem, model, gains, h, sampled, explicit))
 
 
 def _member_step(
     mem: Member, model: Plant, gains: Gains, h: float, sampled: bool, explicit: bool
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
     A, B, E = mem.plant.A, mem.plant.B, mem.plant.E
     EB = float((E @ B).item())
     if EB <= 0:
@@ -197,7 +199,10 @@ def _member_step(
         Az, Bz, Ast = loop_blocks(mem.plant, model, gains, As)
     Phi, Gam = zoh(Az, Bz, h, explicit=explicit)
     Phis = transition(Ast, h, explicit=explicit)
-    return Phi, Gam.ravel(), Phis, EB
+    Gamd = np.zeros(Gam.size)
+    if not sampled and model.max_torque is not None:  # the deficit sat(u) - u enters plant and observer
+        Gamd = zoh(Az, np.vstack([B, model.B]), h, explicit=explicit)[1].ravel()
+    return Phi, Gam.ravel(), Phis, EB, Gamd
 
 
 def _members(
@@ -209,7 +214,7 @@ def _members(
     explicit: bool,
     implicit: ImplicitMatrices | None = None,
 ) -> Members:
-    Phi, Gam, gam, Phis, fr, fc, crow, imp = [], [], [], [], [], [], [], []
+    Phi, Gam, gam, Phis, fr, fc, crow, imp, Gamd = [], [], [], [], [], [], [], [], []
     # per plant and per friction model object, built once (the members of a batch share them)
     plants: dict[int, tuple] = {}
     rows: dict[int, np.ndarray] = {}
@@ -218,17 +223,18 @@ def _members(
     for i, mem in enumerate(members):
         key = id(mem.plant)
         if key not in plants:
-            P, G, S, EB = _member_matrices(mem, model, gains, h, sampled, explicit)
+            P, G, S, EB, Gd = _member_matrices(mem, model, gains, h, sampled, explicit)
             Ez = np.concatenate([mem.plant.E.ravel(), np.zeros(0 if sampled else mem.plant.n)])
             g = float(Ez @ G)
             if g <= 0:
                 raise InputError(f"gam = E Gam = {g:.4g} <= 0 for the step {h:.3g} s; use a smaller dt")
-            plants[key] = (P, G, S, EB, g)
-        P, G, S, EB, g = plants[key]
+            plants[key] = (P, G, S, EB, Gd, g)
+        P, G, S, EB, Gd, g = plants[key]
         what = "the plant friction" if len(members) == 1 else f"the plant friction of member {i}"
         crow.append(np.ones((2, 2)) if explicit else uniqueness(mem.friction, g, EB, what))
         Phi.append(P)
         Gam.append(G)
+        Gamd.append(Gd)
         gam.append(g)
         Phis.append(S)
         for model_f, out in ((mem.friction, fr), (mem.compensator, fc)):
@@ -247,6 +253,7 @@ def _members(
     return Members(
         Phi=c(np.stack(Phi)), Gam=c(np.stack(Gam)), gam=np.array(gam), Phis=c(np.stack(Phis)),
         fr=c(np.stack(fr)), fc=c(np.stack(fc)), crow=c(np.stack(crow)), imp=c(np.stack(imp)),
+        Gamd=c(np.stack(Gamd)),
     )  # fmt: skip
 
 
@@ -335,11 +342,18 @@ def prepare(
         imp = implicit_matrices(model.A, model.B, model.C, model.E, gains.L, gains.k, Ts)
     mb = _members(members, model, gains, h, sampled, explicit, imp)
     N = gains.N
+    GamBo = np.zeros(n)
     if sampled:
         key = ("observer", float(Ts), bool(explicit), *_key(model.A, model.B, model.C, gains.L, gains.N))
         Phio, Gamo = _held(key, lambda: sampled_observer(model, gains, Ts, explicit=explicit))
+        if model.max_torque is not None:
+            GamBo = _held(
+                ("observer input", *key[1:]),
+                lambda: (sampled_observer_input(model, gains, Ts, explicit=explicit),),
+            )[0]
     else:
         Phio, Gamo = np.zeros((n, n)), np.zeros((n, m))
+    u_lo, u_hi = model.torque_bounds
     if imp is None:
         Gi, GBi, GLi, Hi = np.zeros(n * n), np.zeros(n), np.zeros(n * m), np.zeros(n)
     else:
@@ -351,6 +365,7 @@ def prepare(
         Cm=c(model.C), Em=c(model.E.ravel()), N=c(N.ravel()), kv=c(gains.k), comp_on=compensation.enabled,
         comp_gain=compensation.gain, deadzone=compensation.deadzone, explicit=explicit, q=sampling.quantum,
         has_noise=sampling.noise > 0, implicit=imp is not None, Gi=c(Gi), GBi=c(GBi), GLi=c(GLi), Hi=c(Hi),
+        u_lo=u_lo, u_hi=u_hi, GamBo=c(GamBo),
     )  # fmt: skip
     reasons = list(caveats)
     for mem in members:
