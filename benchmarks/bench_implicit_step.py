@@ -106,8 +106,8 @@ def kernel_times(loops: int) -> dict[str, float]:
             u = 0.0
             for y in ys:
                 yv[0] = y
-                ulin, f, _ = istep(G, GB, GL, H, kv, N, fc, c[0], c[1], c[2], c[3], xh, yv, u, xo)
-                u = ulin + f
+                ulin, w, _ = istep(G, GB, GL, H, kv, N, fc, c[0], c[1], c[2], c[3], c[4], 1.0, xh, yv, u, xo)
+                u = ulin + w
                 xh[:] = xo
                 acc += u
         return acc
@@ -122,7 +122,7 @@ def kernel_times(loops: int) -> dict[str, float]:
     z = _controller(arm, gains, "zoh")
     im = _controller(arm, gains, "implicit")
     G, GB, GL, H = (np.array(a) for a in im.implicit.flat())
-    c = np.array([im.implicit.b, *im.implicit_constants])
+    c = np.array([im.implicit.b, *im.implicit_constants, im.implicit.theta])
     args_z = (z.Phi, z.Gam, z.E.ravel(), z.C.ravel(), z.k, z.N.ravel(), fc, ys, xh0)
     args_i = (G, GB, GL, H, im.k, im.N.ravel(), fc, c, ys, xh0)
     out = {}

@@ -80,6 +80,19 @@ def plant_step(A, B, E, h, x, u_prev, pos, neg):
     return r - np.outer(f, GB), v, f, stick
 
 
+def stuck_rate(A, C, L, h, factor=2.0):
+    """theta = min(1, h omega), omega = factor times the largest |eigenvalue| of A - L C."""
+    return min(1.0, h * factor * float(np.max(np.abs(np.linalg.eigvals(A - L @ C)))))
+
+
+def compensation(f, v, u_prev, xh_prev, N, theta, c, pos, neg):
+    """The applied compensation w (many cases): c f where v != 0; where v = 0 the held one,
+    w_prev = u_prev - N xh_prev, moved by theta towards c f and kept in c [-Fs-, Fs+]."""
+    w_prev = np.asarray(u_prev, dtype=float) - np.asarray(xh_prev, dtype=float) @ np.asarray(N).ravel()
+    stuck = np.clip(w_prev + theta * (c * f - w_prev), -c * neg["Fs"], c * pos["Fs"])
+    return np.where(v == 0.0, stuck, c * f)
+
+
 def branches(model):
     """The branch parameter dicts of a frictobs FrictionModel (numbers only)."""
 

@@ -134,11 +134,13 @@ def test_item2_step_against_the_independent_numpy_map(design, implicit_run):
     pos, neg = ind.branches(p.friction)
     xh_prev = np.vstack([FIG4_XHAT0, r.xhat[:-1]])
     u_prev = np.concatenate([[0.0], r.u[:-1]])
-    xh, _, f, stick = ind.observer_step(p.A, p.B, p.C, p.E, design.L, design.k, 1.0 / RATE, xh_prev,
+    xh, v, f, stick = ind.observer_step(p.A, p.B, p.C, p.E, design.L, design.k, 1.0 / RATE, xh_prev,
                                         r.y_meas, u_prev, pos, neg)  # fmt: skip
     scale = np.abs(r.xhat).max(axis=0)
     assert np.max(np.abs(xh - r.xhat) / scale) < 1e-9
-    u_ref = xh @ design.N.ravel() + f
+    theta = ind.stuck_rate(p.A, p.C, design.L, 1.0 / RATE)
+    w = ind.compensation(f, v, u_prev, xh_prev, design.N, theta, 1.0, pos, neg)
+    u_ref = xh @ design.N.ravel() + w
     assert np.max(np.abs(u_ref - r.u)) < 1e-9 * np.abs(r.u).max()
     assert np.array_equal(stick, r.v_hat == 0.0)
 
@@ -268,7 +270,7 @@ def test_item3_contraction_of_the_implicit_error_map_on_random_set_valued_pairs(
         xh_new = np.empty_like(xh)
         vh_new = np.empty(PAIRS)
         for i in range(PAIRS):
-            consts = (mats.b, 1.0 / mats.b, 1.0 / c0, 1.0 / c1)
+            consts = (mats.b, 1.0 / mats.b, 1.0 / c0, 1.0 / c1, mats.theta, 1.0)
             _, _, vh_new[i] = implicit_step(G, GB, GL, H, kv, N, rows, *consts, xh[i].tolist(), y[i].tolist(),
                                             float(u[i]), xo)  # fmt: skip
             xh_new[i] = xo
@@ -399,7 +401,7 @@ def test_item2_json_of_the_implicit_scheme_reloads_bit_for_bit(design, implicit_
     assert code == 0, err
     assert "implicit scheme" in text
     data = json.loads(out.read_text())
-    assert data["scheme"] == "implicit" and set(data["implicit"]) == {"h", "G", "GB", "GL", "H", "b"}
+    assert data["scheme"] == "implicit" and set(data["implicit"]) == {"h", "G", "GB", "GL", "H", "b", "theta"}
     imp = data["certificate"]["implicit_certificate"]
     assert imp["factor"] == pytest.approx(1.0 / (1.0 + 2.0 * design.beta / RATE), rel=1e-15)
     loaded = load_controller(out)

@@ -22,7 +22,8 @@ same two functions.
 With ``scheme="implicit"`` the step is the backward-Euler, set-valued one of
 :mod:`frictobs.controller.implicit` instead (the observer advanced to the sample with that
 sample's y and the torque held over the period just ended, the friction estimate solved at the
-new friction argument, then ``u = N xh + c f``): :func:`~frictobs.controller.implicit.implicit_step`,
+new friction argument, then ``u = N xh + w``, ``w = c f`` while the observer slides and moved
+towards ``c f`` at a bounded rate while it sticks): :func:`~frictobs.controller.implicit.implicit_step`,
 the function the kernel compiles for ``Sampling(scheme="implicit")``.
 """
 
@@ -285,10 +286,11 @@ class DiscreteController:
             else:
                 G, GB, GL, H, ib, icr0, icr1 = self._imp
                 new = [0.0] * len(xh)
-                ulin, f, _ = implicit_step(
-                    G, GB, GL, H, kv, N, self._rows, self.implicit.b, ib, icr0, icr1, xh, ys, self._u[0], new
-                )
-                u = float(ulin + f * c)
+                ulin, w, _ = implicit_step(
+                    G, GB, GL, H, kv, N, self._rows, self.implicit.b, ib, icr0, icr1, self.implicit.theta, c,
+                    xh, ys, self._u[0], new,
+                )  # fmt: skip
+                u = float(ulin + w)
         if not (math.isfinite(u) and all(math.isfinite(v) for v in new)):
             raise InputError(
                 f"step({ys if m > 1 else ys[0]!r}): the torque or the next observer state is not finite "

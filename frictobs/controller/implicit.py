@@ -17,11 +17,20 @@ computed once per design and rate) each sample is
    on the branch of the sign of ``a`` of ``s + b g(s) = |a|`` (``s = |v|``), unique because
    ``1 + b lambda_b > 0`` (:func:`branch_margins`, checked), found by Newton's method safeguarded
    by bisection on the bracket ``[0, (|a| - b Fs) / (1 + b lambda_b)]``;
-4. ``xh+ = r - GB f`` and ``u = N xh+ + c f`` (:func:`implicit_step`).
+4. ``xh+ = r - GB f`` and ``u = N xh+ + w`` (:func:`implicit_step`) with the compensation
+   ``w = c f`` while the observer slides (``v != 0``) and, while it sticks (``v = 0``),
+   ``w = clip(w_prev + theta (c f - w_prev), -c Fs-, c Fs+)``, ``w_prev = u_prev - N xh`` the
+   compensation held over the period just ended and ``theta = min(1, h omega)`` with
+   ``omega = STUCK_BANDWIDTH * rho(A - L C)`` (:data:`STUCK_BANDWIDTH`).
 
-At a stuck observer the compensation is the observer's own stiction estimate ``f = a / b``
-(inside ``[-Fs-, Fs+]``), not the Remark 1 value ``clip(N xh)`` of the ZOH scheme: with an
-observer that can stick, that value holds false equilibria (an offset of several counts).
+At a stuck observer the compensation moves towards the observer's own stiction estimate
+``f = a / b`` (inside ``[-Fs-, Fs+]``), not to the Remark 1 value ``clip(N xh)`` of the ZOH scheme:
+with an observer that can stick, that value holds false equilibria (an offset of several counts).
+It moves at the rate ``omega``, not in one sample: the stuck observer's estimate is the reaction to
+the torque just applied (``f = u_prev`` on the stuck branch), so ``w = f`` would be the integrator
+``u_k = u_{k-1} + N xh`` of gain ``1 / h``, whose one-sample loop hunts at high rates (20 kHz);
+with ``theta`` its gain is ``omega``, the same at every rate above ``omega``. Every ``w`` lies in
+``c F(v)`` (the band ``c [-Fs-, Fs+]`` at ``v = 0``): the set-valued compensation of eq. (11).
 
 :func:`inclusion` and :func:`implicit_step` are plain scalar functions (``math``, indexing, the
 branch formula of :mod:`~frictobs.controller.compensation`): numba compiles them unchanged into
@@ -35,7 +44,9 @@ design (``P M + M'P + 2 beta P <= 0``, ``B'P = H``), the error ``e = x - xh`` of
 against a plant stepped by the same backward Euler (``x+ = x + h (A x+ + B (u_prev - f_x))``,
 ``f_x in F(E x+)``) obeys ``V(e+) <= V(e) / (1 + 2 beta h)`` for ``V = e'Pe``
 (:func:`contraction_factor`): ``V(e) = (1 + 2 beta h) V(e+) + 2 h phi H e+ + h^2 |M e+ - B phi|_P^2
-+ h e+'(-(PM + M'P) - 2 beta P) e+`` with ``phi H e+ >= 0`` by the incremental sector condition.
++ h e+'(-(PM + M'P) - 2 beta P) e+`` with ``phi H e+ >= 0`` by the incremental sector condition. The torque enters the plant and the
+observer alike (both step with the held ``u_prev``), so the bound holds whatever the compensation
+``w`` is, the stuck-phase rate ``theta`` included.
 """
 
 from __future__ import annotations
@@ -53,6 +64,7 @@ from frictobs.model.friction import FrictionModel
 
 __all__ = [
     "INCLUSION_MAXIT",
+    "STUCK_BANDWIDTH",
     "ImplicitCertificate",
     "ImplicitMatrices",
     "branch_margins",
@@ -66,6 +78,12 @@ __all__ = [
 #: Newton/bisection iterations of :func:`inclusion` at most (bisection alone needs ~1075 to
 #: reach adjacent doubles from any bracket; Newton converges in a few).
 INCLUSION_MAXIT = 200
+
+#: ``omega / rho(A - L C)``: the rate [1/s] at which a stuck observer's compensation moves towards
+#: its stiction estimate, in units of the observer's fastest pole. Chosen by measurement
+#: (``benchmarks/bench_schemes.py``: 1 and 4 leave runs hunting or unsettled, 2 none of the
+#: arm's designs at 1-20 kHz nor the servo at 5 and 20 kHz).
+STUCK_BANDWIDTH = 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,6 +104,10 @@ class ImplicitMatrices:
         ``E - k C``: the friction argument is ``v = H xh + k y``.
     b : float
         ``H GB`` (> 0): how much the friction estimate moves v in one step.
+    theta : float
+        ``min(1, h omega)``, ``omega = STUCK_BANDWIDTH * rho(A - L C)``: the fraction of the way
+        to the stiction estimate a stuck observer's compensation moves per sample (module
+        docstring).
     """
 
     h: float
@@ -94,6 +116,7 @@ class ImplicitMatrices:
     GL: np.ndarray
     H: np.ndarray
     b: float
+    theta: float = 1.0
 
     def flat(self) -> tuple[list[float], list[float], list[float], list[float]]:
         """(G, GB, GL, H) as flat row-major lists of floats (the step's arguments)."""
@@ -102,7 +125,7 @@ class ImplicitMatrices:
 
     def to_dict(self) -> dict[str, Any]:
         return {"h": self.h, "G": self.G.tolist(), "GB": self.GB.tolist(), "GL": self.GL.tolist(),
-                "H": self.H.tolist(), "b": self.b}  # fmt: skip
+                "H": self.H.tolist(), "b": self.b, "theta": self.theta}  # fmt: skip
 
     @classmethod
     def from_dict(cls, data: Any, *, n: int, m: int, source: str = "controller") -> ImplicitMatrices:
@@ -110,7 +133,7 @@ class ImplicitMatrices:
         if not isinstance(data, dict):
             raise InputError(f"{source}: implicit must be a JSON object, received {type(data).__name__}")
         shapes = {"G": (n, n), "GB": (n,), "GL": (n, m), "H": (n,)}
-        missing = [key for key in (*shapes, "h", "b") if key not in data]
+        missing = [key for key in (*shapes, "h", "b", "theta") if key not in data]
         if missing:
             raise InputError(f"{source}: implicit lacks {missing}; re-export the controller")
         arrays = {}
@@ -129,7 +152,10 @@ class ImplicitMatrices:
             _finite_positive(data["h"], "implicit.h", source),
             _finite_positive(data["b"], "implicit.b", source),
         )
-        return cls(h=h, b=b, **arrays)
+        theta = _finite_positive(data["theta"], "implicit.theta", source)
+        if theta > 1.0:
+            raise InputError(f"{source}: implicit.theta must lie in (0, 1], received {theta!r}")
+        return cls(h=h, b=b, theta=theta, **arrays)
 
 
 def _finite_positive(value: Any, name: str, source: str) -> float:
@@ -137,7 +163,8 @@ def _finite_positive(value: Any, name: str, source: str) -> float:
 
 
 def implicit_matrices(A: Any, B: Any, C: Any, E: Any, L: Any, k: Any, h: float) -> ImplicitMatrices:
-    """G, h G B, h G L, H and b of the controller's model (A, B, C, E) and gains (L, k) at step ``h``.
+    """G, h G B, h G L, H, b and theta of the controller's model (A, B, C, E) and gains (L, k) at
+    step ``h``.
 
     ``G`` is read from one LU factorisation of ``I - h (A - L C)`` (``scipy.linalg.lu_solve``).
 
@@ -174,9 +201,16 @@ def implicit_matrices(A: Any, B: Any, C: Any, E: Any, L: Any, k: Any, h: float) 
             "friction inclusion has no unique solution; T(s) = H (sI - M)^-1 B is not SPR for these "
             "gains (certify L and k with frictobs synthesize)"
         )
+    rho = float(np.max(np.abs(np.linalg.eigvals(A - L @ C))))
+    theta = min(1.0, h * STUCK_BANDWIDTH * rho)
+    if not theta > 0.0:
+        raise InputError(
+            f"A - L C has spectral radius {rho:.4g} at h = {h:.4g} s: the stuck compensation's rate "
+            "h * omega is 0 in double precision; choose another rate"
+        )
     for a in (G, GB, GL, H):
         a.setflags(write=False)
-    return ImplicitMatrices(h=h, G=G, GB=GB, GL=GL, H=H, b=b)
+    return ImplicitMatrices(h=h, G=G, GB=GB, GL=GL, H=H, b=b, theta=theta)
 
 
 def branch_margins(friction: FrictionModel, b: float) -> tuple[float, float]:
@@ -261,19 +295,22 @@ def inclusion(fc: Any, a: float, b: float, ib: float, icr0: float, icr1: float) 
     return -s, -f
 
 
-def implicit_step(G, GB, GL, H, kv, N, fc, b, ib, icr0, icr1, xh, y, u_prev, xo):
-    """One implicit sample (module docstring): writes xh+ into ``xo``, returns ``(N xh+, f, v)``.
+def implicit_step(G, GB, GL, H, kv, N, fc, b, ib, icr0, icr1, theta, c, xh, y, u_prev, xo):
+    """One implicit sample (module docstring): writes xh+ into ``xo``, returns ``(N xh+, w, v)``.
 
     ``G`` (n*n), ``GL`` (n*m) flat row-major, ``GB``, ``H``, ``N`` (n), ``kv`` (m), ``xh`` the
     observer state before the sample (n), ``y`` the sample's measurement (m), ``u_prev`` the
-    torque held over the period just ended; the sizes are read from ``H`` and ``kv``.
+    torque held over the period just ended, ``theta`` of :class:`ImplicitMatrices`, ``c`` the
+    compensation gain; the sizes are read from ``H`` and ``kv``. The torque is ``N xh+ + w``.
     """
     n = len(H)
     m = len(kv)
     a = 0.0
     for io in range(m):
         a += kv[io] * y[io]
+    wp = u_prev
     for j in range(n):
+        wp -= N[j] * xh[j]
         acc = GB[j] * u_prev
         for jj in range(n):
             acc += G[j * n + jj] * xh[jj]
@@ -286,7 +323,17 @@ def implicit_step(G, GB, GL, H, kv, N, fc, b, ib, icr0, icr1, xh, y, u_prev, xo)
     for j in range(n):
         xo[j] = xo[j] - GB[j] * f
         ulin += N[j] * xo[j]
-    return ulin, f, v
+    if v == 0.0:
+        w = wp + theta * (c * f - wp)
+        hi = c * fc[0, FR_FS]
+        lo = -c * fc[1, FR_FS]
+        if w > hi:
+            w = hi
+        elif w < lo:
+            w = lo
+    else:
+        w = c * f
+    return ulin, w, v
 
 
 @dataclass(frozen=True)

@@ -87,7 +87,9 @@ def export_dict(design: Any, ctl: DiscreteController) -> dict[str, Any]:
             "v": "a = H r + k y (H = E - k C); v = a - b f, f in F(v), b = H GB: v = 0, f = a / b when "
             "-b Fs- <= a <= b Fs+, else the root of |v| + b g(|v|) = |a| on the side of sign(a)",
             "xh": "xh <- r - GB f",
-            "u": "u = N xh + c f (held over the next period; it is u_prev of the next sample)",
+            "w": "w = c f when v != 0; when v = 0, w = clip(w_prev + theta (c f - w_prev), -c Fs-, c Fs+), "
+            "w_prev = u_prev - N xh_prev (the compensation held over the last period)",
+            "u": "u = N xh + w (held over the next period; it is u_prev of the next sample)",
         }
     else:
         equations = {

@@ -240,7 +240,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
             # y_k and the torque held over the last period, the friction estimate set-valued
             ulin, fimp, vh = implicit_step(
                 loop.Gi, loop.GBi, loop.GLi, loop.Hi, kv, N, fc, imp[0], imp[1], imp[2], imp[3],
-                z[n:], ym, u_prev, xo,
+                imp[4], comp_gain, z[n:], ym, u_prev, xo,
             )  # fmt: skip
             for j in range(n):
                 z[n + j] = xo[j]
@@ -274,7 +274,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                 vh += kv[io] * cx
         w = 0.0
         if comp_on:
-            w = fimp * comp_gain if loop.implicit else compensation(fc, vh, ulc, deadzone, comp_gain)
+            w = fimp if loop.implicit else compensation(fc, vh, ulc, deadzone, comp_gain)
         u = ulin + w
         u_prev = u
         inp = u if sampled else w

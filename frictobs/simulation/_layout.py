@@ -98,7 +98,7 @@ class Members(NamedTuple):
     fr: np.ndarray  # (B, 2, NFR) plant friction rows
     fc: np.ndarray  # (B, 2, NFR) compensator friction rows
     crow: np.ndarray  # (B, 2, 2) per branch: 1 + gam lambda_b, Newton acceptance constant
-    imp: np.ndarray  # (B, 4) implicit scheme: b, 1 / b, 1 / (1 + b lambda_b) of both compensator branches
+    imp: np.ndarray  # (B, 5) implicit scheme: b, 1 / b, 1 / (1 + b lambda_b) of both compensator branches, theta
 
 
 class Watch(NamedTuple):

@@ -185,10 +185,10 @@ def _members(
         fr.append(friction_rows(mem.friction))
         fc.append(friction_rows(mem.compensator))
         if implicit is None:
-            imp.append(np.zeros(4))
+            imp.append(np.zeros(5))
         else:
             cr0, cr1 = branch_margins(mem.compensator, implicit.b)
-            imp.append(np.array([implicit.b, 1.0 / implicit.b, 1.0 / cr0, 1.0 / cr1]))
+            imp.append(np.array([implicit.b, 1.0 / implicit.b, 1.0 / cr0, 1.0 / cr1, implicit.theta]))
     c = np.ascontiguousarray
     return Members(
         Phi=c(np.stack(Phi)), Gam=c(np.stack(Gam)), gam=np.array(gam), Phis=c(np.stack(Phis)),
