@@ -246,7 +246,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
             # y_k and the torque held over the last period, the friction estimate set-valued
             ulin, fimp, vh = implicit_step(
                 loop.Gi, loop.GBi, loop.GLi, loop.Hi, kv, N, fc, imp[0], imp[1], imp[2], imp[3],
-                z[n:], ym, u_prev, xo,
+                imp[4], comp_gain, z[n:], ym, u_prev, xo,
             )  # fmt: skip
             for j in range(n):
                 z[n + j] = xo[j]
@@ -280,7 +280,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                 vh += kv[io] * cx
         w = 0.0
         if comp_on:
-            w = fimp * comp_gain if loop.implicit else compensation(fc, vh, ulc, deadzone, comp_gain)
+            w = fimp if loop.implicit else compensation(fc, vh, ulc, deadzone, comp_gain)
         ud = ulin + w
         u = saturate(ud, u_lo, u_hi)  # the applied torque; the observer is fed it too
         dsat = 0.0 if u == ud or u != u else u - ud  # the deficit sat(u) - u (0 without a limit)

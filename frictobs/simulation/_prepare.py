@@ -219,7 +219,7 @@ def _members(
     plants: dict[int, tuple] = {}
     rows: dict[int, np.ndarray] = {}
     comp_rows: dict[int, np.ndarray] = {}
-    no_imp = np.zeros(4)
+    no_imp = np.zeros(5)
     for i, mem in enumerate(members):
         key = id(mem.plant)
         if key not in plants:
@@ -247,7 +247,7 @@ def _members(
             ck = id(mem.compensator)
             if ck not in comp_rows:
                 cr0, cr1 = branch_margins(mem.compensator, implicit.b)
-                comp_rows[ck] = np.array([implicit.b, 1.0 / implicit.b, 1.0 / cr0, 1.0 / cr1])
+                comp_rows[ck] = np.array([implicit.b, 1.0 / implicit.b, 1.0 / cr0, 1.0 / cr1, implicit.theta])
             imp.append(comp_rows[ck])
     c = np.ascontiguousarray
     return Members(
