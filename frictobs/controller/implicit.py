@@ -44,9 +44,10 @@ design (``P M + M'P + 2 beta P <= 0``, ``B'P = H``), the error ``e = x - xh`` of
 against a plant stepped by the same backward Euler (``x+ = x + h (A x+ + B (u_prev - f_x))``,
 ``f_x in F(E x+)``) obeys ``V(e+) <= V(e) / (1 + 2 beta h)`` for ``V = e'Pe``
 (:func:`contraction_factor`): ``V(e) = (1 + 2 beta h) V(e+) + 2 h phi H e+ + h^2 |M e+ - B phi|_P^2
-+ h e+'(-(PM + M'P) - 2 beta P) e+`` with ``phi H e+ >= 0`` by the incremental sector condition. The torque enters the plant and the
-observer alike (both step with the held ``u_prev``), so the bound holds whatever the compensation
-``w`` is, the stuck-phase rate ``theta`` included.
++ h e+'(-(PM + M'P) - 2 beta P) e+`` with ``phi H e+ >= 0`` by the incremental sector condition.
+The torque enters the plant and the observer alike (both step with the held ``u_prev``), so the
+bound holds whatever the compensation ``w`` is, the stuck-phase rate ``theta`` and the torque
+limit included.
 """
 
 from __future__ import annotations
