@@ -68,7 +68,7 @@ from frictobs.simulation._layout import (  # fmt: skip
     ST_T_END,
     ST_T_LAST_OUT,
     ST_T_LAST_STICK,
-    ST_T_SAT,
+    ST_T_SATURATED,
     ST_W_FLIPS,
     ST_W_FLIPS2,
     ST_W_REV,
@@ -153,7 +153,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     idphi, drift, dprev, bound, ir = ca[CA_IDPHI], ca[CA_DRIFT], ca[CA_DPREV], ca[CA_BOUND], int(ca[CA_IR])
     last_su, last_sv = int(ca[CA_LAST_SU]), int(ca[CA_LAST_SV])
     u_prev = ca[CA_U_PREV]
-    st_dem, st_tsat = st[ST_PEAK_DEMAND], st[ST_T_SAT]
+    st_dem, st_tsat = st[ST_PEAK_DEMAND], st[ST_T_SATURATED]
     zt = np.empty(nzs)
     pz = np.empty(nzs)
     zp = np.empty(nzs)
@@ -497,7 +497,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     ca[CA_IDPHI], ca[CA_DRIFT], ca[CA_DPREV], ca[CA_BOUND], ca[CA_IR] = idphi, drift, dprev, bound, ir
     ca[CA_LAST_SU], ca[CA_LAST_SV] = last_su, last_sv
     ca[CA_U_PREV] = u_prev
-    st[ST_PEAK_DEMAND], st[ST_T_SAT] = st_dem, st_tsat
+    st[ST_PEAK_DEMAND], st[ST_T_SATURATED] = st_dem, st_tsat
     for io in range(m):
         rg[RG_YM_PREV, io] = yprev[io]
 

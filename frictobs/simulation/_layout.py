@@ -183,7 +183,7 @@ NSTAT = len(Stats._fields)
     ST_ENV_T, ST_FINAL_MODE, ST_NEWTON_MAX_IT, ST_NEWTON_FAILS, ST_STEPS, ST_DIVERGED, ST_T_END,
     ST_W_TRANSITIONS, ST_W_REV, ST_W_REV2, ST_W_T_FIRST_REV, ST_W_T_LAST_REV, ST_W_U_REV, ST_W_U_REV2,
     ST_W_U_T_FIRST, ST_W_U_T_LAST, ST_W_U_MIN, ST_W_U_MAX, ST_W_VH_CROSS, ST_W_VH_MIN, ST_W_VH_MAX,
-    ST_W_FLIPS, ST_W_FLIPS2, ST_PEAK_DEMAND, ST_T_SAT,
+    ST_W_FLIPS, ST_W_FLIPS2, ST_PEAK_DEMAND, ST_T_SATURATED,
 ) = range(NSTAT)  # fmt: skip
 
 # -- loop state carried from one chunk to the next --------------------------------------------
