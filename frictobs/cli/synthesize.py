@@ -183,8 +183,9 @@ def format_design(design, *, lam_note: str, defaults: list[str], noise_limit=Non
             lines.append(f"    [{mark}] {c.name}: {'yes' if c.passed else 'no'}")
         else:
             lines.append(f"    [{mark}] {c.name}: {c.value:.4g} (needs {c.requirement})")
+    via = "" if st.path == "direct" and st.solver == "CLARABEL" else " via cvxpy"  # the store calls Clarabel
     lines.append(
-        f"  solver       {st.solver.title()} via cvxpy, {st.path} path: {st.solves} solves "
+        f"  solver       {st.solver.title()}{via}, {st.path} path: {st.solves} solves "
         f"({st.search_solves} in the search over {st.evaluations} decay rates), "
         f"{st.solve_seconds * 1e3:.0f} ms solving, {st.total_seconds * 1e3:.0f} ms in all"
     )
