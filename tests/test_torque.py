@@ -252,3 +252,25 @@ def test_issue20_item2_noise_limited_default_poles_follow_the_radius_used(arm):
     assert R < 1000
     poles = np.sort(np.linalg.eigvals(d.plant.A + d.plant.B @ d.N).real)
     assert np.allclose(poles, -R / 5 * np.array([1.2, 1.0]), rtol=1e-6)
+
+
+def test_issue20_item2_synthesize_knee_respects_the_limit_and_its_flags_reproduce_it(capsys):
+    """Under --max-torque the knee is named with N chosen for the limit (its flags carry the limit
+    and no --poles); re-synthesised from those flags, its simulated peak torque from the start
+    stays below the limit, and its observer (beta, gamma) is the knee's."""
+    code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--max-torque", "5", "--json")
+    assert code == 0, err
+    knee = json.loads(out)["knee"]
+    flags = knee["synthesize_flags"].split()
+    assert "--poles" not in flags and flags[flags.index("--max-torque") + 1 :][:2] == ["-5", "5"]
+    assert knee["torque"]["inside"] and knee["torque"]["peak_torque_bound"] <= 5.0
+    code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--no-knee", "--json", *flags)
+    assert code == 0, err
+    again = json.loads(out)
+    assert abs(again["beta"] - knee["beta"]) <= 1e-3 * knee["beta"]
+    from frictobs.synthesis.design import Design
+
+    d = Design.from_dict(again)
+    assert d.recheck().passed
+    sim = simulate_design(d, x0=[-1.57, 0.0], xhat0=[-1.5, 0.0], T=5.0).metrics
+    assert sim.time_saturated == 0.0 and sim.peak_torque_demanded <= 5.0

@@ -265,11 +265,44 @@ def _knee(design, args: argparse.Namespace, cache):
     return curve.knee_point, note
 
 
-def _knee_line(knee) -> str:
+def _knee_for_limit(knee, note, args: argparse.Namespace):
+    """(the knee or None, its torque report or None, the note) under the torque limit: the knee's
+    observer with N chosen for the limit from the command's start (as synthesize chooses it
+    without --poles), or no knee, with the reason, when no N keeps the torque provably below it."""
+    from frictobs.cli._torque import torque_report_of
+    from frictobs.errors import FrictobsError
+
+    try:
+        _, report = torque_report_of(knee.design, args, choose=True)
+    except FrictobsError as exc:
+        why = f"no knee under the torque limit: for the knee's observer ({knee.label}) " + " ".join(
+            str(exc).split()
+        )
+        return None, None, why if note is None else why + "; " + note
+    return knee, report, note
+
+
+def _knee_options(knee, report) -> dict:
+    """The options that reproduce the knee: under a torque limit without --poles (N is chosen
+    for the limit, as for the knee's report) and with the limit."""
+    options = knee.synthesize_options()
+    if report is not None:
+        options.pop("poles", None)
+        options["max_torque"] = [float(v) for v in report.limit]
+    return options
+
+
+def _knee_line(knee, report=None) -> str:
+    limit = (
+        ""
+        if report is None
+        else f"; N chosen for the torque limit: proven peak torque <= {report.check.peak_bound:.4g} N m "
+        "from the start"
+    )
     return (
         f"  trade-off    knee of beta against gamma: beta = {knee.beta:.4g} 1/s, gamma = {knee.gamma:.4g}, "
-        f"alpha = {knee.alpha:.3g}, t_1% = {knee.t_1pct:.3g} s; "
-        f"frictobs synthesize {option_flags(knee.synthesize_options())} gets it "
+        f"alpha = {knee.alpha:.3g}, t_1% = {knee.t_1pct:.3g} s{limit}; "
+        f"frictobs synthesize {option_flags(_knee_options(knee, report))} gets it "
         "(frictobs tradeoff draws the curve)"
     )
 
@@ -310,11 +343,10 @@ def run(args: argparse.Namespace) -> int:
         raise
     if warning:
         sys.stderr.write(warning + "\n")
-    knee, knee_note = _knee(design, args, cache) if torque is None else (None, None)
-    if torque is not None and not args.no_knee:
-        knee_note = (
-            "the knee is not computed under a torque limit here (frictobs tradeoff --max-torque marks it)"
-        )
+    knee, knee_note = _knee(design, args, cache)
+    knee_torque = None
+    if torque is not None and knee is not None:
+        knee, knee_torque, knee_note = _knee_for_limit(knee, knee_note, args)
     implicit = implicit_certificate_of(design.problem, design.gains, design.beta, args.rate)
     out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict()}
     iss = (
@@ -330,7 +362,9 @@ def run(args: argparse.Namespace) -> int:
     if limited is not None:
         out["noise_limit"] = limited.to_dict()
     if knee is not None:
-        out["knee"] = {**knee.to_dict(), "synthesize_flags": option_flags(knee.synthesize_options())}
+        out["knee"] = {**knee.to_dict(), "synthesize_flags": option_flags(_knee_options(knee, knee_torque))}
+        if knee_torque is not None:
+            out["knee"]["torque"] = knee_torque.to_dict()
     if knee_note is not None:
         out["knee_note"] = as_flags(knee_note)
     if args.out is not None:
@@ -349,7 +383,7 @@ def run(args: argparse.Namespace) -> int:
     extra = [] if torque is None else torque.lines()
     extra += [as_flags(line) for line in lab.lines()] + ([] if implicit is None else implicit.lines())
     extra += [] if iss is None else iss.lines()
-    extra += [_knee_line(knee)] if knee is not None else []
+    extra += [_knee_line(knee, knee_torque)] if knee is not None else []
     extra += [f"  note         {as_flags(knee_note)}"] if knee_note is not None else []
     print("\n".join(lines[:at] + extra + lines[at:]))
     if args.out is not None:
