@@ -18,6 +18,7 @@ pair) as the fallback should the placement be inaccurate.
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
@@ -137,7 +138,8 @@ def place(
     A : (n, n) array, B : (n, 1) array
     poles : n complex numbers with negative real parts, conjugate pairs together [rad/s]
     method : "eigenvectors" (default: the single-input eigenvector method of the module
-        docstring; Ackermann for repeated poles), "scipy" (``scipy.signal.place_poles``, the
+        docstring, scipy's placement when that misses the poles and scipy's does not;
+        Ackermann for repeated poles), "scipy" (``scipy.signal.place_poles``, the
         same for distinct poles), "ackermann", or "python-control" (``control.place``)
 
     Raises
@@ -183,6 +185,19 @@ def place(
             f"method must be 'eigenvectors', 'scipy', 'ackermann' or 'python-control', received {method!r}"
         )
     err = _placement_error(A, B, N, arr)
+    if not err <= PLACEMENT_RTOL and method == "eigenvectors" and not repeated:
+        # ill-conditioned for the eigenvector formula: scipy's robust (Tits-Yang) placement may
+        # still meet the poles; it is taken only when its achieved poles pass the same check
+        from scipy.signal import place_poles
+
+        try:
+            with np.errstate(all="ignore"):
+                N2 = -np.atleast_2d(place_poles(A, B, arr).gain_matrix)
+        except (ValueError, np.linalg.LinAlgError):
+            N2 = None
+        err2 = math.inf if N2 is None else _placement_error(A, B, N2, arr)
+        if err2 < err:
+            N, err = N2, err2
     if not err <= PLACEMENT_RTOL:
         raise InfeasibleError(
             f"pole placement is inaccurate: the achieved poles of A + B N miss the requested ones by "
