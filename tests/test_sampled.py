@@ -37,19 +37,30 @@ def test_the_sampled_loop_tends_to_the_continuous_one(arm):
     assert c.continuous_rate == pytest.approx(20.0, rel=1e-9)  # the poles of A + B N: -20, -24
 
 
-def _loop_by_hand(problem, gains, rate):
-    """The same loop written out sample by sample (friction at slope lambda), for 2000 samples
-    from a unit state: the growth factor of the state norm."""
-    p, lam, Ts = problem.plant, problem.lam, 1.0 / rate
-    Phl, Gml = zoh(p.A - lam * p.B @ p.E, p.B, Ts)
+def _sample_by_hand(problem, gains, rate, slope):
+    """One sample of the ZOH loop with the friction at ``slope``, written out by hand:
+    (x, xh) -> (x+, xh+)."""
+    p, Ts = problem.plant, 1.0 / rate
+    Phl, Gml = zoh(p.A - slope * p.B @ p.E, p.B, Ts)
     Pho, Gmo = zoh(p.A + p.B @ gains.N - gains.L @ p.C, gains.L, Ts)
-    x, xh = np.ones(p.n), np.zeros(p.n)
-    norms = []
-    for _ in range(2000):
+
+    def step(x, xh):
         y = p.C @ x
         z = p.E @ xh + gains.k @ (y - p.C @ xh)
-        u = gains.N @ xh + lam * z
-        x, xh = Phl @ x + Gml @ u, Pho @ xh + Gmo @ y
+        u = gains.N @ xh + slope * z
+        return Phl @ x + Gml @ u, Pho @ xh + Gmo @ y
+
+    return step
+
+
+def _loop_by_hand(problem, gains, rate):
+    """The same loop stepped sample by sample (friction at slope lambda), for 2000 samples
+    from a unit state: the growth factor of the state norm."""
+    step = _sample_by_hand(problem, gains, rate, problem.lam)
+    x, xh = np.ones(problem.plant.n), np.zeros(problem.plant.n)
+    norms = []
+    for _ in range(2000):
+        x, xh = step(x, xh)
         norms.append(np.linalg.norm(np.concatenate([x, xh])))
     return (norms[-1] / norms[-1001]) ** (1 / 1000)
 
@@ -160,21 +171,12 @@ def test_item6_sampled_verdict_at_extreme_rates_matches_mpmath(arm, rate):
 
 
 def _growth_by_hand(problem, gains, rate, slope):
-    """The spectral radius of the loop of :func:`_loop_by_hand` with the friction at ``slope``:
-    one sample written out by hand, applied to each unit vector of [x; xh] (its matrix, column
-    by column), then numpy's eigenvalues."""
-    p, Ts = problem.plant, 1.0 / rate
-    Phl, Gml = zoh(p.A - slope * p.B @ p.E, p.B, Ts)
-    Pho, Gmo = zoh(p.A + p.B @ gains.N - gains.L @ p.C, gains.L, Ts)
-
-    def step(xi):
-        x, xh = xi[: p.n], xi[p.n :]
-        y = p.C @ x
-        z = p.E @ xh + gains.k @ (y - p.C @ xh)
-        u = gains.N @ xh + slope * z
-        return np.concatenate([Phl @ x + Gml @ u, Pho @ xh + Gmo @ y])
-
-    loop = np.column_stack([step(e) for e in np.eye(2 * p.n)])
+    """The spectral radius of the loop of :func:`_sample_by_hand` with the friction at ``slope``:
+    the sample applied to each unit vector of [x; xh] (its matrix, column by column), then
+    numpy's eigenvalues."""
+    n = problem.plant.n
+    step = _sample_by_hand(problem, gains, rate, slope)
+    loop = np.column_stack([np.concatenate(step(e[:n], e[n:])) for e in np.eye(2 * n)])
     return float(np.max(np.abs(np.linalg.eigvals(loop))))
 
 
