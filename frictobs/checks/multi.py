@@ -1,0 +1,218 @@
+"""The numpy re-check of a certificate for p friction elements, independent of any solver.
+
+With H = E - K C and M = A - L C - B Lambda H (:class:`~frictobs.model.multi.MultiPlant`), the
+error e = x - xhat obeys e' = M e - B phi with (H e)_i phi_i >= 0 for every element i (the
+monotone parts of the frictions). V = e'Pe then decays at 2 beta,
+
+    V' = e'(PM + M'P) e - 2 e'PB phi <= -2 beta V - 2 sum_i theta_i (H e)_i phi_i <= -2 beta V,
+
+when P = P' > 0, ``B'P = Theta H`` with Theta = diag(theta_i) > 0, and
+Q = -(PM + M'P + 2 beta P) >= 0: the p-element form of eq. (18)-(22) (Fan and Arcak 2003).
+:func:`check_multi` re-derives each from the plant, L, K, P and theta alone:
+
+* P symmetric, lambda_min(P) above ``safety`` times its rounding bound (4 n eps |P|);
+* theta_i > 0 (Theta diagonal by construction: a vector);
+* B'P = Theta H, the residual relative to |B'||P| and |Theta|(|E| + |K||C|) at most 1e-10;
+* lambda_min(Q) above ``safety`` times its rounding bound, Q formed in extended precision
+  (longdouble) in coordinates equilibrated by powers of two (exact);
+* the limits, when given: |K_ij| <= K and every eigenvalue of M in |s| < R
+  (:func:`frictobs.checks.stability.poles_within`, exact where float64 cannot decide).
+
+No exact-arithmetic fallback is built for p > 1 yet: a margin within ``safety`` times its
+rounding bound fails the check.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from frictobs.checks.certificate import SAFETY, CertificateReport, Check
+from frictobs.checks.linsys import balance
+from frictobs.checks.stability import poles_within
+from frictobs.model.multi import MultiPlant
+
+__all__ = ["EQUALITY_TOL", "check_multi", "error_matrices", "fixed_zeros"]
+
+#: B'P = Theta H must hold to this relative residual (rounding of a solver point after repair).
+EQUALITY_TOL = 1e-10
+_EPS = float(np.finfo(float).eps)
+_EPS_LD = float(np.finfo(np.longdouble).eps)
+
+
+def error_matrices(plant: MultiPlant, L: np.ndarray, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(M, H): H = E - K C, M = A - L C - B Lambda H (float64)."""
+    H = plant.E - K @ plant.C
+    return plant.A - L @ plant.C - plant.B @ plant.Lambda @ H, H
+
+
+def fixed_zeros(plant: MultiPlant) -> np.ndarray:
+    """The z at which ``[[A - z I, B], [C, 0], [E, 0]]`` loses column rank [rad/s].
+
+    For every L and K such a z is an invariant zero of H (sI - M)^-1 B ((zI - A) x = B u,
+    C x = 0, E x = 0 give (zI - M) x = B u and H x = 0), and with B'P = Theta H and
+    PM + M'P < -2 beta P, x*(PM + M'P) x = 2 Re(z) x*Px gives Re z < -beta: no certificate has
+    beta >= -Re z. Candidates are the zeros of the square system (A, B, S [C; E]) for a seeded
+    random S (p x (m + p)), kept when the smallest singular value of the tall pencil (on a
+    balanced, time-normalised copy) is below 1e-8 of its scale: a numerical rank decision.
+    """
+    from scipy.linalg import eigvals
+
+    A, B = plant.A, plant.B
+    CE = np.vstack([plant.C, plant.E])
+    n, p = B.shape
+    d = balance(np.abs(A) + np.abs(B) @ np.abs(B).T + np.abs(CE).T @ np.abs(CE) + 1e-300)
+    Ab, Bb, Cb = A * d[None, :] / d[:, None], B / d[:, None], CE * d[None, :]
+    Bb = Bb / np.linalg.norm(Bb, axis=0)
+    Cb = Cb / np.linalg.norm(Cb, axis=1, keepdims=True)
+    rho = max(float(np.linalg.norm(Ab, 2)), 1.0)
+    Ab = Ab / rho
+    S = np.random.default_rng(20260522).standard_normal((p, CE.shape[0]))
+    pencil = np.block([[Ab, Bb], [S @ Cb, np.zeros((p, p))]])
+    mass = np.block([[np.eye(n), np.zeros((n, p))], [np.zeros((p, n + p))]])
+    with np.errstate(all="ignore"):
+        z = eigvals(pencil, mass)
+    keep = []
+    for zi in z[np.isfinite(z)]:
+        tall = np.block([[Ab - zi * np.eye(n), Bb], [Cb, np.zeros((Cb.shape[0], p))]])
+        if np.linalg.svd(tall, compute_uv=False)[-1] <= 1e-8 * max(1.0, abs(zi)):
+            keep.append(zi * rho)
+    return np.array(keep, dtype=complex)
+
+
+def _equilibrator(P: np.ndarray) -> np.ndarray:
+    """Powers of two d with d_i^2 P_ii ~ 1 (a diagonal congruence, exact in floating point)."""
+    diag = np.abs(np.diag(P))
+    diag = np.where(diag > 0, diag, 1.0)
+    return np.exp2(np.round(-0.5 * np.log2(diag)))
+
+
+def _decay_matrix(
+    plant: MultiPlant, L: np.ndarray, K: np.ndarray, P: np.ndarray, beta: float, d: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """Q = -(PM + M'P + 2 beta P) in the coordinates D P D, D^-1 M D, formed in longdouble, and a
+    bound on its error (the terms' magnitudes times (n + m + p + 4) eps_ld, plus rounding Q to
+    double and its eigenvalues, (2 n + 1) eps |Q|)."""
+    ld = np.longdouble
+    A, B, C, E = (x.astype(ld) for x in (plant.A, plant.B, plant.C, plant.E))
+    Lam = plant.Lambda.astype(ld)
+    Ll, Kl, Dl = L.astype(ld), K.astype(ld), d.astype(ld)
+    H = E - Kl @ C
+    M = (A - Ll @ C - B @ Lam @ H) / Dl[:, None] * Dl[None, :]
+    Pl = P.astype(ld) * Dl[:, None] * Dl[None, :]
+    PM = Pl @ M
+    Q = -(PM + PM.T + 2 * ld(beta) * Pl)
+    absH = np.abs(plant.E) + np.abs(K) @ np.abs(plant.C)
+    absM = np.abs(plant.A) + np.abs(L) @ np.abs(plant.C) + np.abs(plant.B) @ np.abs(plant.Lambda) @ absH
+    absM = absM / d[:, None] * d[None, :]
+    absP = np.abs(P) * d[:, None] * d[None, :]
+    n, m, p = plant.n, plant.m, plant.p
+    entry = (n + m + p + 4) * _EPS_LD * (2.0 * absP @ absM + 2.0 * abs(beta) * absP)
+    Qd = np.asarray(Q, dtype=float)
+    Qd = 0.5 * (Qd + Qd.T)
+    return Qd, float(np.linalg.norm(entry, 2)) + (2 * n + 1) * _EPS * float(np.linalg.norm(Qd, 2))
+
+
+def check_multi(
+    plant: MultiPlant,
+    L: np.ndarray,
+    K: np.ndarray,
+    P: np.ndarray,
+    theta: np.ndarray,
+    beta: float,
+    *,
+    max_pole_radius: float | None = None,
+    max_k: float | None = None,
+    safety: float = SAFETY,
+) -> CertificateReport:
+    """Re-check the certificate (P, theta) of gains (L, K) at decay rate ``beta`` [1/s].
+
+    Parameters
+    ----------
+    plant : MultiPlant
+        The plant and its sector constants.
+    L : (n, m) array
+        Observer gain.
+    K : (p, m) array
+        Output weighting of the friction velocities, v_hat = E xhat - K (C xhat - y).
+    P : (n, n) array
+        Lyapunov matrix of V = e'Pe.
+    theta : (p,) array
+        The diagonal of the multiplier Theta.
+    beta : float
+        Decay rate to check [1/s].
+    max_pole_radius, max_k : float, optional
+        Limits to check as well (observer poles in |s| < R, |K_ij| <= K).
+    safety : float
+        How many times over the strict inequalities must clear their rounding bounds.
+
+    Returns
+    -------
+    CertificateReport
+        ``passed`` only if every check passed.
+    """
+    L, K, P0 = (np.asarray(x, dtype=float) for x in (L, K, P))
+    theta = np.asarray(theta, dtype=float).ravel()
+    n, m, p = plant.n, plant.m, plant.p
+    shapes = {
+        "L": (L.shape, (n, m)),
+        "K": (K.shape, (p, m)),
+        "P": (P0.shape, (n, n)),
+        "theta": (theta.shape, (p,)),
+    }
+    wrong = [f"{k} has shape {got}, needs {want}" for k, (got, want) in shapes.items() if got != want]
+    if wrong:
+        return CertificateReport((Check("shapes: " + "; ".join(wrong), False, math.nan, "true"),))
+    values = (L, K, P0, theta, np.array([beta], dtype=float))
+    if not all(np.all(np.isfinite(v)) for v in values):
+        return CertificateReport(
+            (Check("L, K, P, theta and beta finite", False, math.nan, "finite entries"),)
+        )
+    beta = float(beta)
+    asym = float(np.linalg.norm(P0 - P0.T) / max(np.linalg.norm(P0), 1e-300))
+    P = 0.5 * (P0 + P0.T)
+    _, H = error_matrices(plant, L, K)
+    Theta = np.diag(theta)
+    terms = max(
+        float(np.linalg.norm(np.abs(plant.B).T @ np.abs(P))),
+        float(np.linalg.norm(np.abs(Theta) @ (np.abs(plant.E) + np.abs(K) @ np.abs(plant.C)))),
+    )
+    residual = float(np.linalg.norm(plant.B.T @ P - Theta @ H) / max(terms, 1e-300))
+    d = _equilibrator(P)
+    Pe = P * d[:, None] * d[None, :]
+    evP = np.linalg.eigvalsh(Pe)
+    p_bound = max(4 * n * _EPS * float(np.linalg.norm(Pe, 2)), 1e-300)
+    Q, q_bound = _decay_matrix(plant, L, K, P, beta, d)
+    evQ = np.linalg.eigvalsh(Q)
+    q_bound = max(q_bound, 1e-300)
+    need = f"> {safety:g} (times the rounding bound)"
+    checks = [
+        Check("P symmetric (relative asymmetry)", asym <= 1e-8, asym, "<= 1e-8"),
+        Check("min theta_i (Theta diagonal)", bool(np.min(theta) > 0), float(np.min(theta)), "> 0"),
+        Check(
+            "B'P = Theta H (residual relative to |B||P| and |Theta|(|E| + |K||C|))",
+            residual <= EQUALITY_TOL,
+            residual,
+            f"<= {EQUALITY_TOL:g}",
+        ),
+        Check("lambda_min(P) / its rounding bound", evP[0] / p_bound > safety, float(evP[0] / p_bound), need),
+        Check(
+            "lambda_min(-(PM + M'P + 2 beta P)) / its rounding bound",
+            evQ[0] / q_bound > safety,
+            float(evQ[0] / q_bound),
+            need,
+        ),
+        Check("beta [1/s]", beta > 0, beta, "> 0"),
+    ]
+    if max_k is not None:
+        kmax = float(np.max(np.abs(K)))
+        checks.append(Check("max |K_ij|", kmax <= max_k, kmax, f"<= {max_k:g}"))
+    if max_pole_radius is not None:
+        M, _ = error_matrices(plant, L, K)
+        inside, radius, exact = poles_within(M, max_pole_radius)
+        how = ", exact" if exact else ""
+        checks.append(
+            Check(f"max |eig M| [rad/s]{how}", inside, radius, f"< {max_pole_radius:g}", exact=exact)
+        )
+    return CertificateReport(tuple(checks))

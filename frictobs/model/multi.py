@@ -1,0 +1,230 @@
+"""Plants with p friction elements (the several-frictions extension of eq. 9) and a two-mass drive.
+
+    x' = A x - B F(E x) + B u,    y = C x,    F(v) = (F_1(v_1), ..., F_p(v_p)),
+
+with x in R^n, B n x p (column i: where friction i acts), E p x n (row i: the velocity v_i of
+friction element i), C m x n, and each F_i set-valued with slope >= lambda_i (Assumption 1 per
+element, eq. 5): Lambda = diag(lambda_1, ..., lambda_p). For p = 1 this is the paper's plant.
+
+A :class:`MultiPlant` is validated when built: shapes, finite entries, (A, B) controllable,
+(C, A) observable and E_i B_i > 0 for every element (the paper's p = 1 sign condition, per
+element). It is the input of :func:`frictobs.synthesis.multi.synthesize_multi`; simulation,
+plant files and the command line do not take it yet.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from frictobs._validate import as_matrix, as_positive, as_vector, check_magnitude
+from frictobs.checks.linsys import is_controllable, is_observable
+from frictobs.errors import InputError, ShapeError, StructureError
+from frictobs.model.friction import FrictionModel
+
+__all__ = ["MultiPlant", "two_mass_drive"]
+
+
+@dataclass(frozen=True, eq=False)
+class MultiPlant:
+    """A plant with p friction elements (module docstring).
+
+    Parameters
+    ----------
+    A : (n, n) array
+        Linear dynamics (viscous friction A holds is not repeated in the elements).
+    B : (n, p) array
+        Friction (and input) directions, column i for element i.
+    C : (m, n) array
+        Measured outputs, y = C x.
+    E : (p, n) array
+        Friction velocities, v = E x [rad/s]; row i for element i.
+    lambdas : (p,) array
+        Sector constants lambda_i of eq. (5), one per element [N m s/rad] (negative for
+        Stribeck friction with stiction).
+    name : str
+        Label used in reports.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    E: np.ndarray
+    lambdas: np.ndarray
+    name: str = "multi-friction plant"
+
+    def __post_init__(self) -> None:
+        A = as_matrix("A", self.A, (None, None))
+        n = A.shape[0]
+        if A.shape != (n, n):
+            raise ShapeError(f"A must be square, received shape {A.shape}")
+        B = as_matrix("B", self.B, (n, None))
+        p = B.shape[1]
+        C = as_matrix("C", self.C, (None, n))
+        E = as_matrix("E", self.E, (p, n))
+        lam = as_vector("lambdas", self.lambdas, p)
+        if not isinstance(self.name, str):
+            raise InputError(f"the plant's name must be a string, received {self.name!r}")
+        for key, value in (("A", A), ("B", B), ("C", C), ("E", E), ("lambdas", lam)):
+            check_magnitude(key, value, action="design with", remedy="change the units")
+            value.setflags(write=False)
+            object.__setattr__(self, key, value)
+        if np.linalg.matrix_rank(B) < p:
+            raise StructureError(
+                f"the columns of B of {self.name!r} are linearly dependent (B = {B.tolist()}); "
+                "two friction elements acting in the same direction are one element: merge them"
+            )
+        if np.linalg.matrix_rank(C) < C.shape[0]:
+            raise StructureError(
+                f"the rows of C of {self.name!r} are linearly dependent (C = {C.tolist()}); "
+                "remove the redundant outputs"
+            )
+        eb = np.einsum("ij,ji->i", E, B)
+        bad = [i for i in range(p) if not eb[i] > 0]
+        if bad:
+            raise StructureError(
+                f"E_i B_i must be > 0 for every friction element of {self.name!r} (the paper's sign "
+                f"condition, per element); element(s) {[i + 1 for i in bad]} have E_i B_i = "
+                f"{[float(eb[i]) for i in bad]}: check the signs of B's columns and E's rows"
+            )
+        if not is_controllable(A, B):
+            raise StructureError(
+                f"(A, B) of {self.name!r} is not controllable; the class needs a controllable pair. "
+                "Check A and B."
+            )
+        if not is_observable(C, A):
+            raise StructureError(
+                f"(C, A) of {self.name!r} is not observable from y = C x with C = {C.tolist()}; "
+                "measure another state or check C and A."
+            )
+
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return self.A.shape[0]
+
+    @property
+    def m(self) -> int:
+        """Number of measured outputs."""
+        return self.C.shape[0]
+
+    @property
+    def p(self) -> int:
+        """Number of friction elements."""
+        return self.B.shape[1]
+
+    @property
+    def Lambda(self) -> np.ndarray:
+        """diag(lambda_1, ..., lambda_p) [N m s/rad]."""
+        return np.diag(self.lambdas)
+
+    @property
+    def Abar(self) -> np.ndarray:
+        """A - B Lambda E: the plant with the friction's linear lower slope moved into A."""
+        return self.A - self.B @ self.Lambda @ self.E
+
+    @classmethod
+    def from_plant(cls, plant: Any, lam: float | None = None) -> MultiPlant:
+        """The p = 1 plant of a :class:`~frictobs.model.plant.Plant` with sector constant ``lam``
+        (default: its friction model's, eq. 5)."""
+        from frictobs.model.plant import as_plant
+
+        plant = as_plant("plant", plant)
+        value = plant.sector_constant if lam is None else lam
+        return cls(A=plant.A, B=plant.B, C=plant.C, E=plant.E, lambdas=[value], name=plant.name)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON description (A, B, C, E, lambdas, name)."""
+        return {
+            "name": self.name,
+            "A": self.A.tolist(),
+            "B": self.B.tolist(),
+            "C": self.C.tolist(),
+            "E": self.E.tolist(),
+            "lambdas": self.lambdas.tolist(),
+        }
+
+
+#: Two-mass drive defaults: inertias [kg m^2/rad], shaft [N m/rad, N m s/rad], viscous [N m s/rad].
+MOTOR_INERTIA = 0.01
+LOAD_INERTIA = 0.05
+SHAFT_STIFFNESS = 20.0
+SHAFT_DAMPING = 0.02
+MOTOR_VISCOUS = 0.005
+LOAD_VISCOUS = 0.02
+#: Stribeck friction (eq. 3, delta = 1) of the motor bearing and of the load guide.
+MOTOR_FRICTION = FrictionModel.stribeck(Fs=0.12, Fc=0.09, vs=0.05)
+LOAD_FRICTION = FrictionModel.stribeck(Fs=0.6, Fc=0.4, vs=0.1)
+
+
+def two_mass_drive(
+    *,
+    motor_inertia: float = MOTOR_INERTIA,
+    load_inertia: float = LOAD_INERTIA,
+    stiffness: float = SHAFT_STIFFNESS,
+    damping: float = SHAFT_DAMPING,
+    motor_viscous: float = MOTOR_VISCOUS,
+    load_viscous: float = LOAD_VISCOUS,
+    motor_friction: FrictionModel = MOTOR_FRICTION,
+    load_friction: FrictionModel = LOAD_FRICTION,
+    encoders: Literal["both", "motor"] = "both",
+) -> MultiPlant:
+    """A motor and a load coupled by a compliant shaft, friction on both, encoders on both.
+
+    State x = [motor angle, motor velocity, load angle, load velocity] [rad, rad/s]:
+
+        Jm q1'' = -ks (q1 - q2) - ds (q1' - q2') - bm q1' - F1(q1') + u1,
+        Jl q2'' =  ks (q1 - q2) + ds (q1' - q2') - bl q2' - F2(q2') + u2,
+
+    B = [e2 / Jm, e4 / Jl] (friction i acts on mass i), E = [e2'; e4'] (the two velocities),
+    C = [[1, 0, 0, 0], [0, 0, 1, 0]] (both angles; ``encoders="motor"``: [1, 0, 0, 0]). With the
+    motor's encoder only the plant has a fixed zero at s = 0 (the load angle with both velocities
+    zero, held by the two friction torques: [[-A, B], [C, 0], [E, 0]] loses rank), so no gains
+    certify any decay rate (:func:`frictobs.checks.multi.fixed_zeros`); the load's position
+    must be measured too. In a drive with one motor u2 = 0: the input
+    enters the observer's error dynamics not at all, so the observer design depends on B only
+    through the frictions.
+
+    Defaults: Jm = 0.01 kg m^2, Jl = 0.05 kg m^2, ks = 20 N m/rad, ds = 0.02 N m s/rad
+    (free-free resonance sqrt(ks (1/Jm + 1/Jl)) = 49 rad/s), viscous bm = 0.005 and
+    bl = 0.02 N m s/rad in A; motor bearing Stribeck friction Fs = 0.12, Fc = 0.09 N m,
+    vs = 0.05 rad/s (lambda_1 = -(Fs - Fc)/vs = -0.6 N m s/rad), load guide Fs = 0.6, Fc = 0.4 N m,
+    vs = 0.1 rad/s (lambda_2 = -2.0 N m s/rad); each lambda is the friction model's closed form (eq. 5).
+
+    Parameters
+    ----------
+    motor_inertia, load_inertia : float
+        Jm, Jl [kg m^2/rad], > 0.
+    stiffness, damping : float
+        Shaft ks [N m/rad] > 0 and ds [N m s/rad] >= 0.
+    motor_viscous, load_viscous : float
+        Viscous coefficients kept in A [N m s/rad].
+    motor_friction, load_friction : FrictionModel
+        The two friction elements (their sector constants are the lambdas).
+    encoders : {"both", "motor"}
+        Which angles are measured.
+    """
+    if encoders not in ("both", "motor"):
+        raise InputError(f"encoders must be 'both' or 'motor', received {encoders!r}")
+    Jm = as_positive("motor_inertia", motor_inertia)
+    Jl = as_positive("load_inertia", load_inertia)
+    ks = as_positive("stiffness", stiffness)
+    given = (("damping", damping), ("motor_viscous", motor_viscous), ("load_viscous", load_viscous))
+    ds, bm, bl = (float(as_vector(key, value, 1)[0]) for key, value in given)
+    for key, f in (("motor_friction", motor_friction), ("load_friction", load_friction)):
+        if not isinstance(f, FrictionModel):
+            raise InputError(f"{key} must be a FrictionModel, received {type(f).__name__}")
+    A = [
+        [0.0, 1.0, 0.0, 0.0],
+        [-ks / Jm, -(ds + bm) / Jm, ks / Jm, ds / Jm],
+        [0.0, 0.0, 0.0, 1.0],
+        [ks / Jl, ds / Jl, -ks / Jl, -(ds + bl) / Jl],
+    ]
+    B = [[0.0, 0.0], [1.0 / Jm, 0.0], [0.0, 0.0], [0.0, 1.0 / Jl]]
+    E = [[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+    lambdas = [motor_friction.sector_constant(), load_friction.sector_constant()]
+    C = [[1.0, 0.0, 0.0, 0.0]] + ([[0.0, 0.0, 1.0, 0.0]] if encoders == "both" else [])
+    name = "two-mass drive" + (" (motor encoder only)" if encoders == "motor" else "")
+    return MultiPlant(A=A, B=B, C=C, E=E, lambdas=lambdas, name=name)
