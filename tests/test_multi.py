@@ -1,0 +1,218 @@
+"""Issue 22 item 2 (first part): synthesis and verification for p friction elements.
+
+The references here share no code with frictobs' multi-friction modules: the eigenvalue checks
+of the LMI with the returned (P, Theta) are plain numpy, and the reference synthesis is its own
+cvxpy LMI (P >= I, no margin variable, no scaling, a fixed margin on the strict inequalities)
+bisected on beta.
+"""
+
+from __future__ import annotations
+
+import statistics
+import warnings
+
+import cvxpy as cp
+import numpy as np
+import pytest
+
+import frictobs
+from frictobs.errors import InfeasibleError, InputError, ShapeError, StructureError
+from frictobs.model.multi import MultiPlant, two_mass_drive
+from frictobs.synthesis.multi import synthesize_multi, verify_multi
+
+R, KMAX = 100.0, 1000.0
+
+
+def _own_check(A, B, C, E, lambdas, L, K, P, theta, beta, *, radius=None, kmax=None):
+    """Plain-numpy decision of the certificate: eigenvalues of P, Theta, Q and M."""
+    Lam = np.diag(lambdas)
+    H = E - K @ C
+    M = A - L @ C - B @ Lam @ H
+    P = 0.5 * (P + P.T)
+    scale = np.linalg.norm(np.abs(B).T @ np.abs(P)) + np.linalg.norm(
+        np.diag(theta) @ (np.abs(E) + np.abs(K) @ np.abs(C))
+    )
+    assert np.linalg.norm(B.T @ P - np.diag(theta) @ H) <= 1e-9 * scale
+    assert np.min(theta) > 0
+    d = 1.0 / np.sqrt(np.diag(P))
+    Pe = P * d[:, None] * d[None, :]
+    assert np.linalg.eigvalsh(Pe)[0] > 1e-12
+    Q = -(P @ M + M.T @ P + 2 * beta * P) * d[:, None] * d[None, :]
+    assert np.linalg.eigvalsh(0.5 * (Q + Q.T))[0] > 0
+    if radius is not None:
+        assert np.max(np.abs(np.linalg.eigvals(M))) < radius
+    if kmax is not None:
+        assert np.max(np.abs(K)) <= kmax
+    return M
+
+
+def _reference_beta(A, B, C, E, lambdas, radius, kmax, *, steps=14, eps=1e-7):
+    """Largest beta at which the reference LMI is feasible: feasibility at radius 2^-k first
+    (k = 0 .. 19), then a bisection of ``steps`` steps between the last infeasible and the
+    first feasible; 0 when none is feasible."""
+    n, p = B.shape
+    m = C.shape[0]
+    Ab = A - B @ np.diag(lambdas) @ E
+
+    def feasible(beta):
+        P = cp.Variable((n, n), symmetric=True)
+        th = cp.Variable(p)
+        W = cp.Variable((p, m))
+        Y = cp.Variable((n, m))
+        X = P @ Ab - Y @ C
+        cons = [
+            P >> np.eye(n),
+            th >= 0,
+            cp.diag(th) @ E - W @ C == B.T @ P,
+            X + X.T + 2 * beta * P << -eps * np.eye(n),
+            cp.bmat([[-radius * P, X.T], [X, -radius * P]]) << -eps * np.eye(2 * n),
+            cp.abs(W) <= kmax * cp.reshape(th, (p, 1), order="C") @ np.ones((1, m)),
+        ]
+        prob = cp.Problem(cp.Minimize(0), cons)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                prob.solve(solver="CLARABEL")
+        except cp.error.SolverError:
+            return False
+        return prob.status == "optimal"
+
+    hi = radius
+    for _ in range(20):
+        if feasible(hi / 2):
+            break
+        hi /= 2
+    else:
+        return 0.0
+    lo = hi / 2
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if feasible(mid) else (lo, mid)
+    return lo
+
+
+def _random_plant(seed: int, p: int, m: int) -> MultiPlant:
+    rng = np.random.default_rng(seed)
+    n = 4
+    while True:
+        G = rng.standard_normal((n, n))
+        A = G - (np.max(np.linalg.eigvals(G).real) + 0.5) * np.eye(n)
+        B = rng.standard_normal((n, p))
+        E = rng.standard_normal((p, n))
+        eb = np.einsum("ij,ji->i", E, B)
+        if np.min(np.abs(eb)) < 0.2:
+            continue
+        E = E * np.sign(eb)[:, None]
+        C = rng.standard_normal((m, n))
+        lambdas = -rng.uniform(0.1, 1.0, p)
+        try:
+            return MultiPlant(A=A, B=B, C=C, E=E, lambdas=lambdas, name=f"random {seed}")
+        except StructureError:
+            continue
+
+
+def test_issue22_item2_p1_reduces_to_the_paper_lmi():
+    """The arm (lambda = -2.572, R = 100, K = 1000): the multi synthesis's beta is the p = 1
+    synthesis's to the search tolerance, below the closed-form bound R, and the gains agree."""
+    arm = frictobs.rotating_arm()
+    one = frictobs.synthesize(arm, lam=-2.572)
+    multi = synthesize_multi(MultiPlant.from_plant(arm, -2.572))
+    assert multi.recheck().passed
+    assert multi.beta < R and one.certificate.beta < R
+    assert abs(multi.beta / one.certificate.beta - 1) <= 1.5e-3
+    np.testing.assert_allclose(multi.L, one.gains.L, rtol=0.02)
+    np.testing.assert_allclose(multi.K.ravel(), one.gains.k, rtol=0.02)
+    _own_check(arm.A, arm.B, arm.C, arm.E, [-2.572], multi.L, multi.K, multi.P, multi.theta, multi.beta,
+               radius=R, kmax=KMAX)  # fmt: skip
+
+
+def test_issue22_item2_two_mass_drive_certified_diagonal_and_scalar():
+    """Two-mass drive (both encoders): a design re-checked by eigenvalues here; the scalar
+    multiplier is a restriction, so it certifies at most the diagonal's beta (to the search
+    tolerance). Both are printed (pytest -s)."""
+    plant = two_mass_drive()
+    diag = synthesize_multi(plant)
+    scal = synthesize_multi(plant, multiplier="scalar")
+    print(f"two-mass drive: beta diagonal = {diag.beta:.6g}, scalar = {scal.beta:.6g} 1/s")
+    for d in (diag, scal):
+        assert d.recheck().passed
+        _own_check(plant.A, plant.B, plant.C, plant.E, plant.lambdas, d.L, d.K, d.P, d.theta, d.beta,
+                   radius=R, kmax=KMAX)  # fmt: skip
+    assert np.ptp(scal.theta / np.max(scal.theta)) == 0.0
+    assert scal.beta <= diag.beta * (1 + 1e-3)
+    assert 0.99 * R <= diag.beta < R  # the disk binds: at most R (closed form), within 1 % of it
+    data = diag.to_dict()
+    assert data["multiplier"] == "diagonal" and len(data["theta"]) == 2
+
+
+def test_issue22_item2_motor_encoder_only_has_a_fixed_zero():
+    """With the motor's encoder only, [[-A, B], [C, 0], [E, 0]] is singular at s = 0 (the load
+    angle held by the two friction torques): no decay rate can be certified, and the synthesis
+    says so."""
+    plant = two_mass_drive(encoders="motor")
+    ks = 20.0
+    x, u = np.array([0, 0, 1.0, 0]), np.array([ks, -ks])  # A x = B u, C x = 0, E x = 0
+    np.testing.assert_allclose(plant.A @ x, plant.B @ u, atol=1e-12)
+    assert not np.any(plant.C @ x) and not np.any(plant.E @ x)
+    with pytest.raises(InfeasibleError, match="fixed zero at s = 0"):
+        synthesize_multi(plant)
+
+
+def test_issue22_item2_verify_finds_theta_for_given_gains():
+    """verify_multi on a design's gains certifies nearly its rate, at most -max Re eig M."""
+    plant = two_mass_drive()
+    d = synthesize_multi(plant)
+    v = verify_multi(plant, d.L, d.K)
+    M = _own_check(plant.A, plant.B, plant.C, plant.E, plant.lambdas, v.L, v.K, v.P, v.theta, v.beta)
+    assert 0.99 * d.beta <= v.beta < -np.max(np.linalg.eigvals(M).real)
+
+
+def _ratios(cases):
+    """Ratios of the package's beta to the reference's; a plant the package refuses counts only
+    when the reference finds no feasible point either (then no ratio)."""
+    out = []
+    for seed, p, m in cases:
+        plant = _random_plant(seed, p, m)
+        ref = _reference_beta(plant.A, plant.B, plant.C, plant.E, plant.lambdas, R, KMAX)
+        try:
+            d = synthesize_multi(plant)
+        except InfeasibleError:
+            print(f"seed {seed} p = {p} m = {m}: refused, reference {ref:.5g}")
+            assert ref == 0.0
+            continue
+        _own_check(plant.A, plant.B, plant.C, plant.E, plant.lambdas, d.L, d.K, d.P, d.theta, d.beta,
+                   radius=R, kmax=KMAX)  # fmt: skip
+        out.append(d.beta / ref)
+        print(
+            f"seed {seed} p = {p} m = {m}: beta = {d.beta:.5g}, reference {ref:.5g}, ratio {d.beta / ref:.4f}"
+        )
+    return out
+
+
+def test_issue22_item2_random_plants_match_the_reference():
+    """Seeded random plants, p = 2 and 3, C of one and two rows: every design re-checked here,
+    and the package's beta against the reference bisection (median ratio >= 0.99)."""
+    ratios = _ratios([(7, 2, 1), (1, 2, 2), (1, 3, 2)])
+    assert len(ratios) == 3
+    assert statistics.median(ratios) >= 0.99
+
+
+@pytest.mark.slow
+def test_issue22_item2_random_plants_match_the_reference_many():
+    ratios = _ratios([(s, p, m) for s in range(2, 9) for p in (2, 3) for m in (1, 2)])
+    assert len(ratios) >= 10
+    assert statistics.median(ratios) >= 0.99
+
+
+def test_issue22_item2_bad_input_is_refused():
+    A = np.diag([-1.0, -2.0])
+    with pytest.raises(StructureError, match="E_i B_i must be > 0"):
+        MultiPlant(A=A, B=[[1.0], [1.0]], C=[[1.0, 0.0]], E=[[-1.0, 0.0]], lambdas=[-1.0])
+    with pytest.raises(ShapeError, match="lambdas must have 1 entries"):
+        MultiPlant(A=A, B=[[1.0], [1.0]], C=[[1.0, 0.0]], E=[[1.0, 0.0]], lambdas=[-1.0, 2.0])
+    with pytest.raises(InputError, match="must be a frictobs MultiPlant"):
+        synthesize_multi(frictobs.rotating_arm())
+    with pytest.raises(InputError, match="multiplier must be"):
+        synthesize_multi(two_mass_drive(), multiplier="full")
+    with pytest.raises(InputError, match="max_pole_radius or max_k"):
+        synthesize_multi(two_mass_drive(), max_pole_radius=None, max_k=None)
