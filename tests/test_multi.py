@@ -140,6 +140,14 @@ def test_issue22_item2_two_mass_drive_certified_diagonal_and_scalar():
                    radius=R, kmax=KMAX)  # fmt: skip
     assert np.ptp(scal.theta / np.max(scal.theta)) == 0.0
     assert scal.beta <= diag.beta * (1 + 1e-3)
+    # C B = 0, so B'P = Theta H gives the velocity block of P in closed form: P22 = theta_1 Jm,
+    # P44 = theta_2 Jl, P24 = 0. The scalar multiplier fixes P22 / P44 = Jm / Jl (the kinetic
+    # energy's weighting), which this drive's best certificates do not need to leave.
+    for d in (diag, scal):
+        vel = d.P[np.ix_([1, 3], [1, 3])]
+        np.testing.assert_allclose(
+            vel, np.diag(d.theta * [0.01, 0.05]), rtol=1e-9, atol=1e-12 * np.abs(vel).max()
+        )
     assert 0.99 * R <= diag.beta < R  # the disk binds: at most R (closed form), within 1 % of it
     data = diag.to_dict()
     assert data["multiplier"] == "diagonal" and len(data["theta"]) == 2
@@ -195,6 +203,26 @@ def test_issue22_item2_random_plants_match_the_reference():
     ratios = _ratios([(7, 2, 1), (1, 2, 2), (1, 3, 2)])
     assert len(ratios) == 3
     assert statistics.median(ratios) >= 0.99
+
+
+def test_issue22_item2_scalar_multiplier_certifies_less_on_random_plants():
+    """Where the elements' directions are not decoupled, one multiplier for all elements is a
+    real restriction: on these seeded plants the scalar Theta = theta I certifies a clearly
+    smaller rate (its search found no certified point at 95 % of the diagonal's) or none."""
+    for seed, p, m in ((7, 2, 1), (8, 3, 2)):
+        plant = _random_plant(seed, p, m)
+        diag = synthesize_multi(plant)
+        try:
+            scal = synthesize_multi(plant, multiplier="scalar")
+        except InfeasibleError:
+            print(f"seed {seed}: diagonal {diag.beta:.5g}, scalar none")
+            continue
+        print(
+            f"seed {seed}: diagonal {diag.beta:.5g}, scalar {scal.beta:.5g} "
+            f"(its search's upper end {scal.search_hi:.5g})"
+        )
+        assert scal.recheck().passed
+        assert scal.search_hi < 0.95 * diag.beta
 
 
 @pytest.mark.slow
