@@ -4,6 +4,7 @@
 * :mod:`~frictobs.model.sector`: the sector constant lambda of a friction model (eq. 5-8).
 * :mod:`~frictobs.model.plant`: a plant of the paper's class (A, B, C, E, friction; eq. 9) and its file.
 * :mod:`~frictobs.model.problem`: a synthesis problem (plant, lambda, limits) and gains (L, k, N).
+* :mod:`~frictobs.model.multi`: a plant with p friction elements and a two-mass drive (first step of p > 1).
 * :mod:`~frictobs.model.encoder`: one encoder count of the measured coordinate.
 * :mod:`~frictobs.model.paper`: the paper's numbers (Tables I and II, Fig. 4).
 """

@@ -8,5 +8,6 @@
 * :mod:`~frictobs.synthesis.recovery`: gains and certificate at the chosen decay rate.
 * :mod:`~frictobs.synthesis.diagnosis`: why a request is infeasible, what to change.
 * :mod:`~frictobs.synthesis.feedback`: the state-feedback gain N (Theorem 2).
+* :mod:`~frictobs.synthesis.multi`: synthesis and verification for p friction elements (diagonal multiplier).
 * :mod:`~frictobs.synthesis.design`: the :class:`Design` result, its re-check and its JSON file.
 """
