@@ -8,6 +8,7 @@ bisected on beta.
 
 from __future__ import annotations
 
+import json
 import statistics
 import warnings
 
@@ -16,6 +17,7 @@ import numpy as np
 import pytest
 
 import frictobs
+from frictobs.checks.multi import check_multi
 from frictobs.errors import InfeasibleError, InputError, ShapeError, StructureError
 from frictobs.model.multi import MultiPlant, two_mass_drive
 from frictobs.synthesis.multi import synthesize_multi, verify_multi
@@ -244,3 +246,58 @@ def test_issue22_item2_bad_input_is_refused():
         synthesize_multi(two_mass_drive(), multiplier="full")
     with pytest.raises(InputError, match="max_pole_radius or max_k"):
         synthesize_multi(two_mass_drive(), max_pole_radius=None, max_k=None)
+
+
+def test_issue22_item2_recheck_refuses_tampered_certificates():
+    """The re-check can fail: each defect injected into a certified design is caught by its check."""
+    plant = two_mass_drive()
+    d = synthesize_multi(plant)
+    args = (plant, d.L, d.K, d.P, d.theta, d.beta)
+    assert check_multi(*args, max_pole_radius=R, max_k=KMAX).passed
+
+    def failures(*a, **kw):
+        return " ".join(check_multi(*a, **kw).failures)
+
+    assert "min theta_i" in failures(plant, d.L, d.K, d.P, -d.theta, d.beta)
+    assert "B'P = Theta H" in failures(plant, d.L, d.K, d.P, d.theta * [1.0, 1.001], d.beta)
+    assert "lambda_min(-(PM" in failures(plant, d.L, d.K, d.P, d.theta, 1.01 * R)
+    assert "lambda_min(P)" in failures(plant, d.L, d.K, -d.P, -d.theta, d.beta)
+    assert "max |eig M|" in failures(*args, max_pole_radius=99.0)
+    assert "max |K_ij|" in failures(*args, max_k=100.0)
+    assert "shapes" in failures(plant, d.L, d.K[:1], d.P, d.theta, d.beta)
+    assert "finite" in failures(plant, d.L, d.K, d.P, d.theta, float("nan"))
+
+
+def test_issue22_item2_from_plant_and_results_travel_as_json():
+    arm = frictobs.rotating_arm()
+    one = MultiPlant.from_plant(arm)
+    assert one.p == 1 and one.lambdas[0] == arm.sector_constant
+    d = synthesize_multi(two_mass_drive(), max_pole_radius=50.0)
+    data = json.loads(json.dumps(d.to_dict()))
+    assert data["beta"] == d.beta and data["upper_bound"] == 50.0
+    np.testing.assert_array_equal(np.array(data["K"]), d.K)
+    assert d.beta < 50.0
+
+
+def test_issue22_item2_verify_refuses_gains_without_decay():
+    """L = 0, K = 0: M = A - B Lambda E has the frictions' negative slopes as damping (lambda_1 =
+    -0.6 against 0.025 N m s/rad of viscous damping on the motor), so it is not Hurwitz."""
+    plant = two_mass_drive()
+    M = plant.A - plant.B @ np.diag(plant.lambdas) @ plant.E
+    assert np.max(np.linalg.eigvals(M).real) > 0
+    with pytest.raises(InfeasibleError, match="not Hurwitz"):
+        verify_multi(plant, np.zeros((4, 2)), np.zeros((2, 2)))
+    with pytest.raises(ShapeError, match="K must have shape"):
+        verify_multi(plant, np.zeros((4, 2)), np.zeros((2, 1)))
+
+
+def test_issue22_item2_gain_limit_alone_has_no_proven_bound():
+    """|K_ij| <= 60 without a disk: the search finds its upper end by doubling, and no proven
+    bound is claimed. The rate is a regression pin (the package's own value, both multipliers)."""
+    plant = two_mass_drive()
+    for multiplier in ("diagonal", "scalar"):
+        d = synthesize_multi(plant, max_pole_radius=None, max_k=60.0, multiplier=multiplier)
+        assert d.upper_bound is None and d.upper_bound_source == "not known"
+        assert d.beta <= d.search_hi <= d.beta * (1 + 1e-3)
+        assert np.max(np.abs(d.K)) <= 60.0
+        assert d.beta == pytest.approx(2.4986, rel=2e-3)  # regression pin
