@@ -246,6 +246,10 @@ def test_issue22_item2_bad_input_is_refused():
         synthesize_multi(two_mass_drive(), multiplier="full")
     with pytest.raises(InputError, match="max_pole_radius or max_k"):
         synthesize_multi(two_mass_drive(), max_pole_radius=None, max_k=None)
+    with pytest.raises(InputError, match="decay_fraction must be"):
+        synthesize_multi(two_mass_drive(), decay_fraction=0.0)
+    with pytest.raises(InputError, match="encoders must be"):
+        two_mass_drive(encoders="load")
 
 
 def test_issue22_item2_recheck_refuses_tampered_certificates():
@@ -301,3 +305,18 @@ def test_issue22_item2_gain_limit_alone_has_no_proven_bound():
         assert d.beta <= d.search_hi <= d.beta * (1 + 1e-3)
         assert np.max(np.abs(d.K)) <= 60.0
         assert d.beta == pytest.approx(2.4986, rel=2e-3)  # regression pin
+
+
+def test_issue22_item2_p1_conditioned_design_matches_the_paper_synthesis():
+    """decay_fraction = 0.5 on the arm: the best-conditioned certificate of the multi synthesis
+    has the p = 1 synthesis's rate and overshoot alpha = sqrt(cond P) (eq. 15) to 1 %."""
+    arm = frictobs.rotating_arm()
+    one = frictobs.synthesize(arm, lam=-2.572, decay_fraction=0.5)
+    multi = synthesize_multi(MultiPlant.from_plant(arm, -2.572), decay_fraction=0.5)
+    assert multi.recheck().passed
+    assert abs(multi.beta / one.certificate.beta - 1) <= 1.5e-3
+    assert multi.alpha == pytest.approx(one.certificate.alpha, rel=0.01)
+    ev = np.linalg.eigvalsh(multi.P)
+    assert multi.alpha == pytest.approx(np.sqrt(ev[-1] / ev[0]), rel=1e-12)
+    _own_check(arm.A, arm.B, arm.C, arm.E, [-2.572], multi.L, multi.K, multi.P, multi.theta, multi.beta,
+               radius=R, kmax=KMAX)  # fmt: skip

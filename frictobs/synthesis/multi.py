@@ -51,6 +51,7 @@ __all__ = [
     "LIMIT_MARGIN",
     "MultiDesign",
     "Scaling",
+    "conditioning_problem",
     "margin_problem",
     "repair_equality",
     "scaling",
@@ -204,8 +205,58 @@ def verify_problem(sc: Scaling, *, multiplier: Multiplier = "diagonal") -> Margi
     return MarginProblem(cp.Problem(cp.Maximize(s), cons), beta, s, P, var)
 
 
-def _solve(mp: MarginProblem, beta: float, solver: str) -> bool:
-    """Solve at ``beta`` (internal units); True when the solver returned a point with s > MIN_MARGIN."""
+#: The conditioning LMI is solved at beta (1 + BETA_MARGIN), its strict inequalities <= -EPS I.
+BETA_MARGIN = 1e-4
+EPS = 1e-9
+#: cond(G) of the conditioning LMI's weight is capped so (the plant's units can be badly scaled).
+MAX_G_CONDITION = 1e4
+
+
+def conditioning_problem(
+    sc: Scaling,
+    *,
+    radius: float | None,
+    kbound: np.ndarray | None,
+    multiplier: Multiplier = "diagonal",
+) -> MarginProblem:
+    """The best-conditioned certificate at a given beta (internal units, a parameter): minimise
+    gamma subject to G <= P <= gamma G (G = (T'T)^q, the identity of the plant's units when
+    q = 1, q the largest <= 1 with cond G <= MAX_G_CONDITION), theta >= 0, B'P = Theta E - W C,
+    He{P Abar - Y C} + 2 beta P <= -EPS I, the disk block <= -EPS I, |W_ij| <= kbound_ij theta_i.
+    ``s`` of the handles is gamma."""
+    import cvxpy as cp
+
+    n, p = sc.Bz.shape
+    m = sc.Cz.shape[0]
+    w = sc.T**2
+    spread = float(np.log10(np.max(w) / np.min(w)))
+    q = min(1.0, np.log10(MAX_G_CONDITION) / spread) if spread > 0 else 1.0
+    G = np.diag((w / np.min(w)) ** q)
+    P = cp.Variable((n, n), symmetric=True, name="P")
+    W = cp.Variable((p, m), name="W")
+    Y = cp.Variable((n, m), name="Y")
+    gamma = cp.Variable(name="gamma")
+    beta = cp.Parameter(nonneg=True, name="beta")
+    theta, var = _theta(cp, sc, p, multiplier)
+    X = P @ sc.Az - Y @ sc.Cz
+    cons = [
+        P >> G,
+        P << gamma * G,
+        theta >= 0,
+        sc.Bz.T @ P - cp.diag(theta) @ sc.Gz + W @ sc.Cz == 0,
+        X + X.T + 2 * beta * P << -EPS * np.eye(n),
+    ]
+    if radius is not None:
+        cons.append(cp.bmat([[-P, X.T / radius], [X / radius, -P]]) << -EPS * np.eye(2 * n))
+    if kbound is not None:
+        bound = cp.multiply(kbound, cp.reshape(theta, (p, 1), order="C") @ np.ones((1, m)))
+        cons += [W - bound <= 0, -W - bound <= 0]
+    return MarginProblem(cp.Problem(cp.Minimize(gamma), cons), beta, gamma, P, var, W, Y)
+
+
+def _solve(mp: MarginProblem, beta: float, solver: str, *, margin: bool = True) -> bool:
+    """Solve at ``beta`` (internal units); True when the solver returned a point (with a margin
+    s > MIN_MARGIN for a margin problem)."""
     import cvxpy as cp
 
     mp.beta.value = float(beta)
@@ -215,8 +266,10 @@ def _solve(mp: MarginProblem, beta: float, solver: str) -> bool:
             mp.problem.solve(solver=solver)
     except cp.error.SolverError:
         return False
-    ok = mp.problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and mp.s.value is not None
-    return bool(ok and float(mp.s.value) > MIN_MARGIN and mp.P.value is not None)
+    ok = mp.problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and mp.P.value is not None
+    if not margin:
+        return bool(ok)
+    return bool(ok and mp.s.value is not None and float(mp.s.value) > MIN_MARGIN)
 
 
 # -- repair and recovery -----------------------------------------------------------------------
@@ -261,6 +314,29 @@ def repair_equality(
 
 def _scalar_theta(th: np.ndarray, sc: Scaling, multiplier: Multiplier) -> np.ndarray:
     return th[0] * sc.ratio if multiplier == "scalar" else np.asarray(th, dtype=float)
+
+
+def _recover(
+    sc: Scaling, plant: MultiPlant, handles: MarginProblem, multiplier: Multiplier
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """(L, K, P, theta) in the plant's units from a solved synthesis problem (the equality
+    repaired first), or None when P_z is singular."""
+    theta_z = np.atleast_1d(handles.theta.value)
+    Pz, thz, Wz = repair_equality(sc, handles.P.value, theta_z, handles.W.value, multiplier=multiplier)
+    thz = _scalar_theta(thz, sc, multiplier)
+    try:
+        L2z = np.linalg.solve(0.5 * (Pz + Pz.T), handles.Y.value)
+    except np.linalg.LinAlgError:
+        return None
+    K = sc.dg[:, None] * (Wz / thz[:, None]) / sc.dc[None, :]
+    L = sc.w0 * (sc.T[:, None] * L2z) / sc.dc[None, :] + plant.B @ plant.Lambda @ K
+    P, theta = _to_plant_units(sc, Pz, thz)
+    return L, K, P, theta
+
+
+def _alpha(P: np.ndarray) -> float:
+    ev = np.linalg.eigvalsh(0.5 * (P + P.T))
+    return float(np.sqrt(ev[-1] / ev[0])) if ev[0] > 0 else math.inf
 
 
 def _to_plant_units(sc: Scaling, Pz: np.ndarray, thz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -429,6 +505,7 @@ def synthesize_multi(
     max_k: float | None = 1000.0,
     multiplier: Multiplier = "diagonal",
     rtol: float = 1e-3,
+    decay_fraction: float = 1.0,
     solver: str = "CLARABEL",
 ) -> MultiDesign:
     """Gains L, K with maximal certified decay rate for p friction elements (module docs).
@@ -446,6 +523,12 @@ def synthesize_multi(
         Theta = diag(theta_i) (one multiplier per element, the default) or theta I.
     rtol : float
         The bisection stops when its certified lower end is within ``rtol`` of its upper end.
+    decay_fraction : float
+        In (0, 1]. Below 1: the design is the best-conditioned certificate
+        (:func:`conditioning_problem`: smallest cond P in the plant's units, the alpha of
+        eq. 15) at this fraction of the best certified rate; 1 (default): the search's own point
+        at that rate, whose alpha is not minimised (near the supremum the conditioning LMI is
+        too thin for the solver).
     solver : str
         cvxpy SDP solver ("CLARABEL").
 
@@ -463,6 +546,9 @@ def synthesize_multi(
     """
     start = time.perf_counter()
     _check_common(plant, multiplier, rtol)
+    fraction_ok = isinstance(decay_fraction, (int, float)) and not isinstance(decay_fraction, bool)
+    if not (fraction_ok and 0 < decay_fraction <= 1):
+        raise InputError(f"decay_fraction must be a number in (0, 1], received {decay_fraction!r}")
     R, Kmax = _limit("max_pole_radius", max_pole_radius), _limit("max_k", max_k)
     if R is None and Kmax is None:
         raise InputError(
@@ -488,24 +574,17 @@ def synthesize_multi(
     mp = margin_problem(sc, radius=radius, kbound=kbound, multiplier=multiplier)
     solves = 0
 
+    def checked(handles: MarginProblem, beta: float) -> tuple | None:
+        got = _recover(sc, plant, handles, multiplier)
+        if got is None:
+            return None
+        report = check_multi(plant, *got, beta, max_pole_radius=R, max_k=Kmax)
+        return got if report.passed else None
+
     def certify(beta: float) -> tuple | None:
         nonlocal solves
         solves += 1
-        if not _solve(mp, beta / w0, solver):
-            return None
-        Pz, thz, Wz = repair_equality(sc, mp.P.value, np.atleast_1d(mp.theta.value), mp.W.value,
-                                      multiplier=multiplier)  # fmt: skip
-        thz = _scalar_theta(thz, sc, multiplier)
-        try:
-            L2z = np.linalg.solve(0.5 * (Pz + Pz.T), mp.Y.value)
-        except np.linalg.LinAlgError:
-            return None
-        Kz = Wz / thz[:, None]
-        K = sc.dg[:, None] * Kz / sc.dc[None, :]
-        L = w0 * (sc.T[:, None] * L2z) / sc.dc[None, :] + plant.B @ plant.Lambda @ K
-        P, theta = _to_plant_units(sc, Pz, thz)
-        report = check_multi(plant, L, K, P, theta, beta, max_pole_radius=R, max_k=Kmax)
-        return (L, K, P, theta) if report.passed else None
+        return checked(mp, beta) if _solve(mp, beta / w0, solver) else None
 
     bound, source = math.inf, "not known"
     if R is not None:
@@ -521,6 +600,21 @@ def synthesize_multi(
             f"{_limits_text(R, Kmax)} (the search went down to beta = {FLOOR * hi0:.3g} 1/s); this is "
             "the solver's answer, not a proof that none exists: relax the limits"
         )
+    if decay_fraction < 1:  # the best-conditioned certificate (alpha of eq. 15) at a lower rate
+        target = decay_fraction * lo
+        cp_ = conditioning_problem(sc, radius=radius, kbound=kbound, multiplier=multiplier)
+        solves += 1
+        polished = None
+        if _solve(cp_, target * (1 + BETA_MARGIN) / w0, solver, margin=False):
+            polished = checked(cp_, target)
+        if polished is None:  # the margin LMI's point at the target instead
+            polished = certify(target)
+        if polished is None:
+            raise CertificateError(
+                f"no certificate at decay_fraction = {decay_fraction:g} of beta = {lo:.6g} 1/s passed the "
+                "re-check; use another decay_fraction"
+            )
+        best, lo = polished, target
     L, K, P, theta = best
     design = MultiDesign(
         plant=plant, L=L, K=K, P=P, theta=theta, beta=float(lo), multiplier=multiplier,
