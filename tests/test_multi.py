@@ -320,3 +320,20 @@ def test_issue22_item2_p1_conditioned_design_matches_the_paper_synthesis():
     assert multi.alpha == pytest.approx(np.sqrt(ev[-1] / ev[0]), rel=1e-12)
     _own_check(arm.A, arm.B, arm.C, arm.E, [-2.572], multi.L, multi.K, multi.P, multi.theta, multi.beta,
                radius=R, kmax=KMAX)  # fmt: skip
+
+
+def test_issue22_item2_p1_verify_matches_the_frequency_domain_rate():
+    """Table II's gains on the arm: the rate verify_multi certifies with its (P, theta) is, to its
+    search tolerance, the supremum of the beta with T(s - beta) SPR (KYP), computed by the p = 1
+    frequency-domain test (frictobs.checks.spr, a different method: no LMI), and not above it."""
+    from frictobs.checks.spr import max_spr_decay_rate
+    from frictobs.model.paper import NOMINAL_K, NOMINAL_L
+
+    arm = MultiPlant.from_plant(frictobs.rotating_arm(), -2.572)
+    L, K = np.array(NOMINAL_L), np.array([NOMINAL_K])
+    v = verify_multi(arm, L, K)
+    H = arm.E - K @ arm.C
+    M = arm.A - L @ arm.C - arm.B @ arm.Lambda @ H
+    sup = max_spr_decay_rate(M, arm.B, H)
+    assert (1 - 1.5e-3) * sup <= v.beta <= sup
+    _own_check(arm.A, arm.B, arm.C, arm.E, [-2.572], L, K, v.P, v.theta, v.beta)
