@@ -41,6 +41,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from frictobs._validate import as_finite, as_matrix, as_positive
 from frictobs.checks.certificate import CertificateReport
 from frictobs.checks.linsys import balance, spectral_radius
 from frictobs.checks.multi import check_multi, error_matrices, fixed_zeros
@@ -445,7 +446,8 @@ class MultiDesign:
 
 
 # -- the search --------------------------------------------------------------------------------
-def _check_common(plant: Any, multiplier: Any, rtol: Any) -> None:
+def _check_common(plant: Any, multiplier: Any, rtol: Any) -> float:
+    """The checks every entry point makes; returns rtol as a float."""
     if not isinstance(plant, MultiPlant):
         raise InputError(
             f"plant must be a frictobs MultiPlant, received {type(plant).__name__}; "
@@ -453,20 +455,14 @@ def _check_common(plant: Any, multiplier: Any, rtol: Any) -> None:
         )
     if multiplier not in ("diagonal", "scalar"):
         raise InputError(f"multiplier must be 'diagonal' or 'scalar', received {multiplier!r}")
-    if isinstance(rtol, bool) or not isinstance(rtol, (int, float)) or not 1e-9 <= rtol < 0.5:
+    tol = as_finite("rtol", rtol)
+    if not 1e-9 <= tol < 0.5:
         raise InputError(f"rtol must be a number in [1e-9, 0.5), received {rtol!r}")
+    return tol
 
 
 def _limit(name: str, value: Any) -> float | None:
-    if value is None:
-        return None
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, float))
-        or not (math.isfinite(value) and value > 0)
-    ):
-        raise InputError(f"{name} must be a positive finite number or None, received {value!r}")
-    return float(value)
+    return None if value is None else as_positive(name, value)
 
 
 def _bisect(certify: Any, hi: float, rtol: float, proven_hi: bool) -> tuple[float, Any, float]:
@@ -545,9 +541,9 @@ def synthesize_multi(
         Bad plant, limits or options.
     """
     start = time.perf_counter()
-    _check_common(plant, multiplier, rtol)
-    fraction_ok = isinstance(decay_fraction, (int, float)) and not isinstance(decay_fraction, bool)
-    if not (fraction_ok and 0 < decay_fraction <= 1):
+    rtol = _check_common(plant, multiplier, rtol)
+    fraction = as_finite("decay_fraction", decay_fraction)
+    if not 0 < fraction <= 1:
         raise InputError(f"decay_fraction must be a number in (0, 1], received {decay_fraction!r}")
     R, Kmax = _limit("max_pole_radius", max_pole_radius), _limit("max_k", max_k)
     if R is None and Kmax is None:
@@ -600,8 +596,8 @@ def synthesize_multi(
             f"{_limits_text(R, Kmax)} (the search went down to beta = {FLOOR * hi0:.3g} 1/s); this is "
             "the solver's answer, not a proof that none exists: relax the limits"
         )
-    if decay_fraction < 1:  # the best-conditioned certificate (alpha of eq. 15) at a lower rate
-        target = decay_fraction * lo
+    if fraction < 1:  # the best-conditioned certificate (alpha of eq. 15) at a lower rate
+        target = fraction * lo
         cp_ = conditioning_problem(sc, radius=radius, kbound=kbound, multiplier=multiplier)
         solves += 1
         polished = None
@@ -675,10 +671,8 @@ def verify_multi(
     InputError
         Bad plant, gains or options.
     """
-    from frictobs._validate import as_matrix
-
     start = time.perf_counter()
-    _check_common(plant, multiplier, rtol)
+    rtol = _check_common(plant, multiplier, rtol)
     L = as_matrix("L", L, (plant.n, plant.m))
     K = as_matrix("K", K, (plant.p, plant.m))
     M, H = error_matrices(plant, L, K)
