@@ -26,9 +26,12 @@ Each LMI is posed once per plant as a cvxpy problem with beta a parameter (pure 
 margin problem (maximise s, the strict inequalities with margin s, tr P + sum theta = 1). The
 search (:func:`synthesize_multi`) bisects beta; a point counts only when its gains and (P, Theta),
 the equality repaired to rounding (:func:`repair_equality`), pass the numpy re-check of
-:func:`frictobs.checks.multi.check_multi`. The upper end R of the pole disk is proven (the
-eigenvalues lie left of -beta and inside |s| < R); the search's own upper end is where the solver
-found no certified point, which proves nothing.
+:func:`frictobs.checks.multi.check_multi`. Proven upper ends: R under the pole disk (the
+eigenvalues lie left of -beta and inside |s| < R) and -Re z for a fixed zero z of (A, B, [C; E])
+(:func:`frictobs.checks.multi.fixed_zeros`; one with Re z >= 0 refuses the plant before any
+solve); the search's own upper end is where the solver found no certified point, which proves
+nothing. With ``decay_fraction`` < 1 the design is the best-conditioned certificate at that
+fraction of the rate (:func:`conditioning_problem`, minimal cond P as for p = 1).
 """
 
 from __future__ import annotations
@@ -536,7 +539,11 @@ def synthesize_multi(
     Raises
     ------
     InfeasibleError
-        No point of the LMI was certified under the limits (not a proof that none exists).
+        A fixed zero in the closed right half-plane (no certificate exists; numerical rank
+        test), or no point of the LMI was certified under the limits (not a proof that none
+        exists).
+    CertificateError
+        No certificate at ``decay_fraction`` of the rate passed the re-check.
     InputError
         Bad plant, limits or options.
     """
