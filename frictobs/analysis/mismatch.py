@@ -606,19 +606,19 @@ def _joint(design, P, Rp, Rpi, Ac, L, C, Ev, *, lam: float, eps: float, abscissa
 
 
 def best_compensation(
-    design: Any, band: FrictionBand, *, gains: Any = (1.0, 0.99, 0.98, 0.97, 0.95, 0.9), **kwargs: Any
+    design: Any, band: FrictionBand, *, gains: Any = (1.0, 0.98, 0.95), **kwargs: Any
 ) -> tuple[MismatchBound, list[tuple[str, MismatchBound]]]:
     """(the compensation with the smallest proven position bound, every candidate as (label,
-    bound)): F_hat the band's nominal or its centre, times each gain c of ``gains``."""
-    models = [("nominal", band.nominal)]
+    bound)): F_hat the band's nominal (the fit's estimate) or, when it differs, the band's centre,
+    times each gain c of ``gains``."""
+    models = [("", band.nominal)]
     if band.centre != band.nominal:
-        models.append(("centre", band.centre))
+        models.append(("centre, ", band.centre))
     out = []
     for label, model in models:
         for c in gains:
-            out.append(
-                (f"{label} x {c:g}", mismatch_bound(design, band, compensator=model, gain=c, **kwargs))
-            )
+            bound = mismatch_bound(design, band, compensator=model, gain=c, **kwargs)
+            out.append((f"{label}c = {c:g}", bound))
     ranked = [x for x in out if x[1].proven]
     if not ranked:
         return out[0][1], out

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from frictobs.cli._band import add_band_arguments, band_of, band_report_of, lambda_note
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
 from frictobs.cli._flags import as_flags, option_flags
 from frictobs.cli._lab import (
@@ -81,6 +82,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "noise) is at most G, searched within --max-pole-radius and --max-k",
     )
     add_lab_arguments(parser)
+    add_band_arguments(parser)
     add_max_torque(parser)
     add_start(parser)
     parser.add_argument(
@@ -276,7 +278,10 @@ def _knee_line(knee) -> str:
 def run(args: argparse.Namespace) -> int:
     from frictobs.errors import CertificateError, InfeasibleError, SamplingError
 
-    plant = plant_with_limit(load_plant_arg(args.plant), args)
+    band = band_of(args)
+    if band is not None:
+        args.lam = band.worst_slope()[0]
+    plant = plant_with_limit(load_plant_arg(args.plant) if band is None else band.plant(), args)
     defaults = []
     if args.max_pole_radius == DEFAULT_RADIUS:
         defaults.append(f"--max-pole-radius {DEFAULT_RADIUS:g}")
@@ -284,7 +289,7 @@ def run(args: argparse.Namespace) -> int:
         defaults.append(f"--max-k {DEFAULT_K:g}")
     if args.poles is None:
         defaults.append("--poles -R/5*(1, 1.2, ...)")
-    lam_note, warning = _lambda_note(args, plant)
+    lam_note, warning = _lambda_note(args, plant) if band is None else (lambda_note(band), None)
     try:
         from frictobs.synthesis.solve import LMICache
 
@@ -332,12 +337,19 @@ def run(args: argparse.Namespace) -> int:
         out["knee"] = {**knee.to_dict(), "synthesize_flags": option_flags(knee.synthesize_options())}
     if knee_note is not None:
         out["knee_note"] = as_flags(knee_note)
+    band_report = None if band is None else band_report_of(design, band, args)
+    if band_report is not None:
+        out.update(band_report.to_dict())
     if args.out is not None:
         write_output(args.out, out, what="design file")
     if args.plot is not None:
         from frictobs.plotting.certificate import plot_design
 
         plot_design(design, path=args.plot)
+    if band_report is not None and args.band_plot is not None:
+        from frictobs.plotting.band import plot_band_bounds
+
+        plot_band_bounds(design, band, band_report.bound, path=args.band_plot)
     commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         print_json(out)
@@ -348,6 +360,7 @@ def run(args: argparse.Namespace) -> int:
     extra = [] if torque is None else torque.lines()
     extra += [as_flags(line) for line in lab.lines()] + ([] if implicit is None else implicit.lines())
     extra += [] if iss is None else iss.lines()
+    extra += [] if band_report is None else band_report.lines()
     extra += [_knee_line(knee)] if knee is not None else []
     extra += [f"  note         {as_flags(knee_note)}"] if knee_note is not None else []
     print("\n".join(lines[:at] + extra + lines[at:]))
@@ -355,4 +368,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"  wrote the design to {args.out}")
     if args.plot is not None:
         print(f"  wrote figure {args.plot}")
+    if band_report is not None and args.band_plot is not None:
+        print(f"  wrote figure {args.band_plot}")
     return 0
