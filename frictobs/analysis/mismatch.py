@@ -333,7 +333,7 @@ class MismatchBound:
         if not self.proven:
             return [
                 *head,
-                "  ISS bound    none proven (" + self._kyp_route + "; the joint LMI found none)",
+                "  band bound   none proven (" + self._kyp_route + "; the joint LMI found none)",
                 scope,
             ]
         how = (
@@ -343,7 +343,7 @@ class MismatchBound:
         )
         return [
             *head,
-            f"  ISS bound    ultimately: observer error |C e| <= {self.observer_error:.4g} rad "
+            f"  band bound   ultimately: observer error |C e| <= {self.observer_error:.4g} rad "
             f"({self.observer_counts:.3g} counts), |E e| <= {self.velocity_error:.4g} rad/s; position error "
             f"|y| <= {self.position_error:.4g} rad ({self.position_counts:.3g} counts) (proven)",
             f"    how        {how}",
