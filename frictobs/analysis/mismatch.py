@@ -23,32 +23,42 @@ rational), so on a grid of step h the supremum exceeds the grid's maximum by at 
 ``s <= exp(-v / vs)`` (``vs / v`` rational) far out. The grid's maximum itself is attained by a
 corner model (reported as ``attained``).
 
-**The bound** (:func:`mismatch_bound`). With ``e = x - xh``, ``H = E - k C``, the element f of
+**The bounds** (:func:`mismatch_bound`). With ``e = x - xh``, ``H = E - k C``, the element f of
 F(v_hat) above and ``phi = f_x - f - lambda H e`` (``phi H e >= 0``, eq. 5, f_x in F(E x)):
 
-    e'  = M e - B phi - B delta,    |delta| <= d + eps |v_hat|,   v_hat = E xh + k C e
-    xh' = (A + B N) xh + L C e                 (eq. 12: the compensation cancels in the observer)
+    e'  = M e - B phi - B delta,    delta = w + Delta v_hat,  |w| <= d,  |Delta| <= eps,
+    xh' = (A + B N) xh + L C e,     v_hat = E xh + k C e
 
-``V = e'Pe`` (the design's P: ``P M + M'P + 2 beta P <= 0``, ``B'P = H``) gives ``V' <= -2 beta V
-+ 2 |e'PB| |delta|`` and ``|e'PB| <= b sqrt(V)``, ``b = sqrt(B'PB)``. ``W = xh'Q xh`` with
-``Q (A + B N) + (A + B N)'Q <= -2 mu Q`` gives ``W' <= -2 mu W + 2 sqrt(W) |L C e|_Q``. With
-``a_E = sqrt(E Q^-1 E')``, ``a_k = |k C P^-1/2|``, ``c_L = |Q^1/2 L C P^-1/2|`` the upper Dini
-derivatives of ``z = (sqrt V, sqrt W)`` obey the cooperative comparison system
+(eq. 12: the compensation cancels in the observer, so xh is driven by the output error alone).
+Two proofs are computed; each quantity reports the smaller of their bounds.
 
-    z' <= G z + (b d, 0),   G = [[-beta + eps b a_k, eps b a_E], [c_L, -mu]]
+*The KYP route.* ``V = e'Pe`` with the design's P (``P M + M'P + 2 beta P <= 0``, ``B'P = H``)
+gives ``V' <= -2 beta V + 2 |e'PB| |delta|``, ``|e'PB| <= b sqrt(V)``, ``b = sqrt(B'PB)``, and
+``W = xh'Q xh`` with ``Q (A + B N) + (A + B N)'Q <= -2 mu Q`` gives ``W' <= -2 mu W + 2 sqrt(W)
+|L C e|_Q``. With ``a_E = sqrt(E Q^-1 E')``, ``a_k = |k C P^-1/2|``, ``c_L = |Q^1/2 L C P^-1/2|``
+the upper Dini derivatives of ``z = (sqrt V, sqrt W)`` obey the cooperative comparison system
+``z' <= G z + (b d, 0)``, ``G = [[-beta + eps b a_k, eps b a_E], [c_L, -mu]]``; when G is Hurwitz,
+z(t) is at most the comparison solution from z(0) and ultimately ``sqrt V <= mu b d / det G``,
+``sqrt W <= c_L b d / det G``; ``|C e| <= sqrt(C P^-1 C') sqrt V`` and ``|C x| <= sqrt(C Q^-1 C')
+sqrt W + sqrt(C P^-1 C') sqrt V``. Q solves ``(A_c + mu I) X + X (A_c + mu I)' + L L' = 0``,
+``Q = X^-1`` (A_c = A + B N), mu scanned over (0, -max Re eig A_c) and recomputed from Q. With
+eps = 0 this is ``sqrt V <= b d / beta``; with the viscous mismatch of a fit's band its
+small-gain condition usually fails (the observer's large L makes ``c_L a_E`` large).
 
-(G has non-negative off-diagonal entries). When G is Hurwitz (``beta - eps b a_k > 0`` and
-``det G > 0``), z(t) is at most the solution of the comparison equation from z(0) (comparison
-lemma for quasi-monotone systems), and ultimately ``z <= -G^-1 (b d, 0)``:
+*The joint certificate.* ``U = e'P~e + xh'S xh`` with ``B'P~ = t H`` (``P~ = t P + T'Z T``,
+``T B = 0``, so the sector term ``-2 t phi H e <= 0`` drops) and, at both vertices
+``Delta = +-eps`` (the condition is affine in Delta),
 
-    sqrt V  <= mu b d / det G,     sqrt W <= c_L b d / det G,
-    |C e|   <= sqrt(C P^-1 C') sqrt V            (the observer's position error)
-    |C x|   <= sqrt(C Q^-1 C') sqrt W + sqrt(C P^-1 C') sqrt V    (the position error)
+    [[P~ M_D + M_D'P~ + a P~,   -Delta P~ B E + C'L'S,   -P~ B],
+     [ .,                       S A_c + A_c'S + a S,      0   ],
+     [ .,                       .,                       -a   ]]  <= 0,     M_D = M - Delta B k C,
 
-Q is chosen from ``(A_c + mu I) X + X (A_c + mu I)' + L L' = 0``, ``Q = X^-1`` (an ellipsoid shaped
-by the input direction L), with mu scanned over (0, -max Re eig(A + B N)); every mu of the scan
-gives a proven bound and the smallest position bound is reported; the rate mu actually certified
-by the Q used is recomputed from Q (``-lambda_max`` of the symmetric part of ``Q^1/2 A_c Q^-1/2``).
+so that ``U' <= -a U + omega w^2`` with ``omega = max over the vertices of g'(-X)^-1 g`` (X the
+state block, g the last column: recomputed in numpy from (P~, S, a), never taken from the
+solver), hence ``U(t) <= exp(-a t) U(0) + (1 - exp(-a t)) omega d^2 / a``, ultimately
+``U <= omega d^2 / a`` and ``|C x| <= sqrt(U) sqrt(C P~^-1 C' + C S^-1 C')``, ``|C e| <=
+sqrt(U) sqrt(C P~^-1 C')``. The LMI (cvxpy, Clarabel) minimises ``C P~^-1 C' + C S^-1 C'`` at each
+a of a scan; the best re-checked a is reported.
 """
 
 from __future__ import annotations

@@ -1,7 +1,10 @@
 """Design certified gains: L and k with maximal decay rate (KYP LMIs, Theorem 1) and N by
 pole placement (Theorem 2), re-verified with numpy independently of the solver.
 
-Without --plant the paper's 1-DOF arm (eq. 27, Table I) is used. The summary prints a
+Without --plant the paper's 1-DOF arm (eq. 27, Table I) is used. With --from-fit FIT.json the
+design is certified for the band of friction models the fit supports (lambda at the band's worst
+slope) and the summary adds the proven ultimate bounds of the observer and position errors when
+the compensation uses the fit's nominal model. The summary prints a
 supremum ("LMI supremum < X") only when it is proven (closed form or a re-checked dual
 certificate). Exit code 0 with a verified design, 1 when no design satisfies the limits (the
 message says which limit and what is proven about it; with --json one JSON object with the
