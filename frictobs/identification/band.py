@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from frictobs._validate import as_finite, as_positive
 from frictobs.errors import DataError, InputError
 from frictobs.identification.draw import fit_laws
 from frictobs.identification.model import PARAMETERS, UNITS
@@ -57,7 +58,7 @@ def _shape_factor_max(lo: float, hi: float, form: str) -> float:
     if hi != lo:
         raise InputError(
             f"a band over delta ([{lo:g}, {hi:g}]) is supported for the exponential form (eq. 3) only; "
-            "the rational form (eq. 4) needs a fixed delta (fit with --delta)"
+            "the rational form (eq. 4) needs a fixed delta (a fit with delta held fixed)"
         )
     return sigma_rational(lo)
 
@@ -285,11 +286,9 @@ def _stderr(d: Mapping[str, Any], side: str, p: str) -> float:
     if se == "inf" or (isinstance(se, (int, float)) and math.isinf(se)):
         raise DataError(
             f"the fit does not determine {p} of the {side} branch (infinite standard error): it has no "
-            "band; identify it with more data, or give a band by spread (--band-spread PCT)"
+            "band; identify it with more data, or give the band by a relative spread instead"
         )
-    if isinstance(se, bool) or not isinstance(se, (int, float)) or se < 0:
-        raise InputError(f"{side}.stderr.{p} must be a number >= 0 or null, received {se!r}"[:300])
-    return float(se)
+    return as_positive(f"{side}.stderr.{p}", se, allow_zero=True)
 
 
 def _interval(p: str, value: float, half: float) -> tuple[float, float]:
@@ -333,10 +332,11 @@ def band_from_fit(
         raise InputError("give a band by coverage or by spread, not both")
     if spread is None:
         coverage = 0.95 if coverage is None else coverage
-        if isinstance(coverage, bool) or not isinstance(coverage, (int, float)) or not 0 < coverage < 1:
+        coverage = as_finite("coverage", coverage)
+        if not 0 < coverage < 1:
             raise InputError(f"coverage must be a level in (0, 1), e.g. 0.95; received {coverage!r}")
         z = NormalDist().inv_cdf(0.5 + 0.5 * float(coverage))
-    elif isinstance(spread, bool) or not isinstance(spread, (int, float)) or not 0 < spread < 1:
+    elif not 0 < as_finite("spread", spread) < 1:
         raise InputError(f"spread must be a relative half-width in (0, 1), e.g. 0.05; received {spread!r}")
     delta_free = fit.get("delta") == "free"
     branches = []
@@ -368,8 +368,7 @@ def band_from_fit(
                                  Fv=values["Fv"], form=form)  # fmt: skip
         branches.append(BranchBand(side=side, form=form, nominal=nominal, intervals=intervals))
     J = inertia if inertia is not None else fit.get("inertia", ARM_INERTIA)
-    if isinstance(J, bool) or not isinstance(J, (int, float)) or not (math.isfinite(J) and J > 0):
-        raise InputError(f"the inertia J must be a number > 0 kg m^2/rad, received {J!r}"[:300])
+    J = as_positive("inertia J [kg m^2/rad]", J)
     if spread is not None:
         rule = f"+-{100 * spread:g} % on each parameter of the fit (a stated tolerance, no probability)"
     else:
