@@ -28,7 +28,7 @@ __all__ = ["BandSweep", "band_sweep", "extreme_members"]
 
 #: Run length [s] and final window [s] of a band sweep (the window well after the transient).
 DEFAULT_T = 6.0
-DEFAULT_WINDOW = 1.0
+DEFAULT_WINDOW = 2.0
 
 
 def extreme_members(band: FrictionBand) -> tuple[FrictionModel, ...]:
@@ -60,7 +60,8 @@ class BandSweep:
     window_position, window_observer : float
         The proven bounds over the final window (from the runs' start) [rad].
     hunting : int
-        Runs flagged as hunting or with a limit cycle in the final window.
+        Runs flagged as hunting or with a limit cycle in the final window (a stick-slip cycle
+        of an under-compensated member counts).
     """
 
     models: tuple[FrictionModel, ...] = field(repr=False)
@@ -97,7 +98,11 @@ class BandSweep:
             f"({self.worst_position / self.bound_position:.2g} of the bound), worst |C e(T)| = "
             f"{self.worst_observer:.3g} rad "
             f"({self.worst_observer / self.bound_observer:.2g} of the bound): {verdict}"
-            + (f"; {self.hunting} runs hunt" if self.hunting else ""),
+            + (
+                f"; {self.hunting} of them end in a limit cycle or hunt (inside the bounds)"
+                if self.hunting
+                else ""
+            ),
         ]
 
     def to_dict(self) -> dict[str, Any]:

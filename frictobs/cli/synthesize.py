@@ -352,7 +352,8 @@ def run(args: argparse.Namespace) -> int:
     if band_report is not None and args.band_plot is not None:
         from frictobs.plotting.band import plot_band_bounds
 
-        plot_band_bounds(design, band, band_report.bound, path=args.band_plot)
+        count = 5 if args.band_sweep is None else args.band_sweep
+        plot_band_bounds(design, band, band_report.bound, count=count, path=args.band_plot)
     commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         print_json(out)
@@ -364,7 +365,10 @@ def run(args: argparse.Namespace) -> int:
     extra += [as_flags(line) for line in lab.lines()] + ([] if implicit is None else implicit.lines())
     extra += [] if iss is None else iss.lines()
     extra += [] if band_report is None else band_report.lines()
-    extra += [_knee_line(knee)] if knee is not None else []
+    if knee is not None:
+        extra.append(
+            _knee_line(knee) + ("" if band is None else f"; add --from-fit {args.from_fit} and its band")
+        )
     extra += [f"  note         {as_flags(knee_note)}"] if knee_note is not None else []
     print("\n".join(lines[:at] + extra + lines[at:]))
     if args.out is not None:

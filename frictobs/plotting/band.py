@@ -74,7 +74,8 @@ def plot_band_bounds(
     for ax in (ax_y, ax_e):
         ax.grid(True, which="both", alpha=0.3)
     ax_y.set_title(
-        textwrap.fill(f"band: {band.rule}", 110) + "\ncompensation c = {bound.level.gain:g} x fit's nominal; "
+        textwrap.fill(f"band: {band.rule}", 110)
+        + f"\ncompensation c = {bound.level.gain:g} x fit's nominal; "
         f"d = {bound.level.d:.3g} N m, eps = {bound.level.eps:.2g} N m s/rad; "
         f"continuous time, {len(models)} runs",
         fontsize=8,
