@@ -360,3 +360,24 @@ def test_issue21_item4_band_refuses_an_unresolved_drop_and_an_unbounded_vs(fit_j
         band_from_fit(_with_stderr(fit_json, "negative", "Fc", "inf"))
     with pytest.raises(InputError, match="not both"):
         band_from_fit(fit_json, coverage=0.9, spread=0.05)
+
+
+def test_issue21_item4_a_compensation_gain_below_one_raises_d_on_a_symmetric_band(fit_json):
+    band = band_from_fit(fit_json, spread=0.05)
+    full, part = mismatch_level(band), mismatch_level(band, gain=0.95)
+    for b in band.branches:  # the stiction limit v -> 0+ alone: Fs hi - c Fs_hat
+        assert part.d >= b.intervals["Fs"][1] - 0.95 * b.nominal.Fs
+    assert part.d > full.d
+    # at c = 1 the limit v -> 0+ of a symmetric band is 5 % of Fs: d is at least that
+    assert full.d >= max(0.05 * b.nominal.Fs for b in band.branches) * (1 - 1e-12)
+
+
+def test_issue21_item4_regression_pin_of_the_example_band(spread5):
+    """Regression pin (values the package produced for the example fit and a +-5 % band, not an
+    independent reference: the tests above check them)."""
+    band, _, bound = spread5
+    assert band.worst_slope()[0] == pytest.approx(-3.6515, rel=1e-4)
+    assert bound.level.d == pytest.approx(0.02878, rel=1e-3)
+    assert bound.level.eps == pytest.approx(0.00417, rel=1e-2)
+    assert bound.observer_error == pytest.approx(5.86e-4, rel=0.05)
+    assert bound.position_error == pytest.approx(0.0320, rel=0.05)
