@@ -319,8 +319,12 @@ def test_issue21_item4_cli_from_fit_reports_the_band_certificate(capsys, tmp_pat
     assert mb["position_counts"] == pytest.approx(mb["position_error"] / (2 * math.pi / 20000))
     assert "no torque saturation" in mb["scope"]
     assert d["compensation_choice"]["best"] == "c = 1"
-    code, out, _ = run(capsys, "synthesize", "--from-fit", str(path), "--no-knee")
+    code, out, _ = run(capsys, "synthesize", "--from-fit", str(path), "--no-knee", "--quantize", "4096")
     assert code == 0
+    line = next(x for x in out.splitlines() if x.startswith("  band bound"))
+    observer_rad = float(line.split("|C e| <= ")[1].split(" rad")[0])
+    observer_counts = float(line.split("rad (")[1].split(" counts")[0])
+    assert observer_counts == pytest.approx(observer_rad / (2 * math.pi / 4096), rel=5e-3)  # counts of 4096
     assert "95 % interval of each parameter" in out and "band bound   ultimately" in out and "(proven)" in out
 
 

@@ -34,7 +34,8 @@ def add_band_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     parser.add_argument(
         "--band-plot", metavar="FILE.png", default=None,
-        help="with --from-fit: save the proven bounds against simulated runs over the band",
+        help="with --from-fit: save the proven bounds against simulated runs over the band "
+        "(the bounds are also given in counts of --quantize, default 20000, which needs no --rate here)",
     )  # fmt: skip
 
 

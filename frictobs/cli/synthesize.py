@@ -300,7 +300,13 @@ def run(args: argparse.Namespace) -> int:
         design, limited = _design(plant, args, cache)
         # with a torque limit: N chosen for it (no --poles), or the region of the given poles' N
         design, torque = torque_report_of(design, args, choose=args.poles is None)
-        lab = lab_report_of(design.problem, design.gains, args)
+        # with --from-fit, --quantize alone counts the band's bounds (no sampled check without --rate)
+        lab_args = (
+            args
+            if band is None or args.rate is not None
+            else argparse.Namespace(**{**vars(args), "quantize": None})
+        )
+        lab = lab_report_of(design.problem, design.gains, lab_args)
         refuse_if_sampled_fails(lab, what="the design is")
     except (InfeasibleError, CertificateError, SamplingError) as exc:
         if args.json:  # one object on stdout, so that scripts can read why
