@@ -76,8 +76,9 @@ def lambda_note(band) -> str:
 class BandReport:
     """What ``--from-fit`` adds to the summary and the JSON."""
 
-    def __init__(self, band, bound, candidates, sweep) -> None:
+    def __init__(self, band, bound, candidates, sweep, simulated=None) -> None:
         self.band, self.bound, self.candidates, self.sweep = band, bound, candidates, sweep
+        self.simulated = simulated or []  # (label, BandSweep) per candidate compensation
 
     def lines(self) -> list[str]:
         out = self.band.lines() + self.bound.lines()
@@ -92,6 +93,17 @@ class BandReport:
         )
         if self.sweep is not None:
             out += self.sweep.lines()
+        if self.simulated:
+            best = min(self.simulated, key=lambda x: x[1].worst_position)[0]
+            cells = [
+                f"{label}: {sw.worst_position:.3g}" + (f" ({sw.hunting} in a cycle)" if sw.hunting else "")
+                for label, sw in self.simulated
+            ]
+            out.append(
+                "  compensate   worst simulated |y| [rad] over the same band members per compensation ("
+                + ", ".join(cells)
+                + f"): smallest with {best} (simulated, not proven)"
+            )
         return out
 
     @property
@@ -115,6 +127,15 @@ class BandReport:
         }  # fmt: skip
         if self.sweep is not None:
             out["band_sweep"] = self.sweep.to_dict()
+        if self.simulated:
+            out["compensation_choice"]["simulated"] = [
+                {"compensation": label, "worst_position": sw.worst_position,
+                 "worst_observer": sw.worst_observer, "limit_cycles": sw.hunting}
+                for label, sw in self.simulated
+            ]  # fmt: skip
+            out["compensation_choice"]["best_simulated"] = min(
+                self.simulated, key=lambda x: x[1].worst_position
+            )[0]
         return out
 
 
@@ -128,4 +149,9 @@ def band_report_of(design, band, args: argparse.Namespace) -> BandReport:
         from frictobs.analysis.band_sweep import band_sweep
 
         sweep = band_sweep(design, band, bound, count=args.band_sweep)
+        simulated = [
+            (label, sweep if b is bound else band_sweep(design, band, b, count=args.band_sweep))
+            for label, b in candidates
+        ]
+        return BandReport(band, bound, candidates, sweep, simulated)
     return BandReport(band, bound, candidates, sweep)
