@@ -385,3 +385,27 @@ def test_issue21_item4_regression_pin_of_the_example_band(spread5):
     assert bound.level.eps == pytest.approx(0.00417, rel=1e-2)
     assert bound.observer_error == pytest.approx(5.86e-4, rel=0.05)
     assert bound.position_error == pytest.approx(0.0320, rel=0.05)
+
+
+def test_issue21_item4_cli_band_sweep_per_compensation_inside_its_proven_bound(capsys, tmp_path, fit_json):
+    path = tmp_path / "fit.json"
+    path.write_text(json.dumps(fit_json))
+    argv = (
+        "synthesize",
+        "--from-fit",
+        str(path),
+        "--band-spread",
+        "5",
+        "--no-knee",
+        "--band-sweep",
+        "1",
+        "--json",
+    )
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    choice = json.loads(out)["compensation_choice"]
+    proven = {c["compensation"]: c["position_error"] for c in choice["candidates"]}
+    assert [s["compensation"] for s in choice["simulated"]] == list(proven)
+    for s in choice["simulated"]:  # simulated (4 band members) inside the bound proven for that gain
+        assert 0 < s["worst_position"] <= proven[s["compensation"]]
+    assert choice["best_simulated"] in proven
