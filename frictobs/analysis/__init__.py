@@ -5,4 +5,6 @@
 * :mod:`~frictobs.analysis.sampled`: the sampled-data check at a loop rate.
 * :mod:`~frictobs.analysis.lab`: the lab report (noise, sampling, quantisation).
 * :mod:`~frictobs.analysis.tradeoff`: decay rate against noise gain, and its knee.
+* :mod:`~frictobs.analysis.mismatch`: proven ultimate bounds under compensation mismatch over a band.
+* :mod:`~frictobs.analysis.band_sweep`: simulated runs over a band against those bounds.
 """

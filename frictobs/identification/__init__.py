@@ -10,11 +10,13 @@ Modules: :mod:`.data` (CSV and synthetic experiments), :mod:`.model` (the fitted
 and its derivatives), :mod:`.fit` (least squares), :mod:`.uncertainty` (covariance, Huber's
 M-estimator, delta method), :mod:`.quality` (sign and identifiability checks),
 :mod:`.results` (:class:`BranchFit`, :class:`FrictionFit`), :mod:`.draw` (Monte Carlo
-models); the figures like Fig. 3 are in :mod:`frictobs.plotting.identification`.
+models), :mod:`.band` (the band of models a fit supports and its worst slope); the figures
+like Fig. 3 are in :mod:`frictobs.plotting.identification`.
 """
 
 from __future__ import annotations
 
+from frictobs.identification.band import FrictionBand, band_from_fit
 from frictobs.identification.data import (
     FrictionData,
     read_friction_csv,
@@ -30,8 +32,10 @@ __all__ = [
     "PARAMETERS",
     "UNITS",
     "BranchFit",
+    "FrictionBand",
     "FrictionData",
     "FrictionFit",
+    "band_from_fit",
     "draw_frictions",
     "fit_friction",
     "read_friction_csv",
