@@ -409,3 +409,23 @@ def test_issue21_item4_cli_band_sweep_per_compensation_inside_its_proven_bound(c
     for s in choice["simulated"]:  # simulated (4 band members) inside the bound proven for that gain
         assert 0 < s["worst_position"] <= proven[s["compensation"]]
     assert choice["best_simulated"] in proven
+
+
+def test_issue21_item4_free_delta_band_level_and_slope_against_brute_force():
+    data = read_friction_csv(str(EXAMPLE))
+    fit = json.loads(json.dumps(fit_friction(data.velocity, data.torque, delta="free", source="x").to_dict()))
+    band = band_from_fit(fit, coverage=0.95)
+    assert any(b.intervals["delta"][1] > b.intervals["delta"][0] for b in band.branches)
+    lam, _ = band.worst_slope()
+    level = mismatch_level(band)
+    hat = (as_dict(band.nominal.positive), as_dict(band.nominal.negative))
+    v = np.concatenate([np.geomspace(1e-7, 10.0, 3000), -np.geomspace(1e-7, 10.0, 3000)])
+    fvA = band.viscous_in_A
+    worst = 0.0
+    for m in band.corners()[::64] + band.sample(10, seed=8):
+        br = (as_dict(m.positive), as_dict(m.negative))
+        fv_gap = np.where(v > 0, br[0]["Fv"] - hat[0]["Fv"], br[1]["Fv"] - hat[1]["Fv"])
+        worst = max(worst, float(np.max(np.abs(force_ref(v, br, fvA) - force_ref(v, hat, fvA) - fv_gap * v))))
+        slope = min(min_slope_ref(br[0]), min_slope_ref(br[1])) - fvA
+        assert slope >= lam - 1e-6 * abs(lam)
+    assert worst <= level.d
