@@ -68,8 +68,9 @@ def band_of(args: argparse.Namespace):
 def lambda_note(band) -> str:
     nominal = band.element(band.nominal).sector_constant()
     return (
-        "the band's worst slope: the minimum over the band of each model's minimal slope, closed form at "
-        f"its corner Fs hi, Fc lo, vs lo, Fv lo (exact, monotone in the parameters); the fit's: {nominal:.6g}"
+        "the band's worst slope: the minimum over the band of each model's minimal slope, closed form "
+        "at its corner Fs hi, Fc lo, vs lo, Fv lo (exact, monotone in the parameters); "
+        f"the estimate's: {nominal:.6g}"
     )
 
 
