@@ -1,7 +1,10 @@
 """Design certified gains: L and k with maximal decay rate (KYP LMIs, Theorem 1) and N by
 pole placement (Theorem 2), re-verified with numpy independently of the solver.
 
-Without --plant the paper's 1-DOF arm (eq. 27, Table I) is used. The summary prints a
+Without --plant the paper's 1-DOF arm (eq. 27, Table I) is used. With --from-fit FIT.json the
+design is certified for the band of friction models the fit supports (lambda at the band's worst
+slope) and the summary adds the proven ultimate bounds of the observer and position errors when
+the compensation uses the fit's nominal model. The summary prints a
 supremum ("LMI supremum < X") only when it is proven (closed form or a re-checked dual
 certificate). Exit code 0 with a verified design, 1 when no design satisfies the limits (the
 message says which limit and what is proven about it; with --json one JSON object with the
@@ -13,6 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from frictobs.cli._band import add_band_arguments, band_of, band_report_of, lambda_note
 from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
 from frictobs.cli._flags import as_flags, option_flags
 from frictobs.cli._lab import (
@@ -81,6 +85,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "noise) is at most G, searched within --max-pole-radius and --max-k",
     )
     add_lab_arguments(parser)
+    add_band_arguments(parser)
     add_max_torque(parser)
     add_start(parser)
     parser.add_argument(
@@ -310,7 +315,10 @@ def _knee_line(knee, report=None) -> str:
 def run(args: argparse.Namespace) -> int:
     from frictobs.errors import CertificateError, InfeasibleError, SamplingError
 
-    plant = plant_with_limit(load_plant_arg(args.plant), args)
+    band = band_of(args)
+    if band is not None:
+        args.lam = band.worst_slope()[0]
+    plant = plant_with_limit(load_plant_arg(args.plant) if band is None else band.plant(), args)
     defaults = []
     if args.max_pole_radius == DEFAULT_RADIUS:
         defaults.append(f"--max-pole-radius {DEFAULT_RADIUS:g}")
@@ -318,7 +326,7 @@ def run(args: argparse.Namespace) -> int:
         defaults.append(f"--max-k {DEFAULT_K:g}")
     if args.poles is None:
         defaults.append("--poles -R/5*(1, 1.2, ...)")
-    lam_note, warning = _lambda_note(args, plant)
+    lam_note, warning = _lambda_note(args, plant) if band is None else (lambda_note(band), None)
     try:
         from frictobs.synthesis.solve import LMICache
 
@@ -326,7 +334,13 @@ def run(args: argparse.Namespace) -> int:
         design, limited = _design(plant, args, cache)
         # with a torque limit: N chosen for it (no --poles), or the region of the given poles' N
         design, torque = torque_report_of(design, args, choose=args.poles is None)
-        lab = lab_report_of(design.problem, design.gains, args)
+        # with --from-fit, --quantize alone counts the band's bounds (no sampled check without --rate)
+        lab_args = (
+            args
+            if band is None or args.rate is not None
+            else argparse.Namespace(**{**vars(args), "quantize": None})
+        )
+        lab = lab_report_of(design.problem, design.gains, lab_args)
         refuse_if_sampled_fails(lab, what="the design is")
     except (InfeasibleError, CertificateError, SamplingError) as exc:
         if args.json:  # one object on stdout, so that scripts can read why
@@ -367,12 +381,20 @@ def run(args: argparse.Namespace) -> int:
             out["knee"]["torque"] = knee_torque.to_dict()
     if knee_note is not None:
         out["knee_note"] = as_flags(knee_note)
+    band_report = None if band is None else band_report_of(design, band, args)
+    if band_report is not None:
+        out.update(band_report.to_dict())
     if args.out is not None:
         write_output(args.out, out, what="design file")
     if args.plot is not None:
         from frictobs.plotting.certificate import plot_design
 
         plot_design(design, path=args.plot)
+    if band_report is not None and args.band_plot is not None:
+        from frictobs.plotting.band import plot_band_bounds
+
+        count = 5 if args.band_sweep is None else args.band_sweep
+        plot_band_bounds(design, band, band_report.bound, count=count, path=args.band_plot)
     commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         print_json(out)
@@ -383,11 +405,18 @@ def run(args: argparse.Namespace) -> int:
     extra = [] if torque is None else torque.lines()
     extra += [as_flags(line) for line in lab.lines()] + ([] if implicit is None else implicit.lines())
     extra += [] if iss is None else iss.lines()
-    extra += [_knee_line(knee, knee_torque)] if knee is not None else []
+    extra += [] if band_report is None else band_report.lines()
+    if knee is not None:
+        extra.append(
+            _knee_line(knee, knee_torque)
+            + ("" if band is None else f"; add --from-fit {args.from_fit} and its band")
+        )
     extra += [f"  note         {as_flags(knee_note)}"] if knee_note is not None else []
     print("\n".join(lines[:at] + extra + lines[at:]))
     if args.out is not None:
         print(f"  wrote the design to {args.out}")
     if args.plot is not None:
         print(f"  wrote figure {args.plot}")
+    if band_report is not None and args.band_plot is not None:
+        print(f"  wrote figure {args.band_plot}")
     return 0
