@@ -296,20 +296,26 @@ def inclusion(fc: Any, a: float, b: float, ib: float, icr0: float, icr1: float) 
     return -s, -f
 
 
-def implicit_step(G, GB, GL, H, kv, N, fc, b, ib, icr0, icr1, theta, c, xh, y, u_prev, xo):
-    """One implicit sample (module docstring): writes xh+ into ``xo``, returns ``(N xh+, w, v)``.
+def implicit_step(
+    G, GB, GL, H, kv, N, fc, b, ib, icr0, icr1, theta, c, xh, y, u_prev, xo, rho_prev=0.0, rho=0.0
+):
+    """One implicit sample (module docstring): writes xh+ into ``xo``, returns ``(N xh+ + rho, w, v)``.
 
     ``G`` (n*n), ``GL`` (n*m) flat row-major, ``GB``, ``H``, ``N`` (n), ``kv`` (m), ``xh`` the
     observer state before the sample (n), ``y`` the sample's measurement (m), ``u_prev`` the
     torque held over the period just ended, ``theta`` of :class:`ImplicitMatrices`, ``c`` the
-    compensation gain; the sizes are read from ``H`` and ``kv``. The torque is ``N xh+ + w``.
+    compensation gain; the sizes are read from ``H`` and ``kv``. ``rho`` is this sample's
+    reference torque ``u_ff - N x_r`` and ``rho_prev`` the previous sample's
+    (:mod:`frictobs.controller.tracking`; both 0 when regulating to the origin). The torque is
+    ``N xh+ + rho + w``; the compensation held over the period just ended is
+    ``w_prev = u_prev - rho_prev - N xh``.
     """
     n = len(H)
     m = len(kv)
     a = 0.0
     for io in range(m):
         a += kv[io] * y[io]
-    wp = u_prev
+    wp = u_prev - rho_prev
     for j in range(n):
         wp -= N[j] * xh[j]
         acc = GB[j] * u_prev
@@ -324,6 +330,7 @@ def implicit_step(G, GB, GL, H, kv, N, fc, b, ib, icr0, icr1, theta, c, xh, y, u
     for j in range(n):
         xo[j] = xo[j] - GB[j] * f
         ulin += N[j] * xo[j]
+    ulin = ulin + rho
     if v == 0.0:
         w = wp + theta * (c * f - wp)
         hi = c * fc[0, FR_FS]

@@ -27,7 +27,7 @@ from frictobs.simulation._layout import (
     Stats,
 )
 from frictobs.simulation._prepare import Prepared
-from frictobs.simulation.metrics import Hunting, SimulationMetrics
+from frictobs.simulation.metrics import Hunting, SimulationMetrics, TrackingMetrics
 from frictobs.simulation.options import Window
 
 __all__ = ["metrics"]
@@ -73,6 +73,23 @@ def _hunting(p: Prepared, s: Stats, ranges: list[list[float]], window: Window, t
         encoder_flips=flips, counts_visited=counts, frequency=frequency, amplitude=amplitude,
         amplitude_measured=measured, amplitude_counts=amp_counts, torque_amplitude=torque_amp,
         velocity_estimate_amplitude=vh_amp,
+    )  # fmt: skip
+
+
+def _tracking(p: Prepared, s: Stats) -> TrackingMetrics | None:
+    """The tracking figures of a run with a reference (None without one)."""
+    if not p.loop.track:
+        return None
+    K, n = p.loop.K, p.n
+    flags = p.loop.ref[:K, n + 1]
+    moving = float(np.count_nonzero((flags == 1.0) | (flags == 3.0))) * p.loop.Ts
+    count = s.tr_samples
+    ref = p.reference
+    return TrackingMetrics(
+        reference=ref.source or ref.kind, max_error=s.tr_max,
+        rms_error=math.sqrt(s.tr_sum2 / count) if count > 0 else 0.0,
+        reversal_error=s.tr_rev_max if p.reversals > 0 else None, reversals=p.reversals,
+        reversal_window=ref.reversal_window, stuck_time=s.tr_stuck, moving_time=moving,
     )  # fmt: skip
 
 
@@ -124,5 +141,5 @@ def metrics(
         newton_max_iterations=int(s.newton_max_it), newton_failures=int(s.newton_fails), steps=int(s.steps),
         diverged=bool(s.diverged), diverged_at=s.t_end if s.diverged else None,
         torque_limit=None if math.isinf(p.loop.u_hi) else (p.loop.u_lo, p.loop.u_hi),
-        peak_torque_demanded=s.peak_demand, time_saturated=s.t_saturated,
+        peak_torque_demanded=s.peak_demand, time_saturated=s.t_saturated, tracking=_tracking(p, s),
     )  # fmt: skip

@@ -69,6 +69,11 @@ from frictobs.simulation._layout import (  # fmt: skip
     ST_T_LAST_OUT,
     ST_T_LAST_STICK,
     ST_T_SAT,
+    ST_TR_MAX,
+    ST_TR_N,
+    ST_TR_REV,
+    ST_TR_STUCK,
+    ST_TR_SUM2,
     ST_W_FLIPS,
     ST_W_FLIPS2,
     ST_W_REV,
@@ -154,6 +159,10 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     last_su, last_sv = int(ca[CA_LAST_SU]), int(ca[CA_LAST_SV])
     u_prev = ca[CA_U_PREV]
     st_dem, st_tsat = st[ST_PEAK_DEMAND], st[ST_T_SAT]
+    track, ref = loop.track, loop.ref
+    tr_max, tr_sum2, tr_n, tr_rev, tr_stuck = (
+        st[ST_TR_MAX], st[ST_TR_SUM2], st[ST_TR_N], st[ST_TR_REV], st[ST_TR_STUCK]
+    )  # fmt: skip
     zt = np.empty(nzs)
     pz = np.empty(nzs)
     zp = np.empty(nzs)
@@ -234,6 +243,14 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
         ulin = 0.0
         for j in range(n):
             ulin += N[j] * z[n + j]
+        # the reference torque rho = u_ff - N x_r of this sample (frictobs.controller.tracking)
+        rho = 0.0
+        rho_prev = 0.0
+        if track:
+            rho = ref[k, n]
+            if k > 0:
+                rho_prev = ref[k - 1, n]
+            ulin = ulin + rho
         if not sampled:
             for j in range(nzs):
                 acc = 0.0
@@ -246,7 +263,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
             # y_k and the torque held over the last period, the friction estimate set-valued
             ulin, fimp, vh = implicit_step(
                 loop.Gi, loop.GBi, loop.GLi, loop.Hi, kv, N, fc, imp[0], imp[1], imp[2], imp[3],
-                imp[4], comp_gain, z[n:], ym, u_prev, xo,
+                imp[4], comp_gain, z[n:], ym, u_prev, xo, rho_prev, rho,
             )  # fmt: skip
             for j in range(n):
                 z[n + j] = xo[j]
@@ -278,12 +295,14 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                 for j in range(n):
                     cx += C[io, j] * zp[j] - Cm[io, j] * zp[n + j]
                 vh += kv[io] * cx
+            ulc = ulc + rho
         w = 0.0
         if comp_on:
             w = fimp if loop.implicit else compensation(fc, vh, ulc, deadzone, comp_gain)
         ud = ulin + w
         u = saturate(ud, u_lo, u_hi)  # the applied torque; the observer is fed it too
         dsat = 0.0 if u == ud or u != u else u - ud  # the deficit sat(u) - u (0 without a limit)
+        dext = dsat + rho  # the torque through B beyond N xh + w: deficit and reference torque
         u_prev = u
         inp = u if sampled else w
         if k < K:
@@ -310,6 +329,18 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                 if in_win and last_sv != 0 and sv != last_sv:
                     w_vcross += 1
                 last_sv = sv
+            if track:
+                e = z[0] - ref[k, 0]  # the position's tracking error
+                ae = abs(e)
+                if ae > tr_max:
+                    tr_max = ae
+                tr_sum2 += e * e
+                tr_n += 1.0
+                fl = ref[k, n + 1]
+                if fl >= 2.0 and ae > tr_rev:
+                    tr_rev = ae
+                if (fl == 1.0 or fl == 3.0) and mode == 0:
+                    tr_stuck += Ts
             if in_win:
                 w_umin = min(w_umin, u)
                 w_umax = max(w_umax, u)
@@ -346,7 +377,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                     for jj in range(nzs):
                         acc += Phi[j, jj] * z[jj]
                 else:
-                    acc = pz[j] + Gam[j] * inp + Gamd[j] * dsat
+                    acc = pz[j] + Gam[j] * inp + Gamd[j] * dext
                 zt[j] = acc
                 vt += Ez[j] * acc
                 vold += Ez[j] * z[j]
@@ -424,9 +455,10 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                 newmode = 1 if b == 0 else -1
             else:
                 f = vt * igam  # stick: the force that keeps v+ = 0, inside [-Fs-, Fs+]
-            if newmode == 0 and mode == 0 and not explicit and dsat == 0.0:
+            if newmode == 0 and mode == 0 and not explicit and dsat == 0.0 and (sampled or rho == 0.0):
                 # persisting stick: the exact stuck dynamics z' = A_s z (u and f drop out,
-                # the velocity stays zero through the step, not only at its end)
+                # the velocity stays zero through the step, not only at its end; in continuous
+                # mode the observer's input B rho must be zero as well)
                 for j in range(nzs):
                     acc = 0.0
                     for jj in range(nzs):
@@ -481,7 +513,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                     acc += loop.Phio[j, jj] * z[n + jj]
                 for io in range(m):
                     acc += loop.Gamo[j, io] * ym[io]
-                xo[j] = acc + loop.GamBo[j] * dsat
+                xo[j] = acc + loop.GamBo[j] * dext
             for j in range(n):
                 z[n + j] = xo[j]
     st[ST_PEAK_U], st[ST_SUM_U2], st[ST_PEAK_Y] = st_peak, st_u2, st_peak_y
@@ -498,6 +530,13 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     ca[CA_LAST_SU], ca[CA_LAST_SV] = last_su, last_sv
     ca[CA_U_PREV] = u_prev
     st[ST_PEAK_DEMAND], st[ST_T_SAT] = st_dem, st_tsat
+    st[ST_TR_MAX], st[ST_TR_SUM2], st[ST_TR_N], st[ST_TR_REV], st[ST_TR_STUCK] = (
+        tr_max,
+        tr_sum2,
+        tr_n,
+        tr_rev,
+        tr_stuck,
+    )
     for io in range(m):
         rg[RG_YM_PREV, io] = yprev[io]
 

@@ -39,6 +39,8 @@ __all__ = [
     "NCARRY",
     "NRANGE",
     "NSTAT",
+    "REF_AFTER_REVERSAL",
+    "REF_MOVING",
     "Dims",
     "Loop",
     "Members",
@@ -80,7 +82,9 @@ class Loop(NamedTuple):
     Hi: np.ndarray  # (n,) Em - k Cm
     u_lo: float  # torque limit [N m] (frictobs.controller.saturation; -inf: none)
     u_hi: float  # (inf: none)
-    GamBo: np.ndarray  # (n,) observer response over one sample to the held saturation deficit (ZOH)
+    GamBo: np.ndarray  # (n,) observer response over one sample to the torque held through B (ZOH)
+    track: bool  # a reference is followed (frictobs.controller.tracking)
+    ref: np.ndarray  # (K + 1, n + 2) per sample: x_r (n), rho = u_ff - N x_r, flags (REF_*); (1, n + 2) off
 
 
 class Dims(NamedTuple):
@@ -171,6 +175,11 @@ class Stats(NamedTuple):
     w_flips2: float  # ... in its second half
     peak_demand: float  # max |u| demanded by the controller, before the torque limit [N m]
     t_saturated: float  # time the demand was beyond the torque limit [s]
+    tr_max: float  # max |p - p_r| over the samples (tracking) [rad]
+    tr_sum2: float  # sum of (p - p_r)^2 over the samples
+    tr_samples: float  # samples counted
+    tr_rev_max: float  # max |p - p_r| within the reversal window after a sign change of v_r
+    tr_stuck: float  # time the plant was stuck (v = 0) while v_r != 0 [s]
 
     @classmethod
     def of(cls, row: np.ndarray) -> Stats:
@@ -183,8 +192,13 @@ NSTAT = len(Stats._fields)
     ST_ENV_T, ST_FINAL_MODE, ST_NEWTON_MAX_IT, ST_NEWTON_FAILS, ST_STEPS, ST_DIVERGED, ST_T_END,
     ST_W_TRANSITIONS, ST_W_REV, ST_W_REV2, ST_W_T_FIRST_REV, ST_W_T_LAST_REV, ST_W_U_REV, ST_W_U_REV2,
     ST_W_U_T_FIRST, ST_W_U_T_LAST, ST_W_U_MIN, ST_W_U_MAX, ST_W_VH_CROSS, ST_W_VH_MIN, ST_W_VH_MAX,
-    ST_W_FLIPS, ST_W_FLIPS2, ST_PEAK_DEMAND, ST_T_SAT,
+    ST_W_FLIPS, ST_W_FLIPS2, ST_PEAK_DEMAND, ST_T_SAT, ST_TR_MAX, ST_TR_SUM2, ST_TR_N, ST_TR_REV,
+    ST_TR_STUCK,
 ) = range(NSTAT)  # fmt: skip
+
+#: Flags of a reference sample (the last column of ``Loop.ref``, summed): v_r != 0, and within the
+#: reversal window after a sign change of v_r.
+REF_MOVING, REF_AFTER_REVERSAL = 1.0, 2.0
 
 # -- loop state carried from one chunk to the next --------------------------------------------
 (

@@ -23,6 +23,8 @@ from frictobs._validate import as_finite
 from frictobs.controller.compensation import friction_rows
 from frictobs.controller.implicit import ImplicitMatrices, branch_margins, implicit_matrices
 from frictobs.controller.observer import loop_blocks, sampled_observer, sampled_observer_input
+from frictobs.controller.reference import Reference
+from frictobs.controller.tracking import sample_reference
 from frictobs.controller.zoh import transition, zoh
 from frictobs.errors import InputError, PlantFileError, StructureError
 from frictobs.model.friction import FrictionModel
@@ -32,7 +34,13 @@ from frictobs.simulation._friction import uniqueness
 from frictobs.simulation._layout import Dims, Loop, Members, Watch
 from frictobs.simulation.options import Compensation, Envelope, Integrator, Sampling, Window
 
-__all__ = ["Member", "Prepared", "prepare", "resolve_backend"]
+__all__ = ["FEEDBACKS", "Member", "Prepared", "prepare", "resolve_backend"]
+
+#: What the state feedback N acts on: ``"observer"`` the observer's estimate (eq. 12);
+#: ``"difference"`` the velocity-feedback-only controller of equal bandwidth (the comparison of
+#: tracking runs): the same N on ``[y_{k-1}, (y_{k-1} - y_{k-2}) / Ts] / c`` (position and its
+#: backward difference, one sample old like the sampled observer's state), no friction estimate.
+FEEDBACKS = ("observer", "difference")
 
 #: The divergence bound is finite, so that an overflow to inf is caught as well.
 _ZMAX = sys.float_info.max
@@ -68,6 +76,9 @@ class Prepared:
     backend: str
     n: int
     m: int
+    reference: Reference | None = None
+    reversals: int = 0  # sign changes of v_r among the samples
+    feedback: str = "observer"
 
 
 def resolve_backend(backend: str) -> str:
@@ -171,19 +182,19 @@ def _key(*arrays: np.ndarray) -> tuple:
 
 
 def _member_matrices(
-    mem: Member, model: Plant, gains: Gains, h: float, sampled: bool, explicit: bool
+    mem: Member, model: Plant, gains: Gains, h: float, sampled: bool, explicit: bool, through_b: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
-    """Phi, Gam (flattened), Phis, E B and the deficit's column Gamd of one member's plant over
-    one substep."""
+    """Phi, Gam (flattened), Phis, E B and the column Gamd of a torque through B (the saturation
+    deficit, the reference torque; zeros unless ``through_b``) of one member's plant over one
+    substep."""
     p = mem.plant
     arrays = (p.A, p.B, p.E) if sampled else (p.A, p.B, p.C, p.E, model.A, model.B, model.C, gains.L, gains.N)
-    limited = model.max_torque is not None  # the deficit's column (zeros without a limit)
-    key = ("plant step", float(h), bool(sampled), bool(explicit), limited, *_key(*arrays))
-    return _held(key, lambda: _member_step(mem, model, gains, h, sampled, explicit))
+    key = ("plant step", float(h), bool(sampled), bool(explicit), bool(through_b), *_key(*arrays))
+    return _held(key, lambda: _member_step(mem, model, gains, h, sampled, explicit, through_b))
 
 
 def _member_step(
-    mem: Member, model: Plant, gains: Gains, h: float, sampled: bool, explicit: bool
+    mem: Member, model: Plant, gains: Gains, h: float, sampled: bool, explicit: bool, through_b: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
     A, B, E = mem.plant.A, mem.plant.B, mem.plant.E
     EB = float((E @ B).item())
@@ -200,7 +211,7 @@ def _member_step(
     Phi, Gam = zoh(Az, Bz, h, explicit=explicit)
     Phis = transition(Ast, h, explicit=explicit)
     Gamd = np.zeros(Gam.size)
-    if not sampled and model.max_torque is not None:  # the deficit sat(u) - u enters plant and observer
+    if not sampled and through_b:  # the deficit sat(u) - u and rho enter plant and observer
         Gamd = zoh(Az, np.vstack([B, model.B]), h, explicit=explicit)[1].ravel()
     return Phi, Gam.ravel(), Phis, EB, Gamd
 
@@ -213,6 +224,7 @@ def _members(
     sampled: bool,
     explicit: bool,
     implicit: ImplicitMatrices | None = None,
+    through_b: bool = False,
 ) -> Members:
     Phi, Gam, gam, Phis, fr, fc, crow, imp, Gamd = [], [], [], [], [], [], [], [], []
     # per plant and per friction model object, built once (the members of a batch share them)
@@ -223,7 +235,7 @@ def _members(
     for i, mem in enumerate(members):
         key = id(mem.plant)
         if key not in plants:
-            P, G, S, EB, Gd = _member_matrices(mem, model, gains, h, sampled, explicit)
+            P, G, S, EB, Gd = _member_matrices(mem, model, gains, h, sampled, explicit, through_b)
             Ez = np.concatenate([mem.plant.E.ravel(), np.zeros(0 if sampled else mem.plant.n)])
             g = float(Ez @ G)
             if g <= 0:
@@ -255,6 +267,29 @@ def _members(
         fr=c(np.stack(fr)), fc=c(np.stack(fc)), crow=c(np.stack(crow)), imp=c(np.stack(imp)),
         Gamd=c(np.stack(Gamd)),
     )  # fmt: skip
+
+
+def _reference_rows(
+    reference: Reference, model: Plant, N: np.ndarray, K: int, Ts: float
+) -> tuple[np.ndarray, int]:
+    """The kernel's reference rows (K + 1, n + 2): x_r, rho and the flags at t_k = k Ts, and the
+    number of sign changes of v_r."""
+    from frictobs.simulation._layout import REF_AFTER_REVERSAL, REF_MOVING
+
+    smp = sample_reference(reference, model, N.ravel(), np.arange(K + 1) * Ts)
+    flags = REF_MOVING * smp.moving + REF_AFTER_REVERSAL * smp.after_reversal
+    return np.column_stack([smp.xr, smp.rho, flags]), smp.reversals
+
+
+def _difference(model: Plant, Ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """(Phi, Gam) of the backward difference xh_{k+1} = [y_k / c, (y_k / c - xh_k[0]) / Ts]."""
+    from frictobs.controller.tracking import check_tracking_plant
+
+    check_tracking_plant(model)
+    c0 = float(model.C[0, 0])
+    Phi = np.array([[0.0, 0.0], [-1.0 / Ts, 0.0]])
+    Gam = np.array([[1.0 / c0], [1.0 / (c0 * Ts)]])
+    return Phi, Gam
 
 
 def _scale(z0: np.ndarray, model: Plant, gains: Gains, friction: FrictionModel) -> float:
@@ -310,10 +345,17 @@ def prepare(
     window: Window,
     envelope: Envelope | None,
     caveats: Sequence[str] = (),
+    reference: Reference | None = None,
+    feedback: str = "observer",
 ) -> Prepared:
     """Check a run and discretise it (plant and observer together in continuous mode, ``z = [x;
     xh]`` with ``A_z = [[A, B N], [L C, Am + Bm N - L Cm]]``; plant over a substep and observer
-    over a sample when sampled); ``caveats`` are further reasons not to check the envelope."""
+    over a sample when sampled); ``caveats`` are further reasons not to check the envelope.
+
+    ``reference`` is sampled at the controller's samples (every step in continuous mode) into
+    the reference state and the reference torque (:mod:`frictobs.controller.tracking`);
+    ``feedback="difference"`` replaces the observer by the backward difference of the
+    measurement (:data:`FEEDBACKS`)."""
     _check_model(plant, model, gains)
     for mem in members:
         if mem.friction is None:
@@ -340,13 +382,31 @@ def prepare(
                 "use `scheme` = zoh for the dead-zone remedy"
             )
         imp = implicit_matrices(model.A, model.B, model.C, model.E, gains.L, gains.k, Ts)
-    mb = _members(members, model, gains, h, sampled, explicit, imp)
+    if feedback not in FEEDBACKS:
+        raise InputError(f"feedback must be one of {list(FEEDBACKS)}, received {feedback!r}")
+    difference = feedback == "difference"
+    if difference and (not sampled or imp is not None):
+        raise InputError(
+            "feedback 'difference' (the velocity-feedback-only controller) is a sampled ZOH controller: "
+            "give a rate and scheme 'zoh'"
+        )
+    if difference and compensation.enabled:
+        raise InputError("feedback 'difference' has no friction estimate: run it without compensation")
+    track = reference is not None
+    through_b = track or model.max_torque is not None
+    mb = _members(members, model, gains, h, sampled, explicit, imp, through_b)
     N = gains.N
     GamBo = np.zeros(n)
-    if sampled:
+    ref = np.zeros((1, n + 2))
+    reversals = 0
+    if track:
+        ref, reversals = _reference_rows(reference, model, N, K, Ts)
+    if difference:
+        Phio, Gamo = _difference(model, Ts)
+    elif sampled:
         key = ("observer", float(Ts), bool(explicit), *_key(model.A, model.B, model.C, gains.L, gains.N))
         Phio, Gamo = _held(key, lambda: sampled_observer(model, gains, Ts, explicit=explicit))
-        if model.max_torque is not None:
+        if through_b:
             GamBo = _held(
                 ("observer input", *key[1:]),
                 lambda: (sampled_observer_input(model, gains, Ts, explicit=explicit),),
@@ -365,9 +425,11 @@ def prepare(
         Cm=c(model.C), Em=c(model.E.ravel()), N=c(N.ravel()), kv=c(gains.k), comp_on=compensation.enabled,
         comp_gain=compensation.gain, deadzone=compensation.deadzone, explicit=explicit, q=sampling.quantum,
         has_noise=sampling.noise > 0, implicit=imp is not None, Gi=c(Gi), GBi=c(GBi), GLi=c(GLi), Hi=c(Hi),
-        u_lo=u_lo, u_hi=u_hi, GamBo=c(GamBo),
+        u_lo=u_lo, u_hi=u_hi, GamBo=c(GamBo), track=track, ref=c(ref),
     )  # fmt: skip
     reasons = list(caveats)
+    if difference:
+        reasons.append("velocity by backward difference, no observer")
     for mem in members:
         for r in envelope_reasons(mem.plant, mem.friction, model, sampling, compensation, mem.compensator):
             if r not in reasons:
@@ -396,5 +458,6 @@ def prepare(
         loop=loop, dims=Dims((0,) * n, (0,) * m, (0,) * Ez.size), members=mb, watch=watch, z0=z0,
         mode0=np.sign(v0), bound0=alpha_e0, T=T_eff, T_requested=T_req, window=length,
         window_start=T_eff - length, env_caveat=caveat, envelope=envelope, scale=scale,
-        backend=resolve_backend(integrator.backend), n=n, m=m,
+        backend=resolve_backend(integrator.backend), n=n, m=m, reference=reference, reversals=reversals,
+        feedback=feedback,
     )  # fmt: skip

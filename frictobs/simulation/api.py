@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from frictobs._validate import MAX_ENTRY, as_count, as_positive, as_vector, check_magnitude
+from frictobs.controller.reference import Reference
 from frictobs.errors import CertificateError, InputError
 from frictobs.model.friction import FrictionModel, StribeckBranch
 from frictobs.model.paper import FIG4_T, FIG4_X0, FIG4_XHAT0, NOMINAL_K, NOMINAL_L, NOMINAL_N
@@ -50,11 +51,17 @@ MAX_INITIAL = MAX_ENTRY  # the entry bound of the plant's matrices
 MAX_MODELS = 10**6
 
 
-def initial_state(plant: Plant, x0: Any = None, xhat0: Any = None) -> np.ndarray:
+def initial_state(
+    plant: Plant, x0: Any = None, xhat0: Any = None, *, reference: Reference | None = None
+) -> np.ndarray:
     """``[x0; xh0]``; each defaults to the Fig. 4 experiment's for a plant with 2 states
-    (x(0) = [-1.57, 0], xh(0) = [-1.5, 0]) and must be given otherwise."""
+    (x(0) = [-1.57, 0], xh(0) = [-1.5, 0]) and must be given otherwise; with a ``reference``
+    both default to the reference's start ``[p_r, v_r]`` (the origin for a step)."""
     out = []
-    for name, value, default in (("x0", x0, FIG4_X0), ("xhat0", xhat0, FIG4_XHAT0)):
+    d_x0, d_xh0 = FIG4_X0, FIG4_XHAT0
+    if reference is not None and plant.n == 2:
+        d_x0 = d_xh0 = list(reference.start())
+    for name, value, default in (("x0", x0, d_x0), ("xhat0", xhat0, d_xh0)):
         if value is None:
             if plant.n != 2:
                 raise InputError(
@@ -95,20 +102,23 @@ def _setup(
         x0=z0[: p.n].tolist(), xhat0=z0[p.n :].tolist(), backend=p.backend, record_every=stride,
         max_steps=i.max_steps, divergence_bound=p.watch.zmax, envelope_caveat=p.env_caveat,
         certified=certified, certificate_failures=tuple(failures), scheme=s.scheme if s.sampled else None,
+        reference=None if p.reference is None else p.reference.to_dict(), feedback=p.feedback,
     )  # fmt: skip
 
 
 def _single(
     plant: Plant, gains: Gains, *, model: Plant | None, z0: np.ndarray, T: float, options: dict[str, Any],
     recording: Recording, envelope: Envelope | None, progress: Any, certified: bool | None = None,
-    failures: Sequence[str] = (), caveats: Sequence[str] = (),
+    failures: Sequence[str] = (), caveats: Sequence[str] = (), reference: Reference | None = None,
+    feedback: str = "observer",
 ) -> SimulationResult:  # fmt: skip
     model = plant if model is None else model  # plant: checked by the callers (as_plant)
     comp = _compensator(options["compensation"], model, plant)
     member = Member(plant=plant, friction=plant.friction, compensator=comp)
     p = prepare(
-        plant, gains, [member], model=model, z0=z0, T=T, envelope=envelope, caveats=caveats, **options
-    )
+        plant, gains, [member], model=model, z0=z0, T=T, envelope=envelope, caveats=caveats,
+        reference=reference, feedback=feedback, **options,
+    )  # fmt: skip
     stride = recording.stride(p.loop.K)
     rec = _driver.new_record(p.n, p.m, recorded_count(p.loop.K, stride), stride)
     s = options["sampling"]
@@ -121,8 +131,20 @@ def _single(
         t=rec.t[:R], x=x, xhat=xhat, y=x @ plant.C.T, y_meas=rec.ym[:R], u=rec.u[:R], friction=rec.f[:R],
         v_hat=rec.vh[:R], mode=rec.mode[:R],
         metrics=metrics(p, out.stats[0], out.ranges[0], out.z[0], options["window"]), setup=setup,
-        E=plant.E.ravel().copy(), C=plant.C.copy(),
+        E=plant.E.ravel().copy(), C=plant.C.copy(), x_ref=_recorded_reference(p, rec.t[:R]),
     )  # fmt: skip
+
+
+def _recorded_reference(p: Prepared, t: np.ndarray) -> np.ndarray | None:
+    """x_r at the recorded times (rows of the kernel's reference, k = t / Ts), None without one."""
+    if not p.loop.track:
+        return None
+    k = np.minimum(np.rint(t / p.loop.Ts).astype(np.int64), p.loop.K)
+    return p.loop.ref[k, : p.n].copy()
+
+
+def _reference(reference: Any) -> Reference | None:
+    return None if reference is None else Reference.parse(reference)
 
 
 def _options(sampling: Any, integrator: Any, compensation: Any, window: Any) -> dict[str, Any]:
@@ -149,6 +171,8 @@ def simulate(
     window: Window | None = None,
     envelope: Envelope | None = None,
     progress: _driver.Progress | None = None,
+    reference: Reference | str | None = None,
+    feedback: str = "observer",
 ) -> SimulationResult:
     """Simulate the closed loop of eq. (9)-(12) with set-valued friction.
 
@@ -178,6 +202,17 @@ def simulate(
         no remedies); otherwise ``metrics.envelope_not_checked`` says why.
     progress : callable, optional
         ``progress(done, total)`` in integration steps, after every chunk (~0.04 s).
+    reference : Reference or str, optional
+        A trajectory to follow (:class:`~frictobs.controller.reference.Reference`, or its text
+        ``step:A``, ``ramp:V``, ``scurve:A,V,ACC``, ``triangle:A,V`` or a CSV file): the control
+        is ``u = N (xh - x_r) + u_ff + c F(v_hat)`` (:mod:`frictobs.controller.tracking`), the
+        reference sampled at the controller's samples (every step in continuous mode);
+        ``x0`` and ``xhat0`` default to its start. ``metrics.tracking`` holds the tracking
+        error. None: regulation to the origin.
+    feedback : {"observer", "difference"}
+        What N acts on: the observer's estimate, or (``"difference"``, sampled ZOH without
+        compensation) the position and its backward difference, the velocity-feedback-only
+        controller of equal bandwidth (:data:`frictobs.simulation._prepare.FEEDBACKS`).
 
     Returns
     -------
@@ -196,11 +231,13 @@ def simulate(
     displacement the static friction causes through the loop), or is not finite.
     """
     plant = as_plant("plant", plant)
-    z0 = initial_state(plant, x0, xhat0)
+    ref = _reference(reference)
+    z0 = initial_state(plant, x0, xhat0, reference=ref)
     env = None if envelope is None else _option("envelope", envelope, Envelope)
     return _single(
         plant, gains, model=model, z0=z0, T=T, options=_options(sampling, integrator, compensation, window),
         recording=_option("recording", recording, Recording), envelope=env, progress=progress,
+        reference=ref, feedback=feedback,
     )  # fmt: skip
 
 
@@ -226,6 +263,8 @@ def simulate_design(
     envelope: bool = True,
     uncertified: bool = False,
     progress: _driver.Progress | None = None,
+    reference: Reference | str | None = None,
+    feedback: str = "observer",
 ) -> SimulationResult:
     """Simulate a :class:`frictobs.synthesis.design.Design` (the gains of ``frictobs synthesize``).
 
@@ -239,7 +278,8 @@ def simulate_design(
     the design's plant), so an unstable one is refused like a failing design. With
     ``envelope=True`` the certificate's alpha and beta are checked along the run (eq. 15) when
     Theorem 1's assumptions hold. ``x0`` and ``xhat0`` default to the Fig. 4 experiment's for a
-    2-state plant (as ``frictobs simulate``); other keywords are those of :func:`simulate`.
+    2-state plant (as ``frictobs simulate``), or to the start of a ``reference``; other
+    keywords (``reference``, ``feedback``) are those of :func:`simulate`.
     """
     from frictobs.synthesis.design import Design
 
@@ -266,11 +306,13 @@ def simulate_design(
             "simulate it anyway with `uncertified`, marked as uncertified"
         )
     env = Envelope(alpha=design.alpha, beta=design.beta) if envelope else None
+    ref = _reference(reference)
     return _single(
-        sim, gains, model=model, z0=initial_state(model, x0, xhat0), T=T,
+        sim, gains, model=model, z0=initial_state(model, x0, xhat0, reference=ref), T=T,
         options=_options(sampling, integrator, compensation, window),
         recording=_option("recording", recording, Recording), envelope=env, progress=progress,
         certified=passed, failures=failures, caveats=() if passed else ["the design failed its re-check"],
+        reference=ref, feedback=feedback,
     )  # fmt: skip
 
 

@@ -11,7 +11,7 @@ from typing import Any
 
 from frictobs.simulation.text import num
 
-__all__ = ["METRIC_UNITS", "Hunting", "SimulationMetrics"]
+__all__ = ["METRIC_UNITS", "Hunting", "SimulationMetrics", "TrackingMetrics"]
 
 #: Units of the metrics (the arm's: y in rad, v in rad/s, u in N m).
 METRIC_UNITS = {
@@ -22,8 +22,65 @@ METRIC_UNITS = {
     "hunting.frequency": "Hz", "hunting.amplitude": "rad", "hunting.amplitude_measured": "rad",
     "hunting.amplitude_counts": "counts", "hunting.torque_amplitude": "N m",
     "hunting.velocity_estimate_amplitude": "rad/s", "peak_torque_demanded": "N m", "time_saturated": "s",
-    "torque_limit": "N m",
+    "torque_limit": "N m", "tracking.max_error": "rad", "tracking.rms_error": "rad",
+    "tracking.reversal_error": "rad", "tracking.reversal_window": "s", "tracking.stuck_time": "s",
+    "tracking.moving_time": "s",
 }  # fmt: skip
+
+
+@dataclass(frozen=True)
+class TrackingMetrics:
+    """How well a run followed its reference (the position error ``e = p - p_r`` at the samples).
+
+    Measured (simulated), not bounds: over the samples ``t_k < T`` of the run.
+
+    Attributes
+    ----------
+    reference : str
+        The reference followed (its text, e.g. ``scurve:0.5,0.5,2``).
+    max_error : float
+        ``max_k |e_k|`` [rad].
+    rms_error : float
+        ``sqrt(mean_k e_k^2)`` [rad].
+    reversal_error : float or None
+        ``max |e_k|`` within ``reversal_window`` after each sign change of v_r (the quadrant
+        glitch) [rad]; None when v_r does not change sign.
+    reversals : int
+        Sign changes of v_r in the run.
+    reversal_window : float
+        [s].
+    stuck_time : float
+        Time the plant was stuck (v = 0) while ``v_r != 0`` [s].
+    moving_time : float
+        Time with ``v_r != 0`` [s].
+    """
+
+    reference: str
+    max_error: float
+    rms_error: float
+    reversal_error: float | None
+    reversals: int
+    reversal_window: float
+    stuck_time: float
+    moving_time: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def lines(self) -> list[str]:
+        """Readable lines (simulated figures)."""
+        rev = (
+            "no velocity reversal"
+            if self.reversal_error is None
+            else f"{num(self.reversal_error, '.3e')} rad (max |e| within {num(self.reversal_window)} s after "
+            f"each of {self.reversals} reversals of v_r)"
+        )
+        return [
+            f"tracking {self.reference} (simulated):",
+            f"  error max / RMS           {num(self.max_error, '.3e')} / {num(self.rms_error, '.3e')} rad",
+            f"  error at reversals        {rev}",
+            f"  stuck while v_r != 0      {num(self.stuck_time)} s of {num(self.moving_time)} s",
+        ]
 
 
 @dataclass(frozen=True)
@@ -157,6 +214,8 @@ class SimulationMetrics:
         ``max |u|`` the controller demanded before the limit [N m] (``peak_torque`` is applied).
     time_saturated : float
         Time during which the demand was beyond the limit [s] (0: never saturated).
+    tracking : TrackingMetrics or None
+        A run that followed a reference: its tracking figures (None: regulation to the origin).
     """
 
     steady_state_error: float
@@ -194,6 +253,7 @@ class SimulationMetrics:
     torque_limit: tuple[float, float] | None = None
     peak_torque_demanded: float = 0.0
     time_saturated: float = 0.0
+    tracking: TrackingMetrics | None = None
 
     @property
     def saturated(self) -> bool:
@@ -244,6 +304,8 @@ class SimulationMetrics:
             f"limit cycle                 {lc}",
             f"hunting                     {self.hunting.summary(self.window)}",
         ]
+        if self.tracking is not None:
+            lines.extend(self.tracking.lines())
         if self.envelope_ratio is not None:
             lines.append(
                 f"observer envelope (eq. 15)  max |e|/bound = {num(self.envelope_ratio)} "

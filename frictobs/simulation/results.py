@@ -63,6 +63,8 @@ class SimulationSetup:
     certified: bool | None
     certificate_failures: tuple[str, ...] = ()
     scheme: str | None = None  # the sampled controller's step ("zoh", "implicit"); None: continuous
+    reference: dict | None = None  # the reference followed (Reference.to_dict); None: regulation
+    feedback: str = "observer"  # what N acts on ("observer"; "difference": velocity-feedback-only)
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
@@ -106,6 +108,8 @@ class SimulationResult:
         0 stick, +1 / -1 sliding with positive / negative velocity.
     metrics : SimulationMetrics
     setup : SimulationSetup
+    x_ref : (R, n) array or None
+        The reference state x_r at the recorded samples (None: regulation to the origin).
     """
 
     t: np.ndarray
@@ -121,6 +125,14 @@ class SimulationResult:
     setup: SimulationSetup
     E: np.ndarray = field(repr=False)
     C: np.ndarray = field(repr=False)
+    x_ref: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def tracking_error(self) -> np.ndarray:
+        """Position error p - p_r at the recorded samples [rad] (a run with a reference)."""
+        if self.x_ref is None:
+            raise AttributeError("tracking_error: the run followed no reference")
+        return self.x[:, 0] - self.x_ref[:, 0]
 
     @property
     def e(self) -> np.ndarray:
@@ -151,6 +163,8 @@ class SimulationResult:
                 "y_meas": self.y_meas.tolist(), "u": self.u.tolist(), "friction": self.friction.tolist(),
                 "v_hat": self.v_hat.tolist(), "mode": self.mode.tolist(),
             }  # fmt: skip
+            if self.x_ref is not None:
+                out["series"]["x_ref"] = self.x_ref.tolist()
         return out
 
     def csv_header(self) -> list[str]:
