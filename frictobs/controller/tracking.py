@@ -29,8 +29,8 @@ stated here (it is measured: :mod:`frictobs.simulation.metrics`).
 
 :func:`reference_torque` is plain scalar code: the simulator computes the same sums per sample
 (:func:`reference_torques`, the same operations elementwise),
-:class:`~frictobs.controller.discrete.DiscreteController` calls it at each step, and the C header writes them in the same order, so that the three agree
-bit for bit.
+:class:`~frictobs.controller.discrete.DiscreteController` calls it at each step, and the C
+header writes them in the same order, so that the three agree bit for bit.
 """
 
 from __future__ import annotations
