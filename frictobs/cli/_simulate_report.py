@@ -17,11 +17,16 @@ REMEDY_SCOPE = (
 )
 
 
-def write_outputs(args: argparse.Namespace, result: Any, other: Any) -> None:
-    """Write --csv, --plot and --envelope-plot (each atomically) after the runs."""
+def write_outputs(args: argparse.Namespace, result: Any, other: Any, velocity_only: Any = None) -> None:
+    """Write --csv, --plot and --envelope-plot (each atomically) after the runs (a run with a
+    reference: the tracking figure of every run)."""
     if args.csv is not None:
         result.write_csv(args.csv)
-    if args.plot is not None:
+    if args.plot is not None and result.x_ref is not None:
+        from frictobs.plotting.simulation import plot_tracking
+
+        plot_tracking([r for r in (result, other, velocity_only) if r is not None], path=args.plot)
+    elif args.plot is not None:
         from frictobs.plotting.simulation import plot_response
 
         plot_response(result, other, path=args.plot)
@@ -60,10 +65,26 @@ def _certificate(s: Any) -> str:
     return s.uncertified
 
 
-def text_report(args: argparse.Namespace, result: Any, other: Any) -> str:
+def _run_name(r: Any) -> str:
+    if r.setup.feedback == "difference":
+        return "velocity-feedback-only (backward difference, same N)"
+    return f"{'with' if r.setup.compensation else 'without'} compensation"
+
+
+def _tracking_line(r: Any) -> str:
+    t = r.metrics.tracking
+    rev = "" if t.reversal_error is None else f", at reversals {num(t.reversal_error, '.3e')} rad"
+    return (
+        f"  compared     {_run_name(r)}: tracking error max / RMS {num(t.max_error, '.3e')} / "
+        f"{num(t.rms_error, '.3e')} rad{rev}, stuck {num(t.stuck_time)} s, "
+        f"peak torque {num(r.metrics.peak_torque)} N m"
+    )
+
+
+def text_report(args: argparse.Namespace, result: Any, other: Any, velocity_only: Any = None) -> str:
     s, m = result.setup, result.metrics
     lines = [
-        f"frictobs simulate: {s.plant}, {'with' if s.compensation else 'without'} compensation",
+        f"frictobs simulate: {s.plant}, {_run_name(result)}",
         f"  set-up       {_duration(s)}, dt = {num(s.dt)} s, {_mode(s)}",
         f"  gains        k = {nums(s.k)}   L = {nums(s.L)}   N = {nums(s.N)}",
         f"  initial      x0 = {nums(s.x0)}   xhat0 = {nums(s.xhat0)}",
@@ -85,7 +106,13 @@ def text_report(args: argparse.Namespace, result: Any, other: Any) -> str:
             f"  divergence   |[x; xh]|_inf left the bound {num(s.divergence_bound)} (1e6 times the initial "
             "scale: the larger of |[x0; xh0]| and the static friction's displacement through the loop)"
         )
-    if other is not None:
+    if result.metrics.tracking is not None:
+        lines += [_tracking_line(r) for r in (other, velocity_only) if r is not None]
+        lines.append(
+            "  tracking     the observer error e = x - xh does not depend on the reference (eq. 13 has "
+            "no u); the tracking errors are simulated, not bounds"
+        )
+    elif other is not None:
         om = other.metrics
         lines.append(
             f"  compared     {'with' if other.setup.compensation else 'without'} compensation: "
@@ -108,7 +135,7 @@ def text_report(args: argparse.Namespace, result: Any, other: Any) -> str:
     return "\n".join(lines)
 
 
-def json_report(args: argparse.Namespace, result: Any, other: Any) -> dict:
+def json_report(args: argparse.Namespace, result: Any, other: Any, velocity_only: Any = None) -> dict:
     from frictobs.simulation.metrics import METRIC_UNITS
 
     s, m = result.setup, result.metrics
@@ -124,7 +151,10 @@ def json_report(args: argparse.Namespace, result: Any, other: Any) -> dict:
             "scope": REMEDY_SCOPE,
         }
     if other is not None:
-        out["compared"] = {"compensation": other.setup.compensation, **other.metrics.to_dict()}
+        out["compared"] = {"compensation": other.setup.compensation, "feedback": other.setup.feedback,
+                           **other.metrics.to_dict()}  # fmt: skip
+    if velocity_only is not None:
+        out["velocity_feedback_only"] = velocity_only.metrics.to_dict()
     if m.envelope_not_checked:
         out["envelope_not_checked"] = m.envelope_not_checked
     for key, path in (("plot", args.plot), ("envelope_plot", args.envelope_plot), ("csv", args.csv)):

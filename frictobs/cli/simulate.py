@@ -8,8 +8,12 @@ counts. --design takes the JSON of `frictobs synthesize --json` (gains, compensa
 the eq. (15) envelope to check), re-checked on load; --plant then replaces the simulated
 plant. --compensation-gain and --deadzone are lab remedies against hunting (outside Theorem
 1). --plot writes a Fig. 4-like figure with and without compensation, --envelope-plot the
-observer error against eq. (15). Exit code 0; 1 if the run diverged or the design fails its
-re-check; 2 on bad input; 130 when interrupted (no file is written then).
+observer error against eq. (15). --reference follows a trajectory (step, ramp, S-curve,
+triangle or a CSV file) with feedforward, u = N (xh - x_r) + u_ff + F(v_hat), and reports the
+tracking error; --compare (implied by --plot with a reference) also runs it without
+compensation and with the velocity-feedback-only controller of equal bandwidth. Exit code 0;
+1 if the run diverged or the design fails its re-check; 2 on bad input; 130 when interrupted (no
+file is written then).
 """
 
 from __future__ import annotations
@@ -96,7 +100,54 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from frictobs.cli._torque import add_max_torque
 
     add_max_torque(parser)
+    add_reference_arguments(parser)
+    add = parser.add_argument
+    add(
+        "--velocity-feedback-only",
+        action="store_true",
+        help="the comparison controller of equal bandwidth: the same N on the measured position and its "
+        "backward difference (one sample old, as the observer's state), no observer, no compensation "
+        "(needs --rate)",
+    )
+    add(
+        "--compare",
+        action="store_true",
+        help="with --reference: also run without compensation and --velocity-feedback-only (with "
+        "--rate), and report their tracking errors (implied by --plot)",
+    )
     _add_compensation_and_output_arguments(parser)
+
+
+def add_reference_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--reference SPEC`` and ``--reversal-window S`` (simulate, sweep)."""
+    from frictobs.controller.reference import DEFAULT_REVERSAL_WINDOW
+
+    add = parser.add_argument
+    add(
+        "--reference",
+        metavar="SPEC",
+        default=None,
+        help="follow a reference with feedforward: step:A | ramp:V | scurve:A,V,ACC (a move of A rad, "
+        "velocity <= V, acceleration ACC) | triangle:A,V (position between -A and A at speed V: "
+        "velocity reversals) | FILE.csv (t, x_r [, v_r, a_r]); x0 and xhat0 default to its start",
+    )
+    add(
+        "--reversal-window",
+        type=finite_float,
+        metavar="SECONDS",
+        default=DEFAULT_REVERSAL_WINDOW,
+        help=f"window after each velocity reversal of the reference in which the error at reversals is "
+        f"measured [s] (default {DEFAULT_REVERSAL_WINDOW:g})",
+    )
+
+
+def parse_reference(args: argparse.Namespace):
+    """The Reference of ``args.reference`` (None without one)."""
+    if getattr(args, "reference", None) is None:
+        return None
+    from frictobs.controller.reference import Reference
+
+    return Reference.parse(args.reference, reversal_window=args.reversal_window)
 
 
 def add_scheme_argument(parser: argparse.ArgumentParser) -> None:
@@ -171,7 +222,7 @@ def load_checked_design(path: str, *, uncertified: bool):
     return load_design(path, recheck=not uncertified)
 
 
-def _options(args: argparse.Namespace, *, compensation: bool) -> dict:
+def _options(args: argparse.Namespace, *, compensation: bool, feedback: str = "observer") -> dict:
     from frictobs.simulation import Compensation, Integrator, Recording, Sampling
 
     integ = {"dt": args.dt} if args.dt is not None else {}
@@ -186,19 +237,22 @@ def _options(args: argparse.Namespace, *, compensation: bool) -> dict:
             gear_ratio=args.gear_ratio,
             noise=args.noise,
             seed=args.seed,
-            scheme=args.scheme,
+            scheme="zoh" if feedback == "difference" else args.scheme,
         ),
         "integrator": Integrator(**integ),
         "recording": Recording(**rec),
         "compensation": Compensation(
-            enabled=compensation, gain=args.compensation_gain, deadzone=args.deadzone
+            enabled=compensation and feedback == "observer", gain=args.compensation_gain,
+            deadzone=args.deadzone if feedback == "observer" else 0.0,
         ),
-    }
+        "reference": args.reference_obj,
+        "feedback": feedback,
+    }  # fmt: skip
 
 
 def _runner(args: argparse.Namespace):
-    """``run(compensation: bool, progress) -> SimulationResult`` for the plant, gains and design of
-    ``args``."""
+    """``run(compensation: bool, progress, feedback) -> SimulationResult`` for the plant, gains and
+    design of ``args``."""
     from frictobs.cli._common import load_plant_arg
     from frictobs.cli._torque import design_with_limit, plant_with_limit
     from frictobs.errors import InputError
@@ -211,14 +265,19 @@ def _runner(args: argparse.Namespace):
     if args.envelope_plot is not None and args.design is None:
         raise InputError("--envelope-plot needs --design FILE (the alpha and beta of its certificate)")
     init = {"x0": args.x0, "xhat0": args.xhat0}
+    args.reference_obj = parse_reference(args)
+    if args.velocity_feedback_only and args.rate is None:
+        raise InputError("--velocity-feedback-only is a sampled controller: give --rate")
+    if args.compare and args.reference_obj is None:
+        raise InputError("--compare compares tracking controllers: give --reference SPEC")
     if args.design is not None:
         if args.k is not None or args.L is not None:
             raise InputError("give either --design FILE or --k/--L, not both")
         design = design_with_limit(load_checked_design(args.design, uncertified=args.uncertified), args)
         plant = None if args.plant is None else load_plant_arg(args.plant)
-        return lambda comp, progress: simulate_design(
+        return lambda comp, progress, feedback="observer": simulate_design(
             design, plant=plant, N=args.N, uncertified=args.uncertified, **init,
-            **_options(args, compensation=comp), progress=progress,
+            **_options(args, compensation=comp, feedback=feedback), progress=progress,
         )  # fmt: skip
     plant = plant_with_limit(load_plant_arg(args.plant), args)
     given = {"k": args.k, "L": args.L, "N": args.N}
@@ -232,8 +291,8 @@ def _runner(args: argparse.Namespace):
                 f"{plant.name!r} has n = {plant.n}, m = {plant.m} (or give --design FILE)"
             )
     gains = Gains.for_plant(plant, **given)
-    return lambda comp, progress: simulate(
-        plant, gains=gains, **init, **_options(args, compensation=comp), progress=progress
+    return lambda comp, progress, feedback="observer": simulate(
+        plant, gains=gains, **init, **_options(args, compensation=comp, feedback=feedback), progress=progress
     )
 
 
@@ -241,11 +300,11 @@ def _with_progress(run_one, mode: str, desc: str):
     """``run_one(comp)`` under a progress display of integration steps (closed after the run)."""
     from frictobs._progress import notices, step_progress
 
-    def run(comp: bool):
+    def run(comp: bool, feedback: str = "observer"):
         callback, shown = step_progress(desc, mode=mode)
         try:
             with notices(mode, prefix=desc):
-                return run_one(comp, callback)
+                return run_one(comp, callback, feedback)
         finally:
             if shown is not None:
                 shown.close()
@@ -257,13 +316,19 @@ def run(args: argparse.Namespace) -> int:
     from frictobs.cli._simulate_report import json_report, text_report, write_outputs
 
     simulate_one = _with_progress(_runner(args), args.progress, "frictobs simulate")
-    result = simulate_one(not args.no_compensation)
-    other = None
-    if args.plot is not None and not result.metrics.diverged:
-        other = simulate_one(args.no_compensation)  # the comparison run flips the compensation
-    write_outputs(args, result, other)
+    feedback = "difference" if args.velocity_feedback_only else "observer"
+    result = simulate_one(not args.no_compensation and feedback == "observer", feedback)
+    other = velocity_only = None
+    tracking = args.reference_obj is not None
+    compare = args.compare or (tracking and args.plot is not None)
+    if (args.plot is not None or compare) and not result.metrics.diverged:
+        # the comparison run flips the compensation (velocity-feedback-only: against the observer's)
+        other = simulate_one(True) if feedback == "difference" else simulate_one(args.no_compensation)
+        if compare and feedback == "observer" and args.rate is not None:
+            velocity_only = simulate_one(False, "difference")
+    write_outputs(args, result, other, velocity_only)
     if args.json:
-        print_json(json_report(args, result, other))
+        print_json(json_report(args, result, other, velocity_only))
     else:
-        print(text_report(args, result, other))
+        print(text_report(args, result, other, velocity_only))
     return 1 if result.metrics.diverged else 0

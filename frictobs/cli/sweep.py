@@ -54,6 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from frictobs.cli._torque import add_max_torque
 
     add_max_torque(parser)
+    from frictobs.cli.simulate import add_reference_arguments
+
+    add_reference_arguments(parser)
     add("--compensation-gain", type=finite_float, metavar="C", default=1.0,
         help="scale the eq. (11) term by 0 < C <= 1 (outside Theorem 1; default 1)")  # fmt: skip
     add("--deadzone", type=finite_float, metavar="V", default=0.0,
@@ -118,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
     from frictobs._progress import notices
     from frictobs.cli._common import load_plant_arg
     from frictobs.cli._torque import plant_with_limit
+    from frictobs.cli.simulate import parse_reference
     from frictobs.errors import InputError
     from frictobs.model.problem import Gains
     from frictobs.simulation import Compensation, Sampling
@@ -127,6 +131,7 @@ def run(args: argparse.Namespace) -> int:
     from frictobs.synthesis.design import load_design
 
     spec = _spec(args)
+    reference = parse_reference(args)
     check_scheduler(args.scheduler)
     if args.out is not None:
         check_output_path(args.out)
@@ -170,6 +175,7 @@ def run(args: argparse.Namespace) -> int:
             chunk=chunk, workers=args.workers, progress=progress, x0=args.x0,
             max_runs=DEFAULT_MAX_RUNS if args.max_runs is None else args.max_runs,
             xhat0=args.xhat0, T=args.T, compensation=remedy,
+            **({} if reference is None else {"reference": reference}),
             sampling=Sampling(rate=args.rate, quantize=args.quantize, noise=args.noise, scheme=args.scheme),
         )  # fmt: skip
     wall = time.perf_counter() - t0
@@ -190,7 +196,7 @@ def run(args: argparse.Namespace) -> int:
         out.update(design=args.source, plant=plant.name, rate=args.rate, quantize=args.quantize, T=args.T,
                    scheme=args.scheme if args.rate is not None else None,
                    noise=args.noise, compensation_gain=args.compensation_gain, deadzone=args.deadzone,
-                   wall_time=wall)  # fmt: skip
+                   wall_time=wall, reference=None if reference is None else reference.to_dict())  # fmt: skip
         print_json(out)
     else:
         print(_text(args, result, plant.name, wall))
@@ -212,6 +218,8 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
     if args.compensation_gain != 1.0 or args.deadzone:
         mode += (f"; compensation gain {args.compensation_gain:g}, dead-zone {args.deadzone:g} rad/s "
                  "(outside Theorem 1)")  # fmt: skip
+    if args.reference is not None:
+        mode += f"; following {args.reference}"
     lines = [
         f"frictobs sweep: {len(result)} runs, {what}",
         f"  design       {args.source} on {plant}; {mode}; T = {args.T:g} s",
@@ -221,6 +229,15 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
     ]
     if s.margin is not None:
         lines.append(f"  margin       {s.margin.describe()}  (grid runs only)")
+    cols = result.columns
+    if "tracking_max_error" in cols:
+        import numpy as np
+
+        lines.append(
+            f"  tracking     error max over runs {np.nanmax(cols['tracking_max_error']):.3e} rad, RMS "
+            f"{np.nanmin(cols['tracking_rms_error']):.3e}..{np.nanmax(cols['tracking_rms_error']):.3e} rad "
+            "(simulated)"
+        )
     lines.append("  worst runs")
     for w in s.worst:
         pars = ", ".join(f"{n} = {w[n]:.4g}" for n in spec.names)

@@ -13,6 +13,12 @@ A controller running at ``rate`` [Hz] (period Ts = 1 / rate) does, at each sampl
    (A + B N - L C, [L, B]) (eq. 12) and d_k = u_k - (u_lin + c w_k) the saturation deficit: the
    observer is fed the applied torque (d_k = 0, and no GamB term, below the limit).
 
+With a reference (``tracking=True``; :mod:`frictobs.controller.tracking`) the step takes the
+sample's reference state x_r and feedforward torque u_ff: ``rho = u_ff - N x_r``, the linear
+part is ``u_lin = N xh_k + rho`` (in step 3 as well) and the observer is fed
+``GamB (rho + d_k)`` (zoh) or steps with the applied torque as before (implicit, whose held
+compensation is ``u_prev - rho_prev - N xh``).
+
 These are the operations, in this order and with the same summation order, of the sampled
 branch of the simulator's kernel (:mod:`frictobs.simulation`, ``Sampling(rate=...)``): steps 2-4
 are :func:`controller_output`, step 5 :func:`observer_step`, the discretisation is
@@ -45,6 +51,7 @@ from frictobs.controller.compensation import compensation, friction_rows, remedi
 from frictobs.controller.implicit import ImplicitMatrices, branch_margins, implicit_matrices, implicit_step
 from frictobs.controller.observer import sampled_observer, sampled_observer_input
 from frictobs.controller.saturation import NO_LIMIT, saturate, torque_limits
+from frictobs.controller.tracking import reference_torque
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.problem import ProblemAndGains
@@ -76,8 +83,9 @@ def controller_output(
     *,
     deadzone: float = 0.0,
     gain: float = 1.0,
+    rho: float = 0.0,
 ) -> float:
-    """u = N xh + c F(z), z = E xh + k (y - C xh) (eq. 10, 11): the kernel's sums, in its order.
+    """u = N xh + rho + c F(z), z = E xh + k (y - C xh) (eq. 10, 11): the kernel's sums, in its order.
 
     Parameters
     ----------
@@ -95,11 +103,15 @@ def controller_output(
         The compensator's friction rows (:func:`~frictobs.controller.compensation.friction_rows`).
     deadzone, gain : float
         The lab remedies (0 and 1: the paper's).
+    rho : float
+        The reference torque ``u_ff - N x_r`` (:func:`~frictobs.controller.tracking.reference_torque`;
+        0: regulation to the origin).
     """
     n, m = len(xh), len(k)
     ulin = 0.0
     for j in range(n):
         ulin += N[j] * xh[j]
+    ulin = ulin + rho
     vh = 0.0
     for j in range(n):
         vh += E[j] * xh[j]
@@ -164,8 +176,12 @@ class DiscreteController:
         The drive's torque limit [N m] (or ``U`` for ``[-U, U]``): the output is saturated to it
         and the observer fed the saturated torque. None: no limit.
     GamB : (n,) array or None
-        ZOH scheme with a limit: the observer's response over one period to the deficit held
-        through B, int_0^Ts exp((A + B N - L C) s) ds B (needed with ``max_torque``).
+        ZOH scheme with a limit or a reference: the observer's response over one period to a
+        torque held through B, int_0^Ts exp((A + B N - L C) s) ds B (needed with ``max_torque``
+        or ``tracking``).
+    tracking : bool
+        The step takes a reference sample ``(x_r, u_ff)`` (module docstring); the C header's
+        step then takes ``xr[FROBS_N]`` and ``uff``.
     """
 
     rate: float
@@ -183,8 +199,10 @@ class DiscreteController:
     implicit: ImplicitMatrices | None = None
     max_torque: tuple[float, float] | None = None
     GamB: np.ndarray | None = None
+    tracking: bool = False
     _xh: list = field(default_factory=list, init=False, repr=False)
     _u: list = field(default_factory=list, init=False, repr=False)
+    _rho: list = field(default_factory=list, init=False, repr=False)
     _imp: tuple = field(default=(), init=False, repr=False)
     _rows: Any = field(default=None, init=False, repr=False)
     _flat: tuple = field(default=(), init=False, repr=False)
@@ -239,8 +257,14 @@ class DiscreteController:
             set_(self, "GamB", gb)
         elif self.max_torque is not None and self.implicit is None:
             raise InputError("GamB is needed with max_torque (the ZOH observer is fed the applied torque)")
+        if not isinstance(self.tracking, (bool, np.bool_)):
+            raise InputError(f"tracking must be True or False, received {self.tracking!r}")
+        set_(self, "tracking", bool(self.tracking))
+        if self.tracking and self.GamB is None and self.implicit is None:
+            raise InputError("GamB is needed with tracking (the ZOH observer is fed the reference torque)")
         set_(self, "_xh", self.xh0.tolist())
         set_(self, "_u", [0.0])
+        set_(self, "_rho", [0.0])
         if self.implicit is not None:
             imp = self.implicit
             if not isinstance(imp, ImplicitMatrices):
@@ -290,23 +314,38 @@ class DiscreteController:
         """Set the observer state to ``xh0`` (and, implicit scheme, the held torque to 0)."""
         self._xh[:] = self.xh0.tolist()
         self._u[0] = 0.0
+        self._rho[0] = 0.0
 
-    def step(self, y: float | Sequence[float]) -> float:
+    def step(self, y: float | Sequence[float], *, reference: Any = None) -> float:
         """One sample: measure ``y`` (m values, already quantised), return the torque u_k to hold
         over the next period [N m], and advance the observer (ZOH: to xh_{k+1}; implicit: to
-        xh_k, solved with y_k and the previous torque)."""
+        xh_k, solved with y_k and the previous torque). ``reference`` is the sample's
+        ``(x_r, u_ff)`` (n values and the feedforward torque [N m]) of a ``tracking``
+        controller; None: x_r = 0, u_ff = 0."""
         Phi, Gam, C, E, kv, N = self._flat
         xh = self._xh
         m = len(kv)
         ys = _measurements(y, m)
+        rho = 0.0
+        if reference is not None:
+            if not self.tracking:
+                raise InputError(
+                    "step(reference=...): this controller was built without tracking; build it with "
+                    "discrete_controller(..., tracking=True) (export --tracking)"
+                )
+            xr, uff = _reference_sample(reference, len(xh))
+            rho = reference_torque(N, xr, uff)
         c, dz = self.compensation_gain, self.deadzone
         with np.errstate(all="ignore"):  # an overflow is refused below, with the state unchanged
             lo, hi = NO_LIMIT if self.max_torque is None else self.max_torque
             if self.implicit is None:
-                ud = controller_output(N, E, C, kv, xh, ys, self._rows, deadzone=dz, gain=c)
+                ud = controller_output(N, E, C, kv, xh, ys, self._rows, deadzone=dz, gain=c, rho=rho)
                 u = saturate(ud, lo, hi)
                 new = observer_step(Phi, Gam, xh, ys)
-                if (
+                if self.tracking:  # fed the reference torque and the deficit (the kernel's GamB dext)
+                    d = (0.0 if u == ud or u != u else u - ud) + rho
+                    new = [v + g * d for v, g in zip(new, self.GamB.tolist(), strict=True)]
+                elif (
                     self.max_torque is not None and u != ud
                 ):  # fed the applied torque (the kernel adds GamB d, d = 0 below the limit)
                     d = u - ud
@@ -316,7 +355,7 @@ class DiscreteController:
                 new = [0.0] * len(xh)
                 ulin, w, _ = implicit_step(
                     G, GB, GL, H, kv, N, self._rows, self.implicit.b, ib, icr0, icr1, self.implicit.theta, c,
-                    xh, ys, self._u[0], new,
+                    xh, ys, self._u[0], new, self._rho[0], rho,
                 )  # fmt: skip
                 u = saturate(float(ulin + w), lo, hi)
         if not (math.isfinite(u) and all(math.isfinite(v) for v in new)):
@@ -327,16 +366,30 @@ class DiscreteController:
             )
         xh[:] = new
         self._u[0] = u
+        self._rho[0] = rho
         return u
 
-    def run(self, ys: Any) -> np.ndarray:
-        """:meth:`reset`, then :meth:`step` over a sequence of measurements ((K,) or (K, m));
+    def run(self, ys: Any, *, xr: Any = None, uff: Any = None) -> np.ndarray:
+        """:meth:`reset`, then :meth:`step` over a sequence of measurements ((K,) or (K, m))
+        and, for a tracking controller, the reference samples ``xr`` (K, n) and ``uff`` (K,);
         returns the K torques [N m]."""
         seq = np.asarray(ys, dtype=float)
         if seq.ndim == 1 and self.m > 1:
             raise InputError(f"run needs a (K, {self.m}) array of measurements, received shape {seq.shape}")
         self.reset()
-        return np.array([self.step(v) for v in seq])
+        if (xr is None) != (uff is None):
+            raise InputError("run: give both xr and uff (the reference samples), or neither")
+        if xr is None:
+            return np.array([self.step(v) for v in seq])
+        xr = np.asarray(xr, dtype=float).reshape(-1, self.n)
+        uff = np.asarray(uff, dtype=float).ravel()
+        if xr.shape[0] != seq.shape[0] or uff.size != seq.shape[0]:
+            raise InputError(
+                f"run: {seq.shape[0]} measurements but {xr.shape[0]} x_r rows and {uff.size} u_ff values"
+            )
+        return np.array(
+            [self.step(v, reference=(r, f)) for v, r, f in zip(seq, xr.tolist(), uff.tolist(), strict=True)]
+        )
 
     # -- JSON ----------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -359,6 +412,7 @@ class DiscreteController:
             **({} if self.implicit is None else {"implicit": self.implicit.to_dict()}),
             **({} if self.max_torque is None else {"max_torque": list(self.max_torque)}),
             **({} if self.GamB is None else {"GamB": self.GamB.tolist()}),
+            **({"tracking": True} if self.tracking else {}),
         }
 
     @classmethod
@@ -391,10 +445,28 @@ class DiscreteController:
                 N=data["N"], friction=friction, xh0=data["xh0"],
                 compensation_gain=data.get("compensation_gain", 1.0), deadzone=data.get("deadzone", 0.0),
                 name=str(data.get("name", "")), implicit=implicit, max_torque=data.get("max_torque"),
-                GamB=data.get("GamB"),
+                GamB=data.get("GamB"), tracking=data.get("tracking", False),
             )  # fmt: skip
         except (TypeError, ValueError) as exc:
             raise InputError(f"{source}: a matrix is malformed ({exc}); re-export the controller") from None
+
+
+def _reference_sample(reference: Any, n: int) -> tuple[list[float], float]:
+    """``(x_r, u_ff)`` of a step checked: n finite numbers and one finite number."""
+    try:
+        xr, uff = reference
+        xr_v = [float(v) for v in np.ravel(np.asarray(xr, dtype=float))]
+        uff_v = float(uff)
+    except (TypeError, ValueError):
+        raise InputError(
+            f"step(reference=...) needs (x_r, u_ff): {n} reference states and the feedforward torque, "
+            f"received {reference!r:.80}"
+        ) from None
+    if len(xr_v) != n or not all(math.isfinite(v) for v in [*xr_v, uff_v]):
+        raise InputError(
+            f"step(reference=...) needs {n} finite x_r values and a finite u_ff, received {reference!r:.80}"
+        )
+    return xr_v, uff_v
 
 
 def _measurements(y: Any, m: int) -> list[float]:
@@ -427,6 +499,7 @@ def discrete_controller(
     compensation_gain: float = 1.0,
     deadzone: float = 0.0,
     scheme: str | None = None,
+    tracking: bool = False,
 ) -> DiscreteController:
     """The sampled controller of ``design`` at ``rate`` [Hz] (module docstring).
 
@@ -445,6 +518,8 @@ def discrete_controller(
         The step (module docstring): the ZOH observer with eq. (11), or the implicit
         backward-Euler set-valued step of :mod:`frictobs.controller.implicit` (default
         :data:`DEFAULT_SCHEME`).
+    tracking : bool
+        The step takes a reference sample (x_r, u_ff) (:mod:`frictobs.controller.tracking`).
     """
     scheme = DEFAULT_SCHEME if scheme is None else scheme
     if scheme not in SCHEMES:
@@ -468,10 +543,10 @@ def discrete_controller(
     GamB = None
     if scheme == "implicit":
         implicit = implicit_matrices(model.A, model.B, model.C, model.E, design.L, design.k, Ts)
-    elif model.max_torque is not None:
+    elif model.max_torque is not None or tracking:
         GamB = sampled_observer_input(model, design.gains, Ts)
     return DiscreteController(
         rate=rate, Phi=Phio, Gam=Gamo, C=model.C, E=model.E, k=design.k, N=design.N, friction=model.friction,
         xh0=x0, compensation_gain=compensation_gain, deadzone=deadzone, name=model.name, implicit=implicit,
-        max_torque=model.max_torque, GamB=GamB,
+        max_torque=model.max_torque, GamB=GamB, tracking=tracking,
     )  # fmt: skip

@@ -14,6 +14,12 @@ The header defines ``frictobs_state`` (the observer state, no allocation),
 (for m > 1 outputs ``const double y[FROBS_M]``). With ``prefix="axis1"`` every name the header
 defines is ``axis1_...`` (functions, types) or ``AXIS1_...`` (macros, constants, the include
 guard) instead, so that several controllers can live in one translation unit.
+
+A tracking controller (``DiscreteController.tracking``, :mod:`frictobs.controller.tracking`)
+has ``double frictobs_step(frictobs_state *, double y, const double xr[FROBS_N], double uff)``:
+the sample's reference state x_r and feedforward torque u_ff; the step forms
+``rho = uff - N xr`` (summed as the Python step) and adds it to ``N xh``, and the ZOH observer
+is fed ``GAMB (rho + sat(u) - u)``.
 """
 
 from __future__ import annotations
@@ -181,9 +187,20 @@ def _magnitude_slope(prefix: str, name: str) -> list[str]:
     ]
 
 
+#: The reference arguments of a tracking controller's step.
+_TRACK_ARGS = ", const double xr[FROBS_N], double uff"
+
+
+def _rho_lines() -> list[str]:
+    """rho = uff - N xr, the reference torque (frictobs.controller.tracking.reference_torque)."""
+    return ["    for (j = 0; j < FROBS_N; ++j) racc += FROBS_NF[j] * xr[j];", "    rho = uff - racc;"]
+
+
 def _implicit_parts(ctl: DiscreteController, ydecl: str, yval: str) -> tuple[list[str], list[str], list[str]]:
     """(constants, state fields and reset, functions) of the implicit scheme's header."""
     from frictobs.controller.implicit import INCLUSION_MAXIT
+
+    tr = ctl.tracking
 
     imp = ctl.implicit
     n, m = ctl.n, ctl.m
@@ -209,6 +226,7 @@ def _implicit_parts(ctl: DiscreteController, ydecl: str, yval: str) -> tuple[lis
         "typedef struct {",
         "    double xh[FROBS_N]; /* observer state */",
         "    double u; /* torque held over the last period */",
+        *(["    double rho; /* reference torque of the last sample, uff - N xr */"] if tr else []),
         "} frictobs_state;",
     ]
     funcs = [
@@ -266,14 +284,28 @@ def _implicit_parts(ctl: DiscreteController, ydecl: str, yval: str) -> tuple[lis
         "    int j;",
         "    for (j = 0; j < FROBS_N; ++j) s->xh[j] = FROBS_XH0[j];",
         "    s->u = 0.0;",
+        *(["    s->rho = 0.0;"] if tr else []),
         "}",
         "",
         "/* One sample: y measured now; the observer steps to now (backward Euler with y and the held",
         " * torque), returns the torque u [N m] to hold over the next period. */",
-        f"static inline double frictobs_step(frictobs_state *s, {ydecl})",
-        "{",
-        "    double a = 0.0, f, v, w, wp = s->u, ulin = 0.0, u, xn[FROBS_N];",
-        "    int j, jj, io;",
+        *(
+            [
+                f"static inline double frictobs_step(frictobs_state *s, {ydecl}{_TRACK_ARGS})",
+                "{",
+                "    double a = 0.0, f, v, w, wp = s->u - s->rho, ulin = 0.0, u, racc = 0.0, rho;",
+                "    double xn[FROBS_N];",
+                "    int j, jj, io;",
+                *_rho_lines(),
+            ]
+            if tr
+            else [
+                f"static inline double frictobs_step(frictobs_state *s, {ydecl})",
+                "{",
+                "    double a = 0.0, f, v, w, wp = s->u, ulin = 0.0, u, xn[FROBS_N];",
+                "    int j, jj, io;",
+            ]
+        ),
         f"    for (io = 0; io < FROBS_M; ++io) a += FROBS_K[io] * {yval};",
         "    for (j = 0; j < FROBS_N; ++j) {",
         "        wp -= FROBS_NF[j] * s->xh[j];",
@@ -288,6 +320,7 @@ def _implicit_parts(ctl: DiscreteController, ydecl: str, yval: str) -> tuple[lis
         "        xn[j] = xn[j] - FROBS_GB[j] * f;",
         "        ulin += FROBS_NF[j] * xn[j];",
         "    }",
+        *(["    ulin = ulin + rho;"] if tr else []),
         "    if (v == 0.0) { /* stuck: towards c f at the rate theta, within the band */",
         "        double hi = FROBS_COMP_GAIN * FROBS_POS_FS, lo = -FROBS_COMP_GAIN * FROBS_NEG_FS;",
         "        w = wp + FROBS_THETA * (FROBS_COMP_GAIN * f - wp);",
@@ -300,6 +333,7 @@ def _implicit_parts(ctl: DiscreteController, ydecl: str, yval: str) -> tuple[lis
         *_saturation_lines(ctl),
         "    for (j = 0; j < FROBS_N; ++j) s->xh[j] = xn[j];",
         "    s->u = u;",
+        *(["    s->rho = rho;"] if tr else []),
         "    return u;",
         "}",
     ]
@@ -352,6 +386,26 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
     if ctl.implicit is not None:
         return _finish(_implicit_header(ctl, notes, ydecl, yval), prefix)
     limited = ctl.max_torque is not None
+    tr = ctl.tracking
+    fed = limited or tr  # GAMB in the header
+    if tr:
+        decl = "    double ulin = 0.0, vh = 0.0, w, u, ud, racc = 0.0, rho, xn[FROBS_N];"
+        sig = f"static inline double frictobs_step(frictobs_state *s, {ydecl}{_TRACK_ARGS})"
+        feed = [
+            "        xn[j] = acc + FROBS_GAMB[j] * (((u == ud || u != u) ? 0.0 : u - ud) + rho); /* fed */"
+        ]
+    else:
+        decl = (
+            "    double ulin = 0.0, vh = 0.0, w, u, ud, xn[FROBS_N];"
+            if limited
+            else "    double ulin = 0.0, vh = 0.0, w, u, xn[FROBS_N];"
+        )
+        sig = f"static inline double frictobs_step(frictobs_state *s, {ydecl})"
+        feed = (
+            ["        if (u != ud) xn[j] = acc + FROBS_GAMB[j] * (u - ud); /* fed the applied torque */"]
+            if limited
+            else []
+        )
     out = [
         "/* frictobs discrete-time observer-based friction compensator (eq. 10-12), generated.",
         f" * plant: {_comment_text(ctl.name)}",
@@ -384,8 +438,8 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         f"static const double FROBS_NF[{n}] = {_vec(ctl.N.ravel())};",
         f"static const double FROBS_XH0[{n}] = {_vec(ctl.xh0)};",
         *(
-            [f"static const double FROBS_GAMB[{n}] = {_vec(ctl.GamB)};  /* observer input of sat(u) - u */"]
-            if limited
+            [f"static const double FROBS_GAMB[{n}] = {_vec(ctl.GamB)};  /* observer input through B */"]
+            if fed
             else []
         ),
         *_limit_defines(ctl),
@@ -403,13 +457,13 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         "}",
         "",
         "/* One sample: y measured now, returns the torque u [N m] to hold over the next period. */",
-        f"static inline double frictobs_step(frictobs_state *s, {ydecl})",
+        sig,
         "{",
-        "    double ulin = 0.0, vh = 0.0, w, u, xn[FROBS_N];"
-        if not limited
-        else "    double ulin = 0.0, vh = 0.0, w, u, ud, xn[FROBS_N];",
+        decl,
         "    int j, jj, io;",
+        *(_rho_lines() if tr else []),
         "    for (j = 0; j < FROBS_N; ++j) ulin += FROBS_NF[j] * s->xh[j];",
+        *(["    ulin = ulin + rho;"] if tr else []),
         "    for (j = 0; j < FROBS_N; ++j) vh += FROBS_E[j] * s->xh[j];",
         "    for (io = 0; io < FROBS_M; ++io) {",
         "        double cx = 0.0;",
@@ -426,18 +480,14 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         "    }",
         "    w *= FROBS_COMP_GAIN;",
         "    u = ulin + w;",
-        *(["    ud = u;"] if limited else []),
+        *(["    ud = u;"] if fed else []),
         *_saturation_lines(ctl),
         "    for (j = 0; j < FROBS_N; ++j) {",
         "        double acc = 0.0;",
         "        for (jj = 0; jj < FROBS_N; ++jj) acc += FROBS_PHI[j][jj] * s->xh[jj];",
         f"        for (io = 0; io < FROBS_M; ++io) acc += FROBS_GAM[j][io] * {yval};",
         "        xn[j] = acc;",
-        *(
-            ["        if (u != ud) xn[j] = acc + FROBS_GAMB[j] * (u - ud); /* fed the applied torque */"]
-            if limited
-            else []
-        ),
+        *feed,
         "    }",
         "    for (j = 0; j < FROBS_N; ++j) s->xh[j] = xn[j];",
         "    return u;",

@@ -24,7 +24,7 @@ from frictobs.simulation.text import num
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-__all__ = ["plot_envelope", "plot_response", "save"]
+__all__ = ["plot_envelope", "plot_response", "plot_tracking", "save"]
 
 
 def _label(r: SimulationResult) -> str:
@@ -142,6 +142,55 @@ def plot_response(
     if title is None:
         which = f"{names[0]} (solid)" + (f", {names[1]} (dashed)" if baseline is not None else "")
         title = _title(result, [which, _mode(result)])
+    fig.suptitle(title, fontsize="medium")
+    if path is not None:
+        save(fig, path)
+    return fig
+
+
+def _tracking_label(r: SimulationResult) -> str:
+    if r.setup.feedback == "difference":
+        return "velocity-feedback-only"
+    return _label(r)
+
+
+def plot_tracking(runs: list, *, path: str | Path | None = None, title: str | None = None) -> Figure:
+    """Runs that followed one reference: position and reference, tracking error, velocity and
+    reference velocity, torque against time (the first run solid, the others dashed/dotted),
+    each labelled with its simulated max and RMS tracking error."""
+    _check(runs)
+    if not runs or any(r.x_ref is None for r in runs):
+        raise InputError("plot_tracking needs runs that followed a reference (SimulationResult.x_ref)")
+    fig = _figure(7.5, 9.5)
+    axes = fig.subplots(4, 1, sharex=True)
+    styles = ({"color": "C0", "linestyle": "-"}, {"color": "C3", "linestyle": "--"},
+              {"color": "C2", "linestyle": ":"})  # fmt: skip
+    first = runs[0]
+    axes[0].plot(
+        *_reduce(first.t, first.x_ref[:, 0]), color="0.3", linewidth=2.5, alpha=0.4, label="reference"
+    )
+    axes[2].plot(
+        *_reduce(first.t, first.x_ref[:, 1]), color="0.3", linewidth=2.5, alpha=0.4, label="reference"
+    )
+    for r, style in zip(runs, styles, strict=False):
+        t = r.metrics.tracking
+        label = f"{_tracking_label(r)}: max {num(t.max_error, '.2e')}, RMS {num(t.rms_error, '.2e')} rad"
+        axes[0].plot(*_reduce(r.t, r.x[:, 0]), label=_tracking_label(r), linewidth=0.9, **style)
+        axes[1].plot(*_reduce(r.t, r.tracking_error), label=label, linewidth=0.9, **style)
+        axes[2].plot(*_reduce(r.t, r.velocity), label=_tracking_label(r), linewidth=0.9, **style)
+        axes[3].step(*_reduce(r.t, r.u), where="post", label=_tracking_label(r), linewidth=0.8, **style)
+    axes[0].set_ylabel("position x1 [rad]")
+    axes[1].set_ylabel("tracking error\nx1 - p_r [rad]")
+    axes[2].set_ylabel("velocity x2 [rad/s]")
+    axes[3].set_ylabel("torque u [N m]")
+    axes[3].set_xlabel("time t [s]")
+    for ax in axes:
+        ax.grid(True, linewidth=0.3)
+        ax.axhline(0.0, color="0.5", linewidth=0.5)
+        ax.legend(loc="best", fontsize="x-small")
+    if title is None:
+        ref = first.setup.reference or {}
+        title = _title(first, [f"following {ref.get('source') or ref.get('kind')} (simulated)", _mode(first)])
     fig.suptitle(title, fontsize="medium")
     if path is not None:
         save(fig, path)

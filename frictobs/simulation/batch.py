@@ -33,6 +33,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from frictobs._validate import as_count
+from frictobs.controller.reference import Reference
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.paper import FIG4_T
@@ -105,6 +106,7 @@ def simulate_batch(
     envelope: Envelope | None = None,
     threads: int | None = None,
     progress: _driver.Progress | bool | str | None = None,
+    reference: Any = None,
 ) -> BatchResult:
     """Many closed-loop runs that differ per member (layout in :mod:`frictobs.simulation.batch`).
 
@@ -113,7 +115,7 @@ def simulate_batch(
     (``threads``, default all cores). ``progress(done, total)`` is called after every chunk
     (integration steps over all members); ``progress=True`` shows a tqdm bar on stderr when it
     is a terminal, a mode of :data:`frictobs._progress.MODES` chooses (``"lines"``: plain lines).
-    Other keywords as :func:`frictobs.simulation.simulate`.
+    Other keywords as :func:`frictobs.simulation.simulate` (``reference``: every member follows it).
 
     Raises
     ------
@@ -137,9 +139,11 @@ def simulate_batch(
         )
         members.append(Member(plant=p_i, friction=f_i, compensator=c_i))
     seed_col = cols["seeds"] or (options["sampling"].seed,) * B
+    ref = None if reference is None else Reference.parse(reference)
     p = prepare(
-        plant, gains, members, model=model, z0=initial_state(plant, x0, xhat0), T=T, envelope=env, **options
-    )
+        plant, gains, members, model=model, z0=initial_state(plant, x0, xhat0, reference=ref), T=T,
+        envelope=env, reference=ref, **options,
+    )  # fmt: skip
     n_threads = _threads(threads, p.backend)
     shown = None
     if progress is True or isinstance(progress, str):

@@ -284,10 +284,13 @@ class SimulationMetrics:
                 f"no (amplitude {num(self.oscillation_amplitude, '.3e')} rad in the final window, "
                 f"threshold {num(self.oscillation_threshold, '.3e')} rad)"
             )
-        lines = [
+        regulation = [
             f"steady-state error |y(T)|   {num(self.steady_state_error, '.3e')} rad",
             f"settling time ({num(self.band)} band)  "
             + ("not settled" if self.settling_time is None else f"{num(self.settling_time)} s"),
+        ]
+        lines = [
+            *(regulation if self.tracking is None else []),  # both measure y against the origin
             f"at rest                     {rest}",
             f"peak / RMS torque           {num(self.peak_torque)} / {num(self.rms_torque)} N m",
             *(

@@ -168,8 +168,9 @@ def sweep(
         The run budget: a spec with more runs is refused before anything is built or run
         (default :data:`DEFAULT_MAX_RUNS`; ``--max-runs``).
     **options
-        ``x0``, ``xhat0``, ``T``, ``sampling``, ``integrator``, ``compensation`` of
-        :func:`frictobs.simulation.simulate_batch`.
+        ``x0``, ``xhat0``, ``T``, ``sampling``, ``integrator``, ``compensation``, ``reference`` of
+        :func:`frictobs.simulation.simulate_batch` (with a reference the table has the tracking
+        columns of :data:`frictobs.sweep.task.TRACKING_COLUMNS`).
 
     Raises
     ------
@@ -190,7 +191,7 @@ def sweep(
             f"the sweep has {spec.size:.4g} runs ({shape}), beyond the run budget `max_runs` = "
             f"{int(max_runs):.4g}; raise `max_runs` or sweep fewer runs"
         )
-    allowed = {"x0", "xhat0", "T", "sampling", "integrator", "compensation"}
+    allowed = {"x0", "xhat0", "T", "sampling", "integrator", "compensation", "reference"}
     extra = set(options) - allowed
     if extra:
         raise InputError(f"unknown sweep options {sorted(extra)}; allowed: {sorted(allowed)}")

@@ -20,13 +20,26 @@ from frictobs.model.problem import Gains
 from frictobs.sweep.params import apply
 from frictobs.sweep.spec import SweepSpec
 
-__all__ = ["METRIC_COLUMNS", "VERDICTS", "CancelledError", "SweepTask", "run_chunk", "verdict"]
+__all__ = [
+    "METRIC_COLUMNS",
+    "TRACKING_COLUMNS",
+    "VERDICTS",
+    "CancelledError",
+    "SweepTask",
+    "run_chunk",
+    "verdict",
+]
 
 #: Metric columns of the results table, with their units.
 METRIC_COLUMNS = {
     "steady_state_error": "rad", "final_window_error": "rad", "settling_time": "s", "at_rest": "-",
     "limit_cycle": "-", "limit_cycle_amplitude": "rad", "limit_cycle_frequency": "Hz", "hunting": "-",
     "hunting_frequency": "Hz", "hunting_amplitude": "rad", "peak_torque": "N m", "diverged": "-",
+}  # fmt: skip
+#: The further columns of a sweep that follows a reference (``reference`` option).
+TRACKING_COLUMNS = {
+    "tracking_max_error": "rad", "tracking_rms_error": "rad", "tracking_reversal_error": "rad",
+    "tracking_stuck_time": "s",
 }  # fmt: skip
 #: Verdicts of a run, in order of precedence.
 VERDICTS = ("diverged", "limit cycle", "hunting", "at rest", "sliding")
@@ -143,4 +156,14 @@ def run_chunk(
         peak_torque=col(lambda m: m.peak_torque),
         diverged=col(lambda m: m.diverged, bool),
     )
+    if task.options.get("reference") is not None:
+        tr = [m.tracking for m in ms]
+        out.update(
+            tracking_max_error=np.array([t.max_error for t in tr]),
+            tracking_rms_error=np.array([t.rms_error for t in tr]),
+            tracking_reversal_error=np.array(
+                [nan if t.reversal_error is None else t.reversal_error for t in tr]
+            ),
+            tracking_stuck_time=np.array([t.stuck_time for t in tr]),
+        )
     return out
