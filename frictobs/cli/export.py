@@ -55,6 +55,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     add_max_torque(parser)
     parser.add_argument(
+        "--tracking", action="store_true",
+        help="the step takes a reference sample: frictobs_step(s, y, xr, uff) with the reference state "
+        "xr[n] and the feedforward torque uff, u = N (xh - xr) + uff + F(z) (JSON: \"tracking\": true)",
+    )  # fmt: skip
+    parser.add_argument(
         "--prefix", metavar="NAME", default="frictobs",
         help="C names: NAME_step, NAME_state, NAME_reset, NAME_UPPER_* (default frictobs; --format c)",
     )  # fmt: skip
@@ -81,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         )
     ctl = discrete_controller(
         design, args.rate, xh0=args.xhat0, compensation_gain=args.compensation_gain, deadzone=args.deadzone,
-        scheme=args.scheme,
+        scheme=args.scheme, tracking=args.tracking,
     )  # fmt: skip
     data = export_dict(design, ctl)
     check = data["certificate"]["sampled_check"]
@@ -104,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"frictobs export: wrote {args.out} ({kind}, {len(text.encode())} bytes): {design.plant.name}, "
         f"n = {ctl.n}, m = {ctl.m}, {ctl.rate:g} Hz, {ctl.scheme} scheme"
+        + (", step takes the reference (xr, uff)" if ctl.tracking else "")
     )
     print(f"  certificate  beta = {design.beta:.6g} 1/s, alpha = {design.alpha:.4g} (continuous, eq. 15)")
     print(f"  sampled      {check['verdict']}: {text_check}")

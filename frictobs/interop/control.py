@@ -9,7 +9,10 @@ not pay for it. Conventions, the same as frictobs' API and JSON:
 * the observer of eq. (12) is xh' = (A + B N - L C) xh + L y; its outputs are N xh and the
   friction argument z = E xh + k (y - C xh) = (E - k C) xh + k y (eq. 10);
 * the controller's output is u = N xh + F(z), the compensation of eq. (11), with
-  min(max(N xh, -Fs-), Fs+) at z = 0 (Remark 1).
+  min(max(N xh, -Fs-), Fs+) at z = 0 (Remark 1);
+* with ``tracking=True`` the controller has the further inputs ``xr`` (n, the reference state)
+  and ``uff`` (the feedforward torque): u = N xh + rho + F(z), rho = uff - N xr, and the
+  observer is fed B rho (:mod:`frictobs.controller.tracking`).
 
 With ``rate`` the systems are discrete-time (dt = 1 / rate) with the observer discretised by
 zero-order hold exactly as the simulator's sampled mode and
@@ -30,6 +33,7 @@ from frictobs.controller.compensation import friction_rows
 from frictobs.controller.discrete import controller_output, observer_step
 from frictobs.controller.observer import observer_matrix, sampled_observer, sampled_observer_input
 from frictobs.controller.saturation import saturate
+from frictobs.controller.tracking import reference_torque
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.plant import Plant
@@ -124,9 +128,11 @@ def observer_system(design: Any, *, rate: float | None = None) -> Any:
                       states=_signals("xh", p.n), name="frictobs_observer")  # fmt: skip
 
 
-def controller_system(design: Any, *, rate: float | None = None) -> Any:
+def controller_system(design: Any, *, rate: float | None = None, tracking: bool = False) -> Any:
     """The whole controller, eq. (10)-(12), as a ``control.NonlinearIOSystem`` (``control.nlsys``):
-    input y (m), output u = N xh + F(z) (module docstring); discrete with ``rate``.
+    input y (m), output u = N xh + F(z) (module docstring); discrete with ``rate``. With
+    ``tracking`` the inputs are ``[y, xr, uff]`` (m + n + 1) and u = N xh + rho + F(z),
+    ``rho = uff - N xr`` (a reference input; :mod:`frictobs.controller.tracking`).
 
     The output is :func:`frictobs.controller.discrete.controller_output` and, with ``rate``, the
     state update :func:`frictobs.controller.discrete.observer_step` on the matrices of
@@ -143,34 +149,52 @@ def controller_system(design: Any, *, rate: float | None = None) -> Any:
     rows = friction_rows(p.friction)
     N, E, C, k = design.N.ravel().tolist(), p.E.ravel().tolist(), p.C.tolist(), design.k.tolist()
     lo, hi = p.torque_bounds  # the drive's limit: the output is the applied torque, the observer fed it
+    n, m = p.n, p.m
+    if not isinstance(tracking, (bool, np.bool_)):
+        raise InputError(f"tracking must be True or False, received {tracking!r}")
 
-    def torques(xh: np.ndarray, y: np.ndarray) -> tuple[float, float]:
-        ud = controller_output(N, E, C, k, np.asarray(xh, float).tolist(), _floats(y), rows)
+    def split(inp: np.ndarray) -> tuple[list[float], float]:
+        """(y, rho) of the input vector ([y] or [y, xr, uff])."""
+        vals = _floats(inp)
+        if not tracking:
+            return vals, 0.0
+        return vals[:m], reference_torque(N, vals[m : m + n], vals[m + n])
+
+    def torques(xh: np.ndarray, y: list[float], rho: float) -> tuple[float, float]:
+        ud = controller_output(N, E, C, k, np.asarray(xh, float).tolist(), y, rows, rho=rho)
         return ud, saturate(ud, lo, hi)
 
     if rate is None:
         Bm = p.B.ravel()
 
-        def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
-            ud, u = torques(xh, y)
-            out = F @ xh + G @ np.atleast_1d(y)
-            return out if p.max_torque is None or u == ud else out + Bm * (u - ud)
+        def update(t: float, xh: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
+            y, rho = split(inp)
+            ud, u = torques(xh, y, rho)
+            out = F @ xh + G @ np.array(y)
+            d = (0.0 if u == ud else u - ud) + rho
+            return out if d == 0.0 else out + Bm * d
 
     else:
         Phi, Gam = F.tolist(), G.tolist()
-        GamB = None if p.max_torque is None else sampled_observer_input(p, design.gains, 1.0 / rate).tolist()
+        fed = p.max_torque is not None or tracking
+        GamB = sampled_observer_input(p, design.gains, 1.0 / rate).tolist() if fed else None
 
-        def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
-            new = observer_step(Phi, Gam, np.asarray(xh, float).tolist(), _floats(y))
-            ud, u = torques(xh, y)
-            if GamB is not None and u != ud:
+        def update(t: float, xh: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
+            y, rho = split(inp)
+            new = observer_step(Phi, Gam, np.asarray(xh, float).tolist(), y)
+            ud, u = torques(xh, y, rho)
+            if tracking:  # the kernel's GamB (rho + deficit)
+                d = (0.0 if u == ud or u != u else u - ud) + rho
+                new = [v + g * d for v, g in zip(new, GamB, strict=True)]
+            elif GamB is not None and u != ud:
                 new = [v + g * (u - ud) for v, g in zip(new, GamB, strict=True)]
             return np.array(new)
 
-    def output(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
-        return np.array([torques(xh, y)[1]])
+    def output(t: float, xh: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
+        return np.array([torques(xh, *split(inp))[1]])
 
-    return control.nlsys(update, output, inputs=_signals("y", p.m), outputs=["u"], states=_signals("xh", p.n),
+    inputs = _signals("y", m) + ([f"xr[{i}]" for i in range(n)] + ["uff"] if tracking else [])
+    return control.nlsys(update, output, inputs=inputs, outputs=["u"], states=_signals("xh", n),
                          dt=dt, name="frictobs_controller")  # fmt: skip
 
 
