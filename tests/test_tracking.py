@@ -99,9 +99,9 @@ def test_issue20_item3_feedforward_of_the_arm_is_inertia_times_acceleration_plus
 
 def test_issue20_item3_bad_references_get_clear_errors(tmp_path):
     for bad, match in (
-        ("scurve:0.5,0", "scurve takes 3"), ("scurve:0,1,1", "must not be 0"), ("scurve:1,-1,2", "V must be > 0"),
-        ("triangle:0.1,0", "V must be > 0"), ("ramp:x", "must be numbers"), ("sine:1", "not understood"),
-        ("step:nan", "finite"), (3.0, "Reference or a text"),
+        ("scurve:0.5,0", "scurve takes 3"), ("scurve:0,1,1", "must not be 0"),
+        ("scurve:1,-1,2", "V must be > 0"), ("triangle:0.1,0", "V must be > 0"),
+        ("ramp:x", "must be numbers"), ("sine:1", "not understood"), ("step:nan", "finite"), (3.0, "Reference or a text"),
     ):  # fmt: skip
         with pytest.raises(InputError, match=match):
             Reference.parse(bad)
@@ -110,7 +110,8 @@ def test_issue20_item3_bad_references_get_clear_errors(tmp_path):
     f = tmp_path / "ref.csv"
     for text, match in (
         ("t,x_r\n0,0\n0,1\n", "strictly increasing"), ("t,x_r\n0,0\n1,a\n", "line 3"),
-        ("0,0,0,0,0\n", "5 columns"), ("# only a comment\n", "no rows"), ("0,0\n1,1,1\n", "the first row has 2"),
+        ("0,0,0,0,0\n", "5 columns"), ("# only a comment\n", "no rows"),
+        ("0,0\n1,1,1\n", "the first row has 2"),
     ):  # fmt: skip
         f.write_text(text)
         with pytest.raises(DataError, match=match):
@@ -125,7 +126,7 @@ def test_issue20_item3_bad_references_get_clear_errors(tmp_path):
 
 def test_issue20_item3_csv_table_interpolates_and_differentiates(tmp_path):
     t = np.linspace(0.0, 1.5, 1501)
-    p, v, a = Reference.scurve(0.5, 0.5, 2.0).evaluate(t)
+    p = Reference.scurve(0.5, 0.5, 2.0).evaluate(t)[0]
     f = tmp_path / "move.csv"
     f.write_text("# a move\nt,x_r\n" + "".join(f"{a_:.17g},{b:.17g}\n" for a_, b in zip(t, p, strict=True)))
     ref = Reference.parse(str(f))
@@ -243,7 +244,8 @@ def test_issue20_item3_metrics_are_the_recorded_series_recomputed(table2):
 def test_issue20_item3_kernel_step_and_c_header_agree_bit_for_bit_on_a_5khz_tracking_run(table2, scheme,
                                                                                       tmp_path):  # fmt: skip
     ref = Reference.triangle(0.05, 0.2)
-    r = simulate_design(table2, reference=ref, T=1.0, sampling=Sampling(rate=RATE, quantize=COUNTS, scheme=scheme))
+    samp = Sampling(rate=RATE, quantize=COUNTS, scheme=scheme)
+    r = simulate_design(table2, reference=ref, T=1.0, sampling=samp)
     assert r.metrics.tracking.reversals == 2 and r.metrics.tracking.max_error < 0.02
     smp = sample_reference(ref, table2.plant, table2.N.ravel(), r.t)
     assert np.array_equal(smp.xr, r.x_ref)
@@ -339,8 +341,8 @@ def test_issue20_item3_cli_simulate_reports_the_tracking_error(capsys, tmp_path)
     assert data["tracking"]["reversals"] == 1 and data["setup"]["reference"]["kind"] == "triangle"
     assert data["compared"]["compensation"] is False and data["velocity_feedback_only"]["tracking"]
     assert data["units"]["tracking.max_error"] == "rad"
-    code, out, err = run(capsys, "simulate", "--design", str(d), "--reference", "scurve:0.1,0.5,2", "--T", "0.3",
-                         "--progress", "off")  # fmt: skip
+    code, out, err = run(capsys, "simulate", "--design", str(d), "--reference", "scurve:0.1,0.5,2",
+                         "--T", "0.3", "--progress", "off")  # fmt: skip
     assert code == 0 and "tracking scurve:0.1,0.5,2 (simulated)" in out and "steady-state error" not in out
     for argv, match in (
         (["--reference", "sine:1"], "not understood"), (["--compare"], "give --reference"),
