@@ -101,7 +101,8 @@ def test_issue20_item3_bad_references_get_clear_errors(tmp_path):
     for bad, match in (
         ("scurve:0.5,0", "scurve takes 3"), ("scurve:0,1,1", "must not be 0"),
         ("scurve:1,-1,2", "V must be > 0"), ("triangle:0.1,0", "V must be > 0"),
-        ("ramp:x", "must be numbers"), ("sine:1", "not understood"), ("step:nan", "finite"), (3.0, "Reference or a text"),
+        ("ramp:x", "must be numbers"), ("sine:1", "not understood"), ("step:nan", "finite"),
+        (3.0, "Reference or a text"),
     ):  # fmt: skip
         with pytest.raises(InputError, match=match):
             Reference.parse(bad)
