@@ -224,13 +224,14 @@ def test_item1_compiled_and_plain_compensation_agree_with_the_bridges_output(des
 
 def test_the_compiled_kernels_cache_is_keyed_on_the_helpers_source():
     """numba's cache checks only the kernel's own file; the stamp carries the SHA-256 of the
-    controller's compensation and implicit-step modules as well, so an edit there recompiles."""
+    controller's compensation, implicit-step and saturation modules as well, so an edit there
+    recompiles."""
     from frictobs.simulation._kernel import HAVE_NUMBA, kernels
 
     if not HAVE_NUMBA:
         pytest.skip("numba is not installed")
     h = hashlib.sha256()
-    for name in ("compensation.py", "implicit.py"):
+    for name in ("compensation.py", "implicit.py", "saturation.py"):
         h.update((PACKAGE / "controller" / name).read_bytes())
     digest = h.hexdigest()
     kern = kernels("numba")

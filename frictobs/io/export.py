@@ -98,6 +98,13 @@ def export_dict(design: Any, ctl: DiscreteController) -> dict[str, Any]:
             "min(max(N xh, -Fs-), Fs+) (z = 0)",
             "xh": "xh <- Phi xh + Gam y  (ZOH of eq. 12 with y held: Phi = exp((A + B N - L C) Ts))",
         }
+    if ctl.tracking:
+        equations = {
+            **equations,
+            "reference": "each step takes the reference sample (xr, uff): rho = uff - N xr, N xh becomes "
+            "N xh + rho (u = N (xh - xr) + uff + c F(z)); the ZOH observer adds GamB (rho + sat(u) - u), the "
+            "implicit one keeps w_prev = u_prev - rho_prev - N xh_prev",
+        }
     return {
         "format": FORMAT,
         "equations": equations,

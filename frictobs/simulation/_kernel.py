@@ -68,10 +68,10 @@ from frictobs.simulation._layout import (  # fmt: skip
     ST_T_END,
     ST_T_LAST_OUT,
     ST_T_LAST_STICK,
-    ST_T_SAT,
+    ST_T_SATURATED,
     ST_TR_MAX,
-    ST_TR_N,
-    ST_TR_REV,
+    ST_TR_REV_MAX,
+    ST_TR_SAMPLES,
     ST_TR_STUCK,
     ST_TR_SUM2,
     ST_W_FLIPS,
@@ -158,10 +158,10 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     idphi, drift, dprev, bound, ir = ca[CA_IDPHI], ca[CA_DRIFT], ca[CA_DPREV], ca[CA_BOUND], int(ca[CA_IR])
     last_su, last_sv = int(ca[CA_LAST_SU]), int(ca[CA_LAST_SV])
     u_prev = ca[CA_U_PREV]
-    st_dem, st_tsat = st[ST_PEAK_DEMAND], st[ST_T_SAT]
+    st_dem, st_tsat = st[ST_PEAK_DEMAND], st[ST_T_SATURATED]
     track, ref = loop.track, loop.ref
     tr_max, tr_sum2, tr_n, tr_rev, tr_stuck = (
-        st[ST_TR_MAX], st[ST_TR_SUM2], st[ST_TR_N], st[ST_TR_REV], st[ST_TR_STUCK]
+        st[ST_TR_MAX], st[ST_TR_SUM2], st[ST_TR_SAMPLES], st[ST_TR_REV_MAX], st[ST_TR_STUCK]
     )  # fmt: skip
     zt = np.empty(nzs)
     pz = np.empty(nzs)
@@ -529,8 +529,8 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     ca[CA_IDPHI], ca[CA_DRIFT], ca[CA_DPREV], ca[CA_BOUND], ca[CA_IR] = idphi, drift, dprev, bound, ir
     ca[CA_LAST_SU], ca[CA_LAST_SV] = last_su, last_sv
     ca[CA_U_PREV] = u_prev
-    st[ST_PEAK_DEMAND], st[ST_T_SAT] = st_dem, st_tsat
-    st[ST_TR_MAX], st[ST_TR_SUM2], st[ST_TR_N], st[ST_TR_REV], st[ST_TR_STUCK] = (
+    st[ST_PEAK_DEMAND], st[ST_T_SATURATED] = st_dem, st_tsat
+    st[ST_TR_MAX], st[ST_TR_SUM2], st[ST_TR_SAMPLES], st[ST_TR_REV_MAX], st[ST_TR_STUCK] = (
         tr_max,
         tr_sum2,
         tr_n,
