@@ -368,3 +368,12 @@ def test_issue20_item3_sweep_with_a_reference_has_the_tracking_columns(table2):
     assert cols["tracking_max_error"][0] == t.max_error and cols["tracking_rms_error"][0] == t.rms_error
     assert cols["tracking_reversal_error"][0] == t.reversal_error
     assert cols["tracking_rms_error"][1] > cols["tracking_rms_error"][0]
+
+
+def test_issue20_item3_csv_series_end_with_the_reference(table2, tmp_path):
+    r = simulate_design(table2, reference="ramp:0.1", T=0.05)
+    path = r.write_csv(tmp_path / "run.csv")
+    header = path.read_text().splitlines()[0].split(",")
+    assert header[-3:] == ["mode", "x_ref1", "x_ref2"]
+    data = np.loadtxt(path, delimiter=",", skiprows=1)
+    assert np.array_equal(data[:, -2:], r.x_ref) and np.array_equal(data[:, -2], 0.1 * r.t)

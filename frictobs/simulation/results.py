@@ -173,12 +173,14 @@ class SimulationResult:
             ["t"] + [f"x{i + 1}" for i in range(n)] + [f"xhat{i + 1}" for i in range(n)]
             + [f"y{i + 1}" for i in range(m)] + [f"y_meas{i + 1}" for i in range(m)]
             + ["u", "friction", "v_hat", "mode"]
+            + ([] if self.x_ref is None else [f"x_ref{i + 1}" for i in range(n)])
         )  # fmt: skip
 
     def write_csv(self, path: str | Path) -> Path:
-        """Write the series as CSV (columns :meth:`csv_header`, floats round-trip exactly),
-        atomically: on failure the previous file is left as it was. An uncertified design's
-        run starts with a ``# UNCERTIFIED ...`` comment line."""
+        """Write the series as CSV (columns :meth:`csv_header`, floats round-trip exactly; a run
+        with a reference ends each row with x_ref), atomically: on failure the previous file is
+        left as it was. An uncertified design's run starts with a ``# UNCERTIFIED ...`` comment
+        line."""
         cols = [self.t[:, None], self.x, self.xhat, self.y, self.y_meas, self.u[:, None],
                 self.friction[:, None], self.v_hat[:, None]]  # fmt: skip
         table = np.hstack(cols)
@@ -189,8 +191,11 @@ class SimulationResult:
             writer.writerow(self.csv_header())
             for start in range(0, table.shape[0], 10_000):  # in blocks: bounded memory
                 block = slice(start, start + 10_000)
-                for row, mode in zip(table[block].tolist(), self.mode[block].tolist(), strict=True):
-                    writer.writerow([*map(repr, row), mode])
+                refs = [()] * len(self.mode[block]) if self.x_ref is None else self.x_ref[block].tolist()
+                for row, mode, ref in zip(
+                    table[block].tolist(), self.mode[block].tolist(), refs, strict=True
+                ):
+                    writer.writerow([*map(repr, row), mode, *map(repr, ref)])
         return Path(path)
 
 
