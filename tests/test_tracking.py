@@ -241,16 +241,22 @@ def test_issue20_item3_metrics_are_the_recorded_series_recomputed(table2):
     assert t.stuck_time > 0.2  # without compensation the arm sticks at the reversals
 
 
+@pytest.mark.parametrize("limit", [None, 0.7])
 @pytest.mark.parametrize("scheme", ["zoh", "implicit"])
-def test_issue20_item3_kernel_step_and_c_header_agree_bit_for_bit_on_a_5khz_tracking_run(table2, scheme,
-                                                                                      tmp_path):  # fmt: skip
+def test_issue20_item3_kernel_step_and_c_header_agree_bit_for_bit_on_a_5khz_tracking_run(
+    table2, scheme, limit, tmp_path
+):
+    from frictobs.analysis.torque import limited_design
+
+    d = limited_design(table2, limit)
     ref = Reference.triangle(0.05, 0.2)
     samp = Sampling(rate=RATE, quantize=COUNTS, scheme=scheme)
-    r = simulate_design(table2, reference=ref, T=1.0, sampling=samp)
+    r = simulate_design(d, reference=ref, T=1.0, sampling=samp)
     assert r.metrics.tracking.reversals == 2 and r.metrics.tracking.max_error < 0.02
-    smp = sample_reference(ref, table2.plant, table2.N.ravel(), r.t)
+    assert (r.metrics.time_saturated > 0.0) == (limit is not None)  # the limited run saturates
+    smp = sample_reference(ref, d.plant, d.N.ravel(), r.t)
     assert np.array_equal(smp.xr, r.x_ref)
-    ctl = discrete_controller(table2, RATE, xh0=r.setup.xhat0, scheme=scheme, tracking=True)
+    ctl = discrete_controller(d, RATE, xh0=r.setup.xhat0, scheme=scheme, tracking=True)
     ys = r.y_meas[:, 0]
     u_py = ctl.run(ys, xr=smp.xr, uff=smp.uff)
     assert np.array_equal(u_py[:-1], r.u[:-1])  # the kernel's torque, bit for bit

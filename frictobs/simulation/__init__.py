@@ -112,6 +112,7 @@ friction in finite freedom dynamics" (1988) for the time-stepping idea.
 
 from __future__ import annotations
 
+from frictobs.controller.reference import Reference
 from frictobs.simulation.api import (
     envelope_caveat,
     fig4,
@@ -121,7 +122,7 @@ from frictobs.simulation.api import (
     simulate_design,
 )
 from frictobs.simulation.batch import simulate_batch
-from frictobs.simulation.metrics import Hunting, SimulationMetrics
+from frictobs.simulation.metrics import Hunting, SimulationMetrics, TrackingMetrics
 from frictobs.simulation.options import (
     DEFAULT_DT,
     DEFAULT_MAX_SAMPLES,
@@ -145,10 +146,12 @@ __all__ = [
     "Hunting",
     "Integrator",
     "Recording",
+    "Reference",
     "Sampling",
     "SimulationMetrics",
     "SimulationResult",
     "SimulationSetup",
+    "TrackingMetrics",
     "Window",
     "envelope_caveat",
     "fig4",
