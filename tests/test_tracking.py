@@ -383,3 +383,21 @@ def test_issue20_item3_csv_series_end_with_the_reference(table2, tmp_path):
     assert header[-3:] == ["mode", "x_ref1", "x_ref2"]
     data = np.loadtxt(path, delimiter=",", skiprows=1)
     assert np.array_equal(data[:, -2:], r.x_ref) and np.array_equal(data[:, -2], 0.1 * r.t)
+
+
+@pytest.mark.parametrize("scheme", [None, "zoh", "implicit"])
+def test_issue20_item3_a_zero_reference_is_the_regulation_run_bit_for_bit(scheme):
+    """Through the tracking path (rho = 0 at every sample) the run is the regulation run, to the
+    last bit (continuous mode and both sampled schemes)."""
+    arm = rotating_arm()
+    gains = Gains(L=[[100.0], [80.0]], k=[98.0], N=[[-12.48, -1.065]])
+    samp = None if scheme is None else Sampling(rate=RATE, quantize=COUNTS, scheme=scheme)
+    start = {"x0": [-0.3, 0.0], "xhat0": [-0.29, 0.0], "T": 0.5, "sampling": samp}
+    reg = simulate(arm, gains=gains, **start)
+    zero = simulate(arm, gains=gains, reference="step:0", **start)
+    assert (
+        np.array_equal(reg.x, zero.x)
+        and np.array_equal(reg.xhat, zero.xhat)
+        and np.array_equal(reg.u, zero.u)
+    )
+    assert zero.metrics.tracking.max_error == np.max(np.abs(reg.x[:-1, 0])) and reg.metrics.tracking is None

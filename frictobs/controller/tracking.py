@@ -147,20 +147,22 @@ def sample_reference(reference: Reference, model: Plant, N: Any, t: np.ndarray) 
     uff = feedforward(model, xr, np.column_stack([v, a]))
     Nv = np.asarray(N, dtype=float).ravel()
     rho = reference_torques(Nv, xr, uff)
-    sign = np.sign(v)
-    after = np.zeros(t.size, dtype=bool)
-    last, t_rev, count = 0.0, None, 0
-    sl = sign.tolist()
-    tl = t.tolist()
-    for k in range(t.size):
-        s = sl[k]
-        if s != 0.0:
-            if last != 0.0 and s != last:
-                t_rev = tl[k]
-                count += 1
-            last = s
-        if t_rev is not None and tl[k] - t_rev <= reference.reversal_window:
-            after[k] = True
+    rev = _reversals(np.sign(v))
+    idx = np.arange(t.size)
+    last_rev = np.maximum.accumulate(np.where(rev, idx, -1)) if t.size else idx
+    seen = last_rev >= 0
+    after = seen & (t - t[np.where(seen, last_rev, 0)] <= reference.reversal_window)
     return ReferenceSamples(
-        t=t, xr=xr, uff=uff, rho=rho, moving=v != 0.0, after_reversal=after, reversals=count
+        t=t, xr=xr, uff=uff, rho=rho, moving=v != 0.0, after_reversal=after, reversals=int(rev.sum())
     )
+
+
+def _reversals(sign: np.ndarray) -> np.ndarray:
+    """Samples at which the sign of v_r differs from its last non-zero sign before (a reversal;
+    a pass through zero counts once, at the first sample of the new sign)."""
+    idx = np.arange(sign.size)
+    nz = sign != 0.0
+    last = np.maximum.accumulate(np.where(nz, idx, -1)) if sign.size else idx
+    before = np.concatenate([[-1], last[:-1]]) if sign.size else idx
+    prev = np.where(before >= 0, sign[np.maximum(before, 0)], 0.0)
+    return nz & (prev != 0.0) & (prev != sign)
