@@ -331,7 +331,7 @@ class DiscreteController:
             if not self.tracking:
                 raise InputError(
                     "step(reference=...): this controller was built without tracking; build it with "
-                    "discrete_controller(..., tracking=True) (export --tracking)"
+                    "discrete_controller(..., tracking=True)"
                 )
             xr, uff = _reference_sample(reference, len(xh))
             rho = reference_torque(N, xr, uff)
