@@ -198,7 +198,7 @@ def test_issue20_item3_observer_error_is_unchanged_by_the_reference():
     L = np.array([[60.0], [900.0]])
     gains = Gains(L=L, k=[50.0], N=[[-15.0, -2.0]])
     x0, xh0 = [0.01, 0.3], [0.0, 0.25]
-    rec = Recording(every=10)
+    rec = Recording(every=100)
     ref = simulate(plant, gains=gains, reference="triangle:0.1,0.3", x0=x0, xhat0=xh0, T=2.0, recording=rec,
                    compensation=False)  # fmt: skip
     reg = simulate(plant, gains=gains, x0=x0, xhat0=xh0, T=2.0, recording=rec, compensation=False)
@@ -359,7 +359,7 @@ def test_issue20_item3_cli_simulate_reports_the_tracking_error(capsys, tmp_path)
         assert code == 2 and match in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
-def test_issue20_item3_sweep_with_a_reference_has_the_tracking_columns(table2):
+def test_issue20_item3_sweep_with_a_reference_has_the_tracking_columns(table2, capsys):
     from frictobs.sweep import SweepSpec, parse_axis, sweep
 
     spec = SweepSpec(axes=(parse_axis("scale=1:1.5:2"),))
@@ -374,6 +374,12 @@ def test_issue20_item3_sweep_with_a_reference_has_the_tracking_columns(table2):
     assert cols["tracking_max_error"][0] == t.max_error and cols["tracking_rms_error"][0] == t.rms_error
     assert cols["tracking_reversal_error"][0] == t.reversal_error
     assert cols["tracking_rms_error"][1] > cols["tracking_rms_error"][0]
+    code, out, err = run(capsys, "sweep", "--k", "98", "--L", "100", "80", "--N", "-12.48", "-1.065",
+                         "--vary", "scale=1:1.5:2", "--T", "0.4", "--rate", "2000",
+                         "--reference", "triangle:0.02,0.2", "--quiet")  # fmt: skip
+    assert code == 0, err
+    assert "following triangle:0.02,0.2" in out
+    assert f"tracking     error max over runs {max(cols['tracking_max_error']):.3e} rad" in out
 
 
 def test_issue20_item3_csv_series_end_with_the_reference(table2, tmp_path):
