@@ -40,6 +40,7 @@ FLAGS: Mapping[str, str] = {
     "plant": "--plant",
     "poles": "--poles",
     "rate": "--rate",
+    "reversal_window": "--reversal-window",
     "scheduler": "--scheduler",
     "scheme": "--scheme",
     "spread": "--spread",

@@ -75,7 +75,7 @@ class Reference:
         set_ = object.__setattr__
         if self.kind not in KINDS:
             raise InputError(f"reference kind must be one of {list(KINDS)}, received {self.kind!r}")
-        set_(self, "reversal_window", as_positive("reversal_window", self.reversal_window))
+        set_(self, "reversal_window", as_positive("`reversal_window` [s]", self.reversal_window))
         if self.kind == "table":
             if self.table is None:
                 raise InputError("a table reference needs its rows (Reference.from_table or from_csv)")
