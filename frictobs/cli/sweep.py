@@ -236,7 +236,7 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
         lines.append(
             f"  tracking     error max over runs {np.nanmax(cols['tracking_max_error']):.3e} rad, RMS "
             f"{np.nanmin(cols['tracking_rms_error']):.3e}..{np.nanmax(cols['tracking_rms_error']):.3e} rad "
-            "(simulated)"
+            "(simulated); within, verdicts and worst runs measure |y| against the origin, not the reference"
         )
     lines.append("  worst runs")
     for w in s.worst:
