@@ -313,6 +313,14 @@ def test_issue20_item3_controller_system_takes_the_reference_input(table2):
         xh = sys_._rhs(0.0, xh, inp)
     ctl = discrete_controller(table2, RATE, tracking=True)
     assert np.array_equal(np.array(u_sys), ctl.run(ys, xr=smp.xr, uff=smp.uff))
+    # continuous time: xh' = (A + B N - L C) xh + L y + B rho, written out here
+    cont = table2.controller_system(tracking=True)
+    p, N = table2.plant, table2.N
+    xh, y, xr, uff = np.array([0.01, 0.2]), 0.013, np.array([0.02, 0.25]), 0.3
+    rho = uff - (N @ xr).item()
+    want = (p.A + p.B @ N - table2.L @ p.C) @ xh + table2.L.ravel() * y + p.B.ravel() * rho
+    got = cont._rhs(0.0, xh, np.array([y, *xr, uff]))
+    assert np.allclose(got, want, rtol=1e-13, atol=1e-12)
 
 
 # -- the comparison: compensation against none and against velocity feedback only -----------------
