@@ -415,3 +415,27 @@ def test_issue20_item3_a_zero_reference_is_the_regulation_run_bit_for_bit(scheme
         and np.array_equal(reg.u, zero.u)
     )
     assert zero.metrics.tracking.max_error == np.max(np.abs(reg.x[:-1, 0])) and reg.metrics.tracking is None
+
+
+@pytest.mark.slow
+def test_issue20_item3_default_design_triangle_and_scurve_at_5khz(capsys, tmp_path):
+    """The issue's runs: `synthesize --lambda -2.572` (the solver), a +-0.1 rad, 0.2 rad/s
+    triangle and a 0.5 rad S-curve at 5 kHz with 2e4 counts; the compensated controller tracks
+    several times better than both comparisons (simulated)."""
+    design = tmp_path / "arm.json"
+    code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--no-knee", "--out", str(design))
+    assert code == 0, err
+    for ref, T in (("triangle:0.1,0.2", "4"), ("scurve:0.5,0.5,2", "3")):
+        code, out, err = run(capsys, "simulate", "--design", str(design), "--rate", "5000", "--quantize",
+                             "20000", "--reference", ref, "--T", T, "--compare", "--json", "--progress",
+                             "off")  # fmt: skip
+        assert code == 0, err
+        data = json.loads(out)
+        mine, none, vel = (
+            data["tracking"],
+            data["compared"]["tracking"],
+            data["velocity_feedback_only"]["tracking"],
+        )
+        assert mine["max_error"] < 0.2 * min(none["max_error"], vel["max_error"])
+        assert mine["rms_error"] < 0.1 * min(none["rms_error"], vel["rms_error"])
+        assert mine["stuck_time"] < 0.01 < min(none["stuck_time"], vel["stuck_time"])
