@@ -297,7 +297,7 @@ class MismatchBound:
     def transient(self, t: Any, e0: Any, xh0: Any) -> tuple[np.ndarray, np.ndarray]:
         """The proven bounds at times ``t`` [s] from ``e(0) = e0``, ``xh(0) = xh0``: (``|C e(t)|``
         [rad], ``|C x(t)|`` [rad]), from the comparison equation's solution (NaN if not proven)."""
-        from scipy.linalg import expm
+        from frictobs.controller.zoh import transition
 
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if not self.proven:
@@ -312,7 +312,7 @@ class MismatchBound:
             )
             u = np.array([self.b * self.level.d, 0.0])
             zinf = -np.linalg.solve(self.gamma, u)
-            z = np.array([expm(self.gamma * ti) @ (z0 - zinf) + zinf for ti in t])
+            z = np.array([transition(self.gamma, float(ti)) @ (z0 - zinf) + zinf for ti in t])
             obs, pos = self.cp * z[:, 0], self.cq * z[:, 1] + self.cp * z[:, 0]
         if self.S is not None:
             u0 = max(float(e0 @ self.P_joint @ e0 + xh0 @ self.S @ xh0), 0.0)
