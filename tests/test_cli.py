@@ -234,3 +234,16 @@ def test_synthesize_out_writes_the_design_atomically(capsys, tmp_path):
 
     assert load_design(path).recheck().passed
     assert not list(tmp_path.glob(".design.json.*"))  # no temporary file left behind
+
+
+def test_python_dash_m_frictobs_is_the_frictobs_command():
+    """``python -m frictobs`` runs the same command as ``python -m frictobs.cli`` (a bad option:
+    the one-line message and exit 2 of the command line)."""
+    a = subprocess.run(
+        [sys.executable, "-m", "frictobs", "synthesize", "--no-such"], capture_output=True, text=True
+    )
+    b = subprocess.run(
+        [sys.executable, "-m", "frictobs.cli", "synthesize", "--no-such"], capture_output=True, text=True
+    )
+    assert a.returncode == b.returncode == 2
+    assert a.stderr == b.stderr and "--no-such" in a.stderr and "Traceback" not in a.stderr
