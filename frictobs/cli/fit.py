@@ -2,14 +2,19 @@
 with viscous friction of eq. (28)-(30) to (velocity, torque) pairs by least squares (eq. 31).
 
 DATA.csv has a header row naming the columns `velocity` (rad/s) and `torque` (N m, the
-average input torque at that constant velocity, with the sign of the motion); other
-columns are ignored and rows with velocity 0 are dropped. The fit reports each parameter
-per sign of velocity with its standard error, the residual RMS, and the sector constant
-lambda (eq. 5) with its uncertainty; --out writes the arm plant of eq. (27) with the fitted
-friction as a plant file for `frictobs synthesize --plant`. A fit that the data do not
-identify (confidence intervals wider than the values, residuals comparable to the torque)
-says so in the summary, on stderr and in --json ("identifiable": false). Exit code 0 after a
-fit, 2 on bad data or options.
+average input torque at that constant velocity, with the sign of the motion; other names with
+--columns, other units with --velocity-unit and --torque-scale); other columns are ignored and
+rows with velocity 0 are dropped and counted. --raw (or --run-column) reads a per-sample log:
+its constant-velocity runs are found (or taken from the run column) and fitted from one point
+per run (the mean torque, with a batch-means standard error); rows at velocity 0 are counted
+and said what was done with. delta is fixed at 1 unless a lack-of-fit F-test rejects it, then
+free (--delta D or --free-delta to force one); lambda's interval includes that model choice.
+Outliers in the residuals are flagged with the answer of --loss soft_l1. The fit reports each
+parameter per sign of velocity with its standard error, the residual RMS, and the sector
+constant lambda (eq. 5) with its uncertainty; --out (with --inertia and --name) writes a plant
+of the form of eq. (27) with the fitted friction for `frictobs synthesize --plant`. A fit that
+the data do not identify says so in the summary, on stderr and in --json ("identifiable":
+false). Exit code 0 after a fit, 2 on bad data or options.
 """
 
 from __future__ import annotations
@@ -39,8 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--delta",
         type=finite_float,
         metavar="D",
-        default=1.0,
-        help="fixed shape parameter delta >= 1 (default 1, as in Table I)",
+        default=None,
+        help="fix the shape parameter delta >= 1 (default: 1 unless the F-test of delta fixed vs "
+        "free rejects it, then free)",
     )
     group.add_argument(
         "--free-delta",
@@ -55,17 +61,49 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(inlier scale: 1.345 x MAD noise estimate)",
     )
     parser.add_argument(
+        "--raw",
+        action="store_true",
+        help="DATA.csv is a per-sample log: fit one point per constant-velocity run (runs found from "
+        "the velocity, and a time column if any)",
+    )
+    parser.add_argument(
+        "--run-column", metavar="NAME", default=None, help="per-sample log with a run-id column NAME"
+    )
+    parser.add_argument(
+        "--columns",
+        metavar="T,V,TAU",
+        default=None,
+        help="header names of the time (or -), velocity and torque columns",
+    )
+    parser.add_argument(
+        "--velocity-unit",
+        choices=("rad/s", "rpm", "deg/s"),
+        default="rad/s",
+        help="unit of the velocity column (default rad/s)",
+    )
+    parser.add_argument(
+        "--torque-scale",
+        type=finite_float,
+        metavar="S",
+        default=1.0,
+        help="factor from the torque column to N m (e.g. 9.84e-5 for %% of 9.84 mN m; default 1)",
+    )
+    parser.add_argument(
         "--inertia",
         type=finite_float,
         metavar="J",
-        default=0.026,
-        help="arm inertia J [kg m^2/rad] for the plant file of --out (default 0.026, section V.A)",
+        default=None,
+        help="inertia J [kg m^2/rad] of the plant file of --out (required with --out; the paper's arm: "
+        "0.026)",
+    )
+    parser.add_argument(
+        "--name", metavar="TEXT", default=None, help="name of the plant of --out (required with --out)"
     )
     parser.add_argument(
         "--out",
         metavar="PLANT.toml",
         default=None,
-        help="write the arm plant (eq. 27) with the fitted friction",
+        help="write a plant of the form of eq. (27) with the fitted friction (needs --inertia, --name)",
     )
     parser.add_argument(
         "--plot", metavar="FILE.png", default=None, help="save a figure of data, fit and residuals (Fig. 3)"
@@ -120,6 +158,8 @@ def format_fit(fit) -> str:
     lam_p, se_p = fit.plant_sector_constant
     dropped = f", {fit.n_zero_dropped} rows with v = 0 dropped" if fit.n_zero_dropped else ""
     delta = "free in [1, 10]" if fit.free_delta else "fixed"
+    if fit.model_choice is not None:
+        delta += " (F-test)"
     head = [
         f"frictobs fit: {fit.source}: {fit.velocity.size} points{dropped}",
         f"  model: asymmetric Stribeck (eq. 28-30), {fit.form} form, delta {delta}, "
@@ -137,35 +177,78 @@ def format_fit(fit) -> str:
             f"  NOT IDENTIFIED by these data ({len(fit.warnings)} warning(s) on stderr): "
             "do not design with this model"
         )
+    which = " with the model choice" if fit.model_choice is not None else ""
     tail = [
         f"  (+/- one standard error; {100 * fit.confidence:g} % confidence intervals in --json)",
         f"  lambda = {fit.sector_constant:.5g} +/- {fit.sector_constant_se:.2g} N m s/rad "
-        f"({fit.active_side} branch; {100 * fit.confidence:g} % CI [{lo:.4g}, {hi:.4g}])",
+        f"({fit.active_side} branch; {100 * fit.confidence:g} % CI{which} [{lo:.4g}, {hi:.4g}])",
         f"  plant of --out: Fv = {fit.viscous_in_A:.5g} N m s/rad in A, friction element lambda = "
         f"{lam_p:.5g} +/- {se_p:.2g} N m s/rad",
         verdict,
     ]
+    if fit.model_choice is not None:
+        tail.insert(2, "  " + fit.model_choice.describe())
+    if fit.outliers and fit.robust_refit is not None:
+        r = fit.robust_refit
+        tail.insert(
+            -1,
+            f"  OUTLIERS: {len(fit.outliers)} point(s) beyond 5 robust SD of the residuals; with --loss "
+            f"soft_l1 lambda = {r['lambda']:.5g} +/- {r['lambda_stderr']:.2g} N m s/rad: refit with it",
+        )
     return "\n".join(head + table + tail)
+
+
+def _columns(text: str | None) -> tuple[str, str, str] | None:
+    from frictobs.errors import InputError
+
+    if text is None:
+        return None
+    parts = [c.strip() for c in text.split(",")]
+    if len(parts) != 3 or not all(parts):
+        raise InputError(
+            f"--columns needs three header names TIME,VELOCITY,TORQUE (TIME may be -), received {text!r}"
+        )
+    return parts[0], parts[1], parts[2]
+
+
+def _read(args: argparse.Namespace):
+    """(velocity [rad/s], torque [N m], source, run table or None) of DATA.csv."""
+    from frictobs.identification.rawlog import read_log, run_means
+
+    log = read_log(
+        args.data,
+        columns=_columns(args.columns),
+        run_column=args.run_column,
+        velocity_unit=args.velocity_unit,
+        torque_scale=args.torque_scale,
+    )
+    if not (args.raw or args.run_column is not None):
+        return log.velocity, log.torque, log.source, None
+    table = run_means(log)
+    return table.velocity, table.torque, log.source, table
 
 
 def run(args: argparse.Namespace) -> int:
     from frictobs._validate import as_positive
-    from frictobs.identification import fit_friction, read_friction_csv
+    from frictobs.errors import InputError
+    from frictobs.identification import fit_friction
     from frictobs.io.atomic import write_text
 
-    as_positive("--inertia", args.inertia)
-    data = read_friction_csv(args.data)
-    fit = fit_friction(
-        data.velocity,
-        data.torque,
-        form=args.form,
-        delta="free" if args.free_delta else args.delta,
-        loss=args.loss,
-        source=data.source,
-    )
+    as_positive("--torque-scale", args.torque_scale)
+    if args.out is not None and (args.inertia is None or args.name is None):
+        missing = [f for f, v in (("--inertia J", args.inertia), ("--name TEXT", args.name)) if v is None]
+        raise InputError(
+            f"--out needs {' and '.join(missing)}: the plant file holds the axis's inertia and name, "
+            "which the friction data do not give (the paper's arm: --inertia 0.026 --name 'arm')"
+        )
+    if args.inertia is not None:
+        as_positive("--inertia", args.inertia)
+    velocity, torque, source, table = _read(args)
+    delta = "free" if args.free_delta else ("auto" if args.delta is None else args.delta)
+    fit = fit_friction(velocity, torque, form=args.form, delta=delta, loss=args.loss, source=source)
     written = []
     if args.out is not None:
-        write_text(args.out, fit.plant_toml(inertia=args.inertia), what="plant file")
+        write_text(args.out, fit.plant_toml(inertia=args.inertia, name=args.name), what="plant file")
         written.append(("plant file", args.out))
     if args.plot is not None:
         from frictobs.plotting.identification import plot_fit
@@ -176,11 +259,17 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         out = fit.to_dict()
         out["inertia"] = args.inertia
+        out["name"] = args.name
         out["plant_file"] = args.out
         out["plot"] = args.plot
+        out["raw_log"] = None if table is None else table.to_dict()
         print_json(out)
     else:
-        print(format_fit(fit))
+        text = format_fit(fit)
+        if table is not None:
+            first, rest = text.split("\n", 1)
+            text = "\n".join([first, *("  log: " + line for line in table.describe()), rest])
+        print(text)
         for what, path in written:
             hint = f"  (next: frictobs synthesize --plant {path})" if what == "plant file" else ""
             print(f"  wrote {what} {path}{hint}")

@@ -45,6 +45,7 @@ Fix delta when the shape is known.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from types import MappingProxyType
 from typing import Any, Literal
 
@@ -53,6 +54,8 @@ import numpy as np
 from frictobs.errors import DataError
 from frictobs.identification.inputs import branch_data, check_options, split
 from frictobs.identification.model import INTERNAL, branch_from_internal, jacobian, lambda_gradient, magnitude
+from frictobs.identification.modelchoice import choose
+from frictobs.identification.outliers import OUTLIER_Z, find_outliers
 from frictobs.identification.quality import NOISE_RATIO, assess, bound_warnings
 from frictobs.identification.results import BranchFit, FrictionFit
 from frictobs.identification.uncertainty import HUBER_C, branch_uncertainty, robust_sigma
@@ -64,6 +67,7 @@ Form = Literal["exp", "rational"]
 Loss = Literal["linear", "soft_l1", "huber"]
 #: How the internal parameters are named in messages and in ``at_bound``.
 _REPORTED_NAME = {"Fc": "Fc", "dF": "Fs", "vs": "vs", "Fv": "Fv", "delta": "delta"}
+SIGNS = (("positive", "+"), ("negative", "-"))
 _MESSAGE_NAME = {"Fc": "Fc", "dF": "Fs - Fc", "vs": "vs", "Fv": "Fv", "delta": "delta"}
 
 
@@ -311,7 +315,7 @@ def fit_friction(
     torque: Any,
     *,
     form: Form = "exp",
-    delta: float | Literal["free"] = 1.0,
+    delta: float | Literal["free", "auto"] = 1.0,
     loss: Loss = "linear",
     f_scale: float | None = None,
     confidence: float = 0.95,
@@ -328,9 +332,12 @@ def fit_friction(
         Average input torque u(v_k) at each velocity [N m], with the sign of the motion.
     form : {"exp", "rational"}
         Stribeck shape of eq. (3) or eq. (4).
-    delta : float or "free"
-        Shape parameter held fixed (default 1, Table I) or ``"free"``: estimated per branch in
-        ``[1, max_delta]`` (delta >= 1 is needed by Assumption 1, eq. 5-8).
+    delta : float, "free" or "auto"
+        Shape parameter held fixed (default 1, Table I), ``"free"``: estimated per branch in
+        ``[1, max_delta]`` (delta >= 1 is needed by Assumption 1, eq. 5-8), or ``"auto"`` (the
+        default of ``frictobs fit``): fixed at 1 unless the lack-of-fit F-test of
+        :mod:`.modelchoice` rejects it, then free; lambda's interval then includes the model
+        choice (:attr:`FrictionFit.model_choice`).
     loss : {"linear", "soft_l1", "huber"}
         ``"linear"`` is eq. (31) as printed; the robust losses of ``least_squares`` limit the
         pull of gross outliers.
@@ -365,7 +372,75 @@ def fit_friction(
     Notes
     -----
     Accuracy on Table I data and the behaviour of a free delta: see the module docstring.
+    With the linear loss the residuals are checked for outliers (:mod:`.outliers`); when
+    there are any, the same model is refitted with ``loss="soft_l1"`` and both lambdas are
+    reported (:attr:`FrictionFit.outliers`, :attr:`FrictionFit.robust_refit`).
     """
+    opts = dict(form=form, loss=loss, f_scale=f_scale, confidence=confidence, max_delta=max_delta)
+    opts["source"] = source
+    choice = None
+    if delta == "auto":
+        check_options(form, 1.0, loss, f_scale, confidence, max_delta)
+        fit = _fit_once(velocity, torque, delta=1.0, **opts)
+        try:
+            free = _fit_once(velocity, torque, delta="free", **opts)
+            error = ""
+        except DataError as exc:
+            free, error = None, str(exc)
+        choice = choose(fit, free, fixed_delta=1.0, error=error)
+        if choice.rejected:
+            fit = free
+        delta_used: float | str = "free" if choice.rejected else 1.0
+    else:
+        fit = _fit_once(velocity, torque, delta=delta, **opts)
+        delta_used = delta
+    found: tuple = ()
+    refit = None
+    if loss == "linear":
+        found = find_outliers(fit)
+        if found:
+            robust = _fit_once(velocity, torque, delta=delta_used, **{**opts, "loss": "soft_l1"})
+            refit = {
+                "loss": "soft_l1",
+                "lambda": robust.sector_constant,
+                "lambda_stderr": robust.sector_constant_se,
+                "identifiable": robust.identifiable,
+                **{f"{p}{s}": getattr(robust, side).value(p) for side, s in SIGNS for p in ("Fs", "Fc")},
+            }
+            # the robust fit's residuals show every gross point (the linear fit smears them)
+            found = find_outliers(robust) or found
+    extra = []
+    if found:
+        worst = found[0]
+        extra.append(
+            f"{len(found)} outlier(s) in the residuals (more than {OUTLIER_Z:g} robust SD; worst at "
+            f"v = {worst.velocity:.4g} rad/s, residual {worst.residual:.3g} N m = {worst.z:.3g} SD): "
+            f"with --loss soft_l1 lambda = {refit['lambda']:.4g} +/- {refit['lambda_stderr']:.2g} "
+            f"(this fit: {fit.sector_constant:.4g} +/- {fit.sector_constant_se:.2g}) N m s/rad; "
+            "refit with --loss soft_l1 (or remove the outlying points) rather than measuring more"
+        )
+    if choice is not None and choice.rejected:
+        extra.append(f"lack of fit of delta = 1: {choice.describe()}")
+    if extra or choice is not None:
+        fit = replace(
+            fit, warnings=tuple(extra) + fit.warnings, model_choice=choice, outliers=found, robust_refit=refit
+        )
+    return fit
+
+
+def _fit_once(
+    velocity: Any,
+    torque: Any,
+    *,
+    form: str,
+    delta: float | str,
+    loss: str,
+    f_scale: float | None,
+    confidence: float,
+    max_delta: float,
+    source: str,
+) -> FrictionFit:
+    """One fit of eq. (31) with delta fixed or free (no model choice, no outlier check)."""
     free_delta, d = check_options(form, delta, loss, f_scale, confidence, max_delta)
     v, t, n_zero = split(velocity, torque)
     data = branch_data(v, t, n_zero, 5 if free_delta else 4, source)

@@ -47,7 +47,7 @@ def check_options(
     if delta == "free":
         return True, 1.0
     if isinstance(delta, str | bool):
-        raise InputError(f"delta must be a number >= 1 or 'free', received {delta!r}")
+        raise InputError(f"delta must be a number >= 1, 'free' or 'auto', received {delta!r}")
     d = as_positive("delta", delta)
     if d < 1:
         raise AssumptionError(

@@ -123,5 +123,13 @@ def bound_warnings(side: str, th: np.ndarray, active: set[str]) -> list[str]:
             continue  # irrelevant without a Stribeck drop (warned above)
         if p == "delta" and th[4] == 1.0:
             continue  # delta = 1 is the paper's value and the Assumption 1 limit; not a defect
+        if p == "delta":
+            out.append(
+                f"{side} velocities: delta ended on its upper bound ({th[4]:.6g}, max_delta): the data "
+                "want a sharper Stribeck drop than the bound allows or do not determine delta; delta has "
+                "no standard error and lambda's interval is conditional on delta at the bound (measure "
+                "more speeds around vs)"
+            )
+            continue
         out.append(f"{side} velocities: {p} ended on its bound ({th[INTERNAL.index(p)]:.6g})")
     return out

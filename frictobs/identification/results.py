@@ -163,6 +163,14 @@ class FrictionFit:
     identifiable : bool
         False when the data do not determine the model well enough to design with it
         (see :func:`~frictobs.identification.quality.assess`); the warnings say why.
+    model_choice : ModelChoice or None
+        The lack-of-fit test of a fixed delta (``delta="auto"``, :mod:`.modelchoice`): its
+        F statistics, p-values, the chosen model and lambda's interval with the model choice.
+    outliers : tuple of Outlier
+        Points whose residual lies beyond 5 robust SD (:mod:`.outliers`; linear loss only).
+    robust_refit : dict or None
+        When there are outliers: lambda [N m s/rad], its standard error and Fs, Fc per branch
+        [N m] of the same model refitted with ``loss="soft_l1"``.
     """
 
     positive: BranchFit
@@ -179,6 +187,9 @@ class FrictionFit:
     source: str = "data"
     warnings: tuple[str, ...] = ()
     identifiable: bool = True
+    model_choice: Any = None
+    outliers: tuple = ()
+    robust_refit: Mapping[str, Any] | None = None
 
     @property
     def _source_name(self) -> str:
@@ -222,20 +233,30 @@ class FrictionFit:
             var += quad(g, b._internal_cov)
         return self.sector_constant - self.viscous_in_A, math.sqrt(var)
 
-    def sector_constant_ci(self) -> tuple[float, float]:
-        """Confidence interval of lambda (normal approximation, level ``confidence``)."""
+    def sector_constant_ci(self, *, model_choice: bool = True) -> tuple[float, float]:
+        """Confidence interval of lambda (normal approximation, level ``confidence``).
+
+        With a :attr:`model_choice` (``delta="auto"``) and ``model_choice`` True, the interval
+        with the model choice (:mod:`.modelchoice`: the hull of both models' intervals when
+        the fixed delta is kept, the free model's when it is rejected).
+        """
         from scipy.stats import norm
 
+        if model_choice and self.model_choice is not None:
+            lo, hi = self.model_choice.lambda_ci
+            return float(lo), float(hi)
         h = float(norm.ppf(0.5 + 0.5 * self.confidence)) * self.sector_constant_se
         return self.sector_constant - h, self.sector_constant + h
 
-    def plant(self, *, inertia: float = ARM_INERTIA) -> Plant:
+    def plant(self, *, inertia: float = ARM_INERTIA, name: str | None = None) -> Plant:
         """The arm of eq. (27) with this friction (min(Fv+, Fv-) in A, the rest in g+/g-).
 
         Parameters
         ----------
         inertia : float
             J [kg m^2/rad]; default the paper's 0.026.
+        name : str, optional
+            Name of the plant; default "1-DOF rotating arm (eq. 27), friction fitted ...".
         """
         p = rotating_arm(inertia=inertia, friction=self.model)
         return Plant(
@@ -244,10 +265,12 @@ class FrictionFit:
             C=p.C,
             E=p.E,
             friction=p.friction,
-            name=f"1-DOF rotating arm (eq. 27), friction fitted by eq. 31 from {self._source_name}",
+            name=name
+            if name is not None
+            else f"1-DOF rotating arm (eq. 27), friction fitted by eq. 31 from {self._source_name}",
         )
 
-    def plant_toml(self, *, inertia: float = ARM_INERTIA) -> str:
+    def plant_toml(self, *, inertia: float = ARM_INERTIA, name: str | None = None) -> str:
         """:meth:`plant` as a plant file (``frictobs synthesize --plant``), with a comment header."""
         lam, se = self.sector_constant, self.sector_constant_se
         lam_p, se_p = self.plant_sector_constant
@@ -259,7 +282,10 @@ class FrictionFit:
         )
         if not self.identifiable:
             head += "# WARNING: the data do not identify this model (see frictobs fit's warnings).\n"
-        return head + self.plant(inertia=inertia).to_toml()
+        if self.model_choice is not None:
+            lo, hi = self.sector_constant_ci()
+            head += f"# lambda with the model choice of delta: [{lo:.6g}, {hi:.6g}] N m s/rad.\n"
+        return head + self.plant(inertia=inertia, name=name).to_toml()
 
     def predict(self, velocity: Any) -> np.ndarray:
         """Fitted friction torque F(v) at velocities v != 0 [N m] (0 where v == 0)."""
@@ -274,6 +300,7 @@ class FrictionFit:
         """
         lo, hi = self.sector_constant_ci()
         lam_p, se_p = self.plant_sector_constant
+        mc = self.model_choice
         return {
             "source": self.source,
             "form": self.form,
@@ -294,6 +321,10 @@ class FrictionFit:
             "units": dict(UNITS),
             "identifiable": self.identifiable,
             "warnings": list(self.warnings),
+            "lambda_ci_model": list(self.sector_constant_ci(model_choice=False)),
+            "model_choice": None if mc is None else mc.to_dict(),
+            "outliers": [o.to_dict() for o in self.outliers],
+            "robust_refit": None if self.robust_refit is None else dict(self.robust_refit),
         }
 
     def draw(self, count: int, *, seed: int = 0) -> tuple[FrictionModel, ...]:
