@@ -177,11 +177,15 @@ def format_fit(fit) -> str:
             f"  NOT IDENTIFIED by these data ({len(fit.warnings)} warning(s) on stderr): "
             "do not design with this model"
         )
-    which = " with the model choice" if fit.model_choice is not None else ""
+    ci = f"{100 * fit.confidence:g} % CI [{lo:.4g}, {hi:.4g}]"
+    if fit.model_choice is not None:
+        lo_m, hi_m = fit.sector_constant_ci(model_choice=False)
+        model = "delta free" if fit.free_delta else "delta = 1"
+        ci = f"{100 * fit.confidence:g} % CI [{lo_m:.4g}, {hi_m:.4g}] with {model}, [{lo:.4g}, {hi:.4g}] with the model choice"
     tail = [
         f"  (+/- one standard error; {100 * fit.confidence:g} % confidence intervals in --json)",
         f"  lambda = {fit.sector_constant:.5g} +/- {fit.sector_constant_se:.2g} N m s/rad "
-        f"({fit.active_side} branch; {100 * fit.confidence:g} % CI{which} [{lo:.4g}, {hi:.4g}])",
+        f"({fit.active_side} branch; {ci})",
         f"  plant of --out: Fv = {fit.viscous_in_A:.5g} N m s/rad in A, friction element lambda = "
         f"{lam_p:.5g} +/- {se_p:.2g} N m s/rad",
         verdict,

@@ -202,7 +202,12 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
     if spec.is_grid:
         what = "grid " + " x ".join(f"{a.name} {a.low:g}..{a.high:g} ({a.count})" for a in spec.axes)
     else:
-        law = f"+-{spec.spread * 100:g} % on Fs, Fc, vs" if spec.fit is None else f"fit {args.from_fit}"
+        law = (
+            f"+-{spec.spread * 100:g} % on Fs, Fc, vs"
+            if spec.fit is None
+            else f"fit {args.from_fit}: its normal law truncated to Fs >= Fc > 0, vs > 0, Fv >= 0, delta >= 1; "
+            "Fv columns: the friction element's part, A keeps the rest"
+        )
         what = f"Monte Carlo {spec.monte_carlo} ({law}, seed {spec.seed})"
     mode = "continuous" if args.rate is None else f"{args.rate:g} Hz ({args.scheme})"
     if args.quantize is not None:
@@ -216,9 +221,21 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
         f"frictobs sweep: {len(result)} runs, {what}",
         f"  design       {args.source} on {plant}; {mode}; T = {args.T:g} s",
         f"  within       {s.within} of {s.runs} ({100 * s.fraction:.1f} %) with max |y| over the final "
-        f"window <= {s.tolerance:.3g} rad",
+        f"window <= {s.tolerance:.3g} rad and no hunting"
+        + (
+            f" ({s.hunting_inside} hunting run(s) inside the tolerance not counted)"
+            if s.hunting_inside
+            else ""
+        ),
         "  verdicts     " + ", ".join(f"{k} {v}" for k, v in s.verdicts.items()),
     ]
+    if s.band is not None:
+        b = s.band
+        frac = f" ({100 * b['within'] / b['runs']:.1f} %)" if b["runs"] else ""
+        lines.append(
+            f"  fit's band   {b['within']} of the {b['runs']} draws inside the fit's {100 * b['level']:g} % "
+            f"joint confidence region are within{frac} (simulated)"
+        )
     if s.margin is not None:
         lines.append(f"  margin       {s.margin.describe()}  (grid runs only)")
     lines.append("  worst runs")

@@ -4,9 +4,10 @@ A robustness study (does a design hold for the friction the data allow?) needs f
 models spread like the estimation error. :func:`draw_frictions` reads the JSON of
 ``frictobs fit --json`` (or :meth:`FrictionFit.to_dict`), and draws each branch from the
 normal law N(estimate, covariance) of its ``(Fs, Fc, vs, Fv, delta)``, the law behind the
-reported standard errors, *truncated* to the region where the model is valid and satisfies
-Assumption 1: ``Fs >= Fc >= 0``, ``vs > 0`` and ``delta >= 1`` (eq. 5-8). The truncation is
-done by rejection, so the draws follow the normal law conditioned on that region.
+reported standard errors, *truncated* to the region where the model is valid, physical and
+satisfies Assumption 1: ``Fs >= Fc > 0``, ``vs > 0``, ``Fv >= 0`` (no negative viscous
+coefficient) and ``delta >= 1`` (eq. 5-8). The truncation is done by rejection, so the
+draws follow the normal law conditioned on that region.
 Parameters with zero variance (fixed, or on a bound) keep their estimate.
 
 Draw ``i`` of seed ``s`` uses its own generator, ``numpy.random.default_rng([s, i])``: the
@@ -152,9 +153,28 @@ class BranchLaw:
         return cls(side=side, form=form, mean=mean, free=free, factor=factor)
 
     def valid(self, theta: np.ndarray) -> bool:
-        """Fs >= Fc >= 0, vs > 0 and (a Stribeck drop) delta >= 1, in internal coordinates."""
-        Fc, dF, vs, _, delta = theta
-        return Fc >= 0 and dF >= 0 and vs > 0 and (delta >= 1 or dF == 0)
+        """Fs >= Fc > 0, vs > 0, Fv >= 0 and (a Stribeck drop) delta >= 1, in internal coordinates.
+
+        A parameter the fit left at its estimate (no variance) is not judged: a fit whose
+        own Fc is 0 or Fv < 0 still draws (its estimate is what the data gave).
+        """
+        Fc, dF, vs, Fv, delta = theta
+        fc_ok = Fc > 0 or (not self.free[0] and Fc == self.mean[0])
+        fv_ok = Fv >= 0 or (not self.free[3] and Fv == self.mean[3])
+        return fc_ok and fv_ok and dF >= 0 and vs > 0 and (delta >= 1 or dF == 0)
+
+    def distance2(self, theta: np.ndarray) -> float:
+        """Squared Mahalanobis distance of internal ``theta`` from the estimate (free coordinates)."""
+        z = np.asarray(theta, dtype=float)[self.free] - self.mean[self.free]
+        if z.size == 0:
+            return 0.0
+        y = np.linalg.lstsq(self.factor, z, rcond=None)[0]
+        return float(y @ y)
+
+    @property
+    def dimension(self) -> int:
+        """Number of coordinates with a positive variance."""
+        return int(self.free.sum())
 
     def draw(self, rng: np.random.Generator) -> StribeckBranch:
         """One branch from the truncated normal law (rejection sampling)."""
@@ -167,7 +187,7 @@ class BranchLaw:
                 return StribeckBranch(Fs=Fc + dF, Fc=Fc, vs=vs, delta=delta, Fv=Fv, form=self.form)
         raise DataError(
             f"{self.side} velocities: fewer than 1 in {_MAX_TRIES} draws from the covariance satisfy "
-            "Fs >= Fc >= 0, vs > 0, delta >= 1; the fit is too uncertain to draw friction models from"
+            "Fs >= Fc > 0, vs > 0, Fv >= 0, delta >= 1; the fit is too uncertain to draw friction models from"
         )
 
 

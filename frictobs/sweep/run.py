@@ -105,8 +105,15 @@ class SweepResult:
             failures.append(
                 "the within column does not follow from final_window_error, diverged and the tolerance"
             )
+        if self.spec.fit is not None:
+            band = np.array([self.spec.in_band(i) for i in range(self.spec.size)], dtype=bool)
+            if "in_band" not in cols or not np.array_equal(cols["in_band"], band):
+                failures.append("the in_band column does not follow from the draws and the fit's band")
         nominal = None if s.margin is None else s.margin.nominal
-        again = summarize(cols, self.spec.names, s.tolerance, axes=self.spec.axes, nominal=nominal)
+        again = summarize(
+            cols, self.spec.names, s.tolerance, axes=self.spec.axes, nominal=nominal,
+            band_level=self.spec.band_level,
+        )  # fmt: skip
         if again.to_dict() != s.to_dict():
             failures.append("the summary does not follow from the table")
         return failures
@@ -227,8 +234,12 @@ def sweep(
     ordered = [parts[a] for a, _ in spans]
     columns = {n: np.concatenate([p[n] for p in ordered]) for n in ordered[0]}
     columns = _with_within(columns, tolerance)
+    if spec.fit is not None:
+        columns["in_band"] = np.array([spec.in_band(i) for i in range(spec.size)], dtype=bool)
     nominal = {n: nominal_value(n, plant, compensator) for n in spec.names} if spec.is_grid else None
-    summary = summarize(columns, spec.names, tolerance, axes=spec.axes, nominal=nominal)
+    summary = summarize(
+        columns, spec.names, tolerance, axes=spec.axes, nominal=nominal, band_level=spec.band_level
+    )
     return SweepResult(spec=spec, columns=columns, summary=summary, scheduler=scheduler, chunk=int(chunk))
 
 

@@ -9,8 +9,16 @@ are identical bit for bit however it is cut and where it runs.
 Monte Carlo laws: ``spread`` scales Fs, Fc and vs of each branch of the plant's friction by
 ``1 + U(-spread, spread)`` (independently; Fc capped at the drawn Fs); ``fit`` (the JSON of
 ``frictobs fit --json``) shifts the plant's parameters by a draw from the fit's normal law
-minus its estimate (:func:`frictobs.identification.draw_frictions`'s law, truncated to valid
-models), so the plant a fit wrote is drawn exactly from the fit's law.
+minus its estimate (:func:`frictobs.identification.draw_frictions`'s law, a normal law
+truncated by rejection to ``Fs >= Fc > 0``, ``vs > 0``, ``Fv >= 0``, ``delta >= 1``), so the
+plant a fit wrote is drawn exactly from the fit's law (its ``Fv`` columns are the friction
+element's part, the fit's total minus the min(Fv+, Fv-) the plant keeps in A: the total
+viscous coefficient of every draw is >= 0 while the element's part may be below 0).
+
+The fit's band (:meth:`SweepSpec.in_band`): a draw lies in it when its parameters lie in the
+fit's joint confidence region at the fit's level ``confidence`` (default 0.95), the ellipsoid
+``d2+ + d2- <= chi2_k(confidence)`` of the squared Mahalanobis distances of both branches
+from the estimates (k: the number of parameters with a variance).
 """
 
 from __future__ import annotations
@@ -194,14 +202,16 @@ class SweepSpec:
             raise InputError("Monte Carlo friction needs a plant with a friction model")
         rng = self.rng(index)
         out = {}
-        for sign, side, law in zip(("+", "-"), ("positive", "negative"), self._draw_laws(), strict=True):
+        draws = self._fit_draws(rng) if self.fit is not None else (None, None)
+        for sign, side, law, d in zip(
+            ("+", "-"), ("positive", "negative"), self._draw_laws(), draws, strict=True
+        ):
             b: StribeckBranch = getattr(friction, side)
             if law is None:
                 f = 1.0 + self.spread * rng.uniform(-1.0, 1.0, size=3)
                 Fs = b.Fs * f[0]
                 new = {"Fs": Fs, "Fc": min(b.Fc * f[1], Fs), "vs": b.vs * f[2]}
             else:
-                d = law.draw(rng)
                 est = dict(zip(("Fc", "dF", "vs", "Fv", "delta"), law.mean, strict=True))
                 new = {
                     "Fs": b.Fs + (d.Fs - (est["Fc"] + est["dF"])), "Fc": b.Fc + (d.Fc - est["Fc"]),
@@ -213,6 +223,35 @@ class SweepSpec:
 
     def _draw_laws(self) -> tuple:
         return getattr(self, "_laws", (None, None))
+
+    def _fit_draws(self, rng: np.random.Generator) -> tuple[StribeckBranch, StribeckBranch]:
+        laws = self._draw_laws()
+        return laws[0].draw(rng), laws[1].draw(rng)
+
+    @property
+    def band_level(self) -> float | None:
+        """The level of the fit's band (its ``confidence``, default 0.95); None without a fit."""
+        if self.fit is None:
+            return None
+        c = self.fit.get("confidence", 0.95) if isinstance(self.fit, Mapping) else 0.95
+        ok = isinstance(c, int | float) and not isinstance(c, bool) and 0 < c < 1
+        return float(c) if ok else 0.95
+
+    def in_band(self, index: int) -> bool:
+        """Whether Monte Carlo run ``index``'s draw lies in the fit's band (module docstring)."""
+        from scipy.stats import chi2
+
+        if self.fit is None:
+            raise InputError("the band of a sweep is defined for Monte Carlo draws from a fit only")
+        if not 0 <= index < self.size:
+            raise InputError(f"run index {index} outside 0..{self.size - 1}")
+        laws = self._draw_laws()
+        d2, k = 0.0, 0
+        for law, b in zip(laws, self._fit_draws(self.rng(index)), strict=True):
+            theta = np.array([b.Fc, b.Fs - b.Fc, b.vs, b.Fv, b.delta])
+            d2 += law.distance2(theta)
+            k += law.dimension
+        return bool(k == 0 or d2 <= float(chi2.ppf(self.band_level, k)))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON (the fit is named by its presence only)."""

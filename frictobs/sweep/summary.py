@@ -1,8 +1,14 @@
 """What a sweep's table says: the fraction within tolerance, the worst runs, the margin.
 
-A run is *within* the tolerance when it did not diverge and ``final_window_error`` (the largest
-``|y|`` over the final window of the run, [rad]) is at most the tolerance: the arm settled
-there and stays there, whatever oscillation remains.
+A run is *within* the tolerance when it did not diverge, does not hunt (the ``hunting``
+column: the stick-slip cycle of the compensated loop around its target is no settled state,
+however small its amplitude) and ``final_window_error`` (the largest ``|y|`` over the final
+window of the run, [rad]) is at most the tolerance. The hunting runs whose error is inside the
+tolerance are counted separately (``hunting_inside``) and said in the summary.
+
+With Monte Carlo draws from a fit, the summary also gives the fraction within over the fit's
+band (the draws inside the fit's joint confidence region, the ``in_band`` column;
+:meth:`frictobs.sweep.spec.SweepSpec.in_band`).
 
 The robustness margin of a grid is said only of the grid points run: for one axis, the
 contiguous range of grid values around the nominal value in which every run is within, with
@@ -24,10 +30,21 @@ from frictobs.sweep.task import VERDICTS
 __all__ = ["Margin", "SweepSummary", "margin", "summarize", "within"]
 
 
-def within(columns: Mapping[str, np.ndarray], tolerance: float) -> np.ndarray:
-    """Runs that did not diverge and stay within ``tolerance`` [rad] over the final window."""
+def _error_inside(columns: Mapping[str, np.ndarray], tolerance: float) -> np.ndarray:
     err = np.asarray(columns["final_window_error"], dtype=float)
     return ~np.asarray(columns["diverged"], dtype=bool) & (err <= tolerance)
+
+
+def _hunting(columns: Mapping[str, np.ndarray]) -> np.ndarray:
+    h = columns.get("hunting")
+    n = len(columns["final_window_error"])
+    return np.zeros(n, dtype=bool) if h is None else np.asarray(h, dtype=bool)
+
+
+def within(columns: Mapping[str, np.ndarray], tolerance: float) -> np.ndarray:
+    """Runs that did not diverge, do not hunt and stay within ``tolerance`` [rad] over the
+    final window."""
+    return _error_inside(columns, tolerance) & ~_hunting(columns)
 
 
 @dataclass(frozen=True)
@@ -169,6 +186,11 @@ class SweepSummary:
         The runs of largest final-window error (diverged first), with parameters and verdict.
     margin : Margin or None
         The robustness margin (grids only).
+    hunting_inside : int
+        Hunting runs whose final-window error is inside the tolerance (not counted within).
+    band : dict or None
+        Monte Carlo from a fit: ``level`` (the band's confidence level), ``runs`` (draws in
+        the band) and ``within`` (of those, within the tolerance).
     """
 
     runs: int
@@ -177,6 +199,8 @@ class SweepSummary:
     verdicts: dict
     worst: list
     margin: Margin | None
+    hunting_inside: int = 0
+    band: dict | None = None
 
     @property
     def fraction(self) -> float:
@@ -187,15 +211,24 @@ class SweepSummary:
         out = dict(self.__dict__)
         out["fraction_within"] = self.fraction
         out["margin"] = None if self.margin is None else self.margin.to_dict()
+        if self.band is not None:
+            n = self.band["runs"]
+            out["band"] = dict(self.band, fraction_within=self.band["within"] / n if n else None)
         return out
 
 
 def summarize(
     columns: Mapping[str, np.ndarray], names: Sequence[str], tolerance: float, *, axes: Sequence[Any] = (),
-    nominal: Mapping[str, float | None] | None = None, worst: int = 5,
+    nominal: Mapping[str, float | None] | None = None, worst: int = 5, band_level: float | None = None,
 ) -> SweepSummary:  # fmt: skip
-    """The summary of a results table (``names``: its parameter columns)."""
+    """The summary of a results table (``names``: its parameter columns; ``band_level``: the
+    level of the fit's band when the table has an ``in_band`` column)."""
     ok = within(columns, tolerance)
+    hunting_inside = int((_error_inside(columns, tolerance) & _hunting(columns)).sum())
+    band = None
+    if "in_band" in columns:
+        inb = np.asarray(columns["in_band"], dtype=bool)
+        band = {"level": band_level, "runs": int(inb.sum()), "within": int((inb & ok).sum())}
     err = np.asarray(columns["final_window_error"], dtype=float)
     key = np.where(np.asarray(columns["diverged"], dtype=bool) | ~np.isfinite(err), np.inf, err)
     order = np.argsort(-key, kind="stable")[:worst]
@@ -210,4 +243,4 @@ def summarize(
         rows.append(row)
     verdicts = {v: int(np.sum(columns["verdict"] == v)) for v in VERDICTS}
     m = margin(axes, ok, nominal or {}) if axes else None
-    return SweepSummary(len(ok), float(tolerance), int(ok.sum()), verdicts, rows, m)
+    return SweepSummary(len(ok), float(tolerance), int(ok.sum()), verdicts, rows, m, hunting_inside, band)
