@@ -181,7 +181,10 @@ def format_fit(fit) -> str:
     if fit.model_choice is not None:
         lo_m, hi_m = fit.sector_constant_ci(model_choice=False)
         model = "delta free" if fit.free_delta else "delta = 1"
-        ci = f"{100 * fit.confidence:g} % CI [{lo_m:.4g}, {hi_m:.4g}] with {model}, [{lo:.4g}, {hi:.4g}] with the model choice"
+        ci = (
+            f"{100 * fit.confidence:g} % CI [{lo_m:.4g}, {hi_m:.4g}] with {model}, "
+            f"[{lo:.4g}, {hi:.4g}] with the model choice"
+        )
     tail = [
         f"  (+/- one standard error; {100 * fit.confidence:g} % confidence intervals in --json)",
         f"  lambda = {fit.sector_constant:.5g} +/- {fit.sector_constant_se:.2g} N m s/rad "

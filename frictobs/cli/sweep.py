@@ -205,8 +205,8 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
         law = (
             f"+-{spec.spread * 100:g} % on Fs, Fc, vs"
             if spec.fit is None
-            else f"fit {args.from_fit}: its normal law truncated to Fs >= Fc > 0, vs > 0, Fv >= 0, delta >= 1; "
-            "Fv columns: the friction element's part, A keeps the rest"
+            else f"fit {args.from_fit}: its normal law truncated to Fs >= Fc > 0, vs > 0, Fv >= 0, "
+            "delta >= 1; Fv columns: the friction element's part, A keeps the rest"
         )
         what = f"Monte Carlo {spec.monte_carlo} ({law}, seed {spec.seed})"
     mode = "continuous" if args.rate is None else f"{args.rate:g} Hz ({args.scheme})"
