@@ -219,7 +219,8 @@ ARM_CSV = REPO / "examples" / "arm_friction.csv"
 COMMANDS = {
     "synthesize": (("synthesize", "--max-pole-radius", "20", "--no-knee"), "--out", "d.json",
                    ("frictobs.plotting.certificate", "plot_design")),
-    "fit": (("fit", str(ARM_CSV)), "--out", "plant.toml", ("frictobs.plotting.identification", "plot_fit")),
+    "fit": (("fit", str(ARM_CSV), "--inertia", "0.026", "--name", "arm"), "--out", "plant.toml",
+            ("frictobs.plotting.identification", "plot_fit")),
     "simulate": (("simulate", "--T", "0.5"), "--csv", "run.csv",
                  ("frictobs.plotting.simulation", "plot_response")),
     "sweep": (("sweep", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9", "--vary", "scale=0.9:1.1:2",

@@ -383,7 +383,10 @@ CASES: dict[str, Case] = {
     "fit delta 0.5": Case((FIT, str(ARM_CSV), "--delta", "0.5"), 2, "delta"),
     "fit inertia 0": Case((FIT, str(ARM_CSV), "--inertia", "0"), 2, "inertia"),
     "fit delta and free delta": Case((FIT, str(ARM_CSV), "--delta", "2", "--free-delta"), 2, "not allowed"),
-    "fit out missing folder": Case((FIT, str(ARM_CSV), "--out", "{nodir}"), 2, "cannot write"),
+    "fit out missing folder": Case(
+        (FIT, str(ARM_CSV), "--inertia", "0.026", "--name", "arm", "--out", "{nodir}"), 2, "cannot write"
+    ),
+    "fit out without inertia": Case((FIT, str(ARM_CSV), "--out", "{nodir}"), 2, "--out needs --inertia J"),
     # the example data are drawn from Table I: Fs+ within 0.01 of 0.57 and identified
     "fit Table I data": Case(
         (FIT, str(ARM_CSV), "--json"),

@@ -22,6 +22,9 @@ from frictobs.model.plant import load_plant
 from .cli_runner import run
 from .friction_cases import EXAMPLE, SIDES, frictobs_subprocess
 
+#: The inertia and name that `fit --out` needs: the paper's arm.
+ARM = ("--inertia", "0.026", "--name", "1-DOF rotating arm (eq. 27)")
+
 
 def test_coulomb_data_give_no_stribeck_drop(tmp_path, capsys):
     model = FrictionModel(StribeckBranch(Fs=0.4, Fc=0.4, Fv=0.05), StribeckBranch(Fs=0.3, Fc=0.3, Fv=0.06))
@@ -118,7 +121,9 @@ def test_bad_options_exit_2(tmp_path, capsys):
         main(["fit", str(EXAMPLE), "--delta", "2", "--free-delta"])
     assert exc.value.code == 2
     assert capsys.readouterr().err.count("\n") == 1
-    code, _, err = run(capsys, *["fit", str(EXAMPLE), "--out", str(tmp_path / "no" / "such" / "dir.toml")])
+    code, _, err = run(
+        capsys, *["fit", str(EXAMPLE), *ARM, "--out", str(tmp_path / "no" / "such" / "dir.toml")]
+    )
     assert code == 2 and "cannot write plant file" in err and err.count("\n") == 1
     with pytest.raises(AssumptionError):
         fit_friction([1, 2], [1, 2], delta=0.9)
@@ -181,7 +186,9 @@ def test_fit_plant_file_synthesize_verify(tmp_path, capsys):
     from frictobs.synthesis.observer import synthesize
 
     plant_file = tmp_path / "arm_fitted.toml"
-    code, out, _ = run(capsys, *["fit", str(EXAMPLE), "--loss", "huber", "--out", str(plant_file), "--json"])
+    code, out, _ = run(
+        capsys, *["fit", str(EXAMPLE), *ARM, "--loss", "huber", "--out", str(plant_file), "--json"]
+    )
     assert code == 0
     d = json.loads(out)
     plant = load_plant(plant_file)
@@ -229,12 +236,12 @@ def test_fit_plant_file_synthesize_verify(tmp_path, capsys):
 def test_failed_write_keeps_the_previous_file(tmp_path, option, name, fsize, what):
     """Under RLIMIT_FSIZE the new file cannot be written: one line, exit 2, old file intact."""
     target = tmp_path / name
-    first = frictobs_subprocess("fit", str(EXAMPLE), option, str(target))
+    first = frictobs_subprocess("fit", str(EXAMPLE), *ARM, option, str(target))
     assert first.returncode == 0, first.stderr
     before = target.read_bytes()
     other = tmp_path / "other.csv"
     write_friction_csv(other, *synthetic_experiment(TABLE_I, seed=3))
-    res = frictobs_subprocess("fit", str(other), option, str(target), fsize=fsize)
+    res = frictobs_subprocess("fit", str(other), *ARM, option, str(target), fsize=fsize)
     assert res.returncode == 2 and res.stdout == ""
     assert res.stderr == f"frictobs fit: error: cannot write {what} {str(target)!r}: File too large\n"
     assert target.read_bytes() == before

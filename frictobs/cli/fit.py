@@ -220,8 +220,14 @@ def _columns(text: str | None) -> tuple[str, str, str] | None:
 
 def _read(args: argparse.Namespace):
     """(velocity [rad/s], torque [N m], source, run table or None) of DATA.csv."""
+    from frictobs.identification import read_friction_csv
     from frictobs.identification.rawlog import read_log, run_means
 
+    raw = args.raw or args.run_column is not None
+    plain = args.columns is None and args.velocity_unit == "rad/s" and args.torque_scale == 1.0
+    if plain and not raw:  # the per-point format of section V.A, with its checks
+        data = read_friction_csv(args.data)
+        return data.velocity, data.torque, data.source, None
     log = read_log(
         args.data,
         columns=_columns(args.columns),
@@ -229,7 +235,7 @@ def _read(args: argparse.Namespace):
         velocity_unit=args.velocity_unit,
         torque_scale=args.torque_scale,
     )
-    if not (args.raw or args.run_column is not None):
+    if not raw:
         return log.velocity, log.torque, log.source, None
     table = run_means(log)
     return table.velocity, table.torque, log.source, table

@@ -7,7 +7,11 @@ of-squares F-test
 
     F = (RSS_fixed - RSS_free) / (RSS_free / dof_free),    p = P[F(1, dof_free) > F],
 
-with ``dof_free`` the residual degrees of freedom of the free fit. The fixed delta is
+with ``dof_free`` the residual degrees of freedom of the free fit, or, when a bound changes
+how many parameters each fit estimates (a branch without Stribeck drop has neither vs nor
+delta; a delta on its bound is not estimated), ``q = dof_fixed - dof_free`` numerator degrees
+of freedom, ``F = ((RSS_fixed - RSS_free) / q) / (RSS_free / dof_free)``, p from F(q,
+dof_free) (the test is then approximate: parameters on bounds). The fixed delta is
 *rejected* when either branch has ``p < alpha / 2`` (Bonferroni over the two branches,
 ``alpha`` = :data:`ALPHA`); then the free model is used, else the fixed one. The F-test is
 exact for the linear loss with normal noise; with a robust loss it is applied to the same
@@ -32,21 +36,23 @@ __all__ = ["ALPHA", "ModelChoice", "branch_f_test", "choose"]
 ALPHA = 0.05
 
 
-def branch_f_test(rss_fixed: float, rss_free: float, dof_free: int) -> tuple[float, float]:
+def branch_f_test(rss_fixed: float, rss_free: float, dof_free: int, q: int = 1) -> tuple[float, float]:
     """(F, p) of the nested test of one branch: delta fixed (null) against delta free.
 
-    A free fit no better than the fixed one (delta on its bound 1, or rounding) gives F = 0,
-    p = 1.
+    ``q`` is the number of parameters the free fit estimates beyond the fixed one (at least
+    1). A free fit no better than the fixed one (delta on its bound 1, or rounding) gives
+    F = 0, p = 1.
     """
     from scipy.stats import f as f_dist
 
+    q = max(int(q), 1)
     if dof_free < 1:
         return math.nan, math.nan
     gain = max(rss_fixed - rss_free, 0.0)
     if rss_free <= 0:
         return (math.inf, 0.0) if gain > 0 else (0.0, 1.0)
-    F = gain / (rss_free / dof_free)
-    return float(F), float(f_dist.sf(F, 1, dof_free))
+    F = (gain / q) / (rss_free / dof_free)
+    return float(F), float(f_dist.sf(F, q, dof_free))
 
 
 @dataclass(frozen=True)
@@ -138,7 +144,7 @@ def choose(
     F, p = {}, {}
     for s in ("positive", "negative"):
         a, b = getattr(fixed, s), getattr(free, s)
-        F[s], p[s] = branch_f_test(a.rms**2 * a.n, b.rms**2 * b.n, b.dof)
+        F[s], p[s] = branch_f_test(a.rms**2 * a.n, b.rms**2 * b.n, b.dof, a.dof - b.dof)
     rejected = any(x < alpha / 2 for x in p.values() if math.isfinite(x))
     lg = _lam(free)
     ci = lg[2:] if rejected else (min(lf[2], lg[2]), max(lf[3], lg[3]))

@@ -187,9 +187,11 @@ def plot_fit(fit: FrictionFit, *, path: str | Path | None = None, dpi: int = 150
     ax.set_ylabel("torque [N m]")
     p, n = fit.positive.branch, fit.negative.branch
     verdict = "" if fit.identifiable else "\nNOT IDENTIFIED by these data (see the warnings)"
+    choice = " (F-test)" if getattr(fit, "model_choice", None) is not None else ""
     ax.set_title(
-        f"Friction curve, {fit.form} form, {fit.loss} loss\n"
-        f"v > 0: Fs {p.Fs:.3g}, Fc {p.Fc:.3g} N m, vs {p.vs:.3g} rad/s;  "
+        f"Friction curve, {fit.form} form, {fit.loss} loss, delta {p.delta:.3g} / {n.delta:.3g}"
+        f"{' free' if fit.free_delta else ' fixed'}{choice}\n"
+        f"v > 0: Fs {p.Fs:.3g}, Fc {p.Fc:.3g} N m, vs {p.vs:.3g} rad/s\n"
         f"v < 0: Fs {n.Fs:.3g}, Fc {n.Fc:.3g} N m, vs {n.vs:.3g} rad/s\n"
         f"lambda = {fit.sector_constant:.4g} +/- {fit.sector_constant_se:.2g} N m s/rad{verdict}",
         fontsize=8,
@@ -200,6 +202,11 @@ def plot_fit(fit: FrictionFit, *, path: str | Path | None = None, dpi: int = 150
     pos = v > 0
     axr.plot(v[pos], residual[pos], "o", color="C1", ms=3, label="v > 0")
     axr.plot(-v[~pos], residual[~pos], "s", color="C2", ms=3, mfc="none", label="v < 0")
+    flagged = getattr(fit, "outliers", ())
+    if flagged:  # the points the residual check flagged, circled where they are drawn
+        at = [int(np.argmin(np.abs(v - o.velocity))) for o in flagged]
+        axr.plot(np.abs(v[at]), residual[at], "o", ms=9, mfc="none", color="C3",
+                 label=f"outlier ({len(flagged)}; see soft_l1 in the warnings)")  # fmt: skip
     axr.axhline(0.0, color="C0", lw=1.0)
     axr.set_xscale("log")
     axr.set_xlabel("speed |v| [rad/s]")
