@@ -226,9 +226,10 @@ def test_cli_grid_summary_json_and_files(capsys, tmp_path):
     data = json.loads(out)
     s = data["summary"]
     assert s["runs"] == 3 and data["runs"]["run"] == [0, 1, 2]
-    ok = [
-        e <= 1e-3 and not d
-        for e, d in zip(data["runs"]["final_window_error"], data["runs"]["diverged"], strict=True)
+    r = data["runs"]
+    ok = [  # within: not diverged, not hunting (issue 21 item 5), error within the tolerance
+        e <= 1e-3 and not d and not h
+        for e, d, h in zip(r["final_window_error"], r["diverged"], r["hunting"], strict=True)
     ]
     assert s["within"] == sum(ok) and data["runs"]["within"] == ok
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
