@@ -6,9 +6,11 @@ is fitted by least squares (eq. 31), one branch per sign of velocity, with stand
 the sector constant lambda (eq. 5) and its uncertainty, findings on what the data do not
 identify, and Monte Carlo draws from the estimation error.
 
-Modules: :mod:`.data` (CSV and synthetic experiments), :mod:`.model` (the fitted function
-and its derivatives), :mod:`.fit` (least squares), :mod:`.uncertainty` (covariance, Huber's
-M-estimator, delta method), :mod:`.quality` (sign and identifiability checks),
+Modules: :mod:`.data` (CSV and synthetic experiments), :mod:`.rawlog` (per-sample logs: runs,
+their means and batch-means standard errors), :mod:`.model` (the fitted function and its
+derivatives), :mod:`.fit` (least squares), :mod:`.modelchoice` (the lack-of-fit F-test of a
+fixed delta), :mod:`.outliers` (outliers from the residuals), :mod:`.uncertainty` (covariance,
+Huber's M-estimator, delta method), :mod:`.quality` (sign and identifiability checks),
 :mod:`.results` (:class:`BranchFit`, :class:`FrictionFit`), :mod:`.draw` (Monte Carlo
 models); the figures like Fig. 3 are in :mod:`frictobs.plotting.identification`.
 """
@@ -24,6 +26,9 @@ from frictobs.identification.data import (
 from frictobs.identification.draw import draw_frictions
 from frictobs.identification.fit import fit_friction
 from frictobs.identification.model import PARAMETERS, UNITS, shape_factor, shape_factor_derivative
+from frictobs.identification.modelchoice import ModelChoice
+from frictobs.identification.outliers import Outlier, find_outliers
+from frictobs.identification.rawlog import RawLog, RunTable, read_log, run_means, segment_runs
 from frictobs.identification.results import BranchFit, FrictionFit
 
 __all__ = [
@@ -32,9 +37,17 @@ __all__ = [
     "BranchFit",
     "FrictionData",
     "FrictionFit",
+    "ModelChoice",
+    "Outlier",
+    "RawLog",
+    "RunTable",
     "draw_frictions",
+    "find_outliers",
     "fit_friction",
     "read_friction_csv",
+    "read_log",
+    "run_means",
+    "segment_runs",
     "shape_factor",
     "shape_factor_derivative",
     "synthetic_experiment",

@@ -421,10 +421,21 @@ def fit_friction(
         )
     if choice is not None and choice.rejected:
         extra.append(f"lack of fit of delta = 1: {choice.describe()}")
+    identifiable, after = fit.identifiable, []
+    if choice is not None:
+        lo, hi = choice.lambda_ci
+        if not (hi < 0 or lo > 0):
+            identifiable = False
+            after.append(
+                f"lambda's interval with the model choice of delta, [{lo:.4g}, {hi:.4g}] N m s/rad, "
+                "includes 0: the data do not determine lambda unless delta is known (fix it with "
+                "--delta if it is, or measure more speeds around vs)"
+            )
     if extra or choice is not None:
         fit = replace(
-            fit, warnings=tuple(extra) + fit.warnings, model_choice=choice, outliers=found, robust_refit=refit
-        )
+            fit, warnings=(*extra, *fit.warnings, *after), model_choice=choice, outliers=found,
+            robust_refit=refit, identifiable=identifiable,
+        )  # fmt: skip
     return fit
 
 
