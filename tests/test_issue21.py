@@ -349,3 +349,26 @@ def test_issue21_item5_cli_says_hunting_and_the_band(capsys, tmp_path):
     assert code == 0, err
     assert "and no hunting" in out and "truncated to Fs >= Fc > 0, vs > 0, Fv >= 0, delta >= 1" in out
     assert "joint confidence region are within" in out
+
+
+def test_issue21_item5_recheck_rederives_in_band_and_hunting():
+    """A sweep from a fit: the in_band column and the hunting-aware within column are
+    re-derived by the re-check; a flipped flag in either is found."""
+    from dataclasses import replace
+
+    from frictobs.model.plant import rotating_arm
+    from frictobs.model.problem import Gains
+    from frictobs.sweep import SweepSpec, sweep
+
+    model = FrictionModel.stribeck(Fs=0.5, Fc=0.35, vs=0.07, Fv=0.08)
+    plant = rotating_arm(friction=model, viscous_in_A=0.0)
+    spec = SweepSpec(monte_carlo=2, fit=_fit_json([1e-6, 4e-6, 1e-6, 1e-6, 0.0]), seed=0)
+    gains = Gains.for_plant(plant, L=[100.0, 80.0], k=[98.0], N=[-8.0, -0.9])
+    res = sweep(plant, spec, gains=gains, T=0.1)
+    assert res.recheck() == [] and list(res.columns["in_band"]) == [spec.in_band(i) for i in range(2)]
+    cols = dict(res.columns, in_band=~res.columns["in_band"])
+    assert any("in_band column" in f for f in replace(res, columns=cols).recheck())
+    zero, yes = np.zeros(2), np.ones(2, dtype=bool)
+    base = dict(res.columns, final_window_error=zero, diverged=~yes, hunting=yes)  # settled but hunting
+    assert any("within column" in f for f in replace(res, columns=dict(base, within=yes)).recheck())
+    assert not any("within column" in f for f in replace(res, columns=dict(base, within=~yes)).recheck())
