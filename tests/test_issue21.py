@@ -160,6 +160,12 @@ def test_issue21_item1_units_columns_and_errors(capsys, tmp_path):
     assert code == 2 and err.count("\n") == 1 and "--columns needs three header names" in err
     code, _out, err = run(capsys, "fit", str(path), "--torque-scale", "-1")
     assert code == 2 and err.count("\n") == 1 and "--torque-scale" in err
+    huge = tmp_path / "huge.csv"
+    huge.write_text("velocity,torque\n1e308,1\n")
+    code, _out, err = run(capsys, "fit", str(huge), "--raw", "--velocity-unit", "rpm")
+    assert code == 2 and err.count("\n") == 1 and "line 2: velocity is '1e308', outside what the fit" in err
+    code, _out, err = run(capsys, "fit", str(huge), "--run-column", "run")
+    assert code == 2 and err.count("\n") == 1 and "no column 'run' for the run id" in err
 
 
 # -- item 3: model choice --------------------------------------------------------------------

@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 
 from frictobs.errors import DataError, InputError
+from frictobs.identification.data import _RANGE, _in_range
 from frictobs.identification.uncertainty import MAD_TO_SIGMA
 
 __all__ = [
@@ -117,9 +118,13 @@ def _column_index(header: list[str], name: str, role: str, source: str) -> int:
     key = name.strip().lower()
     if key in low:
         return low.index(key)
+    fix = (
+        "give the run-id column's header name with --run-column"
+        if role == "run id"
+        else "name the columns with --columns TIME,VELOCITY,TORQUE (TIME may be '-') or rename them"
+    )
     raise DataError(
-        f"{source}: no column {name!r} for the {role} in the header {[c.strip() for c in header]}; "
-        "name the columns with --columns TIME,VELOCITY,TORQUE (TIME may be '-') or rename them"
+        f"{source}: no column {name!r} for the {role} in the header {[c.strip() for c in header]}; {fix}"
     )
 
 
@@ -214,6 +219,11 @@ def read_log(
                 ) from None
             if not math.isfinite(x):
                 raise DataError(f"{name}, line {line}: {label} is {cell!r}; need a finite number")
+            scaled = x * (VELOCITY_UNITS[velocity_unit] if col == 0 else torque_scale if col == 1 else 1.0)
+            if col < 2 and not _in_range(scaled):
+                raise DataError(
+                    f"{name}, line {line}: {label} is {cell!r}, {_RANGE}; check the units of that row"
+                )
             values[j, col] = x
         if ir is not None:
             runs.append(row[ir].strip())
