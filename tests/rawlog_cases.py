@@ -5,7 +5,7 @@ each starting with 8-13 rows at standstill (velocity 0); velocity in rpm quantis
 rpm (the speed plus AR(1) noise of 0.7 rpm marginal SD); torque in % of a 9.84 mN m nominal
 torque, rounded to 0.01 %, the friction of :data:`WORM` at the run's speed plus AR(1) noise
 (coefficient :data:`PHI`, marginal SD :data:`TORQUE_SD`); optionally a few hand-edited
-samples (a decimal-point slip: the value times 100). Written with plain numpy, sharing no
+samples (a decimal-point slip: the value times 100). Written with numpy and scipy.signal, sharing no
 code with frictobs' reader, segmentation or estimator.
 """
 
