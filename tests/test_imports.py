@@ -62,7 +62,7 @@ def test_the_graph_reader_finds_a_cycle_and_a_private_import(tmp_path):
 
 def test_the_top_level_holds_only_the_front_door():
     top = sorted(p.name for p in PACKAGE.glob("*.py"))
-    assert top == ["__init__.py", "_progress.py", "_validate.py", "errors.py"], top
+    assert top == ["__init__.py", "__main__.py", "_progress.py", "_validate.py", "errors.py"], top
 
 
 def test_the_version_has_one_source():
@@ -74,10 +74,11 @@ def test_the_version_has_one_source():
 
 
 def test_the_library_does_not_import_the_command_line():
-    """Layers: only frictobs.cli imports the command line (at any level)."""
+    """Layers: only frictobs.cli imports the command line (at any level), and ``python -m
+    frictobs`` (frictobs.__main__), which is the command line."""
     graph = imports(PACKAGE)
     for src, targets in graph.items():
-        if src == "frictobs.cli" or src.startswith("frictobs.cli."):
+        if src in ("frictobs.cli", "frictobs.__main__") or src.startswith("frictobs.cli."):
             continue
         assert not any(t == "frictobs.cli" or t.startswith("frictobs.cli.") for t in targets), src
 
