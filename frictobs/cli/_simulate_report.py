@@ -69,6 +69,11 @@ def text_report(args: argparse.Namespace, result: Any, other: Any) -> str:
         f"  initial      x0 = {nums(s.x0)}   xhat0 = {nums(s.xhat0)}",
         f"  certificate  {_certificate(s)}",
     ]
+    if s.load_torque != 0.0:
+        lines.append(
+            f"  load         d = {num(s.load_torque)} N m, constant, through B "
+            "(x' = A x + B (u + d) - B F(E x)); the controller does not estimate it"
+        )
     if s.compensation and (s.compensation_gain != 1.0 or s.deadzone > 0):
         parts = [f"compensation gain c = {num(s.compensation_gain)}"] if s.compensation_gain != 1.0 else []
         if s.deadzone > 0:

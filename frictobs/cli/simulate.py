@@ -93,9 +93,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add("--seed", type=int, default=0, help="seed of the measurement noise (default 0)")
     add_scheme_argument(parser)
+    from frictobs.cli._load import add_load_torque
     from frictobs.cli._torque import add_max_torque
 
     add_max_torque(parser)
+    add_load_torque(parser)
     _add_compensation_and_output_arguments(parser)
 
 
@@ -200,6 +202,7 @@ def _runner(args: argparse.Namespace):
     """``run(compensation: bool, progress) -> SimulationResult`` for the plant, gains and design of
     ``args``."""
     from frictobs.cli._common import load_plant_arg
+    from frictobs.cli._load import plant_with_load
     from frictobs.cli._torque import design_with_limit, plant_with_limit
     from frictobs.errors import InputError
     from frictobs.model.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
@@ -216,11 +219,14 @@ def _runner(args: argparse.Namespace):
             raise InputError("give either --design FILE or --k/--L, not both")
         design = design_with_limit(load_checked_design(args.design, uncertified=args.uncertified), args)
         plant = None if args.plant is None else load_plant_arg(args.plant)
+        if args.load_torque is not None:
+            plant = plant_with_load(design.plant if plant is None else plant, args)
         return lambda comp, progress: simulate_design(
             design, plant=plant, N=args.N, uncertified=args.uncertified, **init,
             **_options(args, compensation=comp), progress=progress,
         )  # fmt: skip
-    plant = plant_with_limit(load_plant_arg(args.plant), args)
+    model = plant_with_limit(load_plant_arg(args.plant), args)
+    plant = plant_with_load(model, args)
     given = {"k": args.k, "L": args.L, "N": args.N}
     if plant.n == 2 and plant.m == 1:
         defaults = {"k": NOMINAL_K, "L": NOMINAL_L, "N": NOMINAL_N}
@@ -231,9 +237,9 @@ def _runner(args: argparse.Namespace):
                 f"--{key} is needed: the Table II defaults are for a plant with 2 states and 1 output, "
                 f"{plant.name!r} has n = {plant.n}, m = {plant.m} (or give --design FILE)"
             )
-    gains = Gains.for_plant(plant, **given)
+    gains = Gains.for_plant(model, **given)
     return lambda comp, progress: simulate(
-        plant, gains=gains, **init, **_options(args, compensation=comp), progress=progress
+        plant, gains=gains, model=model, **init, **_options(args, compensation=comp), progress=progress
     )
 
 

@@ -51,9 +51,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from frictobs.cli.simulate import add_scheme_argument
 
     add_scheme_argument(parser)
+    from frictobs.cli._load import add_load_torque
     from frictobs.cli._torque import add_max_torque
 
     add_max_torque(parser)
+    add_load_torque(parser)
     add("--compensation-gain", type=finite_float, metavar="C", default=1.0,
         help="scale the eq. (11) term by 0 < C <= 1 (outside Theorem 1; default 1)")  # fmt: skip
     add("--deadzone", type=finite_float, metavar="V", default=0.0,
@@ -117,6 +119,7 @@ def _spec(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     from frictobs._progress import notices
     from frictobs.cli._common import load_plant_arg
+    from frictobs.cli._load import plant_with_load
     from frictobs.cli._torque import plant_with_limit
     from frictobs.errors import InputError
     from frictobs.model.problem import Gains
@@ -147,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
                 f"design {args.design!r} has no feedback gain N; synthesise it with N (Theorem 2)"
             )
         model = plant_with_limit(design.plant, args)
-        plant = model if args.plant is None else load_plant_arg(args.plant)
+        plant = plant_with_load(model if args.plant is None else load_plant_arg(args.plant), args)
         gains = design.gains
         args.source = args.design
     else:
@@ -156,7 +159,8 @@ def run(args: argparse.Namespace) -> int:
                 "give --design FILE, or all of --k, --L and --N "
                 "(e.g. Table II: --k 98 --L 100 80 --N -8 -0.9)"
             )
-        plant = model = plant_with_limit(load_plant_arg(args.plant), args)
+        model = plant_with_limit(load_plant_arg(args.plant), args)
+        plant = plant_with_load(model, args)
         gains = Gains.for_plant(model, L=args.L, k=args.k, N=args.N)
         args.source = "k = {}, L = {}, N = {}".format(
             *(" ".join(f"{x:g}" for x in v) for v in (args.k, args.L, args.N))

@@ -84,6 +84,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_max_torque(parser)
     add_start(parser)
     parser.add_argument(
+        "--estimate-load", action="store_true",
+        help="design for the plant augmented with a constant load state d' = 0 through B (the observer "
+        "would estimate d and the controller cancel it); refused with the reason (exit 1): no KYP "
+        "certificate exists for it (docs/theory.md, 'A constant load')",
+    )  # fmt: skip
+    parser.add_argument(
         "--no-knee",
         action="store_true",
         help="skip the trade-off curve (12 searches, the knee's design certified) that names the knee "
@@ -277,6 +283,10 @@ def run(args: argparse.Namespace) -> int:
     from frictobs.errors import CertificateError, InfeasibleError, SamplingError
 
     plant = plant_with_limit(load_plant_arg(args.plant), args)
+    if args.estimate_load:
+        from frictobs.model.load import augment_load
+
+        plant = augment_load(plant)
     defaults = []
     if args.max_pole_radius == DEFAULT_RADIUS:
         defaults.append(f"--max-pole-radius {DEFAULT_RADIUS:g}")

@@ -1,16 +1,17 @@
 """Frictional plants of the paper's class (eq. 9) and the 1-DOF arm preset (eq. 27).
 
-    x' = A x - B F(E x) + B u,    y = C x,
+    x' = A x - B F(E x) + B (u + d),    y = C x,
 
-with x in R^n, one input u, m outputs y and one friction element F acting on the velocity
-v = E x. A :class:`Plant` is validated when built: shapes, finite entries, (A, B)
+with x in R^n, one input u, m outputs y, one friction element F acting on the velocity
+v = E x and a constant load torque d (``load_torque``, 0 unless given: eq. 9 itself).
+A :class:`Plant` is validated when built: shapes, finite entries, (A, B)
 controllable and (C, A) observable (the standing assumptions of section III).
 """
 
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +59,21 @@ class Plant:
         ``lo < 0 < hi``; kept as ``(lo, hi)``. Every controller saturates the applied torque
         to it (:mod:`frictobs.controller.saturation`); with a friction model both bounds must
         exceed the compensation's largest torque at rest, ``max(Fs+, Fs-)``. None: no limit.
+    load_torque : float
+        A constant load d [N m] acting on the plant like the input, through B:
+        ``x' = A x + B (u + d) - B F(E x)``, so d > 0 pushes towards positive velocity as a
+        positive u does. Gravity on a vertical axis (a mass m on a drum of radius r, gravity
+        pulling towards negative y: d = -m g r), a spring preload, a drive offset (the linear
+        axis benchmark's -3.16 N). The simulator applies it; the controller of eq. (10)-(12)
+        does not know it (Theorem 1 then does not apply, see ``docs/theory.md``, "A constant
+        load"). Default 0.
+    load_state : bool
+        True for a plant augmented with its load as a state (:func:`frictobs.model.load.augment_load`):
+        the last state is d [N m] with d' = 0, entering through B, ``A = [[A0, B0], [0, 0]]``,
+        ``B = [B0; 0]``, ``C = [C0, 0]``, ``E = [E0, 0]``. (A, B) is then not controllable (d is
+        not), so controllability is asked of (A0, B0); (C, A) must be observable. No observer of
+        Theorem 1 exists for it (:func:`frictobs.model.load.load_obstruction`): synthesis refuses
+        it; it can be verified and simulated.
     """
 
     A: np.ndarray
@@ -67,6 +83,8 @@ class Plant:
     friction: FrictionModel | None = None
     name: str = "plant"
     max_torque: tuple[float, float] | None = None
+    load_torque: float = 0.0
+    load_state: bool = False
 
     def __post_init__(self) -> None:
         A = as_matrix("A", self.A, (None, None))
@@ -85,6 +103,7 @@ class Plant:
             raise InputError(f"the plant's name must be a string, received {self.name!r}")
         for name, value in (("A", A), ("B", B), ("C", C), ("E", E)):
             check_magnitude(name, value, action="design with", remedy="change the units")
+        object.__setattr__(self, "load_torque", _load_torque(self.load_torque, self.name))
         limits = torque_limits(self.max_torque, name="max_torque")
         object.__setattr__(self, "max_torque", limits)
         if limits is not None and self.friction is not None:
@@ -104,10 +123,22 @@ class Plant:
                 f"the rows of C of {self.name!r} are linearly dependent (C = {C.tolist()}); "
                 "remove the redundant outputs"
             )
-        if not is_controllable(A, B):
+        if not isinstance(self.load_state, bool):
+            raise InputError(
+                f"load_state of {self.name!r} must be true or false, received {self.load_state!r}"
+            )
+        if self.load_state:
+            _check_load_state(A, B, C, E, self.name)
+        if not is_controllable(*((A[:-1, :-1], B[:-1]) if self.load_state else (A, B))):
             raise StructureError(
                 f"(A, B) of {self.name!r} is not controllable; the paper's class needs a "
                 "controllable pair (section III). Check A and B."
+            )
+        if self.load_state and not is_observable(C, A):
+            raise StructureError(
+                f"the load state of {self.name!r} is not observable from y = C x: (C0, A0) is not "
+                "observable or C0 (sI - A0)^-1 B0 has a zero at s = 0 ([[A0, B0], [C0, 0]] is rank "
+                "deficient), so a constant load cannot be told from the outputs; measure another state"
             )
         if not is_observable(C, A):
             raise StructureError(
@@ -145,6 +176,10 @@ class Plant:
             out["friction"] = self.friction.to_dict()
         if self.max_torque is not None:
             out["max_torque"] = list(self.max_torque)
+        if self.load_torque != 0.0:
+            out["load_torque"] = self.load_torque
+        if self.load_state:
+            out["load_state"] = True
         return out
 
     @property
@@ -154,8 +189,11 @@ class Plant:
 
     def with_max_torque(self, max_torque: Any) -> Plant:
         """The same plant with another torque limit (``U``, ``(lo, hi)`` or None)."""
-        return Plant(A=self.A, B=self.B, C=self.C, E=self.E, friction=self.friction, name=self.name,
-                     max_torque=max_torque)  # fmt: skip
+        return replace(self, max_torque=max_torque)
+
+    def with_load_torque(self, load_torque: float) -> Plant:
+        """The same plant with another constant load torque d [N m] (see ``load_torque``)."""
+        return replace(self, load_torque=load_torque)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "plant description") -> Plant:
@@ -165,7 +203,17 @@ class Plant:
         missing = [k for k in ("A", "B", "C", "E") if k not in data]
         if missing:
             raise PlantFileError(f"{source} lacks {', '.join(missing)} (needs A, B, C and E)")
-        unknown = set(data) - {"A", "B", "C", "E", "friction", "name", "max_torque"}
+        unknown = set(data) - {
+            "A",
+            "B",
+            "C",
+            "E",
+            "friction",
+            "name",
+            "max_torque",
+            "load_torque",
+            "load_state",
+        }
         if unknown:
             raise PlantFileError(f"{source}: unknown key(s) {sorted(unknown)}")
         friction = None
@@ -180,14 +228,45 @@ class Plant:
         for key in ("A", "B", "C", "E"):
             _check_numeric(data[key], f"{source}: {key}")
         try:
+            load = _load_torque(data.get("load_torque", 0.0), name)
+        except InputError as exc:
+            raise PlantFileError(f"{source}: {exc}") from None
+        try:
             return cls(A=data["A"], B=data["B"], C=data["C"], E=data["E"], friction=friction, name=name,
-                       max_torque=data.get("max_torque"))  # fmt: skip
+                       max_torque=data.get("max_torque"), load_torque=load,
+                       load_state=data.get("load_state", False))  # fmt: skip
         except FrictobsError as exc:
             raise type(exc)(f"{source}: {exc}") from None
 
     def to_toml(self) -> str:
         """The plant as a plant file (TOML text)."""
         return _to_toml(self.to_dict())
+
+
+def _check_load_state(A: np.ndarray, B: np.ndarray, C: np.ndarray, E: np.ndarray, name: str) -> None:
+    """The structure of a plant augmented with a constant load (``load_state``), else StructureError."""
+    n = A.shape[0]
+    ok = (
+        n >= 2 and not np.any(A[-1]) and B[-1, 0] == 0.0 and np.array_equal(A[:-1, -1], B[:-1, 0])
+        and not np.any(C[:, -1]) and E[0, -1] == 0.0
+    )  # fmt: skip
+    if not ok:
+        raise StructureError(
+            f"{name!r} has load_state = true but not the structure of a load state: the last state must be "
+            "d with d' = 0 entering through B (A = [[A0, B0], [0, 0]], B = [B0; 0], C = [C0, 0], "
+            "E = [E0, 0]); build it with frictobs.model.load.augment_load(plant)"
+        )
+
+
+def _load_torque(value: Any, name: str) -> float:
+    """``load_torque`` as a finite float [N m]; anything else is an :class:`InputError`."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InputError(
+            f"`load_torque` of {name!r} must be a number [N m], received {value!r}; give e.g. 0.2"
+        )
+    if not np.isfinite(value):
+        raise InputError(f"`load_torque` of {name!r} must be finite, received {value!r} N m")
+    return float(value)
 
 
 def _check_numeric(value: Any, where: str) -> None:

@@ -21,6 +21,9 @@ implicitly in the new velocity, ``v+ = v~ - gam f, f in F(v+)``: the projection 
 |v~|`` on the branch of the sign of ``v~``, by safeguarded Newton (started from the previous
 step's solution, bracket ``[0, (|v~| - gam Fs) / (1 + gam lambda_b)]``). With ``explicit`` the
 friction is taken at the old velocity (sign(0) = 0): with ``Phi = I + h A``, forward Euler.
+The plant's constant load torque d (``Members.load``) enters like the held input, through B
+(``Gam`` is the response to a unit torque through the plant's B in every mode), so the
+step stays exact for it; the controller and its observer never see d.
 """
 
 from __future__ import annotations
@@ -130,6 +133,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
     gam = mb.gam[i]
     imp = mb.imp[i]
     Gamd = mb.Gamd[i]
+    dl = mb.load[i]  # the constant load torque, held with the input through B (plant only)
     u_lo, u_hi = loop.u_lo, loop.u_hi
     n = len(nt)  # sizes as tuple lengths: compile-time constants, loops unrolled
     m = len(mt)
@@ -342,11 +346,11 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
             vt = 0.0
             for j in range(nzs):
                 if sampled:
-                    acc = Gam[j] * inp
+                    acc = Gam[j] * (inp + dl)
                     for jj in range(nzs):
                         acc += Phi[j, jj] * z[jj]
                 else:
-                    acc = pz[j] + Gam[j] * inp + Gamd[j] * dsat
+                    acc = pz[j] + Gam[j] * (inp + dl) + Gamd[j] * dsat
                 zt[j] = acc
                 vt += Ez[j] * acc
                 vold += Ez[j] * z[j]
@@ -443,7 +447,7 @@ def run_chunk(loop, nt, mt, nzt, mb, i, noise, zs, carry, stats, ranges, rec, wa
                 for j in range(nzs):
                     zt[j] -= r * Ez[j]
             fsum += f
-            dprev = inp - f
+            dprev = inp + dl - f
             if k == K:
                 break  # probe only: the force the next step would use, nothing committed
             for j in range(nzs):

@@ -102,6 +102,7 @@ class Members(NamedTuple):
     fc: np.ndarray  # (B, 2, NFR) compensator friction rows
     crow: np.ndarray  # (B, 2, 2) per branch: 1 + gam lambda_b, Newton acceptance constant
     Gamd: np.ndarray  # (B, nzs) continuous mode: response of [x; xh] to sat(u) - u through [B; Bm]
+    load: np.ndarray  # (B,) the plant's constant load torque d [N m], held with u through B
     imp: (
         np.ndarray
     )  # (B, 5) implicit scheme: b, 1 / b, 1 / (1 + b lambda_b) of both compensator branches, theta

@@ -253,17 +253,19 @@ def _members(
     return Members(
         Phi=c(np.stack(Phi)), Gam=c(np.stack(Gam)), gam=np.array(gam), Phis=c(np.stack(Phis)),
         fr=c(np.stack(fr)), fc=c(np.stack(fc)), crow=c(np.stack(crow)), imp=c(np.stack(imp)),
-        Gamd=c(np.stack(Gamd)),
+        Gamd=c(np.stack(Gamd)), load=np.array([mem.plant.load_torque for mem in members], dtype=float),
     )  # fmt: skip
 
 
-def _scale(z0: np.ndarray, model: Plant, gains: Gains, friction: FrictionModel) -> float:
+def _scale(z0: np.ndarray, model: Plant, gains: Gains, friction: FrictionModel, load: float = 0.0) -> float:
     """The initial scale of the divergence bound: max(|[x0; xh0]|_inf, the displacement the
-    static friction level causes through the loop, |(A + B N)^-1 B| max(Fs+, Fs-))."""
+    static friction level and the largest load cause through the loop, |(A + B N)^-1 B|
+    (max(Fs+, Fs-) + |d|))."""
     scale = float(np.abs(z0).max())
     G = model.A + model.B @ gains.N
     if np.linalg.cond(G) < 1e12:
-        scale = max(scale, float(np.abs(np.linalg.solve(G, model.B)).max()) * max(friction.static_limits))
+        force = max(friction.static_limits) + abs(load)
+        scale = max(scale, float(np.abs(np.linalg.solve(G, model.B)).max()) * force)
     return scale if scale > 0.0 else 1.0
 
 
@@ -290,6 +292,8 @@ def envelope_reasons(
             reasons.append("the compensator's friction model differs from the plant's")
         if compensation.remedies:
             reasons.append(compensation.remedies)
+    if plant.load_torque != 0.0:
+        reasons.append(f"a load torque of {plant.load_torque:g} N m that the observer does not model")
     same = plant is model or all(np.array_equal(getattr(plant, a), getattr(model, a)) for a in "ABCE")
     if not same:
         reasons.append("the plant's matrices differ from the controller's model")
@@ -384,7 +388,7 @@ def prepare(
         atol = envelope.floor * max(e0, float(np.abs(z0).max()), 1e-300)
         if alpha_e0 + atol <= 0.0:
             atol = 1e-300
-    scale = _scale(z0, model, gains, first.friction)
+    scale = _scale(z0, model, gains, first.friction, max(abs(mem.plant.load_torque) for mem in members))
     watch = Watch(
         t_window=T_eff - length, t_half=T_eff - 0.5 * length,
         band=window.settle_fraction * float(np.abs(plant.C @ x0).max()),

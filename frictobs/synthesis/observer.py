@@ -72,6 +72,10 @@ def _problem(problem: Any, lam: Any, max_pole_radius: Any, max_k: Any, E: Any, f
             "(build another with dataclasses.replace)"
         )
     problem = as_problem(problem, lam=lam, max_pole_radius=max_pole_radius, max_k=max_k)
+    if problem.plant.load_state:  # proven outside Theorem 1 for every gain: refused before any solve
+        from frictobs.model.load import load_obstruction
+
+        raise InfeasibleError(load_obstruction(problem.plant))
     problem.limits.require_designable()
     if not problem.limits.bounded:
         raise InputError("the decay rate is unbounded without limits: give `max_pole_radius` and/or `max_k`")
