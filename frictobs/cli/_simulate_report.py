@@ -53,6 +53,11 @@ def _duration(s: Any) -> str:
 
 
 def _certificate(s: Any) -> str:
+    if s.load_state:
+        return (
+            "none: the observer with a load state is outside Theorem 1 (no KYP certificate exists for it, "
+            "frictobs synthesize --estimate-load says why); simulated only"
+        )
     if s.certified is None:
         return "none (gains given, not a design; `frictobs verify` decides Theorem 1 for them)"
     if s.certified:
@@ -69,10 +74,16 @@ def text_report(args: argparse.Namespace, result: Any, other: Any) -> str:
         f"  initial      x0 = {nums(s.x0)}   xhat0 = {nums(s.xhat0)}",
         f"  certificate  {_certificate(s)}",
     ]
-    if s.load_torque != 0.0:
+    if s.load_torque != 0.0 or s.load_state:
+        how = (
+            f"estimated by the observer's load state (u = N xh - d_hat + eq. 11), d_hat(T) = "
+            f"{num(result.xhat[-1, -1], '.6g')} N m"
+            if s.load_state
+            else "the controller does not estimate it"
+        )
         lines.append(
             f"  load         d = {num(s.load_torque)} N m, constant, through B "
-            "(x' = A x + B (u + d) - B F(E x)); the controller does not estimate it"
+            f"(x' = A x + B (u + d) - B F(E x)); {how}"
         )
     if s.compensation and (s.compensation_gain != 1.0 or s.deadzone > 0):
         parts = [f"compensation gain c = {num(s.compensation_gain)}"] if s.compensation_gain != 1.0 else []

@@ -93,11 +93,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add("--seed", type=int, default=0, help="seed of the measurement noise (default 0)")
     add_scheme_argument(parser)
-    from frictobs.cli._load import add_load_torque
+    from frictobs.cli._load import add_estimate_load, add_load_torque
     from frictobs.cli._torque import add_max_torque
 
     add_max_torque(parser)
     add_load_torque(parser)
+    add_estimate_load(parser)
     _add_compensation_and_output_arguments(parser)
 
 
@@ -202,7 +203,7 @@ def _runner(args: argparse.Namespace):
     """``run(compensation: bool, progress) -> SimulationResult`` for the plant, gains and design of
     ``args``."""
     from frictobs.cli._common import load_plant_arg
-    from frictobs.cli._load import plant_with_load
+    from frictobs.cli._load import estimating_run, plant_with_load
     from frictobs.cli._torque import design_with_limit, plant_with_limit
     from frictobs.errors import InputError
     from frictobs.model.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
@@ -214,13 +215,23 @@ def _runner(args: argparse.Namespace):
     if args.envelope_plot is not None and args.design is None:
         raise InputError("--envelope-plot needs --design FILE (the alpha and beta of its certificate)")
     init = {"x0": args.x0, "xhat0": args.xhat0}
+    if args.load_rate is not None and not args.estimate_load:
+        raise InputError("--load-rate is for --estimate-load")
+
+    def options(comp: bool) -> dict:
+        return _options(args, compensation=comp)
+
     if args.design is not None:
         if args.k is not None or args.L is not None:
             raise InputError("give either --design FILE or --k/--L, not both")
         design = design_with_limit(load_checked_design(args.design, uncertified=args.uncertified), args)
         plant = None if args.plant is None else load_plant_arg(args.plant)
-        if args.load_torque is not None:
+        if args.load_torque is not None or args.estimate_load:
             plant = plant_with_load(design.plant if plant is None else plant, args)
+        if args.estimate_load:
+            if args.N is not None:
+                raise InputError("give --N without --design, or the design's own N, with --estimate-load")
+            return estimating_run(plant, design.plant, design.gains, args, options)
         return lambda comp, progress: simulate_design(
             design, plant=plant, N=args.N, uncertified=args.uncertified, **init,
             **_options(args, compensation=comp), progress=progress,
@@ -238,6 +249,8 @@ def _runner(args: argparse.Namespace):
                 f"{plant.name!r} has n = {plant.n}, m = {plant.m} (or give --design FILE)"
             )
     gains = Gains.for_plant(model, **given)
+    if args.estimate_load:
+        return estimating_run(plant, model, gains, args, options)
     return lambda comp, progress: simulate(
         plant, gains=gains, model=model, **init, **_options(args, compensation=comp), progress=progress
     )

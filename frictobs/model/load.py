@@ -28,10 +28,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from frictobs._validate import as_positive
 from frictobs.errors import InputError
 from frictobs.model.plant import Plant, as_plant
+from frictobs.model.problem import Gains
 
-__all__ = ["augment_load", "load_column_identity", "load_obstruction"]
+__all__ = [
+    "augment_load",
+    "default_load_rate",
+    "load_column_identity",
+    "load_estimator_gains",
+    "load_obstruction",
+]
 
 
 def augment_load(plant: Plant) -> Plant:
@@ -93,9 +101,67 @@ def load_obstruction(plant: Plant) -> str:
         "every L_a, k and lambda, and every P with B_a'P = H_a has e_d'(P M_a + M_a'P) e_d = 2 H_a e_d "
         "= 0 (H_a = E_a - k C_a is zero on the load): the KYP condition (eq. 18) fails at every decay "
         "rate, and T_a(0) = 0 (or M_a is singular): T_a is not SPR. A certificate would need a load "
-        "that the friction channel cannot explain at rest: a load model with its own dynamics (d' = -sigma d removes this "
-        "obstruction but allows beta < sigma at most, and is then not exact for a constant load) or a "
-        "further measurement of the load; see the "
-        "theory's section 'A constant load'. Simulate the load without estimating it with "
-        "`frictobs simulate --load-torque D`"
+        "that the friction channel cannot explain at rest: a load model with its own dynamics "
+        "(d' = -sigma d removes this obstruction but allows beta < sigma at most, and is then not "
+        "exact for a constant load) or a further measurement of the load (docs/theory.md, 'A constant "
+        "load'). The estimating observer can be simulated, uncertified: `frictobs simulate "
+        "--load-torque D --estimate-load`"
     )
+
+
+def default_load_rate(plant: Plant, gains: Gains) -> float:
+    """A quarter of the slowest decay rate of A + B N [1/s]: a load estimate slower than the
+    regulator (the default of :func:`load_estimator_gains`)."""
+    if gains.N is None:
+        raise InputError(
+            "the gains have no feedback gain N; the load estimate's default rate follows A + B N"
+        )
+    return 0.25 * float(np.min(-np.linalg.eigvals(plant.A + plant.B @ gains.N).real))
+
+
+def load_estimator_gains(plant: Plant, gains: Gains, *, rate: float | None = None) -> Gains:
+    """The gains of the observer with a load state for ``plant``, from the gains of its own observer.
+
+    The augmented observer keeps L and k and adds ``l_d = W / G(-W)``, ``G(s) = C (sI - A +
+    L C)^-1 B``, W the rate: the characteristic polynomial of A_a - L_a C_a is ``s p(s) + l_d p(s)
+    G(s)`` (p that of A - L C), so -W is one of its roots, exactly (the others move with l_d: they
+    are not placed); the controller cancels the estimate, ``u = N xh - d_hat + (eq. 11)``:
+    ``N_a = [N, -1]`` (N acts on the plant's states only). These gains are outside Theorem 1 for every
+    choice (:func:`load_obstruction`): they are for simulation, not certified.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant without a load state (one output).
+    gains : Gains
+        L (n x 1), k and N of its observer-based controller.
+    rate : float, optional
+        W [1/s], the pole -W of A_a - L_a C_a; default :func:`default_load_rate`.
+
+    Returns
+    -------
+    Gains
+        ``L_a = [L; l_d]`` ((n + 1) x 1), the same k, ``N_a = [N, -1]``.
+    """
+    p = as_plant("plant", plant)
+    if p.load_state:
+        raise InputError(f"plant {p.name!r} already has a load state; give the plant without one")
+    if p.m != 1:
+        raise InputError(f"the load estimate is built for one output; {p.name!r} has m = {p.m}")
+    if gains.L.shape != (p.n, 1) or gains.N is None or gains.N.shape != (1, p.n):
+        raise InputError(
+            f"gains with L {gains.L.shape} and N {None if gains.N is None else gains.N.shape} do not fit "
+            f"{p.name!r}: L ({p.n}, 1) and N (1, {p.n}) are needed"
+        )
+    w = default_load_rate(p, gains) if rate is None else as_positive("load rate", rate)
+    S = -w * np.eye(p.n) - p.A + gains.L @ p.C
+    with np.errstate(all="ignore"):
+        Gw = float((p.C @ np.linalg.solve(S, p.B)).item()) if np.linalg.cond(S) < 1e12 else np.nan
+    if not np.isfinite(Gw) or Gw == 0.0:
+        raise InputError(
+            f"C (sI - A + L C)^-1 B of {p.name!r} is {Gw:g} at s = -{w:g}: the load pole cannot be put "
+            "there with this observer; give another load rate"
+        )
+    L = np.vstack([gains.L, [[w / Gw]]])
+    N = np.hstack([gains.N, [[-1.0]]])
+    return Gains(L=L, k=gains.k, N=N)

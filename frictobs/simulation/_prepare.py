@@ -292,7 +292,9 @@ def envelope_reasons(
             reasons.append("the compensator's friction model differs from the plant's")
         if compensation.remedies:
             reasons.append(compensation.remedies)
-    if plant.load_torque != 0.0:
+    if model.load_state:
+        reasons.append("an observer with a load state (outside Theorem 1: no KYP certificate exists for it)")
+    elif plant.load_torque != 0.0:
         reasons.append(f"a load torque of {plant.load_torque:g} N m that the observer does not model")
     same = plant is model or all(np.array_equal(getattr(plant, a), getattr(model, a)) for a in "ABCE")
     if not same:

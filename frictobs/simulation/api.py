@@ -95,7 +95,7 @@ def _setup(
         x0=z0[: p.n].tolist(), xhat0=z0[p.n :].tolist(), backend=p.backend, record_every=stride,
         max_steps=i.max_steps, divergence_bound=p.watch.zmax, envelope_caveat=p.env_caveat,
         certified=certified, certificate_failures=tuple(failures), scheme=s.scheme if s.sampled else None,
-        load_torque=plant.load_torque,
+        load_torque=plant.load_torque, load_state=model.load_state,
     )  # fmt: skip
 
 

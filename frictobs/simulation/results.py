@@ -63,7 +63,8 @@ class SimulationSetup:
     certified: bool | None
     certificate_failures: tuple[str, ...] = ()
     scheme: str | None = None  # the sampled controller's step ("zoh", "implicit"); None: continuous
-    load_torque: float = 0.0  # the simulated plant's constant load torque d [N m] (not estimated)
+    load_torque: float = 0.0  # the simulated plant's constant load torque d [N m]
+    load_state: bool = False  # the controller's observer has a load state (outside Theorem 1)
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
