@@ -254,3 +254,73 @@ def test_issue20_item4_cli_load_options(capsys):
     assert code == 0 and "estimated by the observer's load state" in out and "outside Theorem 1" in out
     code, _, err = run(capsys, "simulate", "--load-rate", "3", "--T", "2")
     assert code == 2 and err.count("\n") == 1 and "--load-rate is for --estimate-load" in err
+
+
+@pytest.fixture(scope="module")
+def estimating_runs(arm):
+    """The estimating loop at 5 kHz with 2e4 counts, 2 s from Fig. 4's start under 0.2 N m, both schemes."""
+    gains = load_estimator_gains(arm, default_design_gains())
+    out = {}
+    for scheme in ("zoh", "implicit"):
+        out[scheme] = simulate(augment_load(arm.with_load_torque(0.2)), gains=gains, model=augment_load(arm),
+                               x0=[-1.57, 0.0, 0.0], xhat0=[-1.5, 0.0, 0.0], T=2.0,
+                               sampling=Sampling(rate=5000.0, quantize=20000, scheme=scheme))  # fmt: skip
+    return gains, out
+
+
+def estimating_controller(arm, gains, scheme):
+    from dataclasses import dataclass
+
+    from frictobs.controller.discrete import discrete_controller
+    from frictobs.model.problem import Problem, ProblemAndGains
+
+    @dataclass(frozen=True)
+    class Uncertified(ProblemAndGains):  # the augmented problem and its gains, no certificate
+        problem: Problem
+        gains: Gains
+
+    pg = Uncertified(Problem(augment_load(arm), -2.572), gains)
+    return discrete_controller(pg, 5000.0, xh0=[-1.5, 0.0, 0.0], scheme=scheme)
+
+
+@pytest.mark.parametrize("scheme", ["zoh", "implicit"])
+def test_issue20_item4_estimating_controller_is_the_simulators_bit_for_bit(arm, estimating_runs, scheme):
+    """The sampled controller with the load state (n + 1 = 3 observer states) returns the
+    simulator's torques exactly when fed its recorded measurements."""
+    gains, runs = estimating_runs
+    r = runs[scheme]
+    ctl = estimating_controller(arm, gains, scheme)
+    assert ctl.n == 3 and r.xhat.shape[1] == 3
+    u = ctl.run(r.y_meas[:, 0])
+    assert np.array_equal(u, r.u), float(np.max(np.abs(u - r.u)))
+    assert np.ptp(r.xhat[:, 2]) > 0.1  # the load state moves
+
+
+def test_issue20_item4_estimating_c_header_matches(arm, estimating_runs, tmp_path):
+    import shutil
+    import subprocess
+
+    from frictobs.io.c_header import c_header
+
+    cc = shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler (cc) on this machine: the header cannot be compiled here")
+    gains, runs = estimating_runs
+    r = runs["zoh"]
+    ctl = estimating_controller(arm, gains, "zoh")
+    (tmp_path / "ctl.h").write_text(c_header(ctl, summary="outside Theorem 1: simulated only"))
+    (tmp_path / "main.c").write_text(
+        '#include <stdio.h>\n#include "ctl.h"\n'
+        "int main(void)\n{\n    frictobs_state s;\n    double y;\n    frictobs_reset(&s);\n"
+        '    while (scanf("%lf", &y) == 1) printf("%.17g\\n", frictobs_step(&s, y));\n    return 0;\n}\n'
+    )
+    exe = tmp_path / "ctl"
+    cmd = [cc, "-std=c99", "-Wall", "-Werror", "-O2", "-ffp-contract=off", "main.c", "-o", str(exe), "-lm"]
+    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    feed = "\n".join(f"{v:.17g}" for v in r.y_meas[:, 0]) + "\n"
+    res = subprocess.run([str(exe)], input=feed, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    u_c = np.array([float(v) for v in res.stdout.split()])
+    assert u_c.size == r.u.size
+    assert np.max(np.abs(u_c - r.u) / np.maximum(np.abs(r.u), 1e-300)) <= 1e-12

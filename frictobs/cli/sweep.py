@@ -194,14 +194,14 @@ def run(args: argparse.Namespace) -> int:
         out.update(design=args.source, plant=plant.name, rate=args.rate, quantize=args.quantize, T=args.T,
                    scheme=args.scheme if args.rate is not None else None,
                    noise=args.noise, compensation_gain=args.compensation_gain, deadzone=args.deadzone,
-                   wall_time=wall)  # fmt: skip
+                   load_torque=plant.load_torque, wall_time=wall)  # fmt: skip
         print_json(out)
     else:
-        print(_text(args, result, plant.name, wall))
+        print(_text(args, result, plant.name, wall, load=plant.load_torque))
     return 0
 
 
-def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
+def _text(args: argparse.Namespace, result, plant: str, wall: float, *, load: float = 0.0) -> str:
     s, spec = result.summary, result.spec
     if spec.is_grid:
         what = "grid " + " x ".join(f"{a.name} {a.low:g}..{a.high:g} ({a.count})" for a in spec.axes)
@@ -213,6 +213,8 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
         mode += f", {args.quantize:g} counts"
     if args.noise:
         mode += f", noise {args.noise:g} rad"
+    if load != 0.0:
+        mode += f"; load d = {load:g} N m (not estimated)"
     if args.compensation_gain != 1.0 or args.deadzone:
         mode += (f"; compensation gain {args.compensation_gain:g}, dead-zone {args.deadzone:g} rad/s "
                  "(outside Theorem 1)")  # fmt: skip
