@@ -191,6 +191,7 @@ def test_issue20_item4_verify_says_no_for_augmented_gains(arm, capsys, tmp_path)
                        "--L", "295.8", "18986.1", "2585.0")  # fmt: skip
     assert code == 1
     assert "Theorem 1    NO" in out and "Re T(0) = -0 is not positive" in out
+    assert "load state   T(0) = 0 for every gain" in out
 
 
 # -- the load estimated (outside Theorem 1, simulated) ---------------------------------------------

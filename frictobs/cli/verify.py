@@ -149,6 +149,11 @@ def run(args: argparse.Namespace) -> int:
         lab_lines = [] if lab is None else [as_flags(line) for line in lab.lines()]
         torque_lines = [] if torque is None else torque.lines()
         extra = ([] if implicit is None else implicit.lines()) + ([] if iss is None else iss.lines())
+        if plant.load_state:  # the NO above holds for every gain (frictobs.model.load)
+            extra.append(
+                "  load state   T(0) = 0 for every gain: the load's column of M is B, so no gains satisfy "
+                "Theorem 1 for this plant (docs/theory.md, 'A constant load')"
+            )
         print("\n".join(_lines(v) + torque_lines + lab_lines + extra))
         if args.plot is not None:
             print(f"  wrote figure {args.plot}")
