@@ -262,10 +262,12 @@ def _scale(z0: np.ndarray, model: Plant, gains: Gains, friction: FrictionModel, 
     static friction level and the largest load cause through the loop, |(A + B N)^-1 B|
     (max(Fs+, Fs-) + |d|))."""
     scale = float(np.abs(z0).max())
-    G = model.A + model.B @ gains.N
+    G, Bm = model.A + model.B @ gains.N, model.B
+    if model.load_state:  # the load state is constant: the displacement is that of the plant's states
+        G, Bm = G[:-1, :-1], Bm[:-1]
     if np.linalg.cond(G) < 1e12:
         force = max(friction.static_limits) + abs(load)
-        scale = max(scale, float(np.abs(np.linalg.solve(G, model.B)).max()) * force)
+        scale = max(scale, float(np.abs(np.linalg.solve(G, Bm)).max()) * force)
     return scale if scale > 0.0 else 1.0
 
 
