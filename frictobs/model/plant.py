@@ -195,6 +195,13 @@ class Plant:
         """The same plant with another constant load torque d [N m] (see ``load_torque``)."""
         return replace(self, load_torque=load_torque)
 
+    def with_load_state(self) -> Plant:
+        """The plant augmented with its load as a state, d' = 0 through B
+        (:func:`frictobs.model.load.augment_load`; outside Theorem 1, see there)."""
+        from frictobs.model.load import augment_load
+
+        return augment_load(self)
+
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "plant description") -> Plant:
         """Build a plant from the plant-file layout (see the README)."""
@@ -231,6 +238,10 @@ class Plant:
             load = _load_torque(data.get("load_torque", 0.0), name)
         except InputError as exc:
             raise PlantFileError(f"{source}: {exc}") from None
+        if not isinstance(data.get("load_state", False), bool):
+            raise PlantFileError(
+                f"{source}: load_state must be true or false, received {data['load_state']!r}"
+            )
         try:
             return cls(A=data["A"], B=data["B"], C=data["C"], E=data["E"], friction=friction, name=name,
                        max_torque=data.get("max_torque"), load_torque=load,
