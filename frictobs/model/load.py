@@ -36,7 +36,6 @@ from frictobs.model.problem import Gains
 __all__ = [
     "augment_load",
     "default_load_rate",
-    "load_column_identity",
     "load_estimator_gains",
     "load_obstruction",
 ]
@@ -67,15 +66,6 @@ def augment_load(plant: Plant) -> Plant:
     E = np.hstack([p.E, np.zeros((1, 1))])
     return Plant(A=A, B=B, C=C, E=E, friction=p.friction, name=f"{p.name} with a load state",
                  max_torque=p.max_torque, load_torque=p.load_torque, load_state=True)  # fmt: skip
-
-
-def load_column_identity(A: np.ndarray, B: np.ndarray, C: np.ndarray, E: np.ndarray) -> bool:
-    """Whether the last column of A is B and the last entries of B, C and E are zero: the
-    structure that makes ``M_a e_d = B_a`` for every L, k and lambda (exact comparison)."""
-    A, B, C, E = (np.asarray(a, dtype=float) for a in (A, B, C, E))
-    return bool(
-        np.array_equal(A[:, -1], B[:, 0]) and B[-1, 0] == 0.0 and not np.any(C[:, -1]) and E[0, -1] == 0.0
-    )
 
 
 def load_obstruction(plant: Plant) -> str:

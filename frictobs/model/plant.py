@@ -210,17 +210,7 @@ class Plant:
         missing = [k for k in ("A", "B", "C", "E") if k not in data]
         if missing:
             raise PlantFileError(f"{source} lacks {', '.join(missing)} (needs A, B, C and E)")
-        unknown = set(data) - {
-            "A",
-            "B",
-            "C",
-            "E",
-            "friction",
-            "name",
-            "max_torque",
-            "load_torque",
-            "load_state",
-        }
+        unknown = set(data) - _PLANT_KEYS
         if unknown:
             raise PlantFileError(f"{source}: unknown key(s) {sorted(unknown)}")
         friction = None
@@ -252,6 +242,10 @@ class Plant:
     def to_toml(self) -> str:
         """The plant as a plant file (TOML text)."""
         return _to_toml(self.to_dict())
+
+
+#: The keys of a plant file's top level.
+_PLANT_KEYS = frozenset({"A", "B", "C", "E", "friction", "name", "max_torque", "load_torque", "load_state"})
 
 
 def _check_load_state(A: np.ndarray, B: np.ndarray, C: np.ndarray, E: np.ndarray, name: str) -> None:
