@@ -250,7 +250,7 @@ def test_issue20_item4_estimated_load_removes_the_offset(arm, sampling):
         assert est.metrics.steady_state_error <= q
 
 
-def test_issue20_item4_cli_load_options(capsys):
+def test_issue20_item4_cli_load_options(arm, capsys, tmp_path):
     code, out, _ = run(capsys, "simulate", "--load-torque", "0.2", "--T", "2", "--progress", "off")
     assert code == 0 and "load         d = 0.2 N m" in out and "does not estimate it" in out
     code, out, _ = run(capsys, "simulate", "--load-torque", "0.2", "--estimate-load", "--T", "2",
@@ -258,6 +258,16 @@ def test_issue20_item4_cli_load_options(capsys):
     assert code == 0 and "estimated by the observer's load state" in out and "outside Theorem 1" in out
     code, _, err = run(capsys, "simulate", "--load-rate", "3", "--T", "2")
     assert code == 2 and err.count("\n") == 1 and "--load-rate is for --estimate-load" in err
+    code, _, err = run(capsys, "simulate", "--estimate-load", "--x0", "1", "2", "3", "--T", "2")
+    assert code == 2 and err.count("\n") == 1 and "--x0 takes the plant's 2 states" in err
+    from .sim_designs import arm_design
+
+    design = tmp_path / "design.json"
+    design.write_text(arm_design(arm, 98.0, L_TABLE2).to_json())
+    code, _, err = run(capsys, "simulate", "--design", str(design), "--estimate-load", "--envelope-plot",
+                       str(tmp_path / "e.png"), "--T", "2")  # fmt: skip
+    assert code == 2 and err.count("\n") == 1 and "no envelope to plot" in err
+    assert not (tmp_path / "e.png").exists()
 
 
 @pytest.fixture(scope="module")

@@ -217,6 +217,11 @@ def _runner(args: argparse.Namespace):
     init = {"x0": args.x0, "xhat0": args.xhat0}
     if args.load_rate is not None and not args.estimate_load:
         raise InputError("--load-rate is for --estimate-load")
+    if args.estimate_load and (args.envelope_plot is not None or args.uncertified):
+        raise InputError(
+            "--estimate-load runs an observer outside Theorem 1: it has no envelope to plot and no "
+            "certificate to waive (drop --envelope-plot / --uncertified)"
+        )
 
     def options(comp: bool) -> dict:
         return _options(args, compensation=comp)
