@@ -338,3 +338,19 @@ def test_issue20_item4_estimating_c_header_matches(arm, estimating_runs, tmp_pat
     u_c = np.array([float(v) for v in res.stdout.split()])
     assert u_c.size == r.u.size
     assert np.max(np.abs(u_c - r.u) / np.maximum(np.abs(r.u), 1e-300)) <= 1e-12
+
+
+def test_issue20_item4_batch_members_carry_their_own_load(arm):
+    """A batch of plants with different loads: each member ends where its single run ends (the
+    load is a member column), bit for bit; a member without load is the unloaded run."""
+    from frictobs.simulation import simulate_batch
+
+    gains = table2_gains()
+    loads = (0.0, 0.2, -0.3)
+    plants = [arm.with_load_torque(d) for d in loads]
+    s = Sampling(rate=5000.0, quantize=20000)
+    batch = simulate_batch(arm, gains=gains, plants=plants, T=1.0, sampling=s, threads=1)
+    for i, p in enumerate(plants):
+        single = simulate(p, gains=gains, model=arm, T=1.0, sampling=s)
+        np.testing.assert_array_equal(batch.x_final[i], single.x[-1])
+    assert len({float(x[0]) for x in batch.x_final}) == 3  # the loads moved the final positions apart
