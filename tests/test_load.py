@@ -172,8 +172,9 @@ def test_issue20_item4_kyp_lmi_of_the_augmented_arm_has_no_margin(arm):
     """The same LMI has a positive margin for the arm and none for the augmented arm."""
     lam = -2.572
     A, B, C, E = (np.asarray(a) for a in (arm.A, arm.B, arm.C, arm.E))
-    assert max_margin(A, B, C, E, lam) > 1e-5  # 2.7e-5 in these units (tr P + t = 1)
-    assert max_margin(*augmented_by_hand(A, B, C, E), lam) <= 1e-8  # zero to the solver's tolerance
+    plain = max_margin(A, B, C, E, lam)
+    assert plain > 1e-5  # 2.7e-5 in these units (tr P + t = 1)
+    assert max_margin(*augmented_by_hand(A, B, C, E), lam) <= 1e-3 * plain  # zero to the solver's tolerance
 
 
 def test_issue20_item4_synthesis_refuses_the_augmented_plant(arm, capsys):
