@@ -26,6 +26,7 @@ FLAGS: Mapping[str, str] = {
     "json": "--json",
     "lam": "--lambda",
     "list": "--list",
+    "load_torque": "--load-torque",
     "loss": "--loss",
     "max_k": "--max-k",
     "max_noise_gain": "--max-noise-gain",

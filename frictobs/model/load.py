@@ -94,8 +94,8 @@ def load_obstruction(plant: Plant) -> str:
         "that the friction channel cannot explain at rest: a load model with its own dynamics "
         "(d' = -sigma d removes this obstruction but allows beta < sigma at most, and is then not "
         "exact for a constant load) or a further measurement of the load (docs/theory.md, 'A constant "
-        "load'). The estimating observer can be simulated, uncertified: `frictobs simulate "
-        "--load-torque D --estimate-load`"
+        "load'). The estimating observer can be simulated, uncertified, with the gains of "
+        "frictobs.model.load.load_estimator_gains"
     )
 
 

@@ -265,13 +265,7 @@ def _check_load_state(A: np.ndarray, B: np.ndarray, C: np.ndarray, E: np.ndarray
 
 def _load_torque(value: Any, name: str) -> float:
     """``load_torque`` as a finite float [N m]; anything else is an :class:`InputError`."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise InputError(
-            f"`load_torque` of {name!r} must be a number [N m], received {value!r}; give e.g. 0.2"
-        )
-    if not np.isfinite(value):
-        raise InputError(f"`load_torque` of {name!r} must be finite, received {value!r} N m")
-    return float(value)
+    return as_finite(f"`load_torque` [N m] of {name!r}", value)
 
 
 def _check_numeric(value: Any, where: str) -> None:
