@@ -6,7 +6,11 @@ by hand for the arm (x' = A x + B (u + d) - B F(E x) with the friction negligibl
 obstruction of the augmented KYP conditions is re-checked with plain numpy (the augmented
 matrices built here from A, B, C, E, a P drawn with B_a'P = H_a, the entry of P M_a + M_a'P
 that the structure pins at zero, and T_a(0)), and the cvxpy problem of the test is written here,
-not taken from frictobs.synthesis.
+not taken from frictobs.synthesis. The estimating loop (outside Theorem 1) is checked against
+what is proven about it (y = 0 at its rest points, a pole of A_a - L_a C_a at -W by the
+characteristic polynomial written here), its sampled controller against the simulator (bit for
+bit) and the compiled C header; the offsets measured with and without the estimate are
+regression pins, labelled so.
 """
 
 from __future__ import annotations
