@@ -97,6 +97,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add("--seed", type=int, default=0, help="seed of the measurement noise (default 0)")
     add_scheme_argument(parser)
+    from frictobs.cli._load import add_estimate_load, add_load_torque
     from frictobs.cli._torque import add_max_torque
 
     add_max_torque(parser)
@@ -115,6 +116,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="with --reference: also run without compensation and --velocity-feedback-only (with "
         "--rate), and report their tracking errors (implied by --plot)",
     )
+    add_load_torque(parser)
+    add_estimate_load(parser)
     _add_compensation_and_output_arguments(parser)
 
 
@@ -254,6 +257,7 @@ def _runner(args: argparse.Namespace):
     """``run(compensation: bool, progress, feedback) -> SimulationResult`` for the plant, gains and
     design of ``args``."""
     from frictobs.cli._common import load_plant_arg
+    from frictobs.cli._load import estimating_run, plant_with_load
     from frictobs.cli._torque import design_with_limit, plant_with_limit
     from frictobs.errors import InputError
     from frictobs.model.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
@@ -270,16 +274,39 @@ def _runner(args: argparse.Namespace):
         raise InputError("--velocity-feedback-only is a sampled controller: give --rate")
     if args.compare and args.reference_obj is None:
         raise InputError("--compare compares tracking controllers: give --reference SPEC")
+    if args.estimate_load and (args.reference_obj is not None or args.velocity_feedback_only):
+        raise InputError(
+            "--estimate-load does not combine with --reference or --velocity-feedback-only (regulation "
+            "with the observer only)"
+        )
+    if args.load_rate is not None and not args.estimate_load:
+        raise InputError("--load-rate is for --estimate-load")
+    if args.estimate_load and (args.envelope_plot is not None or args.uncertified):
+        raise InputError(
+            "--estimate-load runs an observer outside Theorem 1: it has no envelope to plot and no "
+            "certificate to waive (drop --envelope-plot / --uncertified)"
+        )
+
+    def options(comp: bool) -> dict:
+        return _options(args, compensation=comp)
+
     if args.design is not None:
         if args.k is not None or args.L is not None:
             raise InputError("give either --design FILE or --k/--L, not both")
         design = design_with_limit(load_checked_design(args.design, uncertified=args.uncertified), args)
         plant = None if args.plant is None else load_plant_arg(args.plant)
+        if args.load_torque is not None or args.estimate_load:
+            plant = plant_with_load(design.plant if plant is None else plant, args)
+        if args.estimate_load:
+            if args.N is not None:
+                raise InputError("give --N without --design, or the design's own N, with --estimate-load")
+            return estimating_run(plant, design.plant, design.gains, args, options)
         return lambda comp, progress, feedback="observer": simulate_design(
             design, plant=plant, N=args.N, uncertified=args.uncertified, **init,
             **_options(args, compensation=comp, feedback=feedback), progress=progress,
         )  # fmt: skip
-    plant = plant_with_limit(load_plant_arg(args.plant), args)
+    model = plant_with_limit(load_plant_arg(args.plant), args)
+    plant = plant_with_load(model, args)
     given = {"k": args.k, "L": args.L, "N": args.N}
     if plant.n == 2 and plant.m == 1:
         defaults = {"k": NOMINAL_K, "L": NOMINAL_L, "N": NOMINAL_N}
@@ -290,9 +317,16 @@ def _runner(args: argparse.Namespace):
                 f"--{key} is needed: the Table II defaults are for a plant with 2 states and 1 output, "
                 f"{plant.name!r} has n = {plant.n}, m = {plant.m} (or give --design FILE)"
             )
-    gains = Gains.for_plant(plant, **given)
+    gains = Gains.for_plant(model, **given)
+    if args.estimate_load:
+        return estimating_run(plant, model, gains, args, options)
     return lambda comp, progress, feedback="observer": simulate(
-        plant, gains=gains, **init, **_options(args, compensation=comp, feedback=feedback), progress=progress
+        plant,
+        gains=gains,
+        model=model,
+        **init,
+        **_options(args, compensation=comp, feedback=feedback),
+        progress=progress,
     )
 
 

@@ -51,12 +51,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from frictobs.cli.simulate import add_scheme_argument
 
     add_scheme_argument(parser)
+    from frictobs.cli._load import add_load_torque
     from frictobs.cli._torque import add_max_torque
 
     add_max_torque(parser)
     from frictobs.cli.simulate import add_reference_arguments
 
     add_reference_arguments(parser)
+    add_load_torque(parser)
     add("--compensation-gain", type=finite_float, metavar="C", default=1.0,
         help="scale the eq. (11) term by 0 < C <= 1 (outside Theorem 1; default 1)")  # fmt: skip
     add("--deadzone", type=finite_float, metavar="V", default=0.0,
@@ -120,6 +122,7 @@ def _spec(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     from frictobs._progress import notices
     from frictobs.cli._common import load_plant_arg
+    from frictobs.cli._load import plant_with_load
     from frictobs.cli._torque import plant_with_limit
     from frictobs.cli.simulate import parse_reference
     from frictobs.errors import InputError
@@ -152,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
                 f"design {args.design!r} has no feedback gain N; synthesise it with N (Theorem 2)"
             )
         model = plant_with_limit(design.plant, args)
-        plant = model if args.plant is None else load_plant_arg(args.plant)
+        plant = plant_with_load(model if args.plant is None else load_plant_arg(args.plant), args)
         gains = design.gains
         args.source = args.design
     else:
@@ -161,7 +164,8 @@ def run(args: argparse.Namespace) -> int:
                 "give --design FILE, or all of --k, --L and --N "
                 "(e.g. Table II: --k 98 --L 100 80 --N -8 -0.9)"
             )
-        plant = model = plant_with_limit(load_plant_arg(args.plant), args)
+        model = plant_with_limit(load_plant_arg(args.plant), args)
+        plant = plant_with_load(model, args)
         gains = Gains.for_plant(model, L=args.L, k=args.k, N=args.N)
         args.source = "k = {}, L = {}, N = {}".format(
             *(" ".join(f"{x:g}" for x in v) for v in (args.k, args.L, args.N))
@@ -196,14 +200,15 @@ def run(args: argparse.Namespace) -> int:
         out.update(design=args.source, plant=plant.name, rate=args.rate, quantize=args.quantize, T=args.T,
                    scheme=args.scheme if args.rate is not None else None,
                    noise=args.noise, compensation_gain=args.compensation_gain, deadzone=args.deadzone,
-                   wall_time=wall, reference=None if reference is None else reference.to_dict())  # fmt: skip
+                   load_torque=plant.load_torque, wall_time=wall,
+                   reference=None if reference is None else reference.to_dict())  # fmt: skip
         print_json(out)
     else:
-        print(_text(args, result, plant.name, wall))
+        print(_text(args, result, plant.name, wall, load=plant.load_torque))
     return 0
 
 
-def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
+def _text(args: argparse.Namespace, result, plant: str, wall: float, *, load: float = 0.0) -> str:
     s, spec = result.summary, result.spec
     if spec.is_grid:
         what = "grid " + " x ".join(f"{a.name} {a.low:g}..{a.high:g} ({a.count})" for a in spec.axes)
@@ -220,6 +225,8 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float) -> str:
         mode += f", {args.quantize:g} counts"
     if args.noise:
         mode += f", noise {args.noise:g} rad"
+    if load != 0.0:
+        mode += f"; load d = {load:g} N m (not estimated)"
     if args.compensation_gain != 1.0 or args.deadzone:
         mode += (f"; compensation gain {args.compensation_gain:g}, dead-zone {args.deadzone:g} rad/s "
                  "(outside Theorem 1)")  # fmt: skip

@@ -265,7 +265,7 @@ def _members(
     return Members(
         Phi=c(np.stack(Phi)), Gam=c(np.stack(Gam)), gam=np.array(gam), Phis=c(np.stack(Phis)),
         fr=c(np.stack(fr)), fc=c(np.stack(fc)), crow=c(np.stack(crow)), imp=c(np.stack(imp)),
-        Gamd=c(np.stack(Gamd)),
+        Gamd=c(np.stack(Gamd)), load=np.array([mem.plant.load_torque for mem in members], dtype=float),
     )  # fmt: skip
 
 
@@ -292,13 +292,17 @@ def _difference(model: Plant, Ts: float) -> tuple[np.ndarray, np.ndarray]:
     return Phi, Gam
 
 
-def _scale(z0: np.ndarray, model: Plant, gains: Gains, friction: FrictionModel) -> float:
+def _scale(z0: np.ndarray, model: Plant, gains: Gains, friction: FrictionModel, load: float = 0.0) -> float:
     """The initial scale of the divergence bound: max(|[x0; xh0]|_inf, the displacement the
-    static friction level causes through the loop, |(A + B N)^-1 B| max(Fs+, Fs-))."""
+    static friction level and the largest load cause through the loop, |(A + B N)^-1 B|
+    (max(Fs+, Fs-) + |d|))."""
     scale = float(np.abs(z0).max())
-    G = model.A + model.B @ gains.N
+    G, Bm = model.A + model.B @ gains.N, model.B
+    if model.load_state:  # the load state is constant: the displacement is that of the plant's states
+        G, Bm = G[:-1, :-1], Bm[:-1]
     if np.linalg.cond(G) < 1e12:
-        scale = max(scale, float(np.abs(np.linalg.solve(G, model.B)).max()) * max(friction.static_limits))
+        force = max(friction.static_limits) + abs(load)
+        scale = max(scale, float(np.abs(np.linalg.solve(G, Bm)).max()) * force)
     return scale if scale > 0.0 else 1.0
 
 
@@ -325,6 +329,10 @@ def envelope_reasons(
             reasons.append("the compensator's friction model differs from the plant's")
         if compensation.remedies:
             reasons.append(compensation.remedies)
+    if model.load_state:
+        reasons.append("an observer with a load state (outside Theorem 1: no KYP certificate exists for it)")
+    elif plant.load_torque != 0.0:
+        reasons.append(f"a load torque of {plant.load_torque:g} N m that the observer does not model")
     same = plant is model or all(np.array_equal(getattr(plant, a), getattr(model, a)) for a in "ABCE")
     if not same:
         reasons.append("the plant's matrices differ from the controller's model")
@@ -446,7 +454,7 @@ def prepare(
         atol = envelope.floor * max(e0, float(np.abs(z0).max()), 1e-300)
         if alpha_e0 + atol <= 0.0:
             atol = 1e-300
-    scale = _scale(z0, model, gains, first.friction)
+    scale = _scale(z0, model, gains, first.friction, max(abs(mem.plant.load_torque) for mem in members))
     watch = Watch(
         t_window=T_eff - length, t_half=T_eff - 0.5 * length,
         band=window.settle_fraction * float(np.abs(plant.C @ x0).max()),

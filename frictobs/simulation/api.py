@@ -103,6 +103,7 @@ def _setup(
         max_steps=i.max_steps, divergence_bound=p.watch.zmax, envelope_caveat=p.env_caveat,
         certified=certified, certificate_failures=tuple(failures), scheme=s.scheme if s.sampled else None,
         reference=None if p.reference is None else p.reference.to_dict(), feedback=p.feedback,
+        load_torque=plant.load_torque, load_state=model.load_state,
     )  # fmt: skip
 
 

@@ -65,6 +65,8 @@ class SimulationSetup:
     scheme: str | None = None  # the sampled controller's step ("zoh", "implicit"); None: continuous
     reference: dict | None = None  # the reference followed (Reference.to_dict); None: regulation
     feedback: str = "observer"  # what N acts on ("observer"; "difference": velocity-feedback-only)
+    load_torque: float = 0.0  # the simulated plant's constant load torque d [N m]
+    load_state: bool = False  # the controller's observer has a load state (outside Theorem 1)
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
