@@ -115,7 +115,7 @@ def test_item2_kernel_torque_equals_python_step_bit_for_bit_over_a_5khz_run(desi
     assert np.array_equal(u, r.u), float(np.max(np.abs(u - r.u)))
     # the observer stuck and slid both ways; the run is the implicit one (the ZOH torques differ)
     assert np.mean(r.v_hat == 0.0) > 0.2 and np.any(r.v_hat > 0) and np.any(r.v_hat < 0)
-    zoh = discrete_controller(design, RATE, xh0=FIG4_XHAT0).run(r.y_meas[:, 0])
+    zoh = discrete_controller(design, RATE, xh0=FIG4_XHAT0, scheme="zoh").run(r.y_meas[:, 0])
     assert not np.array_equal(zoh, u)
 
 
@@ -445,3 +445,27 @@ def test_item2_the_servo_at_5khz_settles_with_the_implicit_scheme_and_hunts_with
         assert m["zoh"].hunting.hunting and m["zoh"].hunting.torque_reversals >= 100  # ~ 280 per s
         assert not m["implicit"].hunting.hunting and m["implicit"].hunting.encoder_flips == 0
         assert m["implicit"].steady_state_error <= 0.5 * q
+
+
+def test_issue19_item2_table2_at_20khz_hunts_with_a_one_sample_stuck_compensation_and_not_with_theta(
+    design, monkeypatch
+):
+    """The 20 kHz hunting of the implicit scheme, reproduced and removed: with the stuck
+    compensation taking the observer's stiction estimate in one sample (theta = 1, the gain 1 / h
+    integrator) Table II hunts at 20 kHz with the 2e4-count encoder; with theta = h omega,
+    omega = 2 rho(A - L C), it settles within half a count."""
+    from frictobs.controller import implicit
+
+    rate, q = 20000.0, 2 * math.pi / 20000
+    rho = float(np.max(np.abs(np.linalg.eigvals(design.plant.A - design.L @ design.plant.C))))
+    mats = implicit_matrices(*_arrays(design, 1.0 / rate))
+    assert mats.theta == pytest.approx(2.0 * rho / rate, rel=1e-12) and mats.theta < 0.02
+    s = Sampling(rate=rate, quantize=20000, scheme="implicit")
+    x0 = [0.6, -0.4]
+    settled = simulate_design(design, sampling=s, T=10.0, x0=x0).metrics
+    monkeypatch.setattr(implicit, "STUCK_BANDWIDTH", math.inf)
+    assert implicit_matrices(*_arrays(design, 1.0 / rate)).theta == 1.0
+    hunting = simulate_design(design, sampling=s, T=10.0, x0=x0).metrics
+    assert hunting.hunting.hunting and hunting.hunting.torque_reversals / hunting.window >= 3.0
+    assert not settled.hunting.hunting and settled.hunting.torque_reversals == 0
+    assert settled.steady_state_error <= 0.5 * q

@@ -62,7 +62,7 @@ __all__ = [
 #: ``"implicit"`` (backward Euler with the friction estimate set-valued and implicit).
 SCHEMES = ("zoh", "implicit")
 #: The scheme of ``discrete_controller``, ``Sampling`` and the command line when none is given.
-DEFAULT_SCHEME = "zoh"
+DEFAULT_SCHEME = "implicit"
 
 
 def controller_output(
