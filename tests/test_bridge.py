@@ -68,18 +68,23 @@ def test_from_statespace_refuses_what_is_not_a_plant_of_eq_9(arm):
         plant_from_statespace(_arm_ss(arm), E=[[0.0, 1.0, 2.0]])
 
 
-def test_sampled_controller_in_python_control_agrees_with_the_simulator(arm, design):
+@pytest.mark.parametrize("scheme", ["zoh", "implicit"])
+def test_sampled_controller_in_python_control_agrees_with_the_simulator(arm, design, scheme):
+    """The implicit controller's states are (xh, u_prev): its u_prev starts at 0."""
     Ts = 1.0 / RATE
     free = replace(arm, friction=FrictionModel.coulomb(0.0), name="friction-free arm")
-    r = simulate_design(design, plant=free, sampling=Sampling(rate=RATE), T=1.0)
+    r = simulate_design(design, plant=free, sampling=Sampling(rate=RATE, scheme=scheme), T=1.0)
     plant_d = control.c2d(_arm_ss(arm), Ts, "zoh")
-    loop = control.interconnect([plant_d, design.controller_system(RATE)], inputs=[], outputs=["y", "u"])
+    ctl = design.controller_system(RATE, scheme=scheme)
+    loop = control.interconnect([plant_d, ctl], inputs=[], outputs=["y", "u"])
     T = np.arange(len(r.t)) * Ts
-    resp = control.input_output_response(loop, T, 0, X0=np.concatenate([FIG4_X0, FIG4_XHAT0]))
+    X0 = np.concatenate([FIG4_X0, FIG4_XHAT0, [0.0] if scheme == "implicit" else []])
+    resp = control.input_output_response(loop, T, 0, X0=X0)
     y, u = resp.outputs
     assert np.max(np.abs(u - r.u)) <= 1e-9 * np.max(np.abs(r.u))
     assert np.max(np.abs(y - r.y[:, 0])) <= 1e-9 * np.max(np.abs(r.y))
-    assert np.max(np.abs(resp.states[2:].T - r.xhat)) <= 1e-9 * np.max(np.abs(r.xhat))
+    if scheme == "zoh":  # the simulator records the observer state the sample's torque used
+        assert np.max(np.abs(resp.states[2:].T - r.xhat)) <= 1e-9 * np.max(np.abs(r.xhat))
     z = r.xhat @ arm.E.ravel() + design.k[0] * (r.y[:, 0] - r.xhat @ arm.C.ravel())
     assert np.sum(z > 0) >= 10 and np.sum(z < 0) >= 10  # both friction branches are used
 

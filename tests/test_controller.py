@@ -152,7 +152,7 @@ def design(arm):
 @pytest.fixture(scope="module")
 def lab_run(design):
     """The simulator's 5 kHz run with the 2e4-count encoder over 1 s (5001 samples)."""
-    return simulate_design(design, sampling=Sampling(rate=RATE, quantize=20000), T=1.0)
+    return simulate_design(design, sampling=Sampling(rate=RATE, quantize=20000, scheme="zoh"), T=1.0)
 
 
 def test_item1_controller_system_applies_the_simulators_torque_bit_for_bit(design, lab_run):
@@ -163,9 +163,9 @@ def test_item1_controller_system_applies_the_simulators_torque_bit_for_bit(desig
     r = lab_run
     ys = r.y_meas[:, 0]
     T = np.arange(len(ys)) / RATE
-    resp = control.input_output_response(design.controller_system(RATE), T, U=ys, X0=r.xhat[0])
+    resp = control.input_output_response(design.controller_system(RATE, scheme="zoh"), T, U=ys, X0=r.xhat[0])
     assert np.array_equal(resp.outputs, r.u), float(np.max(np.abs(resp.outputs - r.u)))
-    assert np.array_equal(discrete_controller(design, RATE, xh0=r.xhat[0]).run(ys), r.u)
+    assert np.array_equal(discrete_controller(design, RATE, xh0=r.xhat[0], scheme="zoh").run(ys), r.u)
     z = r.v_hat
     assert np.sum(z > 0) > 100 and np.sum(z < 0) > 100  # both branches of eq. (11)
 
@@ -190,13 +190,13 @@ def test_item1_a_nan_measurement_gives_the_kernels_nan_torque(design, lab_run):
     ys = r.y_meas[:, 0].copy()
     ys[k] = np.nan
     T = np.arange(len(ys)) / RATE
-    resp = control.input_output_response(design.controller_system(RATE), T, U=ys, X0=r.xhat[0])
+    resp = control.input_output_response(design.controller_system(RATE, scheme="zoh"), T, U=ys, X0=r.xhat[0])
     u = resp.outputs
     assert np.array_equal(u[:k], r.u[:k]) and np.isnan(u[k:]).all()  # the observer state turns NaN too
     cont = design.controller_system()
     for xh in r.xhat[[0, 100, 2000]]:
         assert np.isnan(cont.output(0.0, xh, np.array([np.nan]))).all()
-    ctl = discrete_controller(design, RATE, xh0=r.xhat[0])
+    ctl = discrete_controller(design, RATE, xh0=r.xhat[0], scheme="zoh")
     with pytest.raises(InputError, match="finite measurements"):
         ctl.step(math.nan)
 
@@ -212,7 +212,7 @@ def test_item1_compiled_and_plain_compensation_agree_with_the_bridges_output(des
     rows = friction_rows(design.plant.friction)
     comp = kernels("numba").compensation
     p = design.plant
-    cont, samp = design.controller_system(), design.controller_system(RATE)
+    cont, samp = design.controller_system(), design.controller_system(RATE, scheme="zoh")
     N, E, C, kv = design.N.ravel(), p.E.ravel(), p.C.ravel(), float(design.k[0])
     for i in range(0, len(r.t), 97):
         xh, y = r.xhat[i], r.y_meas[i, 0]
@@ -224,13 +224,13 @@ def test_item1_compiled_and_plain_compensation_agree_with_the_bridges_output(des
 
 def test_the_compiled_kernels_cache_is_keyed_on_the_helpers_source():
     """numba's cache checks only the kernel's own file; the stamp carries the SHA-256 of the
-    controller's compensation and implicit-step modules as well, so an edit there recompiles."""
+    controller's compensation, implicit-step and saturation modules as well, so an edit there recompiles."""
     from frictobs.simulation._kernel import HAVE_NUMBA, kernels
 
     if not HAVE_NUMBA:
         pytest.skip("numba is not installed")
     h = hashlib.sha256()
-    for name in ("compensation.py", "implicit.py"):
+    for name in ("compensation.py", "implicit.py", "saturation.py"):
         h.update((PACKAGE / "controller" / name).read_bytes())
     digest = h.hexdigest()
     kern = kernels("numba")

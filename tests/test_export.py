@@ -39,7 +39,7 @@ def design(arm):
 @pytest.fixture(scope="module")
 def lab_run(design):
     """The simulator's 5 kHz quantised run (50,001 samples)."""
-    r = simulate_design(design, sampling=Sampling(rate=RATE, quantize=20000), T=10.0)
+    r = simulate_design(design, sampling=Sampling(rate=RATE, quantize=20000, scheme="zoh"), T=10.0)
     assert r.y_meas.shape == (50001, 1)
     return r
 
@@ -53,7 +53,7 @@ def design_file(design, tmp_path_factory):
 
 def test_the_zoh_matrices_solve_the_observer_equation_over_one_period(design):
     """exp(Ao Ts) by scipy directly, and Ao Gam = (Phi - I) L (Gam = int exp(Ao s) ds L)."""
-    ctl = discrete_controller(design, RATE)
+    ctl = discrete_controller(design, RATE, scheme="zoh")
     p = design.plant
     Ao = p.A + p.B @ design.N - design.L @ p.C
     Ts = 1.0 / RATE
@@ -65,7 +65,7 @@ def test_the_zoh_matrices_solve_the_observer_equation_over_one_period(design):
 def test_step_is_the_simulators_controller_bit_for_bit(design, lab_run):
     """Fed the recorded (quantised) measurements, step returns the recorded torques exactly."""
     r = lab_run
-    ctl = discrete_controller(design, RATE, xh0=r.xhat[0])
+    ctl = discrete_controller(design, RATE, scheme="zoh", xh0=r.xhat[0])
     u = ctl.run(r.y_meas[:, 0])
     assert np.array_equal(u, r.u), float(np.max(np.abs(u - r.u)))
     assert np.unique(np.sign(np.diff(r.y_meas[:, 0]))).size == 3  # the encoder counts move both ways
@@ -73,9 +73,9 @@ def test_step_is_the_simulators_controller_bit_for_bit(design, lab_run):
 
 def test_step_is_the_pure_python_kernels_controller_as_well(design):
     """The fallback kernel (no numba) applies the same torques."""
-    s = Sampling(rate=RATE, quantize=20000)
+    s = Sampling(rate=RATE, quantize=20000, scheme="zoh")
     r = simulate_design(design, sampling=s, T=0.2, integrator=Integrator(backend="python"))
-    ctl = discrete_controller(design, RATE, xh0=r.xhat[0])
+    ctl = discrete_controller(design, RATE, scheme="zoh", xh0=r.xhat[0])
     assert np.array_equal(ctl.run(r.y_meas[:, 0]), r.u)
 
 
@@ -90,7 +90,7 @@ def test_step_against_an_independent_numpy_recomputation(design, lab_run):
     at_zero = np.clip(ulin, -fr.negative.Fs, fr.positive.Fs)
     w = np.where(z > 0, fr.positive.magnitude(z), np.where(z < 0, -fr.negative.magnitude(-z), at_zero))
     u_ref = ulin + w
-    ctl = discrete_controller(design, RATE, xh0=r.xhat[0])
+    ctl = discrete_controller(design, RATE, scheme="zoh", xh0=r.xhat[0])
     u = ctl.run(r.y_meas[:, 0])
     assert np.max(np.abs(u - u_ref) / np.maximum(np.abs(u_ref), 1e-3)) < 1e-9
     assert np.mean(z == 0.0) < 0.01 and np.mean(z > 0) > 0.05 and np.mean(z < 0) > 0.05  # all branches
@@ -98,8 +98,10 @@ def test_step_against_an_independent_numpy_recomputation(design, lab_run):
 
 def test_a_deadzone_and_a_gain_match_the_simulator_with_the_same_remedies(design):
     comp = Compensation(gain=0.9, deadzone=0.02)
-    r = simulate_design(design, sampling=Sampling(rate=RATE, quantize=20000), T=2.0, compensation=comp)
-    ctl = discrete_controller(design, RATE, xh0=r.xhat[0], compensation_gain=0.9, deadzone=0.02)
+    r = simulate_design(
+        design, sampling=Sampling(rate=RATE, quantize=20000, scheme="zoh"), T=2.0, compensation=comp
+    )
+    ctl = discrete_controller(design, RATE, scheme="zoh", xh0=r.xhat[0], compensation_gain=0.9, deadzone=0.02)
     assert np.array_equal(ctl.run(r.y_meas[:, 0]), r.u)
 
 
@@ -108,7 +110,7 @@ def test_json_reloads_bit_for_bit(design, lab_run, design_file, tmp_path, capsys
     x0 = [str(v) for v in FIG4_XHAT0]
     code, text, err = run(
         capsys, "export", "--design", str(design_file), "--rate", "5000", "--format", "json",
-        "--out", str(out), "--xhat0", *x0,
+        "--out", str(out), "--xhat0", *x0, "--scheme", "zoh",
     )  # fmt: skip
     assert code == 0, err
     assert "sampled      ok" in text
@@ -118,7 +120,7 @@ def test_json_reloads_bit_for_bit(design, lab_run, design_file, tmp_path, capsys
     assert np.array(data["N"]).shape == (1, 2) and np.array(data["Gam"]).shape == (2, 1)
     assert len(data["k"]) == 1 and data["certificate"]["beta"] == design.beta
     loaded = load_controller(out)
-    direct = discrete_controller(design, RATE, xh0=FIG4_XHAT0)
+    direct = discrete_controller(design, RATE, scheme="zoh", xh0=FIG4_XHAT0)
     ys = lab_run.y_meas[:, 0]
     assert np.array_equal(loaded.Phi, direct.Phi) and np.array_equal(loaded.Gam, direct.Gam)
     assert np.array_equal(loaded.run(ys), direct.run(ys))
@@ -130,7 +132,7 @@ def test_c_header_compiles_and_matches_step(design, lab_run, tmp_path):
     if cc is None:
         pytest.skip("no C compiler (cc) on this machine: the header cannot be compiled here")
     r = lab_run
-    ctl = discrete_controller(design, RATE, xh0=r.xhat[0])
+    ctl = discrete_controller(design, RATE, scheme="zoh", xh0=r.xhat[0])
     data = export_dict(design, ctl)
     header = c_header(ctl, summary="a summary line")
     assert [ln for ln in header.splitlines() if ln.startswith("#include")] == ["#include <math.h>"]
@@ -186,7 +188,7 @@ def test_bad_inputs_are_clear_errors(design, tmp_path):
         discrete_controller(design, 0.0)
     with pytest.raises(InputError, match="Design"):
         discrete_controller("design.json", RATE)
-    ctl = discrete_controller(design, RATE)
+    ctl = discrete_controller(design, RATE, scheme="zoh")
     with pytest.raises(InputError, match="1 measured value"):
         ctl.step([0.1, 0.2])
     with pytest.raises(InputError, match="finite"):
@@ -252,7 +254,8 @@ def test_c_header_with_two_outputs_and_other_stribeck_forms(tmp_path):
 
 def test_cli_ignore_sampled_check_records_the_verdict_and_bad_out(design_file, capsys, tmp_path):
     out = tmp_path / "slow.json"
-    argv = ("export", "--design", str(design_file), "--rate", "3", "--format", "json", "--out", str(out))
+    argv = ("export", "--design", str(design_file), "--rate", "3", "--format", "json", "--out", str(out),
+            "--scheme", "zoh")  # fmt: skip
     code, _, err = run(capsys, *argv, "--ignore-sampled-check")
     assert code == 0, err
     data = json.loads(out.read_text())
@@ -272,7 +275,10 @@ def test_two_prefixed_controllers_in_one_translation_unit(design, lab_run, desig
     if cc is None:
         pytest.skip("no C compiler (cc) on this machine: the header cannot be compiled here")
     ys = lab_run.y_meas[:5000]
-    fast, slow = discrete_controller(design, RATE), discrete_controller(design, 2000.0)
+    fast, slow = (
+        discrete_controller(design, RATE, scheme="zoh"),
+        discrete_controller(design, 2000.0, scheme="zoh"),
+    )
     (tmp_path / "a.h").write_text(c_header(fast, prefix="axis1"))
     (tmp_path / "b.h").write_text(c_header(slow, prefix="axis2"))
     main = (
@@ -361,7 +367,7 @@ def test_item11_a_hostile_plant_name_injects_nothing_into_the_header(design, tmp
     strictly in both standards, and the object file defines no such symbol (nm)."""
     import dataclasses
 
-    ctl = dataclasses.replace(discrete_controller(design, RATE), name=hostile)
+    ctl = dataclasses.replace(discrete_controller(design, RATE, scheme="zoh"), name=hostile)
     header = c_header(ctl, summary="line one\nline two */ int injected_by_summary = 2; /* \\")
     comment = header[: header.index("*/") + 2]
     assert comment.count("/*") == 1 and "\\" not in comment and "??" not in comment
@@ -385,7 +391,7 @@ def test_item11_a_hostile_plant_name_injects_nothing_into_the_header(design, tmp
 def test_item11_an_ordinary_name_keeps_its_characters(design):
     import dataclasses
 
-    ctl = discrete_controller(design, RATE)
+    ctl = discrete_controller(design, RATE, scheme="zoh")
     assert " * plant: 1-DOF rotating arm (eq. 27, Table I)\n" in c_header(ctl)
     odd = dataclasses.replace(ctl, name="axis #2 [left], 50% <gear> {a|b} 'x' \"y\" @lab")
     assert f" * plant: {odd.name}\n" in c_header(odd)
@@ -417,7 +423,7 @@ def _subnormal_vs_controller(design, *, Fs: float):
     from frictobs.model.friction import FrictionModel, StribeckBranch
 
     branch = StribeckBranch(Fs=Fs, Fc=0.39, vs=1e-320, delta=1.0, Fv=0.0, form="exp")
-    ctl = discrete_controller(design, RATE)
+    ctl = discrete_controller(design, RATE, scheme="zoh")
     return dataclasses.replace(ctl, friction=FrictionModel.asymmetric(branch, branch))
 
 
@@ -439,7 +445,7 @@ def test_item12_a_subnormal_vs_gives_a_header_that_compiles_and_matches_step(des
 
 def test_item12_the_default_and_prefixed_headers_compile_in_the_matrix(design, lab_run, tmp_path):
     ys = lab_run.y_meas[:2000, 0]
-    ctl = discrete_controller(design, RATE)
+    ctl = discrete_controller(design, RATE, scheme="zoh")
     u_py = ctl.run(ys)
     for prefix in ("frictobs", "axis1", "Motor", "mx", "E_", "F"):
         header = c_header(ctl, prefix=prefix)
@@ -459,7 +465,7 @@ def test_item12_a_prefix_whose_names_are_reserved_is_refused(design, prefix, cla
     prefix zq) and a reserved one; the prefix is refused with the name and where it is reserved."""
     import re
 
-    ctl = discrete_controller(design, RATE)
+    ctl = discrete_controller(design, RATE, scheme="zoh")
     seen = ("ZQ_" if clash.isupper() else "zq_") + clash.split("_", 1)[1]
     assert re.search(rf"\b{seen}\b", c_header(ctl, prefix="zq")), seen
     names = f"({re.escape(prefix)}|{re.escape(prefix.upper())})"

@@ -469,3 +469,64 @@ def test_issue19_item2_table2_at_20khz_hunts_with_a_one_sample_stuck_compensatio
     assert hunting.hunting.hunting and hunting.hunting.torque_reversals / hunting.window >= 3.0
     assert not settled.hunting.hunting and settled.hunting.torque_reversals == 0
     assert settled.steady_state_error <= 0.5 * q
+
+
+def test_issue19_item3_controller_system_runs_the_implicit_step_bit_for_bit_with_and_without_the_limit(
+    design, implicit_run
+):
+    """python-control's run of ``controller_system(rate)`` (the implicit scheme, the default)
+    returns the torques of ``DiscreteController`` (implicit) and of the simulator to the last
+    bit: over 1 s of the recorded 5 kHz run (no limit) and over a run of the design limited to
+    1 N m, which saturates for hundreds of samples (the observer fed the applied torque)."""
+    control = pytest.importorskip("control")
+    from frictobs.analysis.torque import limited_design
+
+    K = 5001
+    T = np.arange(K) / RATE
+    ys = implicit_run.y_meas[:K, 0]
+    sys_ = design.controller_system(RATE)
+    assert sys_.nstates == 3 and sys_.dt == 1.0 / RATE
+    resp = control.input_output_response(sys_, T, U=ys, X0=[*FIG4_XHAT0, 0.0])
+    ctl = discrete_controller(design, RATE, xh0=FIG4_XHAT0, scheme="implicit")
+    assert np.array_equal(resp.outputs, ctl.run(ys))
+    assert np.array_equal(resp.outputs, implicit_run.u[:K])
+    ctl.run(ys[:-1])  # the state at the last sample: the observer's after K - 1 steps, and u_prev
+    assert np.array_equal(resp.states[:2, -1], ctl.state) and resp.states[2, -1] == resp.outputs[-2]
+
+    limited = limited_design(design, 1.0)
+    s = Sampling(rate=RATE, quantize=20000, scheme="implicit")
+    r = simulate_design(limited, sampling=s, T=1.0)
+    u_sys = control.input_output_response(
+        limited.controller_system(RATE, scheme="implicit"), T, U=r.y_meas[:, 0], X0=[*FIG4_XHAT0, 0.0]
+    ).outputs
+    assert np.sum(np.abs(u_sys) == 1.0) > 100 and np.max(np.abs(u_sys)) == 1.0
+    assert np.array_equal(u_sys, discrete_controller(limited, RATE, xh0=FIG4_XHAT0).run(r.y_meas[:, 0]))
+    assert np.array_equal(u_sys, r.u)
+    # the ZOH scheme stays available, and differs; a scheme needs a rate
+    zoh = control.input_output_response(design.controller_system(RATE, scheme="zoh"), T, U=ys, X0=FIG4_XHAT0)
+    assert zoh.states.shape[0] == 2 and not np.array_equal(zoh.outputs, resp.outputs)
+    with pytest.raises(InputError, match="without rate"):
+        design.controller_system(scheme="implicit")
+
+
+def test_issue19_item2_the_default_is_implicit_and_the_420_hz_design_settles_with_it(arm, capsys):
+    """The default scheme, chosen by ``benchmarks/bench_schemes.py``, is the implicit one, for
+    discrete_controller, Sampling, controller_system and the command line. The R = 1000 design
+    whose ZOH loop diverges at 420 Hz (tests/test_sampled.py) settles with it from the ZOH
+    test's start (simulated), and ``synthesize --rate 420`` says so, naming the scheme and that
+    its runs, not the linear loops, decide."""
+    import frictobs
+    from frictobs.controller.discrete import DEFAULT_SCHEME
+    from frictobs.model.paper import PAPER_LAMBDA
+
+    assert DEFAULT_SCHEME == "implicit"
+    d = frictobs.synthesize(arm, lam=PAPER_LAMBDA, max_pole_radius=1000.0, binding=False)
+    assert discrete_controller(d, 420.0).scheme == "implicit" == Sampling(rate=420.0).scheme
+    zoh = simulate_design(d, sampling=Sampling(rate=420.0, scheme="zoh"), T=10.0).metrics
+    implicit = simulate_design(d, sampling=Sampling(rate=420.0), T=10.0).metrics
+    assert zoh.diverged and not implicit.diverged and implicit.steady_state_error < 1e-9
+    argv = ("synthesize", "--lambda", "-2.572", "--max-pole-radius", "1000", "--rate", "420", "--no-knee")
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    line = next(ln for ln in out.splitlines() if ln.lstrip().startswith("sampled"))
+    assert "OK at 420 Hz, implicit scheme: its simulated runs decide" in line and "all settle" in line

@@ -66,11 +66,11 @@ def test_an_r1000_design_is_unstable_at_250_hz_like_the_simulator_says(arm):
     bad = sampled_check(d.problem, d.gains, rate=250.0)
     assert bad.verdict == "unstable" and bad.spectral_radius > 1
     assert "grows at" in bad.describe() and "passes at" in bad.describe()
-    run = simulate(arm, gains=d.gains, sampling=Sampling(rate=250.0), T=2.0)
+    run = simulate(arm, gains=d.gains, sampling=Sampling(rate=250.0, scheme="zoh"), T=2.0)
     assert run.metrics.diverged
     good = sampled_check(d.problem, d.gains, rate=5000.0)
     assert good.passed
-    run = simulate(arm, gains=d.gains, sampling=Sampling(rate=5000.0), T=2.0)
+    run = simulate(arm, gains=d.gains, sampling=Sampling(rate=5000.0, scheme="zoh"), T=2.0)
     assert not run.metrics.diverged and run.metrics.steady_state_error < 1e-6
     # the rate it names passes, and 2 % below it does not (bisection to 1 %)
     assert sampled_check(d.problem, d.gains, rate=bad.passes_at).passed
@@ -202,13 +202,14 @@ def test_issue19_item1_the_420_hz_design_is_refused(arm, capsys):
     assert c.verdict == "unstable" and not c.passed
     # the loop at the friction's high-speed slopes (Fv = 0.003 and 0), written out by hand, grows
     assert max(_growth_by_hand(d.problem, d.gains, 420.0, s) for s in (0.003, 0.0)) > 1.0
-    run_ = simulate(arm, gains=d.gains, sampling=Sampling(rate=420.0), T=10.0)
+    run_ = simulate(arm, gains=d.gains, sampling=Sampling(rate=420.0, scheme="zoh"), T=10.0)
     assert run_.metrics.diverged
     # the rate it names passes, the simulator settles there
     assert c.passes_at is not None and sampled_check(d.problem, d.gains, rate=c.passes_at).passed
-    at = simulate(arm, gains=d.gains, sampling=Sampling(rate=c.passes_at), T=10.0)
+    at = simulate(arm, gains=d.gains, sampling=Sampling(rate=c.passes_at, scheme="zoh"), T=10.0)
     assert not at.metrics.diverged and at.metrics.steady_state_error < 1e-3
-    argv = ("synthesize", "--lambda", "-2.572", "--max-pole-radius", "1000", "--rate", "420", "--no-knee")
+    argv = ("synthesize", "--lambda", "-2.572", "--max-pole-radius", "1000", "--rate", "420", "--no-knee",
+            "--scheme", "zoh")  # fmt: skip
     code, _, err = run(capsys, *argv)
     assert code == 1 and "UNSTABLE when sampled at 420 Hz" in err and "3 diverged" in err
 
@@ -230,7 +231,7 @@ def test_issue19_item1_the_servo_at_5_khz_is_bounded_hunting():
     assert q == pytest.approx(2 * math.pi / 20000.0) and 0.4 * q <= c.runs.amplitude <= 2.0 * q
     # another start, not one of the check's: bounded too
     other = simulate(servo, gains=d.gains, x0=[0.8, 0.0], xhat0=[0.75, 0.0], T=5.0,
-                     sampling=Sampling(rate=5000.0, quantize=20000.0))  # fmt: skip
+                     sampling=Sampling(rate=5000.0, quantize=20000.0, scheme="zoh"))  # fmt: skip
     assert not other.metrics.diverged and other.metrics.steady_state_error < 5 * q
 
 
@@ -262,7 +263,7 @@ def test_issue19_item1_verdict_against_simulation(rates, capsys):
         for rate in rates:
             c = sampled_check(problem, gains, rate=rate, quantize=20000.0)
             other = simulate(plant, gains=gains, x0=[1.2, 0.0], xhat0=[1.15, 0.0], T=10.0,
-                             sampling=Sampling(rate=rate, quantize=20000.0))  # fmt: skip
+                             sampling=Sampling(rate=rate, quantize=20000.0, scheme="zoh"))  # fmt: skip
             slopes = {plant.friction.positive.Fv, plant.friction.negative.Fv}  # at high speed
             fast = max(_growth_by_hand(problem, gains, rate, s) for s in slopes)
             if c.passed:

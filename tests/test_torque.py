@@ -119,8 +119,8 @@ def test_issue20_item1_unlimited_header_is_unchanged_by_the_limit_code(table2):
 def test_issue20_item1_controller_system_saturates_and_feeds_the_observer_the_applied_torque(table2):
     pytest.importorskip("control")
     d = limited_design(table2, 1.0)
-    sys_ = d.controller_system(rate=RATE)
-    ctl = discrete_controller(d, RATE)
+    sys_ = d.controller_system(rate=RATE, scheme="zoh")  # the implicit one: tests/test_implicit.py
+    ctl = discrete_controller(d, RATE, scheme="zoh")
     ys = np.concatenate([np.full(200, -1.0), np.linspace(-1.0, 0.0, 300)])
     xh = np.zeros(2)
     u_sys = []

@@ -291,21 +291,21 @@ class DiscreteController:
         self._xh[:] = self.xh0.tolist()
         self._u[0] = 0.0
 
-    def step(self, y: float | Sequence[float]) -> float:
-        """One sample: measure ``y`` (m values, already quantised), return the torque u_k to hold
-        over the next period [N m], and advance the observer (ZOH: to xh_{k+1}; implicit: to
-        xh_k, solved with y_k and the previous torque)."""
+    def advance(self, xh: Sequence[float], u_prev: float, y: Sequence[float]) -> tuple[float, list[float]]:
+        """One sample as a pure map, with no checks: ``(u_k, xh_next)`` from the observer state
+        ``xh`` (n floats), the torque ``u_prev`` applied over the period just ended [N m] (the
+        implicit step's observer input; the ZOH step does not read it) and the m measurements
+        ``y`` (floats). The operations of :meth:`step` (which calls it), so of the simulator's
+        kernel: a NaN measurement gives a NaN torque and state, as in the simulator. The state
+        is left alone; :func:`frictobs.interop.control.controller_system` steps with it."""
         Phi, Gam, C, E, kv, N = self._flat
-        xh = self._xh
-        m = len(kv)
-        ys = _measurements(y, m)
         c, dz = self.compensation_gain, self.deadzone
-        with np.errstate(all="ignore"):  # an overflow is refused below, with the state unchanged
-            lo, hi = NO_LIMIT if self.max_torque is None else self.max_torque
+        lo, hi = NO_LIMIT if self.max_torque is None else self.max_torque
+        with np.errstate(all="ignore"):  # an overflow gives inf or NaN; step refuses it
             if self.implicit is None:
-                ud = controller_output(N, E, C, kv, xh, ys, self._rows, deadzone=dz, gain=c)
+                ud = controller_output(N, E, C, kv, xh, y, self._rows, deadzone=dz, gain=c)
                 u = saturate(ud, lo, hi)
-                new = observer_step(Phi, Gam, xh, ys)
+                new = observer_step(Phi, Gam, xh, y)
                 if (
                     self.max_torque is not None and u != ud
                 ):  # fed the applied torque (the kernel adds GamB d, d = 0 below the limit)
@@ -316,9 +316,20 @@ class DiscreteController:
                 new = [0.0] * len(xh)
                 ulin, w, _ = implicit_step(
                     G, GB, GL, H, kv, N, self._rows, self.implicit.b, ib, icr0, icr1, self.implicit.theta, c,
-                    xh, ys, self._u[0], new,
+                    xh, y, u_prev, new,
                 )  # fmt: skip
                 u = saturate(float(ulin + w), lo, hi)
+        return u, new
+
+    def step(self, y: float | Sequence[float]) -> float:
+        """One sample: measure ``y`` (m values, already quantised), return the torque u_k to hold
+        over the next period [N m], and advance the observer (ZOH: to xh_{k+1}; implicit: to
+        xh_k, solved with y_k and the previous torque): :meth:`advance` on the controller's
+        state, refused (state unchanged) when the result is not finite."""
+        xh = self._xh
+        m = self.m
+        ys = _measurements(y, m)
+        u, new = self.advance(xh, self._u[0], ys)
         if not (math.isfinite(u) and all(math.isfinite(v) for v in new)):
             raise InputError(
                 f"step({ys if m > 1 else ys[0]!r}): the torque or the next observer state is not finite "

@@ -11,11 +11,12 @@ not pay for it. Conventions, the same as frictobs' API and JSON:
 * the controller's output is u = N xh + F(z), the compensation of eq. (11), with
   min(max(N xh, -Fs-), Fs+) at z = 0 (Remark 1).
 
-With ``rate`` the systems are discrete-time (dt = 1 / rate) with the observer discretised by
-zero-order hold exactly as the simulator's sampled mode and
-:func:`frictobs.controller.discrete.discrete_controller` do (:mod:`frictobs.controller`): the
-output at sample k uses y_k and xh_k, and the state update is xh_{k+1} = Phi xh_k + Gam y_k,
-computed by the functions the exported controller steps with.
+With ``rate`` the systems are discrete-time (dt = 1 / rate). ``observer_system(rate)`` is the
+observer discretised by zero-order hold exactly as the simulator's ZOH scheme does: the state
+update is xh_{k+1} = Phi xh_k + Gam y_k. ``controller_system(rate, scheme=...)`` steps with the
+exported controller's own step (:func:`frictobs.controller.discrete.discrete_controller`, the
+scheme :data:`~frictobs.controller.discrete.DEFAULT_SCHEME` unless given): the ZOH step, or the
+implicit backward-Euler, set-valued step of :mod:`frictobs.controller.implicit`.
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ import numpy as np
 
 from frictobs._validate import as_matrix, as_positive
 from frictobs.controller.compensation import friction_rows
-from frictobs.controller.discrete import controller_output, observer_step
-from frictobs.controller.observer import observer_matrix, sampled_observer, sampled_observer_input
+from frictobs.controller.discrete import controller_output, discrete_controller
+from frictobs.controller.observer import observer_matrix, sampled_observer
 from frictobs.controller.saturation import saturate
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
@@ -124,15 +125,32 @@ def observer_system(design: Any, *, rate: float | None = None) -> Any:
                       states=_signals("xh", p.n), name="frictobs_observer")  # fmt: skip
 
 
-def controller_system(design: Any, *, rate: float | None = None) -> Any:
+def controller_system(design: Any, *, rate: float | None = None, scheme: str | None = None) -> Any:
     """The whole controller, eq. (10)-(12), as a ``control.NonlinearIOSystem`` (``control.nlsys``):
-    input y (m), output u = N xh + F(z) (module docstring); discrete with ``rate``.
+    input y (m), output the applied torque u (module docstring); discrete with ``rate``.
 
-    The output is :func:`frictobs.controller.discrete.controller_output` and, with ``rate``, the
-    state update :func:`frictobs.controller.discrete.observer_step` on the matrices of
-    :func:`frictobs.controller.discrete.discrete_controller`: the simulator's controller, the
-    same torque to the last bit, a NaN measurement included (it gives a NaN torque, as in the
-    simulator; :meth:`DiscreteController.step` refuses it instead).
+    Parameters
+    ----------
+    design : Design
+        A design with a feedback gain N and a friction model.
+    rate : float, optional
+        Sample rate [Hz]; None: the continuous controller, u = N xh + F(z).
+    scheme : {"zoh", "implicit"}, optional
+        The sampled controller's step (only with ``rate``; default
+        :data:`frictobs.controller.discrete.DEFAULT_SCHEME`). ``"zoh"``: states xh, the output
+        at sample k uses y_k and xh_k. ``"implicit"``: states ``(xh, u_prev)``, the observer
+        state and the torque applied over the period just ended; the output at sample k is the
+        torque of the observer solved with y_k (:mod:`frictobs.controller.implicit`), so it has
+        a direct feedthrough from y. The initial ``u_prev`` of
+        :meth:`DiscreteController.reset <frictobs.controller.discrete.DiscreteController.reset>`
+        is 0.
+
+    Without ``rate`` the output is :func:`frictobs.controller.discrete.controller_output`; with
+    ``rate`` both the output and the state update are
+    :meth:`DiscreteController.advance <frictobs.controller.discrete.DiscreteController.advance>`
+    of :func:`frictobs.controller.discrete.discrete_controller` (the exported controller's
+    step, so the simulator's): the same torque to the last bit, a NaN measurement included (it
+    gives a NaN torque, as in the simulator; :meth:`DiscreteController.step` refuses it instead).
     """
     import control
 
@@ -140,38 +158,67 @@ def controller_system(design: Any, *, rate: float | None = None) -> Any:
     p = design.plant
     if p.friction is None:
         raise InputError(f"plant {p.name!r} has no friction model; the compensation (11) needs one")
+    inputs, xh_names = _signals("y", p.m), _signals("xh", p.n)
+    if rate is None:
+        if scheme is not None:
+            raise InputError(
+                f"scheme = {scheme!r} without rate: the scheme is the sampled controller's step; give "
+                "rate [Hz] as well, or no scheme for the continuous controller"
+            )
+        return _continuous_controller(design, F, G, inputs, xh_names)
+    ctl = discrete_controller(design, rate, scheme=scheme)
+    n = p.n
+    if ctl.scheme == "zoh":
+
+        def update(t: float, x: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
+            return np.array(ctl.advance(np.asarray(x, float).tolist(), 0.0, _floats(y))[1])
+
+        def output(t: float, x: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
+            return np.array([ctl.advance(np.asarray(x, float).tolist(), 0.0, _floats(y))[0]])
+
+        states = xh_names
+    else:
+
+        def update(t: float, x: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
+            xs = np.asarray(x, float).tolist()
+            u, new = ctl.advance(xs[:n], xs[n], _floats(y))
+            return np.array([*new, u])
+
+        def output(t: float, x: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
+            xs = np.asarray(x, float).tolist()
+            return np.array([ctl.advance(xs[:n], xs[n], _floats(y))[0]])
+
+        states = [*xh_names, "u_prev"]
+    return control.nlsys(update, output, inputs=inputs, outputs=["u"], states=states, dt=dt,
+                         name="frictobs_controller")  # fmt: skip
+
+
+def _continuous_controller(
+    design: Any, F: np.ndarray, G: np.ndarray, inputs: list[str], states: list[str]
+) -> Any:
+    """The continuous-time controller of :func:`controller_system` (no ``rate``)."""
+    import control
+
+    p = design.plant
     rows = friction_rows(p.friction)
     N, E, C, k = design.N.ravel().tolist(), p.E.ravel().tolist(), p.C.tolist(), design.k.tolist()
     lo, hi = p.torque_bounds  # the drive's limit: the output is the applied torque, the observer fed it
+    Bm = p.B.ravel()
 
     def torques(xh: np.ndarray, y: np.ndarray) -> tuple[float, float]:
         ud = controller_output(N, E, C, k, np.asarray(xh, float).tolist(), _floats(y), rows)
         return ud, saturate(ud, lo, hi)
 
-    if rate is None:
-        Bm = p.B.ravel()
-
-        def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
-            ud, u = torques(xh, y)
-            out = F @ xh + G @ np.atleast_1d(y)
-            return out if p.max_torque is None or u == ud else out + Bm * (u - ud)
-
-    else:
-        Phi, Gam = F.tolist(), G.tolist()
-        GamB = None if p.max_torque is None else sampled_observer_input(p, design.gains, 1.0 / rate).tolist()
-
-        def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
-            new = observer_step(Phi, Gam, np.asarray(xh, float).tolist(), _floats(y))
-            ud, u = torques(xh, y)
-            if GamB is not None and u != ud:
-                new = [v + g * (u - ud) for v, g in zip(new, GamB, strict=True)]
-            return np.array(new)
+    def update(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
+        ud, u = torques(xh, y)
+        out = F @ xh + G @ np.atleast_1d(y)
+        return out if p.max_torque is None or u == ud else out + Bm * (u - ud)
 
     def output(t: float, xh: np.ndarray, y: np.ndarray, params: Any) -> np.ndarray:
         return np.array([torques(xh, y)[1]])
 
-    return control.nlsys(update, output, inputs=_signals("y", p.m), outputs=["u"], states=_signals("xh", p.n),
-                         dt=dt, name="frictobs_controller")  # fmt: skip
+    return control.nlsys(update, output, inputs=inputs, outputs=["u"], states=states, dt=0,
+                         name="frictobs_controller")  # fmt: skip
 
 
 def _floats(y: Any) -> list[float]:

@@ -279,12 +279,13 @@ class Design(ProblemAndGains):
 
         return observer_system(self, rate=rate)
 
-    def controller_system(self, rate: float | None = None) -> Any:
+    def controller_system(self, rate: float | None = None, *, scheme: str | None = None) -> Any:
         """The controller y -> u with the compensation of eq. (11) as a ``control.nlsys``
-        (continuous, or ZOH at ``rate`` [Hz]); :func:`frictobs.interop.control.controller_system`."""
+        (continuous, or sampled at ``rate`` [Hz] with ``scheme``, default the implicit one);
+        :func:`frictobs.interop.control.controller_system`."""
         from frictobs.interop.control import controller_system
 
-        return controller_system(self, rate=rate)
+        return controller_system(self, rate=rate, scheme=scheme)
 
     def verify(self) -> Verification:
         """The exact decision of Theorems 1 and 2 for this design's gains (no solver)."""
