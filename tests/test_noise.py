@@ -118,10 +118,13 @@ def test_predicted_rms_matches_the_simulator_with_white_noise(which):
     _name, arm, lam, gains = DESIGNS[which]
     pr = Problem(arm, lam)
     pred = noise_rms(pr, gains, rate=SAMPLE_RATE, sigma=SIGMA).rms
-    sim = _simulated_rms(gains, Sampling(rate=SAMPLE_RATE, noise=SIGMA, seed=3))
+    # the prediction is the ZOH controller's sampled loop: its runs
+    sim = _simulated_rms(gains, Sampling(rate=SAMPLE_RATE, noise=SIGMA, seed=3, scheme="zoh"))
     assert sim == pytest.approx(pred, rel=0.10)
     pred_d = noise_rms(pr, gains, rate=SAMPLE_RATE, sigma=math.hypot(SIGMA, QUANTUM)).rms
-    sim_d = _simulated_rms(gains, Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS, noise=QUANTUM, seed=4))
+    sim_d = _simulated_rms(
+        gains, Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS, noise=QUANTUM, seed=4, scheme="zoh")
+    )
     assert sim_d == pytest.approx(pred_d, rel=0.10)
 
 

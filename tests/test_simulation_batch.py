@@ -101,7 +101,7 @@ def test_the_python_twin_runs_the_same_batch():
 
 def test_batch_reports_hunting_divergence_and_progress_per_member():
     arm = rotating_arm()
-    lab = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS)
+    lab = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS, scheme="zoh")  # the ZOH controller hunts
     calls = []
     ok = simulate_batch(arm, gains=GAINS, frictions=[arm.friction] * 2, sampling=lab,
                         progress=lambda done, total: calls.append((done, total)))  # fmt: skip

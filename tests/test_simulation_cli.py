@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import resource
 import signal
@@ -27,6 +28,7 @@ from .friction_cases import LIMITED_ENV
 from .sim_designs import arm_design, broken_design, design_json
 
 LAB = ("--rate", f"{SAMPLE_RATE:g}", "--quantize", f"{ENCODER_COUNTS:g}")
+LAB_ZOH = (*LAB, "--scheme", "zoh")  # the ZOH controller, which hunts (the default scheme does not)
 SYNTHESIZED = ("--k", "195.8", "--L", "295.7", "18985", "--N", "-12.48", "-1.065")
 
 
@@ -66,13 +68,20 @@ def test_defaults_reproduce_fig4(capsys):
 
 
 def test_hunting_is_reported(capsys):
-    code, out, err = simulate(capsys, *SYNTHESIZED, *LAB, "--json")
+    code, out, err = simulate(capsys, *SYNTHESIZED, *LAB_ZOH, "--json")
     assert code == 0, err
     data = json.loads(out)
     assert data["hunting"]["hunting"] is True and data["at_rest"] is True and data["limit_cycle"] is False
     assert data["hunting"]["counts_visited"] == 2 and data["units"]["hunting.frequency"] == "Hz"
-    code, out, _ = simulate(capsys, *SYNTHESIZED, *LAB)
+    code, out, _ = simulate(capsys, *SYNTHESIZED, *LAB_ZOH)
     assert "hunting                     YES: torque reverses sign" in out
+    # the default (implicit) scheme: at rest within half a count, no torque reversal
+    code, out, err = simulate(capsys, *SYNTHESIZED, *LAB, "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["setup"]["scheme"] == "implicit" and data["hunting"]["hunting"] is False
+    assert data["hunting"]["torque_reversals"] == 0 and data["at_rest"] is True
+    assert data["steady_state_error"] <= 0.5 * 2 * math.pi / ENCODER_COUNTS
 
 
 def test_a_design_file_is_rechecked_simulated_and_written(capsys, tmp_path, design_file):
@@ -111,12 +120,12 @@ def test_a_failing_design_is_refused_unless_uncertified(capsys, tmp_path, broken
 
 
 def test_remedies_are_options_with_their_scope_stated(capsys):
-    code, out, err = simulate(capsys, *SYNTHESIZED, *LAB, "--deadzone", "0.02", "--json")
+    code, out, err = simulate(capsys, *SYNTHESIZED, *LAB_ZOH, "--deadzone", "0.02", "--json")
     assert code == 0, err
     data = json.loads(out)
     assert data["hunting"]["hunting"] is False and data["remedies"]["deadzone"] == 0.02
     assert "outside Theorem 1" in data["remedies"]["scope"]
-    code, out, _ = simulate(capsys, *SYNTHESIZED, *LAB, "--compensation-gain", "0.9")
+    code, out, _ = simulate(capsys, *SYNTHESIZED, *LAB_ZOH, "--compensation-gain", "0.9")
     assert "remedies     compensation gain c = 0.9 (outside Theorem 1" in out
 
 

@@ -68,7 +68,7 @@ def test_kernel_friction_formula_matches_the_friction_model(branch):
 def test_the_layout_constants_follow_the_named_fields():
     """Every kernel index ST_<FIELD> is the position of <field> in Stats (the names the metrics
     read), and the carry, range and friction-row indices are distinct and within their arrays."""
-    short = {"stick_events": "ST_STICK", "slip_events": "ST_SLIP"}
+    short = {"stick_events": "ST_STICK", "slip_events": "ST_SLIP", "t_saturated": "ST_T_SAT"}
     for i, field in enumerate(_layout.Stats._fields):
         assert getattr(_layout, short.get(field, "ST_" + field.upper())) == i, field
     consts = {k: v for k, v in vars(_layout).items() if k.startswith("ST_")}
@@ -119,7 +119,8 @@ def test_frictionless_loop_equals_the_matrix_exponential():
         np.testing.assert_allclose(np.concatenate([r.x[i], r.xhat[i]]), z, rtol=1e-10, atol=1e-12)
     rate = 1000.0
     Ts = 1 / rate
-    s = simulate(plant, gains=NOMINAL, T=0.5, sampling=Sampling(rate=rate), integrator=Integrator(dt=Ts / 3))
+    s = simulate(plant, gains=NOMINAL, T=0.5, sampling=Sampling(rate=rate, scheme="zoh"),
+                 integrator=Integrator(dt=Ts / 3))  # fmt: skip
     assert s.setup.substeps == 3
     aug = sla.expm(np.block([[A, B], [np.zeros((1, 3))]]) * Ts)
     Ao = A + B @ N - L @ C
@@ -137,7 +138,7 @@ def test_sampled_mode_equals_a_separately_written_integrator(quantum, T):
     like exp(|lambda| t / J) while the arm slides slowly on the falling Stribeck branch, and a
     quantised measurement finally turns them into a different count: 0.5 s with the encoder."""
     arm = rotating_arm()
-    sampling = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS if quantum else None)
+    sampling = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS if quantum else None, scheme="zoh")
     r = fig4(T=T, sampling=sampling)
     xs, xhs = sampled_run(
         arm, NOMINAL_L, NOMINAL_K, NOMINAL_N, FIG4_X0, FIG4_XHAT0, rate=SAMPLE_RATE, substeps=2,

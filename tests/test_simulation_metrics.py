@@ -14,7 +14,7 @@ from frictobs.model.paper import ENCODER_COUNTS, FIG4_X0, FIG4_XHAT0, NOMINAL_K,
 from frictobs.model.problem import Gains
 from frictobs.simulation import Compensation, Recording, Sampling, fig4, simulate
 
-LAB = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS)
+LAB = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS, scheme="zoh")  # the ZOH controller, which hunts
 #: The design `frictobs synthesize --lambda -2.572` prints for the arm (README): it hunts at 5 kHz.
 SYNTHESIZED = Gains(L=[[295.7], [18985.0]], k=[195.8], N=[[-12.48, -1.065]])
 
@@ -97,7 +97,7 @@ def test_verdicts_do_not_depend_on_the_unit_of_the_position():
     mrad = Plant(A=arm.A, B=arm.B * s, C=arm.C, E=arm.E / s, friction=arm.friction, name="arm in mrad")
     g = SYNTHESIZED
     g_mrad = Gains(L=g.L, k=g.k / s, N=g.N / s)
-    sampling = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS, gear_ratio=1 / s)
+    sampling = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS, gear_ratio=1 / s, scheme="zoh")
     a = simulate(arm, gains=g, sampling=LAB, T=4.0).metrics
     b = simulate(mrad, gains=g_mrad, x0=np.multiply(FIG4_X0, s), xhat0=np.multiply(FIG4_XHAT0, s),
                  sampling=sampling, T=4.0).metrics  # fmt: skip

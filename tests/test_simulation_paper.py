@@ -36,7 +36,7 @@ from frictobs.synthesis.design import Design
 
 from .sim_designs import arm_design, broken_design
 
-LAB = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS)
+LAB = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS, scheme="zoh")  # the ZOH controller
 
 
 def scaled(model: FrictionModel, factor: float) -> FrictionModel:
@@ -103,7 +103,7 @@ def test_step_convergence_without_compensation():
 
 
 def test_sampled_data_at_5khz_with_the_lab_encoder():
-    samp = fig4(sampling=Sampling(rate=SAMPLE_RATE))
+    samp = fig4(sampling=Sampling(rate=SAMPLE_RATE, scheme="zoh"))
     quant = fig4(sampling=LAB)
     q = quant.setup.quantum
     assert q == pytest.approx(2 * math.pi / ENCODER_COUNTS)

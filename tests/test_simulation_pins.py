@@ -15,7 +15,7 @@ from frictobs.simulation import Compensation, Integrator, Recording, Sampling, W
 
 from .test_simulation_paper import scaled
 
-LAB = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS)
+LAB = Sampling(rate=SAMPLE_RATE, quantize=ENCODER_COUNTS, scheme="zoh")  # the ZOH controller's pins
 #: `frictobs synthesize --lambda -2.572` (README) and `frictobs synthesize --max-pole-radius 50
 #: --decay-fraction 0.9` as printed, used as plain gains so that the pins do not move with the solver.
 SYNTHESIZED = Gains(L=[[295.7], [18985.0]], k=[195.8], N=[[-12.48, -1.065]])

@@ -425,7 +425,7 @@ def test_cli_remedies_and_noise_reach_every_run(capsys):
     code, out, err = run(
         capsys, "sweep", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9", "--vary", "scale=1:1.05:2",
         "--rate", "5000", "--T", "0.5", "--noise", "1e-4", "--deadzone", "0.02",
-        "--compensation-gain", "0.95", "--seed", "3", "--json",
+        "--compensation-gain", "0.95", "--seed", "3", "--scheme", "zoh", "--json",
     )  # fmt: skip
     assert code == 0, err
     report = json.loads(out)
@@ -436,12 +436,13 @@ def test_cli_remedies_and_noise_reach_every_run(capsys):
         _, f, _ = apply(arm, arm.friction, {"scale": scale})
         plant = arm.__class__(A=arm.A, B=arm.B, C=arm.C, E=arm.E, friction=f, name=arm.name)
         r = simulate(
-            plant, gains=GAINS, model=arm, T=0.5, sampling=Sampling(rate=5000, noise=1e-4, seed=(3, i)),
+            plant, gains=GAINS, model=arm, T=0.5,
+            sampling=Sampling(rate=5000, noise=1e-4, seed=(3, i), scheme="zoh"),
             compensation=Compensation(gain=0.95, deadzone=0.02),
         )  # fmt: skip
         assert runs["final_window_error"][i] == r.metrics.final_window_error
         assert runs["peak_torque"][i] == r.metrics.peak_torque
-    plain = simulate(arm, gains=GAINS, model=arm, T=0.5, sampling=Sampling(rate=5000))
+    plain = simulate(arm, gains=GAINS, model=arm, T=0.5, sampling=Sampling(rate=5000, scheme="zoh"))
     assert runs["peak_torque"][0] != plain.metrics.peak_torque  # the options did change the run
     code, out, err = run(capsys, "sweep", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9",
                          "--vary", "scale=1:1.05:2", "--noise", "1e-4")  # fmt: skip

@@ -106,7 +106,8 @@ def test_synthesize_refuses_a_noise_limit_below_the_spr_requirement(capsys):
 
 
 def test_synthesize_refuses_a_design_unstable_at_the_rate(capsys):
-    argv = ("synthesize", "--lambda", "-2.572", "--max-pole-radius", "1000", "--rate", "250", "--json")
+    argv = ("synthesize", "--lambda", "-2.572", "--max-pole-radius", "1000", "--rate", "250", "--json",
+            "--scheme", "zoh")  # fmt: skip
     code, out, err = run(capsys, *argv)
     assert code == 1 and err.count("\n") == 1 and "UNSTABLE when sampled at 250 Hz" in err
     d = json.loads(out)
@@ -114,7 +115,8 @@ def test_synthesize_refuses_a_design_unstable_at_the_rate(capsys):
 
 
 def test_verify_at_a_rate(capsys):
-    base = ("verify", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9", "--lambda", "-2.572")
+    base = ("verify", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9", "--lambda", "-2.572",
+            "--scheme", "zoh")  # fmt: skip
     code, out, _ = run(capsys, *base, "--rate", "5000", "--quantize", "20000")
     assert code == 0 and "gamma = 340.8" in out and "sampled      HUNTS" in out  # bounded: it passes
     # at 20 Hz the loop at lambda grows but the runs settle (stiction holds): it passes; at 10 Hz
