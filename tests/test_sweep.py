@@ -449,7 +449,7 @@ def test_cli_remedies_and_noise_reach_every_run(capsys):
     assert code == 2 and err.count("\n") == 1 and "--noise needs --rate" in err
     code, out, err = run(capsys, "sweep", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9",
                          "--vary", "scale=1:1.05:2", "--rate", "5000", "--T", "0.2",
-                         "--deadzone", "0.02")  # fmt: skip
+                         "--deadzone", "0.02", "--scheme", "zoh")  # fmt: skip
     assert code == 0 and "dead-zone 0.02 rad/s (outside Theorem 1)" in out
 
 
