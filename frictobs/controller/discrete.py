@@ -1,7 +1,7 @@
 """The designed controller as a sampled-data controller: ZOH observer, eq. (11), one step per sample.
 
-A controller running at ``rate`` [Hz] (period Ts = 1 / rate) does, at each sample k
-(eq. 10-12 with the measurement held over the period):
+With ``scheme="zoh"`` a controller running at ``rate`` [Hz] (period Ts = 1 / rate) does, at
+each sample k (eq. 10-12 with the measurement held over the period):
 
 1. measure y_k (already quantised by the encoder);
 2. u_lin = N xh_k,  z_k = E xh_k + k (y_k - C xh_k)                          (eq. 10)
@@ -19,10 +19,12 @@ are :func:`controller_output`, step 5 :func:`observer_step`, the discretisation 
 :func:`frictobs.controller.observer.sampled_observer` (the simulator's) and the compensation
 :func:`frictobs.controller.compensation.compensation` (the function the kernel compiles), so
 :meth:`step` returns the torque the simulator applies, bit for bit (``tests/test_export.py``).
-The python-control bridge (:func:`frictobs.interop.control.controller_system`) is built from the
-same two functions.
+The python-control bridge (:func:`frictobs.interop.control.controller_system`) steps with
+:meth:`DiscreteController.advance`, the pure map :meth:`DiscreteController.step` calls.
 
-With ``scheme="implicit"`` the step is the backward-Euler, set-valued one of
+With ``scheme="implicit"``, the default (:data:`DEFAULT_SCHEME`, chosen by
+``benchmarks/bench_schemes.py``: it stops the quantisation hunting of the ZOH step), the step is
+the backward-Euler, set-valued one of
 :mod:`frictobs.controller.implicit` instead (the observer advanced to the sample with that
 sample's y and the torque held over the period just ended, the friction estimate solved at the
 new friction argument, then ``u = N xh + w``, ``w = c f`` while the observer slides and moved
