@@ -115,7 +115,7 @@ def kernel_times(loops: int) -> dict[str, float]:
     arm = rotating_arm()
     gains = Gains.for_plant(arm, k=[98.0], L=[100.0, 80.0], N=[-8.0, -0.9])
     r = simulate(arm, gains=gains, x0=FIG4_X0, xhat0=FIG4_XHAT0, T=T,
-                 sampling=Sampling(rate=RATE, quantize=20000))  # fmt: skip
+                 sampling=Sampling(rate=RATE, quantize=20000, scheme="zoh"))  # fmt: skip
     ys = np.ascontiguousarray(r.y_meas[:, 0])
     fc = friction_rows(arm.friction)
     xh0 = np.array(FIG4_XHAT0, dtype=float)
@@ -142,7 +142,7 @@ def c_times(loops: int) -> dict[str, float] | None:
     gains = Gains.for_plant(arm, k=[98.0], L=[100.0, 80.0], N=[-8.0, -0.9])
     out = {}
     r = simulate(arm, gains=gains, x0=FIG4_X0, xhat0=FIG4_XHAT0, T=T,
-                 sampling=Sampling(rate=RATE, quantize=20000))  # fmt: skip
+                 sampling=Sampling(rate=RATE, quantize=20000, scheme="zoh"))  # fmt: skip
     for scheme in ("zoh", "implicit"):
         ctl = _controller(arm, gains, scheme)
         with tempfile.TemporaryDirectory() as tmp:

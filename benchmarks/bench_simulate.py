@@ -281,8 +281,13 @@ def main() -> None:
     print("\n1. Fig. 4 set-up, friction exactly as modelled (|x1(10 s)| in rad)")
     rows = [
         ("continuous, dt 1e-4", {}),
-        ("sampled 5 kHz (ZOH), 2 plant steps/sample", {"sampling": Sampling(rate=5000)}),
-        ("sampled 5 kHz, encoder 2e4 counts/rev", {"sampling": Sampling(rate=5000, quantize=2e4)}),
+        ("sampled 5 kHz (ZOH), 2 plant steps/sample", {"sampling": Sampling(rate=5000, scheme="zoh")}),
+        ("sampled 5 kHz (implicit), 2 plant steps", {"sampling": Sampling(rate=5000, scheme="implicit")}),
+        ("5 kHz, encoder 2e4 counts/rev, ZOH", {"sampling": Sampling(rate=5000, quantize=2e4, scheme="zoh")}),
+        (
+            "5 kHz, encoder 2e4 counts/rev, implicit",
+            {"sampling": Sampling(rate=5000, quantize=2e4, scheme="implicit")},
+        ),
     ]
     print(f"   {'mode':44s} {'with compensation':>18s} {'without':>10s}")
     for label, kw in rows:

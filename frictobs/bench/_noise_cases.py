@@ -62,15 +62,16 @@ def _limited(ctx: Context):
 
 
 def _rms_ratio(ctx: Context) -> float:
-    """Simulated RMS of s = E x - z (seeded white noise of one count, 5 kHz, Table II gains)
-    over the predicted one."""
+    """Simulated RMS of s = E x - z (seeded white noise of one count, 5 kHz, Table II gains, the
+    ZOH controller whose sampled loop the prediction is) over the predicted one."""
     from frictobs.analysis.noise import noise_rms
     from frictobs.simulation import Sampling, simulate
 
     problem, g = _paper()
     sigma = 2 * math.pi / ENCODER_COUNTS / math.sqrt(12)
     pred = noise_rms(problem, g, rate=5000.0, sigma=sigma).rms
-    r = simulate(problem.plant, gains=g, sampling=Sampling(rate=5000.0, noise=sigma, seed=7), T=10.0)
+    r = simulate(problem.plant, gains=g, sampling=Sampling(rate=5000.0, noise=sigma, seed=7, scheme="zoh"),
+                 T=10.0)  # fmt: skip
     s = (r.E @ r.x.T).ravel() - r.v_hat.ravel()
     return float(np.sqrt(np.mean(s[r.t > 2.0] ** 2))) / pred
 
