@@ -530,3 +530,19 @@ def test_issue19_item2_the_default_is_implicit_and_the_420_hz_design_settles_wit
     assert code == 0, err
     line = next(ln for ln in out.splitlines() if ln.lstrip().startswith("sampled"))
     assert "OK at 420 Hz, implicit scheme: its simulated runs decide" in line and "all settle" in line
+
+
+def test_issue19_item2_the_noise_rms_line_says_it_is_the_zoh_controllers(capsys):
+    """The predicted noise RMS is that of the ZOH controller's linear loop: with the default
+    (implicit) scheme the line says the implicit scheme's is not known, with ``--scheme zoh``
+    it says nothing more; the predicted value is the same."""
+    base = ("verify", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9", "--rate", "5000",
+            "--quantize", "20000")  # fmt: skip
+    lines = {}
+    for extra in ((), ("--scheme", "zoh")):
+        code, out, err = run(capsys, *base, *extra)
+        assert code == 0, err
+        lines[extra] = next(ln for ln in out.splitlines() if ln.lstrip().startswith("noise RMS"))
+    assert lines[()].endswith("; the ZOH controller's loop: not known for the implicit scheme)")
+    assert "not known" not in lines[("--scheme", "zoh")]
+    assert lines[()].split("(|k|")[0] == lines[("--scheme", "zoh")].split("(|k|")[0]

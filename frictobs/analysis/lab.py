@@ -33,7 +33,10 @@ class LabReport:
     noise : NoiseGain
         gamma = ||T_w||_inf [rad/s per rad].
     rms : NoiseRMS or None
-        Predicted RMS of s for one count of white noise at the rate (with rate and quantize).
+        Predicted RMS of s for one count of white noise at the rate (with rate and quantize), in
+        the ZOH controller's linear sampled loop; the line says so for another scheme (the
+        implicit scheme's RMS is not computed: simulated, Table II at 5 kHz, it is about 1.44
+        times this prediction).
     sampled : SampledCheck or None
         The sampled-data check (with rate and N).
     quantum : float or None
@@ -60,9 +63,12 @@ class LabReport:
             r = self.rms
             grows = "unbounded (the linear loop at the slope lambda grows)"
             value = grows if math.isinf(r.rms) else f"{r.rms:.4g} rad/s"
+            scope = ""
+            if self.sampled is not None and self.sampled.scheme != "zoh":
+                scope = f"; the ZOH controller's loop: not known for the {self.sampled.scheme} scheme"
             out.append(
                 f"  noise RMS    s = E x - z: {value} for one count of white noise ({self.quantum:.4g} rad) "
-                f"at {r.rate:g} Hz (|k| sigma alone: {r.feedthrough:.4g})"
+                f"at {r.rate:g} Hz (|k| sigma alone: {r.feedthrough:.4g}{scope})"
             )
         if self.sampled is not None:
             out.append(f"  sampled      {self.sampled.verdict.upper()} {self.sampled.describe()}")
