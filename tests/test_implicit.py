@@ -115,7 +115,7 @@ def test_item2_kernel_torque_equals_python_step_bit_for_bit_over_a_5khz_run(desi
     assert np.array_equal(u, r.u), float(np.max(np.abs(u - r.u)))
     # the observer stuck and slid both ways; the run is the implicit one (the ZOH torques differ)
     assert np.mean(r.v_hat == 0.0) > 0.2 and np.any(r.v_hat > 0) and np.any(r.v_hat < 0)
-    zoh = discrete_controller(design, RATE, xh0=FIG4_XHAT0).run(r.y_meas[:, 0])
+    zoh = discrete_controller(design, RATE, xh0=FIG4_XHAT0, scheme="zoh").run(r.y_meas[:, 0])
     assert not np.array_equal(zoh, u)
 
 
@@ -445,3 +445,104 @@ def test_item2_the_servo_at_5khz_settles_with_the_implicit_scheme_and_hunts_with
         assert m["zoh"].hunting.hunting and m["zoh"].hunting.torque_reversals >= 100  # ~ 280 per s
         assert not m["implicit"].hunting.hunting and m["implicit"].hunting.encoder_flips == 0
         assert m["implicit"].steady_state_error <= 0.5 * q
+
+
+def test_issue19_item2_table2_at_20khz_hunts_with_a_one_sample_stuck_compensation_and_not_with_theta(
+    design, monkeypatch
+):
+    """The 20 kHz hunting of the implicit scheme, reproduced and removed: with the stuck
+    compensation taking the observer's stiction estimate in one sample (theta = 1, the gain 1 / h
+    integrator) Table II hunts at 20 kHz with the 2e4-count encoder; with theta = h omega,
+    omega = 2 rho(A - L C), it settles within half a count."""
+    from frictobs.controller import implicit
+
+    rate, q = 20000.0, 2 * math.pi / 20000
+    rho = float(np.max(np.abs(np.linalg.eigvals(design.plant.A - design.L @ design.plant.C))))
+    mats = implicit_matrices(*_arrays(design, 1.0 / rate))
+    assert mats.theta == pytest.approx(2.0 * rho / rate, rel=1e-12) and mats.theta < 0.02
+    s = Sampling(rate=rate, quantize=20000, scheme="implicit")
+    x0 = [0.6, -0.4]
+    settled = simulate_design(design, sampling=s, T=10.0, x0=x0).metrics
+    monkeypatch.setattr(implicit, "STUCK_BANDWIDTH", math.inf)
+    assert implicit_matrices(*_arrays(design, 1.0 / rate)).theta == 1.0
+    hunting = simulate_design(design, sampling=s, T=10.0, x0=x0).metrics
+    assert hunting.hunting.hunting and hunting.hunting.torque_reversals / hunting.window >= 3.0
+    assert not settled.hunting.hunting and settled.hunting.torque_reversals == 0
+    assert settled.steady_state_error <= 0.5 * q
+
+
+def test_issue19_item3_controller_system_runs_the_implicit_step_bit_for_bit_with_and_without_the_limit(
+    design, implicit_run
+):
+    """python-control's run of ``controller_system(rate)`` (the implicit scheme, the default)
+    returns the torques of ``DiscreteController`` (implicit) and of the simulator to the last
+    bit: over 1 s of the recorded 5 kHz run (no limit) and over a run of the design limited to
+    1 N m, which saturates for hundreds of samples (the observer fed the applied torque)."""
+    control = pytest.importorskip("control")
+    from frictobs.analysis.torque import limited_design
+
+    K = 5001
+    T = np.arange(K) / RATE
+    ys = implicit_run.y_meas[:K, 0]
+    sys_ = design.controller_system(RATE)
+    assert sys_.nstates == 3 and sys_.dt == 1.0 / RATE
+    resp = control.input_output_response(sys_, T, U=ys, X0=[*FIG4_XHAT0, 0.0])
+    ctl = discrete_controller(design, RATE, xh0=FIG4_XHAT0, scheme="implicit")
+    assert np.array_equal(resp.outputs, ctl.run(ys))
+    assert np.array_equal(resp.outputs, implicit_run.u[:K])
+    ctl.run(ys[:-1])  # the state at the last sample: the observer's after K - 1 steps, and u_prev
+    assert np.array_equal(resp.states[:2, -1], ctl.state) and resp.states[2, -1] == resp.outputs[-2]
+
+    limited = limited_design(design, 1.0)
+    s = Sampling(rate=RATE, quantize=20000, scheme="implicit")
+    r = simulate_design(limited, sampling=s, T=1.0)
+    u_sys = control.input_output_response(
+        limited.controller_system(RATE, scheme="implicit"), T, U=r.y_meas[:, 0], X0=[*FIG4_XHAT0, 0.0]
+    ).outputs
+    assert np.sum(np.abs(u_sys) == 1.0) > 100 and np.max(np.abs(u_sys)) == 1.0
+    assert np.array_equal(u_sys, discrete_controller(limited, RATE, xh0=FIG4_XHAT0).run(r.y_meas[:, 0]))
+    assert np.array_equal(u_sys, r.u)
+    # the ZOH scheme stays available, and differs; a scheme needs a rate
+    zoh = control.input_output_response(design.controller_system(RATE, scheme="zoh"), T, U=ys, X0=FIG4_XHAT0)
+    assert zoh.states.shape[0] == 2 and not np.array_equal(zoh.outputs, resp.outputs)
+    with pytest.raises(InputError, match="without rate"):
+        design.controller_system(scheme="implicit")
+
+
+def test_issue19_item2_the_default_is_implicit_and_the_420_hz_design_settles_with_it(arm, capsys):
+    """The default scheme, chosen by ``benchmarks/bench_schemes.py``, is the implicit one, for
+    discrete_controller, Sampling, controller_system and the command line. The R = 1000 design
+    whose ZOH loop diverges at 420 Hz (tests/test_sampled.py) settles with it from the ZOH
+    test's start (simulated), and ``synthesize --rate 420`` says so, naming the scheme and that
+    its runs, not the linear loops, decide."""
+    import frictobs
+    from frictobs.controller.discrete import DEFAULT_SCHEME
+    from frictobs.model.paper import PAPER_LAMBDA
+
+    assert DEFAULT_SCHEME == "implicit"
+    d = frictobs.synthesize(arm, lam=PAPER_LAMBDA, max_pole_radius=1000.0, binding=False)
+    assert discrete_controller(d, 420.0).scheme == "implicit" == Sampling(rate=420.0).scheme
+    zoh = simulate_design(d, sampling=Sampling(rate=420.0, scheme="zoh"), T=10.0).metrics
+    implicit = simulate_design(d, sampling=Sampling(rate=420.0), T=10.0).metrics
+    assert zoh.diverged and not implicit.diverged and implicit.steady_state_error < 1e-9
+    argv = ("synthesize", "--lambda", "-2.572", "--max-pole-radius", "1000", "--rate", "420", "--no-knee")
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    line = next(ln for ln in out.splitlines() if ln.lstrip().startswith("sampled"))
+    assert "OK at 420 Hz, implicit scheme: its simulated runs decide" in line and "all settle" in line
+
+
+def test_issue19_item2_the_noise_rms_line_says_it_is_the_zoh_controllers(capsys):
+    """The predicted noise RMS is that of the ZOH controller's linear loop: with the default
+    (implicit) scheme the line says the implicit scheme's is not known, with ``--scheme zoh``
+    it says nothing more; the predicted value is the same."""
+    base = ("verify", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9", "--rate", "5000",
+            "--quantize", "20000")  # fmt: skip
+    lines = {}
+    for extra in ((), ("--scheme", "zoh")):
+        code, out, err = run(capsys, *base, *extra)
+        assert code == 0, err
+        lines[extra] = next(ln for ln in out.splitlines() if ln.lstrip().startswith("noise RMS"))
+    assert lines[()].endswith("; the ZOH controller's loop: not known for the implicit scheme)")
+    assert "not known" not in lines[("--scheme", "zoh")]
+    assert lines[()].split("(|k|")[0] == lines[("--scheme", "zoh")].split("(|k|")[0]

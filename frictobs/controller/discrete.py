@@ -1,7 +1,7 @@
 """The designed controller as a sampled-data controller: ZOH observer, eq. (11), one step per sample.
 
-A controller running at ``rate`` [Hz] (period Ts = 1 / rate) does, at each sample k
-(eq. 10-12 with the measurement held over the period):
+With ``scheme="zoh"`` a controller running at ``rate`` [Hz] (period Ts = 1 / rate) does, at
+each sample k (eq. 10-12 with the measurement held over the period):
 
 1. measure y_k (already quantised by the encoder);
 2. u_lin = N xh_k,  z_k = E xh_k + k (y_k - C xh_k)                          (eq. 10)
@@ -25,10 +25,12 @@ are :func:`controller_output`, step 5 :func:`observer_step`, the discretisation 
 :func:`frictobs.controller.observer.sampled_observer` (the simulator's) and the compensation
 :func:`frictobs.controller.compensation.compensation` (the function the kernel compiles), so
 :meth:`step` returns the torque the simulator applies, bit for bit (``tests/test_export.py``).
-The python-control bridge (:func:`frictobs.interop.control.controller_system`) is built from the
-same two functions.
+The python-control bridge (:func:`frictobs.interop.control.controller_system`) steps with
+:meth:`DiscreteController.advance`, the pure map :meth:`DiscreteController.step` calls.
 
-With ``scheme="implicit"`` the step is the backward-Euler, set-valued one of
+With ``scheme="implicit"``, the default (:data:`DEFAULT_SCHEME`, chosen by
+``benchmarks/bench_schemes.py``: it stops the quantisation hunting of the ZOH step), the step is
+the backward-Euler, set-valued one of
 :mod:`frictobs.controller.implicit` instead (the observer advanced to the sample with that
 sample's y and the torque held over the period just ended, the friction estimate solved at the
 new friction argument, then ``u = N xh + w``, ``w = c f`` while the observer slides and moved
@@ -69,7 +71,7 @@ __all__ = [
 #: ``"implicit"`` (backward Euler with the friction estimate set-valued and implicit).
 SCHEMES = ("zoh", "implicit")
 #: The scheme of ``discrete_controller``, ``Sampling`` and the command line when none is given.
-DEFAULT_SCHEME = "zoh"
+DEFAULT_SCHEME = "implicit"
 
 
 def controller_output(
@@ -316,32 +318,31 @@ class DiscreteController:
         self._u[0] = 0.0
         self._rho[0] = 0.0
 
-    def step(self, y: float | Sequence[float], *, reference: Any = None) -> float:
-        """One sample: measure ``y`` (m values, already quantised), return the torque u_k to hold
-        over the next period [N m], and advance the observer (ZOH: to xh_{k+1}; implicit: to
-        xh_k, solved with y_k and the previous torque). ``reference`` is the sample's
-        ``(x_r, u_ff)`` (n values and the feedforward torque [N m]) of a ``tracking``
-        controller; None: x_r = 0, u_ff = 0."""
+    def advance(
+        self,
+        xh: Sequence[float],
+        u_prev: float,
+        y: Sequence[float],
+        *,
+        rho_prev: float = 0.0,
+        rho: float = 0.0,
+    ) -> tuple[float, list[float]]:
+        """One sample as a pure map, with no checks: ``(u_k, xh_next)`` from the observer state
+        ``xh`` (n floats), the torque ``u_prev`` applied over the period just ended [N m] (the
+        implicit step's observer input; the ZOH step does not read it) and the m measurements
+        ``y`` (floats); for a ``tracking`` controller ``rho = u_ff - N x_r`` of this sample and
+        ``rho_prev`` of the last one (:func:`frictobs.controller.tracking.reference_torque`).
+        The operations of :meth:`step` (which calls it), so of the simulator's kernel: a NaN
+        measurement gives a NaN torque and state, as in the simulator. The state is left alone;
+        :func:`frictobs.interop.control.controller_system` steps with it."""
         Phi, Gam, C, E, kv, N = self._flat
-        xh = self._xh
-        m = len(kv)
-        ys = _measurements(y, m)
-        rho = 0.0
-        if reference is not None:
-            if not self.tracking:
-                raise InputError(
-                    "step(reference=...): this controller was built without tracking; build it with "
-                    "discrete_controller(..., tracking=True)"
-                )
-            xr, uff = _reference_sample(reference, len(xh))
-            rho = reference_torque(N, xr, uff)
         c, dz = self.compensation_gain, self.deadzone
-        with np.errstate(all="ignore"):  # an overflow is refused below, with the state unchanged
-            lo, hi = NO_LIMIT if self.max_torque is None else self.max_torque
+        lo, hi = NO_LIMIT if self.max_torque is None else self.max_torque
+        with np.errstate(all="ignore"):  # an overflow gives inf or NaN; step refuses it
             if self.implicit is None:
-                ud = controller_output(N, E, C, kv, xh, ys, self._rows, deadzone=dz, gain=c, rho=rho)
+                ud = controller_output(N, E, C, kv, xh, y, self._rows, deadzone=dz, gain=c, rho=rho)
                 u = saturate(ud, lo, hi)
-                new = observer_step(Phi, Gam, xh, ys)
+                new = observer_step(Phi, Gam, xh, y)
                 if self.tracking:  # fed the reference torque and the deficit (the kernel's GamB dext)
                     d = (0.0 if u == ud or u != u else u - ud) + rho
                     new = [v + g * d for v, g in zip(new, self.GamB.tolist(), strict=True)]
@@ -355,9 +356,31 @@ class DiscreteController:
                 new = [0.0] * len(xh)
                 ulin, w, _ = implicit_step(
                     G, GB, GL, H, kv, N, self._rows, self.implicit.b, ib, icr0, icr1, self.implicit.theta, c,
-                    xh, ys, self._u[0], new, self._rho[0], rho,
+                    xh, y, u_prev, new, rho_prev, rho,
                 )  # fmt: skip
                 u = saturate(float(ulin + w), lo, hi)
+        return u, new
+
+    def step(self, y: float | Sequence[float], *, reference: Any = None) -> float:
+        """One sample: measure ``y`` (m values, already quantised), return the torque u_k to hold
+        over the next period [N m], and advance the observer (ZOH: to xh_{k+1}; implicit: to
+        xh_k, solved with y_k and the previous torque): :meth:`advance` on the controller's
+        state, refused (state unchanged) when the result is not finite. ``reference`` is the
+        sample's ``(x_r, u_ff)`` (n values and the feedforward torque [N m]) of a ``tracking``
+        controller; None: x_r = 0, u_ff = 0."""
+        xh = self._xh
+        m = self.m
+        ys = _measurements(y, m)
+        rho = 0.0
+        if reference is not None:
+            if not self.tracking:
+                raise InputError(
+                    "step(reference=...): this controller was built without tracking; build it with "
+                    "discrete_controller(..., tracking=True)"
+                )
+            xr, uff = _reference_sample(reference, len(xh))
+            rho = reference_torque(self._flat[5], xr, uff)
+        u, new = self.advance(xh, self._u[0], ys, rho_prev=self._rho[0], rho=rho)
         if not (math.isfinite(u) and all(math.isfinite(v) for v in new)):
             raise InputError(
                 f"step({ys if m > 1 else ys[0]!r}): the torque or the next observer state is not finite "

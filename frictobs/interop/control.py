@@ -14,11 +14,12 @@ not pay for it. Conventions, the same as frictobs' API and JSON:
   and ``uff`` (the feedforward torque): u = N xh + rho + F(z), rho = uff - N xr, and the
   observer is fed B rho (:mod:`frictobs.controller.tracking`).
 
-With ``rate`` the systems are discrete-time (dt = 1 / rate) with the observer discretised by
-zero-order hold exactly as the simulator's sampled mode and
-:func:`frictobs.controller.discrete.discrete_controller` do (:mod:`frictobs.controller`): the
-output at sample k uses y_k and xh_k, and the state update is xh_{k+1} = Phi xh_k + Gam y_k,
-computed by the functions the exported controller steps with.
+With ``rate`` the systems are discrete-time (dt = 1 / rate). ``observer_system(rate)`` is the
+observer discretised by zero-order hold exactly as the simulator's ZOH scheme does: the state
+update is xh_{k+1} = Phi xh_k + Gam y_k. ``controller_system(rate, scheme=...)`` steps with the
+exported controller's own step (:func:`frictobs.controller.discrete.discrete_controller`, the
+scheme :data:`~frictobs.controller.discrete.DEFAULT_SCHEME` unless given): the ZOH step, or the
+implicit backward-Euler, set-valued step of :mod:`frictobs.controller.implicit`.
 """
 
 from __future__ import annotations
@@ -30,8 +31,8 @@ import numpy as np
 
 from frictobs._validate import as_matrix, as_positive
 from frictobs.controller.compensation import friction_rows
-from frictobs.controller.discrete import controller_output, observer_step
-from frictobs.controller.observer import observer_matrix, sampled_observer, sampled_observer_input
+from frictobs.controller.discrete import controller_output, discrete_controller
+from frictobs.controller.observer import observer_matrix, sampled_observer
 from frictobs.controller.saturation import saturate
 from frictobs.controller.tracking import reference_torque
 from frictobs.errors import InputError
@@ -128,17 +129,38 @@ def observer_system(design: Any, *, rate: float | None = None) -> Any:
                       states=_signals("xh", p.n), name="frictobs_observer")  # fmt: skip
 
 
-def controller_system(design: Any, *, rate: float | None = None, tracking: bool = False) -> Any:
+def controller_system(
+    design: Any, *, rate: float | None = None, scheme: str | None = None, tracking: bool = False
+) -> Any:
     """The whole controller, eq. (10)-(12), as a ``control.NonlinearIOSystem`` (``control.nlsys``):
-    input y (m), output u = N xh + F(z) (module docstring); discrete with ``rate``. With
-    ``tracking`` the inputs are ``[y, xr, uff]`` (m + n + 1) and u = N xh + rho + F(z),
-    ``rho = uff - N xr`` (a reference input; :mod:`frictobs.controller.tracking`).
+    input y (m), output the applied torque u (module docstring); discrete with ``rate``.
 
-    The output is :func:`frictobs.controller.discrete.controller_output` and, with ``rate``, the
-    state update :func:`frictobs.controller.discrete.observer_step` on the matrices of
-    :func:`frictobs.controller.discrete.discrete_controller`: the simulator's controller, the
-    same torque to the last bit, a NaN measurement included (it gives a NaN torque, as in the
-    simulator; :meth:`DiscreteController.step` refuses it instead).
+    Parameters
+    ----------
+    design : Design
+        A design with a feedback gain N and a friction model.
+    rate : float, optional
+        Sample rate [Hz]; None: the continuous controller, u = N xh + F(z).
+    scheme : {"zoh", "implicit"}, optional
+        The sampled controller's step (only with ``rate``; default
+        :data:`frictobs.controller.discrete.DEFAULT_SCHEME`). ``"zoh"``: states xh, the output
+        at sample k uses y_k and xh_k. ``"implicit"``: states ``(xh, u_prev)``, the observer
+        state and the torque applied over the period just ended (and, with ``tracking``,
+        ``rho_prev``, the last sample's reference torque); the output at sample k is the torque
+        of the observer solved with y_k (:mod:`frictobs.controller.implicit`), so it has a
+        direct feedthrough from y. The initial ``u_prev`` of
+        :meth:`DiscreteController.reset <frictobs.controller.discrete.DiscreteController.reset>`
+        is 0.
+    tracking : bool
+        The inputs are ``[y, xr, uff]`` (m + n + 1) and u = N xh + rho + F(z),
+        ``rho = uff - N xr`` (a reference input; :mod:`frictobs.controller.tracking`).
+
+    Without ``rate`` the output is :func:`frictobs.controller.discrete.controller_output`; with
+    ``rate`` both the output and the state update are
+    :meth:`DiscreteController.advance <frictobs.controller.discrete.DiscreteController.advance>`
+    of :func:`frictobs.controller.discrete.discrete_controller` (the exported controller's
+    step, so the simulator's): the same torque to the last bit, a NaN measurement included (it
+    gives a NaN torque, as in the simulator; :meth:`DiscreteController.step` refuses it instead).
     """
     import control
 
@@ -146,12 +168,12 @@ def controller_system(design: Any, *, rate: float | None = None, tracking: bool 
     p = design.plant
     if p.friction is None:
         raise InputError(f"plant {p.name!r} has no friction model; the compensation (11) needs one")
-    rows = friction_rows(p.friction)
-    N, E, C, k = design.N.ravel().tolist(), p.E.ravel().tolist(), p.C.tolist(), design.k.tolist()
-    lo, hi = p.torque_bounds  # the drive's limit: the output is the applied torque, the observer fed it
-    n, m = p.n, p.m
     if not isinstance(tracking, (bool, np.bool_)):
         raise InputError(f"tracking must be True or False, received {tracking!r}")
+    n, m = p.n, p.m
+    inputs = _signals("y", m) + ([f"xr[{i}]" for i in range(n)] + ["uff"] if tracking else [])
+    xh_names = _signals("xh", n)
+    N = design.N.ravel().tolist()
 
     def split(inp: np.ndarray) -> tuple[list[float], float]:
         """(y, rho) of the input vector ([y] or [y, xr, uff])."""
@@ -160,42 +182,74 @@ def controller_system(design: Any, *, rate: float | None = None, tracking: bool 
             return vals, 0.0
         return vals[:m], reference_torque(N, vals[m : m + n], vals[m + n])
 
+    if rate is None:
+        if scheme is not None:
+            raise InputError(
+                f"scheme = {scheme!r} without rate: the scheme is the sampled controller's step; give "
+                "rate [Hz] as well, or no scheme for the continuous controller"
+            )
+        return _continuous_controller(design, F, G, inputs, xh_names, split)
+    ctl = discrete_controller(design, rate, scheme=scheme, tracking=bool(tracking))
+    if ctl.scheme == "zoh":
+
+        def update(t: float, x: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
+            y, rho = split(inp)
+            return np.array(ctl.advance(np.asarray(x, float).tolist(), 0.0, y, rho=rho)[1])
+
+        def output(t: float, x: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
+            y, rho = split(inp)
+            return np.array([ctl.advance(np.asarray(x, float).tolist(), 0.0, y, rho=rho)[0]])
+
+        states = xh_names
+    else:
+
+        def implicit(x: np.ndarray, inp: np.ndarray) -> tuple[float, list[float], float]:
+            xs = np.asarray(x, float).tolist()
+            y, rho = split(inp)
+            u, new = ctl.advance(xs[:n], xs[n], y, rho_prev=xs[n + 1] if tracking else 0.0, rho=rho)
+            return u, new, rho
+
+        def update(t: float, x: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
+            u, new, rho = implicit(x, inp)
+            return np.array([*new, u, *([rho] if tracking else [])])
+
+        def output(t: float, x: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
+            return np.array([implicit(x, inp)[0]])
+
+        states = [*xh_names, "u_prev", *(["rho_prev"] if tracking else [])]
+    return control.nlsys(update, output, inputs=inputs, outputs=["u"], states=states, dt=dt,
+                         name="frictobs_controller")  # fmt: skip
+
+
+def _continuous_controller(
+    design: Any, F: np.ndarray, G: np.ndarray, inputs: list[str], states: list[str], split: Any
+) -> Any:
+    """The continuous-time controller of :func:`controller_system` (no ``rate``); ``split`` maps
+    the input vector to (y, rho)."""
+    import control
+
+    p = design.plant
+    rows = friction_rows(p.friction)
+    N, E, C, k = design.N.ravel().tolist(), p.E.ravel().tolist(), p.C.tolist(), design.k.tolist()
+    lo, hi = p.torque_bounds  # the drive's limit: the output is the applied torque, the observer fed it
+    Bm = p.B.ravel()
+
     def torques(xh: np.ndarray, y: list[float], rho: float) -> tuple[float, float]:
         ud = controller_output(N, E, C, k, np.asarray(xh, float).tolist(), y, rows, rho=rho)
         return ud, saturate(ud, lo, hi)
 
-    if rate is None:
-        Bm = p.B.ravel()
-
-        def update(t: float, xh: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
-            y, rho = split(inp)
-            ud, u = torques(xh, y, rho)
-            out = F @ xh + G @ np.array(y)
-            d = (0.0 if u == ud else u - ud) + rho
-            return out if d == 0.0 else out + Bm * d
-
-    else:
-        Phi, Gam = F.tolist(), G.tolist()
-        fed = p.max_torque is not None or tracking
-        GamB = sampled_observer_input(p, design.gains, 1.0 / rate).tolist() if fed else None
-
-        def update(t: float, xh: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
-            y, rho = split(inp)
-            new = observer_step(Phi, Gam, np.asarray(xh, float).tolist(), y)
-            ud, u = torques(xh, y, rho)
-            if tracking:  # the kernel's GamB (rho + deficit)
-                d = (0.0 if u == ud or u != u else u - ud) + rho
-                new = [v + g * d for v, g in zip(new, GamB, strict=True)]
-            elif GamB is not None and u != ud:
-                new = [v + g * (u - ud) for v, g in zip(new, GamB, strict=True)]
-            return np.array(new)
+    def update(t: float, xh: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
+        y, rho = split(inp)
+        ud, u = torques(xh, y, rho)
+        out = F @ xh + G @ np.array(y)
+        d = (0.0 if u == ud else u - ud) + rho  # the deficit and the reference torque, through B
+        return out if d == 0.0 else out + Bm * d
 
     def output(t: float, xh: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
         return np.array([torques(xh, *split(inp))[1]])
 
-    inputs = _signals("y", m) + ([f"xr[{i}]" for i in range(n)] + ["uff"] if tracking else [])
-    return control.nlsys(update, output, inputs=inputs, outputs=["u"], states=_signals("xh", n),
-                         dt=dt, name="frictobs_controller")  # fmt: skip
+    return control.nlsys(update, output, inputs=inputs, outputs=["u"], states=states, dt=0,
+                         name="frictobs_controller")  # fmt: skip
 
 
 def _floats(y: Any) -> list[float]:

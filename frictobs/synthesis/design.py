@@ -279,13 +279,16 @@ class Design(ProblemAndGains):
 
         return observer_system(self, rate=rate)
 
-    def controller_system(self, rate: float | None = None, *, tracking: bool = False) -> Any:
+    def controller_system(
+        self, rate: float | None = None, *, scheme: str | None = None, tracking: bool = False
+    ) -> Any:
         """The controller y -> u with the compensation of eq. (11) as a ``control.nlsys``
-        (continuous, or ZOH at ``rate`` [Hz]; with ``tracking`` the further inputs x_r and u_ff);
+        (continuous, or sampled at ``rate`` [Hz] with ``scheme``, default the implicit one; with
+        ``tracking`` the further inputs x_r and u_ff);
         :func:`frictobs.interop.control.controller_system`."""
         from frictobs.interop.control import controller_system
 
-        return controller_system(self, rate=rate, tracking=tracking)
+        return controller_system(self, rate=rate, scheme=scheme, tracking=tracking)
 
     def verify(self) -> Verification:
         """The exact decision of Theorems 1 and 2 for this design's gains (no solver)."""
