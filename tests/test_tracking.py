@@ -160,7 +160,7 @@ def test_issue20_item3_linear_ramp_error_is_the_exact_discrete_steady_state_and_
     N = np.array([[-15.0, -2.0]])
     V, Ts = 0.3, 1e-3
     r = simulate(plant, gains=Gains(L=L, k=[50.0], N=N), reference=Reference.ramp(V), T=3.0,
-                 sampling=Sampling(rate=1000.0), compensation=False)  # fmt: skip
+                 sampling=Sampling(rate=1000.0, scheme="zoh"), compensation=False)  # fmt: skip
     assert r.setup.reference["kind"] == "ramp" and np.array_equal(r.x[0], [0.0, V])
     # a separately written stepping of the same loop
     Phi, Gam = _zoh(A, B, Ts)
@@ -303,16 +303,17 @@ def test_issue20_item3_controller_system_takes_the_reference_input(table2):
     t = np.arange(600) / RATE
     smp = sample_reference(ref, table2.plant, table2.N.ravel(), t)
     ys = np.round(smp.xr[:, 0] * 0.97 / 3e-4) * 3e-4  # a lagging, quantised position
-    sys_ = table2.controller_system(rate=RATE, tracking=True)
-    assert sys_.ninputs == 4 and sys_.input_labels == ["y", "xr[0]", "xr[1]", "uff"]
-    xh = np.zeros(2)
-    u_sys = []
-    for y, xr, uff in zip(ys, smp.xr, smp.uff, strict=True):
-        inp = np.array([y, *xr, uff])
-        u_sys.append(float(sys_._out(0.0, xh, inp)[0]))
-        xh = sys_._rhs(0.0, xh, inp)
-    ctl = discrete_controller(table2, RATE, tracking=True)
-    assert np.array_equal(np.array(u_sys), ctl.run(ys, xr=smp.xr, uff=smp.uff))
+    for scheme in ("zoh", "implicit"):  # the implicit system's states: xh, u_prev, rho_prev
+        sys_ = table2.controller_system(rate=RATE, scheme=scheme, tracking=True)
+        assert sys_.ninputs == 4 and sys_.input_labels == ["y", "xr[0]", "xr[1]", "uff"]
+        x = np.zeros(sys_.nstates)
+        u_sys = []
+        for y, xr, uff in zip(ys, smp.xr, smp.uff, strict=True):
+            inp = np.array([y, *xr, uff])
+            u_sys.append(float(sys_._out(0.0, x, inp)[0]))
+            x = sys_._rhs(0.0, x, inp)
+        ctl = discrete_controller(table2, RATE, scheme=scheme, tracking=True)
+        assert np.array_equal(np.array(u_sys), ctl.run(ys, xr=smp.xr, uff=smp.uff)), scheme
     # continuous time: xh' = (A + B N - L C) xh + L y + B rho, written out here
     cont = table2.controller_system(tracking=True)
     p, N = table2.plant, table2.N
@@ -325,7 +326,7 @@ def test_issue20_item3_controller_system_takes_the_reference_input(table2):
 
 # -- the comparison: compensation against none and against velocity feedback only -----------------
 def test_issue20_item3_compensation_removes_the_quadrant_glitch_that_the_others_show(table2):
-    samp = Sampling(rate=RATE, quantize=COUNTS)
+    samp = Sampling(rate=RATE, quantize=COUNTS, scheme="zoh")  # the velocity-only one is a ZOH controller
     ref = Reference.triangle(0.05, 0.2)
     runs = {
         "comp": simulate_design(table2, reference=ref, T=1.0, sampling=samp),
