@@ -364,6 +364,10 @@ def test_issue21_item4_band_refuses_an_unresolved_drop_and_an_unbounded_vs(fit_j
         band_from_fit(_with_stderr(fit_json, "negative", "Fc", "inf"))
     with pytest.raises(InputError, match="not both"):
         band_from_fit(fit_json, coverage=0.9, spread=0.05)
+    # a fit made without an inertia (its JSON says "inertia": null): no J is assumed
+    with pytest.raises(InputError, match="has no inertia"):
+        band_from_fit({**fit_json, "inertia": None}, spread=0.05)
+    assert band_from_fit({**fit_json, "inertia": None}, spread=0.05, inertia=0.03).inertia == 0.03
 
 
 def test_issue21_item4_a_compensation_gain_below_one_raises_d_on_a_symmetric_band(fit_json):

@@ -316,7 +316,8 @@ def band_from_fit(
         Relative half-width in (0, 1): ``estimate (1 +- spread)``; delta only when the fit
         estimated it (``"delta": "free"``).
     inertia : float, optional
-        J of the arm [kg m^2/rad]; default the fit file's ``inertia``, else 0.026 (section V.A).
+        J of the arm [kg m^2/rad]; default the fit file's ``inertia`` (0.026 of section V.A for a
+        file without the key; a fit made without ``--inertia`` is refused).
 
     Raises
     ------
@@ -368,6 +369,11 @@ def band_from_fit(
                                  Fv=values["Fv"], form=form)  # fmt: skip
         branches.append(BranchBand(side=side, form=form, nominal=nominal, intervals=intervals))
     J = inertia if inertia is not None else fit.get("inertia", ARM_INERTIA)
+    if J is None:  # a fit made without --inertia: the band's plant has no J (none is assumed)
+        raise InputError(
+            "the fit has no inertia J (it was fitted without one, and none is assumed): fit again with "
+            "the axis's inertia given (J of the arm of eq. 27 [kg m^2/rad])"
+        )
     J = as_positive("inertia J [kg m^2/rad]", J)
     if spread is not None:
         rule = f"+-{100 * spread:g} % on each parameter of the fit (a stated tolerance, no probability)"
