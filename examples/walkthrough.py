@@ -101,7 +101,7 @@ def main(out: Path) -> None:
     )
 
     step("6. export the controller: JSON and a C99 header, checked against the simulation")
-    ctl = discrete_controller(design, RATE, xh0=r.xhat[0])
+    ctl = discrete_controller(design, RATE, xh0=r.setup.xhat0)  # the observer start (not xh of sample 0)
     (out / "controller.json").write_text(controller_json(design, ctl), encoding="utf-8")
     reloaded = load_controller(out / "controller.json")
     ys = r.y_meas[:, 0]

@@ -247,7 +247,7 @@ def test_issue21_item3_outliers_flagged_and_soft_l1_changes_the_answer():
     v, t = synthetic_experiment(TABLE_I, seed=2, outliers=4)
     fit = fit_friction(v, t)
     assert len(fit.outliers) >= 3 and fit.robust_refit is not None
-    assert any("--loss soft_l1" in w for w in fit.warnings)
+    assert any("`loss` = soft_l1" in w for w in fit.warnings)  # the CLI prints it as --loss soft_l1
     lam = TABLE_I.sector_constant()
     assert abs(fit.robust_refit["lambda"] - lam) < 0.5 < abs(fit.sector_constant - lam)
     clean = fit_friction(*synthetic_experiment(TABLE_I, seed=2))

@@ -125,7 +125,6 @@ def test_issue20_item4_augmented_plant_structure(arm):
     with pytest.raises(StructureError, match=r"load state .* not observable"):
         augment_load(free)
     assert Plant.from_dict(aug.to_dict()).load_state  # the plant file keeps it
-    np.testing.assert_array_equal(arm.with_load_state().A, aug.A)
     with pytest.raises(PlantFileError, match="load_state must be true or false, received 'yes'"):
         Plant.from_dict({**aug.to_dict(), "load_state": "yes"})
     with pytest.raises(InputError, match="already has a load state"):

@@ -68,7 +68,7 @@ def test_kernel_friction_formula_matches_the_friction_model(branch):
 def test_the_layout_constants_follow_the_named_fields():
     """Every kernel index ST_<FIELD> is the position of <field> in Stats (the names the metrics
     read), and the carry, range and friction-row indices are distinct and within their arrays."""
-    short = {"stick_events": "ST_STICK", "slip_events": "ST_SLIP", "t_saturated": "ST_T_SAT"}
+    short = {"stick_events": "ST_STICK", "slip_events": "ST_SLIP"}
     for i, field in enumerate(_layout.Stats._fields):
         assert getattr(_layout, short.get(field, "ST_" + field.upper())) == i, field
     consts = {k: v for k, v in vars(_layout).items() if k.startswith("ST_")}

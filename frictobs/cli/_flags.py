@@ -18,8 +18,10 @@ __all__ = ["FLAGS", "as_flags", "option_flags"]
 #: Python parameter -> command-line flag, for every parameter a library message names.
 FLAGS: Mapping[str, str] = {
     "axes": "--vary",
-    "decay_fraction": "--decay-fraction",
+    "columns": "--columns",
     "deadzone": "--deadzone",
+    "decay_fraction": "--decay-fraction",
+    "delta": "--delta",
     "design": "--design",
     "fit": "--from-fit",
     "format": "--format",
@@ -42,6 +44,7 @@ FLAGS: Mapping[str, str] = {
     "poles": "--poles",
     "rate": "--rate",
     "reversal_window": "--reversal-window",
+    "run_column": "--run-column",
     "scheduler": "--scheduler",
     "scheme": "--scheme",
     "spread": "--spread",

@@ -287,6 +287,8 @@ def run(args: argparse.Namespace) -> int:
             hint = f"  (next: frictobs synthesize --plant {path})" if what == "plant file" else ""
             print(f"  wrote {what} {path}{hint}")
     sys.stdout.flush()
+    from frictobs.cli._flags import as_flags
+
     for w in fit.warnings:
-        sys.stderr.write(f"frictobs fit: warning: {w}\n")
+        sys.stderr.write(f"frictobs fit: warning: {as_flags(w)}\n")
     return 0

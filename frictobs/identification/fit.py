@@ -415,9 +415,9 @@ def fit_friction(
         extra.append(
             f"{len(found)} outlier(s) in the residuals (more than {OUTLIER_Z:g} robust SD; worst at "
             f"v = {worst.velocity:.4g} rad/s, residual {worst.residual:.3g} N m = {worst.z:.3g} SD): "
-            f"with --loss soft_l1 lambda = {refit['lambda']:.4g} +/- {refit['lambda_stderr']:.2g} "
+            f"with `loss` = soft_l1 lambda = {refit['lambda']:.4g} +/- {refit['lambda_stderr']:.2g} "
             f"(this fit: {fit.sector_constant:.4g} +/- {fit.sector_constant_se:.2g}) N m s/rad; "
-            "refit with --loss soft_l1 (or remove the outlying points) rather than measuring more"
+            "refit with `loss` = soft_l1 (or remove the outlying points) rather than measuring more"
         )
     if choice is not None and choice.rejected:
         extra.append(f"lack of fit of delta = 1: {choice.describe()}")
@@ -428,8 +428,8 @@ def fit_friction(
             identifiable = False
             after.append(
                 f"lambda's interval with the model choice of delta, [{lo:.4g}, {hi:.4g}] N m s/rad, "
-                "includes 0: the data do not determine lambda unless delta is known (fix it with "
-                "--delta if it is, or measure more speeds around vs)"
+                "includes 0: the data do not determine lambda unless delta is known (fix `delta` if it "
+                "is, or measure more speeds around vs)"
             )
     if extra or choice is not None:
         fit = replace(

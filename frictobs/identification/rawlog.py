@@ -119,9 +119,9 @@ def _column_index(header: list[str], name: str, role: str, source: str) -> int:
     if key in low:
         return low.index(key)
     fix = (
-        "give the run-id column's header name with --run-column"
+        "give the run-id column's header name as `run_column`"
         if role == "run id"
-        else "name the columns with --columns TIME,VELOCITY,TORQUE (TIME may be '-') or rename them"
+        else "name the columns in `columns` (TIME,VELOCITY,TORQUE; TIME may be '-') or rename them"
     )
     raise DataError(
         f"{source}: no column {name!r} for the {role} in the header {[c.strip() for c in header]}; {fix}"
@@ -518,7 +518,7 @@ def run_means(
     if not pts:
         raise DataError(
             f"{log.source}: no constant-velocity run of at least {min_samples} moving rows in {v.size} rows; "
-            "check the velocity column and its unit, or give --run-column"
+            "check the velocity column and its unit, or give `run_column`"
         )
     arr = np.array(pts)
     in_runs = labels >= 0

@@ -195,13 +195,6 @@ class Plant:
         """The same plant with another constant load torque d [N m] (see ``load_torque``)."""
         return replace(self, load_torque=load_torque)
 
-    def with_load_state(self) -> Plant:
-        """The plant augmented with its load as a state, d' = 0 through B
-        (:func:`frictobs.model.load.augment_load`; outside Theorem 1, see there)."""
-        from frictobs.model.load import augment_load
-
-        return augment_load(self)
-
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "plant description") -> Plant:
         """Build a plant from the plant-file layout (see the README)."""
