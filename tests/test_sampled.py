@@ -287,3 +287,14 @@ def test_issue19_item1_verdict_against_simulation(rates, capsys):
                 f"  {label:14s} {rate:9.4g} Hz  {verdict:9s} runs {outcome:8s} "
                 f"another start diverged {diverged}"
             )
+
+
+def test_a_diverging_sampled_loop_is_refused_in_words_that_parse(capsys):
+    """Table II at 20 Hz with the implicit scheme: one of the check's runs diverges; verify exits 1
+    with "the gains are DIVERGING when sampled" (not "are DIVERGES"), one line, no traceback."""
+    from .cli_runner import run
+
+    code, _, err = run(capsys, "verify", "--lambda", "-2.572", "--k", "98", "--L", "100", "80",
+                       "--N", "-8", "-0.9", "--rate", "20", "--scheme", "implicit")  # fmt: skip
+    assert code == 1 and "the gains are DIVERGING when sampled at 20 Hz" in err
+    assert "diverged" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

@@ -91,4 +91,5 @@ def refuse_if_sampled_fails(report, *, what: str) -> None:
 
     check = report.sampled
     if check is not None and not check.passed:
-        raise SamplingError(f"{what} {check.verdict.upper()} when sampled {check.describe()}")
+        state = {"diverges": "DIVERGING"}.get(check.verdict, check.verdict.upper())  # "is UNSTABLE"
+        raise SamplingError(f"{what} {state} when sampled {check.describe()}")
