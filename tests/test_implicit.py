@@ -546,3 +546,7 @@ def test_issue19_item2_the_noise_rms_line_says_it_is_the_zoh_controllers(capsys)
     assert lines[()].endswith("; the ZOH controller's loop: not known for the implicit scheme)")
     assert "not known" not in lines[("--scheme", "zoh")]
     assert lines[()].split("(|k|")[0] == lines[("--scheme", "zoh")].split("(|k|")[0]
+    code, out, err = run(capsys, *base, "--json")
+    assert code == 0, err
+    lab = json.loads(out)["lab"]
+    assert lab["noise_rms"]["controller_scheme"] == "zoh" and lab["sampled"]["scheme"] == "implicit"

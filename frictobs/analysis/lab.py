@@ -77,7 +77,8 @@ class LabReport:
     def to_dict(self) -> dict:
         return {
             "noise_gain": self.noise.to_dict(),
-            "noise_rms": None if self.rms is None else self.rms.to_dict(),
+            # the prediction is the ZOH controller's linear loop, whatever scheme the runs used
+            "noise_rms": None if self.rms is None else {**self.rms.to_dict(), "controller_scheme": "zoh"},
             "sampled": None if self.sampled is None else self.sampled.to_dict(),
             "quantum": self.quantum,
         }
