@@ -24,6 +24,7 @@ import math
 import sys
 
 from frictobs.cli._common import finite_float, print_json
+from frictobs.cli._flags import as_flags
 from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "format_fit", "run"]
@@ -271,6 +272,7 @@ def run(args: argparse.Namespace) -> int:
     commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         out = fit.to_dict()
+        out["warnings"] = [as_flags(w) for w in out["warnings"]]  # as on stderr: the command's flags
         out["inertia"] = args.inertia
         out["name"] = args.name
         out["plant_file"] = args.out
@@ -287,8 +289,6 @@ def run(args: argparse.Namespace) -> int:
             hint = f"  (next: frictobs synthesize --plant {path})" if what == "plant file" else ""
             print(f"  wrote {what} {path}{hint}")
     sys.stdout.flush()
-    from frictobs.cli._flags import as_flags
-
     for w in fit.warnings:
         sys.stderr.write(f"frictobs fit: warning: {as_flags(w)}\n")
     return 0
