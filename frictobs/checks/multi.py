@@ -20,6 +20,14 @@ Q = -(PM + M'P + 2 beta P) >= 0: the p-element form of eq. (18)-(22) (Fan and Ar
 
 No exact-arithmetic fallback is built for p > 1 yet: a margin within ``safety`` times its
 rounding bound fails the check.
+
+:func:`theorem2_multi` is Theorem 2 for p elements: the controller ``u = N xh + w`` with the
+compensation w_i in F_i(z_i) gives ``x' = (A + B N) x - B N e + B (w - f)``, and the observer error e
+decays exponentially (the certificate above) for every compensation, so the loop is globally
+exponentially stable when A + B N is Hurwitz (the separation of the paper's Theorem 2, with N
+p x n: one row per input). The check is that of p = 1
+(:func:`frictobs.checks.recheck.hurwitz_check`: max Re eig beyond its rounding bound, or decided
+exactly where float64 cannot).
 """
 
 from __future__ import annotations
@@ -33,7 +41,7 @@ from frictobs.checks.linsys import balance
 from frictobs.checks.stability import poles_within
 from frictobs.model.multi import MultiPlant
 
-__all__ = ["EQUALITY_TOL", "check_multi", "error_matrices", "fixed_zeros"]
+__all__ = ["EQUALITY_TOL", "check_multi", "error_matrices", "fixed_zeros", "theorem2_multi"]
 
 #: B'P = Theta H must hold to this relative residual (rounding of a solver point after repair).
 EQUALITY_TOL = 1e-10
@@ -216,3 +224,29 @@ def check_multi(
             Check(f"max |eig M| [rad/s]{how}", inside, radius, f"< {max_pole_radius:g}", exact=exact)
         )
     return CertificateReport(tuple(checks))
+
+
+def theorem2_multi(plant: MultiPlant, N: np.ndarray) -> CertificateReport:
+    """Theorem 2 for p elements (module docstring): N of shape (p, n), finite, A + B N Hurwitz.
+
+    Parameters
+    ----------
+    plant : MultiPlant
+        The plant.
+    N : (p, n) array
+        State feedback, u = N xh + w.
+
+    Returns
+    -------
+    CertificateReport
+        ``passed`` only if N has the right shape, is finite and A + B N is Hurwitz.
+    """
+    from frictobs.checks.recheck import hurwitz_check
+
+    N = np.asarray(N, dtype=float)
+    want = (plant.p, plant.n)
+    if N.shape != want:
+        return CertificateReport((Check(f"N has shape {N.shape}, needs {want}", False, math.nan, "true"),))
+    if not np.all(np.isfinite(N)):
+        return CertificateReport((Check("N finite", False, math.nan, "finite entries"),))
+    return CertificateReport((hurwitz_check(plant.A, plant.B, N),))

@@ -8,8 +8,11 @@ element, eq. 5): Lambda = diag(lambda_1, ..., lambda_p). For p = 1 this is the p
 
 A :class:`MultiPlant` is validated when built: shapes, finite entries, (A, B) controllable,
 (C, A) observable and E_i B_i > 0 for every element (the paper's p = 1 sign condition, per
-element). It is the input of :func:`frictobs.synthesis.multi.synthesize_multi`; simulation,
-plant files and the command line do not take it yet.
+element). With ``frictions`` (one :class:`~frictobs.model.friction.FrictionModel` per element,
+each with sector constant >= its lambda_i) it can be simulated
+(:func:`frictobs.simulation.multi.simulate_multi`). It is the input of
+:func:`frictobs.synthesis.multi.synthesize_multi`; plant files and the command line do not take
+it yet.
 """
 
 from __future__ import annotations
@@ -46,6 +49,9 @@ class MultiPlant:
         Stribeck friction with stiction).
     name : str
         Label used in reports.
+    frictions : tuple of p FrictionModel, optional
+        The friction elements F_i (needed for simulation, not for synthesis); each model's sector
+        constant (eq. 5) must be >= its lambda_i, so that the certificate for the lambdas covers it.
     """
 
     A: np.ndarray
@@ -54,6 +60,7 @@ class MultiPlant:
     E: np.ndarray
     lambdas: np.ndarray
     name: str = "multi-friction plant"
+    frictions: tuple[FrictionModel, ...] | None = None
 
     def __post_init__(self) -> None:
         A = as_matrix("A", self.A, (None, None))
@@ -71,6 +78,8 @@ class MultiPlant:
             check_magnitude(key, value, action="design with", remedy="change the units")
             value.setflags(write=False)
             object.__setattr__(self, key, value)
+        if self.frictions is not None:
+            object.__setattr__(self, "frictions", _check_frictions(self.frictions, lam, self.name))
         if np.linalg.matrix_rank(B) < p:
             raise StructureError(
                 f"the columns of B of {self.name!r} are linearly dependent (B = {B.tolist()}); "
@@ -125,15 +134,24 @@ class MultiPlant:
         """A - B Lambda E: the plant with the friction's linear lower slope moved into A."""
         return self.A - self.B @ self.Lambda @ self.E
 
+    @property
+    def has_frictions(self) -> bool:
+        """Whether the friction models are known (simulation needs them)."""
+        return self.frictions is not None
+
     @classmethod
     def from_plant(cls, plant: Any, lam: float | None = None) -> MultiPlant:
         """The p = 1 plant of a :class:`~frictobs.model.plant.Plant` with sector constant ``lam``
-        (default: its friction model's, eq. 5)."""
+        (default: its friction model's, eq. 5); its friction model is kept when it has one whose
+        sector constant is >= ``lam``."""
         from frictobs.model.plant import as_plant
 
         plant = as_plant("plant", plant)
         value = plant.sector_constant if lam is None else lam
-        return cls(A=plant.A, B=plant.B, C=plant.C, E=plant.E, lambdas=[value], name=plant.name)
+        fr = plant.friction
+        keep = fr is not None and fr.sector_constant() >= float(value)
+        return cls(A=plant.A, B=plant.B, C=plant.C, E=plant.E, lambdas=[value], name=plant.name,
+                   frictions=(fr,) if keep else None)  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON description (A, B, C, E, lambdas, name)."""
@@ -144,7 +162,35 @@ class MultiPlant:
             "C": self.C.tolist(),
             "E": self.E.tolist(),
             "lambdas": self.lambdas.tolist(),
+            "frictions": None if self.frictions is None else [f.to_dict() for f in self.frictions],
         }
+
+
+def _check_frictions(frictions: Any, lambdas: np.ndarray, name: str) -> tuple[FrictionModel, ...]:
+    """``frictions`` as a tuple of p FrictionModel, each with sector constant >= its lambda_i."""
+    p = len(lambdas)
+    if isinstance(frictions, FrictionModel) or not isinstance(frictions, (tuple, list)):
+        raise InputError(
+            f"frictions of {name!r} must be a tuple of {p} FrictionModel (one per element), "
+            f"received {type(frictions).__name__}"
+        )
+    if len(frictions) != p:
+        raise ShapeError(
+            f"frictions of {name!r} must hold one FrictionModel per element ({p}), received {len(frictions)}"
+        )
+    for i, f in enumerate(frictions):
+        if not isinstance(f, FrictionModel):
+            raise InputError(
+                f"frictions[{i}] of {name!r} must be a FrictionModel, received {type(f).__name__}"
+            )
+        lam = f.sector_constant()
+        if not lam >= lambdas[i]:
+            raise StructureError(
+                f"the friction model of element {i + 1} of {name!r} has sector constant {lam:.6g} "
+                f"N m s/rad, below its lambda_{i + 1} = {lambdas[i]:.6g}: a design for that lambda does "
+                f"not cover this friction; set lambda_{i + 1} <= {lam:.6g}"
+            )
+    return tuple(frictions)
 
 
 #: Two-mass drive defaults: inertias [kg m^2/rad], shaft [N m/rad, N m s/rad], viscous [N m s/rad].
@@ -202,7 +248,8 @@ def two_mass_drive(
     motor_viscous, load_viscous : float
         Viscous coefficients kept in A [N m s/rad].
     motor_friction, load_friction : FrictionModel
-        The two friction elements (their sector constants are the lambdas).
+        The two friction elements (their sector constants are the lambdas; kept as the plant's
+        ``frictions`` for simulation).
     encoders : {"both", "motor"}
         Which angles are measured.
     """
@@ -227,4 +274,5 @@ def two_mass_drive(
     lambdas = [motor_friction.sector_constant(), load_friction.sector_constant()]
     C = [[1.0, 0.0, 0.0, 0.0]] + ([[0.0, 0.0, 1.0, 0.0]] if encoders == "both" else [])
     name = "two-mass drive" + (" (motor encoder only)" if encoders == "motor" else "")
-    return MultiPlant(A=A, B=B, C=C, E=E, lambdas=lambdas, name=name)
+    return MultiPlant(A=A, B=B, C=C, E=E, lambdas=lambdas, name=name,
+                      frictions=(motor_friction, load_friction))  # fmt: skip
