@@ -404,6 +404,8 @@ class MultiSimResult:
         Largest number of sweeps, and inclusions that did not converge in ``MAX_SWEEPS``.
     backend : str
         "numba" or "python".
+    C, E : arrays
+        The plant's output and friction-velocity matrices (for :attr:`y` and :attr:`v`).
     """
 
     t: np.ndarray
@@ -434,6 +436,18 @@ class MultiSimResult:
     max_sweeps_observer: int
     solver_failures: int
     backend: str
+    C: np.ndarray
+    E: np.ndarray
+
+    @property
+    def y(self) -> np.ndarray:
+        """Recorded outputs y = C x, (R, m) [rad]."""
+        return self.x @ self.C.T
+
+    @property
+    def v(self) -> np.ndarray:
+        """Recorded element velocities v = E x, (R, p) [rad/s]."""
+        return self.x @ self.E.T
 
     @property
     def envelope_respected(self) -> bool:
@@ -581,5 +595,5 @@ def simulate_multi(
         certified=design.recheck().passed, theorem2=theorem2_multi(plant, N).passed,
         compensation=compensation, dt=h, t_end=nsteps * h, kappa_plant=kp, kappa_observer=ko,
         max_sweeps_plant=int(stats[0]), max_sweeps_observer=int(stats[1]),
-        solver_failures=int(stats[2]), backend=backend,
+        solver_failures=int(stats[2]), backend=backend, C=C, E=E,
     )  # fmt: skip
