@@ -1,0 +1,253 @@
+"""Issue 22 items 2 (N for p inputs, Theorem 2) and 3 (simulation with coupled set-valued frictions).
+
+What is proven, re-derived and pinned here:
+
+* closed-loop poles of the placed N: numpy's eigenvalues of A + B N against the requested ones;
+  Theorem 2 against the two-mass drive's rigid-body mode (an eigenvalue at 0 of A, closed form);
+* the Gauss-Seidel contraction factor against its closed form on a hand-made W, and the
+  package's coupled solver against the enumeration solver of ``tests/independent_multi_sim.py``;
+* the package's simulation against that separately written time stepping (no frictobs code, an
+  enumeration of the stick / slide patterns instead of Gauss-Seidel) at two step sizes;
+* the eq. (15) envelope in its proven discrete form, re-computed here from the recorded states
+  and numpy's eigenvalues of P; the stuck end state against the force balance of each mass
+  (|spring + damper + u_i| <= Fs_i, closed form);
+* final errors of the paper-style start: the compensated run reaches the set-point to rounding
+  (the friction cancelled once the observer has converged, so A + B N decays to zero); the
+  uncompensated stuck offset (0.0519 rad) is a regression pin of this scheme (labelled so).
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from frictobs.checks.multi import theorem2_multi
+from frictobs.errors import InputError, ShapeError, StructureError
+from frictobs.model.friction import FrictionModel
+from frictobs.model.multi import MultiPlant, two_mass_drive
+from frictobs.simulation.multi import coupling_factor, simulate_multi, solve_coupled, step_matrices
+from frictobs.synthesis.multi import synthesize_multi
+from frictobs.synthesis.multi_feedback import place_multi
+from tests import independent_multi_sim as ref
+
+POLES = [-10.0, -12.0, -14.0, -16.0]
+X0 = [-1.57, 0.0, -1.2, 0.0]  # motor and load displaced, at rest
+XH0 = [-1.5, 0.0, -1.25, 0.0]
+FRICTIONS = [(0.12, 0.09, 0.05), (0.6, 0.4, 0.1)]  # (Fs, Fc, vs) of two_mass_drive()'s docstring
+
+
+@pytest.fixture(scope="module")
+def drive():
+    plant = two_mass_drive()
+    design = synthesize_multi(plant, decay_fraction=0.5)
+    return plant, design, place_multi(plant, POLES)
+
+
+# -- item 1 / 2: frictions per element, N, Theorem 2 ------------------------------------------------
+def test_issue22_item2_two_mass_frictions_are_its_docstring_models():
+    plant = two_mass_drive()
+    assert plant.frictions is not None and len(plant.frictions) == 2
+    for model, (Fs, Fc, vs), lam in zip(plant.frictions, FRICTIONS, (-0.6, -2.0), strict=True):
+        assert (model.positive.Fs, model.positive.Fc, model.positive.vs) == (Fs, Fc, vs)
+        assert model.sector_constant() == pytest.approx(lam, rel=1e-12)  # -(Fs - Fc) / vs
+    assert plant.to_dict()["frictions"][1]["positive"]["Fs"] == 0.6
+
+
+def test_issue22_item2_frictions_validated_against_lambdas():
+    base = two_mass_drive()
+    kw = dict(A=base.A, B=base.B, C=base.C, E=base.E)
+    steep = FrictionModel.stribeck(Fs=0.6, Fc=0.2, vs=0.1)  # lambda = -4 < -2
+    with pytest.raises(StructureError, match=r"sector constant -4 .*below its lambda_2 = -2"):
+        MultiPlant(**kw, lambdas=[-0.6, -2.0], frictions=(base.frictions[0], steep))
+    with pytest.raises(ShapeError, match="one FrictionModel per element"):
+        MultiPlant(**kw, lambdas=[-0.6, -2.0], frictions=(base.frictions[0],))
+    with pytest.raises(InputError, match="must be a FrictionModel"):
+        MultiPlant(**kw, lambdas=[-0.6, -2.0], frictions=(base.frictions[0], 0.6))
+    # a smaller lambda than the model's is allowed (a design for it covers the model)
+    MultiPlant(**kw, lambdas=[-1.0, -3.0], frictions=base.frictions)
+
+
+def test_issue22_item2_place_multi_meets_the_poles_and_theorem2(drive):
+    plant, _, fb = drive
+    assert fb.N.shape == (2, 4)
+    got = np.sort(np.linalg.eigvals(plant.A + plant.B @ fb.N).real)
+    assert np.allclose(got, np.sort(POLES), rtol=1e-9, atol=0)
+    assert theorem2_multi(plant, fb.N).passed
+    # N = 0: A has the rigid-body eigenvalue 0 (no spring to ground), so Theorem 2 fails
+    assert abs(np.min(np.abs(np.linalg.eigvals(plant.A)))) < 1e-12
+    assert not theorem2_multi(plant, np.zeros((2, 4))).passed
+    assert not theorem2_multi(plant, np.zeros((1, 4))).passed  # wrong shape
+    with pytest.raises(InputError, match="negative real part"):
+        place_multi(plant, [-1.0, -2.0, -3.0, 0.5])
+    with pytest.raises(InputError, match="need 4 closed-loop poles"):
+        place_multi(plant, [-1.0, -2.0])
+
+
+# -- item 3: the coupled inclusion ---------------------------------------------------------------
+def test_issue22_item3_contraction_factor_closed_form():
+    W = np.array([[1.0, 0.3], [-0.2, 2.0]])
+    # slopes 0: l_i = 1 / W_ii, kappa = max(0.3 / 1, 0.2 / 2)
+    assert coupling_factor(W, np.zeros(2)) == pytest.approx(0.3, rel=1e-15)
+    # slope -2 on element 2: l_2 = max(1/2, 2 / (1 - 4)) ... needs 1 + W_22 lambda > 0: lambda = -0.25
+    assert coupling_factor(W, np.array([0.0, -0.25])) == pytest.approx(
+        max(0.3, 0.2 * max(0.5, 0.25 / 0.5)), rel=1e-15
+    )
+
+
+def test_issue22_item3_gauss_seidel_equals_pattern_enumeration():
+    from frictobs.controller.compensation import friction_rows
+
+    rng = np.random.default_rng(22)
+    models = [FrictionModel.stribeck(Fs=Fs, Fc=Fc, vs=vs) for Fs, Fc, vs in [*FRICTIONS, (0.3, 0.25, 0.02)]]
+    fr = np.stack([friction_rows(m) for m in models])
+    laws = [(ref.stribeck(Fs, Fc, vs), Fs) for Fs, Fc, vs in [*FRICTIONS, (0.3, 0.25, 0.02)]]
+    lam = np.array([m.sector_constant() for m in models])
+    worst, kinds = 0.0, set()
+    for _ in range(200):
+        d = rng.uniform(0.01, 0.1, 3)  # rows diagonally dominant: kappa <= 0.4 or so
+        W = np.diag(d) + 0.2 * d[:, None] * rng.uniform(-1.0, 1.0, (3, 3)) * (1 - np.eye(3))
+        kappa = coupling_factor(W, lam)
+        assert kappa < 1
+        a = rng.normal(0.0, 0.06, 3)
+        f, v = np.zeros(3), np.zeros(3)
+        icr = 1.0 / (1.0 + np.diag(W)[:, None] * np.stack([lam, lam], axis=1))
+        _, ok = solve_coupled(fr, a, W, 1.0 / np.diag(W), icr, kappa / (1 - kappa), f, v)
+        assert ok
+        _, fref, pattern = ref.solve_inclusion(a, W, laws, (0, 0, 0))
+        kinds.add(pattern)
+        assert np.all((v == 0) == (np.array(pattern) == 0))
+        worst = max(worst, float(np.max(np.abs(f - fref))))
+    assert worst < 1e-12
+    assert len(kinds) > 5  # stuck, sliding and mixed patterns were met
+
+
+# -- item 3: the simulation against the independent stepping --------------------------------------
+@pytest.mark.parametrize("compensation", [False, True])
+def test_issue22_item3_agrees_with_independent_stepping_at_two_steps(drive, compensation):
+    plant, design, fb = drive
+    for dt in (2e-4, 1e-4):
+        r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=1.0, dt=dt, compensation=compensation,
+                           record_every=1)  # fmt: skip
+        matrices = (plant.A, plant.B, plant.C, plant.E, design.L, design.K, fb.N)
+        xs, xhs, stuck = ref.simulate(*matrices, FRICTIONS, X0, XH0, t_end=1.0, dt=dt,
+                                      compensation=compensation)  # fmt: skip
+        assert np.max(np.abs(xs - r.x)) <= 1e-11 * np.max(np.abs(xs))
+        assert np.max(np.abs(xhs - r.xh)) <= 1e-11 * np.max(np.abs(xhs))
+        for el, n_stuck in zip(r.elements, stuck, strict=True):
+            assert el.stuck_time == pytest.approx(n_stuck * dt, abs=dt / 2)
+        if not compensation:
+            assert min(stuck) * dt > 0.35  # both elements stick in this window (measured 0.39, 0.45 s)
+
+
+def test_issue22_item3_two_mass_paper_start(drive):
+    _, design, fb = drive
+    h = 1e-4
+    runs = {c: simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=10.0, dt=h, compensation=c, record_every=5)
+            for c in (True, False)}  # fmt: skip
+    with_c, without = runs[True], runs[False]
+    assert with_c.certified and with_c.theorem2 and with_c.solver_failures == 0
+    # compensated: the set-point to rounding (measured 3.4e-16 rad)
+    assert with_c.final_position_error < 1e-12
+    # uncompensated: stuck away from it; both elements stuck at the end (regression pin: 0.0519 rad)
+    assert without.final_position_error == pytest.approx(0.051928, rel=1e-3)
+    assert all(e.final_stuck and e.stuck_time > 9.0 for e in without.elements)
+    # the stuck end state: every mass's force balance lies within its stiction band (closed form)
+    x = without.x[-1]
+    u = fb.N @ without.xh[-1]
+    ks, ds, bm, bl = 20.0, 0.02, 0.005, 0.02
+    spring = ks * (x[0] - x[2]) + ds * (x[1] - x[3])
+    assert abs(-spring - bm * x[1] + u[0]) <= 0.12 and abs(spring - bl * x[3] + u[1]) <= 0.6
+    for r in runs.values():
+        assert r.envelope_respected
+        # the proven discrete envelope re-computed from the record: |e_k| <= alpha |e_0| q^k + floor
+        ev = np.linalg.eigvalsh(design.P)
+        alpha = np.sqrt(ev[-1] / ev[0])
+        e = np.linalg.norm(r.x - r.xh, axis=1)
+        k = np.round(r.t / h)
+        bound = alpha * e[0] * (1.0 + 2.0 * design.beta * h) ** (-k / 2.0) + r.envelope_floor
+        assert np.all(e <= bound)
+        assert np.max(e / bound) <= r.envelope_ratio * (1 + 1e-12)
+
+
+def test_issue22_item3_python_backend_equals_numba(drive):
+    _, design, fb = drive
+    a = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=0.05, dt=1e-4, backend="python", record_every=1)
+    b = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=0.05, dt=1e-4, backend="numba", record_every=1)
+    assert np.max(np.abs(a.x - b.x)) <= 1e-13 * np.max(np.abs(a.x))
+    assert a.max_sweeps_plant == b.max_sweeps_plant
+
+
+def test_issue22_item3_p1_arm_one_sweep():
+    from frictobs.model.plant import rotating_arm
+
+    plant = MultiPlant.from_plant(rotating_arm())
+    design = synthesize_multi(plant, decay_fraction=0.5)
+    r = simulate_multi(design, [[-8.0, -0.9]], x0=[-1.57, 0.0], xh0=[-1.5, 0.0], t_end=2.0, dt=1e-4)
+    assert r.kappa_plant == 0.0 and r.kappa_observer == 0.0
+    assert r.max_sweeps_plant == 1 and r.max_sweeps_observer == 1
+    assert r.envelope_respected and r.final_position_error < 1e-3
+
+
+def test_issue22_item3_bad_input(drive):
+    plant, design, fb = drive
+    with pytest.raises(InputError, match="must be a MultiDesign"):
+        simulate_multi(plant, fb, x0=X0, xh0=XH0)
+    with pytest.raises(ShapeError, match=r"finite \(2, 4\) array"):
+        simulate_multi(design, np.zeros((1, 4)), x0=X0, xh0=XH0)
+    with pytest.raises(ShapeError, match="x0 must have 4 entries"):
+        simulate_multi(design, fb, x0=[0.0, 1.0], xh0=XH0)
+    with pytest.raises(InputError, match="dt must be positive"):
+        simulate_multi(design, fb, x0=X0, xh0=XH0, dt=-1e-4)
+    with pytest.raises(InputError, match="record_every"):
+        simulate_multi(design, fb, x0=X0, xh0=XH0, record_every=0)
+    bare = MultiPlant(A=plant.A, B=plant.B, C=plant.C, E=plant.E, lambdas=plant.lambdas)
+    from dataclasses import replace
+
+    with pytest.raises(InputError, match="no friction models"):
+        simulate_multi(replace(design, plant=bare), fb, x0=X0, xh0=XH0)
+
+
+def test_issue22_item3_coupled_step_refused_when_not_contracting():
+    # a strongly coupled W (E B not diagonal, large dt): kappa >= 1 is refused with a remedy
+    from frictobs.simulation.multi import _inclusion_constants
+
+    models = tuple(FrictionModel.stribeck(Fs=Fs, Fc=Fc, vs=vs) for Fs, Fc, vs in FRICTIONS)
+    W = np.array([[0.01, 0.02], [0.02, 0.01]])
+    with pytest.raises(InputError, match=r"coupled too strongly.*smaller dt"):
+        _inclusion_constants(W, models, "plant")
+    _, _, W2 = step_matrices(np.zeros((2, 2)), np.eye(2), np.eye(2), 1e-3)
+    assert _inclusion_constants(W2, models, "plant")[2] == 0.0
+
+
+# -- item 5 / 7: the figure and the example ----------------------------------------------------------
+def test_issue22_item3_figure(drive, tmp_path):
+    from frictobs.plotting.multi import plot_multi
+
+    _, design, fb = drive
+    runs = [simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=0.5, compensation=c) for c in (True, False)]
+    out = plot_multi(runs, outputs=("motor", "load"), path=tmp_path / "two_mass.png")
+    assert (tmp_path / "two_mass.png").stat().st_size > 10_000
+    assert len(out.axes) == 4
+    with pytest.raises(InputError, match="MultiSimResult"):
+        plot_multi([design])
+
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "two_mass.py"
+
+
+def test_issue22_item3_two_mass_example_runs(tmp_path):
+    res = subprocess.run([sys.executable, str(EXAMPLE), "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = res.stdout
+    assert "re-check of (P, Theta): passed" in out
+    assert "Theorem 2 (A + B N Hurwitz): passed" in out
+    errs = [float(x) for x in re.findall(r"final position error ([\d.e+-]+) rad", out)]
+    assert len(errs) == 2 and errs[0] < 1e-12 and errs[1] > 0.04
+    assert out.count("envelope respected: True") == 2
+    assert (tmp_path / "two_mass.png").stat().st_size > 10_000
