@@ -1,4 +1,5 @@
-"""Synthesis cost for p friction elements: p = 1, 2, 3 at n = 4 and 8, relative to one solve.
+"""Synthesis cost for p friction elements (p = 1, 2, 3 at n = 4 and 8, relative to one solve) and
+the simulation step cost p = 2 against p = 1.
 
 For each size a seeded random plant (A shifted to be Hurwitz with margin 0.5, random B and E
 with E_i B_i > 0, two outputs, lambda_i in [-1, -0.1]; the first seed whose design is
@@ -8,7 +9,14 @@ certified rate: the cost of one bisection step), and their ratio. p = 1 also run
 ``frictobs.synthesize`` on the same plant (its compiled-store path) for comparison. A
 benchmark, not a test: nothing here asserts a time.
 
-Usage: python benchmarks/bench_multi.py [--repeats N]
+Simulation (``--sim``, the default part too): CPU seconds per step of
+``frictobs.simulation.multi.simulate_multi`` (numba, compiled before timing) for the two-mass drive
+(p = 2, n = 4) and for the arm through the same module (p = 1, n = 2), both from a paper-style
+start with compensation, 10 s at dt = 1e-4 s; and the existing p = 1 kernel's step for the arm
+(``frictobs.simulate``, continuous time, the implicit friction step, no recording) as the reference.
+Printed: seconds per step and the ratios p = 2 / p = 1 (multi), p = 1 multi / p = 1 kernel.
+
+Usage: python benchmarks/bench_multi.py [--repeats N] [--only synthesis|simulation]
 """
 
 from __future__ import annotations
@@ -68,11 +76,71 @@ def one_solve(plant: MultiPlant, beta: float) -> float:
     return time.process_time() - start
 
 
+def _cpu(fn, reps: int) -> float:
+    """Median CPU seconds of ``fn()`` over ``reps`` calls."""
+    t = []
+    for _ in range(reps):
+        start = time.process_time()
+        fn()
+        t.append(time.process_time() - start)
+    return statistics.median(t)
+
+
+def simulation_costs(reps: int, T: float = 10.0, dt: float = 1e-4) -> None:
+    """Print the per-step cost of the multi-friction simulation, p = 2 and p = 1, and of the
+    existing p = 1 kernel (module docstring)."""
+    from frictobs.model.multi import two_mass_drive
+    from frictobs.model.paper import FIG4_X0, FIG4_XHAT0
+    from frictobs.model.plant import rotating_arm
+    from frictobs.model.problem import Gains
+    from frictobs.simulation import Integrator, Recording, simulate
+    from frictobs.simulation.multi import simulate_multi
+    from frictobs.synthesis.multi_feedback import place_multi
+
+    steps = round(T / dt)
+    drive = two_mass_drive()
+    d2 = synthesize_multi(drive, decay_fraction=0.5)
+    fb = place_multi(drive, [-10.0, -12.0, -14.0, -16.0])
+    arm = rotating_arm()
+    d1 = synthesize_multi(MultiPlant.from_plant(arm), decay_fraction=0.5)
+    N1 = np.array([[-8.0, -0.9]])  # Table II
+    x0, xh0 = list(FIG4_X0), list(FIG4_XHAT0)
+    x2, xh2 = [-1.57, 0.0, -1.2, 0.0], [-1.5, 0.0, -1.25, 0.0]
+    gains = Gains(L=d1.L, k=d1.K[0], N=N1)
+    integ = Integrator(dt=dt, backend="numba")
+
+    def runs(t_end: float) -> tuple:
+        k = round(t_end / dt)
+        rec = Recording(every=k)
+        return (
+            lambda: simulate_multi(d2, fb, x0=x2, xh0=xh2, t_end=t_end, dt=dt, record_every=k),
+            lambda: simulate_multi(d1, N1, x0=x0, xh0=xh0, t_end=t_end, dt=dt, record_every=k),
+            lambda: simulate(arm, gains=gains, x0=x0, xhat0=xh0, T=t_end, integrator=integ, recording=rec),
+        )
+
+    long, short = runs(T), runs(T / 10)
+    for fn in long:
+        fn()  # compile (or load from numba's cache) before timing
+    # per step with the set-up (checks, matrices) removed: the difference of a run and its tenth
+    t2, t1, t0 = ((_cpu(a, reps) - _cpu(b, reps)) / (0.9 * steps) for a, b in zip(long, short, strict=True))
+    print(f"simulation CPU per step (runs of {steps} and {steps // 10} steps of dt = {dt:g} s, "
+          f"difference, medians of {reps}):")  # fmt: skip
+    print(f"  p = 2 two-mass drive (multi)       {1e9 * t2:8.1f} ns")
+    print(f"  p = 1 arm (multi)                  {1e9 * t1:8.1f} ns")
+    print(f"  p = 1 arm (existing kernel)        {1e9 * t0:8.1f} ns")
+    print(f"  ratios: p = 2 / p = 1 (multi) = {t2 / t1:.2f}, p = 1 multi / p = 1 kernel = {t1 / t0:.2f}")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=3, help="repeats, the median printed (default 3)")
+    parser.add_argument("--only", choices=("synthesis", "simulation"), default=None, help="one part only")
     args = parser.parse_args()
     reps = max(args.repeats, 1)
+    if args.only != "synthesis":
+        simulation_costs(reps)
+    if args.only == "simulation":
+        return 0
     print("synthesis CPU [s] / one solve of its margin LMI [s] = ratio (solves of the bisection)")
     for n in (4, 8):
         for p in (1, 2, 3):
