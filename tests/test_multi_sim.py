@@ -212,6 +212,16 @@ def test_issue22_item3_bad_input(drive):
         simulate_multi(replace(design, plant=bare), fb, x0=X0, xh0=XH0)
 
 
+def test_issue22_item3_unstable_feedback_stops_as_diverged(drive):
+    plant, design, _ = drive
+    N = np.array([[50.0, 0.0, 0.0, 0.0], [0.0, 0.0, 50.0, 0.0]])  # positive position feedback
+    assert np.max(np.linalg.eigvals(plant.A + plant.B @ N).real) > 0
+    r = simulate_multi(design, N, x0=X0, xh0=XH0, t_end=10.0)
+    assert not r.theorem2 and r.diverged_at is not None and r.diverged_at < 10.0
+    assert np.all(np.isfinite(r.x)) and r.t[-1] <= r.diverged_at
+    assert r.envelope_respected  # the observer error does not depend on u (proven, any N)
+
+
 def test_issue22_item3_coupled_step_refused_when_not_contracting():
     # a strongly coupled W (E B not diagonal, large dt): kappa >= 1 is refused with a remedy
     from frictobs.simulation.multi import _inclusion_constants

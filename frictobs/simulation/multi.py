@@ -72,16 +72,25 @@ from frictobs.controller.implicit import STUCK_BANDWIDTH, inclusion
 from frictobs.errors import InputError, ShapeError, StructureError
 
 __all__ = [
+    "DIVERGENCE",
     "ENVELOPE_FLOOR",
+    "MAX_RECORDS",
+    "MAX_SWEEPS",
     "ElementMetrics",
     "MultiSimResult",
     "coupling_factor",
+    "run_loop",
     "simulate_multi",
+    "solve_coupled",
     "step_matrices",
 ]
 
 #: The envelope check's absolute floor, relative to max(|e_0|, max |x_0|, max |xh_0|).
 ENVELOPE_FLOOR = 1e-12
+#: The run stops as diverged when a state exceeds this times max(|x_0|, |xh_0|, 1).
+DIVERGENCE = 1e6
+#: Recorded samples at most (``record_every`` must keep fewer).
+MAX_RECORDS = 10_000_000
 #: Gauss-Seidel sweeps at most per inclusion.
 MAX_SWEEPS = 200
 _EPS = float(np.finfo(float).eps)
@@ -165,13 +174,14 @@ def solve_coupled(fr, a, W, iwd, icr, kfac, f, v):
 def run_loop(
     G, GB, E, Wp, iwp, icrp, kp,
     Go, GBo, GLo, H, Kz, Wo, iwo, icro, ko,
-    C, N, fr, comp, theta, x, xh, fh, z, w, nsteps, h, stride, q, alpha_e0, beta, atol,
+    C, N, fr, comp, theta, x, xh, fh, z, w, nsteps, h, stride, q, alpha_e0, beta, atol, zmax,
     rt, rx, rxh, ru, rf, rfh, rz, stuck, stuck_time, stick_events, slip_events, stats,
 ):  # fmt: skip
     """Advance the loop ``nsteps`` steps in place (module docstring); records every ``stride``-th
     step. ``stuck`` (p booleans) is the plant's stick state, in and out; ``stats`` = [max sweeps
     plant, max sweeps observer, failures, envelope ratio (discrete), its time, envelope ratio
-    (continuous), its time]."""
+    (continuous), its time, divergence time (-1: none), records written]. A state beyond ``zmax``
+    (or not finite) stops the run as diverged."""
     n = x.shape[0]
     p = Wp.shape[0]
     m = C.shape[0]
@@ -185,8 +195,16 @@ def run_loop(
     ao = np.zeros(p)
     bound = alpha_e0
     ir = 0
+    stats[7] = -1.0
     for k in range(nsteps + 1):
         t = k * h
+        bad = False
+        for j in range(n):
+            if not (abs(x[j]) <= zmax and abs(xh[j]) <= zmax):
+                bad = True
+        if bad:
+            stats[7] = t
+            break
         # the controller: u = N xh + w (eq. 11 per element; module docstring)
         for i in range(p):
             if comp:
@@ -292,6 +310,7 @@ def run_loop(
         if ratio > stats[5]:
             stats[5] = ratio
             stats[6] = tn
+    stats[8] = ir
 
 
 _run_loop = run_loop
@@ -406,6 +425,9 @@ class MultiSimResult:
         "numba" or "python".
     C, E : arrays
         The plant's output and friction-velocity matrices (for :attr:`y` and :attr:`v`).
+    diverged_at : float or None
+        When a state left ``DIVERGENCE`` times the initial scale (the run stopped there) [s];
+        None: it did not. The metrics are then those of the run up to that time.
     """
 
     t: np.ndarray
@@ -438,6 +460,7 @@ class MultiSimResult:
     backend: str
     C: np.ndarray
     E: np.ndarray
+    diverged_at: float | None = None
 
     @property
     def y(self) -> np.ndarray:
@@ -459,7 +482,7 @@ class MultiSimResult:
         keys = ("final_position_error", "envelope_ratio", "envelope_ratio_continuous", "envelope_time",
                 "envelope_time_continuous", "envelope_floor", "alpha", "beta", "certified", "theorem2",
                 "compensation", "dt", "t_end", "kappa_plant", "kappa_observer", "max_sweeps_plant",
-                "max_sweeps_observer", "solver_failures", "backend")  # fmt: skip
+                "max_sweeps_observer", "solver_failures", "backend", "diverged_at")  # fmt: skip
         out: dict[str, Any] = {key: getattr(self, key) for key in keys}
         out["final_output"] = self.final_output.tolist()
         out["elements"] = [e.to_dict() for e in self.elements]
@@ -563,18 +586,24 @@ def simulate_multi(
     atol = ENVELOPE_FLOOR * max(e0, float(np.max(np.abs(x))), float(np.max(np.abs(xh))), 1e-300)
     q = 1.0 / math.sqrt(1.0 + 2.0 * beta * h)
     R = nsteps // record_every + 1
+    if R > MAX_RECORDS:
+        raise InputError(
+            f"record_every = {record_every} would record {R} samples (at most {MAX_RECORDS}); "
+            f"choose record_every >= {nsteps // MAX_RECORDS + 1}"
+        )
     rec = [np.zeros(R), np.zeros((R, n)), np.zeros((R, n))] + [np.zeros((R, p)) for _ in range(4)]
     stuck = E @ x == 0.0
     stuck_time = np.zeros(p)
     stick_events = np.zeros(p, dtype=np.int64)
     slip_events = np.zeros(p, dtype=np.int64)
-    stats = np.zeros(7)
+    stats = np.zeros(9)
+    zmax = DIVERGENCE * max(float(np.max(np.abs(x))), float(np.max(np.abs(xh))), 1.0)
     kfac = lambda kappa: kappa / (1.0 - kappa)  # noqa: E731
     run = _kernel(backend)
     run(
         G, GB, E, Wp, iwp, icrp, kfac(kp), Go, GBo, GLo, H, K, Wo, iwo, icro, kfac(ko),
         C, N, fr, compensation, theta, x, xh, fh, z, w, nsteps, h, record_every, q, alpha * e0, beta,
-        atol, *rec, stuck, stuck_time, stick_events, slip_events, stats,
+        atol, zmax, *rec, stuck, stuck_time, stick_events, slip_events, stats,
     )  # fmt: skip
     v_end = E @ x
     elements = tuple(
@@ -584,6 +613,7 @@ def simulate_multi(
         for i in range(p)
     )
     y = C @ x
+    rec = [a[: int(stats[8])] for a in rec]
     for a in rec:
         a.setflags(write=False)
     y.setflags(write=False)
@@ -596,4 +626,5 @@ def simulate_multi(
         compensation=compensation, dt=h, t_end=nsteps * h, kappa_plant=kp, kappa_observer=ko,
         max_sweeps_plant=int(stats[0]), max_sweeps_observer=int(stats[1]),
         solver_failures=int(stats[2]), backend=backend, C=C, E=E,
+        diverged_at=None if stats[7] < 0 else float(stats[7]),
     )  # fmt: skip
