@@ -77,7 +77,8 @@ def main() -> None:
 
     # 5. the figure
     path = out / "two_mass.png"
-    plot_multi(runs, outputs=("motor angle", "load angle"), elements=("motor", "load"), path=path)
+    plot_multi(runs, outputs=("motor angle", "load angle"), elements=("motor", "load"), t_max=4.0,
+               path=path)  # fmt: skip
     print(f"5. figure: {path}")
 
 

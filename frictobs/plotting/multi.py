@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from frictobs._validate import as_positive
 from frictobs.errors import InputError
 from frictobs.plotting.figures import new_figure, save_figure
 from frictobs.simulation.multi import MultiSimResult
@@ -31,6 +32,7 @@ def plot_multi(
     *,
     outputs: tuple[str, ...] | None = None,
     elements: tuple[str, ...] | None = None,
+    t_max: float | None = None,
     path: str | Path | None = None,
     title: str | None = None,
 ) -> Figure:
@@ -43,6 +45,8 @@ def plot_multi(
         Runs of the same plant (e.g. with and without compensation).
     outputs, elements : tuple of str, optional
         Names of the outputs and of the friction elements (legend labels).
+    t_max : float, optional
+        Show times up to this [s] (default: the whole run).
     path : str or Path, optional
         Write the figure there (.png, .pdf, .svg).
     title : str, optional
@@ -80,6 +84,8 @@ def plot_multi(
     ax_v.set_ylabel("velocity v = E x [rad/s]")
     ax_e.set_ylabel("observer error |x - x̂|")
     ax_e.set_xlabel("time t [s]")
+    if t_max is not None:
+        ax_e.set_xlim(left=0.0, right=as_positive("t_max", t_max))
     for ax in (ax_y, ax_a, ax_v, ax_e):
         ax.grid(True, which="both", linewidth=0.3)
         ax.legend(loc="upper right", fontsize="x-small")
