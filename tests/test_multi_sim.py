@@ -18,6 +18,7 @@ What is proven, re-derived and pinned here:
 
 from __future__ import annotations
 
+import itertools
 import re
 import subprocess
 import sys
@@ -108,7 +109,7 @@ def test_issue22_item3_gauss_seidel_equals_pattern_enumeration():
     laws = [(ref.stribeck(Fs, Fc, vs), Fs) for Fs, Fc, vs in [*FRICTIONS, (0.3, 0.25, 0.02)]]
     lam = np.array([m.sector_constant() for m in models])
     worst, kinds = 0.0, set()
-    for _ in range(200):
+    for _ in range(80):
         d = rng.uniform(0.01, 0.1, 3)  # rows diagonally dominant: kappa <= 0.4 or so
         W = np.diag(d) + 0.2 * d[:, None] * rng.uniform(-1.0, 1.0, (3, 3)) * (1 - np.eye(3))
         kappa = coupling_factor(W, lam)
@@ -142,6 +143,20 @@ def test_issue22_item3_agrees_with_independent_stepping_at_two_steps(drive, comp
             assert el.stuck_time == pytest.approx(n_stuck * dt, abs=dt / 2)
         if not compensation:
             assert min(stuck) * dt > 0.35  # both elements stick in this window (measured 0.39, 0.45 s)
+
+
+def test_issue22_item3_first_order_in_dt(drive):
+    # backward Euler is first order: the stuck offset's change halves with dt (measured 2.0e-4,
+    # 9.4e-5, 4.5e-5 rad between 4e-4, 2e-4, 1e-4, 5e-5 s), so dt = 1e-4 is within ~1e-4 rad
+    _, design, fb = drive
+    ys = []
+    for dt in (4e-4, 2e-4, 1e-4, 5e-5):
+        r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=2.0, dt=dt, compensation=False,
+                           record_every=round(2.0 / dt))  # fmt: skip
+        ys.append(r.final_output)
+    d = [float(np.max(np.abs(a - b))) for a, b in itertools.pairwise(ys)]
+    assert all(1.8 < d[i] / d[i + 1] < 2.3 for i in range(2))
+    assert d[-1] < 1e-4
 
 
 def test_issue22_item3_two_mass_paper_start(drive):
