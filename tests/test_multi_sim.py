@@ -145,6 +145,39 @@ def test_issue22_item3_agrees_with_independent_stepping_at_two_steps(drive, comp
             assert min(stuck) * dt > 0.35  # both elements stick in this window (measured 0.39, 0.45 s)
 
 
+def _coupled_stage():
+    """Two masses with a coupled inertia matrix (E B = M^-1 not diagonal): W's off-diagonal part
+    is of the order of its diagonal at every dt, kappa = 0.56."""
+    Mi = np.linalg.inv(np.array([[1.0, 0.45], [0.45, 0.8]]))
+    Kq = np.array([[2.0, -1.0], [-1.0, 2.0]])
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Mi @ Kq, -0.05 * Mi]])
+    B = np.vstack([np.zeros((2, 2)), Mi])
+    E = np.hstack([np.zeros((2, 2)), np.eye(2)])
+    C = np.hstack([np.eye(2), np.zeros((2, 2))])
+    fr = [(0.5, 0.3, 0.1), (0.4, 0.3, 0.05)]
+    models = tuple(FrictionModel.stribeck(Fs=a, Fc=b, vs=c) for a, b, c in fr)
+    lambdas = [-(a - b) / c for a, b, c in fr]  # eq. (6) with delta = 1
+    return MultiPlant(A=A, B=B, C=C, E=E, lambdas=lambdas, name="coupled stage", frictions=models), fr
+
+
+def test_issue22_item3_strongly_coupled_stage_against_independent_stepping():
+    plant, fr = _coupled_stage()
+    design = synthesize_multi(plant, decay_fraction=0.5)
+    fb = place_multi(plant, [-3.0, -4.0, -5.0, -6.0])
+    x0, xh0 = [0.8, 0.0, -0.6, 0.0], [0.75, 0.0, -0.55, 0.0]
+    for dt in (4e-4, 2e-4):
+        r = simulate_multi(design, fb, x0=x0, xh0=xh0, t_end=2.0, dt=dt, compensation=False, record_every=1)
+        assert 0.5 < r.kappa_plant < 1 and 0.5 < r.kappa_observer < 1  # measured 0.562
+        assert r.max_sweeps_plant > 10 and r.solver_failures == 0  # measured 24 sweeps
+        matrices = (plant.A, plant.B, plant.C, plant.E, design.L, design.K, fb.N)
+        xs, xhs, stuck = ref.simulate(*matrices, fr, x0, xh0, t_end=2.0, dt=dt, compensation=False)
+        assert np.max(np.abs(xs - r.x)) <= 1e-11 * np.max(np.abs(xs))
+        assert np.max(np.abs(xhs - r.xh)) <= 1e-11 * np.max(np.abs(xhs))
+        for el, n_stuck in zip(r.elements, stuck, strict=True):
+            assert el.stuck_time == pytest.approx(n_stuck * dt, abs=dt / 2)
+        assert min(stuck) * dt > 0.1 and r.envelope_respected  # both elements stick
+
+
 def test_issue22_item3_first_order_in_dt(drive):
     # backward Euler is first order: the stuck offset's change halves with dt (measured 2.0e-4,
     # 9.4e-5, 4.5e-5 rad between 4e-4, 2e-4, 1e-4, 5e-5 s), so dt = 1e-4 is within ~1e-4 rad
