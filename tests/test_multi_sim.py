@@ -251,6 +251,8 @@ def test_issue22_item3_bad_input(drive):
         simulate_multi(design, fb, x0=[0.0, 1.0], xh0=XH0)
     with pytest.raises(InputError, match="dt must be positive"):
         simulate_multi(design, fb, x0=X0, xh0=XH0, dt=-1e-4)
+    with pytest.raises(InputError, match="backend must be"):
+        simulate_multi(design, fb, x0=X0, xh0=XH0, backend="c")
     with pytest.raises(InputError, match="record_every"):
         simulate_multi(design, fb, x0=X0, xh0=XH0, record_every=0)
     bare = MultiPlant(A=plant.A, B=plant.B, C=plant.C, E=plant.E, lambdas=plant.lambdas)

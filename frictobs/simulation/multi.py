@@ -562,6 +562,8 @@ def simulate_multi(
         backend = "numba" if _have_numba() else "python"
     if backend not in ("numba", "python"):
         raise InputError(f"backend must be 'numba' or 'python', received {backend!r}")
+    if backend == "numba" and not _have_numba():  # pragma: no cover - numba is installed here
+        raise InputError("backend 'numba' needs numba installed; install it or use backend='python'")
     nsteps = round(T / h)
     if nsteps < 1 or nsteps > 10**9:
         raise InputError(f"t_end / dt = {T / h:.4g} steps; choose t_end and dt for 1 to 1e9 steps")
