@@ -34,8 +34,10 @@ diagonal structure of F makes the elements interact only through W's off-diagona
 kappa < 1 the inclusion has exactly one solution and the sweeps converge to it linearly; the
 sweeps stop when ``kappa / (1 - kappa)`` times the last change (a bound on the remaining error) is
 at the rounding level of f. kappa is computed before the run for both inclusions and a step with
-kappa >= 1 is refused (a smaller ``dt`` makes W nearly diagonal: its off-diagonal part is O(h^2)
-where E B is diagonal, O(h) otherwise). For p = 1, kappa = 0 and one sweep is exact.
+kappa >= 1 is refused. As h -> 0, W = h S + O(h^2) with S = E B (plant) or H B (observer), so
+kappa tends to ``max_i sum_{j != i} |S_ij| / S_ii``: a smaller dt helps where S is diagonal (the
+two-mass drive: kappa = O(h)), not where the elements share inertia (a coupled stage keeps kappa
+near that limit at every dt). For p = 1, kappa = 0 and one sweep is exact.
 
 **The envelope, proven for the scheme.** With ``V = e'Pe`` of a certified design (B'P = Theta H,
 ``PM + M'P + 2 beta P <= 0``) the error map is ``e = e+ - h (M e+ - B phi)`` with
@@ -138,9 +140,12 @@ def _inclusion_constants(W: np.ndarray, frictions: tuple, which: str) -> tuple[n
         )
     kappa = coupling_factor(W, lam.min(axis=1))
     if not kappa < 1.0:
+        limit = float(np.max((np.sum(np.abs(W), axis=1) - np.abs(d)) / d))  # ~ kappa as h -> 0
+        hope = "and may help" if limit < 1 else "so no dt helps"
         raise InputError(
             f"the {which}'s friction elements are coupled too strongly within one step (kappa = "
-            f"{kappa:.4g} >= 1, the Gauss-Seidel sweep is not proven to converge); choose a smaller dt"
+            f"{kappa:.4g} >= 1, the Gauss-Seidel sweep is not proven to converge); a smaller dt brings "
+            f"kappa towards about {limit:.4g} (module docs), {hope}"
         )
     return 1.0 / d, 1.0 / margin, kappa
 
