@@ -11,6 +11,7 @@ measurements and reference samples.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import shutil
@@ -426,10 +427,15 @@ def test_issue20_item3_default_design_triangle_and_scurve_at_5khz(capsys, tmp_pa
     design = tmp_path / "arm.json"
     code, out, err = run(capsys, "synthesize", "--lambda", "-2.572", "--no-knee", "--out", str(design))
     assert code == 0, err
-    for ref, T in (("triangle:0.1,0.2", "4"), ("scurve:0.5,0.5,2", "3")):
+    # (scheme, max-error ratio, stuck-time ceiling [s]): the implicit scheme's stuck observer ramps
+    # its compensation through a reversal at the rate theta, the ZOH one in a sample
+    cases = (("zoh", 0.2, 0.01), ("implicit", 0.3, 0.05))
+    for (ref, T), (scheme, ratio, stuck) in itertools.product(
+        (("triangle:0.1,0.2", "4"), ("scurve:0.5,0.5,2", "3")), cases
+    ):
         code, out, err = run(capsys, "simulate", "--design", str(design), "--rate", "5000", "--quantize",
                              "20000", "--reference", ref, "--T", T, "--compare", "--json", "--progress",
-                             "off")  # fmt: skip
+                             "off", "--scheme", scheme)  # fmt: skip
         assert code == 0, err
         data = json.loads(out)
         mine, none, vel = (
@@ -437,6 +443,6 @@ def test_issue20_item3_default_design_triangle_and_scurve_at_5khz(capsys, tmp_pa
             data["compared"]["tracking"],
             data["velocity_feedback_only"]["tracking"],
         )
-        assert mine["max_error"] < 0.2 * min(none["max_error"], vel["max_error"])
-        assert mine["rms_error"] < 0.1 * min(none["rms_error"], vel["rms_error"])
-        assert mine["stuck_time"] < 0.01 < min(none["stuck_time"], vel["stuck_time"])
+        assert mine["max_error"] < ratio * min(none["max_error"], vel["max_error"]), (ref, scheme)
+        assert mine["rms_error"] < 0.1 * min(none["rms_error"], vel["rms_error"]), (ref, scheme)
+        assert mine["stuck_time"] < stuck < min(none["stuck_time"], vel["stuck_time"]), (ref, scheme)
