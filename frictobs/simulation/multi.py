@@ -67,7 +67,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from frictobs._validate import as_positive, as_vector
+from frictobs._validate import as_count, as_positive, as_vector
 from frictobs.checks.multi import theorem2_multi
 from frictobs.controller.compensation import FR_FS, friction_rows, magnitude, magnitude_slope, stribeck_shape
 from frictobs.controller.implicit import STUCK_BANDWIDTH, inclusion
@@ -559,8 +559,7 @@ def simulate_multi(
     xh = as_vector("xh0", xh0, n).copy()
     T = as_positive("t_end", t_end)
     h = as_positive("dt", dt)
-    if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
-        raise InputError(f"record_every must be an integer >= 1, received {record_every!r}")
+    record_every = as_count("record_every", record_every)
     if not isinstance(compensation, bool):
         raise InputError(f"compensation must be True or False, received {compensation!r}")
     if backend is None:
