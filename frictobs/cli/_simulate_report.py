@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from frictobs.io.atomic import commit_outputs
+from frictobs.model.units import units_of
 from frictobs.simulation.text import num, nums
 
 __all__ = ["REMEDY_SCOPE", "json_report", "text_report", "write_outputs"]
@@ -38,14 +39,15 @@ def write_outputs(args: argparse.Namespace, result: Any, other: Any, velocity_on
 
 
 def _mode(s: Any) -> str:
+    y = units_of(s.units).position
     if s.rate is None:
         mode = "continuous time"
     else:
         mode = f"sampled at {num(s.rate)} Hz, {s.scheme} scheme ({s.substeps} plant steps/sample)"
     if s.quantum > 0:
-        mode += f", quantum {num(s.quantum)} rad"
+        mode += f", quantum {num(s.quantum)} {y}"
     if s.noise > 0:
-        mode += f", noise {num(s.noise)} rad (seed {s.seed})"
+        mode += f", noise {num(s.noise)} {y} (seed {s.seed})"
     return mode
 
 
@@ -77,17 +79,18 @@ def _run_name(r: Any) -> str:
 
 
 def _tracking_line(r: Any) -> str:
-    t = r.metrics.tracking
-    rev = "" if t.reversal_error is None else f", at reversals {num(t.reversal_error, '.3e')} rad"
+    t, u = r.metrics.tracking, units_of(r.setup.units)
+    rev = "" if t.reversal_error is None else f", at reversals {num(t.reversal_error, '.3e')} {u.position}"
     return (
         f"  compared     {_run_name(r)}: tracking error max / RMS {num(t.max_error, '.3e')} / "
-        f"{num(t.rms_error, '.3e')} rad{rev}, stuck {num(t.stuck_time)} s, "
-        f"peak torque {num(r.metrics.peak_torque)} N m"
+        f"{num(t.rms_error, '.3e')} {u.position}{rev}, stuck {num(t.stuck_time)} s, "
+        f"peak {u.force_noun} {num(r.metrics.peak_torque)} {u.force}"
     )
 
 
 def text_report(args: argparse.Namespace, result: Any, other: Any, velocity_only: Any = None) -> str:
     s, m = result.setup, result.metrics
+    u = units_of(s.units)
     lines = [
         f"frictobs simulate: {s.plant}, {_run_name(result)}",
         f"  set-up       {_duration(s)}, dt = {num(s.dt)} s, {_mode(s)}",
@@ -98,25 +101,25 @@ def text_report(args: argparse.Namespace, result: Any, other: Any, velocity_only
     if s.load_torque != 0.0 or s.load_state:
         how = (
             f"estimated by the observer's load state (u = N xh - d_hat + eq. 11), d_hat(T) = "
-            f"{num(result.xhat[-1, -1], '.6g')} N m"
+            f"{num(result.xhat[-1, -1], '.6g')} {u.force}"
             if s.load_state
             else "the controller does not estimate it"
         )
         lines.append(
-            f"  load         d = {num(s.load_torque)} N m, constant, through B "
+            f"  load         d = {num(s.load_torque)} {u.force}, constant, through B "
             f"(x' = A x + B (u + d) - B F(E x)); {how}"
         )
     if s.compensation and (s.compensation_gain != 1.0 or s.deadzone > 0):
         parts = [f"compensation gain c = {num(s.compensation_gain)}"] if s.compensation_gain != 1.0 else []
         if s.deadzone > 0:
-            parts.append(f"velocity dead-zone V = {num(s.deadzone)} rad/s")
+            parts.append(f"velocity dead-zone V = {num(s.deadzone)} {u.velocity}")
         lines.append(f"  remedies     {', '.join(parts)} ({REMEDY_SCOPE})")
     if s.record_every > 1:
         lines.append(
             f"  recording    one sample in {s.record_every} (recording budget, --max-samples); "
             "the metrics use every step"
         )
-    lines += ["  " + line for line in m.summary().splitlines()]
+    lines += ["  " + line for line in m.summary(units=u).splitlines()]
     if m.diverged:
         lines.append(
             f"  divergence   |[x; xh]|_inf left the bound {num(s.divergence_bound)} (1e6 times the initial "
@@ -132,8 +135,8 @@ def text_report(args: argparse.Namespace, result: Any, other: Any, velocity_only
         om = other.metrics
         lines.append(
             f"  compared     {'with' if other.setup.compensation else 'without'} compensation: "
-            f"steady-state error {num(om.steady_state_error, '.3e')} rad, peak / RMS torque "
-            f"{num(om.peak_torque)} / {num(om.rms_torque)} N m, "
+            f"steady-state error {num(om.steady_state_error, '.3e')} {u.position}, peak / RMS {u.force_noun} "
+            f"{num(om.peak_torque)} / {num(om.rms_torque)} {u.force}, "
             f"hunting {'YES' if om.hunting.hunting else 'no'}"
         )
     if m.envelope_not_checked:
@@ -152,11 +155,11 @@ def text_report(args: argparse.Namespace, result: Any, other: Any, velocity_only
 
 
 def json_report(args: argparse.Namespace, result: Any, other: Any, velocity_only: Any = None) -> dict:
-    from frictobs.simulation.metrics import METRIC_UNITS
+    from frictobs.simulation.metrics import metric_units
 
     s, m = result.setup, result.metrics
     out: dict[str, Any] = {"compensation": s.compensation, **m.to_dict(), "setup": s.to_dict()}
-    out["units"] = dict(METRIC_UNITS)
+    out["units"] = metric_units(s.units)
     out["certified"] = s.certified
     if s.uncertified:
         out["uncertified"] = s.uncertified

@@ -77,24 +77,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--velocity-unit",
-        choices=("rad/s", "rpm", "deg/s"),
-        default="rad/s",
-        help="unit of the velocity column (default rad/s)",
+        choices=("rad/s", "rpm", "deg/s", "m/s", "mm/s"),
+        default=None,
+        help="unit of the velocity column (default rad/s, or m/s with --units linear); m/s and mm/s "
+        "imply --units linear",
+    )
+    parser.add_argument(
+        "--units",
+        choices=("rotary", "linear"),
+        default=None,
+        help="the axis: rotary (default: rad/s, N m, N m s/rad, J [kg m^2]) or linear (m/s, N, N s/m, "
+        "M [kg]); the table, --json and the plant of --out are in them",
     )
     parser.add_argument(
         "--torque-scale",
         type=finite_float,
         metavar="S",
         default=1.0,
-        help="factor from the torque column to N m (e.g. 9.84e-5 for %% of 9.84 mN m; default 1)",
+        help="factor from the torque column to N m, or N for a linear axis (e.g. 9.84e-5 for %% of 9.84 "
+        "mN m; default 1)",
     )
     parser.add_argument(
         "--inertia",
         type=finite_float,
         metavar="J",
         default=None,
-        help="inertia J [kg m^2/rad] of the plant file of --out (required with --out; the paper's arm: "
-        "0.026)",
+        help="inertia J [kg m^2/rad] (a linear axis: mass M [kg]) of the plant file of --out (required "
+        "with --out; the paper's arm: 0.026)",
     )
     parser.add_argument(
         "--name", metavar="TEXT", default=None, help="name of the plant of --out (required with --out)"
@@ -128,8 +137,10 @@ def _pm(value: float, se: float, note: str = "") -> str:
 
 def format_fit(fit) -> str:
     """The readable summary of a :class:`frictobs.identification.FrictionFit`: a small table."""
-    from frictobs.identification import PARAMETERS, UNITS
+    from frictobs.identification import PARAMETERS
 
+    u = fit.unit
+    UNITS = u.friction_parameters()
     rows = [("parameter", "v > 0 (eq. 30)", "v < 0 (eq. 29)")]
     for p in PARAMETERS:
         cells = []
@@ -146,11 +157,11 @@ def format_fit(fit) -> str:
         rows.append((f"{p} [{UNITS[p]}]", *cells))
     rows.append(
         (
-            "lambda [N m s/rad]",
+            f"lambda [{u.viscous}]",
             *(_pm(b.sector_constant, b.sector_constant_se) for b in (fit.positive, fit.negative)),
         )
     )
-    rows.append(("RMS residual [N m]", f"{fit.positive.rms:.3g}", f"{fit.negative.rms:.3g}"))
+    rows.append((f"RMS residual [{u.force}]", f"{fit.positive.rms:.3g}", f"{fit.negative.rms:.3g}"))
     rows.append(("points", str(fit.positive.n), str(fit.negative.n)))
     widths = [max(len(r[i]) for r in rows) for i in range(3)]
     table = ["  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows]
@@ -168,7 +179,7 @@ def format_fit(fit) -> str:
     scales = [b.f_scale for b in (fit.positive, fit.negative)]
     if scales[0] is not None:
         head.append(
-            f"  robust loss inlier scale f_scale: {scales[0]:.3g} (v > 0), {scales[1]:.3g} (v < 0) N m"
+            f"  robust loss inlier scale f_scale: {scales[0]:.3g} (v > 0), {scales[1]:.3g} (v < 0) {u.force}"
         )
     if fit.identifiable:
         verdict = "  identified: every interval is narrower than its value"
@@ -187,10 +198,10 @@ def format_fit(fit) -> str:
         )
     tail = [
         f"  (+/- one standard error; {100 * fit.confidence:g} % confidence intervals in --json)",
-        f"  lambda = {fit.sector_constant:.5g} +/- {fit.sector_constant_se:.2g} N m s/rad "
+        f"  lambda = {fit.sector_constant:.5g} +/- {fit.sector_constant_se:.2g} {u.viscous} "
         f"({fit.active_side} branch; {ci})",
-        f"  plant of --out: Fv = {fit.viscous_in_A:.5g} N m s/rad in A, friction element lambda = "
-        f"{lam_p:.5g} +/- {se_p:.2g} N m s/rad",
+        f"  plant of --out: Fv = {fit.viscous_in_A:.5g} {u.viscous} in A, friction element lambda = "
+        f"{lam_p:.5g} +/- {se_p:.2g} {u.viscous}",
         verdict,
     ]
     if fit.model_choice is not None:
@@ -200,7 +211,7 @@ def format_fit(fit) -> str:
         tail.insert(
             -1,
             f"  OUTLIERS: {len(fit.outliers)} point(s) beyond 5 robust SD of the residuals; with --loss "
-            f"soft_l1 lambda = {r['lambda']:.5g} +/- {r['lambda_stderr']:.2g} N m s/rad: refit with it",
+            f"soft_l1 lambda = {r['lambda']:.5g} +/- {r['lambda_stderr']:.2g} {u.viscous}: refit with it",
         )
     return "\n".join(head + table + tail)
 
@@ -219,12 +230,12 @@ def _columns(text: str | None) -> tuple[str, str, str] | None:
 
 
 def _read(args: argparse.Namespace):
-    """(velocity [rad/s], torque [N m], source, run table or None) of DATA.csv."""
+    """(velocity [rad/s or m/s], torque [N m or N], source, run table or None) of DATA.csv."""
     from frictobs.identification import read_friction_csv
     from frictobs.identification.rawlog import read_log, run_means
 
     raw = args.raw or args.run_column is not None
-    plain = args.columns is None and args.velocity_unit == "rad/s" and args.torque_scale == 1.0
+    plain = args.columns is None and args.velocity_unit in ("rad/s", "m/s") and args.torque_scale == 1.0
     if plain and not raw:  # the per-point format of section V.A, with its checks
         data = read_friction_csv(args.data)
         return data.velocity, data.torque, data.source, None
@@ -241,6 +252,28 @@ def _read(args: argparse.Namespace):
     return table.velocity, table.torque, log.source, table
 
 
+def _units(args: argparse.Namespace) -> str:
+    """The axis's system of units from --units and --velocity-unit (m/s and mm/s imply linear);
+    sets the default velocity unit of the system. A rotary unit with --units linear (or the
+    reverse) is an InputError."""
+    from frictobs.errors import InputError
+    from frictobs.identification.rawlog import LINEAR_VELOCITY_UNITS
+
+    implied = None if args.velocity_unit is None else (
+        "linear" if args.velocity_unit in LINEAR_VELOCITY_UNITS else "rotary"
+    )  # fmt: skip
+    units = args.units or implied or "rotary"
+    if implied is not None and implied != units:
+        raise InputError(
+            f"--velocity-unit {args.velocity_unit} is a {implied} unit but --units is {units}: give a "
+            f"{units} velocity unit ({'m/s, mm/s' if units == 'linear' else 'rad/s, rpm, deg/s'}) or "
+            "drop --units"
+        )
+    if args.velocity_unit is None:
+        args.velocity_unit = "m/s" if units == "linear" else "rad/s"
+    return units
+
+
 def run(args: argparse.Namespace) -> int:
     from frictobs._validate import as_positive
     from frictobs.errors import InputError
@@ -248,6 +281,7 @@ def run(args: argparse.Namespace) -> int:
     from frictobs.io.atomic import write_text
 
     as_positive("--torque-scale", args.torque_scale)
+    units = _units(args)
     if args.out is not None and (args.inertia is None or args.name is None):
         missing = [f for f, v in (("--inertia J", args.inertia), ("--name TEXT", args.name)) if v is None]
         raise InputError(
@@ -258,7 +292,9 @@ def run(args: argparse.Namespace) -> int:
         as_positive("--inertia", args.inertia)
     velocity, torque, source, table = _read(args)
     delta = "free" if args.free_delta else ("auto" if args.delta is None else args.delta)
-    fit = fit_friction(velocity, torque, form=args.form, delta=delta, loss=args.loss, source=source)
+    fit = fit_friction(
+        velocity, torque, form=args.form, delta=delta, loss=args.loss, source=source, units=units
+    )
     written = []
     if args.out is not None:
         write_text(args.out, fit.plant_toml(inertia=args.inertia, name=args.name), what="plant file")

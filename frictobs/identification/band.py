@@ -45,6 +45,7 @@ from frictobs.identification.model import PARAMETERS, UNITS
 from frictobs.model.friction import FrictionModel, StribeckBranch, rho_exponential, sigma_rational
 from frictobs.model.paper import ARM_INERTIA
 from frictobs.model.plant import Plant, rotating_arm
+from frictobs.model.units import as_units_name, units_of
 
 __all__ = ["BranchBand", "FrictionBand", "band_from_fit"]
 
@@ -162,6 +163,9 @@ class FrictionBand:
         The viscous coefficient the plant keeps in A, min(Fv+, Fv-) of the nominal [N m s/rad].
     source : str
         The fit's data label.
+    units : {"rotary", "linear"}
+        The fit's system of units (its JSON's ``unit_system``, rotary without one): the plant
+        and every number of the band are in them (linear: m/s, N, N s/m, M [kg]).
     """
 
     positive: BranchBand
@@ -172,6 +176,7 @@ class FrictionBand:
     inertia: float
     viscous_in_A: float
     source: str = "fit"
+    units: str = "rotary"
 
     @property
     def branches(self) -> tuple[BranchBand, BranchBand]:
@@ -195,8 +200,9 @@ class FrictionBand:
         """The arm of eq. (27) with the nominal friction (``viscous_in_A`` in A, the rest in the
         element), as :meth:`FrictionFit.plant` builds it."""
         p = rotating_arm(inertia=self.inertia, friction=self.nominal, viscous_in_A=self.viscous_in_A)
+        what = "1-DOF rotating arm (eq. 27)" if self.units == "rotary" else "linear axis (eq. 27 with a mass)"
         return Plant(A=p.A, B=p.B, C=p.C, E=p.E, friction=p.friction,
-                     name=f"1-DOF rotating arm (eq. 27), friction band of the fit of {self.source}",
+                     name=f"{what}, friction band of the fit of {self.source}", units=self.units,
                      )  # fmt: skip
 
     def element(self, model: FrictionModel) -> FrictionModel:
@@ -274,7 +280,8 @@ class FrictionBand:
             "source": self.source,
             "positive": self.positive.to_dict(),
             "negative": self.negative.to_dict(),
-            "units": dict(UNITS),
+            "units": dict(UNITS) if self.units == "rotary" else units_of(self.units).friction_parameters(),
+            **({} if self.units == "rotary" else {"unit_system": self.units}),
         }
 
 
@@ -340,6 +347,8 @@ def band_from_fit(
     elif not 0 < as_finite("spread", spread) < 1:
         raise InputError(f"spread must be a relative half-width in (0, 1), e.g. 0.05; received {spread!r}")
     delta_free = fit.get("delta") == "free"
+    system = as_units_name(fit.get("unit_system", "rotary"), what="the fit's unit_system")
+    unit = units_of(system)
     branches = []
     for side in SIDES:
         d = fit[side]
@@ -354,7 +363,8 @@ def band_from_fit(
             intervals[p] = _interval(p, values[p], half)
         if intervals["vs"][0] <= 0:
             raise DataError(
-                f"the band of the {side} branch reaches vs = {intervals['vs'][0]:.3g} <= 0 rad/s: the fit "
+                f"the band of the {side} branch reaches vs = {intervals['vs'][0]:.3g} <= 0 {unit.velocity}: "
+                "the fit "
                 "does not bound the Stribeck velocity away from 0; lower the coverage or the spread"
             )
         for end in (0, 1):
@@ -362,7 +372,7 @@ def band_from_fit(
                 which = ("lo", "hi")[end]
                 raise DataError(
                     f"the band of the {side} branch has Fs {which} = {intervals['Fs'][end]:.4g} below "
-                    f"Fc {which} = {intervals['Fc'][end]:.4g} N m: the Stribeck drop is not "
+                    f"Fc {which} = {intervals['Fc'][end]:.4g} {unit.force}: the Stribeck drop is not "
                     "resolved at this coverage or spread; lower it"
                 )
         nominal = StribeckBranch(Fs=values["Fs"], Fc=values["Fc"], vs=values["vs"], delta=values["delta"],
@@ -388,4 +398,4 @@ def band_from_fit(
     return FrictionBand(positive=branches[0], negative=branches[1], rule=rule,
                         coverage=None if spread is not None else float(coverage),
                         spread=None if spread is None else float(spread), inertia=float(J),
-                        viscous_in_A=fv_A, source=str(fit.get("source", "fit")))  # fmt: skip
+                        viscous_in_A=fv_A, source=str(fit.get("source", "fit")), units=system)  # fmt: skip

@@ -60,6 +60,7 @@ from frictobs.identification.quality import NOISE_RATIO, assess, bound_warnings
 from frictobs.identification.results import BranchFit, FrictionFit
 from frictobs.identification.uncertainty import HUBER_C, branch_uncertainty, robust_sigma
 from frictobs.model.friction import stribeck_shape
+from frictobs.model.units import as_units_name, units_of
 
 __all__ = ["fit_friction"]
 
@@ -292,7 +293,7 @@ def _fit_branch(
 
 
 def _assess(
-    fp: BranchFit, fn: BranchFit, lam: float, lam_se: float, confidence: float, free_delta: bool
+    fp: BranchFit, fn: BranchFit, lam: float, lam_se: float, confidence: float, free_delta: bool, units: Any
 ) -> tuple[list[str], bool]:
     """The findings of :func:`.quality.assess` for the two branch fits."""
     from scipy.stats import norm
@@ -307,6 +308,7 @@ def _assess(
         t_quantiles=tuple(float(student_t.ppf(0.5 + 0.5 * confidence, b.dof)) for b in (fp, fn)),
         free_delta=free_delta,
         undetermined=bool(np.isinf(fp.covariance).any() or np.isinf(fn.covariance).any()),
+        units=units,
     )
 
 
@@ -321,6 +323,7 @@ def fit_friction(
     confidence: float = 0.95,
     max_delta: float = 10.0,
     source: str = "data",
+    units: str = "rotary",
 ) -> FrictionFit:
     """Fit the asymmetric Stribeck model of eq. (28)-(30) with viscous friction (eq. 31).
 
@@ -351,6 +354,10 @@ def fit_friction(
         Upper bound of a free delta.
     source : str
         Label of the data in reports and plant files.
+    units : {"rotary", "linear"}
+        The system of units of the data (:mod:`frictobs.model.units`): rotary (the units
+        above) or linear (velocity [m/s], force [N], viscous [N s/m]); the fit's text, JSON and
+        plant file name them.
 
     Returns
     -------
@@ -378,6 +385,8 @@ def fit_friction(
     """
     opts = dict(form=form, loss=loss, f_scale=f_scale, confidence=confidence, max_delta=max_delta)
     opts["source"] = source
+    opts["units"] = as_units_name(units, what="units")
+    unit = units_of(units)
     choice = None
     if delta == "auto":
         check_options(form, 1.0, loss, f_scale, confidence, max_delta)
@@ -414,9 +423,10 @@ def fit_friction(
         worst = found[0]
         extra.append(
             f"{len(found)} outlier(s) in the residuals (more than {OUTLIER_Z:g} robust SD; worst at "
-            f"v = {worst.velocity:.4g} rad/s, residual {worst.residual:.3g} N m = {worst.z:.3g} SD): "
+            f"v = {worst.velocity:.4g} {unit.velocity}, residual {worst.residual:.3g} {unit.force} = "
+            f"{worst.z:.3g} SD): "
             f"with `loss` = soft_l1 lambda = {refit['lambda']:.4g} +/- {refit['lambda_stderr']:.2g} "
-            f"(this fit: {fit.sector_constant:.4g} +/- {fit.sector_constant_se:.2g}) N m s/rad; "
+            f"(this fit: {fit.sector_constant:.4g} +/- {fit.sector_constant_se:.2g}) {unit.viscous}; "
             "refit with `loss` = soft_l1 (or remove the outlying points) rather than measuring more"
         )
     if choice is not None and choice.rejected:
@@ -427,7 +437,7 @@ def fit_friction(
         if not (hi < 0 or lo > 0):
             identifiable = False
             after.append(
-                f"lambda's interval with the model choice of delta, [{lo:.4g}, {hi:.4g}] N m s/rad, "
+                f"lambda's interval with the model choice of delta, [{lo:.4g}, {hi:.4g}] {unit.viscous}, "
                 "includes 0: the data do not determine lambda unless delta is known (fix `delta` if it "
                 "is, or measure more speeds around vs)"
             )
@@ -450,6 +460,7 @@ def _fit_once(
     confidence: float,
     max_delta: float,
     source: str,
+    units: str = "rotary",
 ) -> FrictionFit:
     """One fit of eq. (31) with delta fixed or free (no model choice, no outlier check)."""
     free_delta, d = check_options(form, delta, loss, f_scale, confidence, max_delta)
@@ -461,7 +472,9 @@ def _fit_once(
     fp, fn = [_fit_branch(side, *data[side], **options) for side in ("positive", "negative")]
     act = fp if fp.sector_constant <= fn.sector_constant else fn
     lam = min(fp.sector_constant, fn.sector_constant)
-    findings, identifiable = _assess(fp, fn, lam, act.sector_constant_se, confidence, free_delta)
+    findings, identifiable = _assess(
+        fp, fn, lam, act.sector_constant_se, confidence, free_delta, units_of(units)
+    )
     v.setflags(write=False)
     t.setflags(write=False)
     return FrictionFit(
@@ -477,6 +490,7 @@ def _fit_once(
         torque=t,
         n_zero_dropped=n_zero,
         source=source,
+        units=units,
         warnings=tuple(warnings + findings),
         identifiable=identifiable,
     )

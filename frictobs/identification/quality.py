@@ -24,8 +24,9 @@ import math
 
 import numpy as np
 
-from frictobs.identification.model import INTERNAL, UNITS
+from frictobs.identification.model import INTERNAL
 from frictobs.identification.results import BranchFit
+from frictobs.model.units import ROTARY, Units
 
 __all__ = ["NOISE_RATIO", "assess", "bound_warnings"]
 
@@ -33,29 +34,30 @@ __all__ = ["NOISE_RATIO", "assess", "bound_warnings"]
 NOISE_RATIO = 0.5
 
 
-def _branch_findings(b: BranchFit, t_quantile: float, free_delta: bool) -> list[str]:
+def _branch_findings(b: BranchFit, t_quantile: float, free_delta: bool, units: Units = ROTARY) -> list[str]:
     """At most two lines for a branch: noise against signal, and what is not identified.
 
     Parameters with an infinite standard error were already reported by the fit (they load on
     a null direction of the Jacobian) and are not repeated here.
     """
     label = f"{b.side} velocities"
+    F, names_units = units.force, units.friction_parameters()
     found = []
     if b.signal > 0 and b.sigma > NOISE_RATIO * b.signal:
         found.append(
-            f"{label}: residual scale {b.sigma:.3g} N m is {100 * b.sigma / b.signal:.0f} % of the RMS "
-            f"torque {b.signal:.3g} N m: the model explains little of these data (noise comparable "
-            "to the friction)"
+            f"{label}: residual scale {b.sigma:.3g} {F} is {100 * b.sigma / b.signal:.0f} % of the RMS "
+            f"{units.force_noun} {b.signal:.3g} {F}: the model explains little of these data (noise "
+            "comparable to the friction)"
         )
     vague = []
     drop, drop_se = b.drop
     if drop > 0 and math.isfinite(drop_se) and not drop > t_quantile * drop_se:
-        vague.append(f"the Stribeck drop Fs - Fc = {drop:.3g} +/- {drop_se:.2g} N m (interval includes 0)")
+        vague.append(f"the Stribeck drop Fs - Fc = {drop:.3g} +/- {drop_se:.2g} {F} (interval includes 0)")
     names = ("Fs", "Fc", "vs", "delta") if free_delta else ("Fs", "Fc", "vs")
     for p in names:
         se, v = b.stderr[p], b.value(p)
         if math.isfinite(se) and t_quantile * se > abs(v):
-            vague.append(f"{p} = {v:.3g} +/- {se:.2g} {UNITS[p]}")
+            vague.append(f"{p} = {v:.3g} +/- {se:.2g} {names_units[p]}")
     if vague:
         found.append(
             f"{label}: not identified (confidence interval wider than the value): {'; '.join(vague)}"
@@ -73,6 +75,7 @@ def assess(
     t_quantiles: tuple[float, float],
     free_delta: bool,
     undetermined: bool,
+    units: Units = ROTARY,
 ) -> tuple[list[str], bool]:
     """Identifiability findings of a fit, and whether it is identifiable.
 
@@ -90,6 +93,8 @@ def assess(
         Whether delta was estimated (then its interval is judged too).
     undetermined : bool
         Whether a branch already has parameters on a null direction of its Jacobian.
+    units : Units
+        The units the findings name (:mod:`frictobs.model.units`; default rotary).
 
     Returns
     -------
@@ -98,11 +103,11 @@ def assess(
     """
     found = []
     for b, tq in zip((positive, negative), t_quantiles, strict=True):
-        found += _branch_findings(b, tq, free_delta)
+        found += _branch_findings(b, tq, free_delta, units)
     half = z_quantile * lam_se
     if not math.isfinite(lam_se) or half > abs(lam):
         found.append(
-            f"lambda = {lam:.4g} +/- {lam_se:.2g} N m s/rad is not identified by these data: its "
+            f"lambda = {lam:.4g} +/- {lam_se:.2g} {units.viscous} is not identified by these data: its "
             f"interval [{lam - half:.3g}, {lam + half:.3g}] is wider than the value; do not design "
             "with it (measure more points, with less noise, at speeds around and below vs)"
         )

@@ -33,7 +33,8 @@ wander last many samples). This module turns a log into one point per run:
   named); it stays in the mean, and the fit's residual check (:mod:`.outliers`) says whether
   the run mean it spoils is an outlier of the fit.
 
-Units: ``velocity_unit`` is one of :data:`VELOCITY_UNITS` (converted to rad/s);
+Units: ``velocity_unit`` is one of :data:`VELOCITY_UNITS` (converted to rad/s, or to m/s for
+the linear units m/s and mm/s of :data:`LINEAR_VELOCITY_UNITS`);
 ``torque_scale`` multiplies the torque column to give N m (``9.84e-3 / 100`` for % of a
 9.84 mN m nominal torque).
 """
@@ -56,6 +57,7 @@ from frictobs.identification.uncertainty import MAD_TO_SIGMA
 
 __all__ = [
     "BATCHES",
+    "LINEAR_VELOCITY_UNITS",
     "SAMPLE_OUTLIER_Z",
     "STANDSTILL_SAMPLES",
     "VELOCITY_UNITS",
@@ -68,8 +70,12 @@ __all__ = [
     "velocity_quantum",
 ]
 
-#: Velocity units a log may use, with their factor to rad/s.
-VELOCITY_UNITS = {"rad/s": 1.0, "rpm": 2.0 * math.pi / 60.0, "deg/s": math.pi / 180.0}
+#: Velocity units a log may use, with their factor to rad/s (rotary) or m/s (linear).
+VELOCITY_UNITS = {
+    "rad/s": 1.0, "rpm": 2.0 * math.pi / 60.0, "deg/s": math.pi / 180.0, "m/s": 1.0, "mm/s": 1e-3,
+}  # fmt: skip
+#: The velocity units of a linear axis (the others are rotary).
+LINEAR_VELOCITY_UNITS = frozenset({"m/s", "mm/s"})
 #: Batches of the batch-means standard error of a run's mean torque.
 BATCHES = 10
 #: Consecutive zero-velocity rows that make a standstill (excluded) rather than a slow sample.
@@ -147,7 +153,7 @@ def read_log(
         present, ``velocity``, ``torque``. Names are matched ignoring case and blanks.
     run_column : str, optional
         Header name of a run-id column (any text); rows with one id form one run.
-    velocity_unit : {"rad/s", "rpm", "deg/s"}
+    velocity_unit : {"rad/s", "rpm", "deg/s", "m/s", "mm/s"}
         Unit of the velocity column.
     torque_scale : float
         Factor from the torque column to N m (e.g. ``9.84e-3 / 100`` for % of 9.84 mN m).

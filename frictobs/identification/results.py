@@ -18,6 +18,7 @@ from frictobs.identification.uncertainty import quad
 from frictobs.model.friction import FrictionModel, StribeckBranch
 from frictobs.model.paper import ARM_INERTIA
 from frictobs.model.plant import Plant, rotating_arm
+from frictobs.model.units import Units, units_of
 
 if TYPE_CHECKING:  # pragma: no cover
     pass
@@ -171,6 +172,9 @@ class FrictionFit:
     robust_refit : dict or None
         When there are outliers: lambda [N m s/rad], its standard error and Fs, Fc per branch
         [N m] of the same model refitted with ``loss="soft_l1"``.
+    units : {"rotary", "linear"}
+        The system of units of the data (:mod:`frictobs.model.units`); the bracketed units
+        above are the rotary ones (linear: m/s, N, N s/m).
     """
 
     positive: BranchFit
@@ -190,6 +194,12 @@ class FrictionFit:
     model_choice: Any = None
     outliers: tuple = ()
     robust_refit: Mapping[str, Any] | None = None
+    units: str = "rotary"
+
+    @property
+    def unit(self) -> Units:
+        """The unit strings of the fit's quantities."""
+        return units_of(self.units)
 
     @property
     def _source_name(self) -> str:
@@ -249,42 +259,45 @@ class FrictionFit:
         return self.sector_constant - h, self.sector_constant + h
 
     def plant(self, *, inertia: float = ARM_INERTIA, name: str | None = None) -> Plant:
-        """The arm of eq. (27) with this friction (min(Fv+, Fv-) in A, the rest in g+/g-).
+        """The arm of eq. (27) with this friction (min(Fv+, Fv-) in A, the rest in g+/g-), in
+        the fit's units (a linear axis: the same equations with a mass M [kg]).
 
         Parameters
         ----------
         inertia : float
-            J [kg m^2/rad]; default the paper's 0.026.
+            J [kg m^2/rad] (linear: M [kg]); default the paper's 0.026.
         name : str, optional
             Name of the plant; default "1-DOF rotating arm (eq. 27), friction fitted ...".
         """
         p = rotating_arm(inertia=inertia, friction=self.model)
+        what = "1-DOF rotating arm (eq. 27)" if self.units == "rotary" else "linear axis (eq. 27 with a mass)"
         return Plant(
             A=p.A,
             B=p.B,
             C=p.C,
             E=p.E,
             friction=p.friction,
-            name=name
-            if name is not None
-            else f"1-DOF rotating arm (eq. 27), friction fitted by eq. 31 from {self._source_name}",
+            name=name if name is not None else f"{what}, friction fitted by eq. 31 from {self._source_name}",
+            units=self.units,
         )
 
     def plant_toml(self, *, inertia: float = ARM_INERTIA, name: str | None = None) -> str:
         """:meth:`plant` as a plant file (``frictobs synthesize --plant``), with a comment header."""
         lam, se = self.sector_constant, self.sector_constant_se
         lam_p, se_p = self.plant_sector_constant
+        u = self.unit
+        mass = f"J = {inertia} kg m^2/rad" if self.units == "rotary" else f"M = {inertia} {u.inertia}"
         head = (
             f"# Friction fitted by frictobs fit (eq. 31) from {self._source_name}: "
-            f"form {self.form}, loss {self.loss}, J = {inertia} kg m^2/rad.\n"
-            f"# lambda of the full friction = {lam:.6g} +/- {se:.2g} N m s/rad; "
+            f"form {self.form}, loss {self.loss}, {mass}.\n"
+            f"# lambda of the full friction = {lam:.6g} +/- {se:.2g} {u.viscous}; "
             f"of the friction element below (min Fv in A) = {lam_p:.6g} +/- {se_p:.2g}.\n"
         )
         if not self.identifiable:
             head += "# WARNING: the data do not identify this model (see frictobs fit's warnings).\n"
         if self.model_choice is not None:
             lo, hi = self.sector_constant_ci()
-            head += f"# lambda with the model choice of delta: [{lo:.6g}, {hi:.6g}] N m s/rad.\n"
+            head += f"# lambda with the model choice of delta: [{lo:.6g}, {hi:.6g}] {u.viscous}.\n"
         return head + self.plant(inertia=inertia, name=name).to_toml()
 
     def predict(self, velocity: Any) -> np.ndarray:
@@ -318,7 +331,8 @@ class FrictionFit:
             "viscous_in_A": self.viscous_in_A,
             "lambda_plant": lam_p,
             "lambda_plant_stderr": se_p,
-            "units": dict(UNITS),
+            "units": dict(UNITS) if self.units == "rotary" else self.unit.friction_parameters(),
+            **({} if self.units == "rotary" else {"unit_system": self.units}),
             "identifiable": self.identifiable,
             "warnings": list(self.warnings),
             "lambda_ci_model": list(self.sector_constant_ci(model_choice=False)),

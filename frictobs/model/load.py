@@ -65,7 +65,8 @@ def augment_load(plant: Plant) -> Plant:
     C = np.hstack([p.C, np.zeros((m, 1))])
     E = np.hstack([p.E, np.zeros((1, 1))])
     return Plant(A=A, B=B, C=C, E=E, friction=p.friction, name=f"{p.name} with a load state",
-                 max_torque=p.max_torque, load_torque=p.load_torque, load_state=True)  # fmt: skip
+                 max_torque=p.max_torque, load_torque=p.load_torque, load_state=True,
+                 units=p.units)  # fmt: skip
 
 
 def load_obstruction(plant: Plant) -> str:

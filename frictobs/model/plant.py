@@ -23,6 +23,7 @@ from frictobs.controller.saturation import NO_LIMIT, torque_limits
 from frictobs.errors import FrictobsError, InputError, PlantFileError, ShapeError, StructureError
 from frictobs.model.friction import FrictionModel, StribeckBranch
 from frictobs.model.paper import ARM_INERTIA, TABLE_I
+from frictobs.model.units import Units, as_units_name, units_of
 
 __all__ = [
     "ARM_INERTIA",
@@ -74,6 +75,12 @@ class Plant:
         not), so controllability is asked of (A0, B0); (C, A) must be observable. No observer of
         Theorem 1 exists for it (:func:`frictobs.model.load.load_obstruction`): synthesis refuses
         it; it can be verified and simulated.
+    units : str
+        The system of units its numbers are in (:mod:`frictobs.model.units`): ``"rotary"``
+        (default: y [rad], v [rad/s], u [N m], viscous [N m s/rad], J [kg m^2]) or ``"linear"``
+        (y [m], v [m/s], u [N], viscous [N s/m], M [kg]). Every printed number, file and figure
+        names its quantities in them; the maths is the same. The bracketed units above are the
+        rotary ones.
     """
 
     A: np.ndarray
@@ -85,6 +92,7 @@ class Plant:
     max_torque: tuple[float, float] | None = None
     load_torque: float = 0.0
     load_state: bool = False
+    units: str = "rotary"
 
     def __post_init__(self) -> None:
         A = as_matrix("A", self.A, (None, None))
@@ -101,18 +109,20 @@ class Plant:
             raise InputError(f"friction must be a FrictionModel, received {self.friction!r}")
         if not isinstance(self.name, str):
             raise InputError(f"the plant's name must be a string, received {self.name!r}")
+        as_units_name(self.units, what=f"units of {self.name!r}")
+        u = units_of(self.units)
         for name, value in (("A", A), ("B", B), ("C", C), ("E", E)):
             check_magnitude(name, value, action="design with", remedy="change the units")
-        object.__setattr__(self, "load_torque", _load_torque(self.load_torque, self.name))
+        object.__setattr__(self, "load_torque", _load_torque(self.load_torque, self.name, u))
         limits = torque_limits(self.max_torque, name="max_torque")
         object.__setattr__(self, "max_torque", limits)
         if limits is not None and self.friction is not None:
             fs = max(self.friction.static_limits)
             if min(-limits[0], limits[1]) <= fs:
                 raise InputError(
-                    f"`max_torque` = [{limits[0]:g}, {limits[1]:g}] N m of {self.name!r} does not exceed the "
-                    f"compensation's largest torque at rest, max(Fs+, Fs-) = {fs:g} N m: the drive could "
-                    "not even cancel the static friction; give a larger limit"
+                    f"`max_torque` = [{limits[0]:g}, {limits[1]:g}] {u.force} of {self.name!r} does not "
+                    f"exceed the compensation's largest {u.force_noun} at rest, max(Fs+, Fs-) = {fs:g} "
+                    f"{u.force}: the drive could not even cancel the static friction; give a larger limit"
                 )
         if not np.any(B):
             raise StructureError(f"B of {self.name!r} is zero: the input acts on no state")
@@ -157,6 +167,11 @@ class Plant:
         return self.C.shape[0]
 
     @property
+    def unit(self) -> Units:
+        """The unit strings of this plant's quantities (:class:`~frictobs.model.units.Units`)."""
+        return units_of(self.units)
+
+    @property
     def sector_constant(self) -> float:
         """lambda of the friction element (eq. 5, closed form) [N m s/rad]."""
         if self.friction is None:
@@ -180,6 +195,8 @@ class Plant:
             out["load_torque"] = self.load_torque
         if self.load_state:
             out["load_state"] = True
+        if self.units != "rotary":
+            out["units"] = self.units
         return out
 
     @property
@@ -190,6 +207,10 @@ class Plant:
     def with_max_torque(self, max_torque: Any) -> Plant:
         """The same plant with another torque limit (``U``, ``(lo, hi)`` or None)."""
         return replace(self, max_torque=max_torque)
+
+    def with_units(self, units: str) -> Plant:
+        """The same plant with its numbers named in another system of units (see ``units``)."""
+        return replace(self, units=units)
 
     def with_load_torque(self, load_torque: float) -> Plant:
         """The same plant with another constant load torque d [N m] (see ``load_torque``)."""
@@ -218,7 +239,8 @@ class Plant:
         for key in ("A", "B", "C", "E"):
             _check_numeric(data[key], f"{source}: {key}")
         try:
-            load = _load_torque(data.get("load_torque", 0.0), name)
+            units = as_units_name(data.get("units", "rotary"), what="units")
+            load = _load_torque(data.get("load_torque", 0.0), name, units_of(units))
         except InputError as exc:
             raise PlantFileError(f"{source}: {exc}") from None
         if not isinstance(data.get("load_state", False), bool):
@@ -228,7 +250,7 @@ class Plant:
         try:
             return cls(A=data["A"], B=data["B"], C=data["C"], E=data["E"], friction=friction, name=name,
                        max_torque=data.get("max_torque"), load_torque=load,
-                       load_state=data.get("load_state", False))  # fmt: skip
+                       load_state=data.get("load_state", False), units=units)  # fmt: skip
         except FrictobsError as exc:
             raise type(exc)(f"{source}: {exc}") from None
 
@@ -238,7 +260,9 @@ class Plant:
 
 
 #: The keys of a plant file's top level.
-_PLANT_KEYS = frozenset({"A", "B", "C", "E", "friction", "name", "max_torque", "load_torque", "load_state"})
+_PLANT_KEYS = frozenset(
+    {"A", "B", "C", "E", "friction", "name", "max_torque", "load_torque", "load_state", "units"}
+)
 
 
 def _check_load_state(A: np.ndarray, B: np.ndarray, C: np.ndarray, E: np.ndarray, name: str) -> None:
@@ -256,9 +280,9 @@ def _check_load_state(A: np.ndarray, B: np.ndarray, C: np.ndarray, E: np.ndarray
         )
 
 
-def _load_torque(value: Any, name: str) -> float:
-    """``load_torque`` as a finite float [N m]; anything else is an :class:`InputError`."""
-    return as_finite(f"`load_torque` [N m] of {name!r}", value)
+def _load_torque(value: Any, name: str, units: Units) -> float:
+    """``load_torque`` as a finite float [N m or N]; anything else is an :class:`InputError`."""
+    return as_finite(f"`load_torque` [{units.force}] of {name!r}", value)
 
 
 def _check_numeric(value: Any, where: str) -> None:

@@ -88,4 +88,5 @@ def plot_band_bounds(
 def _with_friction(plant: Any, friction: Any) -> Any:
     from frictobs.model.plant import Plant
 
-    return Plant(A=plant.A, B=plant.B, C=plant.C, E=plant.E, friction=friction, name=plant.name)
+    return Plant(A=plant.A, B=plant.B, C=plant.C, E=plant.E, friction=friction, name=plant.name,
+                 units=getattr(plant, "units", "rotary"))  # fmt: skip

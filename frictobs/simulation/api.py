@@ -103,7 +103,7 @@ def _setup(
         max_steps=i.max_steps, divergence_bound=p.watch.zmax, envelope_caveat=p.env_caveat,
         certified=certified, certificate_failures=tuple(failures), scheme=s.scheme if s.sampled else None,
         reference=None if p.reference is None else p.reference.to_dict(), feedback=p.feedback,
-        load_torque=plant.load_torque, load_state=model.load_state,
+        load_torque=plant.load_torque, load_state=model.load_state, units=plant.units,
     )  # fmt: skip
 
 
@@ -148,9 +148,11 @@ def _reference(reference: Any) -> Reference | None:
     return None if reference is None else Reference.parse(reference)
 
 
-def _options(sampling: Any, integrator: Any, compensation: Any, window: Any) -> dict[str, Any]:
+def _options(
+    sampling: Any, integrator: Any, compensation: Any, window: Any, *, units: str = "rotary"
+) -> dict[str, Any]:
     return {
-        "sampling": _option("sampling", sampling, Sampling),
+        "sampling": _option("sampling", sampling, Sampling).for_units(units),
         "integrator": _option("integrator", integrator, Integrator),
         "compensation": Compensation.of(compensation),
         "window": _option("window", window, Window),
@@ -236,7 +238,8 @@ def simulate(
     z0 = initial_state(plant, x0, xhat0, reference=ref)
     env = None if envelope is None else _option("envelope", envelope, Envelope)
     return _single(
-        plant, gains, model=model, z0=z0, T=T, options=_options(sampling, integrator, compensation, window),
+        plant, gains, model=model, z0=z0, T=T,
+        options=_options(sampling, integrator, compensation, window, units=plant.units),
         recording=_option("recording", recording, Recording), envelope=env, progress=progress,
         reference=ref, feedback=feedback,
     )  # fmt: skip
@@ -310,7 +313,7 @@ def simulate_design(
     ref = _reference(reference)
     return _single(
         sim, gains, model=model, z0=initial_state(model, x0, xhat0, reference=ref), T=T,
-        options=_options(sampling, integrator, compensation, window),
+        options=_options(sampling, integrator, compensation, window, units=sim.units),
         recording=_option("recording", recording, Recording), envelope=env, progress=progress,
         certified=passed, failures=failures, caveats=() if passed else ["the design failed its re-check"],
         reference=ref, feedback=feedback,

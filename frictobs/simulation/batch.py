@@ -126,7 +126,7 @@ def simulate_batch(
     plant = as_plant("plant", plant)
     B, cols = _columns(frictions, plants, compensators, seeds)
     model = plant if model is None else model
-    options = _options(sampling, integrator, compensation, window)
+    options = _options(sampling, integrator, compensation, window, units=plant.units)
     env = None if envelope is None else _option("envelope", envelope, Envelope)
     members = []
     for i in range(B):

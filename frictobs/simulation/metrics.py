@@ -9,9 +9,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from frictobs.model.units import ROTARY, Units, units_of
 from frictobs.simulation.text import num
 
-__all__ = ["METRIC_UNITS", "Hunting", "SimulationMetrics", "TrackingMetrics"]
+__all__ = ["METRIC_UNITS", "Hunting", "SimulationMetrics", "TrackingMetrics", "metric_units"]
 
 #: Units of the metrics (the arm's: y in rad, v in rad/s, u in N m).
 METRIC_UNITS = {
@@ -26,6 +27,14 @@ METRIC_UNITS = {
     "tracking.reversal_error": "rad", "tracking.reversal_window": "s", "tracking.stuck_time": "s",
     "tracking.moving_time": "s",
 }  # fmt: skip
+
+
+def metric_units(units: Units | str | None = None) -> dict[str, str]:
+    """:data:`METRIC_UNITS` in the plant's system of units (:mod:`frictobs.model.units`):
+    positions in m, velocities in m/s and torques in N for a linear axis."""
+    u = units_of(units)
+    swap = {ROTARY.position: u.position, ROTARY.velocity: u.velocity, ROTARY.force: u.force}
+    return {k: swap.get(v, v) for k, v in METRIC_UNITS.items()}
 
 
 @dataclass(frozen=True)
@@ -67,17 +76,18 @@ class TrackingMetrics:
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
-    def lines(self) -> list[str]:
-        """Readable lines (simulated figures)."""
+    def lines(self, *, units: Units = ROTARY) -> list[str]:
+        """Readable lines (simulated figures), positions in ``units``."""
+        y = units.position
         rev = (
             "no velocity reversal"
             if self.reversal_error is None
-            else f"{num(self.reversal_error, '.3e')} rad (max |e| within {num(self.reversal_window)} s after "
+            else f"{num(self.reversal_error, '.3e')} {y} (max |e| within {num(self.reversal_window)} s after "
             f"each of {self.reversals} reversals of v_r)"
         )
         return [
             f"tracking {self.reference} (simulated):",
-            f"  error max / RMS           {num(self.max_error, '.3e')} / {num(self.rms_error, '.3e')} rad",
+            f"  error max / RMS           {num(self.max_error, '.3e')} / {num(self.rms_error, '.3e')} {y}",
             f"  error at reversals        {rev}",
             f"  stuck while v_r != 0      {num(self.stuck_time)} s of {num(self.moving_time)} s",
         ]
@@ -130,20 +140,22 @@ class Hunting:
     torque_amplitude: float
     velocity_estimate_amplitude: float
 
-    def summary(self, window: float) -> str:
-        """One line."""
+    def summary(self, window: float, *, units: Units = ROTARY) -> str:
+        """One line (in ``units``)."""
+        u = units
         head = "YES" if self.hunting else "no"
         freq = "" if self.frequency is None else f" ({num(self.frequency)} Hz)"
         text = (
             f"{head}: torque reverses sign {self.torque_reversals} times in the last {num(window)} s{freq}, "
-            f"+-{num(self.torque_amplitude)} N m; v_hat +-{num(self.velocity_estimate_amplitude)} rad/s"
+            f"+-{num(self.torque_amplitude)} {u.force}; v_hat +-{num(self.velocity_estimate_amplitude)} "
+            f"{u.velocity}"
         )
         if self.encoder_flips is not None:
             text += (
                 f"; encoder count changes {self.encoder_flips} times over {self.counts_visited} counts "
                 f"(+-{num(self.amplitude_counts)} count)"
             )
-        return text + f"; position +-{num(self.amplitude)} rad"
+        return text + f"; position +-{num(self.amplitude)} {u.position}"
 
 
 @dataclass(frozen=True)
@@ -264,8 +276,10 @@ class SimulationMetrics:
         """Plain-JSON dictionary (units in :data:`METRIC_UNITS`; ``hunting`` nested)."""
         return asdict(self)
 
-    def summary(self) -> str:
-        """A few human-readable lines, every number of bounded width."""
+    def summary(self, *, units: Units | str | None = None) -> str:
+        """A few human-readable lines, every number of bounded width, in the plant's ``units``
+        (:mod:`frictobs.model.units`; default rotary: rad, rad/s, N m)."""
+        u = units_of(units)
         if self.diverged:
             return (
                 f"DIVERGED at t = {num(self.diverged_at)} s: the state left the divergence bound; "
@@ -274,30 +288,30 @@ class SimulationMetrics:
         rest = (
             f"yes, stuck since t = {num(self.rest_time)} s"
             if self.at_rest
-            else f"no, sliding at T with velocity {num(self.final_velocity, '+.3e')} rad/s"
+            else f"no, sliding at T with velocity {num(self.final_velocity, '+.3e')} {u.velocity}"
         )
         if self.limit_cycle:
             period = "" if self.oscillation_period is None else f", period {num(self.oscillation_period)} s"
-            lc = f"YES, amplitude {num(self.oscillation_amplitude, '.3e')} rad{period}"
+            lc = f"YES, amplitude {num(self.oscillation_amplitude, '.3e')} {u.position}{period}"
         else:
             lc = (
-                f"no (amplitude {num(self.oscillation_amplitude, '.3e')} rad in the final window, "
-                f"threshold {num(self.oscillation_threshold, '.3e')} rad)"
+                f"no (amplitude {num(self.oscillation_amplitude, '.3e')} {u.position} in the final window, "
+                f"threshold {num(self.oscillation_threshold, '.3e')} {u.position})"
             )
         regulation = [
-            f"steady-state error |y(T)|   {num(self.steady_state_error, '.3e')} rad",
+            f"steady-state error |y(T)|   {num(self.steady_state_error, '.3e')} {u.position}",
             f"settling time ({num(self.band)} band)  "
             + ("not settled" if self.settling_time is None else f"{num(self.settling_time)} s"),
         ]
         lines = [
             *(regulation if self.tracking is None else []),  # both measure y against the origin
             f"at rest                     {rest}",
-            f"peak / RMS torque           {num(self.peak_torque)} / {num(self.rms_torque)} N m",
+            f"peak / RMS {u.force_noun:<17}{num(self.peak_torque)} / {num(self.rms_torque)} {u.force}",
             *(
                 [
-                    f"torque limit                SATURATED for {num(self.time_saturated)} s (peak demanded "
-                    f"{num(self.peak_torque_demanded)} N m, limit [{num(self.torque_limit[0])}, "
-                    f"{num(self.torque_limit[1])}] N m)"
+                    f"{u.force_noun + ' limit':<28}SATURATED for {num(self.time_saturated)} s (peak demanded "
+                    f"{num(self.peak_torque_demanded)} {u.force}, limit [{num(self.torque_limit[0])}, "
+                    f"{num(self.torque_limit[1])}] {u.force})"
                 ]
                 if self.saturated
                 else []
@@ -305,10 +319,10 @@ class SimulationMetrics:
             f"stick/slip transitions      {self.transitions} "
             f"({self.stick_events} stick, {self.slip_events} slip)",
             f"limit cycle                 {lc}",
-            f"hunting                     {self.hunting.summary(self.window)}",
+            f"hunting                     {self.hunting.summary(self.window, units=u)}",
         ]
         if self.tracking is not None:
-            lines.extend(self.tracking.lines())
+            lines.extend(self.tracking.lines(units=u))
         if self.envelope_ratio is not None:
             lines.append(
                 f"observer envelope (eq. 15)  max |e|/bound = {num(self.envelope_ratio)} "

@@ -17,7 +17,7 @@ the option is built; the simulation functions take these objects as keywords.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -94,6 +94,10 @@ class Sampling:
         with the friction estimate solved set-valued at the new friction argument,
         :mod:`frictobs.controller.implicit`); default (None)
         :data:`frictobs.controller.discrete.DEFAULT_SCHEME`.
+    units : {"rotary", "linear"}
+        The plant's system of units (:mod:`frictobs.model.units`). On a linear axis
+        ``quantize`` is counts per metre of y and the quantum ``1 / (quantize * gear_ratio)``
+        [m] (:func:`frictobs.model.encoder.encoder_quantum`).
     """
 
     rate: float | None = None
@@ -102,9 +106,13 @@ class Sampling:
     noise: float = 0.0
     seed: int | tuple[int, ...] | None = 0
     scheme: str | None = None
+    units: str = "rotary"
 
     def __post_init__(self) -> None:
         from frictobs.controller.discrete import DEFAULT_SCHEME, SCHEMES
+        from frictobs.model.units import as_units_name
+
+        as_units_name(self.units)
 
         if self.scheme is None:
             _set(self, "scheme", DEFAULT_SCHEME)
@@ -120,7 +128,7 @@ class Sampling:
         if self.quantize is not None:
             from frictobs.model.encoder import encoder_quantum
 
-            encoder_quantum(self.quantize, self.gear_ratio)  # at least one count per revolution
+            encoder_quantum(self.quantize, self.gear_ratio, units=self.units)  # at least one count per turn
         if self.rate is None and (self.quantize is not None or self.noise > 0):
             raise InputError(
                 "quantize and noise describe the sampled measurement; give a sample rate "
@@ -131,6 +139,19 @@ class Sampling:
     def sampled(self) -> bool:
         return self.rate is not None
 
+    def for_units(self, units: str) -> Sampling:
+        """These options for a plant in ``units``: the default rotary ones take the plant's
+        system (``quantize`` counts per metre on a linear axis); linear options for a rotary
+        plant are an :class:`~frictobs.errors.InputError`."""
+        if units == self.units:
+            return self
+        if self.units == "linear":
+            raise InputError(
+                f"Sampling(units='linear') for a plant in {units} units: the encoder's counts are per "
+                "metre of y; give the plant's units, or Sampling() without units"
+            )
+        return replace(self, units=units)
+
     @property
     def period(self) -> float | None:
         """Sample period 1 / rate [s] (None in continuous mode)."""
@@ -139,7 +160,11 @@ class Sampling:
     @property
     def quantum(self) -> float:
         """Resolution of the measured output [units of y] (0: not quantised)."""
-        return 0.0 if self.quantize is None else 2.0 * math.pi / (self.quantize * self.gear_ratio)
+        if self.quantize is None:
+            return 0.0
+        if self.units == "linear":
+            return 1.0 / (self.quantize * self.gear_ratio)
+        return 2.0 * math.pi / (self.quantize * self.gear_ratio)
 
 
 @dataclass(frozen=True)

@@ -67,10 +67,13 @@ class SimulationSetup:
     feedback: str = "observer"  # what N acts on ("observer"; "difference": velocity-feedback-only)
     load_torque: float = 0.0  # the simulated plant's constant load torque d [N m]
     load_state: bool = False  # the controller's observer has a load state (outside Theorem 1)
+    units: str = "rotary"  # the plant's system of units (frictobs.model.units)
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
         out["certificate_failures"] = list(self.certificate_failures)
+        if self.units == "rotary":  # the rotary JSON as it was before plants had units
+            del out["units"]
         return out
 
     @property
