@@ -126,7 +126,7 @@ BAD_INPUT = [
     (("verify", "--k", "98", "0", "--L", "100", "80"), 2, "k must have 1 entries"),
     (("verify", "--k", "98", "--L", "100", "nan"), 2, "finite"),
     (
-        ("friction", "--model", "stribeck-exp", "--Fs", ".5", "--Fc", ".3", "--delta", "0.5"),
+        ("friction", "--model", "stribeck-exp", "--Fs", ".5", "--Fc", ".3", "--vs", "1", "--delta", "0.5"),
         2,
         "Assumption 1",
     ),

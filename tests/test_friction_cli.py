@@ -28,7 +28,18 @@ def test_large_delta_numeric_agrees_and_nothing_leaks_to_stderr():
     """--delta 1e6: the closed form -(Fs - Fc)/vs * rho(1e6) = -5.00316e5; a fixed grid gave -215
     and numpy overflow warnings; the zoom gives the same value and stderr stays empty."""
     res = frictobs_subprocess(
-        "friction", "--model", "stribeck-exp", "--Fs", "1.5", "--Fc", "0.14", "--delta", "1e6", "--json"
+        "friction",
+        "--model",
+        "stribeck-exp",
+        "--Fs",
+        "1.5",
+        "--Fc",
+        "0.14",
+        "--vs",
+        "1",
+        "--delta",
+        "1e6",
+        "--json",
     )
     assert res.returncode == 0 and res.stderr == ""
     d = json.loads(res.stdout)
@@ -52,7 +63,7 @@ def test_extreme_numbers_print_no_numpy_warnings(Fs, vs):
 def test_overflowing_lambda_is_refused():
     """sigma(100) = 25.0 (eq. 7) times Fs = 1e308 overflows: one line, exit 2, no warnings."""
     res = frictobs_subprocess("friction", "--model", "stribeck-rational", "--Fs", "1e308", "--Fc", "0",
-                              "--delta", "100")  # fmt: skip
+                              "--vs", "1", "--delta", "100")  # fmt: skip
     assert res.returncode == 2 and res.stdout == ""
     assert res.stderr.count("\n") == 1 and "lambda of this branch overflows" in res.stderr
 

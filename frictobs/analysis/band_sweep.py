@@ -23,6 +23,7 @@ from frictobs._validate import as_count, as_positive
 from frictobs.analysis.mismatch import MismatchBound
 from frictobs.identification.band import FrictionBand
 from frictobs.model.friction import FrictionModel
+from frictobs.model.units import ROTARY, Units
 
 __all__ = ["BandSweep", "band_sweep", "extreme_members"]
 
@@ -89,14 +90,16 @@ class BandSweep:
         """Whether every run's errors lie inside the proven ultimate bounds."""
         return self.worst_position <= self.bound_position and self.worst_observer <= self.bound_observer
 
-    def lines(self) -> list[str]:
+    def lines(self, *, units: Units = ROTARY) -> list[str]:
+        """Readable lines (simulated figures against the proven bounds), positions in ``units``."""
+        y = units.position
         verdict = "inside the proven bounds" if self.inside else "NOT inside the proven ultimate bounds"
         return [
             f"  band sweep   {len(self.models)} frictions of the band (3 corners, {len(self.models) - 3} "
             f"uniform), simulated (continuous time, dt = {self.dt:g} s, T = {self.T:g} s): worst |y| over "
-            f"the last {self.window:g} s = {self.worst_position:.3g} rad "
+            f"the last {self.window:g} s = {self.worst_position:.3g} {y} "
             f"({self.worst_position / self.bound_position:.2g} of the bound), worst |C e(T)| = "
-            f"{self.worst_observer:.3g} rad "
+            f"{self.worst_observer:.3g} {y} "
             f"({self.worst_observer / self.bound_observer:.2g} of the bound): {verdict}"
             + (
                 f"; {self.hunting} of them end in a limit cycle or hunt (inside the bounds)"

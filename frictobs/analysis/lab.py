@@ -20,6 +20,7 @@ from frictobs.analysis.noise import NoiseGain, NoiseRMS, noise_gain, noise_rms
 from frictobs.analysis.sampled import SampledCheck, sampled_check
 from frictobs.model.encoder import encoder_quantum
 from frictobs.model.problem import Gains, Problem
+from frictobs.model.units import ROTARY, Units
 
 __all__ = ["LabReport", "encoder_quantum", "lab_report"]
 
@@ -48,30 +49,32 @@ class LabReport:
     sampled: SampledCheck | None
     quantum: float | None
 
-    def lines(self) -> list[str]:
-        """Readable lines, each starting with a label of the synthesize summary's width."""
-        ng = self.noise
+    def lines(self, *, units: Units = ROTARY) -> list[str]:
+        """Readable lines, each starting with a label of the synthesize summary's width (in
+        ``units``)."""
+        ng, u = self.noise, units
         where = (
             "the feedthrough |k|, approached at high frequency"
             if math.isinf(ng.frequency)
-            else f"peak at {ng.frequency:.4g} rad/s; |k| = {ng.feedthrough:.6g}"
+            else f"peak at {ng.frequency:.4g} {u.frequency}; |k| = {ng.feedthrough:.6g}"
         )
         if ng.upper > ng.gamma * (1.0 + 1e-6):  # the six digits below are not all proven
             where += f"; proven below {ng.upper:.6g}, double precision cannot decide closer"
-        out = [f"  noise gain   gamma = {ng.gamma:.6g} rad/s per rad ({where})"]
+        out = [f"  noise gain   gamma = {ng.gamma:.6g} {u.velocity} per {u.position} ({where})"]
         if self.rms is not None:
             r = self.rms
             grows = "unbounded (the linear loop at the slope lambda grows)"
-            value = grows if math.isinf(r.rms) else f"{r.rms:.4g} rad/s"
+            value = grows if math.isinf(r.rms) else f"{r.rms:.4g} {u.velocity}"
             scope = ""
             if self.sampled is not None and self.sampled.scheme != "zoh":
                 scope = f"; the ZOH controller's loop: not known for the {self.sampled.scheme} scheme"
             out.append(
-                f"  noise RMS    s = E x - z: {value} for one count of white noise ({self.quantum:.4g} rad) "
+                f"  noise RMS    s = E x - z: {value} for one count of white noise ({self.quantum:.4g} "
+                f"{u.position}) "
                 f"at {r.rate:g} Hz (|k| sigma alone: {r.feedthrough:.4g}{scope})"
             )
         if self.sampled is not None:
-            out.append(f"  sampled      {self.sampled.verdict.upper()} {self.sampled.describe()}")
+            out.append(f"  sampled      {self.sampled.verdict.upper()} {self.sampled.describe(units=u)}")
         return out
 
     def to_dict(self) -> dict:
@@ -96,7 +99,7 @@ def lab_report(
     revolution of the measured coordinate, times ``gear_ratio``]; ``scheme`` the sampled
     controller's step of the check's simulated runs."""
     gear_ratio = as_positive("gear_ratio", gear_ratio)  # refused even without quantize
-    q = None if quantize is None else encoder_quantum(quantize, gear_ratio)
+    q = None if quantize is None else encoder_quantum(quantize, gear_ratio, units=problem.plant.units)
     rms = None
     check = None
     if rate is not None and gains.N is not None:

@@ -72,8 +72,10 @@ import numpy as np
 from frictobs._validate import as_positive
 from frictobs.errors import InputError
 from frictobs.identification.band import FrictionBand
+from frictobs.model.encoder import encoder_quantum
 from frictobs.model.friction import FrictionModel, StribeckBranch, stribeck_shape
 from frictobs.model.paper import ENCODER_COUNTS
+from frictobs.model.units import units_of
 
 __all__ = ["MismatchBound", "MismatchLevel", "best_compensation", "mismatch_bound", "mismatch_level"]
 
@@ -180,7 +182,7 @@ def mismatch_level(
             )
         sup, grid, at = _branch_level(b, cb, c)
         if grid >= attained:
-            attained, where = grid, f"{label} branch at |v| = {at:.3g} rad/s"
+            attained, where = grid, f"{label} branch at |v| = {at:.3g} {units_of(band.units).velocity}"
         d = max(d, sup)
         fv_hat = c * (cb.Fv - fvA)
         eps = max(eps, *(abs(fv - fvA - fv_hat) for fv in b.intervals["Fv"]))
@@ -245,7 +247,8 @@ class MismatchBound:
     position_error : float
         Ultimate bound of the position error ``|C x|`` [rad] (set-point 0).
     quantum : float
-        One encoder count [rad] for the counts figures.
+        One encoder count [rad] for the counts figures (NaN on a linear axis without ``quantize``:
+        no counts).
     P, Q : ndarray
         The Lyapunov matrices used.
     """
@@ -277,6 +280,7 @@ class MismatchBound:
     joint_position: float = math.nan
     comparison_position: float = math.nan
     method: str = "comparison"
+    units: str = "rotary"  # the plant's system of units (frictobs.model.units)
 
     @property
     def scope(self) -> str:
@@ -328,15 +332,19 @@ class MismatchBound:
     def _kyp_route(self) -> str:
         head = "the KYP route (V' <= -2 beta V + 2 |e'PB| (d + eps |v_hat|), xh'Q xh of A + B N)"
         if math.isfinite(self.comparison_position):
-            return f"{head}: |y| <= {self.comparison_position:.4g} rad"
+            return f"{head}: |y| <= {self.comparison_position:.4g} {units_of(self.units).position}"
         return f"{head}: no bound (its small-gain condition fails with eps = {self.level.eps:.3g})"
 
+    def _counts(self, value: float) -> str:
+        """`` (N counts)``, or nothing without an encoder (a linear axis without ``quantize``)."""
+        return f" ({value:.3g} counts)" if math.isfinite(self.quantum) else ""
+
     def lines(self) -> list[str]:
-        """Readable lines, labelled as the synthesize summary."""
-        lv = self.level
+        """Readable lines, labelled as the synthesize summary (in the plant's units)."""
+        lv, u = self.level, units_of(self.units)
         head = [
-            f"  mismatch     |F - c F_hat| <= d + eps |v| over the band: d = {lv.d:.4g} N m (stiction "
-            f"included; {lv.attained:.4g} attained at a corner, {lv.where}), eps = {lv.eps:.3g} N m s/rad, "
+            f"  mismatch     |F - c F_hat| <= d + eps |v| over the band: d = {lv.d:.4g} {u.force} (stiction "
+            f"included; {lv.attained:.4g} attained at a corner, {lv.where}), eps = {lv.eps:.3g} {u.viscous}, "
             f"c = {lv.gain:g} (proven)",
         ]
         scope = f"    scope      {self.scope}"
@@ -353,9 +361,10 @@ class MismatchBound:
         )
         return [
             *head,
-            f"  band bound   ultimately: observer error |C e| <= {self.observer_error:.4g} rad "
-            f"({self.observer_counts:.3g} counts), |E e| <= {self.velocity_error:.4g} rad/s; position error "
-            f"|y| <= {self.position_error:.4g} rad ({self.position_counts:.3g} counts) (proven)",
+            f"  band bound   ultimately: observer error |C e| <= {self.observer_error:.4g} {u.position}"
+            f"{self._counts(self.observer_counts)}, |E e| <= {self.velocity_error:.4g} {u.velocity}; "
+            f"position error |y| <= {self.position_error:.4g} {u.position}"
+            f"{self._counts(self.position_counts)} (proven)",
             f"    how        {how}",
             scope,
         ]
@@ -375,6 +384,12 @@ class MismatchBound:
                       "position_error": "rad", "quantum": "rad", "observer_counts": "counts",
                       "position_counts": "counts"},
         }  # fmt: skip
+        if self.units != "rotary":
+            u = units_of(self.units)
+            for key in ("observer_error", "position_error", "quantum"):
+                out["units"][key] = u.position
+            out["units"]["velocity_error"] = u.velocity
+            out["unit_system"] = self.units
         return out
 
 
@@ -430,7 +445,8 @@ def mismatch_bound(
     lam_band, _ = band.worst_slope()
     if design.lam > lam_band + 1e-12 * abs(lam_band):
         raise InputError(
-            f"the design's lambda {design.lam:.6g} is above the band's worst slope {lam_band:.6g} N m s/rad: "
+            f"the design's lambda {design.lam:.6g} is above the band's worst slope {lam_band:.6g} "
+            f"{design.plant.unit.viscous}: "
             "Theorem 1 does not cover the band; synthesise at the band's lambda"
         )
     if level is None:
@@ -480,15 +496,18 @@ def mismatch_bound(
         if best is None or pos < best[0]:
             best = (pos, Q, consts, G, sV, sW, cq)
     joint = _joint(design, P, Rp, Rpi, Ac, L, C, Ev, lam=design.lam, eps=level.eps, abscissa=abscissa)
-    counts = ENCODER_COUNTS if quantize is None else as_positive("quantize", quantize)
-    quantum = 2.0 * math.pi / (counts * as_positive("gear_ratio", gear_ratio))
+    if p.units == "rotary" or quantize is not None:
+        counts = ENCODER_COUNTS if quantize is None else quantize  # the paper's encoder on a rotary axis
+        quantum = encoder_quantum(counts, gear_ratio, units=p.units)
+    else:  # a linear axis has no default encoder: no counts
+        quantum = math.nan
     nan = math.nan
     fields: dict[str, Any] = {
         "level": level, "beta": float(design.beta), "b": b, "a_k": a_k, "P": P, "quantum": quantum, "cp": cp,
         "c_row": C1, "mu": nan, "a_E": nan, "c_L": nan, "gamma": np.full((2, 2), nan),
         "Q": np.full_like(P, nan),
         "sqrt_V": nan, "sqrt_W": nan, "observer_error": math.inf, "velocity_error": math.inf,
-        "position_error": math.inf,
+        "position_error": math.inf, "units": p.units,
     }  # fmt: skip
     ve = math.sqrt(float(Ev @ Pi @ Ev))
     if best is not None:

@@ -52,6 +52,7 @@ from frictobs.controller.observer import observer_matrix, sampled_observer
 from frictobs.controller.zoh import zoh
 from frictobs.errors import InputError
 from frictobs.model.problem import Gains, Problem
+from frictobs.model.units import ROTARY, Units
 
 __all__ = ["SampledCheck", "SampledLoop", "SampledRuns", "loop_decay_rate", "sampled_check", "sampled_loop"]
 
@@ -193,22 +194,26 @@ class SampledRuns:
     reversals_per_second: float
     peak_torque: float
 
-    def _counts(self, value: float) -> str:
+    def _counts(self, value: float, units: Units = ROTARY) -> str:
         if self.quantum is None:
-            return f"{value:.3g} rad"
+            return f"{value:.3g} {units.position}"
         return f"{value / self.quantum:.3g} count{'' if value == self.quantum else 's'}"
 
-    def describe(self) -> str:
-        """One clause: simulated, how many runs, what they did."""
+    def describe(self, *, units: Units = ROTARY) -> str:
+        """One clause: simulated, how many runs, what they did (in ``units``)."""
+        u = units
         head = f"simulated {self.runs} runs of {self.T:g} s"
         if self.outcome == "diverges":
             return f"{head}: {self.diverged} diverged (or grew past {GROWN:g} times their start)"
-        tail = f"final error <= {self._counts(self.final_error)}, peak torque {self.peak_torque:.3g} N m"
+        tail = (
+            f"final error <= {self._counts(self.final_error, u)}, peak {u.force_noun} {self.peak_torque:.3g} "
+            f"{u.force}"
+        )
         if self.outcome == "hunts":
             return (
                 f"{head}: {self.hunting} of them hunt in a bounded limit cycle "
-                f"(+-{self._counts(self.amplitude)}, {self.reversals_per_second:.3g} torque reversals per "
-                f"second), {tail}"
+                f"(+-{self._counts(self.amplitude, u)}, {self.reversals_per_second:.3g} {u.force_noun} "
+                f"reversals per second), {tail}"
             )
         return f"{head}: all settle without hunting, {tail}"
 
@@ -275,9 +280,9 @@ class SampledCheck:
         """ok, or bounded hunting (the runs stay bounded; the warning says how they hunt)."""
         return self.verdict in ("ok", "hunts")
 
-    def describe(self) -> str:
+    def describe(self, *, units: Units = ROTARY) -> str:
         """One line: what is proven (the linear loops), what is simulated, and if it fails what
-        was tested to pass."""
+        was tested to pass (in ``units``)."""
         rate = (
             f"decay {self.sampled_rate:.4g} 1/s sampled vs {self.continuous_rate:.4g} 1/s continuous"
             if self.sampled_rate >= 0
@@ -302,7 +307,11 @@ class SampledCheck:
             head += f" (sampling keeps {100 * self.sampled_rate / self.continuous_rate:.0f} % of the rate)"
         if self.verdict == "unstable":
             head += "; the loop is unstable at this rate"
-        runs = self.runs.describe() if self.runs is not None else f"not simulated: {self.not_simulated}"
+        runs = (
+            self.runs.describe(units=units)
+            if self.runs is not None
+            else f"not simulated: {self.not_simulated}"
+        )
         head += "; " + runs
         if self.verdict == "unstable" and self.runs is not None and self.runs.outcome != "diverges":
             head += " (from these starts: the loop grows at large speeds, where the friction is linear)"
@@ -356,7 +365,7 @@ def _simulate(
     T = min(FIG4_T, MAX_SAMPLES / rate)
     if T < 1.0:
         return None, f"{rate:g} Hz is too high to simulate 1 s within {MAX_SAMPLES:.0e} samples"
-    sampling = Sampling(rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme)
+    sampling = Sampling(rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme, units=plant.units)
     d = np.linalg.pinv(plant.C[:1]).ravel()  # y(0) of the first output, the rest of the state at 0
     results = []
     for y0 in START_OUTPUTS:

@@ -28,6 +28,7 @@ from frictobs.checks.torque import RegionCheck, check_region
 from frictobs.errors import CertificateError, InputError
 from frictobs.model.paper import FIG4_X0, FIG4_XHAT0
 from frictobs.model.problem import Problem
+from frictobs.model.units import ROTARY, Units
 
 __all__ = ["TorqueReport", "compensation_bounds", "design_for_limit", "limited_design", "start_vertices",
            "torque_report"]  # fmt: skip
@@ -102,9 +103,9 @@ class TorqueReport:
         """The requested start is certified: the torque never reaches the limit from it."""
         return self.check.passed
 
-    def lines(self) -> list[str]:
-        """Readable lines, labelled as the synthesize and verify summaries."""
-        c = self.check
+    def lines(self, *, units: Units = ROTARY) -> list[str]:
+        """Readable lines, labelled as the synthesize and verify summaries (in ``units``)."""
+        c, u = self.check, units
         lo, hi = self.limit
         start = (
             "x0 = " + str(list(self.x0_vertices[0]))
@@ -112,12 +113,14 @@ class TorqueReport:
             else (f"x0 in a box of {len(self.x0_vertices)} corners")
         )
         out = [
-            f"  torque limit [{lo:g}, {hi:g}] N m; start {start}, xhat0 = {list(self.xhat0)}",
+            f"  {u.force_noun + ' limit':<12} [{lo:g}, {hi:g}] {u.force}; start {start}, "
+            f"xhat0 = {list(self.xhat0)}",
             f"    region     certified no-saturation region: {c.scale:.4g} x the start (V = xh'Q^-1 xh + "
             f"e'S e <= {c.start_level * c.scale**2:.4g}, decay {c.decay:.4g} 1/s; re-checked in numpy)"
             if c.valid
             else "    region     no certified region (the ellipsoid failed its numpy re-check)",
-            f"    peak       predicted peak torque from the start <= {c.peak_bound:.4g} N m (proven bound, "
+            f"    peak       predicted peak {u.force_noun} from the start <= {c.peak_bound:.4g} {u.force} "
+            "(proven bound, "
             + ("inside the limit)" if self.inside else "BEYOND the limit: the start is outside the region)"),
             f"    feedback   N = {[float(f'{v:.4g}') for v in self.N]} ({self.feedback}); decay of A + B N "
             f"{self.feedback_decay:.4g} 1/s"

@@ -252,7 +252,9 @@ def _point(
 
         sampling = None
         if rate is not None:
-            sampling = Sampling(rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme)
+            sampling = Sampling(
+                rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme, units=problem.plant.units
+            )
         run = simulate(problem.plant, gains=gains, sampling=sampling)
         torque = run.metrics.peak_torque
     return TradeoffPoint(

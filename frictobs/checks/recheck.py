@@ -42,18 +42,19 @@ def recheck_design(design: Any, *, plant_friction: bool = False) -> CertificateR
             R,
             exact_matrix=lambda: exact_error_matrices(design.problem, design.gains)[0],
         )
-        name = "observer poles within max_pole_radius [rad/s]"
+        w = plant.unit.frequency
+        name = f"observer poles within max_pole_radius [{w}]"
         if exact:
             name = (
                 "observer poles within max_pole_radius, exact (Routh array of the Moebius image "
-                "of det(sI - M) in rationals) [rad/s]"
+                f"of det(sI - M) in rationals) [{w}]"
             )
         extra.append(Check(name, inside, rad, f"< {R:g}", exact=exact))
     if plant.friction is not None and plant_friction:
         own = plant.friction.sector_constant()
         extra.append(
             Check(
-                "friction model's lambda covered by the certificate [N m s/rad]",
+                f"friction model's lambda covered by the certificate [{plant.unit.viscous}]",
                 bool(design.covers_friction),
                 own,
                 f">= {design.lam:.6g}",

@@ -7,6 +7,7 @@ import argparse
 from typing import Any
 
 from frictobs.cli._common import finite_float, positive_int
+from frictobs.model.units import units_of
 
 __all__ = ["add_band_arguments", "band_of", "band_report_of"]
 
@@ -82,18 +83,19 @@ class BandReport:
         self.simulated = simulated or []  # (label, BandSweep) per candidate compensation
 
     def lines(self) -> list[str]:
+        u = units_of(self.band.units)
         out = self.band.lines() + self.bound.lines()
         cells = [
             f"{label}: {b.position_error:.3g}" if b.proven else f"{label}: none"
             for label, b in self.candidates
         ]
         out.append(
-            "  compensate   proven bound of |y| [rad] per compensation c F_hat ("
+            f"  compensate   proven bound of |y| [{u.position}] per compensation c F_hat ("
             + ", ".join(cells)
             + f"): smallest with {self.best_label} (the bounds above; proven, not simulated)"
         )
         if self.sweep is not None:
-            out += self.sweep.lines()
+            out += self.sweep.lines(units=u)
         if self.simulated:
             best = min(self.simulated, key=lambda x: x[1].worst_position)[0]
             cells = [
@@ -101,9 +103,8 @@ class BandReport:
                 for label, sw in self.simulated
             ]
             out.append(
-                "  compensate   worst simulated |y| [rad] over the same band members per compensation ("
-                + ", ".join(cells)
-                + f"): smallest with {best} (simulated, not proven)"
+                f"  compensate   worst simulated |y| [{u.position}] over the same band members per "
+                "compensation (" + ", ".join(cells) + f"): smallest with {best} (simulated, not proven)"
             )
         return out
 
@@ -149,9 +150,10 @@ def band_report_of(design, band, args: argparse.Namespace) -> BandReport:
     if args.band_sweep is not None:
         from frictobs.analysis.band_sweep import band_sweep
 
-        sweep = band_sweep(design, band, bound, count=args.band_sweep)
+        start = {"x0": getattr(args, "x0", None), "xhat0": getattr(args, "xhat0", None)}
+        sweep = band_sweep(design, band, bound, count=args.band_sweep, **start)
         simulated = [
-            (label, sweep if b is bound else band_sweep(design, band, b, count=args.band_sweep))
+            (label, sweep if b is bound else band_sweep(design, band, b, count=args.band_sweep, **start))
             for label, b in candidates
         ]
         return BandReport(band, bound, candidates, sweep, simulated)

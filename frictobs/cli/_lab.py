@@ -69,26 +69,30 @@ def implicit_certificate_of(problem, gains, beta: float, rate: float | None):
 
 def implicit_iss_of(problem, gains, certificate, args: argparse.Namespace):
     """The :class:`frictobs.controller.iss.ImplicitISSBound` of the implicit scheme at ``--rate``
-    behind the ``--quantize`` encoder (the paper's 20000 counts when not given); None without a
-    rate or for a plant with several outputs (the bound is stated for one encoder)."""
+    behind the ``--quantize`` encoder (the paper's 20000 counts when not given on a rotary axis;
+    a linear axis has no default encoder); None without a rate or an encoder, or for a plant with
+    several outputs (the bound is stated for one encoder)."""
     from frictobs.controller.iss import implicit_iss_bound
     from frictobs.model.encoder import encoder_quantum
     from frictobs.model.paper import ENCODER_COUNTS
 
     p = problem.plant
-    if args.rate is None or p.C.shape[0] != 1:
+    if args.rate is None or p.C.shape[0] != 1 or (p.units != "rotary" and args.quantize is None):
         return None
     counts = ENCODER_COUNTS if args.quantize is None else args.quantize
     return implicit_iss_bound(
         p.A, p.B, p.C, p.E, gains.L, gains.k, certificate.P, beta=certificate.beta, lam=problem.lam,
-        rate=args.rate, quantum=encoder_quantum(counts, args.gear_ratio),
+        rate=args.rate, quantum=encoder_quantum(counts, args.gear_ratio, units=p.units),
     )  # fmt: skip
 
 
-def refuse_if_sampled_fails(report, *, what: str) -> None:
-    """Raise the exit-1 error when the sampled-data check fails."""
+def refuse_if_sampled_fails(report, *, what: str, units=None) -> None:
+    """Raise the exit-1 error when the sampled-data check fails (its text in the plant's ``units``)."""
     from frictobs.errors import SamplingError
+    from frictobs.model.units import units_of
 
     check = report.sampled
     if check is not None and not check.passed:
-        raise SamplingError(f"{what} {check.verdict.upper()} when sampled {check.describe()}")
+        raise SamplingError(
+            f"{what} {check.verdict.upper()} when sampled {check.describe(units=units_of(units))}"
+        )

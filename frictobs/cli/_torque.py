@@ -19,16 +19,18 @@ def add_max_torque(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
-def add_start(parser: argparse.ArgumentParser) -> None:
-    """--x0, --xhat0 and --x0-box: the start of the no-saturation region (with --max-torque)."""
+def add_start(parser: argparse.ArgumentParser, *, band: bool = False) -> None:
+    """--x0, --xhat0 and --x0-box: the start of the no-saturation region (with --max-torque);
+    ``band``: also the start of the runs of --band-sweep and --band-plot."""
     add = parser.add_argument
+    also = "; with --from-fit also the start of --band-sweep and --band-plot" if band else ""
     add(
         "--x0",
         type=finite_float,
         nargs="+",
         metavar="X",
         default=None,
-        help="with a torque limit: the plant's start, n numbers (default Fig. 4: -1.57 0)",
+        help=f"with a torque limit: the plant's start, n numbers (default Fig. 4: -1.57 0){also}",
     )
     add(
         "--xhat0",
@@ -36,7 +38,7 @@ def add_start(parser: argparse.ArgumentParser) -> None:
         nargs="+",
         metavar="X",
         default=None,
-        help="with a torque limit: the observer's start, n numbers (default Fig. 4: -1.5 0)",
+        help=f"with a torque limit: the observer's start, n numbers (default Fig. 4: -1.5 0){also}",
     )
     add("--x0-box", type=finite_float, nargs="+", metavar="W", default=None,
         help="with a torque limit: half widths of a box of plant starts around --x0")  # fmt: skip

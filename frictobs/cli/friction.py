@@ -25,11 +25,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     src = parser.add_mutually_exclusive_group(required=True)
     src.add_argument("--model", choices=MODELS, help="friction model (eq. 1 with g of eq. 3 or 4)")
     src.add_argument("--plant", metavar="FILE", help="take the (possibly asymmetric) model of a plant file")
-    parser.add_argument("--Fs", type=finite_float, help="static friction level [N m]")
-    parser.add_argument("--Fc", type=finite_float, help="Coulomb friction level [N m]")
-    parser.add_argument("--vs", type=finite_float, default=None, help="Stribeck velocity [rad/s] (default 1)")
+    parser.add_argument("--Fs", type=finite_float, help="static friction level [N m; N on a linear axis]")
+    parser.add_argument("--Fc", type=finite_float, help="Coulomb friction level [N m; N on a linear axis]")
+    parser.add_argument(
+        "--vs", type=finite_float, default=None,
+        help="Stribeck velocity [rad/s; m/s on a linear axis] (required by the Stribeck models: no default)",
+    )  # fmt: skip
     parser.add_argument("--delta", type=finite_float, default=None, help="shape parameter >= 1 (default 1)")
-    parser.add_argument("--Fv", type=finite_float, default=0.0, help="viscous coefficient [N m s/rad]")
+    parser.add_argument(
+        "--Fv", type=finite_float, default=0.0, help="viscous coefficient [N m s/rad; N s/m on a linear axis]"
+    )
+    parser.add_argument(
+        "--units", choices=("rotary", "linear"), default=None,
+        help="the units of --model's parameters and of the output: rotary (default: N m, rad/s) or linear "
+        "(N, m/s); with --plant, the plant file's",
+    )  # fmt: skip
     parser.add_argument(
         "--plot", metavar="FILE.png", default=None, help="save the friction curve F(v) like Fig. 3"
     )
@@ -54,6 +64,11 @@ def _model(args: argparse.Namespace):
         plant = load_plant(args.plant)
         if plant.friction is None:
             raise InputError(f"plant file {args.plant!r} has no [friction] table")
+        if args.units is not None and args.units != plant.units:
+            raise InputError(
+                f"--units {args.units} but plant file {args.plant!r} is in {plant.units} units; drop --units "
+                "(the plant file's `units` decides)"
+            )
         return plant, plant.friction
     if args.Fc is None:
         raise InputError(f"--model {args.model} needs --Fc")
@@ -64,8 +79,14 @@ def _model(args: argparse.Namespace):
         return None, FrictionModel.coulomb(args.Fc, Fv=args.Fv)
     if args.Fs is None:
         raise InputError(f"--model {args.model} needs --Fs (and --vs, --delta)")
+    if args.vs is None:
+        unit = "m/s" if args.units == "linear" else "rad/s"
+        raise InputError(
+            f"--model {args.model} needs --vs, the Stribeck velocity [{unit}]: it sets the slope of the drop "
+            "(lambda scales with 1/vs), so there is no default"
+        )
     form = "exp" if args.model == "stribeck-exp" else "rational"
-    vs = 1.0 if args.vs is None else args.vs
+    vs = args.vs
     delta = 1.0 if args.delta is None else args.delta
     return None, FrictionModel.stribeck(Fs=args.Fs, Fc=args.Fc, vs=vs, delta=delta, Fv=args.Fv, form=form)
 
@@ -101,7 +122,8 @@ def _plot(args: argparse.Namespace, plant, model) -> None:
     title = "friction curve (set-valued at v = 0, eq. 28)"
     if plant is not None:
         title = f"friction of {plant.name}"
-    plot_friction(model, extra_viscous=fv, data=data, path=args.plot, title=title)
+    units = plant.units if plant is not None else (args.units or "rotary")
+    plot_friction(model, extra_viscous=fv, data=data, path=args.plot, title=title, units=units)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -111,6 +133,9 @@ def run(args: argparse.Namespace) -> int:
     if args.data is not None and args.plot is None:
         raise InputError("--data draws measured points on the figure; give --plot FILE.png as well")
     plant, model = _model(args)
+    from frictobs.model.units import units_of
+
+    u = units_of(plant.units if plant is not None else args.units)
     check = model.check_sector_constant()
     branches = {}
     for side in ("positive", "negative"):
@@ -137,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
         )
     else:
         print(
-            f"lambda = {check.closed_form:.6g} N m s/rad   (closed form, eq. 6/7; numerical minimum "
+            f"lambda = {check.closed_form:.6g} {u.viscous}   (closed form, eq. 6/7; numerical minimum "
             f"slope: {check.numeric:.6g})"
         )
         for side, info in branches.items():

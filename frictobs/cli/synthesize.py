@@ -87,7 +87,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_lab_arguments(parser)
     add_band_arguments(parser)
     add_max_torque(parser)
-    add_start(parser)
+    add_start(parser, band=True)
     parser.add_argument(
         "--estimate-load", action="store_true",
         help="design for the plant augmented with a constant load state d' = 0 through B (the observer "
@@ -143,14 +143,15 @@ def format_design(design, *, lam_note: str, defaults: list[str], noise_limit=Non
     import numpy as np
 
     p = design.plant
+    u = p.unit
     lim = design.limits
     report = design.recheck()
     st = design.stats
     lines = [
         f"frictobs synthesize: {p.name} (n = {p.n} states, m = {p.m} output{'s' if p.m > 1 else ''})",
-        f"  lambda       {design.lam:.6g} N m s/rad ({lam_note})",
+        f"  lambda       {design.lam:.6g} {u.viscous} ({lam_note})",
         "  limits       observer poles |s| < "
-        + ("none" if lim.max_pole_radius is None else f"{lim.max_pole_radius:g} rad/s")
+        + ("none" if lim.max_pole_radius is None else f"{lim.max_pole_radius:g} {u.frequency}")
         + ", |k| <= "
         + ("none" if lim.max_k is None else f"{lim.max_k:g}")
         + (f"   (defaults: {', '.join(defaults)})" if defaults else ""),
@@ -303,12 +304,15 @@ def _knee_options(knee, report) -> dict:
     return options
 
 
-def _knee_line(knee, report=None) -> str:
+def _knee_line(knee, report=None, units=None) -> str:
+    from frictobs.model.units import units_of
+
+    u = units_of(units)
     limit = (
         ""
         if report is None
-        else f"; N chosen for the torque limit: proven peak torque <= {report.check.peak_bound:.4g} N m "
-        "from the start"
+        else f"; N chosen for the {u.force_noun} limit: proven peak {u.force_noun} <= "
+        f"{report.check.peak_bound:.4g} {u.force} from the start"
     )
     return (
         f"  trade-off    knee of beta against gamma: beta = {knee.beta:.4g} 1/s, gamma = {knee.gamma:.4g}, "
@@ -351,7 +355,7 @@ def run(args: argparse.Namespace) -> int:
             else argparse.Namespace(**{**vars(args), "quantize": None})
         )
         lab = lab_report_of(design.problem, design.gains, lab_args)
-        refuse_if_sampled_fails(lab, what="the design is")
+        refuse_if_sampled_fails(lab, what="the design is", units=design.plant.units)
     except (InfeasibleError, CertificateError, SamplingError) as exc:
         if args.json:  # one object on stdout, so that scripts can read why
             status = {InfeasibleError: "infeasible", CertificateError: "certificate_failed"}.get(
@@ -404,7 +408,8 @@ def run(args: argparse.Namespace) -> int:
         from frictobs.plotting.band import plot_band_bounds
 
         count = 5 if args.band_sweep is None else args.band_sweep
-        plot_band_bounds(design, band, band_report.bound, count=count, path=args.band_plot)
+        plot_band_bounds(design, band, band_report.bound, count=count, path=args.band_plot, x0=args.x0,
+                         xhat0=args.xhat0)  # fmt: skip
     commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         print_json(out)
@@ -412,13 +417,14 @@ def run(args: argparse.Namespace) -> int:
     text = format_design(design, lam_note=lam_note, defaults=defaults, noise_limit=limited)
     lines = text.split("\n")
     at = next(i for i, line in enumerate(lines) if line.startswith("  P  "))
-    extra = [] if torque is None else torque.lines()
-    extra += [as_flags(line) for line in lab.lines()] + ([] if implicit is None else implicit.lines())
-    extra += [] if iss is None else iss.lines()
+    u = design.plant.unit
+    extra = [] if torque is None else torque.lines(units=u)
+    extra += [as_flags(line) for line in lab.lines(units=u)] + ([] if implicit is None else implicit.lines())
+    extra += [] if iss is None else iss.lines(units=u)
     extra += [] if band_report is None else band_report.lines()
     if knee is not None:
         extra.append(
-            _knee_line(knee, knee_torque)
+            _knee_line(knee, knee_torque, u)
             + ("" if band is None else f"; add --from-fit {args.from_fit} and its band")
         )
     extra += [f"  note         {as_flags(knee_note)}"] if knee_note is not None else []

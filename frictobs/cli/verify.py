@@ -66,8 +66,9 @@ def _lines(v) -> list[str]:
 
     yes = {True: "yes", False: "NO", None: "not checked"}
     m = v.minimality
+    c = v.plant.unit.viscous
     lines = [
-        f"frictobs verify: {v.plant.name}, lambda = {v.lam:.6g} N m s/rad",
+        f"frictobs verify: {v.plant.name}, lambda = {v.lam:.6g} {c}",
         f"  gains        k = {np.ravel(v.k).tolist()}   L = {np.ravel(v.L).tolist()}"
         + ("" if v.N is None else f"   N = {np.ravel(v.N).tolist()}"),
         f"  Theorem 1    {yes[v.theorem1]}",
@@ -94,7 +95,7 @@ def _lines(v) -> list[str]:
         )
     else:
         lines.append("  certificate  the SDP found no P that passes the numpy re-check (the decision stands)")
-    lines.append(f"  robustness   Theorem 1 still holds for lambda down to {v.lambda_robust:.6g} N m s/rad")
+    lines.append(f"  robustness   Theorem 1 still holds for lambda down to {v.lambda_robust:.6g} {c}")
     lines.append("  passivity    " + _passivity(v))
     return lines
 
@@ -103,15 +104,14 @@ def _passivity(v) -> str:
     """The output-feedback passivity index line (frictobs.checks.verification.passivity_index)."""
     what = "output-feedback passivity index of H (sI - A + L C)^-1 B: "
     rho = v.passivity_index
+    c = v.plant.unit.viscous
     if rho is None:
         bound = 1e8 * max(abs(v.lam), 1.0)
-        return (
-            what + f"none found (Theorem 1 holds with these gains for no lambda up to {bound:.3g} N m s/rad)"
-        )
+        return what + f"none found (Theorem 1 holds with these gains for no lambda up to {bound:.3g} {c})"
     if rho == float("inf"):
         return what + "unbounded (Theorem 1 holds for every lambda tried)"
-    tail = "" if v.theorem1 else f"; Theorem 1 would hold for lambda > {-rho:.6g} N m s/rad"
-    return what + f"rho = {rho:.6g} N m s/rad" + tail
+    tail = "" if v.theorem1 else f"; Theorem 1 would hold for lambda > {-rho:.6g} {c}"
+    return what + f"rho = {rho:.6g} {c}" + tail
 
 
 def run(args: argparse.Namespace) -> int:
@@ -146,9 +146,10 @@ def run(args: argparse.Namespace) -> int:
                     "implicit_certificate": None if implicit is None else implicit.to_dict(),
                     "implicit_iss_bound": None if iss is None else iss.to_dict()})  # fmt: skip
     else:
-        lab_lines = [] if lab is None else [as_flags(line) for line in lab.lines()]
-        torque_lines = [] if torque is None else torque.lines()
-        extra = ([] if implicit is None else implicit.lines()) + ([] if iss is None else iss.lines())
+        u = plant.unit
+        lab_lines = [] if lab is None else [as_flags(line) for line in lab.lines(units=u)]
+        torque_lines = [] if torque is None else torque.lines(units=u)
+        extra = ([] if implicit is None else implicit.lines()) + ([] if iss is None else iss.lines(units=u))
         if plant.load_state:  # the NO above holds for every gain (frictobs.model.load)
             extra.append(
                 "  load state   T(0) = 0 for every gain: the load's column of M is B, so no gains satisfy "
@@ -158,5 +159,5 @@ def run(args: argparse.Namespace) -> int:
         if args.plot is not None:
             print(f"  wrote figure {args.plot}")
     if lab is not None:
-        refuse_if_sampled_fails(lab, what="the gains are")
+        refuse_if_sampled_fails(lab, what="the gains are", units=plant.units)
     return 0 if v.passed else 1

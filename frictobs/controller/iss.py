@@ -86,6 +86,7 @@ import numpy as np
 from frictobs._validate import as_positive
 from frictobs.controller.implicit import implicit_matrices
 from frictobs.errors import InputError, StructureError
+from frictobs.model.units import ROTARY, Units
 
 __all__ = ["ImplicitISSBound", "implicit_iss_bound", "iss_constants"]
 
@@ -212,13 +213,15 @@ class ImplicitISSBound:
             "nothing is proven here about the continuous plant between samples"
         )
 
-    def lines(self) -> list[str]:
-        """Readable lines, labelled as the synthesize and verify summaries."""
+    def lines(self, *, units: Units = ROTARY) -> list[str]:
+        """Readable lines, labelled as the synthesize and verify summaries (in ``units``)."""
         return [
-            f"  ISS bound    implicit at {self.rate:g} Hz, q = {self.quantum:.6g} rad: sqrt(V(e+)) <= "
+            f"  ISS bound    implicit at {self.rate:g} Hz, q = {self.quantum:.6g} {units.position}: "
+            "sqrt(V(e+)) <= "
             f"{self.rho:.9g} sqrt(V(e)) + {self.gain:.6g} q per sample; "
             f"ultimately sqrt(V) <= {self.ultimate:.4g}, "
-            f"|E e| <= {self.velocity:.4g} rad/s, |C e| <= {self.position_counts:.4g} counts (proven)",
+            f"|E e| <= {self.velocity:.4g} {units.velocity}, |C e| <= {self.position_counts:.4g} counts "
+            "(proven)",
             f"    scope      {self.scope}",
         ]
 

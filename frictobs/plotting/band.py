@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from frictobs.model.units import units_of
 from frictobs.plotting.figures import new_figure, save_figure
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -32,14 +33,18 @@ def plot_band_bounds(
     seed: int = 0,
     T: float = 6.0,
     path: str | Path | None = None,
+    x0: Any = None,
+    xhat0: Any = None,
 ) -> Figure:
-    """Simulated |y(t)| and |C e(t)| over the band against the proven bounds (module docstring)."""
+    """Simulated |y(t)| and |C e(t)| over the band against the proven bounds (module docstring),
+    from ``x0``, ``xhat0`` (default the Fig. 4 start), positions in the band's units."""
     from frictobs.analysis.band_sweep import extreme_members
     from frictobs.simulation import Compensation, simulate
     from frictobs.simulation.api import initial_state
 
     plant = band.plant()
-    z0 = initial_state(plant)
+    z0 = initial_state(plant, x0, xhat0)
+    u = units_of(plant.units)
     n = plant.n
     models = extreme_members(band) + band.sample(count, seed=seed)
     labels = ["all parameters high", "all parameters low", "worst-slope corner"] + [None] * count
@@ -61,12 +66,12 @@ def plot_band_bounds(
     t = np.linspace(0.0, float(t_end[-1]), 400)
     obs, pos = bound.transient(t, z0[:n] - z0[n:], z0[n:])
     ax_y.semilogy(t, pos, "k--", lw=1.5, label="proven bound from the start")
-    ultimate = f"proven ultimate bound {bound.position_error:.3g} rad"
+    ultimate = f"proven ultimate bound {bound.position_error:.3g} {u.position}"
     ax_y.axhline(bound.position_error, color="r", lw=1.5, label=ultimate)
     ax_e.semilogy(t, obs, "k--", lw=1.5)
     ax_e.axhline(bound.observer_error, color="r", lw=1.5)
-    ax_y.set_ylabel("|y(t)| [rad] (simulated)")
-    ax_e.set_ylabel("|C e(t)| [rad] (simulated)")
+    ax_y.set_ylabel(f"|y(t)| [{u.position}] (simulated)")
+    ax_e.set_ylabel(f"|C e(t)| [{u.position}] (simulated)")
     ax_e.set_xlabel("t [s]")
     ax_y.set_ylim(1e-7, 10.0)
     ax_e.set_ylim(1e-9, 1.0)
@@ -76,7 +81,7 @@ def plot_band_bounds(
     ax_y.set_title(
         textwrap.fill(f"band: {band.rule}", 110)
         + f"\ncompensation c = {bound.level.gain:g} x fit's nominal; "
-        f"d = {bound.level.d:.3g} N m, eps = {bound.level.eps:.2g} N m s/rad; "
+        f"d = {bound.level.d:.3g} {u.force}, eps = {bound.level.eps:.2g} {u.viscous}; "
         f"continuous time, {len(models)} runs",
         fontsize=8,
     )

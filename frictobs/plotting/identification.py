@@ -17,6 +17,7 @@ import numpy as np
 from frictobs.errors import InputError
 from frictobs.identification.data import FrictionData
 from frictobs.model.friction import FrictionModel
+from frictobs.model.units import units_of
 from frictobs.plotting.figures import new_figure as _figure
 from frictobs.plotting.figures import save_figure
 
@@ -78,6 +79,7 @@ def plot_friction(
     data: Any = None,
     path: str | Path | None = None,
     title: str | None = None,
+    units: str = "rotary",
 ) -> Figure:
     """Fig. 3-like friction curve F(v) (eq. 28-30), with the stiction interval [-Fs-, Fs+] at v = 0.
 
@@ -100,6 +102,8 @@ def plot_friction(
     path : str or Path, optional
         Write the figure there (atomically).
     title : str, optional
+    units : {"rotary", "linear"}
+        The axis labels' system of units (:mod:`frictobs.model.units`).
 
     Returns
     -------
@@ -108,6 +112,7 @@ def plot_friction(
     if not isinstance(model, FrictionModel):
         raise InputError(f"plot_friction needs a FrictionModel, received {type(model).__name__}")
     pts = _points(data)
+    u = units_of(units)
     if vmax is None:
         if pts is not None and pts.size and np.abs(pts[:, 0]).max() > 0:
             vmax = float(np.abs(pts[:, 0]).max())
@@ -129,19 +134,19 @@ def plot_friction(
         # the Stribeck region is a sliver at this scale: show |v| <= 5 vs enlarged
         inset = ax.inset_axes((0.6, 0.07, 0.37, 0.36))
         _draw_friction(inset, model, extra_viscous, 5.0 * vs_max, pts, legend=False)
-        inset.set_title(f"|v| <= {5.0 * vs_max:.3g} rad/s", fontsize=7)
+        inset.set_title(f"|v| <= {5.0 * vs_max:.3g} {u.velocity}", fontsize=7)
         inset.tick_params(labelsize=6)
-    ax.set_xlabel("velocity v [rad/s]")
-    ax.set_ylabel("friction torque [N m]")
+    ax.set_xlabel(f"velocity v [{u.velocity}]")
+    ax.set_ylabel(f"friction {u.force_noun} [{u.force}]")
     lam_p, lam_n = model.positive.sector_constant(), model.negative.sector_constant()
     what = "friction element" if extra_viscous else "model"
     lines = [title or "friction curve (set-valued at v = 0, eq. 28)"]
     if model.is_symmetric:
-        lines.append(f"lambda = {lam_p:.4g} N m s/rad ({what}, eq. 6/7)")
+        lines.append(f"lambda = {lam_p:.4g} {u.viscous} ({what}, eq. 6/7)")
     else:
-        lines.append(f"lambda+ = {lam_p:.4g}, lambda- = {lam_n:.4g} N m s/rad ({what}, eq. 6/7)")
+        lines.append(f"lambda+ = {lam_p:.4g}, lambda- = {lam_n:.4g} {u.viscous} ({what}, eq. 6/7)")
     if extra_viscous:
-        lines.append(f"curve includes the viscous term {extra_viscous:.4g} N m s/rad that A holds")
+        lines.append(f"curve includes the viscous term {extra_viscous:.4g} {u.viscous} that A holds")
     ax.set_title("\n".join(lines), fontsize=9)
     if path is not None:
         save_figure(fig, path)
@@ -170,6 +175,7 @@ def plot_fit(fit: FrictionFit, *, path: str | Path | None = None, dpi: int = 150
     matplotlib.figure.Figure
     """
     v, tau = fit.velocity, fit.torque
+    u = units_of(getattr(fit, "units", "rotary"))
     fig = _figure(6.4, 6.0)
     ax, axr = fig.subplots(2, 1, height_ratios=[3, 1.4])
     model = fit.model
@@ -183,17 +189,17 @@ def plot_fit(fit: FrictionFit, *, path: str | Path | None = None, dpi: int = 150
     ax.plot(v, tau, ".", color="k", ms=4, label="measurement data")
     ax.axhline(0.0, color="0.8", lw=0.6, zorder=0)
     ax.axvline(0.0, color="0.8", lw=0.6, zorder=0)
-    ax.set_xlabel("velocity [rad/s]")
-    ax.set_ylabel("torque [N m]")
+    ax.set_xlabel(f"velocity [{u.velocity}]")
+    ax.set_ylabel(f"{u.force_noun} [{u.force}]")
     p, n = fit.positive.branch, fit.negative.branch
     verdict = "" if fit.identifiable else "\nNOT IDENTIFIED by these data (see the warnings)"
     choice = " (F-test)" if getattr(fit, "model_choice", None) is not None else ""
     ax.set_title(
         f"Friction curve, {fit.form} form, {fit.loss} loss, delta {p.delta:.3g} / {n.delta:.3g}"
         f"{' free' if fit.free_delta else ' fixed'}{choice}\n"
-        f"v > 0: Fs {p.Fs:.3g}, Fc {p.Fc:.3g} N m, vs {p.vs:.3g} rad/s\n"
-        f"v < 0: Fs {n.Fs:.3g}, Fc {n.Fc:.3g} N m, vs {n.vs:.3g} rad/s\n"
-        f"lambda = {fit.sector_constant:.4g} +/- {fit.sector_constant_se:.2g} N m s/rad{verdict}",
+        f"v > 0: Fs {p.Fs:.3g}, Fc {p.Fc:.3g} {u.force}, vs {p.vs:.3g} {u.velocity}\n"
+        f"v < 0: Fs {n.Fs:.3g}, Fc {n.Fc:.3g} {u.force}, vs {n.vs:.3g} {u.velocity}\n"
+        f"lambda = {fit.sector_constant:.4g} +/- {fit.sector_constant_se:.2g} {u.viscous}{verdict}",
         fontsize=8,
         color="k" if fit.identifiable else "C3",
     )
@@ -209,8 +215,8 @@ def plot_fit(fit: FrictionFit, *, path: str | Path | None = None, dpi: int = 150
                  label=f"outlier ({len(flagged)}; see soft_l1 in the warnings)")  # fmt: skip
     axr.axhline(0.0, color="C0", lw=1.0)
     axr.set_xscale("log")
-    axr.set_xlabel("speed |v| [rad/s]")
-    axr.set_ylabel("residual [N m]")
+    axr.set_xlabel(f"speed |v| [{u.velocity}]")
+    axr.set_ylabel(f"residual [{u.force}]")
     axr.legend(loc="best", fontsize=7)
     if path is not None:
         save_figure(fig, path, dpi=dpi)

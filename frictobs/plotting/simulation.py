@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from frictobs.errors import InputError
+from frictobs.model.units import Units, units_of
 from frictobs.plotting.figures import new_figure as _figure
 from frictobs.plotting.figures import save_figure as save
 from frictobs.simulation.results import SimulationResult
@@ -27,13 +28,17 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["plot_envelope", "plot_response", "plot_tracking", "save"]
 
 
+def _units(r: SimulationResult) -> Units:
+    return units_of(getattr(r.setup, "units", "rotary"))
+
+
 def _label(r: SimulationResult) -> str:
     s = r.setup
     if not s.compensation:
         return "without compensation"
     parts = [f"c = {s.compensation_gain:g}"] if s.compensation_gain != 1 else []
     if s.deadzone > 0:
-        parts.append(f"dead-zone {s.deadzone:g} rad/s")
+        parts.append(f"dead-zone {s.deadzone:g} {_units(r).velocity}")
     extra = ", ".join(parts)
     return "with compensation" + (f" ({extra})" if extra else "")
 
@@ -41,10 +46,11 @@ def _label(r: SimulationResult) -> str:
 def _mode(r: SimulationResult) -> str:
     s = r.setup
     mode = "continuous time" if s.rate is None else f"sampled at {s.rate:g} Hz"
+    y = _units(r).position
     if s.quantum > 0:
-        mode += f", quantum {num(s.quantum, '.3g')} rad"
+        mode += f", quantum {num(s.quantum, '.3g')} {y}"
     if s.noise > 0:
-        mode += f", noise {s.noise:g} rad"
+        mode += f", noise {s.noise:g} {y}"
     return mode
 
 
@@ -117,11 +123,12 @@ def plot_response(
         axes[1].plot(*_reduce(r.t, r.velocity_hat), label=label, **style)
         axes[2].semilogy(*_reduce(r.t, np.where(ay > 0, ay, np.nan)), label=label, **style)
         axes[3].step(*_reduce(r.t, r.u), where="post", label=label, linewidth=0.8, **style)
-    q = result.setup.quantum
+    q, u = result.setup.quantum, _units(result)
     if q > 0:
         axes[2].axhline(
-            q / 2, color="0.4", linewidth=0.8, linestyle=":", label=f"half a count ({num(q / 2, '.3g')} rad)"
-        )
+            q / 2, color="0.4", linewidth=0.8, linestyle=":",
+            label=f"half a count ({num(q / 2, '.3g')} {u.position})",
+        )  # fmt: skip
     # linear around the late torque level, logarithmic beyond: the start (peak torque) and the
     # small late torques (stiction, hunting) both stay readable
     late = np.concatenate([np.abs(r.u[r.t >= 0.5 * r.t[-1]]) for r in runs])
@@ -129,10 +136,10 @@ def plot_response(
     diverged = any(r.metrics.diverged for r in runs)
     if not diverged:
         axes[3].set_yscale("symlog", linthresh=max(2.0 * float(late.max()), 1e-12) if late.size else 1.0)
-    axes[0].set_ylabel("position y [rad]")
-    axes[1].set_ylabel("estimated velocity\nE x̂ [rad/s]")
-    axes[2].set_ylabel("|y| [rad] (log)")
-    axes[3].set_ylabel("torque u [N m]" + ("" if diverged else "\n(symlog)"))
+    axes[0].set_ylabel(f"position y [{u.position}]")
+    axes[1].set_ylabel(f"estimated velocity\nE x̂ [{u.velocity}]")
+    axes[2].set_ylabel(f"|y| [{u.position}] (log)")
+    axes[3].set_ylabel(f"{u.force_noun} u [{u.force}]" + ("" if diverged else "\n(symlog)"))
     axes[3].set_xlabel("time t [s]")
     for ax in axes:
         ax.grid(True, linewidth=0.3)
@@ -172,17 +179,20 @@ def plot_tracking(runs: list, *, path: str | Path | None = None, title: str | No
     axes[2].plot(
         *_reduce(first.t, first.x_ref[:, 1]), color="0.3", linewidth=2.5, alpha=0.4, label="reference"
     )
+    u = _units(first)
     for r, style in zip(runs, styles, strict=False):
         t = r.metrics.tracking
-        label = f"{_tracking_label(r)}: max {num(t.max_error, '.2e')}, RMS {num(t.rms_error, '.2e')} rad"
+        label = (
+            f"{_tracking_label(r)}: max {num(t.max_error, '.2e')}, RMS {num(t.rms_error, '.2e')} {u.position}"
+        )
         axes[0].plot(*_reduce(r.t, r.x[:, 0]), label=_tracking_label(r), linewidth=0.9, **style)
         axes[1].plot(*_reduce(r.t, r.tracking_error), label=label, linewidth=0.9, **style)
         axes[2].plot(*_reduce(r.t, r.velocity), label=_tracking_label(r), linewidth=0.9, **style)
         axes[3].step(*_reduce(r.t, r.u), where="post", label=_tracking_label(r), linewidth=0.8, **style)
-    axes[0].set_ylabel("position x1 [rad]")
-    axes[1].set_ylabel("tracking error\nx1 - p_r [rad]")
-    axes[2].set_ylabel("velocity x2 [rad/s]")
-    axes[3].set_ylabel("torque u [N m]")
+    axes[0].set_ylabel(f"position x1 [{u.position}]")
+    axes[1].set_ylabel(f"tracking error\nx1 - p_r [{u.position}]")
+    axes[2].set_ylabel(f"velocity x2 [{u.velocity}]")
+    axes[3].set_ylabel(f"{u.force_noun} u [{u.force}]")
     axes[3].set_xlabel("time t [s]")
     for ax in axes:
         ax.grid(True, linewidth=0.3)
@@ -229,7 +239,8 @@ def plot_envelope(
     bottom = max(1e-17 * scale, (positive.min() if positive.size else scale) / 10.0)
     ax.set_ylim(bottom=bottom, top=max(bound[0], e.max()) * 3.0)
     ax.set_xlabel("time t [s]")
-    ax.set_ylabel("|e| [state units: rad, rad/s]")
+    u = _units(result)
+    ax.set_ylabel(f"|e| [state units: {u.position}, {u.velocity}]")
     ax.grid(True, which="both", linewidth=0.3)
     ax.legend(loc="upper right", fontsize="small")
     if title is None:

@@ -146,7 +146,8 @@ class Hunting:
         head = "YES" if self.hunting else "no"
         freq = "" if self.frequency is None else f" ({num(self.frequency)} Hz)"
         text = (
-            f"{head}: torque reverses sign {self.torque_reversals} times in the last {num(window)} s{freq}, "
+            f"{head}: {u.force_noun} reverses sign {self.torque_reversals} times in the last {num(window)} s"
+            f"{freq}, "
             f"+-{num(self.torque_amplitude)} {u.force}; v_hat +-{num(self.velocity_estimate_amplitude)} "
             f"{u.velocity}"
         )
