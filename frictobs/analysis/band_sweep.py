@@ -23,7 +23,7 @@ from frictobs._validate import as_count, as_positive
 from frictobs.analysis.mismatch import MismatchBound
 from frictobs.identification.band import FrictionBand
 from frictobs.model.friction import FrictionModel
-from frictobs.model.units import ROTARY, Units
+from frictobs.model.units import units_of
 
 __all__ = ["BandSweep", "band_sweep", "extreme_members"]
 
@@ -76,6 +76,11 @@ class BandSweep:
     window_position: float
     window_observer: float
     hunting: int = 0
+    units: str = "rotary"  # the band's system of units (frictobs.model.units)
+
+    @property
+    def position_unit(self) -> str:
+        return units_of(self.units).position
 
     @property
     def worst_position(self) -> float:
@@ -90,9 +95,9 @@ class BandSweep:
         """Whether every run's errors lie inside the proven ultimate bounds."""
         return self.worst_position <= self.bound_position and self.worst_observer <= self.bound_observer
 
-    def lines(self, *, units: Units = ROTARY) -> list[str]:
-        """Readable lines (simulated figures against the proven bounds), positions in ``units``."""
-        y = units.position
+    def lines(self) -> list[str]:
+        """Readable lines (simulated figures against the proven bounds), in the band's units."""
+        y = self.position_unit
         verdict = "inside the proven bounds" if self.inside else "NOT inside the proven ultimate bounds"
         return [
             f"  band sweep   {len(self.models)} frictions of the band (3 corners, {len(self.models) - 3} "
@@ -117,7 +122,8 @@ class BandSweep:
             "window_bound_position": self.window_position, "window_bound_observer": self.window_observer,
             "inside": self.inside, "hunting": self.hunting,
             "models": [m.to_dict() for m in self.models], "simulated": True,
-            "units": {"T": "s", "window": "s", "dt": "s", "position": "rad", "observer": "rad"},
+            "units": {"T": "s", "window": "s", "dt": "s", "position": self.position_unit,
+                      "observer": self.position_unit},
         }  # fmt: skip
 
 
@@ -181,4 +187,4 @@ def band_sweep(
     return BandSweep(models=models, position=position, observer=observer, T=T, window=window, dt=dt,
                      bound_position=bound.position_error, bound_observer=bound.observer_error,
                      window_position=float(pos_w[0]), window_observer=float(obs_w[0]),
-                     hunting=hunting)  # fmt: skip
+                     hunting=hunting, units=band.units)  # fmt: skip

@@ -52,7 +52,7 @@ from frictobs.controller.observer import observer_matrix, sampled_observer
 from frictobs.controller.zoh import zoh
 from frictobs.errors import InputError
 from frictobs.model.problem import Gains, Problem
-from frictobs.model.units import ROTARY, Units
+from frictobs.model.units import ROTARY, Units, units_of
 
 __all__ = ["SampledCheck", "SampledLoop", "SampledRuns", "loop_decay_rate", "sampled_check", "sampled_loop"]
 
@@ -193,15 +193,16 @@ class SampledRuns:
     amplitude: float
     reversals_per_second: float
     peak_torque: float
+    unit_system: str = "rotary"  # the plant's system of units (frictobs.model.units)
 
     def _counts(self, value: float, units: Units = ROTARY) -> str:
         if self.quantum is None:
             return f"{value:.3g} {units.position}"
         return f"{value / self.quantum:.3g} count{'' if value == self.quantum else 's'}"
 
-    def describe(self, *, units: Units = ROTARY) -> str:
-        """One clause: simulated, how many runs, what they did (in ``units``)."""
-        u = units
+    def describe(self, *, units: Units | None = None) -> str:
+        """One clause: simulated, how many runs, what they did (in ``units``, default its own)."""
+        u = units_of(self.unit_system) if units is None else units
         head = f"simulated {self.runs} runs of {self.T:g} s"
         if self.outcome == "diverges":
             return f"{head}: {self.diverged} diverged (or grew past {GROWN:g} times their start)"
@@ -218,9 +219,12 @@ class SampledRuns:
         return f"{head}: all settle without hunting, {tail}"
 
     def to_dict(self) -> dict:
-        out = {k: getattr(self, k) for k in self.__dataclass_fields__}
-        out["units"] = {"T": "s", "final_error": "rad", "quantum": "rad", "amplitude": "rad",
-                        "reversals_per_second": "1/s", "peak_torque": "N m"}  # fmt: skip
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "unit_system"}
+        u = units_of(self.unit_system)
+        out["units"] = {"T": "s", "final_error": u.position, "quantum": u.position, "amplitude": u.position,
+                        "reversals_per_second": "1/s", "peak_torque": u.force}  # fmt: skip
+        if self.unit_system != "rotary":
+            out["unit_system"] = self.unit_system
         return out
 
 
@@ -280,7 +284,7 @@ class SampledCheck:
         """ok, or bounded hunting (the runs stay bounded; the warning says how they hunt)."""
         return self.verdict in ("ok", "hunts")
 
-    def describe(self, *, units: Units = ROTARY) -> str:
+    def describe(self, *, units: Units | None = None) -> str:
         """One line: what is proven (the linear loops), what is simulated, and if it fails what
         was tested to pass (in ``units``)."""
         rate = (
@@ -391,6 +395,7 @@ def _simulate(
         amplitude=max((m.hunting.amplitude_measured for m in hunting), default=0.0),
         reversals_per_second=max(m.hunting.torque_reversals / m.window for m in settled) if settled else 0.0,
         peak_torque=max(m.peak_torque for m in metrics),
+        unit_system=plant.units,
     ), ""
 
 

@@ -253,7 +253,8 @@ def design_for_limit(
         raise CertificateError(
             "the feedback chosen for the torque limit fails its numpy re-check "
             f"(decay {report.check.decay:.3g}, "
-            f"peak bound {report.check.peak_bound:.4g} N m, region scale {report.check.scale:.4g})"
+            f"peak bound {report.check.peak_bound:.4g} {design.plant.unit.force}, region scale "
+            f"{report.check.scale:.4g})"
         )
     gains = design.gains.with_N(pt.N)
     stats = replace(design.stats, feedback="torque-limit LMI")

@@ -637,18 +637,29 @@ def _rank_sampled(out: list[TradeoffPoint], rate: float) -> tuple[list[int], int
         best,
         (
             f"no design settles {at}: every passing one hunts; the best hunting one is {out[best].label} "
-            f"(hunts in {r.hunting} of {r.runs} runs, +-{_amount(r.amplitude, r.quantum)}, "
-            f"{r.reversals_per_second:.3g} torque reversals per second, {_error_text(out[best])}; simulated)"
+            f"(hunts in {r.hunting} of {r.runs} runs, +-{_amount(r.amplitude, r.quantum, _y(out[best]))}, "
+            f"{r.reversals_per_second:.3g} {_units(out[best]).force_noun} reversals per second, "
+            f"{_error_text(out[best])}; simulated)"
         ),
     )
 
 
-def _amount(value: float, quantum: float | None) -> str:
-    return f"{value:.3g} rad" if quantum is None else f"{value / quantum:.3g} counts"
+def _units(p: TradeoffPoint):
+    from frictobs.model.units import units_of
+
+    return units_of(None if p.design is None else p.design.plant.units)
+
+
+def _y(p: TradeoffPoint) -> str:
+    return _units(p).position
+
+
+def _amount(value: float, quantum: float | None, position: str = "rad") -> str:
+    return f"{value:.3g} {position}" if quantum is None else f"{value / quantum:.3g} counts"
 
 
 def _error_text(p: TradeoffPoint) -> str:
     r = p.runs
     if r is None:
         return "not simulated"
-    return f"final error {_amount(r.final_error, r.quantum)}"
+    return f"final error {_amount(r.final_error, r.quantum, _y(p))}"

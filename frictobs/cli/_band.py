@@ -95,7 +95,7 @@ class BandReport:
             + f"): smallest with {self.best_label} (the bounds above; proven, not simulated)"
         )
         if self.sweep is not None:
-            out += self.sweep.lines(units=u)
+            out += self.sweep.lines()
         if self.simulated:
             best = min(self.simulated, key=lambda x: x[1].worst_position)[0]
             cells = [

@@ -180,7 +180,8 @@ def run(args: argparse.Namespace) -> int:
             max_runs=DEFAULT_MAX_RUNS if args.max_runs is None else args.max_runs,
             xhat0=args.xhat0, T=args.T, compensation=remedy,
             **({} if reference is None else {"reference": reference}),
-            sampling=Sampling(rate=args.rate, quantize=args.quantize, noise=args.noise, scheme=args.scheme),
+            sampling=Sampling(rate=args.rate, quantize=args.quantize, noise=args.noise, scheme=args.scheme,
+                              units=plant.units),
         )  # fmt: skip
     wall = time.perf_counter() - t0
     failures = result.recheck()
@@ -204,12 +205,16 @@ def run(args: argparse.Namespace) -> int:
                    reference=None if reference is None else reference.to_dict())  # fmt: skip
         print_json(out)
     else:
-        print(_text(args, result, plant.name, wall, load=plant.load_torque))
+        print(_text(args, result, plant.name, wall, load=plant.load_torque, units=plant.units))
     return 0
 
 
-def _text(args: argparse.Namespace, result, plant: str, wall: float, *, load: float = 0.0) -> str:
-    s, spec = result.summary, result.spec
+def _text(
+    args: argparse.Namespace, result, plant: str, wall: float, *, load: float = 0.0, units: str = "rotary"
+) -> str:
+    from frictobs.model.units import units_of
+
+    s, spec, u = result.summary, result.spec, units_of(units)
     if spec.is_grid:
         what = "grid " + " x ".join(f"{a.name} {a.low:g}..{a.high:g} ({a.count})" for a in spec.axes)
     else:
@@ -224,11 +229,11 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float, *, load: fl
     if args.quantize is not None:
         mode += f", {args.quantize:g} counts"
     if args.noise:
-        mode += f", noise {args.noise:g} rad"
+        mode += f", noise {args.noise:g} {u.position}"
     if load != 0.0:
-        mode += f"; load d = {load:g} N m (not estimated)"
+        mode += f"; load d = {load:g} {u.force} (not estimated)"
     if args.compensation_gain != 1.0 or args.deadzone:
-        mode += (f"; compensation gain {args.compensation_gain:g}, dead-zone {args.deadzone:g} rad/s "
+        mode += (f"; compensation gain {args.compensation_gain:g}, dead-zone {args.deadzone:g} {u.velocity} "
                  "(outside Theorem 1)")  # fmt: skip
     if args.reference is not None:
         mode += f"; following {args.reference}"
@@ -236,7 +241,7 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float, *, load: fl
         f"frictobs sweep: {len(result)} runs, {what}",
         f"  design       {args.source} on {plant}; {mode}; T = {args.T:g} s",
         f"  within       {s.within} of {s.runs} ({100 * s.fraction:.1f} %) with max |y| over the final "
-        f"window <= {s.tolerance:.3g} rad and no hunting"
+        f"window <= {s.tolerance:.3g} {u.position} and no hunting"
         + (
             f" ({s.hunting_inside} hunting run(s) inside the tolerance not counted)"
             if s.hunting_inside
@@ -258,8 +263,10 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float, *, load: fl
         import numpy as np
 
         lines.append(
-            f"  tracking     error max over runs {np.nanmax(cols['tracking_max_error']):.3e} rad, RMS "
-            f"{np.nanmin(cols['tracking_rms_error']):.3e}..{np.nanmax(cols['tracking_rms_error']):.3e} rad "
+            f"  tracking     error max over runs {np.nanmax(cols['tracking_max_error']):.3e} {u.position}, "
+            "RMS "
+            f"{np.nanmin(cols['tracking_rms_error']):.3e}..{np.nanmax(cols['tracking_rms_error']):.3e} "
+            f"{u.position} "
             "(simulated); within, verdicts and worst runs measure |y| against the origin, not the reference"
         )
     lines.append("  worst runs")
@@ -267,7 +274,7 @@ def _text(args: argparse.Namespace, result, plant: str, wall: float, *, load: fl
         pars = ", ".join(f"{n} = {w[n]:.4g}" for n in spec.names)
         lines.append(
             f"    run {w['run']:<6d} {pars}: {w['verdict']}, "
-            f"final-window error {w['final_window_error']:.3e} rad"
+            f"final-window error {w['final_window_error']:.3e} {u.position}"
         )
     rate = len(result) / wall if wall > 0 else float("inf")
     lines.append(

@@ -133,14 +133,14 @@ def run(args: argparse.Namespace) -> int:
         for label, reason in curve.skipped:  # the table stays a table; what is missing is said
             sys.stderr.write(f"frictobs tradeoff: skipped {label}: {reason}\n")
     else:
-        knee = curve.knee_point
-        print(f"frictobs tradeoff: {plant.name}, lambda = {curve.points[0].design.lam:.6g} N m s/rad, "
+        knee, u = curve.knee_point, plant.unit
+        print(f"frictobs tradeoff: {plant.name}, lambda = {curve.points[0].design.lam:.6g} {u.viscous}, "
               f"{len(curve.points)} certified designs (* Pareto front of beta against gamma)")  # fmt: skip
         print("\n".join(_table(curve)))
         for label, reason in curve.skipped:
             print(f"  skipped      {label}: {reason}")
         if args.rate is not None:
-            unit = "counts" if args.quantize is not None else "rad"
+            unit = "counts" if args.quantize is not None else u.position
             print(f"  front        only designs that pass the sampled check at {args.rate:g} Hz without "
                   "hunting are on the front; the knee: the largest knee criterion, ties to the least final "
                   f"error (final: of the check's simulated runs, in {unit}; hunting: runs that hunt or "
@@ -152,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"  knee         {knee.label}: beta = {knee.beta:.4g} 1/s at gamma = {knee.gamma:.4g}; "
                   f"frictobs synthesize {flag} gets it")  # fmt: skip
         if plant.max_torque is not None:
-            print("\n".join(_torque_lines(curve, regions, limited_knee, plant.max_torque)))
+            print("\n".join(_torque_lines(curve, regions, limited_knee, plant.max_torque, u)))
         if args.plot is not None:
             print(f"  wrote the figure to {args.plot}")
     return 0
@@ -179,21 +179,22 @@ def _torque_regions(curve, args: argparse.Namespace) -> tuple[dict, int | None]:
     return regions, max(inside, key=lambda i: curve.points[i].beta) if inside else None
 
 
-def _torque_lines(curve, regions: dict, knee: int | None, limit) -> list[str]:
+def _torque_lines(curve, regions: dict, knee: int | None, limit, u) -> list[str]:
     lo, hi = limit
     parts = [
         f"{curve.points[i].label}: {'-' if r is None else format(r.check.scale, '.3g')}x"
         for i, r in regions.items()
     ]
-    lines = [f"  torque       limit [{lo:g}, {hi:g}] N m; certified no-saturation region of each N "
-             "(multiple of the start): " + ", ".join(parts)]  # fmt: skip
+    lines = [f"  {u.force_noun:<12} limit [{lo:g}, {hi:g}] {u.force}; certified no-saturation region of "
+             "each N (multiple of the start): " + ", ".join(parts)]  # fmt: skip
     if knee is None:
         lines.append(
-            "  knee (limit) no design of the front keeps the torque provably below the limit from the start"
+            f"  knee (limit) no design of the front keeps the {u.force_noun} provably below the limit "
+            "from the start"
         )
     else:
         r = regions[knee]
         pt = curve.points[knee]
-        lines.append(f"  knee (limit) {pt.label}: beta = {pt.beta:.4g} 1/s, proven peak torque <= "
-                     f"{r.check.peak_bound:.4g} N m from the start")  # fmt: skip
+        lines.append(f"  knee (limit) {pt.label}: beta = {pt.beta:.4g} 1/s, proven peak {u.force_noun} <= "
+                     f"{r.check.peak_bound:.4g} {u.force} from the start")  # fmt: skip
     return lines

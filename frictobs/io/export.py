@@ -58,7 +58,7 @@ def certificate_summary(design: Any, ctl: DiscreteController) -> dict[str, Any]:
     if ctl.compensation_gain != 1.0:
         not_covered.append(f"compensation gain c = {ctl.compensation_gain:g} != 1 (eq. 11 scaled)")
     if ctl.deadzone > 0.0:
-        not_covered.append(f"dead-zone |z| < {ctl.deadzone:g} rad/s (eq. 11 modified)")
+        not_covered.append(f"dead-zone |z| < {ctl.deadzone:g} {design.plant.unit.velocity} (eq. 11 modified)")
     if design.covers_friction is False:
         not_covered.append("the model's own friction: its sector constant lies below the certified lambda")
     return {
@@ -74,7 +74,7 @@ def certificate_summary(design: Any, ctl: DiscreteController) -> dict[str, Any]:
         ),
         "does_not_cover": not_covered,
         "sampled_check": check.to_dict(),
-        "sampled_check_text": check.describe(),
+        "sampled_check_text": check.describe(units=design.plant.unit),
         **({} if implicit is None else {"implicit_certificate": implicit.to_dict()}),
     }
 
@@ -110,9 +110,18 @@ def export_dict(design: Any, ctl: DiscreteController) -> dict[str, Any]:
         "equations": equations,
         **ctl.to_dict(),
         "L": design.L.tolist(),
-        "units": {"rate": "Hz", "Ts": "s", "u": "N m", "deadzone": "rad/s"},
+        "units": _units(design),
         "certificate": certificate_summary(design, ctl),
     }
+
+
+def _units(design: Any) -> dict[str, str]:
+    """The units of the export's numbers (a linear axis: u [N], the dead-zone [m/s], lambda [N s/m])."""
+    u = design.plant.unit
+    out = {"rate": "Hz", "Ts": "s", "u": u.force, "deadzone": u.velocity}
+    if u.system != "rotary":  # the rotary export as it was before plants had units
+        out.update(system=u.system, y=u.position, **{"lambda": u.viscous})
+    return out
 
 
 def controller_json(design: Any, ctl: DiscreteController) -> str:
@@ -128,8 +137,8 @@ def summary_lines(data: dict[str, Any]) -> list[str]:
     sc = cert["sampled_check"]
     lines = [
         f"certificate: beta = {cert['beta']:.6g} 1/s, alpha = {cert['alpha']:.4g}, "
-        f"lambda = {cert['lambda']:.6g} N m s/rad ({cert['lambda_source']}); numpy re-check "
-        + ("passed" if cert["recheck_passed"] else "FAILED"),
+        f"lambda = {cert['lambda']:.6g} {data['units'].get('lambda', 'N m s/rad')} "
+        f"({cert['lambda_source']}); numpy re-check " + ("passed" if cert["recheck_passed"] else "FAILED"),
         "covers: " + cert["covers"],
         "does not cover: " + "; ".join(cert["does_not_cover"]),
         f"sampled-data check: {str(sc['verdict']).upper()} {cert['sampled_check_text']}",
