@@ -266,3 +266,38 @@ def test_issue21_item4_cli_from_fit_on_a_linear_fit_prints_m_and_counts(capsys, 
     observer_counts = float(line.split(" m (")[1].split(" counts")[0])
     assert observer_counts == pytest.approx(observer_m / 1e-6, rel=5e-3)
     assert "(proven)" in line and "N s/m" in out
+
+
+def _strings(obj, path=""):
+    """Every string of a JSON object with its path."""
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _strings(v, f"{path}.{k}")
+    elif isinstance(obj, list):
+        for i, v in enumerate(obj):
+            yield from _strings(v, f"{path}[{i}]")
+    elif isinstance(obj, str):
+        yield path, obj
+
+
+def test_issue21_item2_json_of_a_linear_axis_names_no_rotary_unit(capsys, tmp_path):
+    design = tmp_path / "design.json"
+    code, out, err = run(capsys, "synthesize", "--plant", str(EXAMPLE), *START, "--rate", "5000",
+                         "--quantize", "1e6", "--no-knee", "--json", "--out", str(design))  # fmt: skip
+    assert code == 0, err
+    found = {"synthesize": json.loads(out)}
+    assert found["synthesize"]["plant"]["units"] == "linear"
+    assert found["synthesize"]["implicit_iss_bound"]["units"]["quantum"] == "m"
+    code, out, err = run(capsys, "simulate", "--design", str(design), *START, "--T", "0.5", "--json")
+    assert code == 0, err
+    found["simulate"] = json.loads(out)
+    assert found["simulate"]["setup"]["units"] == "linear"
+    assert found["simulate"]["units"]["steady_state_error"] == "m"
+    assert found["simulate"]["units"]["peak_torque"] == "N"
+    code, out, err = run(capsys, "export", "--design", str(design), "--rate", "5000", "--format", "json")
+    assert code == 0, err
+    found["export"] = json.loads(out)
+    assert found["export"]["units"]["u"] == "N" and found["export"]["units"]["lambda"] == "N s/m"
+    for name, data in found.items():
+        bad = [(p, s) for p, s in _strings(data) if rotary_words(s)]
+        assert bad == [], (name, bad[:3])

@@ -77,13 +77,20 @@ class LabReport:
             out.append(f"  sampled      {self.sampled.verdict.upper()} {self.sampled.describe(units=u)}")
         return out
 
-    def to_dict(self) -> dict:
-        return {
+    def to_dict(self, *, units: Units = ROTARY) -> dict:
+        """Plain JSON; the unit tables in ``units`` (the plant's)."""
+        out = {
             "noise_gain": self.noise.to_dict(),
             "noise_rms": None if self.rms is None else self.rms.to_dict(),
             "sampled": None if self.sampled is None else self.sampled.to_dict(),
             "quantum": self.quantum,
         }
+        if units.system != "rotary":
+            y, v, w = units.position, units.velocity, units.frequency
+            out["noise_gain"]["units"] = {"gamma": f"{v} per {y}", "frequency": w}
+            if out["noise_rms"] is not None:
+                out["noise_rms"]["units"].update(rms=v, feedthrough=v, sigma=y)
+        return out
 
 
 def lab_report(

@@ -376,14 +376,14 @@ def run(args: argparse.Namespace) -> int:
     if torque is not None and knee is not None:
         knee, knee_torque, knee_note = _knee_for_limit(knee, knee_note, args)
     implicit = implicit_certificate_of(design.problem, design.gains, design.beta, args.rate)
-    out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict()}
+    out = {"status": "ok", **design.to_dict(), "lab": lab.to_dict(units=design.plant.unit)}
     iss = (
         None if implicit is None else implicit_iss_of(design.problem, design.gains, design.certificate, args)
     )
     if implicit is not None:
         out["implicit_certificate"] = implicit.to_dict()
     if iss is not None:
-        out["implicit_iss_bound"] = iss.to_dict()
+        out["implicit_iss_bound"] = iss.to_dict(units=design.plant.unit)
     if torque is not None:
         out["torque"] = torque.to_dict()
     out["defaults_used"] = defaults

@@ -141,10 +141,11 @@ def run(args: argparse.Namespace) -> int:
         plot_verification(v, path=args.plot)
     commit_outputs()  # the figure in place before the summary says it was written
     if args.json:
-        print_json({**v.to_dict(), "lab": None if lab is None else lab.to_dict(),
+        u = plant.unit
+        print_json({**v.to_dict(), "lab": None if lab is None else lab.to_dict(units=u),
                     "torque": None if torque is None else torque.to_dict(),
                     "implicit_certificate": None if implicit is None else implicit.to_dict(),
-                    "implicit_iss_bound": None if iss is None else iss.to_dict()})  # fmt: skip
+                    "implicit_iss_bound": None if iss is None else iss.to_dict(units=u)})  # fmt: skip
     else:
         u = plant.unit
         lab_lines = [] if lab is None else [as_flags(line) for line in lab.lines(units=u)]

@@ -225,10 +225,11 @@ class ImplicitISSBound:
             f"    scope      {self.scope}",
         ]
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self, *, units: Units = ROTARY) -> dict[str, Any]:
+        """Plain JSON; the unit table in ``units`` (the plant's)."""
         out: dict[str, Any] = {f: getattr(self, f) for f in self.__dataclass_fields__}
         out["scope"] = self.scope
-        out["units"] = {"rate": "Hz", "beta": "1/s", "quantum": "rad", "velocity": "rad/s",
+        out["units"] = {"rate": "Hz", "beta": "1/s", "quantum": units.position, "velocity": units.velocity,
                         "position_counts": "counts"}  # fmt: skip
         return out
 
