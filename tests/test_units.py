@@ -22,6 +22,7 @@ import pytest
 
 from frictobs.analysis.band_sweep import band_sweep
 from frictobs.analysis.mismatch import mismatch_bound
+from frictobs.controller.discrete import DiscreteController
 from frictobs.errors import InputError, PlantFileError
 from frictobs.identification import fit_friction, synthetic_experiment
 from frictobs.identification.band import band_from_fit
@@ -301,3 +302,21 @@ def test_issue21_item2_json_of_a_linear_axis_names_no_rotary_unit(capsys, tmp_pa
     for name, data in found.items():
         bad = [(p, s) for p, s in _strings(data) if rotary_words(s)]
         assert bad == [], (name, bad[:3])
+
+
+def test_issue21_item2_c_header_of_a_linear_axis_comments_in_n_and_m(capsys, tmp_path):
+    design = tmp_path / "design.json"
+    code, _, err = run(
+        capsys, "synthesize", "--plant", str(EXAMPLE), *START, "--no-knee", "--out", str(design)
+    )
+    assert code == 0, err
+    header = tmp_path / "stage.h"
+    code, out, err = run(capsys, "export", "--design", str(design), "--rate", "5000", "--format", "c",
+                         "--out", str(header))  # fmt: skip
+    assert code == 0, err
+    text = header.read_text()
+    assert rotary_words(text + out) == [], rotary_words(text + out)
+    assert "#define FROBS_POS_FS 45.0  /* static level [N] */" in text
+    assert "/* force limit [N] */" in text and re.search(r"vs = 0\.004\d* m/s \*/", text)
+    code, out, err = run(capsys, "export", "--design", str(design), "--rate", "5000", "--format", "json")
+    assert DiscreteController.from_dict(json.loads(out)).units == "linear"

@@ -57,6 +57,7 @@ from frictobs.controller.tracking import reference_torque
 from frictobs.errors import InputError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.problem import ProblemAndGains
+from frictobs.model.units import as_units_name
 
 __all__ = [
     "DEFAULT_SCHEME",
@@ -202,6 +203,7 @@ class DiscreteController:
     max_torque: tuple[float, float] | None = None
     GamB: np.ndarray | None = None
     tracking: bool = False
+    units: str = "rotary"  # the plant's system of units (frictobs.model.units): what y and u are in
     _xh: list = field(default_factory=list, init=False, repr=False)
     _u: list = field(default_factory=list, init=False, repr=False)
     _rho: list = field(default_factory=list, init=False, repr=False)
@@ -436,6 +438,7 @@ class DiscreteController:
             **({} if self.max_torque is None else {"max_torque": list(self.max_torque)}),
             **({} if self.GamB is None else {"GamB": self.GamB.tolist()}),
             **({"tracking": True} if self.tracking else {}),
+            **({} if self.units == "rotary" else {"unit_system": self.units}),
         }
 
     @classmethod
@@ -469,6 +472,7 @@ class DiscreteController:
                 compensation_gain=data.get("compensation_gain", 1.0), deadzone=data.get("deadzone", 0.0),
                 name=str(data.get("name", "")), implicit=implicit, max_torque=data.get("max_torque"),
                 GamB=data.get("GamB"), tracking=data.get("tracking", False),
+                units=as_units_name(data.get("unit_system", "rotary"), what=f"{source}: unit_system"),
             )  # fmt: skip
         except (TypeError, ValueError) as exc:
             raise InputError(f"{source}: a matrix is malformed ({exc}); re-export the controller") from None
@@ -571,5 +575,5 @@ def discrete_controller(
     return DiscreteController(
         rate=rate, Phi=Phio, Gam=Gamo, C=model.C, E=model.E, k=design.k, N=design.N, friction=model.friction,
         xh0=x0, compensation_gain=compensation_gain, deadzone=deadzone, name=model.name, implicit=implicit,
-        max_torque=model.max_torque, GamB=GamB, tracking=tracking,
+        max_torque=model.max_torque, GamB=GamB, tracking=tracking, units=model.units,
     )  # fmt: skip

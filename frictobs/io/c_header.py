@@ -29,6 +29,7 @@ import re
 
 from frictobs.controller.discrete import DiscreteController
 from frictobs.errors import InputError
+from frictobs.model.units import ROTARY, Units, units_of
 
 __all__ = ["DEFAULT_PREFIX", "c_header"]
 
@@ -113,13 +114,13 @@ def _mat(rows) -> str:
     return "{" + ", ".join(_vec(r) for r in rows) + "}"
 
 
-def _branch(prefix: str, br) -> list[str]:
+def _branch(prefix: str, br, u: Units = ROTARY) -> list[str]:
     return [
-        f"#define {prefix}_FS {_g(br.Fs)}  /* static level [N m] */",
-        f"#define {prefix}_FC {_g(br.Fc)}  /* Coulomb level [N m] */",
-        f"#define {prefix}_IVS {_g(1.0 / br.vs)}  /* 1 / vs, vs = {_g(br.vs)} rad/s */",
+        f"#define {prefix}_FS {_g(br.Fs)}  /* static level [{u.force}] */",
+        f"#define {prefix}_FC {_g(br.Fc)}  /* Coulomb level [{u.force}] */",
+        f"#define {prefix}_IVS {_g(1.0 / br.vs)}  /* 1 / vs, vs = {_g(br.vs)} {u.velocity} */",
         f"#define {prefix}_DELTA {_g(br.delta)}  /* shape exponent [-] */",
-        f"#define {prefix}_FV {_g(br.Fv)}  /* viscous part [N m s/rad] */",
+        f"#define {prefix}_FV {_g(br.Fv)}  /* viscous part [{u.viscous}] */",
         f"#define {prefix}_RATIONAL {0 if br.form == 'exp' else 1}  /* 0: eq. (3), 1: eq. (4) */",
     ]
 
@@ -143,8 +144,8 @@ def _friction_rows(ctl: DiscreteController) -> list[str]:
     """The compensator's two Stribeck branches as constants (both schemes' headers)."""
     return [
         "/* positive branch g+ (v > 0) and negative branch g- (v < 0), eq. (28)-(30) */",
-        *_branch("FROBS_POS", ctl.friction.positive),
-        *_branch("FROBS_NEG", ctl.friction.negative),
+        *_branch("FROBS_POS", ctl.friction.positive, units_of(ctl.units)),
+        *_branch("FROBS_NEG", ctl.friction.negative, units_of(ctl.units)),
     ]
 
 
@@ -288,7 +289,8 @@ def _implicit_parts(ctl: DiscreteController, ydecl: str, yval: str) -> tuple[lis
         "}",
         "",
         "/* One sample: y measured now; the observer steps to now (backward Euler with y and the held",
-        " * torque), returns the torque u [N m] to hold over the next period. */",
+        f" * {units_of(ctl.units).force_noun}), returns the {units_of(ctl.units).force_noun} u "
+        f"[{units_of(ctl.units).force}] to hold over the next period. */",
         *(
             [
                 f"static inline double frictobs_step(frictobs_state *s, {ydecl}{_TRACK_ARGS})",
@@ -345,7 +347,11 @@ def _limit_defines(ctl: DiscreteController) -> list[str]:
     if ctl.max_torque is None:
         return []
     lo, hi = ctl.max_torque
-    return [f"#define FROBS_U_LO ({_g(lo)})  /* torque limit [N m] */", f"#define FROBS_U_HI {_g(hi)}"]
+    u = units_of(ctl.units)
+    return [
+        f"#define FROBS_U_LO ({_g(lo)})  /* {u.force_noun} limit [{u.force}] */",
+        f"#define FROBS_U_HI {_g(hi)}",
+    ]
 
 
 def _saturation_lines(ctl: DiscreteController) -> list[str]:
@@ -425,7 +431,7 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         f"#define FROBS_M {m}",
         f"#define FROBS_RATE {_g(ctl.rate)}  /* [Hz] */",
         f"#define FROBS_COMP_GAIN {_g(ctl.compensation_gain)}  /* c, 1: eq. (11) as certified */",
-        f"#define FROBS_DEADZONE {_g(ctl.deadzone)}  /* [rad/s], 0: none */",
+        f"#define FROBS_DEADZONE {_g(ctl.deadzone)}  /* [{units_of(ctl.units).velocity}], 0: none */",
         "#define FROBS_SIXTH " + _g(1.0 / 6.0),
         "",
         *_friction_rows(ctl),
@@ -456,7 +462,8 @@ def c_header(ctl: DiscreteController, *, summary: str = "", prefix: str = DEFAUL
         "    for (j = 0; j < FROBS_N; ++j) s->xh[j] = FROBS_XH0[j];",
         "}",
         "",
-        "/* One sample: y measured now, returns the torque u [N m] to hold over the next period. */",
+        f"/* One sample: y measured now, returns the {units_of(ctl.units).force_noun} u "
+        f"[{units_of(ctl.units).force}] to hold over the next period. */",
         sig,
         "{",
         decl,
