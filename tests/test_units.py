@@ -320,3 +320,25 @@ def test_issue21_item2_c_header_of_a_linear_axis_comments_in_n_and_m(capsys, tmp
     assert "/* force limit [N] */" in text and re.search(r"vs = 0\.004\d* m/s \*/", text)
     code, out, err = run(capsys, "export", "--design", str(design), "--rate", "5000", "--format", "json")
     assert DiscreteController.from_dict(json.loads(out)).units == "linear"
+
+
+def test_issue21_item2_figures_of_a_linear_axis_are_labelled_in_m_and_n(linear_band):
+    from frictobs.plotting.identification import plot_fit, plot_friction
+    from frictobs.plotting.simulation import plot_response
+    from frictobs.simulation import simulate
+
+    band, design, _ = linear_band
+    v, tau = synthetic_experiment(full_model(), n_per_side=10, speed_range=(5e-4, 0.2), noise=0.3, seed=4)
+    figures = {
+        "fit": plot_fit(fit_friction(v, tau, delta=1.0, units="linear")),
+        "friction": plot_friction(full_model(), units="linear"),
+        "response": plot_response(
+            simulate(band.plant(), gains=design.gains, x0=[-0.02, 0.0], xhat0=[-0.019, 0.0], T=0.2)
+        ),
+    }
+    for name, fig in figures.items():
+        words = [ax.get_xlabel() + " " + ax.get_ylabel() + " " + ax.get_title() for ax in fig.axes]
+        text = " ".join(words) + " " + (fig._suptitle.get_text() if fig._suptitle else "")
+        assert rotary_words(text) == [], (name, rotary_words(text))
+        assert "[m/s]" in text or "[m]" in text, name
+        assert "[N]" in text or "N s/m" in text, name

@@ -194,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         from frictobs.plotting.sweep import plot_sweep
 
-        plot_sweep(result, path=args.plot, title=args.source)
+        plot_sweep(result, path=args.plot, title=args.source, units=plant.units)
     commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         out = result.to_dict()

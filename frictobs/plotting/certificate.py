@@ -21,6 +21,7 @@ import numpy as np
 from frictobs.checks.spr import re_transfer, spr_report
 from frictobs.errors import InputError
 from frictobs.model.problem import Gains, Problem
+from frictobs.model.units import units_of
 from frictobs.plotting.figures import new_figure, save_figure
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -72,6 +73,7 @@ def plot_certificate(
         raise InputError(f"beta must be a finite decay rate >= 0 [1/s], received {beta}")
     M, H = problem.error_matrices(gains)
     B = problem.plant.B
+    u = units_of(problem.plant.units)
     n = M.shape[0]
     w = _frequencies(M, beta)
     fig = new_figure(11.0, 4.8)
@@ -94,7 +96,7 @@ def plot_certificate(
             ax.plot(w, np.full_like(w, rep.re_at_zero), color=color, linewidth=0.6, linestyle=":")
             ax.plot(w, rep.tail / w**2, color=color, linewidth=0.6, linestyle=":")
         for i, wc in enumerate(rep.crossings):
-            lab = f"Re T = 0 at ω = {wc:.4g} rad/s" if i == 0 else None
+            lab = f"Re T = 0 at ω = {wc:.4g} {u.frequency}" if i == 0 else None
             ax.axvline(wc, color=color, linewidth=0.8, linestyle="-.", label=lab)
     ax.set_xscale("log")
     if logy:
@@ -106,14 +108,15 @@ def plot_certificate(
         ax.set_yscale("symlog", linthresh=max(1e-4 * float(np.nanmax(vals)), 1e-300))
         ax.axhline(0.0, color="0.3", linewidth=0.6)
     ax.plot([], [], color="0.4", linewidth=0.6, linestyle=":", label="asymptotes Re T(0), -H M B / ω²")
-    ax.set_xlabel("frequency ω [rad/s]")
-    ax.set_ylabel("Re T [rad/s per N m] (log)" if logy else "Re T [rad/s per N m] (symlog)")
+    ax.set_xlabel(f"frequency ω [{u.frequency}]")
+    per = f"{u.velocity} per {u.force}"
+    ax.set_ylabel(f"Re T [{per}] (log)" if logy else f"Re T [{per}] (symlog)")
     ax.set_title("Theorem 1: T(s) = H (sI - M)⁻¹ B strictly positive real", fontsize="medium")
     ax.grid(True, which="both", linewidth=0.3)
     ax.legend(loc="lower left", fontsize="x-small")
     _pole_map(axp, problem, gains, M, beta)
     if title is None:
-        head = f"{problem.plant.name}: lambda = {problem.lam:.6g} N m s/rad, k = {_fmt(gains.k)}"
+        head = f"{problem.plant.name}: lambda = {problem.lam:.6g} {u.viscous}, k = {_fmt(gains.k)}"
         tail = claim
         if tail is None:
             spr = "T(s) SPR" if verdicts[0] else "T(s) NOT SPR"
@@ -153,7 +156,7 @@ def _pole_map(ax: Any, problem: Problem, gains: Gains, M: np.ndarray, beta: floa
             color="0.5",
             linestyle="--",
             linewidth=0.8,
-            label=f"|s| = R = {R:g} rad/s",
+            label=f"|s| = R = {R:g} {units_of(p.units).frequency}",
         )
     if beta > 0:
         ax.axvline(-beta, color="C3", linestyle=":", linewidth=1.2, label=f"Re s = -β = {-beta:.4g} 1/s")
@@ -167,7 +170,7 @@ def _pole_map(ax: Any, problem: Problem, gains: Gains, M: np.ndarray, beta: floa
     if R is not None:
         ax.set_aspect("equal", adjustable="box")  # the disk drawn round
     ax.set_xlabel("Re s [1/s]")
-    ax.set_ylabel("Im s [rad/s]")
+    ax.set_ylabel(f"Im s [{units_of(p.units).frequency}]")
     ax.set_title("poles", fontsize="medium")
     ax.grid(True, linewidth=0.3)
     ax.legend(loc="upper left", fontsize="x-small")

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from frictobs.model.units import units_of
 from frictobs.plotting.figures import new_figure, save_figure
 from frictobs.sweep.task import VERDICTS
 
@@ -31,27 +32,29 @@ def _errors(result: Any) -> np.ndarray:
     return np.maximum(err, _FLOOR)
 
 
-def plot_sweep(result: Any, *, path: str | Path, title: str = "") -> Path:
-    """Write the figure of ``result`` (a :class:`~frictobs.sweep.SweepResult`) to ``path``."""
+def plot_sweep(result: Any, *, path: str | Path, title: str = "", units: str = "rotary") -> Path:
+    """Write the figure of ``result`` (a :class:`~frictobs.sweep.SweepResult`) to ``path``; the
+    errors are labelled in the plant's ``units`` (:mod:`frictobs.model.units`)."""
     spec, summary = result.spec, result.summary
+    y = units_of(units).position
     tol = summary.tolerance
     nominal = {} if summary.margin is None else summary.margin.nominal
     head = title or "frictobs sweep"
-    head += f": {summary.within} of {summary.runs} runs within {tol:.3g} rad"
+    head += f": {summary.within} of {summary.runs} runs within {tol:.3g} {y}"
     if len(spec.axes) == 2:
         fig = new_figure(7.0, 5.2)
-        _heat_map(fig.add_subplot(1, 1, 1), result, nominal, tol)
+        _heat_map(fig.add_subplot(1, 1, 1), result, nominal, tol, y)
     elif len(spec.axes) == 1:
         fig = new_figure(7.5, 4.6)
-        _curve(fig.add_subplot(1, 1, 1), result, nominal, tol)
+        _curve(fig.add_subplot(1, 1, 1), result, nominal, tol, y)
     else:
         fig = new_figure(10.0, 4.2)
-        _histograms(fig, result, tol)
+        _histograms(fig, result, tol, y)
     fig.suptitle(head, fontsize=10)
     return save_figure(fig, path)
 
 
-def _heat_map(ax: Any, result: Any, nominal: dict, tol: float) -> None:
+def _heat_map(ax: Any, result: Any, nominal: dict, tol: float, y: str) -> None:
     from matplotlib.colors import LogNorm
 
     a, b = result.spec.axes
@@ -63,7 +66,7 @@ def _heat_map(ax: Any, result: Any, nominal: dict, tol: float) -> None:
     norm = LogNorm(vmin=min(lo, tol / 10), vmax=max(hi, tol * 10))
     mesh = ax.pcolormesh(vb, va, np.ma.masked_invalid(err), shading="nearest", cmap="viridis", norm=norm)
     cbar = ax.figure.colorbar(mesh, ax=ax)
-    cbar.set_label("final-window error max |y| [rad]")
+    cbar.set_label(f"final-window error max |y| [{y}]")
     cbar.ax.axhline(tol, color="white", lw=2)
     ok = np.asarray(result.columns["within"], dtype=bool).reshape(a.count, b.count)
     da = (va[1] - va[0]) if a.count > 1 else 1.0
@@ -77,7 +80,7 @@ def _heat_map(ax: Any, result: Any, nominal: dict, tol: float) -> None:
         I, K = np.nonzero(bad)
         ax.plot(vb[K], va[I], "kx", ms=8, label="diverged")
     ii, kk = np.nonzero(ok)
-    ax.plot(vb[kk], va[ii], "w.", ms=4, label=f"within {tol:.3g} rad")
+    ax.plot(vb[kk], va[ii], "w.", ms=4, label=f"within {tol:.3g} {y}")
     if nominal.get(a.name) is not None and nominal.get(b.name) is not None:
         ax.plot([nominal[b.name]], [nominal[a.name]], "r*", ms=14, label="nominal")
     ax.set_xlabel(b.name)
@@ -85,7 +88,7 @@ def _heat_map(ax: Any, result: Any, nominal: dict, tol: float) -> None:
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=8, frameon=False)
 
 
-def _curve(ax: Any, result: Any, nominal: dict, tol: float) -> None:
+def _curve(ax: Any, result: Any, nominal: dict, tol: float, y: str) -> None:
     (a,) = result.spec.axes
     err = _errors(result)
     v = a.values
@@ -95,19 +98,19 @@ def _curve(ax: Any, result: Any, nominal: dict, tol: float) -> None:
         sel = verdicts == name
         if sel.any():
             ax.semilogy(v[sel], err[sel], "o", color=_COLOURS[name], label=name)
-    ax.axhline(tol, color="tab:green", ls="--", label=f"tolerance {tol:.3g} rad")
+    ax.axhline(tol, color="tab:green", ls="--", label=f"tolerance {tol:.3g} {y}")
     m = result.summary.margin
     if m is not None and m.defined and m.low.get(a.name) is not None:
         ax.axvspan(m.low[a.name], m.high[a.name], color="tab:green", alpha=0.12, label="margin")
     if nominal.get(a.name) is not None:
         ax.axvline(nominal[a.name], color="red", ls=":", label="nominal")
     ax.set_xlabel(a.name)
-    ax.set_ylabel("final-window error max |y| [rad]")
+    ax.set_ylabel(f"final-window error max |y| [{y}]")
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
 
 
-def _histograms(fig: Any, result: Any, tol: float) -> None:
+def _histograms(fig: Any, result: Any, tol: float, y: str) -> None:
     err = _errors(result)
     verdicts = result.columns["verdict"]
     finite = err[np.isfinite(err)]
@@ -120,8 +123,8 @@ def _histograms(fig: Any, result: Any, tol: float) -> None:
         ax.hist([d for d, _ in used], bins=bins, stacked=True, color=[_COLOURS[v] for _, v in used],
                 label=[v for _, v in used])  # fmt: skip
         ax.set_xscale("log")
-    ax.axvline(tol, color="tab:green", ls="--", label=f"tolerance {tol:.3g} rad")
-    ax.set_xlabel("final-window error max |y| [rad]")
+    ax.axvline(tol, color="tab:green", ls="--", label=f"tolerance {tol:.3g} {y}")
+    ax.set_xlabel(f"final-window error max |y| [{y}]")
     ax.set_ylabel("runs")
     ax.legend(fontsize=8)
     ax2 = fig.add_subplot(1, 2, 2)
