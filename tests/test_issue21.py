@@ -153,7 +153,7 @@ def test_issue21_item1_units_columns_and_errors(capsys, tmp_path):
     rpm = read_log(path, columns=("-", "speed_deg", "torque_mNm"), velocity_unit="rpm")
     assert rpm.velocity[3] == pytest.approx(90 * 2 * math.pi / 60, rel=1e-15)
     with pytest.raises(InputError, match="velocity unit must be one of"):
-        read_log(path, velocity_unit="m/s")
+        read_log(path, velocity_unit="in/s")  # m/s and mm/s are a linear axis's (issue 21 item 2)
     with pytest.raises(DataError, match="no column 'velocity' for the velocity"):
         read_log(path)
     code, _, err = run(capsys, "fit", str(path), "--columns", "speed_deg,torque_mNm")

@@ -342,3 +342,17 @@ def test_issue21_item2_figures_of_a_linear_axis_are_labelled_in_m_and_n(linear_b
         assert rotary_words(text) == [], (name, rotary_words(text))
         assert "[m/s]" in text or "[m]" in text, name
         assert "[N]" in text or "N s/m" in text, name
+
+
+def test_issue21_item2_a_linear_axis_has_no_default_start(capsys, tmp_path):
+    """The Fig. 4 start (-1.57, the arm's angle) is refused as a stage's move: one line each."""
+    design = tmp_path / "design.json"
+    code, _, err = run(capsys, "synthesize", "--plant", str(EXAMPLE), "--no-knee")
+    assert code == 2 and err.count("\n") == 1 and "--x0 and --xhat0" in err and "in m and m/s" in err
+    code, _, err = run(
+        capsys, "synthesize", "--plant", str(EXAMPLE), *START, "--no-knee", "--out", str(design)
+    )
+    assert code == 0, err
+    code, _, err = run(capsys, "simulate", "--design", str(design), "--T", "0.1")
+    assert code == 2 and err.count("\n") == 1 and "--x0" in err and "linear axis" in err
+    assert rotary_words(err) == []

@@ -167,7 +167,15 @@ def _beta(design: Any) -> float:
 
 
 def _start(design: Any, x0: Any, xhat0: Any, x0_box: Any) -> tuple[np.ndarray, np.ndarray]:
-    n = design.plant.n
+    n, p = design.plant.n, design.plant
+    missing = [name for name, value in (("x0", x0), ("xhat0", xhat0)) if value is None]
+    if p.units != "rotary" and missing:
+        raise InputError(
+            f"the start of the move is needed for the {p.unit.force_noun} limit of {p.name!r}, a linear "
+            f"axis: the default (the Fig. 4 start) is the paper's arm's; give "
+            f"{' and '.join(f'`{m}`' for m in missing)} ({n} numbers each, in {p.unit.position} and "
+            f"{p.unit.velocity})"
+        )
     vertices = start_vertices(n, x0, x0_box)
     if xhat0 is None:
         if n != 2:

@@ -247,7 +247,7 @@ def _point(
     if lab is None:
         lab = lab_report(problem, gains, rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme)
     torque = None
-    if peak:
+    if peak and problem.plant.units == "rotary":  # the Fig. 4 run is the arm's (no linear start)
         from frictobs.simulation import Sampling, simulate
 
         sampling = None

@@ -54,9 +54,10 @@ MAX_MODELS = 10**6
 def initial_state(
     plant: Plant, x0: Any = None, xhat0: Any = None, *, reference: Reference | None = None
 ) -> np.ndarray:
-    """``[x0; xh0]``; each defaults to the Fig. 4 experiment's for a plant with 2 states
-    (x(0) = [-1.57, 0], xh(0) = [-1.5, 0]) and must be given otherwise; with a ``reference``
-    both default to the reference's start ``[p_r, v_r]`` (the origin for a step)."""
+    """``[x0; xh0]``; each defaults to the Fig. 4 experiment's for a rotary plant with 2 states
+    (x(0) = [-1.57, 0], xh(0) = [-1.5, 0]) and must be given otherwise (a linear axis has no
+    default start: the arm's 1.57 rad is no move of a stage); with a ``reference`` both default
+    to the reference's start ``[p_r, v_r]`` (the origin for a step)."""
     out = []
     d_x0, d_xh0 = FIG4_X0, FIG4_XHAT0
     if reference is not None and plant.n == 2:
@@ -67,6 +68,13 @@ def initial_state(
                 raise InputError(
                     f"{name} is needed: the default (the Fig. 4 experiment) is for 2 states, "
                     f"{plant.name!r} has n = {plant.n} (give `{name}` with {plant.n} numbers)"
+                )
+            if plant.units != "rotary" and reference is None:
+                u = plant.unit
+                raise InputError(
+                    f"{name} is needed: the default start (the Fig. 4 experiment's) is the paper's "
+                    f"arm's, and {plant.name!r} is a linear axis (give `{name}` with {plant.n} numbers, "
+                    f"in {u.position} and {u.velocity})"
                 )
             value = default
         vec = as_vector(name, value, plant.n)
