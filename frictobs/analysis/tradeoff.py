@@ -184,9 +184,15 @@ class Tradeoff:
             "skipped": [{"label": label, "reason": reason} for label, reason in self.skipped],
             "best_hunting": self.best_hunting,
             "ranking_note": self.ranking_note,
-            "units": {"beta": "1/s", "gamma": "rad/s per rad", "t_1pct": "s", "max_L": "1/s, 1/s^2",
-                      "noise_rms": "rad/s", "peak_torque": "N m", "radius": "rad/s"},
+            "units": self._units(),
         }  # fmt: skip
+
+    def _units(self) -> dict[str, str]:
+        """The unit table of :meth:`to_dict`, in the plant's units (:mod:`frictobs.model.units`)."""
+        u = _units(next((p for p in self.points if p.design is not None), self.points[0]))
+        return {"beta": "1/s", "gamma": f"{u.velocity} per {u.position}", "t_1pct": "s",
+                "max_L": "1/s, 1/s^2", "noise_rms": u.velocity, "peak_torque": u.force,
+                "radius": u.frequency}  # fmt: skip
 
     def csv_rows(self) -> list[list]:
         rows = [[getattr(p, c) for c in CSV_COLUMNS] for p in self.points]
@@ -644,10 +650,14 @@ def _rank_sampled(out: list[TradeoffPoint], rate: float) -> tuple[list[int], int
     )
 
 
-def _units(p: TradeoffPoint):
+def _units(p: TradeoffPoint | _Located):
+    """The plant's units of a point: its design's, else its sampled runs' (a located point)."""
     from frictobs.model.units import units_of
 
-    return units_of(None if p.design is None else p.design.plant.units)
+    design, runs = getattr(p, "design", None), getattr(p, "runs", None)
+    if design is not None:
+        return units_of(design.plant.units)
+    return units_of(None if runs is None else runs.unit_system)
 
 
 def _y(p: TradeoffPoint) -> str:
