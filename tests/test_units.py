@@ -356,3 +356,22 @@ def test_issue21_item2_a_linear_axis_has_no_default_start(capsys, tmp_path):
     code, _, err = run(capsys, "simulate", "--design", str(design), "--T", "0.1")
     assert code == 2 and err.count("\n") == 1 and "--x0" in err and "linear axis" in err
     assert rotary_words(err) == []
+
+
+def test_issue21_item2_sweep_draws_only_from_a_fit_in_the_plant_units(capsys, tmp_path, linear_fit_json):
+    fit = tmp_path / "fit.json"
+    fit.write_text(json.dumps(linear_fit_json))
+    rotary = dict(linear_fit_json)
+    del rotary["unit_system"]
+    arm_fit = tmp_path / "arm_fit.json"
+    arm_fit.write_text(json.dumps(rotary))
+    design = tmp_path / "design.json"
+    code, _, err = run(capsys, "synthesize", "--plant", str(EXAMPLE), *START, "--no-knee", "--out",
+                       str(design))  # fmt: skip
+    assert code == 0, err
+    common = ("sweep", "--design", str(design), "--monte-carlo", "2", *START, "--T", "0.5")
+    code, out, err = run(capsys, *common, "--from-fit", str(fit))
+    assert code == 0, err
+    assert rotary_words(out) == [] and "max |y| over the final window <= 0.001 m" in out
+    code, out, err = run(capsys, *common, "--from-fit", str(arm_fit))
+    assert code == 2 and out == "" and err.count("\n") == 1 and "is a fit in rotary units" in err

@@ -170,6 +170,12 @@ def run(args: argparse.Namespace) -> int:
         args.source = "k = {}, L = {}, N = {}".format(
             *(" ".join(f"{x:g}" for x in v) for v in (args.k, args.L, args.N))
         )
+    fit_units = None if spec.fit is None else spec.fit.get("unit_system", "rotary")
+    if fit_units is not None and fit_units != plant.units:
+        raise InputError(
+            f"--from-fit {args.from_fit} is a fit in {fit_units} units, the plant {plant.name!r} is "
+            f"{plant.units}: draw from a fit of this axis (frictobs fit --units)"
+        )
     chunk = DEFAULT_CHUNK if args.chunk is None else args.chunk
     progress = args.progress or ("off" if args.json or args.quiet else "auto")
     t0 = time.perf_counter()
