@@ -375,3 +375,14 @@ def test_issue21_item2_sweep_draws_only_from_a_fit_in_the_plant_units(capsys, tm
     assert rotary_words(out) == [] and "max |y| over the final window <= 0.001 m" in out
     code, out, err = run(capsys, *common, "--from-fit", str(arm_fit))
     assert code == 2 and out == "" and err.count("\n") == 1 and "is a fit in rotary units" in err
+
+
+def test_issue21_item2_a_linear_fit_refuses_in_n():
+    from frictobs.errors import DataError
+
+    v, tau = synthetic_experiment(full_model(), n_per_side=10, speed_range=(5e-4, 0.2), noise=0.3, seed=5)
+    with pytest.raises(DataError, match=r"sign\(v\)\*torque is -\d+(\.\d+)? N \(") as info:
+        fit_friction(v, -tau, units="linear")  # the force opposes the motion
+    assert rotary_words(str(info.value)) == [] and "flip its sign" in str(info.value)
+    with pytest.raises(InputError, match="received 'metric'"):
+        fit_friction(v, tau, units="metric")

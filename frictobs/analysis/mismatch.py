@@ -389,6 +389,7 @@ class MismatchBound:
             for key in ("observer_error", "position_error", "quantum"):
                 out["units"][key] = u.position
             out["units"]["velocity_error"] = u.velocity
+            out["level"]["units"] = {"d": u.force, "attained": u.force, "eps": u.viscous}
             out["unit_system"] = self.units
         return out
 

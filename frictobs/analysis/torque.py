@@ -252,7 +252,9 @@ def design_for_limit(
     vertices, xh0 = _start(design, x0, xhat0, x0_box)
     data = _data(design, xh0, vertices)
     lo, hi = design.plant.max_torque
-    pt, solves = feedback_for_limit(data, margin_of(lo, hi, data.Fs), a_max=data.beta)
+    pt, solves = feedback_for_limit(
+        data, margin_of(lo, hi, data.Fs), a_max=data.beta, force=design.plant.unit.force
+    )
     unlimited = None
     if design.N is not None:
         unlimited = -float(np.max(np.linalg.eigvals(design.plant.A + design.plant.B @ design.N).real))

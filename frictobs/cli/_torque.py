@@ -84,11 +84,12 @@ def torque_report_of(design: Any, args: argparse.Namespace, *, choose: bool) -> 
     report = torque_report(design, **start)
     if not report.inside:
         lo, hi = report.limit
+        u = design.plant.unit
         raise InfeasibleError(
             f"the start lies outside the certified no-saturation region of this N: the region is "
-            f"{report.check.scale:.4g} x the start, the proven peak-torque bound from it "
-            f"{report.check.peak_bound:.4g} N m is beyond the limit [{lo:g}, {hi:g}] N m; give no --poles "
-            "(synthesize then chooses N for the limit), slower poles, a start closer to rest or a larger "
-            "--max-torque"
+            f"{report.check.scale:.4g} x the start, the proven peak-{u.force_noun} bound from it "
+            f"{report.check.peak_bound:.4g} {u.force} is beyond the limit [{lo:g}, {hi:g}] {u.force}; give "
+            "no --poles (synthesize then chooses N for the limit), slower poles, a start closer to rest or a "
+            "larger --max-torque"
         )
     return design, report

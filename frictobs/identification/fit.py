@@ -187,7 +187,7 @@ class _Problem:
 
 
 def _solve_branch(
-    prob: _Problem, side: str, theta0: np.ndarray, loss: str, f_scale: float | None
+    prob: _Problem, side: str, theta0: np.ndarray, loss: str, f_scale: float | None, force: str = "N m"
 ) -> tuple[np.ndarray, set[str], float | None, int]:
     """Run least squares (twice with an automatic robust scale); snapped theta, active set."""
     prob.fixed_delta = float(theta0[4])
@@ -210,9 +210,9 @@ def _solve_branch(
         why = f"the least-squares fit of eq. (31) did not converge ({res.message})"
         if rms > NOISE_RATIO * signal:
             raise DataError(
-                f"{side} velocities: {why}; its residuals ({rms:.3g} N m RMS) are {100 * rms / signal:.0f} % "
-                f"of the RMS torque {signal:.3g} N m: the data are too noisy to fit eq. (31); average "
-                "more samples per velocity or reduce the noise"
+                f"{side} velocities: {why}; its residuals ({rms:.3g} {force} RMS) are "
+                f"{100 * rms / signal:.0f} % of the RMS torque {signal:.3g} {force}: the data are too noisy "
+                "to fit eq. (31); average more samples per velocity or reduce the noise"
             )
         raise DataError(
             f"{side} velocities: {why}; check the data (sign convention, units) or try `loss` = soft_l1"
@@ -235,6 +235,7 @@ def _fit_branch(
     confidence: float,
     max_delta: float,
     warnings: list[str],
+    force: str = "N m",
 ) -> BranchFit:
     """Solve eq. (31) for one branch: magnitudes ``y = sign(v) torque`` at speeds ``|v|``."""
     from scipy.stats import t as student_t
@@ -245,7 +246,7 @@ def _fit_branch(
     deltas = (1.0, 1.5, 2.0, 3.0, 5.0) if free_delta else (delta,)
     deltas = tuple(d for d in deltas if d <= max_delta)
     theta0 = _start(speed, y, form, deltas, loss != "linear", prob.vs_bounds)
-    th, active, scale, nfev = _solve_branch(prob, side, theta0, loss, f_scale)
+    th, active, scale, nfev = _solve_branch(prob, side, theta0, loss, f_scale, force)
     r = magnitude(th, speed, form) - y
     warnings += bound_warnings(side, th, active)
     estimable = prob.free & np.array([p not in active for p in INTERNAL])
@@ -465,9 +466,10 @@ def _fit_once(
     """One fit of eq. (31) with delta fixed or free (no model choice, no outlier check)."""
     free_delta, d = check_options(form, delta, loss, f_scale, confidence, max_delta)
     v, t, n_zero = split(velocity, torque)
-    data = branch_data(v, t, n_zero, 5 if free_delta else 4, source)
+    force = units_of(units).force
+    data = branch_data(v, t, n_zero, 5 if free_delta else 4, source, force=force)
     warnings: list[str] = []
-    options = dict(form=form, free_delta=free_delta, delta=d, loss=loss, f_scale=f_scale)
+    options = dict(form=form, free_delta=free_delta, delta=d, loss=loss, f_scale=f_scale, force=force)
     options.update(confidence=confidence, max_delta=max_delta, warnings=warnings)
     fp, fn = [_fit_branch(side, *data[side], **options) for side in ("positive", "negative")]
     act = fp if fp.sector_constant <= fn.sector_constant else fn

@@ -79,8 +79,11 @@ def split(velocity: Any, torque: Any) -> tuple[np.ndarray, np.ndarray, int]:
     return v[~zero], t[~zero], int(zero.sum())
 
 
-def branch_data(v: np.ndarray, t: np.ndarray, n_zero: int, p: int, source: str) -> dict:
-    """Speeds and magnitudes per side, after the checks on count, sign and spread."""
+def branch_data(
+    v: np.ndarray, t: np.ndarray, n_zero: int, p: int, source: str, *, force: str = "N m"
+) -> dict:
+    """Speeds and magnitudes per side, after the checks on count, sign and spread (``force``: the
+    unit the refusals name, the fit's :mod:`frictobs.model.units`)."""
     if v.size == 0:
         if n_zero:
             raise DataError(
@@ -106,12 +109,12 @@ def branch_data(v: np.ndarray, t: np.ndarray, n_zero: int, p: int, source: str) 
                 f"{p} parameters ({params}) needs at least {p + 1} points at {p} or more distinct speeds "
                 "(typically 20-40 per side on a log-spaced grid)"
             )
-        check_sign(side, y, source)
+        check_sign(side, y, source, force=force)
         out[side] = (speed, y)
     return out
 
 
-def check_sign(side: str, y: np.ndarray, source: str) -> None:
+def check_sign(side: str, y: np.ndarray, source: str, *, force: str = "N m") -> None:
     """Refuse a branch whose magnitudes ``y = sign(v) torque`` have a median <= 0.
 
     Raises
@@ -127,7 +130,7 @@ def check_sign(side: str, y: np.ndarray, source: str) -> None:
     below = int((y < 0).sum())
     spread = MAD_TO_SIGMA * float(np.median(np.abs(y - med)))
     se = _MEDIAN_SE * spread / math.sqrt(n)
-    where = f"{source}: on the {side} side the median of sign(v)*torque is {med:.4g} N m"
+    where = f"{source}: on the {side} side the median of sign(v)*torque is {med:.4g} {force}"
     if med < 0 and (se == 0 or -med > MISSIGN_Z * se):
         raise DataError(
             f"{where} ({below} of {n} points below 0, {(-med / se if se else math.inf):.3g} standard "
@@ -135,7 +138,7 @@ def check_sign(side: str, y: np.ndarray, source: str) -> None:
             "velocity); flip its sign"
         )
     raise DataError(
-        f"{where}, within {MISSIGN_Z:g} standard errors ({se:.3g} N m) of 0 ({below} of {n} points "
-        f"below 0, scatter {spread:.3g} N m): the friction is not distinguishable from noise, the data "
+        f"{where}, within {MISSIGN_Z:g} standard errors ({se:.3g} {force}) of 0 ({below} of {n} points "
+        f"below 0, scatter {spread:.3g} {force}): the friction is not distinguishable from noise, the data "
         "are too noisy to fit eq. (31); average more samples per velocity or reduce the noise"
     )

@@ -332,7 +332,10 @@ def envelope_reasons(
     if model.load_state:
         reasons.append("an observer with a load state (outside Theorem 1: no KYP certificate exists for it)")
     elif plant.load_torque != 0.0:
-        reasons.append(f"a load torque of {plant.load_torque:g} N m that the observer does not model")
+        u = plant.unit
+        reasons.append(
+            f"a load {u.force_noun} of {plant.load_torque:g} {u.force} that the observer does not model"
+        )
     same = plant is model or all(np.array_equal(getattr(plant, a), getattr(model, a)) for a in "ABCE")
     if not same:
         reasons.append("the plant's matrices differ from the controller's model")

@@ -206,9 +206,12 @@ def solve_torque_lmi(lmi: TorqueLMI, a: float) -> TorquePoint | None:
     return TorquePoint(Q=Q, N=N, S=S, tau=float(lmi.tau.value), a=float(a))
 
 
-def feedback_for_limit(data: TorqueData, margin: float, *, a_max: float) -> tuple[TorquePoint, int]:
+def feedback_for_limit(
+    data: TorqueData, margin: float, *, a_max: float, force: str = "N m"
+) -> tuple[TorquePoint, int]:
     """The fastest N (largest a in [0, a_max)) whose torque bound sqrt(tau) stays below ``margin``
-    (= limit - c Fs [N m]); returns the point and the number of solves.
+    (= limit - c Fs [N m]); returns the point and the number of solves. ``force`` is the unit
+    its refusal names (the plant's, :mod:`frictobs.model.units`).
 
     Raises
     ------
@@ -228,7 +231,7 @@ def feedback_for_limit(data: TorqueData, margin: float, *, a_max: float) -> tupl
     if best.tau > target:
         raise InfeasibleError(
             f"no feedback gain keeps the torque below the limit from this start: even the slowest "
-            f"certified N needs {math.sqrt(best.tau) + data.Fs:.4g} N m (the observer transient and the "
+            f"certified N needs {math.sqrt(best.tau) + data.Fs:.4g} {force} (the observer transient and the "
             "compensation); raise `max_torque`, start closer to rest or design a slower observer"
         )
     lo, hi = 0.0, float(a_max)
