@@ -8,5 +8,6 @@
 * :mod:`~frictobs.model.problem`: a synthesis problem (plant, lambda, limits) and gains (L, k, N).
 * :mod:`~frictobs.model.multi`: a plant with p friction elements and a two-mass drive (first step of p > 1).
 * :mod:`~frictobs.model.encoder`: one encoder count of the measured coordinate.
+* :mod:`~frictobs.model.units`: the units a plant's numbers are printed in (rotary or linear).
 * :mod:`~frictobs.model.paper`: the paper's numbers (Tables I and II, Fig. 4).
 """
