@@ -84,8 +84,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add("--chunk", type=positive_int, metavar="N", default=None, help="runs per chunk (default 32)")
     add("--max-runs", type=positive_int, metavar="N", default=None,
         help="the run budget: a sweep of more runs is refused before it starts (default 1e6)")  # fmt: skip
-    add("--tolerance", type=finite_float, metavar="RAD", default=1e-3,
-        help="a run is within when max |y| over the final window <= RAD (default 1e-3)")  # fmt: skip
+    add("--tolerance", type=finite_float, metavar="TOL", default=1e-3,
+        help="a run is within when max |y| over the final window <= TOL, in units of y: rad, m on a "
+        "linear axis (default 1e-3)")  # fmt: skip
     add("--out", metavar="FILE.csv|.parquet", default=None, help="write the table, one row per run")
     add("--plot", metavar="FILE.png", default=None,
         help="heat map (2-D grid), curve (1-D grid) or histograms (Monte Carlo)")  # fmt: skip
