@@ -386,3 +386,12 @@ def test_issue21_item2_a_linear_fit_refuses_in_n():
     assert rotary_words(str(info.value)) == [] and "flip its sign" in str(info.value)
     with pytest.raises(InputError, match="received 'metric'"):
         fit_friction(v, tau, units="metric")
+
+
+def test_issue21_item2_a_rotary_design_does_not_run_a_linear_plant(capsys, tmp_path):
+    design = tmp_path / "arm.json"
+    code, _, err = run(capsys, "synthesize", "--no-knee", "--out", str(design))
+    assert code == 0, err
+    code, out, err = run(capsys, "simulate", "--design", str(design), "--plant", str(EXAMPLE), *START,
+                         "--T", "0.1")  # fmt: skip
+    assert code == 2 and out == "" and err.count("\n") == 1 and "rotary units" in err

@@ -122,6 +122,11 @@ def _single(
     feedback: str = "observer",
 ) -> SimulationResult:  # fmt: skip
     model = plant if model is None else model  # plant: checked by the callers (as_plant)
+    if model.units != plant.units:
+        raise InputError(
+            f"the controller's model {model.name!r} is in {model.units} units, the simulated plant "
+            f"{plant.name!r} in {plant.units}: simulate a plant of the same axis"
+        )
     comp = _compensator(options["compensation"], model, plant)
     member = Member(plant=plant, friction=plant.friction, compensator=comp)
     p = prepare(
