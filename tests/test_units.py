@@ -395,3 +395,16 @@ def test_issue21_item2_a_rotary_design_does_not_run_a_linear_plant(capsys, tmp_p
     code, out, err = run(capsys, "simulate", "--design", str(design), "--plant", str(EXAMPLE), *START,
                          "--T", "0.1")  # fmt: skip
     assert code == 2 and out == "" and err.count("\n") == 1 and "rotary units" in err
+
+
+def test_issue21_item2_a_linear_fit_has_no_default_mass(linear_fit_json):
+    v, tau = synthetic_experiment(full_model(), n_per_side=10, speed_range=(5e-4, 0.2), noise=0.3, seed=6)
+    fit = fit_friction(v, tau, delta=1.0, units="linear")
+    with pytest.raises(InputError, match="moving mass"):
+        fit.plant()
+    assert fit.plant(inertia=MASS).B[1, 0] == pytest.approx(1.0 / MASS)
+    no_mass = {k: v for k, v in linear_fit_json.items() if k != "inertia"}
+    with pytest.raises(InputError, match="no mass M"):
+        band_from_fit(no_mass, spread=0.05)
+    with pytest.raises(InputError, match=r"mass M \[kg\]"):
+        band_from_fit(linear_fit_json, spread=0.05, inertia=-1.0)

@@ -378,13 +378,19 @@ def band_from_fit(
         nominal = StribeckBranch(Fs=values["Fs"], Fc=values["Fc"], vs=values["vs"], delta=values["delta"],
                                  Fv=values["Fv"], form=form)  # fmt: skip
         branches.append(BranchBand(side=side, form=form, nominal=nominal, intervals=intervals))
-    J = inertia if inertia is not None else fit.get("inertia", ARM_INERTIA)
+    paper = ARM_INERTIA if system == "rotary" else None  # a linear axis has no default mass
+    J = inertia if inertia is not None else fit.get("inertia", paper)
+    if J is None and system != "rotary":
+        raise InputError(
+            "the fit of a linear axis has no mass M (it was fitted without one, and none is assumed): fit "
+            "again with the axis's moving mass given (`inertia` = M [kg])"
+        )
     if J is None:  # a fit made without --inertia: the band's plant has no J (none is assumed)
         raise InputError(
             "the fit has no inertia J (it was fitted without one, and none is assumed): fit again with "
             "the axis's inertia given (J of the arm of eq. 27 [kg m^2/rad])"
         )
-    J = as_positive("inertia J [kg m^2/rad]", J)
+    J = as_positive("inertia J [kg m^2/rad]" if system == "rotary" else f"mass M [{unit.inertia}]", J)
     if spread is not None:
         rule = f"+-{100 * spread:g} % on each parameter of the fit (a stated tolerance, no probability)"
     else:

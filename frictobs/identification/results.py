@@ -258,18 +258,30 @@ class FrictionFit:
         h = float(norm.ppf(0.5 + 0.5 * self.confidence)) * self.sector_constant_se
         return self.sector_constant - h, self.sector_constant + h
 
-    def plant(self, *, inertia: float = ARM_INERTIA, name: str | None = None) -> Plant:
+    def _inertia(self, inertia: float | None) -> float:
+        """``inertia``, or the paper's J for a rotary fit; a linear axis has no default mass."""
+        if inertia is not None:
+            return inertia
+        if self.units != "rotary":
+            raise InputError(
+                "a plant of a linear axis needs its moving mass: give `inertia` = M [kg] (the paper's "
+                "J = 0.026 kg m^2 is the arm's, not a mass)"
+            )
+        return ARM_INERTIA
+
+    def plant(self, *, inertia: float | None = None, name: str | None = None) -> Plant:
         """The arm of eq. (27) with this friction (min(Fv+, Fv-) in A, the rest in g+/g-), in
         the fit's units (a linear axis: the same equations with a mass M [kg]).
 
         Parameters
         ----------
-        inertia : float
-            J [kg m^2/rad] (linear: M [kg]); default the paper's 0.026.
+        inertia : float, optional
+            J [kg m^2/rad] (linear: M [kg]); default the paper's 0.026 for a rotary fit (a linear
+            one has no default: an :class:`~frictobs.errors.InputError`).
         name : str, optional
             Name of the plant; default "1-DOF rotating arm (eq. 27), friction fitted ...".
         """
-        p = rotating_arm(inertia=inertia, friction=self.model)
+        p = rotating_arm(inertia=self._inertia(inertia), friction=self.model)
         what = "1-DOF rotating arm (eq. 27)" if self.units == "rotary" else "linear axis (eq. 27 with a mass)"
         return Plant(
             A=p.A,
@@ -281,8 +293,9 @@ class FrictionFit:
             units=self.units,
         )
 
-    def plant_toml(self, *, inertia: float = ARM_INERTIA, name: str | None = None) -> str:
+    def plant_toml(self, *, inertia: float | None = None, name: str | None = None) -> str:
         """:meth:`plant` as a plant file (``frictobs synthesize --plant``), with a comment header."""
+        inertia = self._inertia(inertia)
         lam, se = self.sector_constant, self.sector_constant_se
         lam_p, se_p = self.plant_sector_constant
         u = self.unit
