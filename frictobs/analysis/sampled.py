@@ -204,6 +204,8 @@ class SampledRuns:
         """One clause: simulated, how many runs, what they did (in ``units``, default its own)."""
         u = units_of(self.unit_system) if units is None else units
         head = f"simulated {self.runs} runs of {self.T:g} s"
+        if self.unit_system != "rotary":  # the starts are the arm's angles, said in the axis's units
+            head += " from y(0) = " + ", ".join(f"{y:g}" for y in START_OUTPUTS) + f" {u.position}"
         if self.outcome == "diverges":
             return f"{head}: {self.diverged} diverged (or grew past {GROWN:g} times their start)"
         tail = (
