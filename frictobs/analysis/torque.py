@@ -28,6 +28,7 @@ from frictobs.checks.torque import RegionCheck, check_region
 from frictobs.errors import CertificateError, InputError
 from frictobs.model.paper import FIG4_X0, FIG4_XHAT0
 from frictobs.model.problem import Problem
+from frictobs.model.units import ROTARY, Units
 
 __all__ = ["TorqueReport", "compensation_bounds", "design_for_limit", "limited_design", "start_vertices",
            "torque_report"]  # fmt: skip
@@ -102,9 +103,9 @@ class TorqueReport:
         """The requested start is certified: the torque never reaches the limit from it."""
         return self.check.passed
 
-    def lines(self) -> list[str]:
-        """Readable lines, labelled as the synthesize and verify summaries."""
-        c = self.check
+    def lines(self, *, units: Units = ROTARY) -> list[str]:
+        """Readable lines, labelled as the synthesize and verify summaries (in ``units``)."""
+        c, u = self.check, units
         lo, hi = self.limit
         start = (
             "x0 = " + str(list(self.x0_vertices[0]))
@@ -112,12 +113,14 @@ class TorqueReport:
             else (f"x0 in a box of {len(self.x0_vertices)} corners")
         )
         out = [
-            f"  torque limit [{lo:g}, {hi:g}] N m; start {start}, xhat0 = {list(self.xhat0)}",
+            f"  {u.force_noun + ' limit':<12} [{lo:g}, {hi:g}] {u.force}; start {start}, "
+            f"xhat0 = {list(self.xhat0)}",
             f"    region     certified no-saturation region: {c.scale:.4g} x the start (V = xh'Q^-1 xh + "
             f"e'S e <= {c.start_level * c.scale**2:.4g}, decay {c.decay:.4g} 1/s; re-checked in numpy)"
             if c.valid
             else "    region     no certified region (the ellipsoid failed its numpy re-check)",
-            f"    peak       predicted peak torque from the start <= {c.peak_bound:.4g} N m (proven bound, "
+            f"    peak       predicted peak {u.force_noun} from the start <= {c.peak_bound:.4g} {u.force} "
+            "(proven bound, "
             + ("inside the limit)" if self.inside else "BEYOND the limit: the start is outside the region)"),
             f"    feedback   N = {[float(f'{v:.4g}') for v in self.N]} ({self.feedback}); decay of A + B N "
             f"{self.feedback_decay:.4g} 1/s"
@@ -164,7 +167,15 @@ def _beta(design: Any) -> float:
 
 
 def _start(design: Any, x0: Any, xhat0: Any, x0_box: Any) -> tuple[np.ndarray, np.ndarray]:
-    n = design.plant.n
+    n, p = design.plant.n, design.plant
+    missing = [name for name, value in (("x0", x0), ("xhat0", xhat0)) if value is None]
+    if p.units != "rotary" and missing:
+        raise InputError(
+            f"the start of the move is needed for the {p.unit.force_noun} limit of {p.name!r}, a linear "
+            f"axis: the default (the Fig. 4 start) is the paper's arm's; give "
+            f"{' and '.join(f'`{m}`' for m in missing)} ({n} numbers each, in {p.unit.position} and "
+            f"{p.unit.velocity})"
+        )
     vertices = start_vertices(n, x0, x0_box)
     if xhat0 is None:
         if n != 2:
@@ -241,7 +252,9 @@ def design_for_limit(
     vertices, xh0 = _start(design, x0, xhat0, x0_box)
     data = _data(design, xh0, vertices)
     lo, hi = design.plant.max_torque
-    pt, solves = feedback_for_limit(data, margin_of(lo, hi, data.Fs), a_max=data.beta)
+    pt, solves = feedback_for_limit(
+        data, margin_of(lo, hi, data.Fs), a_max=data.beta, force=design.plant.unit.force
+    )
     unlimited = None
     if design.N is not None:
         unlimited = -float(np.max(np.linalg.eigvals(design.plant.A + design.plant.B @ design.N).real))
@@ -250,7 +263,8 @@ def design_for_limit(
         raise CertificateError(
             "the feedback chosen for the torque limit fails its numpy re-check "
             f"(decay {report.check.decay:.3g}, "
-            f"peak bound {report.check.peak_bound:.4g} N m, region scale {report.check.scale:.4g})"
+            f"peak bound {report.check.peak_bound:.4g} {design.plant.unit.force}, region scale "
+            f"{report.check.scale:.4g})"
         )
     gains = design.gains.with_N(pt.N)
     stats = replace(design.stats, feedback="torque-limit LMI")

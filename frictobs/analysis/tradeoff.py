@@ -184,9 +184,15 @@ class Tradeoff:
             "skipped": [{"label": label, "reason": reason} for label, reason in self.skipped],
             "best_hunting": self.best_hunting,
             "ranking_note": self.ranking_note,
-            "units": {"beta": "1/s", "gamma": "rad/s per rad", "t_1pct": "s", "max_L": "1/s, 1/s^2",
-                      "noise_rms": "rad/s", "peak_torque": "N m", "radius": "rad/s"},
+            "units": self._units(),
         }  # fmt: skip
+
+    def _units(self) -> dict[str, str]:
+        """The unit table of :meth:`to_dict`, in the plant's units (:mod:`frictobs.model.units`)."""
+        u = _units(next((p for p in self.points if p.design is not None), self.points[0]))
+        return {"beta": "1/s", "gamma": f"{u.velocity} per {u.position}", "t_1pct": "s",
+                "max_L": "1/s, 1/s^2", "noise_rms": u.velocity, "peak_torque": u.force,
+                "radius": u.frequency}  # fmt: skip
 
     def csv_rows(self) -> list[list]:
         rows = [[getattr(p, c) for c in CSV_COLUMNS] for p in self.points]
@@ -247,12 +253,14 @@ def _point(
     if lab is None:
         lab = lab_report(problem, gains, rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme)
     torque = None
-    if peak:
+    if peak and problem.plant.units == "rotary":  # the Fig. 4 run is the arm's (no linear start)
         from frictobs.simulation import Sampling, simulate
 
         sampling = None
         if rate is not None:
-            sampling = Sampling(rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme)
+            sampling = Sampling(
+                rate=rate, quantize=quantize, gear_ratio=gear_ratio, scheme=scheme, units=problem.plant.units
+            )
         run = simulate(problem.plant, gains=gains, sampling=sampling)
         torque = run.metrics.peak_torque
     return TradeoffPoint(
@@ -635,18 +643,33 @@ def _rank_sampled(out: list[TradeoffPoint], rate: float) -> tuple[list[int], int
         best,
         (
             f"no design settles {at}: every passing one hunts; the best hunting one is {out[best].label} "
-            f"(hunts in {r.hunting} of {r.runs} runs, +-{_amount(r.amplitude, r.quantum)}, "
-            f"{r.reversals_per_second:.3g} torque reversals per second, {_error_text(out[best])}; simulated)"
+            f"(hunts in {r.hunting} of {r.runs} runs, +-{_amount(r.amplitude, r.quantum, _y(out[best]))}, "
+            f"{r.reversals_per_second:.3g} {_units(out[best]).force_noun} reversals per second, "
+            f"{_error_text(out[best])}; simulated)"
         ),
     )
 
 
-def _amount(value: float, quantum: float | None) -> str:
-    return f"{value:.3g} rad" if quantum is None else f"{value / quantum:.3g} counts"
+def _units(p: TradeoffPoint | _Located):
+    """The plant's units of a point: its design's, else its sampled runs' (a located point)."""
+    from frictobs.model.units import units_of
+
+    design, runs = getattr(p, "design", None), getattr(p, "runs", None)
+    if design is not None:
+        return units_of(design.plant.units)
+    return units_of(None if runs is None else runs.unit_system)
+
+
+def _y(p: TradeoffPoint) -> str:
+    return _units(p).position
+
+
+def _amount(value: float, quantum: float | None, position: str = "rad") -> str:
+    return f"{value:.3g} {position}" if quantum is None else f"{value / quantum:.3g} counts"
 
 
 def _error_text(p: TradeoffPoint) -> str:
     r = p.runs
     if r is None:
         return "not simulated"
-    return f"final error {_amount(r.final_error, r.quantum)}"
+    return f"final error {_amount(r.final_error, r.quantum, _y(p))}"

@@ -54,9 +54,10 @@ MAX_MODELS = 10**6
 def initial_state(
     plant: Plant, x0: Any = None, xhat0: Any = None, *, reference: Reference | None = None
 ) -> np.ndarray:
-    """``[x0; xh0]``; each defaults to the Fig. 4 experiment's for a plant with 2 states
-    (x(0) = [-1.57, 0], xh(0) = [-1.5, 0]) and must be given otherwise; with a ``reference``
-    both default to the reference's start ``[p_r, v_r]`` (the origin for a step)."""
+    """``[x0; xh0]``; each defaults to the Fig. 4 experiment's for a rotary plant with 2 states
+    (x(0) = [-1.57, 0], xh(0) = [-1.5, 0]) and must be given otherwise (a linear axis has no
+    default start: the arm's 1.57 rad is no move of a stage); with a ``reference`` both default
+    to the reference's start ``[p_r, v_r]`` (the origin for a step)."""
     out = []
     d_x0, d_xh0 = FIG4_X0, FIG4_XHAT0
     if reference is not None and plant.n == 2:
@@ -67,6 +68,13 @@ def initial_state(
                 raise InputError(
                     f"{name} is needed: the default (the Fig. 4 experiment) is for 2 states, "
                     f"{plant.name!r} has n = {plant.n} (give `{name}` with {plant.n} numbers)"
+                )
+            if plant.units != "rotary" and reference is None:
+                u = plant.unit
+                raise InputError(
+                    f"{name} is needed: the default start (the Fig. 4 experiment's) is the paper's "
+                    f"arm's, and {plant.name!r} is a linear axis (give `{name}` with {plant.n} numbers, "
+                    f"in {u.position} and {u.velocity})"
                 )
             value = default
         vec = as_vector(name, value, plant.n)
@@ -103,7 +111,7 @@ def _setup(
         max_steps=i.max_steps, divergence_bound=p.watch.zmax, envelope_caveat=p.env_caveat,
         certified=certified, certificate_failures=tuple(failures), scheme=s.scheme if s.sampled else None,
         reference=None if p.reference is None else p.reference.to_dict(), feedback=p.feedback,
-        load_torque=plant.load_torque, load_state=model.load_state,
+        load_torque=plant.load_torque, load_state=model.load_state, units=plant.units,
     )  # fmt: skip
 
 
@@ -114,6 +122,11 @@ def _single(
     feedback: str = "observer",
 ) -> SimulationResult:  # fmt: skip
     model = plant if model is None else model  # plant: checked by the callers (as_plant)
+    if model.units != plant.units:
+        raise InputError(
+            f"the controller's model {model.name!r} is in {model.units} units, the simulated plant "
+            f"{plant.name!r} in {plant.units}: simulate a plant of the same axis"
+        )
     comp = _compensator(options["compensation"], model, plant)
     member = Member(plant=plant, friction=plant.friction, compensator=comp)
     p = prepare(
@@ -148,9 +161,11 @@ def _reference(reference: Any) -> Reference | None:
     return None if reference is None else Reference.parse(reference)
 
 
-def _options(sampling: Any, integrator: Any, compensation: Any, window: Any) -> dict[str, Any]:
+def _options(
+    sampling: Any, integrator: Any, compensation: Any, window: Any, *, units: str = "rotary"
+) -> dict[str, Any]:
     return {
-        "sampling": _option("sampling", sampling, Sampling),
+        "sampling": _option("sampling", sampling, Sampling).for_units(units),
         "integrator": _option("integrator", integrator, Integrator),
         "compensation": Compensation.of(compensation),
         "window": _option("window", window, Window),
@@ -236,7 +251,8 @@ def simulate(
     z0 = initial_state(plant, x0, xhat0, reference=ref)
     env = None if envelope is None else _option("envelope", envelope, Envelope)
     return _single(
-        plant, gains, model=model, z0=z0, T=T, options=_options(sampling, integrator, compensation, window),
+        plant, gains, model=model, z0=z0, T=T,
+        options=_options(sampling, integrator, compensation, window, units=plant.units),
         recording=_option("recording", recording, Recording), envelope=env, progress=progress,
         reference=ref, feedback=feedback,
     )  # fmt: skip
@@ -310,7 +326,7 @@ def simulate_design(
     ref = _reference(reference)
     return _single(
         sim, gains, model=model, z0=initial_state(model, x0, xhat0, reference=ref), T=T,
-        options=_options(sampling, integrator, compensation, window),
+        options=_options(sampling, integrator, compensation, window, units=sim.units),
         recording=_option("recording", recording, Recording), envelope=env, progress=progress,
         certified=passed, failures=failures, caveats=() if passed else ["the design failed its re-check"],
         reference=ref, feedback=feedback,
