@@ -25,6 +25,7 @@ FLAGS: Mapping[str, str] = {
     "design": "--design",
     "fit": "--from-fit",
     "format": "--format",
+    "inertia": "--inertia",
     "json": "--json",
     "lam": "--lambda",
     "list": "--list",
