@@ -11,23 +11,29 @@ A :class:`MultiPlant` is validated when built: shapes, finite entries, (A, B) co
 element). With ``frictions`` (one :class:`~frictobs.model.friction.FrictionModel` per element,
 each with sector constant >= its lambda_i) it can be simulated
 (:func:`frictobs.simulation.multi.simulate_multi`). It is the input of
-:func:`frictobs.synthesis.multi.synthesize_multi`; plant files and the command line do not take
-it yet.
+:func:`frictobs.synthesis.multi.synthesize_multi`.
+
+Plant files (:func:`load_multi_plant`, :meth:`MultiPlant.from_dict`): the p = 1 layout with B
+n x p, E p x n and one ``[[friction]]`` table per element (an array of tables, each a p = 1
+``[friction]`` table, optionally with its ``lambda``; without it lambda_i is the model's closed
+form, eq. 5). A p = 1 file (one ``[friction]`` table, B n x 1) gives
+:meth:`MultiPlant.from_plant` of its :class:`~frictobs.model.plant.Plant`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
-from frictobs._validate import as_matrix, as_positive, as_vector, check_magnitude
+from frictobs._validate import as_finite, as_matrix, as_positive, as_vector, check_magnitude
 from frictobs.checks.linsys import is_controllable, is_observable
-from frictobs.errors import InputError, ShapeError, StructureError
+from frictobs.errors import FrictobsError, InputError, PlantFileError, ShapeError, StructureError
 from frictobs.model.friction import FrictionModel
 
-__all__ = ["MultiPlant", "two_mass_drive"]
+__all__ = ["MultiPlant", "is_multi_table", "load_multi_plant", "two_mass_drive"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,6 +159,32 @@ class MultiPlant:
         return cls(A=plant.A, B=plant.B, C=plant.C, E=plant.E, lambdas=[value], name=plant.name,
                    frictions=(fr,) if keep else None)  # fmt: skip
 
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, source: str = "plant description") -> MultiPlant:
+        """Build a plant from a plant file's table (module docs) or from :meth:`to_dict`'s output.
+
+        Keys: ``A``, ``B`` (n x p), ``C``, ``E`` (p x n), optional ``name``, and either
+        ``friction``, an array of p friction tables (each as the p = 1 ``[friction]`` table, with an
+        optional ``lambda`` [N m s/rad]), or ``frictions`` (:meth:`to_dict`'s list, or null) with
+        ``lambdas`` (p numbers; optional next to friction tables that give none). A p = 1 table
+        (``[friction]`` one table, B n x 1) is read as a :class:`~frictobs.model.plant.Plant` and
+        converted by :meth:`from_plant`.
+
+        Raises
+        ------
+        PlantFileError
+            A key that is missing, unknown, or of the wrong kind; the message names it and what
+            was received. Errors of the matrices or models (ShapeError, StructureError, ...) are
+            prefixed with ``source``.
+        """
+        if not isinstance(data, dict):
+            raise PlantFileError(f"{source} must be a table, received {type(data).__name__}")
+        if not is_multi_table(data):
+            from frictobs.model.plant import Plant
+
+            return cls.from_plant(Plant.from_dict(data, source=source))
+        return _from_table(data, source)
+
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON description (A, B, C, E, lambdas, name)."""
         return {
@@ -164,6 +196,136 @@ class MultiPlant:
             "lambdas": self.lambdas.tolist(),
             "frictions": None if self.frictions is None else [f.to_dict() for f in self.frictions],
         }
+
+
+#: The keys of a p-element plant file's top level, and those only a p = 1 file has.
+_MULTI_KEYS = frozenset({"A", "B", "C", "E", "name", "friction", "frictions", "lambdas"})
+_SINGLE_ONLY_KEYS = frozenset({"max_torque", "load_torque", "load_state", "units"})
+
+
+def _columns(B: Any) -> int:
+    """The number of columns of a nested list ``B`` as written in a file (1 for a flat list)."""
+    if isinstance(B, (list, tuple)) and B and isinstance(B[0], (list, tuple)):
+        return len(B[0])
+    return 1
+
+
+def is_multi_table(data: dict[str, Any]) -> bool:
+    """Whether a plant file's table is in the p-element layout: an array of ``[[friction]]``
+    tables, a ``frictions`` or ``lambdas`` key, or B with more than one column."""
+    return (
+        isinstance(data.get("friction"), list) or "frictions" in data or "lambdas" in data
+        or _columns(data.get("B")) > 1
+    )  # fmt: skip
+
+
+def _file_number(value: Any, where: str) -> float:
+    """A TOML number (not a boolean or a string) as a finite float, else PlantFileError."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise PlantFileError(f"{where} must be a number, received {value!r}")
+    try:
+        return as_finite(where, value)
+    except InputError as exc:
+        raise PlantFileError(str(exc)) from None
+
+
+def _element_tables(data: dict[str, Any], source: str, p: int) -> tuple[list | None, list | None]:
+    """(the p friction models or None, the p lambdas given in the file or None)."""
+    if "friction" in data and "frictions" in data:
+        raise PlantFileError(f"{source}: give the friction tables as `friction` or `frictions`, not both")
+    key = "friction" if "friction" in data else "frictions"
+    tables = data.get(key)
+    given = data.get("lambdas")
+    if given is not None:
+        if not isinstance(given, list) or len(given) != p:
+            raise PlantFileError(
+                f"{source}: lambdas must be a list of {p} numbers (one per column of B), received {given!r}"
+            )
+        given = [_file_number(v, f"{source}: lambdas[{i}]") for i, v in enumerate(given)]
+    if tables is None:
+        if given is None:
+            raise PlantFileError(
+                f"{source}: no friction elements: give one [[friction]] table per column of B ({p}), "
+                "or `lambdas` (then the plant can be designed for, not simulated)"
+            )
+        return None, given
+    if isinstance(tables, dict):
+        raise PlantFileError(
+            f"{source}: `{key}` is one table, but B has {p} columns (friction elements): write one "
+            "[[friction]] table per element (an array of tables)"
+        )
+    if not isinstance(tables, list):
+        raise PlantFileError(f"{source}: `{key}` must be an array of tables, received {tables!r}")
+    if len(tables) != p:
+        raise PlantFileError(
+            f"{source}: B has {p} columns (friction elements) but the file has {len(tables)} "
+            f"[[{key}]] table(s); give one per column of B, in the order of B's columns"
+        )
+    models, own = [], []
+    for i, table in enumerate(tables):
+        where = f"{source}: {key}[{i}] (element {i + 1})"
+        if not isinstance(table, dict):
+            raise PlantFileError(f"{where} must be a table, received {table!r}")
+        table = dict(table)
+        lam = table.pop("lambda", None)
+        own.append(None if lam is None else _file_number(lam, f"{where}: lambda"))
+        try:
+            models.append(FrictionModel.from_dict(table))
+        except FrictobsError as exc:
+            raise type(exc)(f"{where}: {exc}") from None
+    if any(v is not None for v in own):
+        if given is not None:
+            raise PlantFileError(
+                f"{source}: lambda is given both in `lambdas` and in a friction table; give it in one place"
+            )
+        given = [m.sector_constant() if v is None else v for m, v in zip(models, own, strict=True)]
+    return models, given
+
+
+def _from_table(data: dict[str, Any], source: str) -> MultiPlant:
+    """The p-element layout of :meth:`MultiPlant.from_dict`."""
+    from frictobs.model.plant import _check_numeric
+
+    unknown = set(data) - _MULTI_KEYS
+    if unknown:
+        single = sorted(unknown & _SINGLE_ONLY_KEYS)
+        why = f"; {single} exist for p = 1 plants only" if single else ""
+        raise PlantFileError(f"{source}: unknown key(s) {sorted(unknown)} in a p-element plant file{why}")
+    missing = [k for k in ("A", "B", "C", "E") if k not in data]
+    if missing:
+        raise PlantFileError(f"{source} lacks {', '.join(missing)} (needs A, B, C and E)")
+    for key in ("A", "B", "C", "E"):
+        _check_numeric(data[key], f"{source}: {key}")
+    name = data.get("name", Path(source).stem)
+    if not isinstance(name, str):
+        raise PlantFileError(f"{source}: name must be a string, received {name!r}")
+    try:
+        p = as_matrix("B", data["B"], (None, None)).shape[1]
+        models, lambdas = _element_tables(data, source, p)
+        if lambdas is None:
+            lambdas = [m.sector_constant() for m in models]
+        return MultiPlant(A=data["A"], B=data["B"], C=data["C"], E=data["E"], lambdas=lambdas, name=name,
+                          frictions=None if models is None else tuple(models))  # fmt: skip
+    except PlantFileError:
+        raise
+    except FrictobsError as exc:
+        raise type(exc)(f"{source}: {exc}") from None
+
+
+def load_multi_plant(path: str | Path) -> MultiPlant:
+    """Read a plant file with p friction elements (module docs); a p = 1 file gives
+    :meth:`MultiPlant.from_plant` of its plant.
+
+    Raises
+    ------
+    PlantFileError
+        The file cannot be read, is not TOML, or a key is missing, unknown or wrong (named).
+    InputError
+        The matrices or friction models are not a valid plant (the message says why).
+    """
+    from frictobs.model.plant import read_plant_table
+
+    return MultiPlant.from_dict(read_plant_table(path), source=str(path))
 
 
 def _check_frictions(frictions: Any, lambdas: np.ndarray, name: str) -> tuple[FrictionModel, ...]:

@@ -32,6 +32,7 @@ __all__ = [
     "is_controllable",
     "is_observable",
     "load_plant",
+    "read_plant_table",
     "rotating_arm",
 ]
 
@@ -296,6 +297,12 @@ def _check_numeric(value: Any, where: str) -> None:
 
 def load_plant(path: str | Path) -> Plant:
     """Read a plant file (TOML with A, B, C, E and a ``[friction]`` table)."""
+    return Plant.from_dict(read_plant_table(path), source=str(path))
+
+
+def read_plant_table(path: str | Path) -> dict[str, Any]:
+    """The top-level table of the plant file at ``path`` (UTF-8 TOML), not yet checked as a plant;
+    a file that cannot be read or parsed is a :class:`~frictobs.errors.PlantFileError`."""
     from frictobs.io.jsonio import read_input_bytes
 
     raw = read_input_bytes(path, what="plant file", error=PlantFileError)
@@ -316,7 +323,7 @@ def load_plant(path: str | Path) -> Plant:
         raise PlantFileError(f"plant file {str(path)!r} holds a number that cannot be read: {why}") from None
     except RecursionError:
         raise PlantFileError(f"plant file {str(path)!r} is nested too deeply to be a plant file") from None
-    return Plant.from_dict(data, source=str(path))
+    return data
 
 
 def as_plant(name: str, value: Any, *, accepted: str = "a frictobs Plant") -> Plant:
