@@ -9,6 +9,9 @@ supremum ("LMI supremum < X") only when it is proven (closed form or a re-checke
 certificate). Exit code 0 with a verified design, 1 when no design satisfies the limits (the
 message says which limit and what is proven about it; with --json one JSON object with the
 status and the reason), 2 on bad input.
+
+A plant file with p friction elements (``[[friction]]`` tables, B n x p) gets the p-element
+design (:mod:`frictobs.cli._multi`); the options for p = 1 plants only are refused there.
 """
 
 from __future__ import annotations
@@ -325,6 +328,12 @@ def _knee_line(knee, report=None, units=None) -> str:
 def run(args: argparse.Namespace) -> int:
     from frictobs.errors import CertificateError, InfeasibleError, SamplingError
 
+    if args.from_fit is None:  # a plant file with p friction elements: the p-element design
+        from frictobs.cli._multi import multi_plant_of, run_synthesize_multi
+
+        multi = multi_plant_of(args.plant)
+        if multi is not None:
+            return run_synthesize_multi(multi, args)
     band = band_of(args)
     if band is not None:
         args.lam = band.worst_slope()[0]

@@ -286,14 +286,14 @@ def _from_table(data: dict[str, Any], source: str) -> MultiPlant:
     """The p-element layout of :meth:`MultiPlant.from_dict`."""
     from frictobs.model.plant import _check_numeric
 
+    missing = [k for k in ("A", "B", "C", "E") if k not in data]
+    if missing:
+        raise PlantFileError(f"{source} lacks {', '.join(missing)} (needs A, B, C and E)")
     unknown = set(data) - _MULTI_KEYS
     if unknown:
         single = sorted(unknown & _SINGLE_ONLY_KEYS)
         why = f"; {single} exist for p = 1 plants only" if single else ""
         raise PlantFileError(f"{source}: unknown key(s) {sorted(unknown)} in a p-element plant file{why}")
-    missing = [k for k in ("A", "B", "C", "E") if k not in data]
-    if missing:
-        raise PlantFileError(f"{source} lacks {', '.join(missing)} (needs A, B, C and E)")
     for key in ("A", "B", "C", "E"):
         _check_numeric(data[key], f"{source}: {key}")
     name = data.get("name", Path(source).stem)

@@ -1,0 +1,203 @@
+"""``frictobs synthesize --plant FILE`` for a plant file with p friction elements: the certified
+observer of :func:`frictobs.synthesis.multi.synthesize_multi` (diagonal multiplier), N by
+:func:`frictobs.synthesis.multi_feedback.place_multi` and Theorem 2, the numpy re-check of
+(P, Theta). The options that exist for p = 1 plants only are refused with one line."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+__all__ = ["SINGLE_ONLY_OPTIONS", "multi_plant_of", "refuse_single_only", "run_synthesize_multi"]
+
+#: (flag, argparse dest, default): the synthesize options a p-element plant does not take.
+SINGLE_ONLY_OPTIONS: tuple[tuple[str, str, Any], ...] = (
+    ("--lambda", "lam", None),
+    ("--max-noise-gain", "max_noise_gain", None),
+    ("--rate", "rate", None),
+    ("--quantize", "quantize", None),
+    ("--gear-ratio", "gear_ratio", 1.0),
+    ("--coverage", "coverage", None),
+    ("--band-spread", "band_spread", None),
+    ("--band-sweep", "band_sweep", None),
+    ("--band-plot", "band_plot", None),
+    ("--max-torque", "max_torque", None),
+    ("--x0", "x0", None),
+    ("--xhat0", "xhat0", None),
+    ("--x0-box", "x0_box", None),
+    ("--estimate-load", "estimate_load", False),
+    ("--no-knee", "no_knee", False),
+    ("--plot", "plot", None),
+)
+
+
+def multi_plant_of(path: str | None) -> Any:
+    """The :class:`~frictobs.model.multi.MultiPlant` of the plant file ``path`` when it is in the
+    p-element layout (:func:`frictobs.model.multi.is_multi_table`), else None (no file, or a
+    p = 1 file, which the p = 1 commands read as before)."""
+    if path is None:
+        return None
+    from frictobs.model.multi import MultiPlant, is_multi_table
+    from frictobs.model.plant import read_plant_table
+
+    data = read_plant_table(path)
+    return MultiPlant.from_dict(data, source=str(path)) if is_multi_table(data) else None
+
+
+def refuse_single_only(args: argparse.Namespace, plant: Any) -> None:
+    """An :class:`~frictobs.errors.InputError` naming the first p = 1-only option given."""
+    from frictobs.controller.discrete import DEFAULT_SCHEME
+    from frictobs.errors import InputError
+
+    options = (*SINGLE_ONLY_OPTIONS, ("--scheme", "scheme", DEFAULT_SCHEME))
+    given = [flag for flag, dest, default in options if getattr(args, dest, default) != default]
+    if given:
+        raise InputError(
+            f"{', '.join(given)}: for plants with one friction element only; {plant.name!r} has "
+            f"p = {plant.p} (synthesize takes --max-pole-radius, --max-k, --decay-fraction, --poles, "
+            "--json and --out for it)"
+        )
+
+
+def _vec(x: Any) -> str:
+    import numpy as np
+
+    return "[" + ", ".join(f"{v:.6g}" for v in np.ravel(x)) + "]"
+
+
+def _mat(x: Any) -> str:
+    import numpy as np
+
+    return "[" + ", ".join(_vec(row) for row in np.atleast_2d(x)) + "]"
+
+
+def _poles(z: Any) -> str:
+    from frictobs.cli.synthesize import _fmt_poles
+
+    return _fmt_poles(z)
+
+
+def _decay_line(design: Any) -> str:
+    head = f"beta = {design.beta:.6g} 1/s"
+    if design.upper_bound is None:
+        return head + "   (no upper bound proven: how far below the supremum this is, is not known)"
+    gap = 1.0 - design.beta / design.upper_bound
+    pct = f"{100 * gap:.2f}" if gap >= 1e-3 else f"{100 * gap:.1g}"
+    return (
+        head + f"   (supremum under the limits < {design.upper_bound:.6g}, proven: "
+        f"{design.upper_bound_source}; within {pct} %)"
+    )
+
+
+def format_multi(
+    design: Any, feedback: Any, theorem2: Any, *, poles_note: str, defaults: list[str], fraction: float = 1.0
+) -> str:
+    """The readable summary of a p-element design, its feedback and the re-checks."""
+    import numpy as np
+
+    p = design.plant
+    report = design.recheck()
+    lim = (
+        "observer poles |s| < "
+        + ("none" if design.max_pole_radius is None else f"{design.max_pole_radius:g} rad/s")
+        + ", |K_ij| <= "
+        + ("none" if design.max_k is None else f"{design.max_k:g}")
+        + (f"   (defaults: {', '.join(defaults)})" if defaults else "")
+    )
+    source = "given in the plant file" if _lambdas_given(p) else "sector constants of the friction models"
+    lines = [
+        f"frictobs synthesize: {p.name} (n = {p.n} states, p = {p.p} friction elements, "
+        f"m = {p.m} output{'s' if p.m > 1 else ''})",
+        f"  lambdas      {_vec(p.lambdas)} N m s/rad ({source}, eq. 5)",
+        f"  limits       {lim}",
+        f"  decay rate   {_decay_line(design)}",
+        f"  overshoot    alpha = {design.alpha:.4g}   |e(t)| <= alpha |e(0)| exp(-beta t)  (eq. 15)",
+        f"  multiplier   Theta = diag{_vec(design.theta)} ({design.multiplier}: one per element)",
+        f"  observer     K = {_mat(design.K)} (p x m)",
+        f"               L = {_mat(design.L)} (n x m)",
+        f"               poles of M = A - L C - B Lambda H: {_poles(design.observer_poles)}",
+        f"  feedback     N = {_mat(feedback.N)} (p x n)",
+        f"               poles of A + B N: {_poles(feedback.achieved)} ({poles_note}; pole placement, "
+        f"error {feedback.placement_error:.1e}); Theorem 2: {'PASSED' if theorem2.passed else 'FAILED'}",
+        "  P            " + np.array2string(design.P, precision=6, prefix="               "),
+        f"  verification (numpy, independent of the solver): {'PASSED' if report.passed else 'FAILED'}",
+    ]
+    for c in report.checks:
+        mark = "ok" if c.passed else "FAIL"
+        if c.requirement == "true":
+            lines.append(f"    [{mark}] {c.name}: {'yes' if c.passed else 'no'}")
+        else:
+            lines.append(f"    [{mark}] {c.name}: {c.value:.4g} (needs {c.requirement})")
+    lines.append(f"  solver       {design.solves} solves, {design.seconds * 1e3:.0f} ms in all")
+    if design.alpha > 100 and fraction == 1.0:
+        lines.append(
+            "  note         alpha is large at the maximal decay rate; --decay-fraction 0.9 trades 10 % of "
+            "beta for a better conditioned certificate"
+        )
+    return "\n".join(lines)
+
+
+def _lambdas_given(plant: Any) -> bool:
+    """Whether the plant's lambdas differ from its friction models' sector constants."""
+    if plant.frictions is None:
+        return True
+    return any(
+        float(f.sector_constant()) != float(v) for f, v in zip(plant.frictions, plant.lambdas, strict=True)
+    )
+
+
+def run_synthesize_multi(plant: Any, args: argparse.Namespace) -> int:
+    """The synthesize command for a :class:`~frictobs.model.multi.MultiPlant` (module docs)."""
+    from frictobs.checks.multi import theorem2_multi
+    from frictobs.cli._common import print_json, write_output
+    from frictobs.cli._flags import as_flags
+    from frictobs.cli.synthesize import DEFAULT_K, DEFAULT_RADIUS
+    from frictobs.errors import CertificateError, InfeasibleError
+    from frictobs.io.atomic import commit_outputs
+    from frictobs.synthesis.multi import synthesize_multi
+    from frictobs.synthesis.multi_feedback import default_poles_multi, place_multi
+
+    refuse_single_only(args, plant)
+    defaults = []
+    if args.max_pole_radius == DEFAULT_RADIUS:
+        defaults.append(f"--max-pole-radius {DEFAULT_RADIUS:g}")
+    if args.max_k == DEFAULT_K:
+        defaults.append(f"--max-k {DEFAULT_K:g}")
+    if args.poles is None:
+        poles = default_poles_multi(plant.n, args.max_pole_radius / 5.0)
+        poles_note = "default poles -R/5 (1, 1.2, 1.4, ...) with R = --max-pole-radius"
+        defaults.append("--poles -R/5*(1, 1.2, ...)")
+    else:
+        poles, poles_note = args.poles, "given by --poles"
+    try:
+        design = synthesize_multi(plant, max_pole_radius=args.max_pole_radius, max_k=args.max_k,
+                                  decay_fraction=args.decay_fraction)  # fmt: skip
+    except (InfeasibleError, CertificateError) as exc:
+        if args.json:
+            status = "infeasible" if isinstance(exc, InfeasibleError) else "certificate_failed"
+            print_json({
+                "status": status,
+                "reason": as_flags(" ".join(str(exc).split())),
+                "what_to_try": "relax --max-pole-radius / --max-k, or lower --decay-fraction",
+            })  # fmt: skip
+        raise
+    feedback = place_multi(plant, poles)
+    theorem2 = theorem2_multi(plant, feedback.N)
+    out = {
+        "status": "ok",
+        **design.to_dict(),
+        "feedback": {**feedback.to_dict(), "theorem2_passed": theorem2.passed},
+        "recheck_passed": design.recheck().passed,
+        "defaults_used": defaults,
+    }
+    if args.out is not None:
+        write_output(args.out, out, what="design file")
+    commit_outputs()
+    if args.json:
+        print_json(out)
+        return 0
+    print(format_multi(design, feedback, theorem2, poles_note=poles_note, defaults=defaults,
+                       fraction=args.decay_fraction))  # fmt: skip
+    if args.out is not None:
+        print(f"  wrote the design to {args.out}")
+    return 0
