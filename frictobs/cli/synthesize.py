@@ -9,9 +9,6 @@ supremum ("LMI supremum < X") only when it is proven (closed form or a re-checke
 certificate). Exit code 0 with a verified design, 1 when no design satisfies the limits (the
 message says which limit and what is proven about it; with --json one JSON object with the
 status and the reason), 2 on bad input.
-
-A plant file with p friction elements (``[[friction]]`` tables, B n x p) gets the p-element
-design (:mod:`frictobs.cli._multi`); the options for p = 1 plants only are refused there.
 """
 
 from __future__ import annotations
