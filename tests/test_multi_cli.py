@@ -11,7 +11,9 @@ What is proven, re-derived and pinned here:
 * the command line: the p > 1 design's beta equals ``synthesize_multi`` on the same plant, its
   JSON certificate passes ``check_multi`` and a plain-numpy re-check written here (eigenvalues
   of P and of -(PM + M'P + 2 beta P), B'P = Theta H, Theta diagonal positive), and eig(A + B N)
-  are the stated default poles; p = 1-only options are refused with one line.
+  are the stated default poles; p = 1-only options are refused with one line;
+* ``verify`` for p > 1: the gains of a design certified at beta get a certificate of at least that
+  rate (up to the bisection's tolerance) and below -max Re eig M (numpy), re-checked here.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from frictobs.errors import InputError, PlantFileError, StructureError
 from frictobs.model.multi import MultiPlant, load_multi_plant, two_mass_drive
 from frictobs.model.plant import load_plant
 from frictobs.synthesis.multi import synthesize_multi
+from frictobs.synthesis.multi_feedback import place_multi
 
 from .cli_runner import run
 
@@ -216,3 +219,31 @@ def test_issue22_item1_p1_only_options_refused(capsys, argv):
     assert code == 2 and out == ""
     assert len(err.strip().splitlines()) == 1
     assert argv[0] in err and "one friction element only" in err and "p = 2" in err
+
+
+def test_issue22_item1_cli_verify_p2_recovers_a_design(capsys):
+    design = synthesize_multi(load_multi_plant(TWO_MASS), decay_fraction=0.5)
+    N = place_multi(design.plant, [-10.0, -12.0, -14.0, -16.0]).N
+    flat = lambda x: [repr(float(v)) for v in np.ravel(x)]  # noqa: E731
+    argv = ["verify", "--plant", str(TWO_MASS), "--k", *flat(design.K), "--L", *flat(design.L)]
+    code, out, err = run(capsys, *argv, "--N", *flat(N), "--json")
+    assert code == 0 and err == ""
+    got = json.loads(out)
+    assert got["status"] == "ok" and got["recheck_passed"] and got["theorem2_passed"]
+    plant = MultiPlant.from_dict(got["plant"])
+    _numpy_recheck(plant, got["L"], got["K"], got["P"], got["theta"], got["beta"])
+    M = (
+        plant.A
+        - np.asarray(got["L"]) @ plant.C
+        - plant.B @ plant.Lambda @ (plant.E - np.asarray(got["K"]) @ plant.C)
+    )
+    abscissa = np.max(np.linalg.eigvals(M).real)
+    # the LMI makes M + beta I Hurwitz; the given gains were certified at design.beta (up to the
+    # bisection's rtol 1e-3, and verify has no pole-disk constraint)
+    assert design.beta * (1 - 2e-3) <= got["beta"] < -abscissa
+    assert got["upper_bound"] == pytest.approx(-abscissa, rel=1e-12)
+    short = ["verify", "--plant", str(TWO_MASS), "--k", *flat(design.K)[:3], "--L", *flat(design.L)]
+    code, out, err = run(capsys, *short)  # K one number short
+    assert code == 2 and out == "" and "--k takes 2*2 = 4 numbers" in err
+    code, out, err = run(capsys, *argv, "--rate", "1000")
+    assert code == 2 and "--rate: for plants with one friction element only" in err

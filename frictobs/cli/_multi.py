@@ -1,14 +1,22 @@
-"""``frictobs synthesize --plant FILE`` for a plant file with p friction elements: the certified
-observer of :func:`frictobs.synthesis.multi.synthesize_multi` (diagonal multiplier), N by
-:func:`frictobs.synthesis.multi_feedback.place_multi` and Theorem 2, the numpy re-check of
-(P, Theta). The options that exist for p = 1 plants only are refused with one line."""
+"""``frictobs synthesize --plant FILE`` and ``frictobs verify --plant FILE`` for a plant file with p
+friction elements: the certified observer of :func:`frictobs.synthesis.multi.synthesize_multi`
+(diagonal multiplier), N by :func:`frictobs.synthesis.multi_feedback.place_multi` and Theorem 2,
+the numpy re-check of (P, Theta); for given gains the best (P, Theta) of
+:func:`frictobs.synthesis.multi.verify_multi`. The options that exist for p = 1 plants only are
+refused with one line."""
 
 from __future__ import annotations
 
 import argparse
 from typing import Any
 
-__all__ = ["SINGLE_ONLY_OPTIONS", "multi_plant_of", "refuse_single_only", "run_synthesize_multi"]
+__all__ = [
+    "SINGLE_ONLY_OPTIONS",
+    "multi_plant_of",
+    "refuse_single_only",
+    "run_synthesize_multi",
+    "run_verify_multi",
+]
 
 #: (flag, argparse dest, default): the synthesize options a p-element plant does not take.
 SINGLE_ONLY_OPTIONS: tuple[tuple[str, str, Any], ...] = (
@@ -44,8 +52,16 @@ def multi_plant_of(path: str | None) -> Any:
     return MultiPlant.from_dict(data, source=str(path)) if is_multi_table(data) else None
 
 
-def refuse_single_only(args: argparse.Namespace, plant: Any) -> None:
-    """An :class:`~frictobs.errors.InputError` naming the first p = 1-only option given."""
+def refuse_single_only(
+    args: argparse.Namespace,
+    plant: Any,
+    *,
+    command: str = "synthesize",
+    accepted: str = "--max-pole-radius, --max-k, --decay-fraction, --poles, --json and --out",
+) -> None:
+    """An :class:`~frictobs.errors.InputError` naming the p = 1-only options given (those of
+    :data:`SINGLE_ONLY_OPTIONS` and ``--scheme`` that ``args`` holds with a value other than
+    their default); ``command`` takes the ``accepted`` options for a p-element plant."""
     from frictobs.controller.discrete import DEFAULT_SCHEME
     from frictobs.errors import InputError
 
@@ -54,8 +70,7 @@ def refuse_single_only(args: argparse.Namespace, plant: Any) -> None:
     if given:
         raise InputError(
             f"{', '.join(given)}: for plants with one friction element only; {plant.name!r} has "
-            f"p = {plant.p} (synthesize takes --max-pole-radius, --max-k, --decay-fraction, --poles, "
-            "--json and --out for it)"
+            f"p = {plant.p} ({command} takes {accepted} for it)"
         )
 
 
@@ -77,14 +92,14 @@ def _poles(z: Any) -> str:
     return _fmt_poles(z)
 
 
-def _decay_line(design: Any) -> str:
+def _decay_line(design: Any, scope: str = "under the limits") -> str:
     head = f"beta = {design.beta:.6g} 1/s"
     if design.upper_bound is None:
         return head + "   (no upper bound proven: how far below the supremum this is, is not known)"
     gap = 1.0 - design.beta / design.upper_bound
     pct = f"{100 * gap:.2f}" if gap >= 1e-3 else f"{100 * gap:.1g}"
     return (
-        head + f"   (supremum under the limits < {design.upper_bound:.6g}, proven: "
+        head + f"   (supremum {scope} < {design.upper_bound:.6g}, proven: "
         f"{design.upper_bound_source}; within {pct} %)"
     )
 
@@ -201,3 +216,70 @@ def run_synthesize_multi(plant: Any, args: argparse.Namespace) -> int:
     if args.out is not None:
         print(f"  wrote the design to {args.out}")
     return 0
+
+
+def _gain(flag: str, values: Any, rows: int, cols: int, what: str) -> Any:
+    """The numbers of ``flag`` as a (rows, cols) matrix, row by row; else an InputError."""
+    import numpy as np
+
+    from frictobs.errors import InputError
+
+    if len(values) != rows * cols:
+        raise InputError(
+            f"{flag} takes {rows}*{cols} = {rows * cols} numbers ({what} is {rows} x {cols}, row by row) "
+            f"for this plant, received {len(values)}"
+        )
+    return np.asarray(values, dtype=float).reshape(rows, cols)
+
+
+def run_verify_multi(plant: Any, args: argparse.Namespace) -> int:
+    """The verify command for a :class:`~frictobs.model.multi.MultiPlant`: the largest decay rate
+    a (P, Theta) with diagonal Theta certifies for the given K (``--k``, p x m) and L, re-checked
+    in numpy, and Theorem 2 for ``--N`` (p x n). Exit 0 when certified (and Theorem 2 holds),
+    1 otherwise (InfeasibleError: M not Hurwitz, proven; or no certificate found, not a proof)."""
+    from frictobs.checks.multi import theorem2_multi
+    from frictobs.cli._common import print_json
+    from frictobs.synthesis.multi import verify_multi
+
+    refuse_single_only(args, plant, command="verify", accepted="--k (p x m), --L, --N (p x n) and --json")
+    K = _gain("--k", args.k, plant.p, plant.m, "K")
+    L = _gain("--L", args.L, plant.n, plant.m, "L")
+    N = None if args.N is None else _gain("--N", args.N, plant.p, plant.n, "N")
+    design = verify_multi(plant, L, K)
+    report = design.recheck()
+    theorem2 = None if N is None else theorem2_multi(plant, N)
+    ok = report.passed and (theorem2 is None or theorem2.passed)
+    if args.json:
+        print_json({
+            "status": "ok" if ok else "failed",
+            **design.to_dict(),
+            "recheck_passed": report.passed,
+            "N": None if N is None else N.tolist(),
+            "theorem2_passed": None if theorem2 is None else theorem2.passed,
+        })  # fmt: skip
+        return 0 if ok else 1
+    lines = [
+        f"frictobs verify: {plant.name} (n = {plant.n} states, p = {plant.p} friction elements, "
+        f"m = {plant.m} output{'s' if plant.m > 1 else ''})",
+        f"  lambdas      {_vec(plant.lambdas)} N m s/rad",
+        f"  gains        K = {_mat(K)} (p x m)   L = {_mat(L)} (n x m)",
+        f"  decay rate   {_decay_line(design, 'for these gains')}",
+        f"  overshoot    alpha = {design.alpha:.4g}   |e(t)| <= alpha |e(0)| exp(-beta t)  (eq. 15)",
+        f"  multiplier   Theta = diag{_vec(design.theta)} ({design.multiplier}: one per element)",
+        f"               poles of M = A - L C - B Lambda H: {_poles(design.observer_poles)}",
+    ]
+    if theorem2 is not None:
+        lines.append(f"  Theorem 2    A + B N Hurwitz: {'yes' if theorem2.passed else 'NO'}")
+    lines.append(
+        f"  verification (numpy, independent of the solver): {'PASSED' if report.passed else 'FAILED'}"
+    )
+    for c in report.checks:
+        mark = "ok" if c.passed else "FAIL"
+        value = (
+            ("yes" if c.passed else "no")
+            if c.requirement == "true"
+            else f"{c.value:.4g} (needs {c.requirement})"
+        )
+        lines.append(f"    [{mark}] {c.name}: {value}")
+    print("\n".join(lines))
+    return 0 if ok else 1

@@ -116,9 +116,13 @@ def _passivity(v) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from frictobs.checks.verification import verify
+    from frictobs.cli._multi import multi_plant_of, run_verify_multi
     from frictobs.cli._torque import plant_with_limit, torque_report_of
     from frictobs.errors import InputError
 
+    multi = multi_plant_of(args.plant)  # a plant file with p friction elements
+    if multi is not None:
+        return run_verify_multi(multi, args)
     plant = plant_with_limit(load_plant_arg(args.plant), args)
     v = verify(plant, k=args.k, L=args.L, N=args.N, lam=args.lam)
     torque = None
