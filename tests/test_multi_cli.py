@@ -247,3 +247,12 @@ def test_issue22_item1_cli_verify_p2_recovers_a_design(capsys):
     assert code == 2 and out == "" and "--k takes 2*2 = 4 numbers" in err
     code, out, err = run(capsys, *argv, "--rate", "1000")
     assert code == 2 and "--rate: for plants with one friction element only" in err
+
+
+@pytest.mark.parametrize("command", ["simulate", "friction"])
+def test_issue22_item1_p1_commands_refuse_a_p2_file(capsys, command):
+    code, out, err = run(capsys, command, "--plant", str(TWO_MASS))
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert "several friction elements" in err and "load_multi_plant" in err
+    with pytest.raises(PlantFileError, match="several friction elements"):
+        load_plant(TWO_MASS)

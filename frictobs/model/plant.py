@@ -225,6 +225,14 @@ class Plant:
         missing = [k for k in ("A", "B", "C", "E") if k not in data]
         if missing:
             raise PlantFileError(f"{source} lacks {', '.join(missing)} (needs A, B, C and E)")
+        from frictobs.model.multi import is_multi_table
+
+        if is_multi_table(data):
+            raise PlantFileError(
+                f"{source} describes a plant with several friction elements ([[friction]] tables, B with "
+                "several columns, or lambdas); a Plant has one: read it with "
+                "frictobs.model.multi.load_multi_plant (of the commands, synthesize and verify take it)"
+            )
         unknown = set(data) - _PLANT_KEYS
         if unknown:
             raise PlantFileError(f"{source}: unknown key(s) {sorted(unknown)}")
