@@ -106,9 +106,12 @@ def test_issue22_item1_file_round_trip():
     np.testing.assert_array_equal(without.lambdas, plant.lambdas)
 
 
-def test_issue22_item1_lambda_given_per_element(tmp_path):
+def test_issue22_item1_lambda_given_per_element(tmp_path, capsys):
     text = "name = 'given'\n" + MATRICES + ELEMENT + "lambda = -0.8\n" + ELEMENT.replace("0.12", "0.13")
-    plant = load_multi_plant(_write(tmp_path, text))
+    path = _write(tmp_path, text)
+    plant = load_multi_plant(path)
+    code, out, _ = run(capsys, "synthesize", "--plant", str(path), "--max-pole-radius", "20")
+    assert code == 0 and "lambdas      [-0.8, -0.8] N m s/rad (element(s) [1] given in the plant file" in out
     # element 1 given (-0.8, below its model's -0.6: allowed), element 2 from its model: -(0.13 - 0.09)/0.05
     np.testing.assert_allclose(plant.lambdas, [-0.8, -0.8], rtol=1e-12)
     with pytest.raises(StructureError, match=r"element 1 .* sector constant -0\.6"):

@@ -119,11 +119,10 @@ def format_multi(
         + ("none" if design.max_k is None else f"{design.max_k:g}")
         + (f"   (defaults: {', '.join(defaults)})" if defaults else "")
     )
-    source = "given in the plant file" if _lambdas_given(p) else "sector constants of the friction models"
     lines = [
         f"frictobs synthesize: {p.name} (n = {p.n} states, p = {p.p} friction elements, "
         f"m = {p.m} output{'s' if p.m > 1 else ''})",
-        f"  lambdas      {_vec(p.lambdas)} N m s/rad ({source}, eq. 5)",
+        f"  lambdas      {_vec(p.lambdas)} N m s/rad ({_lambdas_note(p)})",
         f"  limits       {lim}",
         f"  decay rate   {_decay_line(design)}",
         f"  overshoot    alpha = {design.alpha:.4g}   |e(t)| <= alpha |e(0)| exp(-beta t)  (eq. 15)",
@@ -152,13 +151,18 @@ def format_multi(
     return "\n".join(lines)
 
 
-def _lambdas_given(plant: Any) -> bool:
-    """Whether the plant's lambdas differ from its friction models' sector constants."""
+def _lambdas_note(plant: Any) -> str:
+    """Where the plant's lambdas come from: the friction models' sector constants (eq. 5) or,
+    for the elements whose lambda differs from it, the plant file."""
     if plant.frictions is None:
-        return True
-    return any(
-        float(f.sector_constant()) != float(v) for f, v in zip(plant.frictions, plant.lambdas, strict=True)
-    )
+        return "given in the plant file (no friction models)"
+    given = [i + 1 for i, (f, v) in enumerate(zip(plant.frictions, plant.lambdas, strict=True))
+             if float(f.sector_constant()) != float(v)]  # fmt: skip
+    if not given:
+        return "sector constants of the friction models, eq. 5"
+    if len(given) == plant.p:
+        return "given in the plant file, each below its model's sector constant"
+    return f"element(s) {given} given in the plant file, the others their models' sector constants (eq. 5)"
 
 
 def run_synthesize_multi(plant: Any, args: argparse.Namespace) -> int:
@@ -261,7 +265,7 @@ def run_verify_multi(plant: Any, args: argparse.Namespace) -> int:
     lines = [
         f"frictobs verify: {plant.name} (n = {plant.n} states, p = {plant.p} friction elements, "
         f"m = {plant.m} output{'s' if plant.m > 1 else ''})",
-        f"  lambdas      {_vec(plant.lambdas)} N m s/rad",
+        f"  lambdas      {_vec(plant.lambdas)} N m s/rad ({_lambdas_note(plant)})",
         f"  gains        K = {_mat(K)} (p x m)   L = {_mat(L)} (n x m)",
         f"  decay rate   {_decay_line(design, 'for these gains')}",
         f"  overshoot    alpha = {design.alpha:.4g}   |e(t)| <= alpha |e(0)| exp(-beta t)  (eq. 15)",
