@@ -168,7 +168,8 @@ class MultiPlant:
         optional ``lambda`` [N m s/rad]), or ``frictions`` (:meth:`to_dict`'s list, or null) with
         ``lambdas`` (p numbers; optional next to friction tables that give none). A p = 1 table
         (``[friction]`` one table, B n x 1) is read as a :class:`~frictobs.model.plant.Plant` and
-        converted by :meth:`from_plant`.
+        converted by :meth:`from_plant` (its torque limit, load and units are not part of a
+        MultiPlant and are dropped).
 
         Raises
         ------
