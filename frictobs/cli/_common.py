@@ -8,9 +8,26 @@ import sys
 from typing import Any
 
 __all__ = [
-    "add_plant_argument", "finite_float", "load_plant_arg", "positive_float", "positive_int", "print_json",
-    "write_output",
+    "DEFAULT_K", "DEFAULT_RADIUS", "add_plant_argument", "finite_float", "fmt_poles", "load_plant_arg",
+    "positive_float", "positive_int", "print_json", "write_output",
 ]  # fmt: skip
+
+#: The command line's default observer limits: --max-pole-radius [rad/s] and --max-k.
+DEFAULT_RADIUS = 100.0
+DEFAULT_K = 1000.0
+
+
+def fmt_poles(z) -> str:
+    """Poles as text, sorted, a conjugate pair once as ``re ± im j`` (5 and 4 significant digits)."""
+    import numpy as np
+
+    out = []
+    for v in np.sort_complex(np.asarray(z)):
+        if abs(v.imag) < 1e-9 * max(abs(v), 1.0):
+            out.append(f"{v.real:.5g}")
+        elif v.imag > 0:
+            out.append(f"{v.real:.5g} ± {v.imag:.4g}j")
+    return ", ".join(out)
 
 
 def finite_float(text: str) -> float:

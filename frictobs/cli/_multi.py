@@ -87,9 +87,9 @@ def _mat(x: Any) -> str:
 
 
 def _poles(z: Any) -> str:
-    from frictobs.cli.synthesize import _fmt_poles
+    from frictobs.cli._common import fmt_poles
 
-    return _fmt_poles(z)
+    return fmt_poles(z)
 
 
 def _decay_line(design: Any, scope: str = "under the limits") -> str:
@@ -168,9 +168,8 @@ def _lambdas_note(plant: Any) -> str:
 def run_synthesize_multi(plant: Any, args: argparse.Namespace) -> int:
     """The synthesize command for a :class:`~frictobs.model.multi.MultiPlant` (module docs)."""
     from frictobs.checks.multi import theorem2_multi
-    from frictobs.cli._common import print_json, write_output
+    from frictobs.cli._common import DEFAULT_K, DEFAULT_RADIUS, print_json, write_output
     from frictobs.cli._flags import as_flags
-    from frictobs.cli.synthesize import DEFAULT_K, DEFAULT_RADIUS
     from frictobs.errors import CertificateError, InfeasibleError
     from frictobs.io.atomic import commit_outputs
     from frictobs.synthesis.multi import synthesize_multi

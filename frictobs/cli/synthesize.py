@@ -17,7 +17,16 @@ import argparse
 import sys
 
 from frictobs.cli._band import add_band_arguments, band_of, band_report_of, lambda_note
-from frictobs.cli._common import add_plant_argument, finite_float, load_plant_arg, print_json, write_output
+from frictobs.cli._common import (
+    DEFAULT_K,
+    DEFAULT_RADIUS,
+    add_plant_argument,
+    finite_float,
+    fmt_poles,
+    load_plant_arg,
+    print_json,
+    write_output,
+)
 from frictobs.cli._flags import as_flags, option_flags
 from frictobs.cli._lab import (
     add_lab_arguments,
@@ -30,9 +39,6 @@ from frictobs.cli._torque import add_max_torque, add_start, plant_with_limit, to
 from frictobs.io.atomic import commit_outputs
 
 __all__ = ["add_arguments", "format_design", "run"]
-
-DEFAULT_RADIUS = 100.0
-DEFAULT_K = 1000.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -110,18 +116,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
-def _fmt_poles(z) -> str:
-    import numpy as np
-
-    out = []
-    for v in np.sort_complex(np.asarray(z)):
-        if abs(v.imag) < 1e-9 * max(abs(v), 1.0):
-            out.append(f"{v.real:.5g}")
-        elif v.imag > 0:
-            out.append(f"{v.real:.5g} ± {v.imag:.4g}j")
-    return ", ".join(out)
-
-
 def _vec(x) -> str:
     import numpy as np
 
@@ -178,8 +172,8 @@ def format_design(design, *, lam_note: str, defaults: list[str], noise_limit=Non
         f"  overshoot    alpha = {design.alpha:.4g}   |e(t)| <= alpha |e(0)| exp(-beta t)  (eq. 15)",
         f"  observer     k = {_vec(design.k)}   L = {_vec(design.L)}"
         + ("" if p.m == 1 else f" (rows of {p.m})"),
-        f"               poles of M = A - L C - lambda B H: {_fmt_poles(design.observer_poles)}",
-        f"  feedback     N = {_vec(design.N)}   poles of A + B N: {_fmt_poles(design.controller_poles)}"
+        f"               poles of M = A - L C - lambda B H: {fmt_poles(design.observer_poles)}",
+        f"  feedback     N = {_vec(design.N)}   poles of A + B N: {fmt_poles(design.controller_poles)}"
         + f"   ({st.feedback})",
         "  P            " + np.array2string(design.certificate.P, precision=6, prefix="               "),
         f"  verification (numpy, independent of the solver): {'PASSED' if report.passed else 'FAILED'}"

@@ -32,6 +32,7 @@ from frictobs._validate import as_finite, as_matrix, as_positive, as_vector, che
 from frictobs.checks.linsys import is_controllable, is_observable
 from frictobs.errors import FrictobsError, InputError, PlantFileError, ShapeError, StructureError
 from frictobs.model.friction import FrictionModel
+from frictobs.model.plant import is_multi_table
 
 __all__ = ["MultiPlant", "is_multi_table", "load_multi_plant", "two_mass_drive"]
 
@@ -204,28 +205,12 @@ _MULTI_KEYS = frozenset({"A", "B", "C", "E", "name", "friction", "frictions", "l
 _SINGLE_ONLY_KEYS = frozenset({"max_torque", "load_torque", "load_state", "units"})
 
 
-def _columns(B: Any) -> int:
-    """The number of columns of a nested list ``B`` as written in a file (1 for a flat list)."""
-    if isinstance(B, (list, tuple)) and B and isinstance(B[0], (list, tuple)):
-        return len(B[0])
-    return 1
-
-
-def is_multi_table(data: dict[str, Any]) -> bool:
-    """Whether a plant file's table is in the p-element layout: an array of ``[[friction]]``
-    tables, a ``frictions`` or ``lambdas`` key, or B with more than one column."""
-    return (
-        isinstance(data.get("friction"), list) or "frictions" in data or "lambdas" in data
-        or _columns(data.get("B")) > 1
-    )  # fmt: skip
-
-
 def _file_number(value: Any, where: str) -> float:
     """A TOML number (not a boolean or a string) as a finite float, else PlantFileError."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, (list, dict)):
         raise PlantFileError(f"{where} must be a number, received {value!r}")
     try:
-        return as_finite(where, value)
+        return as_finite(where, value)  # refuses booleans and strings
     except InputError as exc:
         raise PlantFileError(str(exc)) from None
 
@@ -233,7 +218,7 @@ def _file_number(value: Any, where: str) -> float:
 def _element_tables(data: dict[str, Any], source: str, p: int) -> tuple[list | None, list | None]:
     """(the p friction models or None, the p lambdas given in the file or None)."""
     if "friction" in data and "frictions" in data:
-        raise PlantFileError(f"{source}: give the friction tables as `friction` or `frictions`, not both")
+        raise PlantFileError(f"{source}: give the friction tables as 'friction' or 'frictions', not both")
     key = "friction" if "friction" in data else "frictions"
     tables = data.get(key)
     given = data.get("lambdas")
@@ -247,12 +232,12 @@ def _element_tables(data: dict[str, Any], source: str, p: int) -> tuple[list | N
         if given is None:
             raise PlantFileError(
                 f"{source}: no friction elements: give one [[friction]] table per column of B ({p}), "
-                "or `lambdas` (then the plant can be designed for, not simulated)"
+                "or 'lambdas' (then the plant can be designed for, not simulated)"
             )
         return None, given
     if isinstance(tables, dict):
         raise PlantFileError(
-            f"{source}: `{key}` is one table, but B has {p} columns (friction elements): write one "
+            f"{source}: '{key}' is one table, but B has {p} columns (friction elements): write one "
             "[[friction]] table per element (an array of tables)"
         )
     if not isinstance(tables, list):
@@ -277,7 +262,7 @@ def _element_tables(data: dict[str, Any], source: str, p: int) -> tuple[list | N
     if any(v is not None for v in own):
         if given is not None:
             raise PlantFileError(
-                f"{source}: lambda is given both in `lambdas` and in a friction table; give it in one place"
+                f"{source}: lambda is given both in 'lambdas' and in a friction table; give it in one place"
             )
         given = [m.sector_constant() if v is None else v for m, v in zip(models, own, strict=True)]
     return models, given

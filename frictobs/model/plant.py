@@ -30,6 +30,7 @@ __all__ = [
     "Plant",
     "as_plant",
     "is_controllable",
+    "is_multi_table",
     "is_observable",
     "load_plant",
     "read_plant_table",
@@ -225,8 +226,6 @@ class Plant:
         missing = [k for k in ("A", "B", "C", "E") if k not in data]
         if missing:
             raise PlantFileError(f"{source} lacks {', '.join(missing)} (needs A, B, C and E)")
-        from frictobs.model.multi import is_multi_table
-
         if is_multi_table(data):
             raise PlantFileError(
                 f"{source} describes a plant with several friction elements ([[friction]] tables, B with "
@@ -301,6 +300,22 @@ def _check_numeric(value: Any, where: str) -> None:
     if isinstance(value, (list, tuple)):
         for v in value:
             _check_numeric(v, where)
+
+
+def _columns(B: Any) -> int:
+    """The number of columns of a nested list ``B`` as written in a file (1 for a flat list)."""
+    if isinstance(B, (list, tuple)) and B and isinstance(B[0], (list, tuple)):
+        return len(B[0])
+    return 1
+
+
+def is_multi_table(data: dict[str, Any]) -> bool:
+    """Whether a plant file's table is in the p-element layout: an array of ``[[friction]]``
+    tables, a ``frictions`` or ``lambdas`` key, or B with more than one column."""
+    return (
+        isinstance(data.get("friction"), list) or "frictions" in data or "lambdas" in data
+        or _columns(data.get("B")) > 1
+    )  # fmt: skip
 
 
 def load_plant(path: str | Path) -> Plant:
