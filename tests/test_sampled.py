@@ -31,7 +31,7 @@ def test_the_sampled_loop_tends_to_the_continuous_one(arm):
     d = synthesize(arm, lam=PAPER_LAMBDA, binding=False)
     errs = []
     for rate in (5e3, 5e4, 5e5, 5e6):
-        c = sampled_check(d.problem, d.gains, rate=rate)
+        c = sampled_check(d.problem, d.gains, scheme="zoh", rate=rate)
         errs.append(abs(c.sampled_rate - c.continuous_rate) / c.continuous_rate)
     assert errs == sorted(errs, reverse=True) and errs[-1] < 0.01
     assert c.continuous_rate == pytest.approx(20.0, rel=1e-9)  # the poles of A + B N: -20, -24
@@ -74,22 +74,22 @@ def test_spectral_radius_is_the_growth_of_the_loop_written_by_hand(arm, R, rate)
 
 def test_an_r1000_design_is_unstable_at_250_hz_like_the_simulator_says(arm):
     d = synthesize(arm, lam=PAPER_LAMBDA, max_pole_radius=1000.0, binding=False)
-    bad = sampled_check(d.problem, d.gains, rate=250.0)
+    bad = sampled_check(d.problem, d.gains, scheme="zoh", rate=250.0)
     assert bad.verdict == "unstable" and bad.spectral_radius > 1
     assert "grows at" in bad.describe() and "passes at" in bad.describe()
     run = simulate(arm, gains=d.gains, sampling=Sampling(rate=250.0, scheme="zoh"), T=2.0)
     assert run.metrics.diverged
-    good = sampled_check(d.problem, d.gains, rate=5000.0)
+    good = sampled_check(d.problem, d.gains, scheme="zoh", rate=5000.0)
     assert good.passed
     run = simulate(arm, gains=d.gains, sampling=Sampling(rate=5000.0, scheme="zoh"), T=2.0)
     assert not run.metrics.diverged and run.metrics.steady_state_error < 1e-6
     # the rate it names passes, and 2 % below it does not (bisection to 1 %)
-    assert sampled_check(d.problem, d.gains, rate=bad.passes_at).passed
-    assert not sampled_check(d.problem, d.gains, rate=bad.passes_at / 1.02).passed
+    assert sampled_check(d.problem, d.gains, scheme="zoh", rate=bad.passes_at).passed
+    assert not sampled_check(d.problem, d.gains, scheme="zoh", rate=bad.passes_at / 1.02).passed
 
 
 def test_the_papers_gains_at_5_khz(arm):
-    c = sampled_check(Problem(arm, PAPER_LAMBDA), PAPER, rate=5000.0)
+    c = sampled_check(Problem(arm, PAPER_LAMBDA), PAPER, scheme="zoh", rate=5000.0)
     assert c.passed and c.spectral_radius < 1 and c.observer_poles_ts < 0.01
 
 
@@ -97,9 +97,9 @@ def test_bad_rate_and_missing_feedback(arm):
     from frictobs.errors import InputError
 
     with pytest.raises(InputError, match="rate must be positive"):
-        sampled_check(Problem(arm, PAPER_LAMBDA), PAPER, rate=0.0)
+        sampled_check(Problem(arm, PAPER_LAMBDA), PAPER, scheme="zoh", rate=0.0)
     with pytest.raises(InputError, match="needs N"):
-        sampled_check(Problem(arm, PAPER_LAMBDA), Gains(L=NOMINAL_L, k=NOMINAL_K), rate=5000.0)
+        sampled_check(Problem(arm, PAPER_LAMBDA), Gains(L=NOMINAL_L, k=NOMINAL_K), scheme="zoh", rate=5000.0)
 
 
 def _mp_sampled_decay(plant, lam, L, k, N, rate, dps=60):
@@ -149,7 +149,7 @@ def test_item6_sampled_verdict_at_extreme_rates_matches_mpmath(arm, rate):
 
     problem = Problem(arm, PAPER_LAMBDA)
     gains = Gains(L=[[100.0], [80.0]], k=[98.0], N=[[-8.0, -0.9]])
-    c = sampled_check(problem, gains, rate=rate)
+    c = sampled_check(problem, gains, scheme="zoh", rate=rate)
     rho, decay = _mp_sampled_decay(arm, PAPER_LAMBDA, gains.L, gains.k, gains.N, rate)
     assert c.sampled_rate == pytest.approx(float(decay), rel=1e-7)
     assert c.spectral_radius == pytest.approx(float(rho), rel=1e-12)
@@ -200,14 +200,16 @@ def test_issue19_item1_the_420_hz_design_is_refused(arm, capsys):
     from .cli_runner import run
 
     d = synthesize(arm, lam=PAPER_LAMBDA, max_pole_radius=1000.0, binding=False)
-    c = sampled_check(d.problem, d.gains, rate=420.0)
+    c = sampled_check(d.problem, d.gains, scheme="zoh", rate=420.0)
     assert c.verdict == "unstable" and not c.passed
     # the loop at the friction's high-speed slopes (Fv = 0.003 and 0), written out by hand, grows
     assert max(_growth_by_hand(d.problem, d.gains, 420.0, s) for s in (0.003, 0.0)) > 1.0
     run_ = simulate(arm, gains=d.gains, sampling=Sampling(rate=420.0, scheme="zoh"), T=10.0)
     assert run_.metrics.diverged
     # the rate it names passes, the simulator settles there
-    assert c.passes_at is not None and sampled_check(d.problem, d.gains, rate=c.passes_at).passed
+    assert (
+        c.passes_at is not None and sampled_check(d.problem, d.gains, scheme="zoh", rate=c.passes_at).passed
+    )
     at = simulate(arm, gains=d.gains, sampling=Sampling(rate=c.passes_at, scheme="zoh"), T=10.0)
     assert not at.metrics.diverged and at.metrics.steady_state_error < 1e-3
     argv = ("synthesize", "--lambda", "-2.572", "--max-pole-radius", "1000", "--rate", "420", "--no-knee",
@@ -221,7 +223,7 @@ def test_issue19_item1_the_servo_at_5_khz_is_bounded_hunting():
     shows a bounded limit cycle of about a count."""
     servo = _servo()
     d = synthesize(servo, max_pole_radius=1000.0, max_k=20000.0, binding=False)
-    c = sampled_check(d.problem, d.gains, rate=5000.0, quantize=20000.0)
+    c = sampled_check(d.problem, d.gains, scheme="zoh", rate=5000.0, quantize=20000.0)
     assert c.spectral_radius > 1.5 and _growth_by_hand(d.problem, d.gains, 5000.0, d.problem.lam) > 1.0
     assert c.spectral_radius_free < 1.0
     assert c.verdict == "hunts" and c.passed and c.runs.diverged == 0
@@ -263,7 +265,7 @@ def test_issue19_item1_verdict_against_simulation(rates, capsys):
     rows = []
     for label, plant, problem, gains in _pairs():
         for rate in rates:
-            c = sampled_check(problem, gains, rate=rate, quantize=20000.0)
+            c = sampled_check(problem, gains, scheme="zoh", rate=rate, quantize=20000.0)
             other = simulate(plant, gains=gains, x0=[1.2, 0.0], xhat0=[1.15, 0.0], T=10.0,
                              sampling=Sampling(rate=rate, quantize=20000.0, scheme="zoh"))  # fmt: skip
             slopes = {plant.friction.positive.Fv, plant.friction.negative.Fv}  # at high speed

@@ -244,7 +244,7 @@ def test_item7_a_failed_knee_is_a_note_and_the_design_stands(capsys, monkeypatch
 
 def test_item7_the_knee_passes_the_sampled_check_at_the_rate(arm):
     """tradeoff --max-pole-radius 1000 --rate 250 named R = 118.4 (unstable at 250 Hz) the knee."""
-    curve = tradeoff(arm, lam=PAPER_LAMBDA, max_pole_radius=1000.0, points=6, rate=250.0)
+    curve = tradeoff(arm, lam=PAPER_LAMBDA, max_pole_radius=1000.0, points=6, rate=250.0, scheme="zoh")
     verdicts = [p.sampled for p in curve.points]
     passing = ("ok", "hunts")  # hunts: bounded, it passes with a warning
     assert "unstable" in verdicts and any(v in passing for v in verdicts)  # the case is a real one

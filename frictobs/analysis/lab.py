@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from frictobs._validate import as_positive
 from frictobs.analysis.noise import NoiseGain, NoiseRMS, noise_gain, noise_rms
 from frictobs.analysis.sampled import SampledCheck, sampled_check
+from frictobs.controller.discrete import DEFAULT_SCHEME
 from frictobs.model.encoder import encoder_quantum
 from frictobs.model.problem import Gains, Problem
 from frictobs.model.units import ROTARY, Units
@@ -101,7 +102,7 @@ def lab_report(
     rate: float | None = None,
     quantize: float | None = None,
     gear_ratio: float = 1.0,
-    scheme: str = "zoh",
+    scheme: str = DEFAULT_SCHEME,
 ) -> LabReport:
     """The lab figures of ``gains`` (module docstring); rate [Hz], quantize [counts per
     revolution of the measured coordinate, times ``gear_ratio``]; ``scheme`` the sampled

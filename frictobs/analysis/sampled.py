@@ -48,6 +48,7 @@ from typing import Literal
 import numpy as np
 
 from frictobs._validate import as_positive
+from frictobs.controller.discrete import DEFAULT_SCHEME
 from frictobs.controller.observer import observer_matrix, sampled_observer
 from frictobs.controller.zoh import zoh
 from frictobs.errors import InputError
@@ -434,7 +435,7 @@ def sampled_check(
     quantize: float | None = None,
     gear_ratio: float = 1.0,
     simulate: bool = True,
-    scheme: str = "zoh",
+    scheme: str = DEFAULT_SCHEME,
 ) -> SampledCheck:
     """Check the gains at ``rate`` [Hz] (module docstring).
 

@@ -34,6 +34,7 @@ import numpy as np
 from frictobs._validate import as_count, as_positive
 from frictobs.analysis.lab import lab_report
 from frictobs.analysis.sampled import SampledRuns
+from frictobs.controller.discrete import DEFAULT_SCHEME
 from frictobs.errors import CertificateError, InfeasibleError, InputError, NumericalError
 from frictobs.model.plant import Plant
 from frictobs.model.problem import DEFAULT_MAX_K, DEFAULT_MAX_POLE_RADIUS, Gains, Limits, Problem, as_problem
@@ -303,7 +304,7 @@ def tradeoff(
     rate: float | None = None,
     quantize: float | None = None,
     gear_ratio: float = 1.0,
-    scheme: str = "zoh",
+    scheme: str = DEFAULT_SCHEME,
     peak_torque: bool = False,
     nominal: Gains | None = None,
     cache: LMICache | None = None,
@@ -510,7 +511,7 @@ def knee(
     rate: float | None = None,
     quantize: float | None = None,
     gear_ratio: float = 1.0,
-    scheme: str = "zoh",
+    scheme: str = DEFAULT_SCHEME,
     cache: LMICache | None = None,
     known: Design | None = None,
 ) -> Knee:
