@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,6 +31,7 @@ from .cli_runner import run
 from .sim_designs import arm_design
 
 RATE = 5000.0
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
 @pytest.fixture(scope="module")
@@ -274,3 +276,19 @@ def test_issue20_item2_synthesize_knee_respects_the_limit_and_its_flags_reproduc
     assert d.recheck().passed
     sim = simulate_design(d, x0=[-1.57, 0.0], xhat0=[-1.5, 0.0], T=5.0).metrics
     assert sim.time_saturated == 0.0 and sim.peak_torque_demanded <= 5.0
+
+
+def test_issue20_item2_a_small_start_with_no_observer_error_gets_a_rechecked_N():
+    """The linear stage of the examples (600 N drive) from -0.01 m with the observer on the
+    plant (e(0) = 0): the bisection on the decay rate counts a rate only when numpy re-derives
+    its certificate, so the chosen N is certified (it was refused as failing its re-check);
+    the region is re-derived here and the simulated force stays below the bound."""
+    from frictobs import synthesize
+
+    plant = load_plant(str(EXAMPLES / "linear_axis.toml"))
+    start = {"x0": [-0.01, 0.0], "xhat0": [-0.01, 0.0]}
+    d, rep = design_for_limit(synthesize(plant, max_pole_radius=100.0), **start)
+    assert rep.inside and rep.check.peak_bound <= 600.0 and rep.feedback == "chosen for the limit"
+    _independent_region_check(d, rep, np.array([start["x0"]]))
+    sim = simulate_design(d, **start, T=2.0).metrics
+    assert sim.time_saturated == 0.0 and sim.peak_torque_demanded <= rep.check.peak_bound

@@ -252,8 +252,15 @@ def design_for_limit(
     vertices, xh0 = _start(design, x0, xhat0, x0_box)
     data = _data(design, xh0, vertices)
     lo, hi = design.plant.max_torque
+    p = design.plant
+
+    def rechecked(pt: Any) -> bool:  # the solver's point counts only if numpy re-derives it
+        return check_region(A=p.A, B=p.B, C=p.C, E=p.E, L=design.L, k=design.k, lam=design.lam, N=pt.N,
+                            Q=pt.Q, S=pt.S, a=pt.a, xhat0=data.xhat0, x0_vertices=vertices, Fs=data.Fs,
+                            Fv=data.Fv, lo=lo, hi=hi).passed  # fmt: skip
+
     pt, solves = feedback_for_limit(
-        data, margin_of(lo, hi, data.Fs), a_max=data.beta, force=design.plant.unit.force
+        data, margin_of(lo, hi, data.Fs), a_max=data.beta, force=p.unit.force, accept=rechecked
     )
     unlimited = None
     if design.N is not None:

@@ -207,11 +207,12 @@ def solve_torque_lmi(lmi: TorqueLMI, a: float) -> TorquePoint | None:
 
 
 def feedback_for_limit(
-    data: TorqueData, margin: float, *, a_max: float, force: str = "N m"
+    data: TorqueData, margin: float, *, a_max: float, force: str = "N m", accept: Any = None
 ) -> tuple[TorquePoint, int]:
     """The fastest N (largest a in [0, a_max)) whose torque bound sqrt(tau) stays below ``margin``
     (= limit - c Fs [N m]); returns the point and the number of solves. ``force`` is the unit
-    its refusal names (the plant's, :mod:`frictobs.model.units`).
+    its refusal names (the plant's, :mod:`frictobs.model.units`); ``accept(point)``, when given,
+    must also hold for a decay rate to count as reached (the caller's numpy re-check).
 
     Raises
     ------
@@ -239,7 +240,7 @@ def feedback_for_limit(
         mid = 0.5 * (lo + hi)
         pt = solve_torque_lmi(lmi, mid)
         solves += 1
-        if pt is not None and pt.tau <= target:
+        if pt is not None and pt.tau <= target and (accept is None or accept(pt)):
             lo, best = mid, pt
         else:
             hi = mid
