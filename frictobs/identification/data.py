@@ -81,6 +81,24 @@ class FrictionData:
         return np.column_stack([self.velocity, self.torque])
 
 
+def _csv_rows(path: str | Path) -> list[tuple[int, list[str]]]:
+    """The non-blank rows of a UTF-8 CSV file with their line numbers (1-based), else DataError
+    naming the file (unreadable, not UTF-8, not a CSV)."""
+    from frictobs.io.jsonio import read_input_bytes
+
+    name = str(path)
+    raw = read_input_bytes(path, what="data file", error=DataError)
+    try:
+        fh = io.StringIO(raw.decode("utf-8-sig"), newline="")
+        return [(i, row) for i, row in enumerate(csv.reader(fh), start=1) if any(c.strip() for c in row)]
+    except UnicodeDecodeError as exc:
+        raise DataError(
+            f"{name}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); need a CSV"
+        ) from None
+    except csv.Error as exc:
+        raise DataError(f"{name}: not a readable CSV file ({exc})") from None
+
+
 def read_friction_csv(path: str | Path) -> FrictionData:
     """Read constant-velocity friction data from a CSV file.
 
@@ -98,18 +116,7 @@ def read_friction_csv(path: str | Path) -> FrictionData:
         that is not a finite number (the message names the line and the cell).
     """
     name = str(path)
-    from frictobs.io.jsonio import read_input_bytes
-
-    raw = read_input_bytes(path, what="data file", error=DataError)
-    try:
-        fh = io.StringIO(raw.decode("utf-8-sig"), newline="")
-        rows = [(i, row) for i, row in enumerate(csv.reader(fh), start=1) if any(c.strip() for c in row)]
-    except UnicodeDecodeError as exc:
-        raise DataError(
-            f"{name}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); need a CSV"
-        ) from None
-    except csv.Error as exc:
-        raise DataError(f"{name}: not a readable CSV file ({exc})") from None
+    rows = _csv_rows(path)
     if not rows:
         raise DataError(f"{name}: the file is empty; need a header row 'velocity,torque' and data rows")
     header = [c.strip().lower() for c in rows[0][1]]

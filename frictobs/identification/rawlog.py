@@ -41,8 +41,6 @@ the linear units m/s and mm/s of :data:`LINEAR_VELOCITY_UNITS`);
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -52,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from frictobs.errors import DataError, InputError
-from frictobs.identification.data import _RANGE, _in_range
+from frictobs.identification.data import _RANGE, _csv_rows, _in_range
 from frictobs.identification.uncertainty import MAD_TO_SIGMA
 
 __all__ = [
@@ -166,8 +164,6 @@ def read_log(
         The file cannot be read, lacks a column, or holds a cell that is not a finite number
         (the message names the line and the cell).
     """
-    from frictobs.io.jsonio import read_input_bytes
-
     if velocity_unit not in VELOCITY_UNITS:
         raise InputError(f"velocity unit must be one of {list(VELOCITY_UNITS)}, received {velocity_unit!r}")
     if isinstance(torque_scale, bool) or not isinstance(torque_scale, int | float):
@@ -183,16 +179,7 @@ def read_log(
                 f"columns must name three columns TIME,VELOCITY,TORQUE (TIME may be '-'), received {columns}"
             )
     name = str(path)
-    raw = read_input_bytes(path, what="data file", error=DataError)
-    try:
-        fh = io.StringIO(raw.decode("utf-8-sig"), newline="")
-        rows = [(i, r) for i, r in enumerate(csv.reader(fh), start=1) if any(c.strip() for c in r)]
-    except UnicodeDecodeError as exc:
-        raise DataError(
-            f"{name}: not a UTF-8 text file ({exc.reason} at byte {exc.start}); need a CSV"
-        ) from None
-    except csv.Error as exc:
-        raise DataError(f"{name}: not a readable CSV file ({exc})") from None
+    rows = _csv_rows(path)
     if len(rows) < 2:
         raise DataError(f"{name}: need a header row and data rows")
     header = rows[0][1]
