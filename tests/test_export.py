@@ -25,6 +25,7 @@ from frictobs.io.export import export_dict, load_controller
 from frictobs.model.paper import FIG4_XHAT0
 from frictobs.simulation import Compensation, Integrator, Sampling, simulate_design
 
+from .c_runner import compile_and_run
 from .cli_runner import run, run_usage
 from .sim_designs import arm_design
 
@@ -199,20 +200,6 @@ def test_bad_inputs_are_clear_errors(design, tmp_path):
         load_controller(bad)
 
 
-def _compile_and_run(tmp_path, header: str, main: str, feed: str) -> np.ndarray:
-    cc = shutil.which("cc")
-    if cc is None:
-        pytest.skip("no C compiler (cc) on this machine: the header cannot be compiled here")
-    (tmp_path / "ctl.h").write_text(header)
-    (tmp_path / "main.c").write_text(main)
-    cmd = [cc, "-std=c99", "-Wall", "-Werror", "-O2", "main.c", "-o", "ctl", "-lm"]
-    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
-    res = subprocess.run([str(tmp_path / "ctl")], input=feed, capture_output=True, text=True, timeout=60)
-    assert res.returncode == 0, res.stderr
-    return np.array([float(v) for v in res.stdout.split()])
-
-
 def test_c_header_with_two_outputs_and_other_stribeck_forms(tmp_path):
     """m = 2 (``const double y[2]``), a rational branch with delta = 2 (pow) and an exp branch
     with delta = 1.5, against step on random measurements."""
@@ -239,7 +226,7 @@ def test_c_header_with_two_outputs_and_other_stribeck_forms(tmp_path):
         "    return 0;\n}\n"
     )
     feed = "\n".join(f"{a:.17g} {b:.17g}" for a, b in ys) + "\n"
-    u_c = _compile_and_run(tmp_path, c_header(ctl), main, feed)
+    u_c = compile_and_run(tmp_path, c_header(ctl), main, feed)
     assert u_c.size == ys.shape[0]
     assert np.max(np.abs(u_c - u_py) / np.maximum(np.abs(u_py), 1e-300)) <= 1e-12
     ctl.reset()

@@ -11,8 +11,6 @@ is checked against the simulated run.
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +25,7 @@ from frictobs.model.friction import FrictionModel, StribeckBranch
 from frictobs.model.plant import Plant, load_plant
 from frictobs.simulation import Recording, Sampling, simulate_design
 
+from .c_runner import compile_and_run
 from .cli_runner import run
 from .sim_designs import arm_design
 
@@ -95,21 +94,13 @@ def test_issue20_item1_kernel_step_and_c_header_agree_bit_for_bit_on_a_saturatin
     assert np.array_equal(u_py[:-1], r.u[:-1])  # the kernel's applied torque, bit for bit
     again = DiscreteController.from_dict(json.loads(json.dumps(ctl.to_dict())))
     assert np.array_equal(again.run(ys), u_py)
-    cc = shutil.which("cc")
-    if cc is None:
-        pytest.skip("no C compiler (cc) on this machine")
-    (tmp_path / "ctl.h").write_text(c_header(ctl))
-    (tmp_path / "main.c").write_text(
+    main = (
         '#include <stdio.h>\n#include "ctl.h"\n'
         "int main(void)\n{\n    frictobs_state s;\n    double y;\n    frictobs_reset(&s);\n"
         '    while (scanf("%lf", &y) == 1) printf("%.17g\\n", frictobs_step(&s, y));\n    return 0;\n}\n'
     )
-    cmd = [cc, "-std=c99", "-Wall", "-Werror", "-O2", "-ffp-contract=off", "main.c", "-o", "ctl", "-lm"]
-    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
     feed = "\n".join(f"{v:.17g}" for v in ys) + "\n"
-    res = subprocess.run([str(tmp_path / "ctl")], input=feed, capture_output=True, text=True, timeout=60)
-    u_c = np.array([float(v) for v in res.stdout.split()])
+    u_c = compile_and_run(tmp_path, c_header(ctl), main, feed, extra=("-ffp-contract=off",))
     assert np.array_equal(u_c, u_py)
 
 

@@ -14,8 +14,6 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
@@ -32,6 +30,7 @@ from frictobs.model.plant import Plant, rotating_arm
 from frictobs.model.problem import Gains
 from frictobs.simulation import Recording, Sampling, simulate, simulate_design
 
+from .c_runner import compile_and_run
 from .cli_runner import run
 from .sim_designs import arm_design
 
@@ -263,24 +262,16 @@ def test_issue20_item3_kernel_step_and_c_header_agree_bit_for_bit_on_a_5khz_trac
     assert np.array_equal(u_py[:-1], r.u[:-1])  # the kernel's torque, bit for bit
     again = DiscreteController.from_dict(json.loads(json.dumps(ctl.to_dict())))
     assert again.tracking and np.array_equal(again.run(ys, xr=smp.xr, uff=smp.uff), u_py)
-    cc = shutil.which("cc")
-    if cc is None:
-        pytest.skip("no C compiler (cc) on this machine")
-    (tmp_path / "ctl.h").write_text(c_header(ctl))
-    (tmp_path / "main.c").write_text(
+    main = (
         '#include <stdio.h>\n#include "ctl.h"\n'
         "int main(void)\n{\n    frictobs_state s;\n    double y, xr[2], uff;\n    frictobs_reset(&s);\n"
         '    while (scanf("%lf %lf %lf %lf", &y, &xr[0], &xr[1], &uff) == 4)\n'
         '        printf("%.17g\\n", frictobs_step(&s, y, xr, uff));\n    return 0;\n}\n'
     )
-    cmd = [cc, "-std=c99", "-Wall", "-Werror", "-O2", "-ffp-contract=off", "main.c", "-o", "ctl", "-lm"]
-    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
     feed = "".join(
         f"{a:.17g} {b:.17g} {c:.17g} {d:.17g}\n" for a, (b, c), d in zip(ys, smp.xr, smp.uff, strict=True)
     )
-    res = subprocess.run([str(tmp_path / "ctl")], input=feed, capture_output=True, text=True, timeout=60)
-    u_c = np.array([float(v) for v in res.stdout.split()])
+    u_c = compile_and_run(tmp_path, c_header(ctl), main, feed, extra=("-ffp-contract=off",))
     assert np.array_equal(u_c, u_py)
 
 
