@@ -8,6 +8,12 @@ For the paper's arm (default limits, lambda = -2.572) and a small servo (J = 4e-
    invariant-ellipsoid LMIs and the bisection on the decay rate, re-checked in numpy);
 3. the region of the design's own N (:func:`frictobs.analysis.torque.torque_report`, one SDP).
 
+For p friction elements (issue 22 item 4), the two-mass drive (``two_mass_drive()``, the design
+at half the maximal rate, limits 5 and 10 N m, the paper-style start of examples/two_mass.py) in
+the same way: ``synthesize_multi`` alone, the same followed by
+:func:`frictobs.analysis.torque_multi.feedback_for_limit_multi` (N p x n for the per-element
+limits), and the region of the default N (one SDP).
+
 The first repeat of each also compiles (cvxpy, the LMI store); the median over the repeats is
 reported. Times depend on the machine and its load; the ratios are the result.
 
@@ -60,6 +66,29 @@ def _case(plant: Plant, opts: dict, start: dict, repeats: int) -> tuple[float, f
     return t_plain, t_lim, t_reg, rep
 
 
+MULTI_START = {"x0": [-1.57, 0.0, -1.2, 0.0], "xhat0": [-1.5, 0.0, -1.25, 0.0]}
+
+
+def _multi_case(repeats: int) -> tuple[float, float, float, object]:
+    """synthesize_multi alone, with N for the limits, and the region of the default N (p = 2)."""
+    from frictobs.analysis.torque_multi import feedback_for_limit_multi
+    from frictobs.model.multi import two_mass_drive
+    from frictobs.synthesis.multi import synthesize_multi
+    from frictobs.synthesis.multi_feedback import default_poles_multi, place_multi
+
+    plant = two_mass_drive()
+    limits = [5.0, 10.0]
+    t_plain, d = _median(lambda: synthesize_multi(plant, decay_fraction=0.5), repeats)
+    t_lim, rep = _median(
+        lambda: feedback_for_limit_multi(synthesize_multi(plant, decay_fraction=0.5), max_torque=limits,
+                                         **MULTI_START),
+        repeats,
+    )  # fmt: skip
+    N = place_multi(plant, default_poles_multi(plant.n, d.max_pole_radius / 5.0)).N
+    t_reg, _ = _median(lambda: feedback_for_limit_multi(d, max_torque=limits, N=N, **MULTI_START), repeats)
+    return t_plain, t_lim, t_reg, rep
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
@@ -71,6 +100,10 @@ def main() -> None:
         print(f"{label:<26} {t_plain * 1e3:>9.0f}ms {t_lim * 1e3:>12.0f}ms {t_lim / t_plain:>7.2f} "
               f"{t_reg * 1e3:>10.0f}ms {rep.solves:>7d} "
               f"{rep.feedback_decay:>11.4g} / {rep.unlimited_decay:<.4g} 1/s")  # fmt: skip
+    t_plain, t_lim, t_reg, rep = _multi_case(args.repeats)
+    print(f"{'two-mass, 5 / 10 N m, p=2':<26} {t_plain * 1e3:>9.0f}ms {t_lim * 1e3:>12.0f}ms "
+          f"{t_lim / t_plain:>7.2f} {t_reg * 1e3:>10.0f}ms {rep.solves:>7d} "
+          f"{rep.feedback_decay:>11.4g} / {rep.unlimited_decay:<.4g} 1/s")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -6,7 +6,13 @@ Steps: the plant (motor and load on a compliant shaft, Stribeck friction on both
 measured); the certified observer with a diagonal multiplier, and the same problem with a scalar
 one for comparison; N by pole placement and Theorem 2; the closed loop from a paper-style start
 (motor and load displaced, at rest) with and without compensation; a figure in DIR (default: a
-new temporary folder).
+new temporary folder); the same start with the controller sampled at 5 kHz and an encoder of
+2^14 counts per revolution on both angles, and its figure. Step 7: the same drive with ONE motor
+(the usual machine: no torque on the load, ``two_mass_drive(actuated="motor")``,
+``examples/two_mass_one_motor.toml``): its design, N through the motor alone, the closed-loop
+certificate for the load's friction (proven not certifiable: a stuck load holds the shaft
+twisted), and the runs with and without the motor's compensation, continuous and at 5 kHz.
+Steps 1-6 are the drive with a torque on both sides (``examples/two_mass.toml``).
 """
 
 from __future__ import annotations
@@ -15,10 +21,14 @@ import argparse
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from frictobs.checks.multi import theorem2_multi
+from frictobs.controller.multi import multi_discrete_controller
 from frictobs.model.multi import two_mass_drive
 from frictobs.plotting.multi import plot_multi
 from frictobs.simulation.multi import simulate_multi
+from frictobs.synthesis.closed_loop_multi import closed_loop_certificate
 from frictobs.synthesis.multi import synthesize_multi
 from frictobs.synthesis.multi_feedback import place_multi
 
@@ -80,6 +90,69 @@ def main() -> None:
     plot_multi(runs, outputs=("motor angle", "load angle"), elements=("motor", "load"), t_max=4.0,
                path=path)  # fmt: skip
     print(f"5. figure: {path}")
+
+    # 6. the sampled controller (frictobs.controller.multi) at 5 kHz with an encoder of 2^14 counts
+    #    per revolution on both angles: the plant stepped at dt = 2e-5 s with the torque held over
+    #    each sample (simulated, not proven: the envelope is proven only for exact measurements)
+    counts = 2**14
+    sampled = []
+    for comp in (True, False):
+        r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=10.0, dt=2e-5, rate=5000, quantize=counts,
+                           compensation=comp, record_every=10)  # fmt: skip
+        sampled.append(r)
+        label = "with compensation" if comp else "without compensation"
+        c = ", ".join(f"{v:.2f}" for v in r.final_counts)
+        print(f"6. 5 kHz, {counts} counts/rev, {label}: final error [{c}] counts (motor, load; simulated)")
+        for name, el in zip(("motor", "load"), r.elements, strict=True):
+            hunt = "yes" if el.hunting else "no"
+            print(f"   {name}: hunting {hunt} ({el.reversals} reversals of the sliding direction in the last "
+                  f"{el.window:g} s), peak torque {el.peak_torque:.3g} N m, stuck "
+                  f"{el.stuck_time:.2f} s")  # fmt: skip
+    ctl = multi_discrete_controller(design, fb, 5000, xh0=XH0)
+    same = np.array_equal(ctl.run(sampled[0].sample_y), sampled[0].sample_u)
+    print(f"   the controller alone (MultiDiscreteController.run on the run's counts) gives the run's "
+          f"torques bit for bit: {same}")  # fmt: skip
+    path = out / "two_mass_5khz.png"
+    plot_multi(sampled, outputs=("motor angle", "load angle"), elements=("motor", "load"), t_max=4.0,
+               path=path)  # fmt: skip
+    print(f"   figure: {path}")
+    one_motor(out, counts)
+
+
+def one_motor(out: Path, counts: int) -> None:
+    """Step 7: the drive with one motor (module docstring)."""
+    plant = two_mass_drive(actuated="motor")
+    design = synthesize_multi(plant, decay_fraction=0.5)  # the observer does not see u (eq. 13)
+    print(f"7. {plant.name}: the load element has no actuator (u_2 = 0)")
+    print(f"   observer at half the rate: beta = {design.beta:.4f} 1/s, alpha = {design.alpha:.2f}, "
+          f"re-check {'passed' if design.recheck().passed else 'FAILED'}")  # fmt: skip
+    fb = place_multi(plant, POLES)
+    print(f"   N by pole placement through the motor alone: N = {np.round(fb.N, 4).tolist()}")
+    cert = closed_loop_certificate(plant, fb.N)
+    print(f"   closed-loop certificate for the load's friction: {cert.reason}")
+    Fs = plant.frictions[1].positive.Fs
+    x_eq = np.linalg.solve(plant.A + plant.B @ fb.N, plant.B[:, 1]) * Fs
+    print(f"   proven: every x = (A + B N)^-1 B_2 f with |f| <= Fs_2 = {Fs:g} N m is an equilibrium of "
+          f"that loop (the load stuck at up to |q2| = {abs(x_eq[2]):.4g} rad, the motor at |q1| = "
+          f"{abs(x_eq[0]):.4g} rad, the shaft's torque within the load's stiction)")  # fmt: skip
+    runs = []
+    for rate in (None, 5000):
+        for comp in (True, False):
+            kw = {"dt": 1e-4} if rate is None else {"dt": 2e-5, "rate": rate, "quantize": counts}
+            r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=10.0, compensation=comp, **kw)
+            label = ("continuous" if rate is None else f"5 kHz, {counts} counts/rev") + (
+                ", motor compensated" if comp else ", no compensation"
+            )
+            motor, load = r.elements
+            print(f"   {label}: final |y| = [{abs(r.final_output[0]):.4g}, {abs(r.final_output[1]):.4g}] rad "
+                  f"(motor, load; simulated), peak motor torque {motor.peak_torque:.3g} N m, load: no "
+                  f"actuator, stuck at the end {load.final_stuck}")  # fmt: skip
+            if rate is None:
+                runs.append(r)
+    path = out / "two_mass_one_motor.png"
+    plot_multi(runs, outputs=("motor angle", "load angle"), elements=("motor", "load"), t_max=4.0,
+               path=path)  # fmt: skip
+    print(f"   figure: {path}")
 
 
 if __name__ == "__main__":

@@ -17,7 +17,16 @@ import numpy as np
 
 from frictobs.errors import InputError, NonFiniteError, ShapeError
 
-__all__ = ["MAX_ENTRY", "as_count", "as_finite", "as_matrix", "as_positive", "as_vector", "check_magnitude"]
+__all__ = [
+    "MAX_ENTRY",
+    "as_count",
+    "as_finite",
+    "as_matrix",
+    "as_measurements",
+    "as_positive",
+    "as_vector",
+    "check_magnitude",
+]
 
 #: Largest magnitude of an entry frictobs designs with or checks (plant matrices, gains, P,
 #: poles): beyond it, products of entries (the LMI data, eigenvalue problems, the polynomials
@@ -159,3 +168,26 @@ def check_magnitude(name: str, value: Any, *, action: str, remedy: str) -> None:
             f"{name} has an entry of magnitude {big:.3g}, beyond what double precision can {action} "
             f"(at most {MAX_ENTRY:g}); {remedy}"
         )
+
+
+def as_measurements(y: Any, m: int) -> list[float]:
+    """``y`` (a number, or m numbers) as m finite floats, the measurements of one controller step;
+    anything else is an InputError."""
+    items = [y] if np.ndim(y) == 0 else list(np.ravel(np.asarray(y, dtype=object)))
+    if len(items) != m:
+        raise InputError(f"step needs {m} measured value(s), received {len(items)}")
+    out = []
+    for v in items:
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise InputError(f"step needs real numbers (the measured positions), received {repr(v)[:80]}")
+        try:
+            x = float(v)
+        except OverflowError:
+            bits = int(v).bit_length()
+            raise InputError(
+                f"step needs measurements within double precision, received {bits}-bit integer"
+            ) from None
+        if not math.isfinite(x):
+            raise InputError(f"step needs finite measurements, received {x}; check the encoder reading")
+        out.append(x)
+    return out

@@ -11,6 +11,47 @@ import pytest
 
 BASE_FLAGS = ("-std=c99", "-Wall", "-Werror", "-O2")
 
+#: A ``main.c`` for a p-element header: reads m measurements per sample, prints the p torques.
+MULTI_MAIN = r"""#include <stdio.h>
+#include "ctl.h"
+int main(void)
+{
+    frictobs_state s;
+    double y[FROBS_M], u[FROBS_P];
+    int i;
+    frictobs_reset(&s);
+    for (;;) {
+        for (i = 0; i < FROBS_M; ++i)
+            if (scanf("%lf", &y[i]) != 1) return 0;
+        frictobs_step(&s, y, u);
+        for (i = 0; i < FROBS_P; ++i) printf("%.17g\n", u[i]);
+    }
+}
+"""
+
+#: A ``main.c`` for a p-element header with ``tracking``: reads per sample the m measurements,
+#: the n reference states and the p feedforward torques, prints the p torques.
+MULTI_TRACKING_MAIN = r"""#include <stdio.h>
+#include "ctl.h"
+int main(void)
+{
+    frictobs_state s;
+    double y[FROBS_M], xr[FROBS_N], uff[FROBS_P], u[FROBS_P];
+    int i;
+    frictobs_reset(&s);
+    for (;;) {
+        for (i = 0; i < FROBS_M; ++i)
+            if (scanf("%lf", &y[i]) != 1) return 0;
+        for (i = 0; i < FROBS_N; ++i)
+            if (scanf("%lf", &xr[i]) != 1) return 1;
+        for (i = 0; i < FROBS_P; ++i)
+            if (scanf("%lf", &uff[i]) != 1) return 1;
+        frictobs_step(&s, y, xr, uff, u);
+        for (i = 0; i < FROBS_P; ++i) printf("%.17g\n", u[i]);
+    }
+}
+"""
+
 
 def compile_and_run(
     tmp_path, header: str, main: str, feed: str, *, extra: tuple[str, ...] = ()

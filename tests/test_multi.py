@@ -10,17 +10,19 @@ from __future__ import annotations
 
 import json
 import statistics
-import warnings
 
-import cvxpy as cp
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import frictobs
 from frictobs.checks.multi import check_multi
 from frictobs.errors import InfeasibleError, InputError, ShapeError, StructureError
 from frictobs.model.multi import MultiPlant, two_mass_drive
 from frictobs.synthesis.multi import synthesize_multi, verify_multi
+
+from .reference_multi import reference_beta
 
 R, KMAX = 100.0, 1000.0
 
@@ -48,51 +50,6 @@ def _own_check(A, B, C, E, lambdas, L, K, P, theta, beta, *, radius=None, kmax=N
     return M
 
 
-def _reference_beta(A, B, C, E, lambdas, radius, kmax, *, steps=14, eps=1e-7):
-    """Largest beta at which the reference LMI is feasible: feasibility at radius 2^-k first
-    (k = 0 .. 19), then a bisection of ``steps`` steps between the last infeasible and the
-    first feasible; 0 when none is feasible."""
-    n, p = B.shape
-    m = C.shape[0]
-    Ab = A - B @ np.diag(lambdas) @ E
-
-    def feasible(beta):
-        P = cp.Variable((n, n), symmetric=True)
-        th = cp.Variable(p)
-        W = cp.Variable((p, m))
-        Y = cp.Variable((n, m))
-        X = P @ Ab - Y @ C
-        cons = [
-            P >> np.eye(n),
-            th >= 0,
-            cp.diag(th) @ E - W @ C == B.T @ P,
-            X + X.T + 2 * beta * P << -eps * np.eye(n),
-            cp.bmat([[-radius * P, X.T], [X, -radius * P]]) << -eps * np.eye(2 * n),
-            cp.abs(W) <= kmax * cp.reshape(th, (p, 1), order="C") @ np.ones((1, m)),
-        ]
-        prob = cp.Problem(cp.Minimize(0), cons)
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                prob.solve(solver="CLARABEL")
-        except cp.error.SolverError:
-            return False
-        return prob.status == "optimal"
-
-    hi = radius
-    for _ in range(20):
-        if feasible(hi / 2):
-            break
-        hi /= 2
-    else:
-        return 0.0
-    lo = hi / 2
-    for _ in range(steps):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if feasible(mid) else (lo, mid)
-    return lo
-
-
 def _random_plant(seed: int, p: int, m: int) -> MultiPlant:
     rng = np.random.default_rng(seed)
     n = 4
@@ -114,11 +71,12 @@ def _random_plant(seed: int, p: int, m: int) -> MultiPlant:
 
 
 def test_issue22_item2_p1_reduces_to_the_paper_lmi():
-    """The arm (lambda = -2.572, R = 100, K = 1000): the multi synthesis's beta is the p = 1
-    synthesis's to the search tolerance, below the closed-form bound R, and the gains agree."""
+    """The arm (lambda = -2.572, R = 100, K = 1000): the p-element LMI posed for p = 1
+    (``formulation="multi"``; by default a p = 1 plant takes the p = 1 path) gives the p = 1
+    synthesis's beta to the search tolerance, below the closed-form bound R, and its gains."""
     arm = frictobs.rotating_arm()
     one = frictobs.synthesize(arm, lam=-2.572)
-    multi = synthesize_multi(MultiPlant.from_plant(arm, -2.572))
+    multi = synthesize_multi(MultiPlant.from_plant(arm, -2.572), formulation="multi")
     assert multi.recheck().passed
     assert multi.beta < R and one.certificate.beta < R
     assert abs(multi.beta / one.certificate.beta - 1) <= 1.5e-3
@@ -183,7 +141,7 @@ def _ratios(cases):
     out = []
     for seed, p, m in cases:
         plant = _random_plant(seed, p, m)
-        ref = _reference_beta(plant.A, plant.B, plant.C, plant.E, plant.lambdas, R, KMAX)
+        ref = reference_beta(plant.A, plant.B, plant.C, plant.E, plant.lambdas, R, KMAX)
         try:
             d = synthesize_multi(plant)
         except InfeasibleError:
@@ -312,7 +270,7 @@ def test_issue22_item2_p1_conditioned_design_matches_the_paper_synthesis():
     has the p = 1 synthesis's rate and overshoot alpha = sqrt(cond P) (eq. 15) to 1 %."""
     arm = frictobs.rotating_arm()
     one = frictobs.synthesize(arm, lam=-2.572, decay_fraction=0.5)
-    multi = synthesize_multi(MultiPlant.from_plant(arm, -2.572), decay_fraction=0.5)
+    multi = synthesize_multi(MultiPlant.from_plant(arm, -2.572), decay_fraction=0.5, formulation="multi")
     assert multi.recheck().passed
     assert abs(multi.beta / one.certificate.beta - 1) <= 1.5e-3
     assert multi.alpha == pytest.approx(one.certificate.alpha, rel=0.01)
@@ -331,9 +289,39 @@ def test_issue22_item2_p1_verify_matches_the_frequency_domain_rate():
 
     arm = MultiPlant.from_plant(frictobs.rotating_arm(), -2.572)
     L, K = np.array(NOMINAL_L), np.array([NOMINAL_K])
-    v = verify_multi(arm, L, K)
+    v = verify_multi(arm, L, K, formulation="multi")
     H = arm.E - K @ arm.C
     M = arm.A - L @ arm.C - arm.B @ arm.Lambda @ H
     sup = max_spr_decay_rate(M, arm.B, H)
     assert (1 - 1.5e-3) * sup <= v.beta <= sup
     _own_check(arm.A, arm.B, arm.C, arm.E, [-2.572], L, K, v.P, v.theta, v.beta)
+
+
+@settings(max_examples=12, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10**6), p=st.sampled_from([2, 3]), m=st.sampled_from([1, 2]))
+def test_issue22_item2_property_every_returned_design_verifies_in_plain_numpy(seed, p, m):
+    """Property: whatever the (seeded random) plant, a design synthesize_multi returns satisfies
+    the issue's LMI conditions when re-derived here with plain numpy from (P, Theta, K, L) alone:
+    Theta diagonal positive, B'P = Theta H, P > 0, PM + M'P + 2 beta P <= 0, the limits held. An
+    infeasible plant is refused (no claim made); nothing else may happen."""
+    plant = _random_plant(seed, p, m)
+    R, KMAX = 20.0, 50.0
+    try:
+        d = synthesize_multi(plant, max_pole_radius=R, max_k=KMAX)
+    except InfeasibleError:
+        return
+    A, B, C, E = plant.A, plant.B, plant.C, plant.E
+    H = E - d.K @ C
+    M = A - d.L @ C - B @ np.diag(plant.lambdas) @ H
+    P = 0.5 * (d.P + d.P.T)
+    theta = np.asarray(d.theta, dtype=float).ravel()
+    assert theta.shape == (p,) and np.all(theta > 0)
+    scale = np.linalg.norm(B) * np.linalg.norm(P) + np.linalg.norm(np.diag(theta) @ H)
+    assert np.linalg.norm(B.T @ P - np.diag(theta) @ H) <= 1e-8 * scale
+    ev = np.linalg.eigvalsh(P)
+    assert ev[0] > 0
+    lyap = np.linalg.eigvalsh(P @ M + M.T @ P + 2.0 * d.beta * P)
+    assert lyap[-1] <= 1e-9 * np.max(np.abs(lyap))
+    assert d.beta > 0 and np.max(np.abs(np.linalg.eigvals(M))) < R * (1 + 1e-9)
+    assert np.max(np.abs(d.K)) <= KMAX * (1 + 1e-9)
+    assert d.recheck().passed

@@ -207,14 +207,12 @@ def test_issue22_item5_two_joint_example_synthesised(tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv",
     [
-        ("--rate", "1000"),
-        ("--max-torque", "2"),
+        ("--gear-ratio", "2"),  # --rate and --quantize: the sampled verdict, tests/test_multi_sampled.py
         ("--lambda", "-1"),
         ("--no-knee",),
         ("--estimate-load",),
         ("--plot", "x.png"),
         ("--scheme", "zoh"),
-        ("--max-noise-gain", "10"),
     ],
 )
 def test_issue22_item1_p1_only_options_refused(capsys, argv):
@@ -248,11 +246,11 @@ def test_issue22_item1_cli_verify_p2_recovers_a_design(capsys):
     short = ["verify", "--plant", str(TWO_MASS), "--k", *flat(design.K)[:3], "--L", *flat(design.L)]
     code, out, err = run(capsys, *short)  # K one number short
     assert code == 2 and out == "" and "--k takes 2*2 = 4 numbers" in err
-    code, out, err = run(capsys, *argv, "--rate", "1000")
-    assert code == 2 and "--rate: for plants with one friction element only" in err
+    code, out, err = run(capsys, *argv, "--gear-ratio", "2")  # --rate: tests/test_multi_downstream.py
+    assert code == 2 and "--gear-ratio: for plants with one friction element only" in err
 
 
-@pytest.mark.parametrize("command", ["simulate", "friction"])
+@pytest.mark.parametrize("command", ["friction"])  # simulate takes it: tests/test_multi_sampled.py
 def test_issue22_item1_p1_commands_refuse_a_p2_file(capsys, command):
     code, out, err = run(capsys, command, "--plant", str(TWO_MASS))
     assert code == 2 and out == "" and len(err.strip().splitlines()) == 1

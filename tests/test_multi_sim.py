@@ -222,6 +222,24 @@ def test_issue22_item3_two_mass_paper_start(drive):
         assert np.max(e / bound) <= r.envelope_ratio * (1 + 1e-12)
 
 
+def test_issue22_item3_envelope_floor_covers_rounding_with_slow_feedback(drive):
+    """A slow N (chosen for torque limits) keeps the state large while the observer error reaches
+    rounding: |e| then sits at ~1e-12 of the state while the proven bound keeps falling. That is
+    rounding, not a violation (the floor once was 1e-12 of the state and the run said the envelope
+    was not respected)."""
+    from frictobs.analysis.torque_multi import feedback_for_limit_multi
+
+    _, design, _ = drive
+    rep = feedback_for_limit_multi(design, max_torque=[5.0, 10.0], x0=X0, xhat0=XH0)
+    r = simulate_multi(design, np.array(rep.N), x0=X0, xh0=XH0, t_end=2.0, dt=1e-4, record_every=1)
+    e = np.linalg.norm(r.x - r.xh, axis=1)
+    scale = max(float(np.max(np.abs(X0))), float(np.max(np.abs(XH0))), e[0])
+    late = r.t > 0.5
+    # the observer error is at rounding level from 0.5 s on while the plant is still far out
+    assert np.max(e[late]) < 1e-10 * scale and np.min(np.abs(r.x[late, 0])) > 1e-3
+    assert r.envelope_respected and r.envelope_floor == pytest.approx(1e-9 * scale)
+
+
 def test_issue22_item3_python_backend_equals_numba(drive):
     _, design, fb = drive
     a = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=0.05, dt=1e-4, backend="python", record_every=1)
@@ -292,7 +310,7 @@ def test_issue22_item3_figure(drive, tmp_path):
     runs = [simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=0.5, compensation=c) for c in (True, False)]
     out = plot_multi(runs, outputs=("motor", "load"), path=tmp_path / "two_mass.png")
     assert (tmp_path / "two_mass.png").stat().st_size > 10_000
-    assert len(out.axes) == 4
+    assert len(out.axes) == 5  # y, |y|, v, the applied torques u, |e| with its envelope
     with pytest.raises(InputError, match="MultiSimResult"):
         plot_multi([design])
 

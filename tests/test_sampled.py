@@ -292,11 +292,13 @@ def test_issue19_item1_verdict_against_simulation(rates, capsys):
 
 
 def test_a_diverging_sampled_loop_is_refused_in_words_that_parse(capsys):
-    """Table II at 20 Hz with the implicit scheme: one of the check's runs diverges; verify exits 1
-    with "the gains are DIVERGING when sampled" (not "are DIVERGES"), one line, no traceback."""
+    """Table II at 10 Hz with the implicit scheme: the check's runs diverge; verify exits 1 with
+    "the gains are DIVERGING when sampled" (not "are DIVERGES"), one line, no traceback. (At 20 Hz,
+    this test's rate before issue 22, the three runs stay within +-0.29 rad for their 10 s, the
+    small start's in the same cycle as the others: bounded hunting, no longer called diverging.)"""
     from .cli_runner import run
 
     code, _, err = run(capsys, "verify", "--lambda", "-2.572", "--k", "98", "--L", "100", "80",
-                       "--N", "-8", "-0.9", "--rate", "20", "--scheme", "implicit")  # fmt: skip
-    assert code == 1 and "the gains are DIVERGING when sampled at 20 Hz" in err
+                       "--N", "-8", "-0.9", "--rate", "10", "--scheme", "implicit")  # fmt: skip
+    assert code == 1 and "the gains are DIVERGING when sampled at 10 Hz" in err
     assert "diverged" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

@@ -48,6 +48,7 @@ from typing import Literal
 import numpy as np
 
 from frictobs._validate import as_positive
+from frictobs.analysis.growth import growth_of, rule_text
 from frictobs.controller.discrete import DEFAULT_SCHEME
 from frictobs.controller.observer import observer_matrix, sampled_observer
 from frictobs.controller.zoh import zoh
@@ -101,8 +102,8 @@ def loop_decay_rate(G: np.ndarray, Ts: float) -> float:
     evaluated without rounding 1 + Ts mu (accurate where the spectral radius rounds to 1)."""
     mu = np.linalg.eigvals(G)
     x = Ts * mu.real
-    arg = 2.0 * x + (Ts * mu.real) ** 2 + (Ts * mu.imag) ** 2
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", over="ignore"):  # an overflow is a loop growing past 1e154: -inf
+        arg = 2.0 * x + (Ts * mu.real) ** 2 + (Ts * mu.imag) ** 2
         logs = 0.5 * np.log1p(np.maximum(arg, -1.0))
     return float(-np.max(logs) / Ts)
 
@@ -148,9 +149,6 @@ _XHAT_FRACTION = 1.5 / 1.57
 #: A run is simulated over FIG4_T (10 s), shortened to at most this many samples (a run of
 #: under 1 s is not simulated: the rate is too high to simulate, the linear checks decide).
 MAX_SAMPLES = 1_000_000
-#: A run whose |y| in the final window exceeds this many times its start has grown: it counts
-#: with the diverged ones (a slow divergence that has not left the divergence bound by T).
-GROWN = 2.0
 
 
 @dataclass(frozen=True)
@@ -163,8 +161,9 @@ class SampledRuns:
     Attributes
     ----------
     outcome : {"settles", "hunts", "diverges"}
-        "diverges" if a run left the divergence bound or grew (|y| in its final window above
-        :data:`GROWN` times its start: not bounded by its start), "hunts" if a run hunts in its final window
+        "diverges" if a run left the divergence bound, kept growing beyond max(2 times its start,
+        a few counts) or ended past twice the largest start
+        (:func:`frictobs.analysis.growth.growth_of`), "hunts" if a run hunts in its final window
         (:class:`frictobs.simulation.metrics.Hunting`: persistent torque reversals that move the
         position), "settles" otherwise.
     runs, diverged, hunting : int
@@ -208,7 +207,7 @@ class SampledRuns:
         if self.unit_system != "rotary":  # the starts are the arm's angles, said in the axis's units
             head += " from y(0) = " + ", ".join(f"{y:g}" for y in START_OUTPUTS) + f" {u.position}"
         if self.outcome == "diverges":
-            return f"{head}: {self.diverged} diverged (or grew past {GROWN:g} times their start)"
+            return f"{head}: {self.diverged} diverged (or {rule_text(encoder=self.quantum is not None)})"
         tail = (
             f"final error <= {self._counts(self.final_error, u)}, peak {u.force_noun} {self.peak_torque:.3g} "
             f"{u.force}"
@@ -379,9 +378,11 @@ def _simulate(
         x0 = y0 * d
         results.append(simulate(plant, gains=gains, x0=x0, xhat0=_XHAT_FRACTION * x0, T=T, sampling=sampling))
     metrics = [r.metrics for r in results]
+    q = sampling.quantum if quantize is not None else None
+    big = max(abs(y) for y in START_OUTPUTS)
     grown = [
-        m.diverged or m.final_window_error > GROWN * abs(y0)
-        for m, y0 in zip(metrics, START_OUTPUTS, strict=True)
+        r.metrics.diverged or growth_of(r.t, r.y, start=y0, largest_start=big, quantum=q).grew
+        for r, y0 in zip(results, START_OUTPUTS, strict=True)
     ]
     diverged = sum(grown)
     settled = [m for m, g in zip(metrics, grown, strict=True) if not g]

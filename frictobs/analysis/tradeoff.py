@@ -26,7 +26,7 @@ gamma grows faster than beta. The paper's Table II gains can be placed on the sa
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,6 +52,7 @@ __all__ = [
     "knee_distances",
     "knee_index",
     "pareto_front",
+    "rank_sampled",
     "tradeoff",
 ]
 
@@ -238,12 +239,12 @@ def _front_and_knee(points: Sequence, rate: float | None) -> tuple[list[int], in
     """(the Pareto front, the knee, the best hunting point, the ranking note) of points with
     ``beta``, ``gamma``, ``sampled``, ``runs`` and ``label``, as indices (:class:`TradeoffPoint`
     or the located points of :func:`knee`): without a rate the front and knee of all points,
-    with one the ranking by sampled behaviour of :func:`_rank_sampled`."""
+    with one the ranking by sampled behaviour of :func:`rank_sampled`."""
     if rate is None:
         betas, costs = [p.beta for p in points], [p.gamma for p in points]
         front = pareto_front(betas, costs)
         return front, knee_index(betas, costs, front), None, ""
-    return _rank_sampled(points, rate)
+    return rank_sampled(points, rate)
 
 
 def _point(
@@ -599,11 +600,20 @@ def _error_key(p: TradeoffPoint) -> float:
     return math.inf if v is None else v
 
 
-def _rank_sampled(out: list[TradeoffPoint], rate: float) -> tuple[list[int], int | None, int | None, str]:
+def rank_sampled(
+    out: Sequence, rate: float, *, error_text: Callable | None = None, best_hunting: Callable | None = None
+) -> tuple[list[int], int | None, int | None, str]:
     """(front, knee, best hunting row, note) at ``rate``: the front among the rows that pass and
     do not hunt; the knee the front point of largest knee criterion, ties (within
     :data:`KNEE_TIE`) to the smaller final error; with no settling row, the passing hunting row
-    of the smallest amplitude (then final error) is named instead."""
+    of the smallest amplitude (then final error) is named instead.
+
+    The rows need ``beta``, ``gamma``, ``label``, ``sampled`` (the verdict word, "ok" when they
+    settle) and ``final_error_counts``; ``error_text(row)`` says a row's final error and
+    ``best_hunting(rows, at)`` is (index, note) of the best hunting row, or None (default: those
+    of the p = 1 :class:`TradeoffPoint`, :func:`_best_hunting`)."""
+    error_text = _error_text if error_text is None else error_text
+    best_hunting = _best_hunting if best_hunting is None else best_hunting
     eligible = [i for i, p in enumerate(out) if _settles(p)]
     betas, costs = [out[i].beta for i in eligible], [out[i].gamma for i in eligible]
     local = pareto_front(betas, costs)
@@ -630,17 +640,24 @@ def _rank_sampled(out: list[TradeoffPoint], rate: float) -> tuple[list[int], int
             None,
             (
                 f"only {len(eligible)} design(s) settle {at} (fewer than 3 on the front: no knee); of them "
-                f"{out[best].label} has the least final error ({_error_text(out[best])})"
+                f"{out[best].label} has the least final error ({error_text(out[best])})"
             ),
         )
+    found = best_hunting(out, at)
+    if found is None:
+        return front, None, None, f"no design passes the sampled check {at}: none is named"
+    return front, None, found[0], found[1]
+
+
+def _best_hunting(out: Sequence[TradeoffPoint], at: str) -> tuple[int, str] | None:
+    """(index, note) of the passing hunting row of the smallest amplitude (then final error, then
+    the larger beta); None when no row hunts and passes."""
     hunting = [i for i, p in enumerate(out) if p.sampled == "hunts" and p.runs is not None]
     if not hunting:
-        return front, None, None, f"no design passes the sampled check {at}: none is named"
+        return None
     best = min(hunting, key=lambda i: (out[i].runs.amplitude, _error_key(out[i]), -out[i].beta))
     r = out[best].runs
     return (
-        front,
-        None,
         best,
         (
             f"no design settles {at}: every passing one hunts; the best hunting one is {out[best].label} "

@@ -27,7 +27,24 @@ decays exponentially (the certificate above) for every compensation, so the loop
 exponentially stable when A + B N is Hurwitz (the separation of the paper's Theorem 2, with N
 p x n: one row per input). The check is that of p = 1
 (:func:`frictobs.checks.recheck.hurwitz_check`: max Re eig beyond its rounding bound, or decided
-exactly where float64 cannot).
+exactly where float64 cannot). For a plant with unactuated elements it also checks that N's
+rows of those elements are exactly zero (u_i = 0 for an element without an input).
+
+**Elements without an actuator** (:attr:`~frictobs.model.multi.MultiPlant.actuated`). With
+the state known and the actuated frictions compensated exactly (w_a = f_a), u = N x + w with
+N's unactuated rows zero gives ``x' = (A + B N) x - B_u f_u``, f_u in F_u(E_u x) (B_u, E_u,
+Lambda_u: the columns, rows and lambdas of the unactuated elements). With F_u = Lambda_u v +
+phi(v), v phi(v) >= 0 per element (0 in phi(0): stiction included), ``x' = Acl x - B_u phi``,
+``Acl = A + B N - B_u Lambda_u E_u``, and V = x'Px decays at 2a,
+
+    V' = x'(P Acl + Acl'P) x - 2 x'P B_u phi <= -2 a V - 2 sum_i theta_i (E_u x)_i phi_i <= -2 a V,
+
+when P > 0, ``B_u'P = Theta_u E_u`` (Theta_u diagonal > 0) and ``P Acl + Acl'P + 2 a P <= 0``:
+the observer's certificate with M -> Acl, H -> E_u (L -> N, K = 0).
+:func:`check_closed_loop` re-derives each from the plant, N, P and theta alone, with the tests
+and rounding bounds of :func:`check_multi`. It proves |x(t)| <= sqrt(cond P) e^{-a t} |x(0)| for
+that state-feedback loop only: the observer's transient (e != 0) and the compensation error
+(w_a != f_a while an element sticks) are not covered.
 """
 
 from __future__ import annotations
@@ -41,7 +58,15 @@ from frictobs.checks.linsys import balance
 from frictobs.checks.stability import poles_within
 from frictobs.model.multi import MultiPlant
 
-__all__ = ["EQUALITY_TOL", "check_multi", "error_matrices", "fixed_zeros", "theorem2_multi"]
+__all__ = [
+    "EQUALITY_TOL",
+    "check_closed_loop",
+    "check_multi",
+    "closed_loop_matrix",
+    "error_matrices",
+    "fixed_zeros",
+    "theorem2_multi",
+]
 
 #: B'P = Theta H must hold to this relative residual (rounding of a solver point after repair).
 EQUALITY_TOL = 1e-10
@@ -249,4 +274,106 @@ def theorem2_multi(plant: MultiPlant, N: np.ndarray) -> CertificateReport:
         return CertificateReport((Check(f"N has shape {N.shape}, needs {want}", False, math.nan, "true"),))
     if not np.all(np.isfinite(N)):
         return CertificateReport((Check("N finite", False, math.nan, "finite entries"),))
-    return CertificateReport((hurwitz_check(plant.A, plant.B, N),))
+    checks = [hurwitz_check(plant.A, plant.B, N)]
+    off = plant.unactuated_indices
+    if off:
+        worst = float(np.max(np.abs(N[list(off)])))
+        rows = ", ".join(str(i + 1) for i in off)
+        checks.append(Check(f"N's rows of the unactuated element(s) {rows} zero (max |N_ij|)",
+                            worst == 0.0, worst, "== 0"))  # fmt: skip
+    return CertificateReport(tuple(checks))
+
+
+def closed_loop_matrix(plant: MultiPlant, N: np.ndarray) -> np.ndarray:
+    """Acl = A + B N - B_u Lambda_u E_u (module docstring, float64)."""
+    off = list(plant.unactuated_indices)
+    Bu, Eu = plant.B[:, off], plant.E[off]
+    return plant.A + plant.B @ N - Bu @ np.diag(plant.lambdas[off]) @ Eu
+
+
+def check_closed_loop(
+    plant: MultiPlant, N: np.ndarray, P: np.ndarray, theta: np.ndarray, a: float, *, safety: float = SAFETY
+) -> CertificateReport:
+    """Re-check the closed-loop certificate (P, theta) of N at decay rate ``a`` [1/s] (module
+    docstring, "Elements without an actuator"): P symmetric with lambda_min(P) above its rounding
+    bound, theta_i > 0, B_u'P = Theta_u E_u to 1e-10 (relative), lambda_min(-(P Acl + Acl'P +
+    2 a P)) above its rounding bound (Acl and the product formed in longdouble, in coordinates
+    equilibrated by powers of two), and N's unactuated rows exactly zero.
+
+    Parameters
+    ----------
+    plant : MultiPlant
+        A plant with at least one unactuated element.
+    N : (p, n) array
+        State feedback.
+    P : (n, n) array
+        Lyapunov matrix of V = x'Px.
+    theta : (p_u,) array
+        The diagonal of Theta_u, one entry per unactuated element (in their order).
+    a : float
+        Decay rate to check [1/s].
+    """
+    N, P0 = (np.asarray(x, dtype=float) for x in (N, P))
+    theta = np.asarray(theta, dtype=float).ravel()
+    off = list(plant.unactuated_indices)
+    n, pu = plant.n, len(off)
+    shapes = {"N": (N.shape, (plant.p, n)), "P": (P0.shape, (n, n)), "theta": (theta.shape, (pu,))}
+    wrong = [f"{k} has shape {got}, needs {want}" for k, (got, want) in shapes.items() if got != want]
+    if not off:
+        wrong.append("the plant has no unactuated element")
+    if wrong:
+        return CertificateReport((Check("shapes: " + "; ".join(wrong), False, math.nan, "true"),))
+    if not all(np.all(np.isfinite(v)) for v in (N, P0, theta, np.array([a], dtype=float))):
+        return CertificateReport((Check("N, P, theta and a finite", False, math.nan, "finite entries"),))
+    a = float(a)
+    asym = float(np.linalg.norm(P0 - P0.T) / max(np.linalg.norm(P0), 1e-300))
+    P = 0.5 * (P0 + P0.T)
+    Bu, Eu, lam = plant.B[:, off], plant.E[off], plant.lambdas[off]
+    Theta = np.diag(theta)
+    terms = max(
+        float(np.linalg.norm(np.abs(Bu).T @ np.abs(P))), float(np.linalg.norm(np.abs(Theta) @ np.abs(Eu)))
+    )
+    residual = float(np.linalg.norm(Bu.T @ P - Theta @ Eu) / max(terms, 1e-300))
+    d = _equilibrator(P)
+    Pe = P * d[:, None] * d[None, :]
+    evP = np.linalg.eigvalsh(Pe)
+    p_bound = max(4 * n * _EPS * float(np.linalg.norm(Pe, 2)), 1e-300)
+    ld = np.longdouble
+    Dl = d.astype(ld)
+    Acl = plant.A.astype(ld) + plant.B.astype(ld) @ N.astype(ld)
+    Acl = Acl - Bu.astype(ld) @ np.diag(lam).astype(ld) @ Eu.astype(ld)
+    Acl = Acl / Dl[:, None] * Dl[None, :]
+    Pl = P.astype(ld) * Dl[:, None] * Dl[None, :]
+    PM = Pl @ Acl
+    Q = -(PM + PM.T + 2 * ld(a) * Pl)
+    absM = np.abs(plant.A) + np.abs(plant.B) @ np.abs(N) + np.abs(Bu) @ np.abs(np.diag(lam)) @ np.abs(Eu)
+    absM = absM / d[:, None] * d[None, :]
+    absP = np.abs(P) * d[:, None] * d[None, :]
+    entry = (n + plant.p + 4) * _EPS_LD * (2.0 * absP @ absM + 2.0 * abs(a) * absP)
+    Qd = np.asarray(Q, dtype=float)
+    Qd = 0.5 * (Qd + Qd.T)
+    q_bound = float(np.linalg.norm(entry, 2)) + (2 * n + 1) * _EPS * float(np.linalg.norm(Qd, 2))
+    q_bound = max(q_bound, 1e-300)
+    evQ = np.linalg.eigvalsh(Qd)
+    worst = float(np.max(np.abs(N[off])))
+    need = f"> {safety:g} (times the rounding bound)"
+    checks = [
+        Check("P symmetric (relative asymmetry)", asym <= 1e-8, asym, "<= 1e-8"),
+        Check("min theta_i (Theta_u diagonal)", bool(np.min(theta) > 0), float(np.min(theta)), "> 0"),
+        Check(
+            "B_u'P = Theta_u E_u (residual relative to |B_u||P| and |Theta_u||E_u|)",
+            residual <= EQUALITY_TOL,
+            residual,
+            f"<= {EQUALITY_TOL:g}",
+        ),
+        Check("lambda_min(P) / its rounding bound", evP[0] / p_bound > safety, float(evP[0] / p_bound), need),
+        Check(
+            "lambda_min(-(P Acl + Acl'P + 2 a P)) / its rounding bound",
+            evQ[0] / q_bound > safety,
+            float(evQ[0] / q_bound),
+            need,
+        ),
+        Check("a [1/s]", a > 0, a, "> 0"),
+        Check("N's unactuated rows zero (max |N_ij|)", worst == 0.0, worst, "== 0"),
+    ]
+    return CertificateReport(tuple(checks))

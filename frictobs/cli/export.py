@@ -5,7 +5,9 @@ simulator's --rate mode does, and the step (measure y, output u = N xh + F(z) of
 update xh) is the simulator's, so that firmware and simulation agree. The design file is
 re-checked on load, and the sampled-data check at --rate must pass (unstable or diverging: exit
 1, unless --ignore-sampled-check). The file says what the certificate covers and what it does
-not (sampling, quantisation).
+not (sampling, quantisation). With --plant FILE of p friction elements the p-element controller
+(the implicit scheme) is written instead, as --json OUT and/or --header OUT.h, with the sampled
+verdict of its simulated runs at --rate (--quantize, --max-torque per element).
 
 Exit code 0 written, 1 the design fails its re-check or the sampled-data check, 2 bad input.
 """
@@ -23,15 +25,22 @@ __all__ = ["add_arguments", "run"]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--design", metavar="FILE", required=True, help="design JSON of `frictobs synthesize --out`"
-    )
+        "--design", metavar="FILE", default=None,
+        help="design JSON of `frictobs synthesize --out` (required, except with a --plant file of p "
+        "friction elements)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--plant", metavar="FILE", default=None,
+        help="a plant file with p friction elements: export its controller (--json OUT, --header OUT.h); "
+        "the design from --design or synthesised at synthesize's defaults",
+    )  # fmt: skip
     parser.add_argument("--rate", type=finite_float, metavar="HZ", required=True, help="sample rate [Hz]")
     parser.add_argument(
         "--format",
         dest="fmt",
         choices=("c", "json"),
-        required=True,
-        help="c: one C99 header; json: the numbers",
+        default=None,
+        help="c: one C99 header; json: the numbers (required, except with --plant of p elements)",
     )
     parser.add_argument(
         "--out", metavar="FILE", default=None, help="write here (atomically); default: stdout"
@@ -67,9 +76,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--ignore-sampled-check", action="store_true",
         help="export even when the sampled-data check at --rate fails (the file records the verdict)",
     )  # fmt: skip
+    parser.add_argument(
+        "--json", dest="json_out", metavar="OUT", default=None,
+        help="--plant of p elements: write the controller's JSON here (atomically)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--quantize", type=finite_float, metavar="COUNTS", default=None,
+        help="--plant of p elements: encoder counts per revolution of each output, for the sampled "
+        "verdict's simulated runs",
+    )  # fmt: skip
+    parser.add_argument(
+        "--header", metavar="OUT.h", default=None,
+        help="--plant of p elements: write the controller's C99 header here (atomically)",
+    )  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:
+    from frictobs.cli._multi import multi_plant_of
     from frictobs.cli._torque import design_with_limit
     from frictobs.controller.discrete import discrete_controller
     from frictobs.errors import InputError, SamplingError
@@ -79,7 +102,15 @@ def run(args: argparse.Namespace) -> int:
     from frictobs.io.jsonio import dumps
     from frictobs.synthesis.design import load_design
 
+    multi = multi_plant_of(args.plant)  # a plant file with p friction elements
+    if multi is not None or (args.plant is None and _is_multi_design_file(args.design)):
+        from frictobs.cli._export_multi import run_export_multi
+
+        return run_export_multi(multi, args)
+    _single_arguments(args)
     design = design_with_limit(load_design(args.design), args)
+    if args.plant is not None:
+        _same_plant(design, args.plant)
     if args.xhat0 is not None and len(args.xhat0) != design.plant.n:
         raise InputError(
             f"--xhat0 needs {design.plant.n} numbers (the observer state), received {len(args.xhat0)}"
@@ -115,3 +146,52 @@ def run(args: argparse.Namespace) -> int:
     print(f"  sampled      {check['verdict']}: {text_check}")
     print("  not covered  " + "; ".join(data["certificate"]["does_not_cover"]))
     return 0
+
+
+def _single_arguments(args: argparse.Namespace) -> None:
+    """The p = 1 export's own arguments: --design and --format given, --json and --header not."""
+    from frictobs.errors import InputError
+
+    missing = [flag for flag, value in (("--design FILE", args.design), ("--format {c,json}", args.fmt))
+               if value is None]  # fmt: skip
+    if missing:
+        raise InputError(
+            f"the following arguments are required: {', '.join(missing)} (without a --plant file of p "
+            "friction elements)"
+        )
+    extra = [flag for flag, value in (("--json", args.json_out), ("--header", args.header),
+                                      ("--quantize", args.quantize)) if value is not None]  # fmt: skip
+    if extra:
+        raise InputError(
+            f"{', '.join(extra)}: for a --plant file with p friction elements; the p = 1 export writes "
+            "--format c|json to --out"
+        )
+
+
+def _same_plant(design, path: str) -> None:
+    """A p = 1 --plant file must be the design's plant (A, B, C, E): the export is the design's."""
+    from frictobs.cli._export_multi import close_matrices
+    from frictobs.errors import InputError
+    from frictobs.model.plant import load_plant
+
+    plant = load_plant(path)
+    if not all(close_matrices(getattr(plant, k), getattr(design.plant, k)) for k in ("A", "B", "C", "E")):
+        raise InputError(
+            f"plant file {path!r} is not the plant of the design file (A, B, C or E differ): the p = 1 "
+            "export takes its plant from --design; omit --plant or synthesise for that plant"
+        )
+
+
+def _is_multi_design_file(path: str | None) -> bool:
+    """Whether ``path`` is the design file of ``synthesize --plant FILE`` for p friction elements
+    (a file that cannot be read is left to the p = 1 export, which says why)."""
+    if path is None:
+        return False
+    from frictobs.cli._multi_simulate import _is_multi_design
+    from frictobs.errors import FrictobsError
+    from frictobs.io.jsonio import read_json
+
+    try:
+        return _is_multi_design(read_json(path, what="design file"))
+    except FrictobsError:
+        return False

@@ -101,7 +101,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from frictobs.cli._torque import add_max_torque
 
     add_max_torque(parser)
-    add_reference_arguments(parser)
+    add_reference_arguments(parser, several=True)
     add = parser.add_argument
     add(
         "--velocity-feedback-only",
@@ -121,18 +121,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _add_compensation_and_output_arguments(parser)
 
 
-def add_reference_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--reference SPEC`` and ``--reversal-window S`` (simulate, sweep)."""
+def add_reference_arguments(parser: argparse.ArgumentParser, *, several: bool = False) -> None:
+    """``--reference SPEC`` and ``--reversal-window S`` (simulate, sweep); ``several``: one SPEC
+    per measured output of a p-element plant (simulate)."""
     from frictobs.controller.reference import DEFAULT_REVERSAL_WINDOW
 
     add = parser.add_argument
+    extra = {"nargs": "+"} if several else {}
     add(
         "--reference",
         metavar="SPEC",
         default=None,
         help="follow a reference with feedforward: step:A | ramp:V | scurve:A,V,ACC (a move of A rad, "
         "velocity <= V, acceleration ACC) | triangle:A,V (position between -A and A at speed V: "
-        "velocity reversals) | FILE.csv (t, x_r [, v_r, a_r]); x0 and xhat0 default to its start",
+        "velocity reversals) | FILE.csv (t, x_r [, v_r, a_r]); x0 and xhat0 default to its start"
+        + ("; a plant with p elements takes one SPEC for every output or one per output" if several else ""),
+        **extra,
     )
     add(
         "--reversal-window",
@@ -149,8 +153,16 @@ def parse_reference(args: argparse.Namespace):
     if getattr(args, "reference", None) is None:
         return None
     from frictobs.controller.reference import Reference
+    from frictobs.errors import InputError
 
-    return Reference.parse(args.reference, reversal_window=args.reversal_window)
+    spec = args.reference
+    if isinstance(spec, list):
+        if len(spec) != 1:
+            raise InputError(
+                f"--reference: one SPEC for a plant with one friction element, received {len(spec)} ({spec})"
+            )
+        spec = spec[0]
+    return Reference.parse(spec, reversal_window=args.reversal_window)
 
 
 def add_scheme_argument(parser: argparse.ArgumentParser) -> None:
@@ -347,7 +359,12 @@ def _with_progress(run_one, mode: str, desc: str):
 
 
 def run(args: argparse.Namespace) -> int:
+    from frictobs.cli._multi_simulate import multi_simulation_of, run_simulate_multi
     from frictobs.cli._simulate_report import json_report, text_report, write_outputs
+
+    multi = multi_simulation_of(args)  # a plant or design file with p friction elements
+    if multi is not None:
+        return run_simulate_multi(args, *multi)
 
     simulate_one = _with_progress(_runner(args), args.progress, "frictobs simulate")
     feedback = "difference" if args.velocity_feedback_only else "observer"

@@ -95,6 +95,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add("--progress", choices=("auto", "bar", "lines", "off"), default=None,
         help="progress of the runs on stderr: auto (a bar on a terminal; the default, off with --json "
         "or --quiet), bar, lines (plain lines for logs), off")  # fmt: skip
+    from frictobs.cli._multi_sweep import add_multi_sweep_arguments
+
+    add_multi_sweep_arguments(parser)
 
 
 def _spec(args: argparse.Namespace):
@@ -124,6 +127,8 @@ def run(args: argparse.Namespace) -> int:
     from frictobs._progress import notices
     from frictobs.cli._common import load_plant_arg
     from frictobs.cli._load import plant_with_load
+    from frictobs.cli._multi import multi_plant_of
+    from frictobs.cli._multi_sweep import refuse_multi_sweep_options, run_sweep_multi
     from frictobs.cli._torque import plant_with_limit
     from frictobs.cli.simulate import parse_reference
     from frictobs.errors import InputError
@@ -134,6 +139,10 @@ def run(args: argparse.Namespace) -> int:
     from frictobs.sweep.table import check_output_path, write_table
     from frictobs.synthesis.design import load_design
 
+    multi = multi_plant_of(args.plant)  # a plant file with p friction elements: a design per run
+    if multi is not None:
+        return run_sweep_multi(multi, args)
+    refuse_multi_sweep_options(args)
     spec = _spec(args)
     reference = parse_reference(args)
     check_scheduler(args.scheduler)

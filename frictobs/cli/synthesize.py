@@ -92,6 +92,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add_lab_arguments(parser)
     add_band_arguments(parser)
+    from frictobs.cli._multi import add_multiplier_argument
+
+    add_multiplier_argument(parser)
     add_max_torque(parser)
     add_start(parser, band=True)
     parser.add_argument(
@@ -329,6 +332,9 @@ def run(args: argparse.Namespace) -> int:
     if band is not None:
         args.lam = band.worst_slope()[0]
     plant = plant_with_limit(load_plant_arg(args.plant) if band is None else band.plant(), args)
+    from frictobs.cli._multi import refuse_multiplier
+
+    refuse_multiplier(args, plant)
     if args.estimate_load:
         from frictobs.model.load import augment_load
 

@@ -90,10 +90,16 @@ def run(args: argparse.Namespace) -> int:
 
     from frictobs.analysis.tradeoff import CSV_COLUMNS, tradeoff
     from frictobs.cli._flags import option_flags
+    from frictobs.cli._multi import multi_plant_of
     from frictobs.errors import InputError
     from frictobs.model.paper import NOMINAL_K, NOMINAL_L, NOMINAL_N
     from frictobs.model.problem import Gains
 
+    multi = multi_plant_of(args.plant)  # a plant file with p friction elements: the p-element curve
+    if multi is not None:
+        from frictobs.cli._tradeoff_multi import run_tradeoff_multi
+
+        return run_tradeoff_multi(multi, args)
     if args.quantize is not None and args.rate is None:
         raise InputError("--quantize needs --rate (the noise RMS is that of the sampled controller)")
     if args.max_pole_radius is not None and args.max_noise_gain is not None and len(args.max_pole_radius) > 1:

@@ -50,7 +50,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="sector constant lambda [N m s/rad]; default: the plant's friction model's",
     )
     add_lab_arguments(parser)
+    from frictobs.cli._multi import add_multiplier_argument
     from frictobs.cli._torque import add_max_torque, add_start
+
+    add_multiplier_argument(parser)
 
     add_max_torque(parser)
     add_start(parser)
@@ -116,7 +119,7 @@ def _passivity(v) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from frictobs.checks.verification import verify
-    from frictobs.cli._multi import multi_plant_of, run_verify_multi
+    from frictobs.cli._multi import multi_plant_of, refuse_multiplier, run_verify_multi
     from frictobs.cli._torque import plant_with_limit, torque_report_of
     from frictobs.errors import InputError
 
@@ -124,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
     if multi is not None:
         return run_verify_multi(multi, args)
     plant = plant_with_limit(load_plant_arg(args.plant), args)
+    refuse_multiplier(args, plant)
     v = verify(plant, k=args.k, L=args.L, N=args.N, lam=args.lam)
     torque = None
     if plant.max_torque is not None:

@@ -16,6 +16,9 @@ need of the controller of eq. (10)-(12) is written once here:
   ``scheme="implicit"`` (compiled by the kernel as well) and its discrete certificate.
 * :mod:`~frictobs.controller.discrete`: :class:`DiscreteController` with ``reset()`` and
   ``step(y) -> u``, exactly the controller of the simulator's sampled mode (either scheme).
+* :mod:`~frictobs.controller.multi`: the p-element controller (several friction elements) at a
+  loop rate, :class:`~frictobs.controller.multi.MultiDiscreteController`, whose step the
+  p-element simulation kernel compiles (:mod:`frictobs.simulation.multi`).
 * :mod:`~frictobs.controller.reference`: :class:`~frictobs.controller.reference.Reference`, a
   trajectory to follow (step, ramp, S-curve, triangle, CSV table).
 * :mod:`~frictobs.controller.tracking`: the tracking law ``u = N (xh - x_r) + u_ff + c F(v_hat)``

@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from frictobs._validate import MAX_ENTRY as MAX_INITIAL
-from frictobs._validate import as_positive
+from frictobs._validate import as_measurements, as_positive
 from frictobs.controller.compensation import compensation, friction_rows, remedies
 from frictobs.controller.implicit import ImplicitMatrices, branch_margins, implicit_matrices, implicit_step
 from frictobs.controller.observer import sampled_observer, sampled_observer_input
@@ -372,7 +372,7 @@ class DiscreteController:
         controller; None: x_r = 0, u_ff = 0."""
         xh = self._xh
         m = self.m
-        ys = _measurements(y, m)
+        ys = as_measurements(y, m)
         rho = 0.0
         if reference is not None:
             if not self.tracking:
@@ -494,28 +494,6 @@ def _reference_sample(reference: Any, n: int) -> tuple[list[float], float]:
             f"step(reference=...) needs {n} finite x_r values and a finite u_ff, received {reference!r:.80}"
         )
     return xr_v, uff_v
-
-
-def _measurements(y: Any, m: int) -> list[float]:
-    """``y`` (a number, or m numbers) as m finite floats; anything else is an InputError."""
-    items = [y] if np.ndim(y) == 0 else list(np.ravel(np.asarray(y, dtype=object)))
-    if len(items) != m:
-        raise InputError(f"step needs {m} measured value(s), received {len(items)}")
-    out = []
-    for v in items:
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
-            raise InputError(f"step needs real numbers (the measured positions), received {repr(v)[:80]}")
-        try:
-            x = float(v)
-        except OverflowError:
-            bits = int(v).bit_length()
-            raise InputError(
-                f"step needs measurements within double precision, received {bits}-bit integer"
-            ) from None
-        if not math.isfinite(x):
-            raise InputError(f"step needs finite measurements, received {x}; check the encoder reading")
-        out.append(x)
-    return out
 
 
 def discrete_controller(

@@ -19,7 +19,10 @@ observer discretised by zero-order hold exactly as the simulator's ZOH scheme do
 update is xh_{k+1} = Phi xh_k + Gam y_k. ``controller_system(rate, scheme=...)`` steps with the
 exported controller's own step (:func:`frictobs.controller.discrete.discrete_controller`, the
 scheme :data:`~frictobs.controller.discrete.DEFAULT_SCHEME` unless given): the ZOH step, or the
-implicit backward-Euler, set-valued step of :mod:`frictobs.controller.implicit`.
+implicit backward-Euler, set-valued step of :mod:`frictobs.controller.implicit`. For p friction
+elements (a :class:`~frictobs.synthesis.multi.MultiDesign` and its N) ``controller_system(design,
+N, rate=...)`` is :func:`multi_controller_system`: the sampled p-element controller of
+:mod:`frictobs.controller.multi`, stepping with its ``advance``.
 """
 
 from __future__ import annotations
@@ -40,7 +43,13 @@ from frictobs.model.friction import FrictionModel
 from frictobs.model.plant import Plant
 from frictobs.model.problem import ProblemAndGains
 
-__all__ = ["controller_system", "is_statespace", "observer_system", "plant_from_statespace"]
+__all__ = [
+    "controller_system",
+    "is_statespace",
+    "multi_controller_system",
+    "observer_system",
+    "plant_from_statespace",
+]
 
 
 def is_statespace(obj: Any) -> bool:
@@ -130,7 +139,13 @@ def observer_system(design: Any, *, rate: float | None = None) -> Any:
 
 
 def controller_system(
-    design: Any, *, rate: float | None = None, scheme: str | None = None, tracking: bool = False
+    design: Any,
+    N: Any = None,
+    *,
+    rate: float | None = None,
+    scheme: str | None = None,
+    tracking: bool = False,
+    max_torque: Any = None,
 ) -> Any:
     """The whole controller, eq. (10)-(12), as a ``control.NonlinearIOSystem`` (``control.nlsys``):
     input y (m), output the applied torque u (module docstring); discrete with ``rate``.
@@ -161,7 +176,25 @@ def controller_system(
     of :func:`frictobs.controller.discrete.discrete_controller` (the exported controller's
     step, so the simulator's): the same torque to the last bit, a NaN measurement included (it
     gives a NaN torque, as in the simulator; :meth:`DiscreteController.step` refuses it instead).
+
+    For a :class:`~frictobs.synthesis.multi.MultiDesign` (p friction elements) pass its feedback
+    ``N`` (p x n, or a :class:`~frictobs.synthesis.multi_feedback.MultiFeedback`) and ``rate``:
+    the system of :func:`multi_controller_system` (``max_torque`` per element there). A p = 1
+    design carries its N, and takes neither.
     """
+    from frictobs.model.multi import MultiPlant  # dispatch on the plant: no import of synthesis here
+
+    if isinstance(getattr(design, "plant", None), MultiPlant):
+        if tracking:
+            raise InputError(
+                "tracking is for plants with one friction element only; omit `tracking` for p > 1"
+            )
+        return multi_controller_system(design, N, rate=rate, scheme=scheme, max_torque=max_torque)
+    if N is not None or max_torque is not None:
+        raise InputError(
+            "`N` and `max_torque` are arguments of a p-element design (MultiDesign); a p = 1 design "
+            "carries its N and its plant's torque limit"
+        )
     import control
 
     F, G, dt = _observer_matrices(design, rate)
@@ -219,6 +252,67 @@ def controller_system(
         states = [*xh_names, "u_prev", *(["rho_prev"] if tracking else [])]
     return control.nlsys(update, output, inputs=inputs, outputs=["u"], states=states, dt=dt,
                          name="frictobs_controller")  # fmt: skip
+
+
+def multi_controller_system(design: Any, N: Any, *, rate: float | None, scheme: str | None = None,
+                            max_torque: Any = None) -> Any:  # fmt: skip
+    """The p-element controller at ``rate`` as a discrete ``control.NonlinearIOSystem``.
+
+    Inputs ``y`` (m measured positions [rad]), outputs ``u`` (p torques to hold over the next
+    period [N m]), states the controller's state
+    (:class:`~frictobs.controller.multi.MultiControllerState`): ``xh`` (n), ``fh``, ``z``,
+    ``w`` and ``u_prev`` (p each), in that order; after ``reset()`` they are
+    ``np.concatenate(ctl.initial_state())`` (xh0 and zeros), the ``X0`` to simulate from. The
+    output at sample k is the torque of the observer solved with y_k, so the system has a
+    direct feedthrough from y. Both the update and the output are
+    :meth:`MultiDiscreteController.advance <frictobs.controller.multi.MultiDiscreteController.advance>`
+    of :func:`frictobs.controller.multi.multi_discrete_controller` (no second copy of the
+    step): its torques equal :meth:`~frictobs.controller.multi.MultiDiscreteController.run`
+    bit for bit.
+
+    Parameters
+    ----------
+    design : MultiDesign
+        Observer gains; its plant carries the frictions.
+    N : (p, n) array or MultiFeedback
+        State feedback.
+    rate : float
+        Sample rate [Hz] (required: the p-element controller exists only sampled).
+    scheme : {"implicit"}, optional
+        The only step for p > 1.
+    max_torque : None, float or p entries
+        Torque limit per element (:func:`frictobs.controller.multi.element_limits`).
+    """
+    import control
+
+    from frictobs.controller.multi import MultiControllerState, multi_discrete_controller
+
+    if rate is None:
+        raise InputError(
+            "the p-element controller exists only sampled: give `rate` [Hz] (the continuous loop is "
+            "simulate_multi's)"
+        )
+    if N is None:
+        raise InputError(
+            "a p-element design needs its feedback `N` (p x n, or the MultiFeedback of place_multi)"
+        )
+    ctl = multi_discrete_controller(design, N, rate, scheme=scheme, max_torque=max_torque)
+    n, p, m = ctl.n, ctl.p, ctl.m
+    cuts = np.cumsum([n, p, p, p])
+
+    def advance(x: np.ndarray, inp: np.ndarray) -> tuple[MultiControllerState, np.ndarray]:
+        parts = np.split(np.asarray(x, dtype=float), cuts)
+        return ctl.advance(MultiControllerState(*parts), np.asarray(inp, dtype=float))
+
+    def update(t: float, x: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
+        return np.concatenate(advance(x, inp)[0])
+
+    def output(t: float, x: np.ndarray, inp: np.ndarray, params: Any) -> np.ndarray:
+        return np.array(advance(x, inp)[1])
+
+    states = [*_signals("xh", n), *(f"{k}[{i}]" for k in ("fh", "z", "w", "u_prev") for i in range(p))]
+    return control.nlsys(update, output, inputs=_signals("y", m), outputs=[f"u[{i}]" for i in range(p)],
+                         states=states, dt=ctl.Ts, name="frictobs_multi_controller")  # fmt: skip
 
 
 def _continuous_controller(

@@ -149,8 +149,8 @@ def _friction_rows(ctl: DiscreteController) -> list[str]:
     ]
 
 
-def _friction_functions() -> list[str]:
-    """The Stribeck shape and the two branch magnitudes g+(s), g-(s) (both schemes' headers)."""
+def _shape_function() -> list[str]:
+    """The Stribeck shape of ``compensation.stribeck_shape`` (every header's; needs FROBS_SIXTH)."""
     return [
         "static inline double frictobs_shape_(double ud, int rational)",
         "{",
@@ -158,6 +158,13 @@ def _friction_functions() -> list[str]:
         "    if (ud < 1e-4) return 1.0 - ud * (1.0 - ud * (0.5 - ud * FROBS_SIXTH));",
         "    return exp(-ud);",
         "}",
+    ]
+
+
+def _friction_functions() -> list[str]:
+    """The Stribeck shape and the two branch magnitudes g+(s), g-(s) (both schemes' headers)."""
+    return [
+        *_shape_function(),
         "",
         *_magnitude("FROBS_POS", "frictobs_gpos_"),
         "",

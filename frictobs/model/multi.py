@@ -6,6 +6,15 @@ with x in R^n, B n x p (column i: where friction i acts), E p x n (row i: the ve
 friction element i), C m x n, and each F_i set-valued with slope >= lambda_i (Assumption 1 per
 element, eq. 5): Lambda = diag(lambda_1, ..., lambda_p). For p = 1 this is the paper's plant.
 
+**Elements without an actuator.** ``actuated`` (one boolean per element, default all True) says
+which elements have their own input. The input u stays a p-vector through B, with u_i = 0
+exactly for an unactuated element i (a two-mass drive with one motor: the load's friction acts
+along B_2, no torque does). The observer is unchanged: its error dynamics (eq. 13,
+e' = M e - B phi) do not contain u, so the certificate of
+:func:`frictobs.synthesis.multi.synthesize_multi` holds as it is; the state feedback N acts
+through the actuated columns only (:func:`frictobs.synthesis.multi_feedback.place_multi`).
+At least one element must be actuated.
+
 A :class:`MultiPlant` is validated when built: shapes, finite entries, (A, B) controllable,
 (C, A) observable and E_i B_i > 0 for every element (the paper's p = 1 sign condition, per
 element). With ``frictions`` (one :class:`~frictobs.model.friction.FrictionModel` per element,
@@ -16,8 +25,9 @@ each with sector constant >= its lambda_i) it can be simulated
 Plant files (:func:`load_multi_plant`, :meth:`MultiPlant.from_dict`): the p = 1 layout with B
 n x p, E p x n and one ``[[friction]]`` table per element (an array of tables, each a p = 1
 ``[friction]`` table, optionally with its ``lambda``; without it lambda_i is the model's closed
-form, eq. 5). A p = 1 file (one ``[friction]`` table, B n x 1) gives
-:meth:`MultiPlant.from_plant` of its :class:`~frictobs.model.plant.Plant`.
+form, eq. 5; ``actuated = false`` marks an element without an input). A p = 1 file (one
+``[friction]`` table, B n x 1) gives :meth:`MultiPlant.from_plant` of its
+:class:`~frictobs.model.plant.Plant`.
 """
 
 from __future__ import annotations
@@ -29,10 +39,11 @@ from typing import Any, Literal
 import numpy as np
 
 from frictobs._validate import as_finite, as_matrix, as_positive, as_vector, check_magnitude
-from frictobs.checks.linsys import is_controllable, is_observable
+from frictobs.checks.linsys import is_controllable
 from frictobs.errors import FrictobsError, InputError, PlantFileError, ShapeError, StructureError
 from frictobs.model.friction import FrictionModel
-from frictobs.model.plant import is_multi_table
+from frictobs.model.plant import check_observable, check_outputs, is_multi_table
+from frictobs.model.units import Units, as_units_name, units_of
 
 __all__ = ["MultiPlant", "is_multi_table", "load_multi_plant", "two_mass_drive"]
 
@@ -59,6 +70,15 @@ class MultiPlant:
     frictions : tuple of p FrictionModel, optional
         The friction elements F_i (needed for simulation, not for synthesis); each model's sector
         constant (eq. 5) must be >= its lambda_i, so that the certificate for the lambdas covers it.
+    units : str or tuple of p str
+        The system of units of each element (:mod:`frictobs.model.units`): ``"rotary"`` (default:
+        v_i [rad/s], F_i [N m], lambda_i [N m s/rad]) or ``"linear"`` (v_i [m/s], F_i [N],
+        lambda_i [N s/m]); one name for all elements or one per element (a robot with a linear
+        axis and a rotary one). It names the printed quantities; the maths is the same. Kept as a
+        tuple of p names. The bracketed units of this class are the rotary ones.
+    actuated : bool or tuple of p bool
+        Which elements have an input (module docstring): True (default) for all, or one boolean
+        per element; at least one True. Kept as a tuple of p booleans.
     """
 
     A: np.ndarray
@@ -68,6 +88,8 @@ class MultiPlant:
     lambdas: np.ndarray
     name: str = "multi-friction plant"
     frictions: tuple[FrictionModel, ...] | None = None
+    units: str | tuple[str, ...] = "rotary"
+    actuated: bool | tuple[bool, ...] = True
 
     def __post_init__(self) -> None:
         A = as_matrix("A", self.A, (None, None))
@@ -85,18 +107,17 @@ class MultiPlant:
             check_magnitude(key, value, action="design with", remedy="change the units")
             value.setflags(write=False)
             object.__setattr__(self, key, value)
+        object.__setattr__(self, "units", _element_units(self.units, p, self.name))
+        object.__setattr__(self, "actuated", _element_actuated(self.actuated, p, self.name))
         if self.frictions is not None:
-            object.__setattr__(self, "frictions", _check_frictions(self.frictions, lam, self.name))
+            checked = _check_frictions(self.frictions, lam, self.name, self.units)
+            object.__setattr__(self, "frictions", checked)
         if np.linalg.matrix_rank(B) < p:
             raise StructureError(
                 f"the columns of B of {self.name!r} are linearly dependent (B = {B.tolist()}); "
                 "two friction elements acting in the same direction are one element: merge them"
             )
-        if np.linalg.matrix_rank(C) < C.shape[0]:
-            raise StructureError(
-                f"the rows of C of {self.name!r} are linearly dependent (C = {C.tolist()}); "
-                "remove the redundant outputs"
-            )
+        check_outputs(C, self.name)
         eb = np.einsum("ij,ji->i", E, B)
         bad = [i for i in range(p) if not eb[i] > 0]
         if bad:
@@ -110,11 +131,7 @@ class MultiPlant:
                 f"(A, B) of {self.name!r} is not controllable; the class needs a controllable pair. "
                 "Check A and B."
             )
-        if not is_observable(C, A):
-            raise StructureError(
-                f"(C, A) of {self.name!r} is not observable from y = C x with C = {C.tolist()}; "
-                "measure another state or check C and A."
-            )
+        check_observable(C, A, self.name)
 
     @property
     def n(self) -> int:
@@ -132,6 +149,21 @@ class MultiPlant:
         return self.B.shape[1]
 
     @property
+    def actuated_indices(self) -> tuple[int, ...]:
+        """The (0-based) indices of the elements with an input."""
+        return tuple(i for i, a in enumerate(self.actuated) if a)
+
+    @property
+    def unactuated_indices(self) -> tuple[int, ...]:
+        """The (0-based) indices of the elements without an input (empty: all actuated)."""
+        return tuple(i for i, a in enumerate(self.actuated) if not a)
+
+    @property
+    def fully_actuated(self) -> bool:
+        """Whether every element has an input (the paper's matched structure)."""
+        return all(self.actuated)
+
+    @property
     def Lambda(self) -> np.ndarray:
         """diag(lambda_1, ..., lambda_p) [N m s/rad]."""
         return np.diag(self.lambdas)
@@ -142,6 +174,11 @@ class MultiPlant:
         return self.A - self.B @ self.Lambda @ self.E
 
     @property
+    def element_units(self) -> tuple[Units, ...]:
+        """The :class:`~frictobs.model.units.Units` of each element (its velocity, force, lambda)."""
+        return tuple(units_of(u) for u in self.units)
+
+    @property
     def has_frictions(self) -> bool:
         """Whether the friction models are known (simulation needs them)."""
         return self.frictions is not None
@@ -150,7 +187,7 @@ class MultiPlant:
     def from_plant(cls, plant: Any, lam: float | None = None) -> MultiPlant:
         """The p = 1 plant of a :class:`~frictobs.model.plant.Plant` with sector constant ``lam``
         (default: its friction model's, eq. 5); its friction model is kept when it has one whose
-        sector constant is >= ``lam``."""
+        sector constant is >= ``lam``, and so are its units."""
         from frictobs.model.plant import as_plant
 
         plant = as_plant("plant", plant)
@@ -158,7 +195,7 @@ class MultiPlant:
         fr = plant.friction
         keep = fr is not None and fr.sector_constant() >= float(value)
         return cls(A=plant.A, B=plant.B, C=plant.C, E=plant.E, lambdas=[value], name=plant.name,
-                   frictions=(fr,) if keep else None)  # fmt: skip
+                   frictions=(fr,) if keep else None, units=plant.units)  # fmt: skip
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "plant description") -> MultiPlant:
@@ -169,8 +206,11 @@ class MultiPlant:
         optional ``lambda`` [N m s/rad]), or ``frictions`` (:meth:`to_dict`'s list, or null) with
         ``lambdas`` (p numbers; optional next to friction tables that give none). A p = 1 table
         (``[friction]`` one table, B n x 1) is read as a :class:`~frictobs.model.plant.Plant` and
-        converted by :meth:`from_plant` (its torque limit, load and units are not part of a
-        MultiPlant and are dropped).
+        converted by :meth:`from_plant` (its units are kept; its torque limit and load are not
+        part of a MultiPlant and are dropped). ``units``: one name for the plant (top level), or
+        per element in its friction table (the top-level name is then the default of the
+        elements that give none), or :meth:`to_dict`'s list. ``actuated``: a boolean per element
+        in its friction table (default true), or :meth:`to_dict`'s list of p booleans.
 
         Raises
         ------
@@ -188,8 +228,9 @@ class MultiPlant:
         return _from_table(data, source)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain-JSON description (A, B, C, E, lambdas, name)."""
-        return {
+        """Plain-JSON description (A, B, C, E, lambdas, name, frictions; ``units``, one name per
+        element, only when an element is not rotary, as a p = 1 plant writes its units)."""
+        out = {
             "name": self.name,
             "A": self.A.tolist(),
             "B": self.B.tolist(),
@@ -198,11 +239,16 @@ class MultiPlant:
             "lambdas": self.lambdas.tolist(),
             "frictions": None if self.frictions is None else [f.to_dict() for f in self.frictions],
         }
+        if any(u != "rotary" for u in self.units):
+            out["units"] = list(self.units)
+        if not self.fully_actuated:
+            out["actuated"] = list(self.actuated)
+        return out
 
 
 #: The keys of a p-element plant file's top level, and those only a p = 1 file has.
-_MULTI_KEYS = frozenset({"A", "B", "C", "E", "name", "friction", "frictions", "lambdas"})
-_SINGLE_ONLY_KEYS = frozenset({"max_torque", "load_torque", "load_state", "units"})
+_MULTI_KEYS = frozenset({"A", "B", "C", "E", "name", "friction", "frictions", "lambdas", "units", "actuated"})
+_SINGLE_ONLY_KEYS = frozenset({"max_torque", "load_torque", "load_state"})
 
 
 def _file_number(value: Any, where: str) -> float:
@@ -215,8 +261,11 @@ def _file_number(value: Any, where: str) -> float:
         raise PlantFileError(str(exc)) from None
 
 
-def _element_tables(data: dict[str, Any], source: str, p: int) -> tuple[list | None, list | None]:
-    """(the p friction models or None, the p lambdas given in the file or None)."""
+def _element_tables(
+    data: dict[str, Any], source: str, p: int
+) -> tuple[list | None, list | None, list[str] | None, list[bool] | None]:
+    """(the p friction models or None, the p lambdas given in the file or None, the p units names
+    given in the tables or None, the p ``actuated`` flags given in the tables or None)."""
     if "friction" in data and "frictions" in data:
         raise PlantFileError(f"{source}: give the friction tables as 'friction' or 'frictions', not both")
     key = "friction" if "friction" in data else "frictions"
@@ -234,7 +283,7 @@ def _element_tables(data: dict[str, Any], source: str, p: int) -> tuple[list | N
                 f"{source}: no friction elements: give one [[friction]] table per column of B ({p}), "
                 "or 'lambdas' (then the plant can be designed for, not simulated)"
             )
-        return None, given
+        return None, given, None, None
     if isinstance(tables, dict):
         raise PlantFileError(
             f"{source}: '{key}' is one table, but B has {p} columns (friction elements): write one "
@@ -247,7 +296,7 @@ def _element_tables(data: dict[str, Any], source: str, p: int) -> tuple[list | N
             f"{source}: B has {p} columns (friction elements) but the file has {len(tables)} "
             f"[[{key}]] table(s); give one per column of B, in the order of B's columns"
         )
-    models, own = [], []
+    models, own, units, act = [], [], [], []
     for i, table in enumerate(tables):
         where = f"{source}: {key}[{i}] (element {i + 1})"
         if not isinstance(table, dict):
@@ -255,6 +304,15 @@ def _element_tables(data: dict[str, Any], source: str, p: int) -> tuple[list | N
         table = dict(table)
         lam = table.pop("lambda", None)
         own.append(None if lam is None else _file_number(lam, f"{where}: lambda"))
+        unit = table.pop("units", None)
+        units.append(None if unit is None else _file_units(unit, f"{where}: units"))
+        flag = table.pop("actuated", None)
+        if flag is not None and not isinstance(flag, bool):
+            raise PlantFileError(
+                f"{where}: actuated must be true or false (whether the element has an input), "
+                f"received {flag!r}"
+            )
+        act.append(flag)
         try:
             models.append(FrictionModel.from_dict(table))
         except FrictobsError as exc:
@@ -265,7 +323,53 @@ def _element_tables(data: dict[str, Any], source: str, p: int) -> tuple[list | N
                 f"{source}: lambda is given both in 'lambdas' and in a friction table; give it in one place"
             )
         given = [m.sector_constant() if v is None else v for m, v in zip(models, own, strict=True)]
-    return models, given
+    flags = [True if a is None else a for a in act] if any(a is not None for a in act) else None
+    return models, given, units if any(u is not None for u in units) else None, flags
+
+
+def _file_units(value: Any, where: str) -> str:
+    """A plant file's units name, else PlantFileError naming ``where``."""
+    try:
+        return as_units_name(value, what=where)
+    except InputError as exc:
+        raise PlantFileError(str(exc)) from None
+
+
+def _plant_units(data: dict[str, Any], source: str, p: int, own: list[str] | None) -> Any:
+    """The units of the plant: the top-level ``units`` (a name, or :meth:`MultiPlant.to_dict`'s
+    list of p names) as the default, each element's own where its table gives one."""
+    top = data.get("units", "rotary")
+    if isinstance(top, list):
+        if own is not None:
+            raise PlantFileError(
+                f"{source}: units is given both as a list and in a friction table; give it in one place"
+            )
+        if len(top) != p:
+            raise PlantFileError(
+                f"{source}: units must be one name or a list of {p} names (one per column of B), "
+                f"received {top!r}"
+            )
+        return tuple(_file_units(u, f"{source}: units[{i}]") for i, u in enumerate(top))
+    top = _file_units(top, f"{source}: units")
+    return top if own is None else tuple(top if u is None else u for u in own)
+
+
+def _plant_actuated(data: dict[str, Any], source: str, p: int, own: list[bool] | None) -> Any:
+    """The ``actuated`` flags: :meth:`MultiPlant.to_dict`'s top-level list of p booleans, or each
+    element's own in its friction table (default true)."""
+    top = data.get("actuated")
+    if top is None:
+        return True if own is None else tuple(own)
+    if own is not None:
+        raise PlantFileError(
+            f"{source}: actuated is given both as a list and in a friction table; give it in one place"
+        )
+    if not isinstance(top, list) or len(top) != p or not all(isinstance(a, bool) for a in top):
+        raise PlantFileError(
+            f"{source}: actuated must be a list of {p} booleans (one per column of B), received {top!r}; "
+            "or give `actuated = false` in the friction table of an element without an input"
+        )
+    return tuple(top)
 
 
 def _from_table(data: dict[str, Any], source: str) -> MultiPlant:
@@ -287,11 +391,14 @@ def _from_table(data: dict[str, Any], source: str) -> MultiPlant:
         raise PlantFileError(f"{source}: name must be a string, received {name!r}")
     try:
         p = as_matrix("B", data["B"], (None, None)).shape[1]
-        models, lambdas = _element_tables(data, source, p)
+        models, lambdas, own_units, own_act = _element_tables(data, source, p)
+        units = _plant_units(data, source, p, own_units)
+        actuated = _plant_actuated(data, source, p, own_act)
         if lambdas is None:
             lambdas = [m.sector_constant() for m in models]
         return MultiPlant(A=data["A"], B=data["B"], C=data["C"], E=data["E"], lambdas=lambdas, name=name,
-                          frictions=None if models is None else tuple(models))  # fmt: skip
+                          frictions=None if models is None else tuple(models), units=units,
+                          actuated=actuated)  # fmt: skip
     except PlantFileError:
         raise
     except FrictobsError as exc:
@@ -314,7 +421,45 @@ def load_multi_plant(path: str | Path) -> MultiPlant:
     return MultiPlant.from_dict(read_plant_table(path), source=str(path))
 
 
-def _check_frictions(frictions: Any, lambdas: np.ndarray, name: str) -> tuple[FrictionModel, ...]:
+def _element_units(units: Any, p: int, name: str) -> tuple[str, ...]:
+    """``units`` (one name, or p names) as a tuple of p names, else an InputError."""
+    if isinstance(units, str):
+        return (as_units_name(units, what=f"units of {name!r}"),) * p
+    if not isinstance(units, (tuple, list)) or len(units) != p:
+        raise InputError(
+            f"units of {name!r} must be 'rotary' or 'linear', or one of them per element ({p}), "
+            f"received {units!r}"
+        )
+    return tuple(as_units_name(u, what=f"units of element {i + 1} of {name!r}") for i, u in enumerate(units))
+
+
+def _element_actuated(actuated: Any, p: int, name: str) -> tuple[bool, ...]:
+    """``actuated`` (one boolean, or p booleans) as a tuple of p booleans with at least one True,
+    else an InputError."""
+    if isinstance(actuated, (bool, np.bool_)):
+        flags = (bool(actuated),) * p
+    elif (
+        isinstance(actuated, (tuple, list, np.ndarray))
+        and len(actuated) == p
+        and all(isinstance(a, (bool, np.bool_)) for a in actuated)
+    ):
+        flags = tuple(bool(a) for a in actuated)
+    else:
+        raise InputError(
+            f"actuated of {name!r} must be True/False or one boolean per element ({p}), "
+            f"received {repr(actuated)[:80]}"
+        )
+    if not any(flags):
+        raise StructureError(
+            f"actuated of {name!r} marks no element as actuated (received {list(flags)}): the plant "
+            "has no input; mark at least one element with an actuator as actuated"
+        )
+    return flags
+
+
+def _check_frictions(
+    frictions: Any, lambdas: np.ndarray, name: str, units: tuple[str, ...]
+) -> tuple[FrictionModel, ...]:
     """``frictions`` as a tuple of p FrictionModel, each with sector constant >= its lambda_i."""
     p = len(lambdas)
     if isinstance(frictions, FrictionModel) or not isinstance(frictions, (tuple, list)):
@@ -335,8 +480,8 @@ def _check_frictions(frictions: Any, lambdas: np.ndarray, name: str) -> tuple[Fr
         if not lam >= lambdas[i]:
             raise StructureError(
                 f"the friction model of element {i + 1} of {name!r} has sector constant {lam:.6g} "
-                f"N m s/rad, below its lambda_{i + 1} = {lambdas[i]:.6g}: a design for that lambda does "
-                f"not cover this friction; set lambda_{i + 1} <= {lam:.6g}"
+                f"{units_of(units[i]).viscous}, below its lambda_{i + 1} = {lambdas[i]:.6g}: a design for "
+                f"that lambda does not cover this friction; set lambda_{i + 1} <= {lam:.6g}"
             )
     return tuple(frictions)
 
@@ -364,6 +509,7 @@ def two_mass_drive(
     motor_friction: FrictionModel = MOTOR_FRICTION,
     load_friction: FrictionModel = LOAD_FRICTION,
     encoders: Literal["both", "motor"] = "both",
+    actuated: Literal["both", "motor"] = "both",
 ) -> MultiPlant:
     """A motor and a load coupled by a compliant shaft, friction on both, encoders on both.
 
@@ -377,9 +523,11 @@ def two_mass_drive(
     motor's encoder only the plant has a fixed zero at s = 0 (the load angle with both velocities
     zero, held by the two friction torques: [[-A, B], [C, 0], [E, 0]] loses rank), so no gains
     certify any decay rate (:func:`frictobs.checks.multi.fixed_zeros`); the load's position
-    must be measured too. In a drive with one motor u2 = 0: the input
-    enters the observer's error dynamics not at all, so the observer design depends on B only
-    through the frictions.
+    must be measured too. ``actuated="both"`` (default) puts a torque u2 on the load as well: a
+    drive with a torque on both sides, not the usual machine. ``actuated="motor"`` is the usual
+    drive with one motor: u2 = 0 exactly (the load element is not actuated, its friction is not
+    compensated). The input enters the observer's error dynamics (eq. 13) not at all, so the
+    observer design is the same for both.
 
     Defaults: Jm = 0.01 kg m^2, Jl = 0.05 kg m^2, ks = 20 N m/rad, ds = 0.02 N m s/rad
     (free-free resonance sqrt(ks (1/Jm + 1/Jl)) = 49 rad/s), viscous bm = 0.005 and
@@ -400,9 +548,17 @@ def two_mass_drive(
         ``frictions`` for simulation).
     encoders : {"both", "motor"}
         Which angles are measured.
+    actuated : {"both", "motor"}
+        Which masses have a torque input: both (a torque on the load as well), or the motor only
+        (one motor: the load element ``actuated = False``).
     """
     if encoders not in ("both", "motor"):
         raise InputError(f"encoders must be 'both' or 'motor', received {encoders!r}")
+    if actuated not in ("both", "motor"):
+        raise InputError(
+            f"actuated must be 'both' (a torque on motor and load) or 'motor' (one motor), "
+            f"received {actuated!r}"
+        )
     Jm = as_positive("motor_inertia", motor_inertia)
     Jl = as_positive("load_inertia", load_inertia)
     ks = as_positive("stiffness", stiffness)
@@ -422,5 +578,7 @@ def two_mass_drive(
     lambdas = [motor_friction.sector_constant(), load_friction.sector_constant()]
     C = [[1.0, 0.0, 0.0, 0.0]] + ([[0.0, 0.0, 1.0, 0.0]] if encoders == "both" else [])
     name = "two-mass drive" + (" (motor encoder only)" if encoders == "motor" else "")
+    name += " (one motor)" if actuated == "motor" else ""
     return MultiPlant(A=A, B=B, C=C, E=E, lambdas=lambdas, name=name,
-                      frictions=(motor_friction, load_friction))  # fmt: skip
+                      frictions=(motor_friction, load_friction),
+                      actuated=(True, actuated == "both"))  # fmt: skip

@@ -29,6 +29,8 @@ __all__ = [
     "ARM_INERTIA",
     "Plant",
     "as_plant",
+    "check_observable",
+    "check_outputs",
     "is_controllable",
     "is_multi_table",
     "is_observable",
@@ -130,11 +132,7 @@ class Plant:
             raise StructureError(f"B of {self.name!r} is zero: the input acts on no state")
         if not np.any(E):
             raise StructureError(f"E of {self.name!r} is zero: the friction depends on no state")
-        if np.linalg.matrix_rank(C) < C.shape[0]:
-            raise StructureError(
-                f"the rows of C of {self.name!r} are linearly dependent (C = {C.tolist()}); "
-                "remove the redundant outputs"
-            )
+        check_outputs(C, self.name)
         if not isinstance(self.load_state, bool):
             raise InputError(
                 f"load_state of {self.name!r} must be true or false, received {self.load_state!r}"
@@ -152,11 +150,7 @@ class Plant:
                 "observable or C0 (sI - A0)^-1 B0 has a zero at s = 0 ([[A0, B0], [C0, 0]] is rank "
                 "deficient), so a constant load cannot be told from the outputs; measure another state"
             )
-        if not is_observable(C, A):
-            raise StructureError(
-                f"(C, A) of {self.name!r} is not observable from y = C x with C = {C.tolist()}; "
-                "measure another state or check C and A."
-            )
+        check_observable(C, A, self.name)
 
     @property
     def n(self) -> int:
@@ -230,7 +224,8 @@ class Plant:
             raise PlantFileError(
                 f"{source} describes a plant with several friction elements ([[friction]] tables, B with "
                 "several columns, or lambdas); a Plant has one: read it with "
-                "frictobs.model.multi.load_multi_plant (of the commands, synthesize and verify take it)"
+                "frictobs.model.multi.load_multi_plant (of the commands, synthesize, verify, "
+                "tradeoff, simulate and sweep take it)"
             )
         unknown = set(data) - _PLANT_KEYS
         if unknown:
@@ -419,3 +414,21 @@ def _to_toml(data: dict[str, Any], prefix: str = "") -> str:
             if nested:
                 lines.append(_to_toml(nested, prefix=f"{name}.").lstrip("\n"))
     return "\n".join(lines).strip("\n") + "\n"
+
+
+def check_outputs(C: np.ndarray, name: str) -> None:
+    """A :class:`StructureError` unless the rows of C are linearly independent."""
+    if np.linalg.matrix_rank(C) < C.shape[0]:
+        raise StructureError(
+            f"the rows of C of {name!r} are linearly dependent (C = {C.tolist()}); "
+            "remove the redundant outputs"
+        )
+
+
+def check_observable(C: np.ndarray, A: np.ndarray, name: str) -> None:
+    """A :class:`StructureError` unless (C, A) is observable (the observer's condition)."""
+    if not is_observable(C, A):
+        raise StructureError(
+            f"(C, A) of {name!r} is not observable from y = C x with C = {C.tolist()}; "
+            "measure another state or check C and A."
+        )

@@ -112,8 +112,12 @@ def run_chunk(
 
     ``threads`` limits numba's threads (1 in a worker that runs chunks side by side);
     ``cancel``, when set, stops the chunk within one kernel chunk (:class:`CancelledError`).
+    A task of another kind (:class:`frictobs.sweep.multi.MultiSweepTask`) runs its own chunk.
     """
     from frictobs.simulation import simulate_batch
+
+    if not isinstance(task, SweepTask):
+        return task.run_chunk(start, stop, cancel=cancel)
 
     values, plants, frictions, comps = task.members(start, stop)
 

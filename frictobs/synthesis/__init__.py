@@ -9,5 +9,7 @@
 * :mod:`~frictobs.synthesis.diagnosis`: why a request is infeasible, what to change.
 * :mod:`~frictobs.synthesis.feedback`: the state-feedback gain N (Theorem 2).
 * :mod:`~frictobs.synthesis.multi`: synthesis and verification for p friction elements (diagonal multiplier).
+* :mod:`~frictobs.synthesis.saturation`, :mod:`~frictobs.synthesis.saturation_multi`: N for a torque
+  limit (invariant-ellipsoid LMIs), for one and for p friction elements.
 * :mod:`~frictobs.synthesis.design`: the :class:`Design` result, its re-check and its JSON file.
 """

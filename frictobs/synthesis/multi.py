@@ -32,6 +32,17 @@ eigenvalues lie left of -beta and inside |s| < R) and -Re z for a fixed zero z o
 solve); the search's own upper end is where the solver found no certified point, which proves
 nothing. With ``decay_fraction`` < 1 the design is the best-conditioned certificate at that
 fraction of the rate (:func:`conditioning_problem`, minimal cond P as for p = 1).
+
+**p = 1.** With one friction element the LMI above is the paper's (theta the free scale of
+eq. 18b), and by default (``formulation="auto"``) a p = 1 plant takes the p = 1 design path
+itself, :func:`frictobs.synthesis.observer.synthesize` (its search, proven bounds and
+conditioning) and :func:`frictobs.checks.verification.verify` (the exact rate of given gains and a
+certificate at 0.9 of it): the MultiDesign then holds that design's L, K = k, P and beta bit for
+bit, Theta = [1] (the p = 1 certificate is normalised by B'P = H), and is re-checked by
+:func:`~frictobs.checks.multi.check_multi` like every MultiDesign (should it not confirm the p = 1
+certificate, having no exact-arithmetic fallback, the p-element LMI is searched instead).
+``formulation="multi"`` poses the p-element LMI for p = 1 as well (its agreement with the paper's
+LMI is tested).
 """
 
 from __future__ import annotations
@@ -59,12 +70,16 @@ __all__ = [
     "margin_problem",
     "repair_equality",
     "scaling",
+    "single_plant",
     "synthesize_multi",
     "verify_multi",
     "verify_problem",
 ]
 
 Multiplier = Literal["diagonal", "scalar"]
+Formulation = Literal["auto", "multi"]
+#: The p = 1 certificate's multiplier: the paper's P is normalised by B'P = H (eq. 18b), theta = 1.
+SINGLE_THETA = 1.0
 #: The limits are imposed this much tighter than asked, so that they hold after recovery.
 LIMIT_MARGIN = 1e-5
 #: A solver point counts only with a margin s above this (internal units, tr P + sum theta = 1).
@@ -380,7 +395,8 @@ class MultiDesign:
         The search's upper end [1/s]: the smallest rate at which it found no certified point
         (the solver's answer, not a proof; inf if none).
     solves : int
-        SDP solves of the search.
+        SDP solves of the search (0 for the p = 1 verification, :func:`verify_multi`: it decides
+        in the frequency domain, and the solves of its certificate are not counted).
     seconds : float
         Wall-clock seconds of the search.
     """
@@ -449,7 +465,7 @@ class MultiDesign:
 
 
 # -- the search --------------------------------------------------------------------------------
-def _check_common(plant: Any, multiplier: Any, rtol: Any) -> float:
+def _check_common(plant: Any, multiplier: Any, rtol: Any, formulation: Any = "auto") -> float:
     """The checks every entry point makes; returns rtol as a float."""
     if not isinstance(plant, MultiPlant):
         raise InputError(
@@ -458,6 +474,11 @@ def _check_common(plant: Any, multiplier: Any, rtol: Any) -> float:
         )
     if multiplier not in ("diagonal", "scalar"):
         raise InputError(f"multiplier must be 'diagonal' or 'scalar', received {multiplier!r}")
+    if formulation not in ("auto", "multi"):
+        raise InputError(
+            f"formulation must be 'auto' (p = 1 plants take the p = 1 design path) or 'multi' (the "
+            f"p-element LMI for every p), received {formulation!r}"
+        )
     tol = as_finite("rtol", rtol)
     if not 1e-9 <= tol < 0.5:
         raise InputError(f"rtol must be a number in [1e-9, 0.5), received {rtol!r}")
@@ -506,6 +527,7 @@ def synthesize_multi(
     rtol: float = 1e-3,
     decay_fraction: float = 1.0,
     solver: str = "CLARABEL",
+    formulation: Formulation = "auto",
 ) -> MultiDesign:
     """Gains L, K with maximal certified decay rate for p friction elements (module docs).
 
@@ -530,6 +552,13 @@ def synthesize_multi(
         too thin for the solver).
     solver : str
         cvxpy SDP solver ("CLARABEL").
+    formulation : {"auto", "multi"}
+        "auto" (default): a p = 1 plant takes the p = 1 design path
+        (:func:`frictobs.synthesis.observer.synthesize` with the same limits, ``decay_fraction``,
+        ``rtol`` and ``solver``; module docs), p > 1 the p-element LMI; "multi": the p-element
+        LMI for every p. ``multiplier`` is immaterial for p = 1 (one theta). When the p-element
+        re-check cannot confirm the p = 1 certificate (it has no exact-arithmetic fallback; the
+        p = 1 re-check has), the p-element LMI is searched instead.
 
     Returns
     -------
@@ -548,7 +577,7 @@ def synthesize_multi(
         Bad plant, limits or options.
     """
     start = time.perf_counter()
-    rtol = _check_common(plant, multiplier, rtol)
+    rtol = _check_common(plant, multiplier, rtol, formulation)
     fraction = as_finite("decay_fraction", decay_fraction)
     if not 0 < fraction <= 1:
         raise InputError(f"decay_fraction must be a number in (0, 1], received {decay_fraction!r}")
@@ -557,6 +586,10 @@ def synthesize_multi(
         raise InputError(
             "give max_pole_radius or max_k (or both): without limits the decay rate is unbounded"
         )
+    if plant.p == 1 and formulation == "auto":
+        single = _single_synthesis(plant, R, Kmax, multiplier, rtol, fraction, solver)
+        if single is not None:
+            return single
     zeros = fixed_zeros(plant)
     zero_bound = math.inf if zeros.size == 0 else float(-np.max(zeros.real))
     if not zero_bound > 0:
@@ -643,6 +676,7 @@ def verify_multi(
     multiplier: Multiplier = "diagonal",
     rtol: float = 1e-3,
     solver: str = "CLARABEL",
+    formulation: Formulation = "auto",
 ) -> MultiDesign:
     """The best decay rate of given gains that a (P, Theta) certifies, and that certificate.
 
@@ -665,6 +699,12 @@ def verify_multi(
         Relative tolerance of the bisection.
     solver : str
         cvxpy SDP solver.
+    formulation : {"auto", "multi"}
+        "auto" (default): for p = 1 the p = 1 verification
+        (:func:`frictobs.checks.verification.verify`: Theorem 1 decided exactly, the supremal rate
+        beta_sup of T(s - beta) SPR, the proven upper bound, and its certificate P at 0.9 beta_sup,
+        the design's beta); when its SDP finds no certificate that passes the re-check, the
+        p-element LMI is searched instead. "multi": the p-element LMI for every p.
 
     Returns
     -------
@@ -679,9 +719,13 @@ def verify_multi(
         Bad plant, gains or options.
     """
     start = time.perf_counter()
-    rtol = _check_common(plant, multiplier, rtol)
+    rtol = _check_common(plant, multiplier, rtol, formulation)
     L = as_matrix("L", L, (plant.n, plant.m))
     K = as_matrix("K", K, (plant.p, plant.m))
+    if plant.p == 1 and formulation == "auto":
+        single = _single_verification(plant, L, K, multiplier)
+        if single is not None:
+            return single
     M, H = error_matrices(plant, L, K)
     abscissa = float(np.max(np.linalg.eigvals(M).real))
     if not abscissa < 0:
@@ -727,3 +771,76 @@ def verify_multi(
     if not report.passed:
         raise CertificateError("the verified certificate failed its re-check: " + "; ".join(report.failures))
     return design
+
+
+# -- p = 1: the p = 1 design path ------------------------------------------------------------------
+def single_plant(plant: MultiPlant) -> tuple[Any, float | None]:
+    """(the p = 1 :class:`~frictobs.model.plant.Plant` of a one-element MultiPlant, the lambda to
+    give the p = 1 path): its friction model kept, lambda None when it is the model's closed form
+    (eq. 5, so that the p = 1 design says where lambda came from as the p = 1 command does)."""
+    from frictobs.model.plant import Plant
+
+    if plant.p != 1:
+        raise InputError(
+            f"single_plant takes a plant with one friction element, {plant.name!r} has {plant.p}"
+        )
+    friction = None if plant.frictions is None else plant.frictions[0]
+    lam = float(plant.lambdas[0])
+    own = friction is not None and float(friction.sector_constant()) == lam
+    one = Plant(A=plant.A, B=plant.B, C=plant.C, E=plant.E, friction=friction, name=plant.name,
+                units=plant.units[0])  # fmt: skip
+    return one, None if own else lam
+
+
+def _single_synthesis(
+    plant: MultiPlant, R: float | None, Kmax: float | None, multiplier: Multiplier, rtol: float,
+    fraction: float, solver: str,
+) -> MultiDesign | None:  # fmt: skip
+    """The p = 1 design of :func:`frictobs.synthesis.observer.synthesize` as a MultiDesign: its
+    L, K = k, P and beta bit for bit, Theta = [1] (module docs), re-checked by check_multi; None
+    when check_multi cannot confirm it (it has no exact-arithmetic fallback, the p = 1 re-check
+    has: the caller searches the p-element LMI then)."""
+    from frictobs.synthesis.observer import synthesize
+
+    one, lam = single_plant(plant)
+    d = synthesize(one, lam=lam, max_pole_radius=R, max_k=Kmax, decay_fraction=fraction, rtol=rtol,
+                   solver=solver)  # fmt: skip
+    bound = d.upper_bound
+    design = MultiDesign(
+        plant=plant, L=d.gains.L, K=d.gains.k[None, :], P=d.certificate.P, theta=[SINGLE_THETA],
+        beta=d.beta, multiplier=multiplier, max_pole_radius=R, max_k=Kmax,
+        upper_bound=None if bound is None else bound.value,
+        upper_bound_source="not known" if bound is None else f"{bound.source} (the p = 1 design path)",
+        search_hi=float(d.stats.bracket[1]), solves=d.stats.solves, seconds=d.stats.total_seconds,
+    )  # fmt: skip
+    return design if design.recheck().passed else None
+
+
+def _single_verification(
+    plant: MultiPlant, L: np.ndarray, K: np.ndarray, multiplier: Multiplier
+) -> MultiDesign | None:
+    """The p = 1 verification (:func:`frictobs.checks.verification.verify`) as a MultiDesign:
+    beta and P of its certificate bit for bit, Theta = [1], the exact beta_sup as the proven
+    bound; None when it has no certificate that passes both re-checks (the caller searches the
+    p-element LMI then). InfeasibleError when Theorem 1 fails for the gains (decided exactly)."""
+    from frictobs.checks.verification import verify
+
+    start = time.perf_counter()
+    one, lam = single_plant(plant)
+    v = verify(one, k=K[0], L=L, lam=lam)
+    if not v.theorem1:
+        raise InfeasibleError(
+            "these gains do not satisfy Theorem 1 (decided exactly, p = 1): "
+            + "; ".join(v.reasons)
+            + "; choose other gains"
+        )
+    if v.certificate is None or v.certificate_report is None or not v.certificate_report.passed:
+        return None
+    design = MultiDesign(
+        plant=plant, L=L, K=K, P=v.certificate.P, theta=[SINGLE_THETA], beta=v.certificate.beta,
+        multiplier=multiplier, max_pole_radius=None, max_k=None, upper_bound=v.beta_sup,
+        upper_bound_source="p = 1 verification: the supremal beta with T(s - beta) SPR (frequency "
+        "domain, exact decision)",
+        search_hi=v.beta_sup, solves=0, seconds=time.perf_counter() - start,
+    )  # fmt: skip
+    return design if design.recheck().passed else None

@@ -7,6 +7,14 @@ multi-input pole placement: ``scipy.signal.place_poles`` (the robust method of T
 which for p > 1 also uses the freedom left after the poles to make the closed-loop eigenvectors
 well conditioned), sign convention u = N x (N = -K of ``place_poles``); the achieved poles are
 compared with the requested ones and an inaccurate placement is refused.
+
+**Elements without an actuator** (``plant.actuated``): N is placed for the pair (A, B_act), B_act
+the actuated columns of B, and its rows of the unactuated elements are exactly zero (u_i = 0).
+A pair (A, B_act) that is not controllable is refused with the reason. Theorem 2 (A + B N
+Hurwitz) is then necessary but not the whole story: the unactuated frictions are not
+compensated, and the loop's own certificate for them is
+:func:`frictobs.synthesis.closed_loop_multi.closed_loop_certificate` (``certify=True`` attaches
+it as :attr:`MultiFeedback.closed_loop`).
 """
 
 from __future__ import annotations
@@ -17,8 +25,9 @@ from typing import Any
 import numpy as np
 
 from frictobs._validate import as_positive
+from frictobs.checks.linsys import is_controllable
 from frictobs.checks.multi import theorem2_multi
-from frictobs.errors import InfeasibleError, InputError
+from frictobs.errors import InfeasibleError, InputError, StructureError
 from frictobs.model.multi import MultiPlant
 from frictobs.synthesis.feedback import PLACEMENT_RTOL, _check_poles, _placement_error
 
@@ -39,18 +48,25 @@ class MultiFeedback:
         eig(A + B N) as computed [rad/s].
     placement_error : float
         Largest relative distance between achieved and requested poles [-].
+    closed_loop : ClosedLoopCertificate or None
+        For a plant with unactuated elements placed with ``certify=True``: the closed-loop
+        certificate for their frictions (:mod:`frictobs.synthesis.closed_loop_multi`).
     """
 
     N: np.ndarray
     poles: np.ndarray
     achieved: np.ndarray
     placement_error: float
+    closed_loop: Any = None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON description (complex poles as [re, im] pairs)."""
         pair = lambda z: [[float(np.real(x)), float(np.imag(x))] for x in z]  # noqa: E731
-        return {"N": self.N.tolist(), "poles": pair(self.poles), "achieved": pair(self.achieved),
-                "placement_error": self.placement_error}  # fmt: skip
+        out = {"N": self.N.tolist(), "poles": pair(self.poles), "achieved": pair(self.achieved),
+               "placement_error": self.placement_error}  # fmt: skip
+        if self.closed_loop is not None:
+            out["closed_loop"] = self.closed_loop.to_dict()
+        return out
 
 
 def default_poles_multi(n: int, bandwidth: float) -> np.ndarray:
@@ -59,8 +75,9 @@ def default_poles_multi(n: int, bandwidth: float) -> np.ndarray:
     return -w * (1.0 + 0.2 * np.arange(n))
 
 
-def place_multi(plant: MultiPlant, poles: Any) -> MultiFeedback:
-    """N (p x n) with eig(A + B N) = ``poles``, checked, and Theorem 2 re-checked.
+def place_multi(plant: MultiPlant, poles: Any, *, certify: bool = False) -> MultiFeedback:
+    """N (p x n) with eig(A + B N) = ``poles``, checked, and Theorem 2 re-checked; for a plant with
+    unactuated elements placed through the actuated columns of B only (module docstring).
 
     Parameters
     ----------
@@ -68,7 +85,10 @@ def place_multi(plant: MultiPlant, poles: Any) -> MultiFeedback:
         The plant (its B gives the p inputs).
     poles : n complex numbers
         Requested closed-loop poles, negative real parts, conjugate pairs together [rad/s]; a pole
-        may repeat at most p times (``place_poles``' limit).
+        may repeat at most p_act times (``place_poles``' limit, p_act the actuated elements).
+    certify : bool
+        With unactuated elements: compute the closed-loop certificate for their frictions
+        (an SDP bisection) and attach it as ``closed_loop``.
 
     Raises
     ------
@@ -76,19 +96,34 @@ def place_multi(plant: MultiPlant, poles: Any) -> MultiFeedback:
         Not a MultiPlant, or bad poles.
     InfeasibleError
         The placement failed or missed the poles by more than 1e-6 (relative).
+    StructureError
+        (A, B_act) is not controllable: no N through the actuated inputs places the poles.
     """
     if not isinstance(plant, MultiPlant):
         raise InputError(f"plant must be a frictobs MultiPlant, received {type(plant).__name__}")
+    if not isinstance(certify, bool):
+        raise InputError(f"certify must be True or False, received {certify!r}")
     arr = _check_poles(poles, plant.n)
     from scipy.signal import place_poles
 
+    act = list(plant.actuated_indices)
+    B_act = plant.B[:, act]
+    if not plant.fully_actuated and not is_controllable(plant.A, B_act):
+        off = [i + 1 for i in plant.unactuated_indices]
+        raise StructureError(
+            f"(A, B_act) of {plant.name!r} is not controllable from the actuated element(s) "
+            f"{[i + 1 for i in act]} (element(s) {off} have no input): no N places the poles; "
+            "actuate another element or change the plant"
+        )
     try:
         with np.errstate(all="ignore"):
-            N = -np.atleast_2d(place_poles(plant.A, plant.B, arr, method="YT").gain_matrix)
+            N_act = -np.atleast_2d(place_poles(plant.A, B_act, arr, method="YT").gain_matrix)
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise InfeasibleError(
             f"pole placement for {plant.name!r} failed ({exc}); choose other poles"
         ) from None
+    N = np.zeros((plant.p, plant.n))
+    N[act] = N_act
     err = _placement_error(plant.A, plant.B, N, arr)
     if not err <= PLACEMENT_RTOL:
         raise InfeasibleError(
@@ -100,4 +135,9 @@ def place_multi(plant: MultiPlant, poles: Any) -> MultiFeedback:
         raise InfeasibleError("the placed N fails Theorem 2: " + "; ".join(report.failures))
     N.setflags(write=False)
     achieved = np.linalg.eigvals(plant.A + plant.B @ N)
-    return MultiFeedback(N=N, poles=arr, achieved=achieved, placement_error=float(err))
+    loop = None
+    if certify and not plant.fully_actuated:
+        from frictobs.synthesis.closed_loop_multi import closed_loop_certificate
+
+        loop = closed_loop_certificate(plant, N)
+    return MultiFeedback(N=N, poles=arr, achieved=achieved, placement_error=float(err), closed_loop=loop)

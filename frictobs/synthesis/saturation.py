@@ -47,7 +47,7 @@ import numpy as np
 from frictobs.errors import InfeasibleError, InputError, NumericalError
 
 __all__ = ["TorqueData", "TorqueLMI", "TorquePoint", "feedback_for_limit", "region_lmi", "solve_torque_lmi",
-           "torque_lmi"]  # fmt: skip
+           "solved_with_clarabel", "torque_lmi"]  # fmt: skip
 
 #: The torque bound is posed this much inside the limit, so that the re-check in numpy (which
 #: does not trust the solver's last digits) still finds it inside.
@@ -169,22 +169,29 @@ def region_lmi(data: TorqueData, N: np.ndarray) -> TorqueLMI:
     return torque_lmi(data, N=N)
 
 
-def solve_torque_lmi(lmi: TorqueLMI, a: float) -> TorquePoint | None:
-    """Solve at decay ``a`` with Clarabel; None when the solver finds no (accurate) optimum."""
+def solved_with_clarabel(problem: Any) -> bool:
+    """Solve the cvxpy ``problem`` with Clarabel: True when it reports an (inaccurate) optimum;
+    False on a solver error or a Rust panic of Clarabel ("inaccurate": the numpy re-check
+    decides, not the solver)."""
     import cvxpy as cp
 
-    lmi.a.value = float(a)
     try:
-        with warnings.catch_warnings():  # "inaccurate": the numpy re-check decides, not the solver
+        with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            lmi.problem.solve(solver=cp.CLARABEL)
+            problem.solve(solver=cp.CLARABEL)
     except (cp.error.SolverError, ArithmeticError):
-        return None
+        return False
     except BaseException as exc:  # Clarabel's Rust panic derives from BaseException
         if type(exc).__name__ != "PanicException":
             raise
-        return None
-    if lmi.problem.status not in ("optimal", "optimal_inaccurate") or lmi.Q.value is None:
+        return False
+    return problem.status in ("optimal", "optimal_inaccurate")
+
+
+def solve_torque_lmi(lmi: TorqueLMI, a: float) -> TorquePoint | None:
+    """Solve at decay ``a`` with Clarabel; None when the solver finds no (accurate) optimum."""
+    lmi.a.value = float(a)
+    if not solved_with_clarabel(lmi.problem) or lmi.Q.value is None:
         return None
     Q = np.array(lmi.Q.value, dtype=float)
     Q = 0.5 * (Q + Q.T)

@@ -1,0 +1,149 @@
+"""Issue 22 item 4: ``frictobs sweep --plant FILE --vary 'NAME[i]=LO:HI:N'`` for p friction elements.
+
+The references share no code with frictobs:
+
+* lambda_i of each run: the minimum slope of the Stribeck curve (eq. 3, delta = 1) on a dense
+  geometric grid of speeds, by finite differences in numpy;
+* beta of each run: a separately written diagonal-multiplier LMI (cvxpy, P >= I, no margin variable,
+  no scaling, a fixed margin on the strict inequalities, its own bisection from the pole radius),
+  on the two-mass drive written here from its stated parameters;
+* the inertia axis J[i]: the two-mass drive's A and B with that inertia, written here.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from frictobs.errors import InputError
+from frictobs.model.multi import load_multi_plant
+from frictobs.sweep.multi import parse_element_axis, sweep_multi, vary_elements
+
+from .cli_runner import run
+from .reference_multi import reference_beta
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+TWO_MASS = EXAMPLES / "two_mass.toml"
+TWO_JOINT = EXAMPLES / "two_joint_stage.toml"
+START = ["--x0", "-1.57", "0", "-1.2", "0", "--xhat0", "-1.5", "0", "-1.25", "0"]
+LIMITS = ["--max-pole-radius", "50", "--max-k", "100"]
+# the two-mass drive's stated parameters (examples/two_mass.toml)
+JM, JL, KS, DS, BM, BL = 0.01, 0.05, 20.0, 0.02, 0.005, 0.02
+
+
+def _drive(Jm: float = JM) -> tuple[np.ndarray, ...]:
+    A = np.array([[0.0, 1.0, 0.0, 0.0], [-KS / Jm, -(DS + BM) / Jm, KS / Jm, DS / Jm],
+                  [0.0, 0.0, 0.0, 1.0], [KS / JL, DS / JL, -KS / JL, -(DS + BL) / JL]])  # fmt: skip
+    B = np.array([[0.0, 0.0], [1.0 / Jm, 0.0], [0.0, 0.0], [0.0, 1.0 / JL]])
+    C = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+    E = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+    return A, B, C, E
+
+
+def _min_slope(Fs: float, Fc: float, vs: float) -> float:
+    """min dF/dv of F(v) = Fc + (Fs - Fc) exp(-v / vs), v > 0: the largest drop per unit speed
+    between neighbours of a dense geometric grid (the difference F(v2) - F(v1) formed as
+    (Fs - Fc) exp(-v1 / vs) expm1(-(v2 - v1) / vs), free of cancellation)."""
+    v = np.geomspace(1e-9 * vs, 50.0 * vs, 400_001)
+    dv = np.diff(v)
+    dF = (Fs - Fc) * np.exp(-v[:-1] / vs) * np.expm1(-dv / vs)
+    return float(np.min(dF / dv))
+
+
+def test_issue22_item4_sweep_of_Fs2_moves_lambda_and_beta_as_computed_independently(tmp_path, capsys):
+    out_csv = tmp_path / "runs.csv"
+    argv = ["sweep", "--plant", str(TWO_MASS), "--vary", "Fs[2]=0.5:0.7:3", *LIMITS, *START, "--T", "1"]
+    code, out, err = run(capsys, *argv, "--json", "--out", str(out_csv))
+    assert code == 0 and err == ""
+    got = json.loads(out)
+    runs, summary = got["runs"], got["summary"]
+    assert got["units"] == ["rotary", "rotary"] and got["axes"][0]["element"] == 2
+    assert runs["Fs[2]"] == pytest.approx([0.5, 0.6, 0.7], abs=1e-15)
+    assert runs["status"] == ["designed"] * 3 and summary["designed"] == 3
+    A, B, C, E = _drive()
+    refs = []
+    for j, Fs in enumerate((0.5, 0.6, 0.7)):
+        lam1, lam2 = _min_slope(0.12, 0.09, 0.05), _min_slope(Fs, 0.4, 0.1)
+        assert runs["lambda[1]"][j] == pytest.approx(lam1, rel=1e-6)
+        assert runs["lambda[2]"][j] == pytest.approx(lam2, rel=1e-6)
+        refs.append(reference_beta(A, B, C, E, [lam1, lam2], 50.0, 100.0))
+    beta = np.array(runs["beta"])
+    np.testing.assert_allclose(beta, refs, rtol=5e-3)  # the package's search and the reference's agree
+    assert refs[2] < 0.98 * refs[0] and beta[2] < 0.98 * beta[0]  # a steeper drop: a slower observer
+    assert np.all(beta < 50.0)  # the pole disk's closed-form bound
+    assert summary["beta_min"] == min(beta) and summary["beta_max"] == max(beta)
+    el = summary["elements"]
+    assert [e["element"] for e in el] == [1, 2]
+    assert el[1]["lambda_min"] == min(runs["lambda[2]"]) and el[1]["lambda_max"] == max(runs["lambda[2]"])
+    assert summary["envelope_respected"] and max(runs["envelope_ratio"]) <= 1.0  # proven, checked
+    header = out_csv.read_text().splitlines()[0].split(",")
+    assert {"Fs[2]", "lambda[2]", "beta", "stuck_time[2]", "final_stuck[1]"} <= set(header)
+    code, out, err = run(capsys, *argv)
+    assert code == 0
+    assert "grid Fs[2] 0.5..0.7 (3)" in out and "element 2    lambda -3..-1 N m s/rad" in out
+    row = next(line for line in out.splitlines() if line.split()[:2] == ["2", "0.7"])
+    assert f"{beta[2]:.6g}" in row
+
+
+@pytest.mark.parametrize(
+    "vary, message",
+    [
+        ("Fs[3]=0.5:0.7:3", "has no element 3: it has p = 2 friction elements"),
+        ("Fs[0]=0.5:0.7:3", "the element index must be a whole number >= 1"),
+        ("Fx[1]=0.5:0.7:3", "unknown parameter 'Fx'"),
+        ("Fs=0.5:0.7:3", "takes axes NAME[i]=LO:HI:N"),
+        ("comp.Fs[1]=0.5:0.7:3", "unknown parameter 'comp.Fs'"),
+        ("Fc[1]=0.05:0.15:2", "the run with Fc[1] = 0.15: element 1's friction"),
+        ("lambda[2]=-3:-1:2", "set lambda_2 <= -2"),
+    ],
+)
+def test_issue22_item4_sweep_refuses_bad_axes_with_one_line(capsys, vary, message):
+    code, out, err = run(capsys, "sweep", "--plant", str(TWO_MASS), "--vary", vary, *START)
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert message in err
+
+
+def test_issue22_item4_sweep_options_of_the_other_kind_refused(capsys):
+    code, out, err = run(
+        capsys, "sweep", "--plant", str(TWO_MASS), "--vary", "Fs[2]=0.5:0.7:3", *START, "--noise", "0.001"
+    )  # --rate: tests/test_multi_downstream.py
+    assert code == 2 and "--noise: for sweeps of plants with one friction element only" in err
+    code, out, err = run(capsys, "sweep", "--plant", str(TWO_MASS), "--vary", "Fs[2]=0.5:0.7:3")
+    assert code == 2 and "give its start --x0 and --xhat0 (4 numbers each" in err
+    code, out, err = run(capsys, "sweep", "--vary", "scale=0.5:1.5:3", "--max-k", "5")
+    assert code == 2 and out == ""
+    assert "--max-k: for a sweep of a plant file with several friction elements" in err
+
+
+def test_issue22_item4_inertia_and_lambda_axes():
+    plant = load_multi_plant(TWO_MASS)
+    A, B, _, _ = _drive(Jm=0.02)
+    varied = vary_elements(plant, {"J[1]": 0.02})
+    np.testing.assert_allclose(varied.A, A, rtol=1e-14)
+    np.testing.assert_allclose(varied.B, B, rtol=1e-14)
+    assert varied.lambdas.tolist() == plant.lambdas.tolist()
+    lowered = vary_elements(plant, {"lambda[2]": -2.5, "Fs[1]": 0.15})
+    assert lowered.lambdas[1] == -2.5 and lowered.lambdas[0] == pytest.approx(_min_slope(0.15, 0.09, 0.05))
+    with pytest.raises(InputError, match=r"driven by element\(s\) \[2\] too"):
+        vary_elements(load_multi_plant(TWO_JOINT), {"J[1]": 0.2})
+    with pytest.raises(InputError, match="has no element 3"):
+        sweep_multi(plant, [parse_element_axis("vs[3]=0.1:0.2:2")], x0=np.zeros(4), xh0=np.zeros(4))
+    with pytest.raises(InputError, match="beyond the run budget"):
+        sweep_multi(plant, [parse_element_axis("vs[1]=0.1:0.2:20")], x0=np.zeros(4), xh0=np.zeros(4),
+                    max_runs=10)  # fmt: skip
+
+
+def test_issue22_item4_lambda_axis_is_the_run_lambda(capsys):
+    plant = load_multi_plant(TWO_MASS)
+    start = dict(x0=[-1.57, 0.0, -1.2, 0.0], xh0=[-1.5, 0.0, -1.25, 0.0], T=0.1)
+    result = sweep_multi(plant, [parse_element_axis("lambda[1]=-1:-0.6:2")], **start)
+    assert result.columns["lambda[1]"].tolist() == [-1.0, -0.6]
+    assert list(result.columns).count("lambda[1]") == 1 and result.summary.elements[0].lambda_min == -1.0
+    code, out, err = run(capsys, "sweep", "--plant", str(TWO_MASS), "--vary", "lambda[1]=-1:-0.6:2", *START,
+                         "--T", "0.1")  # fmt: skip
+    assert code == 0 and err == ""
+    head = next(line for line in out.splitlines() if line.split()[:1] == ["run"])
+    assert head.split().count("lambda[1]") == 1
