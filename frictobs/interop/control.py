@@ -5,7 +5,8 @@ not pay for it. Conventions, the same as frictobs' API and JSON:
 
 * u = N x: N is (1, n) and is **minus** the K of ``control.place`` / ``control.lqr``
   (which use u = -K x);
-* k is a row over the m outputs, shape (m,); L is (n, m); E is (1, n);
+* k is a row over the m outputs, shape (m,); L is (n, m); E is (1, n) (p x n, and B n x p, for
+  p friction elements: :func:`multi_plant_from_statespace`);
 * the observer of eq. (12) is xh' = (A + B N - L C) xh + L y; its outputs are N xh and the
   friction argument z = E xh + k (y - C xh) = (E - k C) xh + k y (eq. 10);
 * the controller's output is u = N xh + F(z), the compensation of eq. (11), with
@@ -47,6 +48,7 @@ __all__ = [
     "controller_system",
     "is_statespace",
     "multi_controller_system",
+    "multi_plant_from_statespace",
     "observer_system",
     "plant_from_statespace",
 ]
@@ -73,15 +75,26 @@ def plant_from_statespace(
     name : str, optional
         Label (default: the system's name).
     """
+    _continuous_matrices(sys)
+    if sys.ninputs != 1:
+        raise InputError(
+            f"the system has {sys.ninputs} inputs; a frictobs Plant has one (the torque B u, with the "
+            "friction in the same direction): select it with sys[:, j], or build a plant with one "
+            "friction element per input with multi_plant_from_statespace"
+        )
+    n = sys.nstates
+    E = as_matrix("E", E, (1, n))
+    label = name if name is not None else (sys.name or "plant")
+    # the matrices as they are: Plant refuses complex entries (a cast to float would drop them)
+    return Plant(A=sys.A, B=sys.B, C=sys.C, E=E, friction=friction, name=str(label))
+
+
+def _continuous_matrices(sys: Any) -> None:
+    """Refuse what is not a continuous-time ``StateSpace`` with D = 0 (one line each)."""
     if not is_statespace(sys):
         raise InputError(
             f"expected a control.StateSpace, received {type(sys).__name__}; convert a transfer "
             "function with control.ss(...)"
-        )
-    if sys.ninputs != 1:
-        raise InputError(
-            f"the system has {sys.ninputs} inputs; frictobs plants have one (the torque B u, "
-            "with the friction in the same direction); select it with sys[:, j]"
         )
     if sys.dt not in (0, None):
         raise InputError(
@@ -94,11 +107,70 @@ def plant_from_statespace(
             f"the system has a direct feedthrough D = {D.ravel().tolist()}; the plant of eq. (9) has "
             "y = C x (D = 0); measure a state, not the input"
         )
-    n = sys.nstates
-    E = as_matrix("E", E, (1, n))
+
+
+def multi_plant_from_statespace(
+    sys: Any,
+    *,
+    E: Any,
+    frictions: Any = None,
+    lambdas: Any = None,
+    name: str | None = None,
+    units: str | tuple[str, ...] = "rotary",
+    actuated: bool | tuple[bool, ...] = True,
+) -> Any:
+    """A plant with p friction elements from a continuous-time ``StateSpace`` with p inputs.
+
+    Input i is the torque (or force) of element i, entering along the same column of B as that
+    element's friction: x' = A x - B F(E x) + B u, y = C x (:class:`~frictobs.model.multi.MultiPlant`).
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        x' = A x + B u, y = C x: p inputs, D = 0, continuous time.
+    E : (p, n) array_like
+        The friction velocities v = E x [rad/s or m/s], row i for element i.
+    frictions : sequence of p FrictionModel, optional
+        The friction elements F_i (needed for simulation); with ``lambdas`` omitted their sector
+        constants (eq. 5) are the lambda_i.
+    lambdas : (p,) array_like, optional
+        Sector constants lambda_i of eq. (5) [N m s/rad]; needed without ``frictions``.
+    name : str, optional
+        Label (default: the system's name).
+    units, actuated
+        As :class:`~frictobs.model.multi.MultiPlant` (one name or p names; which inputs exist: an
+        element without an actuator keeps its column of B for the friction, its input unused).
+
+    Raises
+    ------
+    InputError
+        Not a continuous-time ``StateSpace`` with D = 0; E not p x n; neither ``frictions`` nor
+        ``lambdas``; a friction list of another length than p (each model is checked against its
+        lambda_i by :class:`~frictobs.model.multi.MultiPlant`).
+    """
+    from frictobs.model.multi import MultiPlant  # dispatch on the plant: no import of synthesis here
+
+    _continuous_matrices(sys)
+    n, p = sys.nstates, sys.ninputs
+    E = as_matrix("E", E, (p, n))
+    models = None
+    if frictions is not None:
+        models = tuple(frictions) if isinstance(frictions, (list, tuple)) else None
+        if models is None or len(models) != p or not all(isinstance(m, FrictionModel) for m in models):
+            raise InputError(
+                f"frictions= must be a list of {p} FrictionModel (one per input of the system), "
+                f"received {type(frictions).__name__}" + (f" of {len(models)}" if models is not None else "")
+            )
+    if lambdas is None:
+        if models is None:
+            raise InputError(
+                "give lambdas= (p sector constants of eq. 5) or frictions= (p friction models, whose "
+                "sector constants are then the lambdas)"
+            )
+        lambdas = [m.sector_constant() for m in models]
     label = name if name is not None else (sys.name or "plant")
-    # the matrices as they are: Plant refuses complex entries (a cast to float would drop them)
-    return Plant(A=sys.A, B=sys.B, C=sys.C, E=E, friction=friction, name=str(label))
+    return MultiPlant(A=sys.A, B=sys.B, C=sys.C, E=E, lambdas=lambdas, name=str(label), frictions=models,
+                      units=units, actuated=actuated)  # fmt: skip
 
 
 def _signals(prefix: str, count: int) -> list[str]:
