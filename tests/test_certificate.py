@@ -71,3 +71,22 @@ def test_units_of_the_states_do_not_change_the_verdict(nominal):
     r1, r2 = check_certificate(problem, gains, cert), check_certificate(pr2, g2, c2)
     assert r1.passed and r2.passed
     assert [c.passed for c in r1.checks] == [c.passed for c in r2.checks]
+
+
+@pytest.mark.parametrize(
+    "value, requirement, shown",
+    [
+        (99.9989998, "< 100", "99.999"),  # 4 digits would print the bound the value is below
+        (100.0, "< 100", "100"),  # the value is the bound: no more digits
+        (1000.0004, "<= 1000", "1000.0004"),
+        (157.43, "<= 1000", "157.4"),  # far from the bound: 4 digits
+        (4.99999, "> 5 (times the rounding bound)", "4.99999"),
+        (2.5e-9, "<= 1e-8", "2.5e-09"),
+        (0.7, "true", "0.7"),  # no bound to tell apart
+    ],
+)
+def test_a_value_is_shown_with_the_digits_that_tell_it_from_its_bound(value, requirement, shown):
+    from frictobs.checks.certificate import Check, shown_against
+
+    assert shown_against(value, requirement) == shown
+    assert Check("x", True, value, requirement).shown_value() == shown

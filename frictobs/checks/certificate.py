@@ -37,6 +37,7 @@ name says "exact").
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -59,6 +60,7 @@ __all__ = [
     "exact_repair",
     "lyapunov_checks",
     "repair_equality",
+    "shown_against",
 ]
 
 
@@ -93,11 +95,34 @@ class Check:
             "exact": bool(self.exact),
         }
 
+    def shown_value(self) -> str:
+        """The value with 4 significant digits, or with as many more (up to 17) as tell it apart
+        from the requirement's bound: 99.999 against ``< 100`` is shown as 99.999, not as 100."""
+        return shown_against(self.value, self.requirement)
+
     def describe(self) -> str:
         """``name = value (needs requirement)``, or ``name: no`` for a yes/no check."""
         if self.requirement == "true":
             return f"{self.name}: {'yes' if self.passed else 'no'}"
-        return f"{self.name} = {self.value:.4g} (needs {self.requirement})"
+        return f"{self.name} = {self.shown_value()} (needs {self.requirement})"
+
+
+_BOUND = re.compile(r"^\s*(?:<=|>=|<|>)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)")
+
+
+def shown_against(value: float, requirement: str) -> str:
+    """``value`` with 4 significant digits, more where 4 would print the bound of ``requirement``
+    (a leading ``<``, ``<=``, ``>`` or ``>=`` and a number) for a value that is not the bound."""
+    text = f"{value:.4g}"
+    match = _BOUND.match(requirement)
+    if match is None or not math.isfinite(value):
+        return text
+    bound = float(match.group(1))
+    digits = 4
+    while value != bound and digits < 17 and float(text) == float(f"{bound:.{digits}g}"):
+        digits += 1
+        text = f"{value:.{digits}g}"
+    return text
 
 
 @dataclass(frozen=True)

@@ -281,7 +281,7 @@ def format_multi(
         if c.requirement == "true":
             lines.append(f"    [{mark}] {c.name}: {'yes' if c.passed else 'no'}")
         else:
-            lines.append(f"    [{mark}] {_check_name(c.name, p)}: {c.value:.4g} (needs {c.requirement})")
+            lines.append(f"    [{mark}] {_check_name(c.name, p)}: {c.shown_value()} (needs {c.requirement})")
     lines.append(f"  solver       {design.solves} solves, {design.seconds * 1e3:.0f} ms in all")
     if design.alpha > 100 and fraction == 1.0 and noise_limit is None:
         lines.append(
@@ -582,7 +582,7 @@ def run_verify_multi(plant: Any, args: argparse.Namespace) -> int:
         value = (
             ("yes" if c.passed else "no")
             if c.requirement == "true"
-            else f"{c.value:.4g} (needs {c.requirement})"
+            else f"{c.shown_value()} (needs {c.requirement})"
         )
         lines.append(f"    [{mark}] {c.name}: {value}")
     if check is not None:

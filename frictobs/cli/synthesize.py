@@ -191,7 +191,7 @@ def format_design(design, *, lam_note: str, defaults: list[str], noise_limit=Non
         if c.requirement == "true":  # a yes/no check
             lines.append(f"    [{mark}] {c.name}: {'yes' if c.passed else 'no'}")
         else:
-            lines.append(f"    [{mark}] {c.name}: {c.value:.4g} (needs {c.requirement})")
+            lines.append(f"    [{mark}] {c.name}: {c.shown_value()} (needs {c.requirement})")
     via = "" if st.path == "direct" and st.solver == "CLARABEL" else " via cvxpy"  # the store calls Clarabel
     lines.append(
         f"  solver       {st.solver.title()}{via}, {st.path} path: {st.solves} solves "
