@@ -215,9 +215,11 @@ def test_issue20_item2_small_servo_inside_and_outside():
     assert not torque_report(d, x0=[5.0, 0.0], xhat0=[4.9, 0.0]).inside
 
 
-def test_issue20_item2_no_N_keeps_the_limit_is_infeasible(table2):
-    with pytest.raises(InfeasibleError, match="max_torque"):
+def test_issue20_item2_no_N_found_for_the_limit_is_infeasible_and_says_it_is_not_a_proof(table2):
+    # the invariant-ellipsoid LMI is a sufficient condition: its infeasibility proves nothing about N
+    with pytest.raises(InfeasibleError, match="max_torque") as info:
         design_for_limit(limited_design(table2, 1.0), x0=[-10.0, 0.0], xhat0=[-9.0, 0.0])
+    assert "not a proof that no N exists" in str(info.value) and "no feedback gain was found" in str(info.value)
 
 
 def test_issue20_item2_cli_refuses_a_start_outside_the_region_of_given_poles(capsys, tmp_path):

@@ -46,8 +46,8 @@ import numpy as np
 
 from frictobs.errors import InfeasibleError, InputError, NumericalError
 
-__all__ = ["TorqueData", "TorqueLMI", "TorquePoint", "feedback_for_limit", "region_lmi", "solve_torque_lmi",
-           "solved_with_clarabel", "torque_lmi"]  # fmt: skip
+__all__ = ["TorqueData", "TorqueLMI", "TorquePoint", "bisect_decay", "feedback_for_limit", "region_lmi",
+           "solve_torque_lmi", "solved_with_clarabel", "torque_lmi"]  # fmt: skip
 
 #: The torque bound is posed this much inside the limit, so that the re-check in numpy (which
 #: does not trust the solver's last digits) still finds it inside.
@@ -238,19 +238,42 @@ def feedback_for_limit(
         raise NumericalError("the torque-limit LMI found no answer at a = 0 (Clarabel); check the units")
     if best.tau > target:
         raise InfeasibleError(
-            f"no feedback gain keeps the torque below the limit from this start: even the slowest "
-            f"certified N needs {math.sqrt(best.tau) + data.Fs:.4g} {force} (the observer transient and the "
-            "compensation); raise `max_torque`, start closer to rest or design a slower observer"
+            "no feedback gain was found that provably keeps the torque below the limit from this start: "
+            f"at decay 0 the smallest bound certified is {math.sqrt(best.tau) + data.Fs:.4g} {force} (the "
+            "observer transient and the compensation; the invariant-ellipsoid certificate's answer, not a "
+            "proof that no N exists); raise `max_torque`, start closer to rest or design a slower observer"
         )
-    lo, hi = 0.0, float(a_max)
+    return bisect_decay(
+        lambda a: solve_torque_lmi(lmi, a),
+        a_max=float(a_max),
+        counts=lambda pt: pt.tau <= target and (accept is None or accept(pt)),
+        best=best,
+        solves=solves,
+    )
+
+
+def bisect_decay(
+    solve: Any, *, a_max: float, counts: Any, best: Any, solves: int, give_up_below: float = 0.0
+) -> tuple[Any, int]:
+    """Bisect the decay rate a in [0, a_max) of a torque-limit LMI to relative ``DECAY_RTOL``.
+
+    ``solve(a)`` is the point at rate a or None; a rate is reached when ``counts(point)`` holds
+    (its bound inside the limit and the caller's numpy re-check). ``best`` is the point of the
+    start (a = 0, or None when it did not count) and ``solves`` the solves so far. With
+    ``give_up_below`` > 0 the search stops once nothing has counted and the upper end fell below it.
+    Returns the point of the largest rate reached (or ``best``) and the number of solves.
+    """
+    lo, hi = 0.0, a_max
     while hi - lo > DECAY_RTOL * max(hi, 1e-12):
         mid = 0.5 * (lo + hi)
-        pt = solve_torque_lmi(lmi, mid)
+        pt = solve(mid)
         solves += 1
-        if pt is not None and pt.tau <= target and (accept is None or accept(pt)):
+        if pt is not None and counts(pt):
             lo, best = mid, pt
         else:
             hi = mid
+            if best is None and hi < give_up_below:
+                break  # nothing counted down to the caller's floor
     return best, solves
 
 

@@ -80,7 +80,7 @@ from typing import Any
 import numpy as np
 
 from frictobs.errors import InfeasibleError, InputError, NumericalError
-from frictobs.synthesis.saturation import DECAY_RTOL, LIMIT_BACKOFF, solved_with_clarabel
+from frictobs.synthesis.saturation import DECAY_RTOL, LIMIT_BACKOFF, bisect_decay, solved_with_clarabel
 
 __all__ = [
     "START_NORM",
@@ -355,17 +355,14 @@ def feedback_for_limit_multi_lmi(
         )
     if accept is not None and not accept(best):
         best = None  # the decay-0 point fails the numpy re-check: only a rate of the bisection may count
-    lo, hi = 0.0, float(a_max)
-    while hi - lo > DECAY_RTOL * max(hi, 1e-12):
-        mid = 0.5 * (lo + hi)
-        pt = solve_torque_lmi_multi(lmi, mid)
-        solves += 1
-        if pt is not None and pt.r <= target and (accept is None or accept(pt)):
-            lo, best = mid, pt
-        else:
-            hi = mid
-            if best is None and hi < 1e-6 * a_max:
-                break  # nothing accepted down to a millionth of the rate
+    best, solves = bisect_decay(
+        lambda a: solve_torque_lmi_multi(lmi, a),
+        a_max=float(a_max),
+        counts=lambda pt: pt.r <= target and (accept is None or accept(pt)),
+        best=best,
+        solves=solves,
+        give_up_below=1e-6 * a_max,  # nothing accepted down to a millionth of the rate
+    )
     if best is None:
         raise NumericalError(
             "the torque-limit LMI's answers fail their numpy re-check at every decay rate tried (the "
