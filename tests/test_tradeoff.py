@@ -263,7 +263,7 @@ def test_item8_tradeoff_uses_the_gear_ratio(capsys):
         code, out, err = run(capsys, *base, "--gear-ratio", ratio)
         assert code == 0, err
         d = json.loads(out)
-        assert d["gear_ratio"] == float(ratio)
+        assert d["gear_ratio"] == float(ratio) and d["noise_rms_scheme"] == "zoh"
         rms[ratio] = [p["noise_rms"] for p in d["points"]]
     # one count is 2 pi / (counts * ratio): the RMS is linear in the noise's standard deviation
     assert rms["10"] == pytest.approx([r / 10 for r in rms["1"]], rel=1e-12)
@@ -271,6 +271,11 @@ def test_item8_tradeoff_uses_the_gear_ratio(capsys):
     code, out, _ = run(capsys, "synthesize", "--max-pole-radius", "20", "--poles", "-8", "-9.6", "--no-knee",
                        "--rate", "5000", "--quantize", "20000", "--gear-ratio", "10", "--json")  # fmt: skip
     assert json.loads(out)["lab"]["noise_rms"]["rms"] == pytest.approx(rms["10"][0], rel=1e-9)
+    # the text says whose loop the RMS is (the ZOH controller's), not the implicit scheme of the check
+    code, out, _ = run(capsys, *base[:-1], "--points", "2")
+    assert (
+        code == 0 and "the ZOH controller's linear loop" in out and "not known for the implicit scheme" in out
+    )
 
 
 @pytest.mark.parametrize("command", ["tradeoff", "synthesize", "verify"])

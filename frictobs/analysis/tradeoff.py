@@ -183,6 +183,7 @@ class Tradeoff:
             "rate": self.rate,
             "quantize": self.quantize,
             "gear_ratio": self.gear_ratio,
+            "noise_rms_scheme": None if self.quantize is None else "zoh",  # its loop: the ZOH controller's
             "skipped": [{"label": label, "reason": reason} for label, reason in self.skipped],
             "best_hunting": self.best_hunting,
             "ranking_note": self.ranking_note,

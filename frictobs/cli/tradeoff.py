@@ -153,6 +153,10 @@ def run(args: argparse.Namespace) -> int:
                   "grow)")  # fmt: skip
             if curve.ranking_note:
                 print(f"  ranking      {curve.ranking_note}")
+            if args.quantize is not None:
+                scope = "" if args.scheme == "zoh" else f"; not known for the {args.scheme} scheme"
+                print("  noise RMS    of s = E x - z for one count of white noise: the ZOH controller's "
+                      f"linear loop at the slope lambda (a prediction{scope})")  # fmt: skip
         if knee is not None:
             flag = option_flags(knee.synthesize_options())
             print(f"  knee         {knee.label}: beta = {knee.beta:.4g} 1/s at gamma = {knee.gamma:.4g}; "
