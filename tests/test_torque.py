@@ -219,9 +219,8 @@ def test_issue20_item2_no_N_found_for_the_limit_is_infeasible_and_says_it_is_not
     # the invariant-ellipsoid LMI is a sufficient condition: its infeasibility proves nothing about N
     with pytest.raises(InfeasibleError, match="max_torque") as info:
         design_for_limit(limited_design(table2, 1.0), x0=[-10.0, 0.0], xhat0=[-9.0, 0.0])
-    assert "not a proof that no N exists" in str(info.value) and "no feedback gain was found" in str(
-        info.value
-    )
+    text = str(info.value)
+    assert "not a proof that no N exists" in text and "no feedback gain was found" in text
 
 
 def test_issue20_item2_cli_refuses_a_start_outside_the_region_of_given_poles(capsys, tmp_path):
