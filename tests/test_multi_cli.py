@@ -257,3 +257,22 @@ def test_issue22_item1_p1_commands_refuse_a_p2_file(capsys, command):
     assert "several friction elements" in err and "load_multi_plant" in err
     with pytest.raises(PlantFileError, match="several friction elements"):
         load_plant(TWO_MASS)
+
+
+@pytest.mark.parametrize(
+    "old, new, words",
+    [
+        ("Fc = 0.4", "Fc = 0.9", "Fs must be at least Fc"),
+        ("vs = 0.1", "vs = 0.1\nfoo = 3", "unknown key(s) ['foo']"),
+        ("Fc = 0.4", "Fc = inf", "must be finite"),
+        ("Fs = 0.6", 'Fs = "a"', "must be a number"),
+    ],
+)
+def test_a_bad_friction_table_names_its_file_and_element_once(tmp_path, capsys, old, new, words):
+    text = TWO_MASS.read_text()
+    assert text.count(old) == 1
+    bad = tmp_path / "bad_drive.toml"
+    bad.write_text(text.replace(old, new))
+    code, out, err = run(capsys, "synthesize", "--plant", str(bad))
+    assert code != 0 and out == "" and err.count("\n") == 1 and words in err
+    assert err.count("bad_drive.toml") == 1 and "(element 2)" in err

@@ -402,6 +402,8 @@ def _from_table(data: dict[str, Any], source: str) -> MultiPlant:
     except PlantFileError:
         raise
     except FrictobsError as exc:
+        if str(exc).startswith(f"{source}: "):  # a table's message names the file already
+            raise
         raise type(exc)(f"{source}: {exc}") from None
 
 
