@@ -49,7 +49,8 @@ def plot_multi(
     units: Any = None,
 ) -> Figure:
     """Outputs y = C x (linear and |y| on a log axis), element velocities v = E x, the applied
-    inputs u (torques or forces), and |e| against the proven envelope of
+    inputs u (torques or forces; an element without an actuator is named, not drawn), and |e|
+    against the proven envelope of
     :mod:`frictobs.simulation.multi`.
 
     Parameters
@@ -91,7 +92,10 @@ def plot_multi(
         for i in range(vs.shape[1]):
             name = elements[i] if elements else f"element {i + 1}"
             ax_v.plot(r.t, vs[:, i], linestyle=ls, color=f"C{i}", label=f"{name}, {_label(r)}")
-            ax_u.plot(r.t, r.u[:, i], linestyle=ls, color=f"C{i}", label=f"{name}, {_label(r)}")
+            if r.elements[i].actuated:  # an element without an actuator has no input to draw
+                ax_u.plot(r.t, r.u[:, i], linestyle=ls, color=f"C{i}", label=f"{name}, {_label(r)}")
+            elif k == 0:
+                ax_u.plot([], [], linestyle="none", label=f"{name}: no actuator")
         e = np.linalg.norm(r.x - r.xh, axis=1)
         ax_e.semilogy(r.t, np.where(e > 0, e, np.nan), linestyle=ls, color="C0", label=f"|e|, {_label(r)}")
     r0 = runs[0]
@@ -115,7 +119,7 @@ def plot_multi(
         ax_e.set_xlim(left=0.0, right=as_positive("t_max", t_max))
     for ax in (ax_y, ax_a, ax_v, ax_u, ax_e):
         ax.grid(True, which="both", linewidth=0.3)
-        ax.legend(loc="upper right", fontsize="x-small")
+        ax.legend(loc="best", fontsize="x-small")
     if title is None:
         ratios = ", ".join(f"{_label(r)} {num(r.envelope_ratio)}" for r in runs)
         env = f"envelope max ratio: {ratios}" if r0.envelope_proven else "envelope not proven for this run"
