@@ -368,3 +368,18 @@ def test_issue22_item4_actuated_sampled_verdict_says_an_element_has_no_torque():
     assert "peak torque per element [16.4, none (no actuator)] N m" in check.describe()
     data = check.to_dict()
     assert data["peak_torque"] == [16.4, None] and data["actuated"] == [True, False]
+
+
+def test_issue22_item4_actuated_figure_names_the_load_without_drawing_a_torque(drive):
+    from frictobs.plotting.multi import plot_multi
+
+    _plant, design, fb = drive
+    r = simulate_multi(design, fb, x0=[-0.2, 0.0, -0.1, 0.0], xh0=[-0.2, 0.0, -0.1, 0.0], t_end=0.2, dt=1e-3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the observer starts exact (e = 0): no log axis limit of 0
+        fig = plot_multi([r], elements=("motor", "load"))
+    ax_u = fig.axes[3]
+    drawn = [ln.get_label() for ln in ax_u.get_lines() if len(ln.get_xdata())]
+    named = [ln.get_label() for ln in ax_u.get_lines() if not len(ln.get_xdata())]
+    assert drawn == ["motor, with compensation"] and named == ["load: no actuator"]
+    assert np.all(r.u[:, 1] == 0.0)  # the load has no input

@@ -106,7 +106,10 @@ def plot_multi(
     proven = "proven bound" if r0.envelope_proven else "bound (not proven for this run)"
     label = f"{proven} α |e(0)| (1 + 2βh)^(-k/2), α = {num(r0.alpha)}, β = {num(r0.beta)} 1/s"
     ax_e.semilogy(r0.t, bound, color="C3", linestyle="--", label=label)
-    ax_e.set_ylim(bottom=max(1e-16, r0.envelope_floor), top=3.0 * max(bound[0], e0))
+    e_top = max(float(np.max(np.linalg.norm(r.x - r.xh, axis=1))) for r in runs)
+    bottom, top = max(1e-16, r0.envelope_floor), 3.0 * max(bound[0], e0, e_top)
+    if top > bottom:  # a run without observer error (xh0 = x0, e = 0 throughout) keeps the default
+        ax_e.set_ylim(bottom=bottom, top=top)
     ax_y.set_ylabel(f"position y = C x [{y_unit}]")
     ax_a.set_ylabel(
         f"position error |y| [{y_unit}]" if r0.y_ref is None else f"tracking error |y - y_r| [{y_unit}]"
