@@ -26,7 +26,15 @@ from frictobs.sweep.spec import SweepSpec
 from frictobs.sweep.summary import SweepSummary, summarize, within
 from frictobs.sweep.task import SweepTask
 
-__all__ = ["DEFAULT_CHUNK", "DEFAULT_MAX_RUNS", "ChunkSpans", "SweepResult", "chunk_spans", "sweep"]
+__all__ = [
+    "DEFAULT_CHUNK",
+    "DEFAULT_MAX_RUNS",
+    "ChunkSpans",
+    "SweepResult",
+    "chunk_spans",
+    "run_chunks",
+    "sweep",
+]
 
 #: Runs per chunk by default.
 DEFAULT_CHUNK = 32
@@ -212,26 +220,7 @@ def sweep(
     )
     spans = chunk_spans(spec.size, chunk)
     _precheck(task, spans[0])
-    parts: dict[int, dict] = {}
-    shown = None
-    if progress is not False:
-        from frictobs._progress import bar
-
-        mode = "auto" if progress is True else progress
-        shown = bar(spec.size, unit="run", mode=mode, desc=f"frictobs sweep ({scheduler})")
-
-    def on_chunk(a: int, b: int, cols: dict) -> None:
-        if a in parts:  # a chunk computed twice (a lost worker): keep the first
-            return
-        parts[a] = cols
-        if shown is not None:
-            shown.update(b - a)
-
-    try:
-        execute(task, spans, scheduler=scheduler, on_chunk=on_chunk, workers=workers)
-    finally:
-        if shown is not None:
-            shown.close()
+    parts = run_chunks(task, spans, scheduler=scheduler, workers=workers, progress=progress)
     ordered = [parts[a] for a, _ in spans]
     columns = {n: np.concatenate([p[n] for p in ordered]) for n in ordered[0]}
     columns = _with_within(columns, tolerance)
@@ -242,6 +231,37 @@ def sweep(
         columns, spec.names, tolerance, axes=spec.axes, nominal=nominal, band_level=spec.band_level
     )
     return SweepResult(spec=spec, columns=columns, summary=summary, scheduler=scheduler, chunk=int(chunk))
+
+
+def run_chunks(
+    task: Any, spans: ChunkSpans, *, scheduler: str, workers: int | None, progress: bool | str
+) -> dict[int, Any]:
+    """The result of every chunk of ``spans``, keyed by its first run, computed on ``scheduler``
+    (:func:`frictobs.sweep.schedulers.execute`); a chunk computed twice (a lost worker) is kept
+    once, the first. ``progress`` (as :func:`sweep`'s) drives a bar of runs on stderr as the
+    chunks complete. ``task`` is a :class:`~frictobs.sweep.task.SweepTask` or any task that runs
+    its own chunks (:func:`frictobs.sweep.task.run_chunk`)."""
+    parts: dict[int, Any] = {}
+    shown = None
+    if progress is not False:
+        from frictobs._progress import bar
+
+        mode = "auto" if progress is True else progress
+        shown = bar(spans.size, unit="run", mode=mode, desc=f"frictobs sweep ({scheduler})")
+
+    def on_chunk(a: int, b: int, result: Any) -> None:
+        if a in parts:
+            return
+        parts[a] = result
+        if shown is not None:
+            shown.update(b - a)
+
+    try:
+        execute(task, spans, scheduler=scheduler, on_chunk=on_chunk, workers=workers)
+    finally:
+        if shown is not None:
+            shown.close()
+    return parts
 
 
 def _precheck(task: SweepTask, first: tuple[int, int]) -> None:
