@@ -1,9 +1,11 @@
-"""``frictobs sweep --plant FILE --vary 'NAME[i]=LO:HI:N'`` for a plant file with p friction
-elements: every run a new plant, its certified design (:func:`frictobs.sweep.multi.sweep_multi`),
-N by pole placement and the set-valued simulation with compensation (continuous time, or with
-``--rate R [--quantize Q]`` the sampled controller with the encoders); the summary per element.
-The sweep options for one friction element only are refused with one line, and the design
-options of this sweep are refused for a p = 1 plant."""
+"""``frictobs sweep --plant FILE --vary 'NAME[i]=LO:HI:N'`` (a grid) or ``--monte-carlo N --spread
+'NAME[i]=REL' [--seed S]`` (seeded draws) for a plant file with p friction elements: every run a
+new plant, its certified design (:func:`frictobs.sweep.multi.sweep_multi`), N by pole placement
+and the set-valued simulation with compensation (continuous time, or with ``--rate R
+[--quantize Q]`` the sampled controller with the encoders); the summary per element,
+``--plot`` its figure, ``--chunk`` the runs per task of ``--scheduler``, ``--progress`` a bar of
+runs on stderr. The sweep options for one friction element only are refused with one line, and
+the design options of this sweep are refused for a p = 1 plant."""
 
 from __future__ import annotations
 
@@ -24,8 +26,6 @@ _SINGLE_ONLY = (
     ("--k", "k", None),
     ("--L", "L", None),
     ("--N", "N", None),
-    ("--monte-carlo", "monte_carlo", None),
-    ("--spread", "spread", None),
     ("--from-fit", "from_fit", None),
     ("--noise", "noise", 0.0),
     ("--max-torque", "max_torque", None),
@@ -34,9 +34,6 @@ _SINGLE_ONLY = (
     ("--load-torque", "load_torque", None),
     ("--compensation-gain", "compensation_gain", 1.0),
     ("--deadzone", "deadzone", 0.0),
-    ("--seed", "seed", 0),
-    ("--chunk", "chunk", None),
-    ("--plot", "plot", None),
 )
 #: (flag, argparse dest): the options of a p-element sweep only (default None).
 MULTI_SWEEP_OPTIONS = (
@@ -96,26 +93,64 @@ def _refuse_single_only(args: argparse.Namespace, plant: Any) -> None:
     if given:
         raise InputError(
             f"{', '.join(given)}: for sweeps of plants with one friction element only; {plant.name!r} has "
-            f"p = {plant.p} (its sweep takes --vary NAME[i]=LO:HI:N, --max-pole-radius, --max-k, "
-            "--multiplier, --decay-fraction, --poles, --x0, --xhat0, --T, --dt, --rate, --quantize, "
-            "--scheduler, --workers, --tolerance, --max-runs, --out and --json)"
+            f"p = {plant.p} (its sweep takes --vary NAME[i]=LO:HI:N or --monte-carlo N --spread NAME[i]=REL "
+            "--seed, --max-pole-radius, --max-k, --multiplier, --decay-fraction, --poles, --x0, --xhat0, "
+            "--T, --dt, --rate, --quantize, --scheduler, --workers, --chunk, --tolerance, --max-runs, "
+            "--out, --plot, --json, --quiet and --progress)"
         )
+
+
+def _runs(plant: Any, args: argparse.Namespace) -> dict[str, Any]:
+    """The grid (``axes``) or the Monte Carlo draws (``monte_carlo``, ``spreads``, ``seed``) of
+    the command line."""
+    from frictobs.errors import InputError
+    from frictobs.sweep.multi import parse_element_axis, parse_element_spread
+
+    if args.vary and args.monte_carlo:
+        raise InputError("give either --vary NAME[i]=LO:HI:N (a grid) or --monte-carlo N, not both")
+    if not args.vary and not args.monte_carlo:
+        raise InputError(
+            f"nothing to sweep: give --vary NAME[i]=LO:HI:N (repeatable) or --monte-carlo N --spread "
+            f"NAME[i]=REL, i the element of {plant.name!r} (1..{plant.p}), e.g. --vary "
+            f"'Fs[{plant.p}]=0.5:0.7:3' or --monte-carlo 20 --spread 'Fs[{plant.p}]=0.05'"
+        )
+    if args.vary:
+        if args.spread is not None:
+            raise InputError("--spread applies to --monte-carlo N, not to --vary")
+        return {"axes": [parse_element_axis(t) for t in args.vary]}
+    if args.from_fit is not None:
+        raise InputError(
+            f"--from-fit draws one friction element's parameters; {plant.name!r} has p = {plant.p}: give "
+            "--spread NAME[i]=REL per parameter"
+        )
+    if args.spread is None:
+        raise InputError(
+            f"--monte-carlo N needs --spread NAME[i]=REL (repeatable), e.g. --spread 'Fs[{plant.p}]=0.05' "
+            f"for Fs of element {plant.p} +-5 %"
+        )
+    numbers = [s for s in args.spread if not isinstance(s, str)]
+    if numbers:
+        raise InputError(
+            f"--spread {numbers[0]:g}: {plant.name!r} has p = {plant.p} friction elements; give each spread "
+            f"as NAME[i]=REL, a fraction (e.g. --spread 'Fs[1]=0.05' for +-5 %)"
+        )
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, received {args.seed}")
+    spreads = [parse_element_spread(t) for t in args.spread]
+    return {"monte_carlo": args.monte_carlo, "spreads": spreads, "seed": args.seed}
 
 
 def run_sweep_multi(plant: Any, args: argparse.Namespace) -> int:
     """The sweep command for a :class:`~frictobs.model.multi.MultiPlant` (module docs)."""
+    from frictobs._progress import notices
     from frictobs.cli._common import DEFAULT_K, DEFAULT_RADIUS, print_json
     from frictobs.errors import InputError
     from frictobs.io.atomic import commit_outputs
-    from frictobs.sweep.multi import parse_element_axis, sweep_multi
+    from frictobs.sweep.multi import sweep_multi
     from frictobs.sweep.table import check_output_path, write_table
 
     _refuse_single_only(args, plant)
-    if not args.vary:
-        raise InputError(
-            f"nothing to sweep: give --vary NAME[i]=LO:HI:N (repeatable), i the element of {plant.name!r} "
-            f"(1..{plant.p}), e.g. --vary 'Fs[{plant.p}]=0.5:0.7:3'"
-        )
+    runs = _runs(plant, args)
     if args.x0 is None or args.xhat0 is None:
         raise InputError(
             f"a sweep of {plant.name!r} simulates every run: give its start --x0 and --xhat0 ({plant.n} "
@@ -125,23 +160,30 @@ def run_sweep_multi(plant: Any, args: argparse.Namespace) -> int:
         raise InputError("--quantize describes the sampled measurement: give --rate too")
     if args.out is not None:
         check_output_path(args.out)
-    axes = [parse_element_axis(t) for t in args.vary]
     R = DEFAULT_RADIUS if args.max_pole_radius is None else args.max_pole_radius
     K = DEFAULT_K if args.max_k is None else args.max_k
-    result = sweep_multi(
-        plant, axes, x0=args.x0, xh0=args.xhat0, T=args.T, dt=DEFAULT_DT if args.dt is None else args.dt,
-        max_pole_radius=R, max_k=K, multiplier=args.multiplier or "diagonal",
-        decay_fraction=1.0 if args.decay_fraction is None else args.decay_fraction, poles=args.poles,
-        tolerance=args.tolerance, max_runs=10_000 if args.max_runs is None else args.max_runs,
-        rate=args.rate, quantize=args.quantize, scheduler=args.scheduler, workers=args.workers,
-    )  # fmt: skip
+    progress = args.progress or ("off" if args.json or args.quiet else "auto")
+    with notices(progress, prefix="frictobs sweep"):
+        result = sweep_multi(
+            plant, **runs, x0=args.x0, xh0=args.xhat0, T=args.T,
+            dt=DEFAULT_DT if args.dt is None else args.dt, max_pole_radius=R, max_k=K,
+            multiplier=args.multiplier or "diagonal",
+            decay_fraction=1.0 if args.decay_fraction is None else args.decay_fraction, poles=args.poles,
+            tolerance=args.tolerance, max_runs=10_000 if args.max_runs is None else args.max_runs,
+            rate=args.rate, quantize=args.quantize, scheduler=args.scheduler, workers=args.workers,
+            chunk=1 if args.chunk is None else args.chunk, progress=progress,
+        )  # fmt: skip
     if args.out is not None:
         write_table(args.out, result.columns)
-    commit_outputs()
+    if args.plot is not None:
+        from frictobs.plotting.sweep_multi import plot_sweep_multi
+
+        plot_sweep_multi(result, path=args.plot)
+    commit_outputs()  # --out and --plot in place together (or neither) before anything is printed
     if args.json:
         print_json(result.to_dict())
     else:
-        print(format_sweep_multi(result, out=args.out))
+        print(format_sweep_multi(result, out=args.out, plot=args.plot))
     return 0
 
 
@@ -154,14 +196,24 @@ def _position_unit(plant: Any) -> str:
     return units.pop() if len(units) == 1 else "units of y"
 
 
-def format_sweep_multi(result: Any, *, out: str | None = None) -> str:
+def _what(result: Any) -> str:
+    """``grid ...`` or ``Monte Carlo ...``: the runs of a sweep, with the law of the draws."""
+    if result.draws is None:
+        return "grid " + " x ".join(f"{a.label} {a.low:g}..{a.high:g} ({a.count})" for a in result.axes)
+    d = result.draws
+    law = ", ".join(
+        f"{s.label} = {n:g} (1 + {s.rel:g} U(-1, 1))" for s, n in zip(d.spreads, d.nominal, strict=True)
+    )
+    return f"Monte Carlo ({law}, independent per parameter and run; seed {d.seed})"
+
+
+def format_sweep_multi(result: Any, *, out: str | None = None, plot: str | None = None) -> str:
     """The readable summary of a p-element sweep and its run table."""
     import numpy as np
 
     from frictobs.cli._multi import frequency_unit
 
     plant, s, o, cols = result.plant, result.summary, result.options, result.columns
-    grid = " x ".join(f"{a.label} {a.low:g}..{a.high:g} ({a.count})" for a in result.axes)
     pos = _position_unit(plant)
     R, K = o["max_pole_radius"], o["max_k"]
     lim = "no pole limit" if R is None else f"|s| < {R:g} {frequency_unit(plant)}"
@@ -177,7 +229,8 @@ def format_sweep_multi(result: Any, *, out: str | None = None) -> str:
             + f"; plant steps <= {o['dt']:g} s)"
         )
     lines = [
-        f"frictobs sweep: {len(result)} runs, grid {grid}, on {plant.name} (p = {plant.p} friction elements)",
+        f"frictobs sweep: {len(result)} runs, {_what(result)}, on {plant.name} (p = {plant.p} friction "
+        "elements)",
         f"  each run     a certified design ({lim}, {o['multiplier']} multiplier, decay fraction "
         f"{o['decay_fraction']:g}), N placed at {poles}, the closed loop with compensation from --x0, "
         f"--xhat0 {how}, T = {o['T']:g} s",
@@ -223,7 +276,7 @@ def format_sweep_multi(result: Any, *, out: str | None = None) -> str:
             f"stuck at the end in {e.stuck_at_end} run(s), at most {e.stuck_time_max:.3g} s stuck, at most "
             f"{e.stick_events_max} stick and {e.slip_events_max} slip events in a run (simulated)"
         )
-    labels = [a.label for a in result.axes]
+    labels = list(result.labels)
     lam = [f"lambda[{i + 1}]" for i in range(plant.p) if f"lambda[{i + 1}]" not in labels]  # not twice
     head = ["run", *labels, *lam, "beta", "alpha", "final |y|", *(f"stuck[{i + 1}]" for i in range(plant.p))]
     extra = []  # the sampled columns: hunting per element, final counts per output
@@ -263,4 +316,6 @@ def format_sweep_multi(result: Any, *, out: str | None = None) -> str:
         lines.append(f"    ... {len(result) - MAX_ROWS} more runs (--out FILE.csv or --json has every run)")
     if out is not None:
         lines.append(f"  table        {out}")
+    if plot is not None:
+        lines.append(f"  figure       {plot}")
     return "\n".join(lines)

@@ -7,7 +7,9 @@ or comp.NAME (the compensator's friction instead of the plant's). Every run simu
 design's closed loop (--rate, --quantize, --T) and reports its steady-state error, settling
 time, verdict (at rest, limit cycle, hunting: amplitude, frequency) and peak torque; the
 summary gives the fraction within --tolerance, the worst runs and, for a grid, the robustness
-margin. Runs are cut into --chunk runs per task for --scheduler inline (default), threads,
+margin. A plant file with p friction elements takes --vary 'NAME[i]=LO:HI:N' or --monte-carlo N
+--spread 'NAME[i]=REL' (a parameter of element i) and designs every run. Runs are cut into
+--chunk runs per task for --scheduler inline (default), threads,
 processes (a Dask LocalCluster) or tcp://HOST:PORT (a running Dask cluster); the table is the
 same bit for bit whatever the scheduler. Exit code 0; 1 when the design fails its re-check;
 2 on bad input; 130 when interrupted (no file is written then).
@@ -39,8 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add("--vary", metavar="NAME=LO:HI:N", action="append", default=None,
         help="a grid axis (repeat for a product grid), e.g. scale=0.5:1.5:11")  # fmt: skip
     add("--monte-carlo", type=positive_int, metavar="N", default=None, help="N Monte Carlo runs")
-    add("--spread", type=finite_float, metavar="PCT", default=None,
-        help="Monte Carlo: Fs, Fc, vs of each branch scaled by 1 + U(-PCT, PCT) %%")  # fmt: skip
+    add("--spread", type=_spread, metavar="PCT|NAME[i]=REL", action="append", default=None,
+        help="Monte Carlo: Fs, Fc, vs of each branch scaled by 1 + U(-PCT, PCT) %%; with a plant file "
+        "of p friction elements NAME[i]=REL (repeatable): that parameter of element i drawn as nominal "
+        "* (1 + U(-REL, REL)), e.g. 'Fs[1]=0.05'")  # fmt: skip
     add("--from-fit", metavar="FIT.json", default=None,
         help="Monte Carlo: draw from the covariance of `frictobs fit --json`")  # fmt: skip
     add("--rate", type=finite_float, metavar="HZ", default=None, help="sample rate [Hz] (default continuous)")
@@ -81,7 +85,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="threads or LocalCluster workers (default: cores)",
     )
-    add("--chunk", type=positive_int, metavar="N", default=None, help="runs per chunk (default 32)")
+    add("--chunk", type=positive_int, metavar="N", default=None,
+        help="runs per chunk (default 32; 1 with a plant file of p friction elements, every run a "
+        "synthesis)")  # fmt: skip
     add("--max-runs", type=positive_int, metavar="N", default=None,
         help="the run budget: a sweep of more runs is refused before it starts (default 1e6)")  # fmt: skip
     add("--tolerance", type=finite_float, metavar="TOL", default=1e-3,
@@ -89,7 +95,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "linear axis (default 1e-3)")  # fmt: skip
     add("--out", metavar="FILE.csv|.parquet", default=None, help="write the table, one row per run")
     add("--plot", metavar="FILE.png", default=None,
-        help="heat map (2-D grid), curve (1-D grid) or histograms (Monte Carlo)")  # fmt: skip
+        help="heat map (2-D grid), curve (1-D grid) or histograms (Monte Carlo); with a plant file of "
+        "p friction elements: final |y_i|, beta and stick/slip events against the first varied or "
+        "drawn parameter")  # fmt: skip
     add("--json", action="store_true", help="print one JSON object (spec, summary, every run)")
     add("--quiet", action="store_true", help="no progress bar (--progress off)")
     add("--progress", choices=("auto", "bar", "lines", "off"), default=None,
@@ -98,6 +106,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from frictobs.cli._multi_sweep import add_multi_sweep_arguments
 
     add_multi_sweep_arguments(parser)
+
+
+def _spread(text: str) -> float | str:
+    """argparse type of ``--spread``: a number (PCT), or ``NAME[i]=REL`` kept as text for a plant
+    file with several friction elements (parsed with the plant)."""
+    return text if "=" in text else finite_float(text)
+
+
+def _percent(spreads: list | None) -> float | None:
+    """The one ``--spread PCT`` of a p = 1 sweep."""
+    from frictobs.errors import InputError
+
+    if spreads is None:
+        return None
+    named = [s for s in spreads if isinstance(s, str)]
+    if named:
+        raise InputError(
+            f"--spread {named[0]}: NAME[i]=REL spreads one element of a plant file with several friction "
+            "elements; a p = 1 sweep takes one --spread PCT (Fs, Fc, vs of each branch)"
+        )
+    if len(spreads) > 1:
+        raise InputError(f"give --spread PCT once for a p = 1 sweep, received {len(spreads)}")
+    return spreads[0]
 
 
 def _spec(args: argparse.Namespace):
@@ -109,16 +140,17 @@ def _spec(args: argparse.Namespace):
         raise InputError("give either --vary NAME=LO:HI:N (a grid) or --monte-carlo N, not both")
     if not args.vary and not args.monte_carlo:
         raise InputError("nothing to sweep: give --vary NAME=LO:HI:N (repeatable) or --monte-carlo N")
+    spread = _percent(args.spread)
     if args.vary:
-        if args.spread is not None or args.from_fit is not None:
+        if spread is not None or args.from_fit is not None:
             raise InputError("--spread and --from-fit apply to --monte-carlo N, not to --vary")
         return SweepSpec(axes=tuple(parse_axis(t) for t in args.vary), seed=args.seed)
-    if (args.spread is None) == (args.from_fit is None):
+    if (spread is None) == (args.from_fit is None):
         raise InputError("--monte-carlo N needs exactly one of --spread PCT or --from-fit FIT.json")
-    if args.spread is not None:
-        if not 0 < args.spread < 100:
-            raise InputError(f"--spread must be a percentage in (0, 100), received {args.spread:g}")
-        return SweepSpec(monte_carlo=args.monte_carlo, spread=args.spread / 100.0, seed=args.seed)
+    if spread is not None:
+        if not 0 < spread < 100:
+            raise InputError(f"--spread must be a percentage in (0, 100), received {spread:g}")
+        return SweepSpec(monte_carlo=args.monte_carlo, spread=spread / 100.0, seed=args.seed)
     fit = read_json(args.from_fit, what="fit file")
     return SweepSpec(monte_carlo=args.monte_carlo, fit=fit, seed=args.seed)
 
