@@ -20,7 +20,13 @@ import pytest
 
 from frictobs.errors import InputError
 from frictobs.model.multi import load_multi_plant
-from frictobs.sweep.multi import parse_element_axis, sweep_multi, vary_elements
+from frictobs.sweep.multi import (
+    ElementAxis,
+    parse_element_axis,
+    parse_element_spread,
+    sweep_multi,
+    vary_elements,
+)
 
 from .cli_runner import run
 from .reference_multi import reference_beta
@@ -147,3 +153,161 @@ def test_issue22_item4_lambda_axis_is_the_run_lambda(capsys):
     assert code == 0 and err == ""
     head = next(line for line in out.splitlines() if line.split()[:1] == ["run"])
     assert head.split().count("lambda[1]") == 1
+
+
+# -- Monte Carlo over per-element spreads ------------------------------------------------------------
+# the nominal values the draws scale, as the plant file states them (examples/two_mass.toml)
+FS2, FC2, VS1 = 0.6, 0.4, 0.05
+SHORT = dict(x0=[-1.57, 0.0, -1.2, 0.0], xh0=[-1.5, 0.0, -1.25, 0.0], T=0.05, max_pole_radius=50.0,
+             max_k=100.0)  # fmt: skip
+
+
+def _reference_draws(seed: int, runs: int, rels: list[float], nominal: list[float]) -> np.ndarray:
+    """Run j's values, nominal * (1 + REL u) with u = uniform(-1, 1) of the generator of
+    SeedSequence([seed, j]), one draw per spread in the order given."""
+    out = []
+    for j in range(runs):
+        u = np.random.default_rng(np.random.SeedSequence([seed, j])).uniform(-1.0, 1.0, size=len(rels))
+        out.append([n * (1.0 + r * x) for n, r, x in zip(nominal, rels, u, strict=True)])
+    return np.array(out)
+
+
+def _monte_carlo(runs: int, *, seed: int = 7, **extra):
+    plant = load_multi_plant(TWO_MASS)
+    spreads = [parse_element_spread("Fs[2]=0.05"), parse_element_spread("vs[1]=0.1")]
+    return sweep_multi(plant, monte_carlo=runs, spreads=spreads, seed=seed, **SHORT, **extra)
+
+
+def test_monte_carlo_draws_equal_a_separately_seeded_draw_and_set_lambda():
+    result = _monte_carlo(3)
+    ref = _reference_draws(7, 3, [0.05, 0.1], [FS2, VS1])
+    cols = result.columns
+    assert result.labels == ("Fs[2]", "vs[1]") and cols["run"].tolist() == [0, 1, 2]
+    np.testing.assert_array_equal(cols["Fs[2]"], ref[:, 0])
+    np.testing.assert_array_equal(cols["vs[1]"], ref[:, 1])
+    assert np.all(np.abs(ref[:, 0] / FS2 - 1.0) <= 0.05) and np.all(np.abs(ref[:, 1] / VS1 - 1.0) <= 0.1)
+    for j in range(3):  # each drawn run's lambda_i: its drawn curve's minimum slope
+        assert cols["lambda[1]"][j] == pytest.approx(_min_slope(0.12, 0.09, ref[j, 1]), rel=1e-6)
+        assert cols["lambda[2]"][j] == pytest.approx(_min_slope(ref[j, 0], FC2, 0.1), rel=1e-6)
+    assert result.summary.designed == 3 and list(cols["status"]) == ["designed"] * 3
+    law = result.to_dict(runs=False)["monte_carlo"]
+    assert law["seed"] == 7 and law["runs"] == 3
+    assert [(s["label"], s["rel"], s["nominal"]) for s in law["spreads"]] == [("Fs[2]", 0.05, FS2),
+                                                                             ("vs[1]", 0.1, VS1)]  # fmt: skip
+
+
+def test_a_drawn_run_equals_its_values_run_as_a_grid_point_bit_for_bit():
+    drawn = _monte_carlo(2)
+    plant = load_multi_plant(TWO_MASS)
+    j = 1
+    axes = [ElementAxis(n, e, float(drawn.columns[f"{n}[{e}]"][j]), float(drawn.columns[f"{n}[{e}]"][j]), 1)
+            for n, e in (("Fs", 2), ("vs", 1))]  # fmt: skip
+    grid = sweep_multi(plant, axes, **SHORT)
+    assert set(grid.columns) == set(drawn.columns)
+    for name, col in grid.columns.items():
+        if name == "run":
+            continue
+        a, b = col[0], drawn.columns[name][j]
+        assert a == b or (a != a and b != b), name  # equal, or both NaN (not simulated)
+
+
+def test_monte_carlo_rows_do_not_depend_on_the_run_count_the_chunk_or_the_scheduler():
+    three = _monte_carlo(3, chunk=2, scheduler="threads", workers=2)
+    two = _monte_carlo(2)
+    assert three.chunk == 2 and two.chunk == 1 and three.scheduler == "threads"
+    for name, col in two.columns.items():
+        np.testing.assert_array_equal(col, three.columns[name][:2], err_msg=name)
+
+
+def test_an_invalid_draw_refuses_the_sweep_naming_it(capsys):
+    # Fc[2] = 0.4 (1 + 0.9 u) exceeds Fs[2] = 0.6 when u > 5/9: the first such draw is named
+    ref = _reference_draws(0, 20, [0.9], [FC2])[:, 0]
+    first = int(np.flatnonzero(ref > FS2)[0])
+    code, out, err = run(capsys, "sweep", "--plant", str(TWO_MASS), "--monte-carlo", "20", "--spread",
+                         "Fc[2]=0.9", *START, "--T", "0.05")  # fmt: skip
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert f"Monte Carlo draw {first} of 20 (--seed 0) makes no valid plant" in err
+    assert f"Fc[2] = {ref[first]:g}" in err and "Fs must be at least Fc" in err
+
+
+@pytest.mark.parametrize(
+    "spread, message",
+    [
+        ("Fx[1]=0.05", "unknown parameter 'Fx'"),
+        ("Fs[3]=0.05", "has no element 3: it has p = 2 friction elements"),
+        ("Fs[0]=0.05", "the element index must be a whole number >= 1"),
+        ("Fs[1]=-0.05", "the relative spread REL must be a number in (0, 1)"),
+        ("Fs[1]=nan", "the relative spread REL must be a number in (0, 1)"),
+        ("Fs[1]=1.5", "the relative spread REL must be a number in (0, 1)"),
+        ("Fs[1]=x", "REL must be a number"),
+        ("Fv[1]=0.1", "Fv[1] is 0 in 'two-mass drive', which a relative spread leaves at 0"),
+        ("5", "give each spread as NAME[i]=REL"),
+    ],
+)
+def test_bad_spreads_are_refused_with_one_line(capsys, spread, message):
+    code, out, err = run(capsys, "sweep", "--plant", str(TWO_MASS), "--monte-carlo", "2", "--spread", spread,
+                         *START, "--T", "0.05")  # fmt: skip
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert message in err
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (("--monte-carlo", "2"), "--monte-carlo N needs --spread NAME[i]=REL"),
+        (("--vary", "Fs[2]=0.5:0.7:2", "--spread", "Fs[1]=0.05"), "--spread applies to --monte-carlo N"),
+        (("--vary", "Fs[2]=0.5:0.7:2", "--monte-carlo", "2"), "give either --vary"),
+        (("--monte-carlo", "2", "--spread", "Fs[1]=0.05", "--spread", "Fs[1]=0.1"), "spread twice"),
+        (("--monte-carlo", "2", "--spread", "Fs[1]=0.05", "--seed", "-1"), "--seed must be >= 0"),
+    ],
+)
+def test_monte_carlo_specs_refused_with_one_line(capsys, argv, message):
+    code, out, err = run(capsys, "sweep", "--plant", str(TWO_MASS), *argv, *START, "--T", "0.05")
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert message in err
+
+
+def test_a_p1_sweep_refuses_an_element_spread(capsys):
+    code, out, err = run(capsys, "sweep", "--k", "98", "--L", "100", "80", "--N", "-8", "-0.9",
+                         "--monte-carlo", "2", "--spread", "Fs[1]=0.05")  # fmt: skip
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert "a p = 1 sweep takes one --spread PCT" in err
+
+
+def test_cli_monte_carlo_writes_its_draws_to_json_csv_and_the_figure(tmp_path, capsys):
+    csv, png = tmp_path / "runs.csv", tmp_path / "sweep.png"
+    argv = ["sweep", "--plant", str(TWO_MASS), "--monte-carlo", "2", "--spread", "Fs[2]=0.05", "--spread",
+            "vs[1]=0.1", "--seed", "7", *LIMITS, *START, "--T", "0.05", "--chunk", "2"]  # fmt: skip
+    code, out, err = run(
+        capsys, *argv, "--json", "--out", str(csv), "--plot", str(png), "--progress", "lines"
+    )
+    assert code == 0 and "frictobs sweep (inline): 2 of 2 runs (100.0 %)" in err
+    got = json.loads(out)
+    ref = _reference_draws(7, 2, [0.05, 0.1], [FS2, VS1])
+    assert got["kind"] == "p-element Monte Carlo" and got["axes"] == [] and got["chunk"] == 2
+    assert got["monte_carlo"]["seed"] == 7 and got["monte_carlo"]["law"].startswith("nominal * (1 + REL")
+    assert got["runs"]["Fs[2]"] == ref[:, 0].tolist() and got["runs"]["vs[1]"] == ref[:, 1].tolist()
+    rows = [line.split(",") for line in csv.read_text().splitlines()]
+    k = rows[0].index("Fs[2]")
+    assert [float(r[k]) for r in rows[1:]] == ref[:, 0].tolist()  # CSV writes the values exactly
+    assert {"final_y[1]", "final_y[2]", "stick_events[2]"} <= set(rows[0])
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    code, out, err = run(capsys, *argv)
+    assert code == 0
+    assert out.splitlines()[0].startswith(
+        "frictobs sweep: 2 runs, Monte Carlo (Fs[2] = 0.6 (1 + 0.05 U(-1, 1)), vs[1] = 0.05 "
+        "(1 + 0.1 U(-1, 1)), independent per parameter and run; seed 7)"
+    )
+
+
+def test_the_figure_of_a_grid_is_written_and_labelled(tmp_path):
+    from frictobs.plotting.sweep_multi import parameter_unit, plot_sweep_multi
+
+    plant = load_multi_plant(TWO_MASS)
+    result = sweep_multi(plant, [parse_element_axis("Fs[2]=0.5:0.7:2")], **SHORT)
+    path = plot_sweep_multi(result, path=tmp_path / "grid.png")
+    assert path.read_bytes()[:4] == b"\x89PNG"
+    assert [parameter_unit(plant, n) for n in ("Fs[2]", "vs[1]", "lambda[1]", "J[1]", "scale[2]")] == [
+        "N m", "rad/s", "N m s/rad", "kg m^2", "-"]  # fmt: skip
+    lin = load_multi_plant(EXAMPLES / "xy_stage.toml")
+    assert parameter_unit(lin, "Fc[1]") == "N" and parameter_unit(lin, "vs[2]") == "m/s"
