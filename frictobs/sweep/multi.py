@@ -245,7 +245,7 @@ def _check_plants(plant: MultiPlant, axes: tuple, draws: MultiDraws | None, labe
         except FrictobsError as exc:
             raise type(exc)(
                 f"Monte Carlo draw {j} of {draws.runs} (`seed` = {draws.seed}) makes no valid plant: {exc}; "
-                "every draw must (a smaller relative spread, or spread scale[i] to keep Fs >= Fc)"
+                "lower the spread (or spread scale[i], which moves Fs and Fc together)"
             ) from None
 
 
