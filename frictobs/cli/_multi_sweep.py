@@ -118,11 +118,6 @@ def _runs(plant: Any, args: argparse.Namespace) -> dict[str, Any]:
         if args.spread is not None:
             raise InputError("--spread applies to --monte-carlo N, not to --vary")
         return {"axes": [parse_element_axis(t) for t in args.vary]}
-    if args.from_fit is not None:
-        raise InputError(
-            f"--from-fit draws one friction element's parameters; {plant.name!r} has p = {plant.p}: give "
-            "--spread NAME[i]=REL per parameter"
-        )
     if args.spread is None:
         raise InputError(
             f"--monte-carlo N needs --spread NAME[i]=REL (repeatable), e.g. --spread 'Fs[{plant.p}]=0.05' "
