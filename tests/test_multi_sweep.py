@@ -1,4 +1,5 @@
-"""Issue 22 item 4: ``frictobs sweep --plant FILE --vary 'NAME[i]=LO:HI:N'`` for p friction elements.
+"""``frictobs sweep --plant FILE`` for p friction elements: a grid (``--vary 'NAME[i]=LO:HI:N'``)
+or Monte Carlo draws (``--monte-carlo N --spread 'NAME[i]=REL' --seed S``).
 
 The references share no code with frictobs:
 
@@ -7,7 +8,9 @@ The references share no code with frictobs:
 * beta of each run: a separately written diagonal-multiplier LMI (cvxpy, P >= I, no margin variable,
   no scaling, a fixed margin on the strict inequalities, its own bisection from the pole radius),
   on the two-mass drive written here from its stated parameters;
-* the inertia axis J[i]: the two-mass drive's A and B with that inertia, written here.
+* the inertia axis J[i]: the two-mass drive's A and B with that inertia, written here;
+* the Monte Carlo draws: numpy's Generator of SeedSequence([seed, j]) called here on the plant
+  file's stated nominal values; a drawn run against the same values run as a grid point.
 """
 
 from __future__ import annotations

@@ -68,7 +68,8 @@ def plot_sweep_multi(result: Any, *, path: str | Path, title: str = "") -> Path:
     if (~designed).any():
         ax_b.plot(x[~designed], np.zeros(int(np.sum(~designed))), "rx", ms=8, clip_on=False,
                   label="no certified design (solver's answer, not a proof)")  # fmt: skip
-    ax_b.set_ylim(bottom=0.0)
+    top = float(np.nanmax(beta, initial=0.0)) if designed.any() else 1.0
+    ax_b.set_ylim(0.0, 1.12 * top if top > 0 else 1.0)
     ax_b.set_ylabel("decay rate beta [1/s]")
     markers = "osD^v<>"
     for ax, kind in ((ax_st, "stick"), (ax_sl, "slip")):
@@ -92,5 +93,5 @@ def plot_sweep_multi(result: Any, *, path: str | Path, title: str = "") -> Path:
     kind = "grid" if result.draws is None else f"Monte Carlo (seed {result.draws.seed})"
     head = title or f"frictobs sweep of {plant.name} (p = {plant.p}), {kind}"
     within = f"{s.within} of {s.designed} designed runs within {s.tolerance:.3g} {tol_unit}"
-    fig.suptitle(f"{head}: {within}", fontsize=10)
+    fig.suptitle(f"{head}\n{within}", fontsize=10)
     return save_figure(fig, path)
