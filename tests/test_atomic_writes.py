@@ -302,7 +302,10 @@ def test_item10_sigterm_while_the_commit_waits_for_a_fifo_reader_commits_nothing
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and proc.poll() is None:
         staged = [p.name for p in tmp_path.iterdir() if p.name.startswith(".d.json.")]
-        if staged and list(tmp.iterdir()):  # both outputs staged: the command is committing
+        # the figure's own staged file (not any entry: tempfile probes TMPDIR with a file of its
+        # own when first asked for it, and a signal then would leave that probe behind)
+        figure = [p.name for p in tmp.iterdir() if p.name.startswith(".fifo.png.")]
+        if staged and figure:  # both outputs staged: the command is committing
             break
         time.sleep(0.05)
     assert proc.poll() is None, proc.communicate()
