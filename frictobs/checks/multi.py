@@ -219,25 +219,12 @@ def check_multi(
     Q, q_bound = _decay_matrix(plant, L, K, P, beta, d)
     evQ = np.linalg.eigvalsh(Q)
     q_bound = max(q_bound, 1e-300)
-    need = f"> {safety:g} (times the rounding bound)"
-    checks = [
-        Check("P symmetric (relative asymmetry)", asym <= 1e-8, asym, "<= 1e-8"),
-        Check("min theta_i (Theta diagonal)", bool(np.min(theta) > 0), float(np.min(theta)), "> 0"),
-        Check(
-            "B'P = Theta H (residual relative to |B||P| and |Theta|(|E| + |K||C|))",
-            residual <= EQUALITY_TOL,
-            residual,
-            f"<= {EQUALITY_TOL:g}",
-        ),
-        Check("lambda_min(P) / its rounding bound", evP[0] / p_bound > safety, float(evP[0] / p_bound), need),
-        Check(
-            "lambda_min(-(PM + M'P + 2 beta P)) / its rounding bound",
-            evQ[0] / q_bound > safety,
-            float(evQ[0] / q_bound),
-            need,
-        ),
-        Check("beta [1/s]", beta > 0, beta, "> 0"),
-    ]
+    checks = _lmi_checks(
+        asym, theta, residual, evP[0] / p_bound, evQ[0] / q_bound, beta, safety=safety,
+        names=("min theta_i (Theta diagonal)",
+               "B'P = Theta H (residual relative to |B||P| and |Theta|(|E| + |K||C|))",
+               "lambda_min(-(PM + M'P + 2 beta P)) / its rounding bound", "beta [1/s]"),
+    )  # fmt: skip
     if max_k is not None:
         kmax = float(np.max(np.abs(K)))
         checks.append(Check("max |K_ij|", kmax <= max_k, kmax, f"<= {max_k:g}"))
@@ -356,24 +343,38 @@ def check_closed_loop(
     q_bound = max(q_bound, 1e-300)
     evQ = np.linalg.eigvalsh(Qd)
     worst = float(np.max(np.abs(N[off])))
-    need = f"> {safety:g} (times the rounding bound)"
-    checks = [
-        Check("P symmetric (relative asymmetry)", asym <= 1e-8, asym, "<= 1e-8"),
-        Check("min theta_i (Theta_u diagonal)", bool(np.min(theta) > 0), float(np.min(theta)), "> 0"),
-        Check(
-            "B_u'P = Theta_u E_u (residual relative to |B_u||P| and |Theta_u||E_u|)",
-            residual <= EQUALITY_TOL,
-            residual,
-            f"<= {EQUALITY_TOL:g}",
-        ),
-        Check("lambda_min(P) / its rounding bound", evP[0] / p_bound > safety, float(evP[0] / p_bound), need),
-        Check(
-            "lambda_min(-(P Acl + Acl'P + 2 a P)) / its rounding bound",
-            evQ[0] / q_bound > safety,
-            float(evQ[0] / q_bound),
-            need,
-        ),
-        Check("a [1/s]", a > 0, a, "> 0"),
-        Check("N's unactuated rows zero (max |N_ij|)", worst == 0.0, worst, "== 0"),
-    ]
+    checks = _lmi_checks(
+        asym, theta, residual, evP[0] / p_bound, evQ[0] / q_bound, a, safety=safety,
+        names=("min theta_i (Theta_u diagonal)",
+               "B_u'P = Theta_u E_u (residual relative to |B_u||P| and |Theta_u||E_u|)",
+               "lambda_min(-(P Acl + Acl'P + 2 a P)) / its rounding bound", "a [1/s]"),
+    )  # fmt: skip
+    checks.append(Check("N's unactuated rows zero (max |N_ij|)", worst == 0.0, worst, "== 0"))
     return CertificateReport(tuple(checks))
+
+
+def _lmi_checks(
+    asym: float,
+    theta: np.ndarray,
+    residual: float,
+    p_ratio: float,
+    q_ratio: float,
+    rate: float,
+    *,
+    safety: float,
+    names: tuple[str, str, str, str],
+) -> list[Check]:
+    """The checks every (P, Theta) certificate of this module makes: P symmetric, Theta diagonal
+    positive, the equality's residual, P and the decay matrix beyond their rounding bounds (the
+    ratios given), the rate positive; ``names`` = (Theta's, the equality's, the decay matrix's,
+    the rate's)."""
+    need = f"> {safety:g} (times the rounding bound)"
+    theta_name, equality, decay, rate_name = names
+    return [
+        Check("P symmetric (relative asymmetry)", asym <= 1e-8, asym, "<= 1e-8"),
+        Check(theta_name, bool(np.min(theta) > 0), float(np.min(theta)), "> 0"),
+        Check(equality, residual <= EQUALITY_TOL, residual, f"<= {EQUALITY_TOL:g}"),
+        Check("lambda_min(P) / its rounding bound", p_ratio > safety, float(p_ratio), need),
+        Check(decay, q_ratio > safety, float(q_ratio), need),
+        Check(rate_name, rate > 0, rate, "> 0"),
+    ]
