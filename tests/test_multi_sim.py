@@ -28,6 +28,7 @@ import numpy as np
 import pytest
 
 from frictobs.checks.multi import theorem2_multi
+from frictobs.controller.multi import sweep_cap
 from frictobs.errors import InputError, ShapeError, StructureError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.multi import MultiPlant, two_mass_drive
@@ -117,7 +118,8 @@ def test_issue22_item3_gauss_seidel_equals_pattern_enumeration():
         a = rng.normal(0.0, 0.06, 3)
         f, v = np.zeros(3), np.zeros(3)
         icr = 1.0 / (1.0 + np.diag(W)[:, None] * np.stack([lam, lam], axis=1))
-        _, ok = solve_coupled(fr, a, W, 1.0 / np.diag(W), icr, kappa / (1 - kappa), f, v)
+        kf, cap = kappa / (1 - kappa), sweep_cap(kappa)
+        _, ok = solve_coupled(fr, a, W, 1.0 / np.diag(W), icr, kf, kappa, cap, f, v)
         assert ok
         _, fref, pattern = ref.solve_inclusion(a, W, laws, (0, 0, 0))
         kinds.add(pattern)

@@ -65,7 +65,8 @@ from frictobs.errors import InputError, ShapeError, StructureError
 from frictobs.model.friction import FrictionModel
 
 __all__ = [
-    "MAX_SWEEPS",
+    "NOISE_SWEEPS",
+    "SWEEP_CEILING",
     "MultiControllerState",
     "MultiDiscreteController",
     "coupling_factor",
@@ -78,10 +79,16 @@ __all__ = [
     "observer_matrices",
     "solve_coupled",
     "step_matrices",
+    "sweep_cap",
 ]
 
-#: Gauss-Seidel sweeps at most per inclusion.
-MAX_SWEEPS = 200
+#: The largest sweep cap (:func:`sweep_cap`) a step may need; a step needing more is refused.
+#: The two-joint stage's plant at dt = 2e-4 s (kappa = 0.99995) needs 929,226.
+SWEEP_CEILING = 10_000_000
+#: Sweeps at most per inclusion whose change does not contract, within rounding (:func:`sweep_cap`).
+NOISE_SWEEPS = 2
+_EPS = 2.220446049250313e-16
+_U = 2.0**-53  # the unit roundoff of round-to-nearest double precision
 
 
 # -- the step's constants -------------------------------------------------------------------------
@@ -115,6 +122,51 @@ def coupling_factor(W: np.ndarray, slopes: np.ndarray) -> float:
     return float(np.max(lip * off))
 
 
+def sweep_cap(kappa: float) -> int:
+    """A number of sweeps by which :func:`solve_coupled` has stopped, for a contraction factor
+    ``kappa`` in [0, 1): proven for its floating-point arithmetic (round to nearest, no underflow).
+
+    The sweep map is a max-norm contraction with factor kappa, so in exact arithmetic the changes
+    ``delta_k = |f^k - f^(k-1)|_inf`` obey ``delta_k <= kappa delta_(k-1)``. The solver stops
+    converged when ``kfac delta_k <= 8 eps S_k`` (``kfac = kappa / (1 - kappa)``, ``S_k`` the
+    largest |f_i| of the start and of the sweeps so far) and stalled (unconverged) when a change
+    fails to contract by more than rounding explains: ``delta_k > fl(kappa delta_(k-1))`` is
+    allowed ``NOISE_SWEEPS`` times if ``delta_k <= fl(delta_(k-1) + 16 eps S_k)`` (rounding makes
+    a tight contraction look like none, and a change at the rounding level wander), never more.
+
+    Let u = 2^-53 and S the scale at the last sweep (the scale never decreases). The first change
+    is a difference of an entry of the start and one of sweep 1, ``delta_1 <= 2 (1 + u) S``; a
+    contracting sweep gives ``delta_k <= kappa (1 + u) delta_(k-1) <= delta_(k-1)`` and each of at
+    most M = NOISE_SWEEPS others adds at most 16 eps S (times 1 + u), so every change is at most
+    ``D = (2 (1 + u) + 16 M eps) (1 + u)^M S``. After n contracting sweeps in a row from a change
+    <= D, ``fl(kfac delta) <= kfac (1 + u)^(n+1) kappa^n D``, which is <= 8 eps S (the test holds)
+    once
+
+        n >= n1 = ceil((ln(kfac D / (8 eps S)) + ln(1 + u)) / (ln(1 / kappa) - ln(1 + u))).
+
+    Each of the at most M + 1 runs of contracting sweeps between the others is therefore shorter
+    than n1, so the solver has stopped by sweep ``(M + 1) n1 + 1``; the cap is that plus one sweep
+    for the rounding of the logarithms here (1 when kfac <= 3.99 eps, where sweep 1 passes the
+    test). No bound on the first change from the frictions alone exists (with viscous friction
+    |f_i| is not bounded by the stiction level), and a test against the current |f| alone can need
+    any number of sweeps when the solution is much smaller than the start: hence S_k.
+
+    Raises
+    ------
+    InputError
+        kappa outside [0, 1).
+    """
+    if not 0.0 <= kappa < 1.0:
+        raise InputError(f"the sweep cap needs a contraction factor kappa in [0, 1), received {kappa!r}")
+    kfac = kappa / (1.0 - kappa)
+    if kfac <= 3.99 * _EPS:
+        return 1
+    lu = math.log1p(_U)
+    d = math.log(2.0 * (1.0 + _U) + 16.0 * NOISE_SWEEPS * _EPS) + NOISE_SWEEPS * lu  # ln(D / S)
+    n1 = max(0, math.ceil((math.log(kfac / (8.0 * _EPS)) + d + lu) / (-math.log(kappa) - lu)))
+    return (NOISE_SWEEPS + 1) * n1 + 2
+
+
 def inclusion_constants(
     W: np.ndarray,
     frictions: Sequence[FrictionModel],
@@ -122,9 +174,10 @@ def inclusion_constants(
     *,
     step: str = "dt",
     limit: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray, float]:
-    """(1 / W_ii, 1 / (1 + W_ii lambda_b) per element and branch, kappa) of the inclusion
-    ``v = a - W f``, checked: W_ii > 0, 1 + W_ii lambda_b > 0 and kappa < 1 (module docstring).
+) -> tuple[np.ndarray, np.ndarray, float, int]:
+    """(1 / W_ii, 1 / (1 + W_ii lambda_b) per element and branch, kappa, the sweep cap) of the
+    inclusion ``v = a - W f``, checked: W_ii > 0, 1 + W_ii lambda_b > 0, kappa < 1 (module
+    docstring) and a sweep cap (:func:`sweep_cap`) of at most :data:`SWEEP_CEILING`.
 
     ``which`` names the inclusion ("plant", "observer") and ``step`` the step it belongs to
     ("dt", or "the sample period" of a controller) in the refusal; ``limit`` is W / h as h -> 0
@@ -136,7 +189,8 @@ def inclusion_constants(
     StructureError
         W_ii <= 0 (the friction force is not unique at any step: certify the design).
     InputError
-        1 + W_ii lambda_i <= 0 or kappa >= 1 at this step.
+        1 + W_ii lambda_i <= 0, kappa >= 1, or kappa so close to 1 that the cap exceeds the
+        ceiling, at this step.
     """
     d = np.diag(W)
     if not np.all(d > 0):
@@ -153,20 +207,28 @@ def inclusion_constants(
             f"not unique at this {step}; {smaller}"
         )
     kappa = coupling_factor(W, lam.min(axis=1))
+    S = W if limit is None else np.asarray(limit, dtype=float)
+    ds = np.diag(S)
+    toward = float(np.max((np.sum(np.abs(S), axis=1) - np.abs(ds)) / ds))  # ~ kappa as h -> 0
+    shorter, what, where = (
+        ("a smaller dt", "dt", "") if step == "dt" else ("a higher rate", "rate", f" at this {step}")
+    )
     if not kappa < 1.0:
-        S = W if limit is None else np.asarray(limit, dtype=float)
-        ds = np.diag(S)
-        limit = float(np.max((np.sum(np.abs(S), axis=1) - np.abs(ds)) / ds))  # ~ kappa as h -> 0
-        shorter, what, where = (
-            ("a smaller dt", "dt", "") if step == "dt" else ("a higher rate", "rate", f" at this {step}")
-        )
-        hope = "and may help" if limit < 1 else f"so no {what} helps"
+        hope = "and may help" if toward < 1 else f"so no {what} helps"
         raise InputError(
             f"the {which}'s friction elements are coupled too strongly within one step (kappa = "
             f"{kappa:.4g} >= 1{where}, the Gauss-Seidel sweep is not proven to converge); "
-            f"{shorter} brings kappa towards about {limit:.4g} (module docs), {hope}"
+            f"{shorter} brings kappa towards about {toward:.4g} (module docs), {hope}"
         )
-    return 1.0 / d, 1.0 / margin, kappa
+    cap = sweep_cap(kappa)
+    if cap > SWEEP_CEILING:
+        longer = "a longer dt" if step == "dt" else "a lower rate"
+        hope = "and may help" if toward < kappa else f"so it does not help; {longer} may"
+        raise InputError(
+            f"the {which}'s Gauss-Seidel sweep may need {cap} sweeps at kappa = {kappa:.9g}{where} (more "
+            f"than {SWEEP_CEILING}); {shorter} brings kappa towards about {toward:.4g} (module docs), {hope}"
+        )
+    return 1.0 / d, 1.0 / margin, kappa, cap
 
 
 def element_limits(value: Any, p: int) -> tuple[tuple[float, float], ...] | None:
@@ -203,14 +265,23 @@ def element_limits(value: Any, p: int) -> tuple[tuple[float, float], ...] | None
 
 
 # -- the step (scalar code: numba compiles it unchanged) ------------------------------------------
-def solve_coupled(fr, a, W, iwd, icr, kfac, f, v):
+def solve_coupled(fr, a, W, iwd, icr, kfac, kappa, cap, f, v):
     """Nonlinear Gauss-Seidel for ``v = a - W f``, ``f_i in F_i(v_i)`` (module docstring of
     :mod:`frictobs.simulation.multi`), started from ``f``; ``f`` and ``v`` are overwritten.
-    ``kfac = kappa / (1 - kappa)``. Returns (sweeps, converged)."""
+    ``kappa`` is the contraction factor, ``kfac = kappa / (1 - kappa)`` and ``cap`` its
+    :func:`sweep_cap`. Converged when ``kfac`` times the last change (a bound on the remaining
+    error in exact arithmetic) is at most ``8 eps`` times the largest |f_i| of the start and the
+    sweeps; stalled (unconverged) when the changes stop contracting beyond rounding (the rules of
+    :func:`sweep_cap`, which proves ``cap`` is never reached). Returns (sweeps, converged)."""
     p = a.shape[0]
-    for it in range(1, MAX_SWEEPS + 1):
+    scale = 1e-300
+    for i in range(p):
+        if abs(f[i]) > scale:
+            scale = abs(f[i])
+    prev = 0.0
+    noisy = 0
+    for it in range(1, cap + 1):
         delta = 0.0
-        scale = 1e-300
         for i in range(p):
             ai = a[i]
             for j in range(p):
@@ -226,14 +297,20 @@ def solve_coupled(fr, a, W, iwd, icr, kfac, f, v):
             v[i] = vi
         if kfac * delta <= 8.0 * 2.220446049250313e-16 * scale:
             return it, True
-    return MAX_SWEEPS, False
+        if it > 1 and delta > kappa * prev:
+            if noisy == NOISE_SWEEPS or delta > prev + 16.0 * 2.220446049250313e-16 * scale:
+                return it, False
+            noisy += 1
+        prev = delta
+    return cap, False
 
 
-def multi_observer(Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, fr, xh, fh, z, u, y, ro, ao):
+def multi_observer(Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, kao, capo, fr, xh, fh, z, u, y, ro, ao):
     """The observer's backward-Euler step (module docstring, step 2) in place: ``xh`` (n) to
     the new state, ``fh`` (p, also the Gauss-Seidel start) and ``z`` (p) to the friction estimate
     and argument, from the held torque ``u`` (p) and the measurement ``y`` (m); ``ro`` (n) and
-    ``ao`` (p) are work arrays. Returns (sweeps, converged)."""
+    ``ao`` (p) are work arrays; ``kfo``, ``kao``, ``capo`` the inclusion's ``kfac``, kappa and
+    sweep cap (:func:`solve_coupled`). Returns (sweeps, converged)."""
     n = xh.shape[0]
     p = fh.shape[0]
     m = y.shape[0]
@@ -253,7 +330,7 @@ def multi_observer(Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, fr, xh, fh, z, u, y,
         for io in range(m):
             acc += Kz[i, io] * y[io]
         ao[i] = acc
-    it, ok = solve_coupled(fr, ao, Wo, iwo, icro, kfo, fh, z)
+    it, ok = solve_coupled(fr, ao, Wo, iwo, icro, kfo, kao, capo, fh, z)
     for j in range(n):
         acc = ro[j]
         for i in range(p):
@@ -294,14 +371,14 @@ def multi_output(N, fr, comp, theta, lo, hi, act, xh, fh, z, w, ud, u, track, rh
 
 
 def multi_step(
-    Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, fr, N, comp, theta, lo, hi, act, xh, fh, z, w, u, y, ud, ro, ao,
-    track, rho,
+    Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, kao, capo, fr, N, comp, theta, lo, hi, act, xh, fh, z, w, u, y,
+    ud, ro, ao, track, rho,
 ):  # fmt: skip
     """One sample (module docstring): :func:`multi_observer` with the held torque ``u`` and the
     measurement ``y``, then :func:`multi_output` (with the reference torque ``rho`` when
     ``track``), which overwrites ``u`` with the torque to hold over the next period. Returns
     (sweeps, converged) of the observer's inclusion."""
-    it, ok = multi_observer(Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, fr, xh, fh, z, u, y, ro, ao)
+    it, ok = multi_observer(Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, kao, capo, fr, xh, fh, z, u, y, ro, ao)
     multi_output(N, fr, comp, theta, lo, hi, act, xh, fh, z, w, ud, u, track, rho)
     return it, ok
 
@@ -447,7 +524,7 @@ class MultiDiscreteController:
             raise InputError(f"name must be a string, received {self.name!r}")
         act = _actuated(self.actuated, p, self.N)
         set_(self, "actuated", act)
-        iwo, icro, kappa = inclusion_constants(self.Wo, frs, "observer", step="sample period")
+        iwo, icro, kappa, cap = inclusion_constants(self.Wo, frs, "observer", step="sample period")
         fr = np.stack([friction_rows(f) for f in frs])
         if self.max_torque is None:
             lo, hi = np.full(p, -math.inf), np.full(p, math.inf)
@@ -457,7 +534,7 @@ class MultiDiscreteController:
         mask = np.array(act, dtype=np.bool_)
         for a in (iwo, icro, fr, lo, hi, mask):
             a.setflags(write=False)
-        set_(self, "_consts", (iwo, icro, kappa / (1.0 - kappa), fr, lo, hi, kappa, mask))
+        set_(self, "_consts", (iwo, icro, kappa / (1.0 - kappa), fr, lo, hi, kappa, mask, cap))
         set_(self, "_state", [self.initial_state()])
 
     # -- views ---------------------------------------------------------------------------
@@ -489,6 +566,11 @@ class MultiDiscreteController:
         return float(self._consts[6])
 
     @property
+    def sweep_cap(self) -> int:
+        """The Gauss-Seidel sweeps at most of the observer's inclusion (:func:`sweep_cap` of kappa)."""
+        return int(self._consts[8])
+
+    @property
     def state(self) -> MultiControllerState:
         """The current state (the one the next :meth:`step` starts from)."""
         return self._state[0]
@@ -501,9 +583,9 @@ class MultiDiscreteController:
 
     def kernel_arguments(self) -> tuple[Any, ...]:
         """The step's constants in the order of :func:`multi_step` (``Go`` to ``act``)."""
-        iwo, icro, kfo, fr, lo, hi, _, mask = self._consts
-        return (self.Go, self.GBo, self.GLo, self.H, self.K, self.Wo, iwo, icro, kfo, fr, self.N,
-                self.compensation, self.theta, lo, hi, mask)  # fmt: skip
+        iwo, icro, kfo, fr, lo, hi, kappa, mask, cap = self._consts
+        return (self.Go, self.GBo, self.GLo, self.H, self.K, self.Wo, iwo, icro, kfo, kappa, cap, fr,
+                self.N, self.compensation, self.theta, lo, hi, mask)  # fmt: skip
 
     # -- stepping ------------------------------------------------------------------------
     def advance(

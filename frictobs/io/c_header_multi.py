@@ -4,9 +4,11 @@
 :class:`~frictobs.controller.multi.MultiDiscreteController` with round-trip precision
 (``%.17g``) and its step (:func:`frictobs.controller.multi.multi_step`) in C with the same
 operations in the same order: the observer's sums accumulated from 0.0 left to right, the
-nonlinear Gauss-Seidel sweep over the elements with the same stopping rule
-(``kappa / (1 - kappa)`` times the largest change at most ``8 eps`` times the largest
-``|fh_i|``) and the same cap (:data:`~frictobs.controller.multi.MAX_SWEEPS`), each element's
+nonlinear Gauss-Seidel sweep over the elements with the same stopping rules
+(converged when ``kappa / (1 - kappa)`` times the largest change is at most ``8 eps`` times the
+largest ``|fh_i|`` of the start and the sweeps; unconverged when the changes stop contracting
+beyond rounding, a stall) and the same cap (``FROBS_MAXSWEEPS``, the design's
+:func:`~frictobs.controller.multi.sweep_cap`, never reached), each element's
 scalar inclusion by the p = 1 solver's Newton/bisection (:func:`frictobs.controller.implicit.inclusion`,
 its iteration cap and tolerances), the per-element compensation and torque limit, and the
 constant mask ``FROBS_ACTUATED`` (u_i = 0 exactly and no compensation for an element without an
@@ -19,8 +21,8 @@ The header defines (no allocation) ``frictobs_state`` (the controller's state: `
 ``fh[P]``, ``z[P]``, ``w[P]`` and the held torques ``u[P]``, as
 :class:`~frictobs.controller.multi.MultiControllerState`), ``frictobs_reset(frictobs_state *)``
 and ``int frictobs_step(frictobs_state *, const double y[FROBS_M], double u[FROBS_P])``, which
-writes the p torques to hold over the next period and returns the Gauss-Seidel sweeps used
-(``-FROBS_MAXSWEEPS`` when the cap was reached without convergence). Each element's friction
+writes the p torques to hold over the next period and returns the Gauss-Seidel sweeps used,
+negated when the sweeps stopped without convergence (a rounding stall). Each element's friction
 is a pair of branch tables (the p = 1 header's ``_POS_``/``_NEG_`` constants, named
 ``FROBS_F1_POS_FS``, ...) gathered into ``FROBS_FR[FROBS_P][2][6]``. ``prefix`` renames every
 name as for p = 1 (:func:`frictobs.io.c_header.c_header`).
@@ -153,12 +155,15 @@ def _functions() -> list[str]:
         "}",
         "",
         "/* z = a - Wo f, f_i in F_i(z_i): nonlinear Gauss-Seidel from f (multi.solve_coupled); returns",
-        " * the sweeps, -FROBS_MAXSWEEPS when the cap is reached unconverged. */",
+        " * the sweeps, negated when unconverged (the changes stopped contracting: rounding). */",
         "static inline int frictobs_solve_(const double a[FROBS_P], double f[FROBS_P], double v[FROBS_P])",
         "{",
-        "    int it, i, j;",
+        "    double scale = 1e-300, prev = 0.0;",
+        "    int it, i, j, noisy = 0;",
+        "    for (i = 0; i < FROBS_P; ++i)",
+        "        if (fabs(f[i]) > scale) scale = fabs(f[i]);",
         "    for (it = 1; it <= FROBS_MAXSWEEPS; ++it) {",
-        "        double delta = 0.0, scale = 1e-300;",
+        "        double delta = 0.0;",
         "        for (i = 0; i < FROBS_P; ++i) {",
         "            double ai = a[i], fi, vi, d;",
         "            for (j = 0; j < FROBS_P; ++j)",
@@ -172,6 +177,12 @@ def _functions() -> list[str]:
         "            v[i] = vi;",
         "        }",
         "        if (FROBS_KFAC * delta <= 8.0 * 2.220446049250313e-16 * scale) return it;",
+        "        if (it > 1 && delta > FROBS_KAPPA * prev) { /* not contracting: rounding, at most twice */",
+        "            if (noisy == FROBS_NOISE_SWEEPS || delta > prev + 16.0 * 2.220446049250313e-16 * scale)",
+        "                return -it;",
+        "            ++noisy;",
+        "        }",
+        "        prev = delta;",
         "    }",
         "    return -FROBS_MAXSWEEPS;",
         "}",
@@ -301,7 +312,7 @@ def multi_c_header(
         :meth:`MultiDiscreteController.step` with ``reference=(xr, uff)``.
     """
     from frictobs.controller.implicit import INCLUSION_MAXIT
-    from frictobs.controller.multi import MAX_SWEEPS, MultiDiscreteController
+    from frictobs.controller.multi import NOISE_SWEEPS, MultiDiscreteController
 
     if not isinstance(ctl, MultiDiscreteController):
         raise InputError(f"multi_c_header needs a MultiDiscreteController, received {type(ctl).__name__}")
@@ -359,9 +370,11 @@ def multi_c_header(
         f"#define FROBS_RATE {_g(ctl.rate)}  /* [Hz] */",
         f"#define FROBS_COMPENSATION {1 if ctl.compensation else 0}  /* 1: w as certified, 0: none */",
         f"#define FROBS_THETA {_g(ctl.theta)}  /* stuck compensation's step, min(1, Ts omega) */",
-        f"#define FROBS_KFAC {_g(kfac)}  /* kappa / (1 - kappa), kappa = {_g(ctl.kappa)} < 1 */",
+        f"#define FROBS_KAPPA {_g(ctl.kappa)}  /* the sweep's contraction factor, < 1 */",
+        f"#define FROBS_KFAC {_g(kfac)}  /* kappa / (1 - kappa) */",
         f"#define FROBS_MAXIT {INCLUSION_MAXIT}  /* Newton/bisection steps per scalar inclusion */",
-        f"#define FROBS_MAXSWEEPS {MAX_SWEEPS}  /* Gauss-Seidel sweeps at most */",
+        f"#define FROBS_MAXSWEEPS {ctl.sweep_cap}  /* sweeps at most (multi.sweep_cap: never reached) */",
+        f"#define FROBS_NOISE_SWEEPS {NOISE_SWEEPS}  /* non-contracting sweeps allowed (rounding) */",
         "#define FROBS_SIXTH " + _g(1.0 / 6.0),
         "",
         *_friction_tables(ctl, units),

@@ -33,11 +33,16 @@ contraction of the max-norm with factor at most ``kappa = max_i l_i sum_{j != i}
 diagonal structure of F makes the elements interact only through W's off-diagonal entries), so for
 kappa < 1 the inclusion has exactly one solution and the sweeps converge to it linearly; the
 sweeps stop when ``kappa / (1 - kappa)`` times the last change (a bound on the remaining error) is
-at the rounding level of f. kappa is computed before the run for both inclusions and a step with
-kappa >= 1 is refused. As h -> 0, W = h S + O(h^2) with S = E B (plant) or H B (observer), so
-kappa tends to ``max_i sum_{j != i} |S_ij| / S_ii``: a smaller dt helps where S is diagonal (the
-two-mass drive: kappa = O(h)), not where the elements share inertia (a coupled stage keeps kappa
-near that limit at every dt). For p = 1, kappa = 0 and one sweep is exact.
+at the rounding level of the largest |f_i| met (start included), or, unconverged, when the
+changes stop contracting beyond what rounding explains (a stall at the last bits, counted in
+``solver_failures``). The cap on the sweeps is derived from kappa
+(:func:`~frictobs.controller.multi.sweep_cap`: proven never to be reached); kappa and the cap
+are computed before the run for both inclusions, and a step with kappa >= 1 or a cap above
+:data:`~frictobs.controller.multi.SWEEP_CEILING` is refused. As h -> 0, W = h S + O(h^2) with
+S = E B (plant) or H B (observer), so kappa tends to ``max_i sum_{j != i} |S_ij| / S_ii``: a
+smaller dt helps where S is diagonal (the two-mass drive: kappa = O(h)), not where the elements
+share inertia (a coupled stage keeps kappa near that limit at every dt). For p = 1, kappa = 0
+and one sweep is exact.
 
 **The envelope, proven for the scheme.** With ``V = e'Pe`` of a certified design (B'P = Theta H,
 ``PM + M'P + 2 beta P <= 0``) the error map is ``e = e+ - h (M e+ - B phi)`` with
@@ -108,7 +113,6 @@ from frictobs.checks.multi import theorem2_multi
 from frictobs.controller.compensation import friction_rows, magnitude, magnitude_slope, stribeck_shape
 from frictobs.controller.implicit import STUCK_BANDWIDTH, inclusion
 from frictobs.controller.multi import (
-    MAX_SWEEPS,
     coupling_factor,
     element_limits,
     inclusion_constants,
@@ -127,7 +131,6 @@ __all__ = [
     "DIVERGENCE",
     "ENVELOPE_FLOOR",
     "MAX_RECORDS",
-    "MAX_SWEEPS",
     "MIN_REVERSALS",
     "ElementMetrics",
     "MultiSimResult",
@@ -161,8 +164,8 @@ _inclusion_constants = inclusion_constants
 
 
 def run_loop(
-    G, GB, E, Wp, iwp, icrp, kp,
-    Go, GBo, GLo, H, Kz, Wo, iwo, icro, ko,
+    G, GB, E, Wp, iwp, icrp, kp, kap, capp,
+    Go, GBo, GLo, H, Kz, Wo, iwo, icro, ko, kao, capo,
     C, N, fr, comp, theta, lo, hi, act, x, xh, fh, z, w, u, nsteps, h, sub, sampled, quantum, stride, q,
     alpha, alpha_e0, beta, atol, floor, zmax, t_window, t_half,
     rt, rx, rxh, ru, rf, rfh, rz, sy, su, stuck, stuck_time, stick_events, slip_events,
@@ -225,7 +228,9 @@ def run_loop(
                     if quantum > 0.0:
                         acc = quantum * math.floor(acc / quantum + 0.5)
                     y[io] = acc
-                it, ok = multi_observer(Go, GBo, GLo, H, Kz, Wo, iwo, icro, ko, fr, xh, fh, z, u, y, ro, ao)
+                it, ok = multi_observer(
+                    Go, GBo, GLo, H, Kz, Wo, iwo, icro, ko, kao, capo, fr, xh, fh, z, u, y, ro, ao
+                )
                 if it > stats[1]:
                     stats[1] = it
                 if not ok:
@@ -333,7 +338,7 @@ def run_loop(
             for j in range(n):
                 acc += E[i, j] * r[j]
             a[i] = acc
-        it, ok = solve_coupled(fr, a, Wp, iwp, icrp, kp, f, v)
+        it, ok = solve_coupled(fr, a, Wp, iwp, icrp, kp, kap, capp, f, v)
         if it > stats[0]:
             stats[0] = it
         if not ok:
@@ -523,7 +528,8 @@ class MultiSimResult:
     kappa_plant, kappa_observer : float
         The Gauss-Seidel contraction factors (< 1: the sweep converges, module docstring).
     max_sweeps_plant, max_sweeps_observer, solver_failures : int
-        Largest number of sweeps, and inclusions that did not converge in ``MAX_SWEEPS``.
+        Largest number of sweeps, and inclusions whose sweeps stopped unconverged (a rounding
+        stall: :func:`~frictobs.controller.multi.solve_coupled`).
     backend : str
         "numba" or "python".
     C, E : arrays
@@ -767,14 +773,13 @@ def simulate_multi(
     L, K = design.L, design.K
     frictions = plant.frictions
     G, GB, Wp = step_matrices(A, B, E, h)
-    iwp, icrp, kp = _inclusion_constants(Wp, frictions, "plant")
+    iwp, icrp, kp, capp = _inclusion_constants(Wp, frictions, "plant")
     fr = np.stack([friction_rows(f) for f in frictions])
     alpha, beta = design.alpha, design.beta
     if sampled:
         ctl = multi_discrete_controller(design, N, rate, xh0=xh, max_torque=limits, compensation=compensation)
         args = (np.array(a) if isinstance(a, np.ndarray) else a for a in ctl.kernel_arguments())
-        Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, _, _, _, theta, lo, hi, act = args  # writable copies
-        ko = ctl.kappa
+        Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, ko, capo, _, _, _, theta, lo, hi, act = args  # writable
         st = ctl.initial_state()
         fh, z, w, u = (np.array(a) for a in st[1:])
         q = 1.0 / math.sqrt(1.0 + 2.0 * beta * ctl.Ts)
@@ -784,7 +789,7 @@ def simulate_multi(
         Go, GBo, Wo = step_matrices(A - L @ C, B, H, h)
         GLo = h * (Go @ L)
         Kz = K
-        iwo, icro, ko = _inclusion_constants(Wo, frictions, "observer")
+        iwo, icro, ko, capo = _inclusion_constants(Wo, frictions, "observer")
         kfo = ko / (1.0 - ko)
         rho = float(np.max(np.abs(np.linalg.eigvals(A - L @ C))))
         theta = min(1.0, h * STUCK_BANDWIDTH * rho)
@@ -832,7 +837,7 @@ def simulate_multi(
     zmax = DIVERGENCE * max(float(np.max(np.abs(x))), float(np.max(np.abs(xh))), 1.0)
     run = _kernel(backend)
     run(
-        G, GB, E, Wp, iwp, icrp, kp / (1.0 - kp), Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo,
+        G, GB, E, Wp, iwp, icrp, kp / (1.0 - kp), kp, capp, Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, ko, capo,
         C, N, fr, compensation, theta, lo, hi, act, x, xh, fh, z, w, u, nsteps, h, sub, sampled, quantum,
         record_every, q, alpha, alpha_e0, beta, atol, ENVELOPE_FLOOR, zmax, T_run - win, T_run - 0.5 * win,
         *rec, sy, su, stuck, stuck_time, stick_events, slip_events, *per, stats,
