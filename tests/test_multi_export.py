@@ -356,3 +356,52 @@ def test_issue22_item4_cli_a_p_element_design_file_alone_exports_its_own_plant(d
     assert "wrote" in capsys.readouterr().out
     assert main([*common, "--format", "c"]) == 2  # a p = 1 option, refused for it
     assert "--format: for plants with one friction element only" in capsys.readouterr().err
+
+
+#: A ``main.c`` printing per sample the step's return value (the sweeps, negated when unconverged)
+#: and the p torques.
+SWEEPS_MAIN = r"""#include <stdio.h>
+#include "ctl.h"
+int main(void)
+{
+    frictobs_state s;
+    double y[FROBS_M], u[FROBS_P];
+    int i;
+    frictobs_reset(&s);
+    for (;;) {
+        for (i = 0; i < FROBS_M; ++i)
+            if (scanf("%lf", &y[i]) != 1) return 0;
+        printf("%d\n", frictobs_step(&s, y, u));
+        for (i = 0; i < FROBS_P; ++i) printf("%.17g\n", u[i]);
+    }
+}
+"""
+
+
+def test_gauss_seidel_two_joint_stage_header_bit_for_bit_with_its_sweeps(tmp_path):
+    # the two-joint stage at 5 kHz (kappa = 0.989 at Ts), the start of bench_multi_header.py, 1 s:
+    # the header's torques and sweep counts are Python's, the observer's rounding stall at sample
+    # 4623 included (negated in C, unconverged in Python; a regression pin of where it falls)
+    from frictobs.controller.multi import multi_step, sweep_cap
+    from frictobs.model.multi import load_multi_plant
+
+    plant = load_multi_plant(ROOT / "examples" / "two_joint_stage.toml")
+    design = synthesize_multi(plant, decay_fraction=0.5)
+    fb = place_multi(plant, POLES)
+    r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=1.0, dt=1.0 / RATE, rate=RATE, quantize=2**14)
+    ctl = multi_discrete_controller(design, fb, RATE, xh0=XH0)
+    header = multi_c_header(ctl)
+    assert ctl.sweep_cap == sweep_cap(ctl.kappa) == 10655
+    assert f"#define FROBS_MAXSWEEPS {ctl.sweep_cap} " in header and "#define FROBS_NOISE_SWEEPS 2 " in header
+    out = compile_and_run(tmp_path, header, SWEEPS_MAIN, _feed(r.sample_y), extra=("-ffp-contract=off",))
+    out = out.reshape(-1, 3)
+    xh, fh, z, w, u = (np.array(a) for a in ctl.initial_state())
+    its = []
+    for y in r.sample_y:
+        it, ok = multi_step(*ctl.kernel_arguments(), xh, fh, z, w, u, np.array(y), np.zeros(2), np.zeros(4),
+                            np.zeros(2), False, np.zeros(2))  # fmt: skip
+        its.append(it if ok else -it)
+    want = ctl.run(r.sample_y)
+    assert np.array_equal(out[:, 1:], want) and np.array_equal(want, r.sample_u)
+    assert np.array_equal(out[:, 0], its)
+    assert [k for k, it in enumerate(its) if it < 0] == [4623] and max(map(abs, its)) < 25

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from frictobs.controller.multi import MultiDiscreteController, multi_discrete_controller
+from frictobs.controller.multi import MultiDiscreteController, multi_discrete_controller, sweep_cap
 from frictobs.errors import InputError, StructureError
 from frictobs.model.friction import FrictionModel
 from frictobs.model.multi import two_mass_drive
@@ -503,3 +503,60 @@ def test_issue22_item4_builder_refuses_a_coupled_stage_at_every_rate():
         with pytest.raises(InputError, match=r"kappa = 1\.0\d* >= 1 at this sample period.* towards about "
                                              r"1\.062 .*so no rate helps"):  # fmt: skip
             multi_discrete_controller(design, fb, rate)
+
+
+# -- the Gauss-Seidel stopping rules and cap -----------------------------------------------------------
+#: Regression pins (package output, recorded before the sweep cap was derived from kappa and the
+#: stall rule added): the final states and torques of the two-mass drive, continuous (2 s at
+#: dt = 1e-4 s) and sampled (10 s at 5 kHz, 2^14 counts), and of the two-joint stage (the same).
+PIN_DRIVE_CONTINUOUS = ([-3.2469036104806513e-10, 3.750738455768465e-09, -2.412250996662418e-10,
+                         2.9098467170963344e-09],
+                        [-3.246903610595937e-10, 3.750738455304767e-09, -2.4122509966192724e-10,
+                         2.9098467205657813e-09])  # fmt: skip
+PIN_DRIVE_5K = ([-0.0002271360161560957, -7.453889935837843e-20, 0.0002480634075105205, 0.0],
+                [-0.0003789414647099728, 0.0007100976348491829, 0.0003790708481013842,
+                 -0.0006199633470654795],
+                -6748.76436143875, [0.10511012068027475, -0.5862646011705182])  # fmt: skip
+PIN_STAGE_5K = ([7.320757195262878e-05, 0.0, -1.474389465356905e-05, 0.0], -11179.760484325398,
+                [-0.4773591687161146, 0.15630231099727512])  # fmt: skip
+
+
+def _same(a, b) -> bool:
+    return np.allclose(a, b, rtol=1e-12, atol=1e-24)
+
+
+def test_gauss_seidel_rules_leave_the_two_mass_drive_unchanged(drive):
+    # kappa ~ 1e-3: every inclusion stops by the convergence test after at most 3 sweeps, long
+    # before any cap, so the runs are those recorded before (regression pins)
+    _, design, fb = drive
+    r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=2.0, dt=1e-4)
+    assert (r.max_sweeps_plant, r.max_sweeps_observer, r.solver_failures) == (3, 3, 0)
+    assert _same(r.x[-1], PIN_DRIVE_CONTINUOUS[0]) and _same(r.xh[-1], PIN_DRIVE_CONTINUOUS[1])
+    r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=10.0, dt=1.0 / 5000, rate=5000, quantize=COUNTS)
+    assert (r.max_sweeps_plant, r.max_sweeps_observer, r.solver_failures) == (3, 3, 0)
+    x, xh, usum, ulast = PIN_DRIVE_5K
+    assert _same(r.x[-1], x) and _same(r.xh[-1], xh) and _same(r.sample_u[-1], ulast)
+    assert float(r.sample_u.sum()) == pytest.approx(usum, rel=1e-12)
+
+
+def test_gauss_seidel_two_joint_stage_at_5khz_stops_long_before_its_caps():
+    # kappa = 0.99995 (plant, dt = 2e-4 s) and 0.989 (observer): caps of 2787674 and 10655 sweeps
+    # (sweep_cap). Before, 200 sweeps at most, reached twice. The largest count is now 19, and the
+    # two unconverged steps (one plant, one observer) are rounding stalls: the iterates cycle by
+    # 1-2 units in the last place of f_1 from sweep 5-6 on, where the test asks kfac delta <= 8 eps
+    # |f|, a change below a fifth of a unit (measured; no cap removes them). They end on the iterate
+    # the 200-sweep cap ended on, so the run is the one recorded before (regression pins).
+    from frictobs.model.multi import load_multi_plant
+
+    plant = load_multi_plant(TWO_MASS.parent / "two_joint_stage.toml")
+    design = synthesize_multi(plant, decay_fraction=0.5)
+    fb = place_multi(plant, POLES)
+    r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=10.0, dt=1.0 / 5000, rate=5000, quantize=COUNTS)
+    assert r.kappa_plant == pytest.approx(0.9999520023038894, rel=1e-9)
+    assert r.kappa_observer == pytest.approx(0.9890314899115741, rel=1e-9)
+    assert (sweep_cap(r.kappa_plant), sweep_cap(r.kappa_observer)) == (2787674, 10655)
+    assert max(r.max_sweeps_plant, r.max_sweeps_observer) <= 25  # measured 18 and 19
+    assert r.solver_failures == 2  # the two stalls (regression pin)
+    x, usum, ulast = PIN_STAGE_5K
+    assert _same(r.x[-1], x) and _same(r.sample_u[-1], ulast)
+    assert float(r.sample_u.sum()) == pytest.approx(usum, rel=1e-12)

@@ -331,3 +331,76 @@ def test_issue22_item3_two_mass_example_runs(tmp_path):
     assert len(errs) == 2 and errs[0] < 1e-12 and errs[1] > 0.04
     assert out.count("envelope respected: True") == 2
     assert (tmp_path / "two_mass.png").stat().st_size > 10_000
+
+
+# -- the Gauss-Seidel sweep cap ----------------------------------------------------------------------
+def _cap_reference(kappa: float) -> int:
+    """The last sweep at which the solver can still be running (sweep_cap's docstring), from its
+    defining inequality in 60-digit decimal arithmetic: the smallest n >= 0 with
+    ``kfac (1 + u)^(n+1) kappa^n D <= 8 eps``, D = (2 (1 + u) + 16 M eps) (1 + u)^M, M = 2, and
+    then (M + 1) n + 1; checked to be the smallest such n by the inequality itself."""
+    from decimal import Decimal, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 60
+        k, eps, u = Decimal(kappa), Decimal(2) ** -52, Decimal(2) ** -53
+        kfac = Decimal(kappa / (1.0 - kappa))  # the double the solver multiplies by
+        D = (2 * (1 + u) + 32 * eps) * (1 + u) ** 2
+
+        def holds(n: int) -> bool:
+            return kfac * (1 + u) ** (n + 1) * k**n * D <= 8 * eps
+
+        guess = ((kfac * D / (8 * eps)).ln() + (1 + u).ln()) / (-k.ln() - (1 + u).ln())
+        n = max(0, int(guess.to_integral_value(rounding="ROUND_CEILING")))
+        while n > 0 and holds(n - 1):
+            n -= 1
+        while not holds(n):
+            n += 1
+        return 3 * n + 1
+
+
+@pytest.mark.parametrize("kappa", [1e-6, 8.944954001936547e-4, 0.25, 0.5, 0.9, 0.9890314899115741,
+                                   0.9999520023038894])  # fmt: skip
+def test_sweep_cap_is_its_inequality_plus_one_sweep(kappa):
+    assert sweep_cap(kappa) == _cap_reference(kappa) + 1
+
+
+def test_sweep_cap_edges_and_refusals():
+    from frictobs.controller.multi import SWEEP_CEILING, inclusion_constants
+
+    assert sweep_cap(0.0) == 1 and sweep_cap(1e-17) == 1  # sweep 1 passes the test (kfac <= 3.99 eps)
+    assert sweep_cap(0.9999520023038894) < SWEEP_CEILING  # the two-joint stage's plant at dt = 2e-4
+    for bad in (-0.1, 1.0, 1.5, float("nan")):
+        with pytest.raises(InputError, match=r"kappa in \[0, 1\)"):
+            sweep_cap(bad)
+    # kappa = 1 - 1e-7 needs about 1.3e9 sweeps: refused with kappa and the remedy in one line
+    models = tuple(FrictionModel.stribeck(Fs=Fs, Fc=Fc, vs=vs) for Fs, Fc, vs in FRICTIONS)
+    W = np.array([[0.01, -0.01 * (1.0 - 1e-7)], [0.0, 0.01]])  # l_i = 1 / W_ii = 100 here
+    with pytest.raises(InputError, match=r"may need \d+ sweeps at kappa = 0\.9999999 .*smaller dt") as exc:
+        inclusion_constants(W, models, "plant")
+    assert "\n" not in str(exc.value)
+
+
+def test_gauss_seidel_dyadic_2x2_sweeps_in_closed_form():
+    # W = [[1, -1/2], [-1/2, 1]], Coulomb frictions with a wide band (both stay stuck, f_i = a_i'),
+    # a = 0, start f = (0, 1): sweep k gives f = (2^(1-2k), 2^(-2k)) exactly (every number is
+    # dyadic: no rounding), kappa = 1/2, the change 3 * 2^(1-2k). The solution is 0, so a test
+    # against the current |f| alone never holds (kfac delta = 3 |f_1|); against the start's
+    # scale S = 1 it holds when 3 * 2^(1-2k) <= 8 eps = 2^-49, first at k = 26.
+    from frictobs.controller.compensation import friction_rows
+    from frictobs.controller.multi import inclusion_constants
+
+    coulomb = FrictionModel.stribeck(Fs=100.0, Fc=100.0, vs=1.0)
+    W = np.array([[1.0, -0.5], [-0.5, 1.0]])
+    iwd, icr, kappa, cap = inclusion_constants(W, (coulomb, coulomb), "plant")
+    assert kappa == 0.5 and cap == sweep_cap(0.5)
+    fr = np.stack([friction_rows(coulomb)] * 2)
+    k_closed = next(k for k in range(1, 100) if 3 * 2.0 ** (1 - 2 * k) <= 8 * 2.0**-52)
+    assert k_closed == 26
+    for k in (1, 2, 10, 25, 26):
+        f, v = np.array([0.0, 1.0]), np.zeros(2)
+        it, ok = solve_coupled(fr, np.zeros(2), W, iwd, icr, 1.0, kappa, k, f, v)  # cap k: stop there
+        assert it == k and ok == (k == 26)
+        assert f.tolist() == [2.0 ** (1 - 2 * k), 2.0 ** (-2 * k)] and v.tolist() == [0.0, 0.0]
+    f = np.array([0.0, 1.0])
+    assert solve_coupled(fr, np.zeros(2), W, iwd, icr, 1.0, kappa, cap, f, v) == (26, True) and cap > 26
