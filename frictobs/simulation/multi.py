@@ -375,7 +375,8 @@ _COMPILED: list[Any] = []
 
 def _kernel(backend: Backend) -> Any:
     """The loop of ``backend`` (numba: compiled on first use and cached; the cache is valid only
-    for the helpers' present source, :mod:`frictobs.controller.multi` included)."""
+    for the helpers' present source, :mod:`frictobs.controller.multi` and this module, which
+    says how they are compiled, included)."""
     if backend == "python":
         return run_loop
     if not _COMPILED:
@@ -393,13 +394,14 @@ def _kernel(backend: Backend) -> Any:
         slope = inline(_rebound(magnitude_slope, stribeck_shape=shape))
         sat = inline(saturate)
         incl = jit(_rebound(inclusion, magnitude=mag, magnitude_slope=slope))
-        solve = jit(_rebound(solve_coupled, inclusion=incl))
+        solve = inline(_rebound(solve_coupled, inclusion=incl))
         observe = jit(_rebound(multi_observer, solve_coupled=solve))
         output = jit(_rebound(multi_output, saturate=sat))
         run = jit(_rebound(run_loop, solve_coupled=solve, multi_observer=observe, multi_output=output))
         h = hashlib.sha256(helper_digest().encode())
-        with open(controller_multi.__file__, "rb") as fh:
-            h.update(fh.read())
+        for path in (controller_multi.__file__, __file__):  # this file: how the helpers are compiled
+            with open(path, "rb") as fh:
+                h.update(fh.read())
         digest = h.hexdigest()
         for dispatcher in (shape, mag, slope, sat, incl, solve, observe, output, run):
             _stamp_helpers(dispatcher, digest)
