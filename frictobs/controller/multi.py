@@ -207,6 +207,9 @@ def inclusion_constants(
             f"not unique at this {step}; {smaller}"
         )
     kappa = coupling_factor(W, lam.min(axis=1))
+    cap = sweep_cap(kappa) if kappa < 1.0 else 0
+    if kappa < 1.0 and cap <= SWEEP_CEILING:
+        return 1.0 / d, 1.0 / margin, kappa, cap
     S = W if limit is None else np.asarray(limit, dtype=float)
     ds = np.diag(S)
     toward = float(np.max((np.sum(np.abs(S), axis=1) - np.abs(ds)) / ds))  # ~ kappa as h -> 0
@@ -220,15 +223,12 @@ def inclusion_constants(
             f"{kappa:.4g} >= 1{where}, the Gauss-Seidel sweep is not proven to converge); "
             f"{shorter} brings kappa towards about {toward:.4g} (module docs), {hope}"
         )
-    cap = sweep_cap(kappa)
-    if cap > SWEEP_CEILING:
-        longer = "a longer dt" if step == "dt" else "a lower rate"
-        hope = "and may help" if toward < kappa else f"so it does not help; {longer} may"
-        raise InputError(
-            f"the {which}'s Gauss-Seidel sweep may need {cap} sweeps at kappa = {kappa:.9g}{where} (more "
-            f"than {SWEEP_CEILING}); {shorter} brings kappa towards about {toward:.4g} (module docs), {hope}"
-        )
-    return 1.0 / d, 1.0 / margin, kappa, cap
+    longer = "a longer dt" if step == "dt" else "a lower rate"
+    hope = "and may help" if toward < kappa else f"so it does not help; {longer} may"
+    raise InputError(
+        f"the {which}'s Gauss-Seidel sweep may need {cap} sweeps at kappa = {kappa:.9g}{where} (more "
+        f"than {SWEEP_CEILING}); {shorter} brings kappa towards about {toward:.4g} (module docs), {hope}"
+    )
 
 
 def element_limits(value: Any, p: int) -> tuple[tuple[float, float], ...] | None:
