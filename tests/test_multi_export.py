@@ -110,7 +110,10 @@ def test_issue22_item4_json_round_trip_runs_bit_for_bit(drive, run, tmp_path):
     lam = np.array([-(0.12 - 0.09) / 0.05, -(0.6 - 0.4) / 0.1])  # the frictions' slopes (plant file)
     d = np.diag(Wo)
     lip = np.maximum(1.0 / d, np.maximum(0.0, -lam) / (1.0 + d * lam))
-    kappa = np.max(lip * (np.abs(Wo).sum(axis=1) - np.abs(d)))
+    # the sweep's factor in the max-norm weighted by powers of two: for p = 2 the best of
+    # max(T_12 r, T_21 / r) over r = 2^k (and r = 1)
+    t12, t21 = lip[0] * abs(Wo[0, 1]), lip[1] * abs(Wo[1, 0])
+    kappa = min(max(t12 * 2.0**k, t21 * 2.0**-k) for k in range(-60, 61))
     cert = data["certificate"]
     assert cert["inclusion_at_Ts"]["kappa"] == pytest.approx(kappa, rel=1e-9)
     assert 0.0 < kappa < 1.0
@@ -379,9 +382,9 @@ int main(void)
 
 
 def test_gauss_seidel_two_joint_stage_header_bit_for_bit_with_its_sweeps(tmp_path):
-    # the two-joint stage at 5 kHz (kappa = 0.989 at Ts), the start of bench_multi_header.py, 1 s:
-    # the header's torques and sweep counts are Python's, the observer's rounding stall at sample
-    # 4623 included (negated in C, unconverged in Python; a regression pin of where it falls)
+    # the two-joint stage at 5 kHz (kappa = 0.989 at Ts unweighted, 0.487 in the weighted norm), the
+    # start of bench_multi_header.py, 1 s: the header's torques and sweep counts are Python's, and
+    # every sample converges (unweighted, the observer stalled in rounding at sample 4623)
     from frictobs.controller.multi import multi_step, sweep_cap
     from frictobs.model.multi import load_multi_plant
 
@@ -391,8 +394,13 @@ def test_gauss_seidel_two_joint_stage_header_bit_for_bit_with_its_sweeps(tmp_pat
     r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=1.0, dt=1.0 / RATE, rate=RATE, quantize=2**14)
     ctl = multi_discrete_controller(design, fb, RATE, xh0=XH0)
     header = multi_c_header(ctl)
-    assert ctl.sweep_cap == sweep_cap(ctl.kappa) == 10655
+    assert ctl.sweep_cap == sweep_cap(ctl.kappa) < 200 and ctl.sweep_weights.tolist() in (
+        [1.0, 0.25],
+        [0.25, 1.0],
+    )
     assert f"#define FROBS_MAXSWEEPS {ctl.sweep_cap} " in header and "#define FROBS_NOISE_SWEEPS 2 " in header
+    wto = header.split("FROBS_WTO[2] = {", 1)[1].split("}", 1)[0]
+    assert [float(v) for v in wto.split(",")] == ctl.sweep_weights.tolist()
     out = compile_and_run(tmp_path, header, SWEEPS_MAIN, _feed(r.sample_y), extra=("-ffp-contract=off",))
     out = out.reshape(-1, 3)
     xh, fh, z, w, u = (np.array(a) for a in ctl.initial_state())
@@ -404,4 +412,4 @@ def test_gauss_seidel_two_joint_stage_header_bit_for_bit_with_its_sweeps(tmp_pat
     want = ctl.run(r.sample_y)
     assert np.array_equal(out[:, 1:], want) and np.array_equal(want, r.sample_u)
     assert np.array_equal(out[:, 0], its)
-    assert [k for k, it in enumerate(its) if it < 0] == [4623] and max(map(abs, its)) < 25
+    assert min(its) > 0 and max(its) < 25

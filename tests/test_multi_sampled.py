@@ -525,13 +525,20 @@ def _same(a, b) -> bool:
     return np.allclose(a, b, rtol=1e-12, atol=1e-24)
 
 
+def _near(a, b) -> bool:
+    # the same run to rounding: the states are O(1) at the start, so a change of the stopping
+    # test (one sweep more or less, an ulp of f) moves the final ones by ~1e-17 rad
+    return np.allclose(a, b, rtol=1e-12, atol=1e-15)
+
+
 def test_gauss_seidel_rules_leave_the_two_mass_drive_unchanged(drive):
-    # kappa ~ 1e-3: every inclusion stops by the convergence test after at most 3 sweeps, long
-    # before any cap, so the runs are those recorded before (regression pins)
+    # kappa ~ 1e-4 to 1e-3: every inclusion stops by the convergence test after at most 3 sweeps,
+    # long before any cap, so the runs are those recorded before (regression pins): to rounding in
+    # continuous time (the weighted test may stop a sweep earlier or later), bit for bit at 5 kHz
     _, design, fb = drive
     r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=2.0, dt=1e-4)
     assert (r.max_sweeps_plant, r.max_sweeps_observer, r.solver_failures) == (3, 3, 0)
-    assert _same(r.x[-1], PIN_DRIVE_CONTINUOUS[0]) and _same(r.xh[-1], PIN_DRIVE_CONTINUOUS[1])
+    assert _near(r.x[-1], PIN_DRIVE_CONTINUOUS[0]) and _near(r.xh[-1], PIN_DRIVE_CONTINUOUS[1])
     r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=10.0, dt=1.0 / 5000, rate=5000, quantize=COUNTS)
     assert (r.max_sweeps_plant, r.max_sweeps_observer, r.solver_failures) == (3, 3, 0)
     x, xh, usum, ulast = PIN_DRIVE_5K
@@ -539,24 +546,21 @@ def test_gauss_seidel_rules_leave_the_two_mass_drive_unchanged(drive):
     assert float(r.sample_u.sum()) == pytest.approx(usum, rel=1e-12)
 
 
-def test_gauss_seidel_two_joint_stage_at_5khz_stops_long_before_its_caps():
-    # kappa = 0.99995 (plant, dt = 2e-4 s) and 0.989 (observer): caps of 2787674 and 10655 sweeps
-    # (sweep_cap). Before, 200 sweeps at most, reached twice. The largest count is now 19, and the
-    # two unconverged steps (one plant, one observer) are rounding stalls: the iterates cycle by
-    # 1-2 units in the last place of f_1 from sweep 5-6 on, where the test asks kfac delta <= 8 eps
-    # |f|, a change below a fifth of a unit (measured; no cap removes them). They end on the iterate
-    # the 200-sweep cap ended on, so the run is the one recorded before (regression pins).
+def test_gauss_seidel_two_joint_stage_at_5khz_converges_in_the_weighted_norm():
+    # unweighted, kappa = 0.99995 (plant, dt = 2e-4 s) and 0.989 (observer): the stopping test
+    # kfac delta <= 8 eps |f| asked for a change below a fifth of an ulp, and two steps stalled
+    # in rounding. In the max-norm weighted by powers of two (sweep_weights) the same sweeps
+    # contract by 0.488 and 0.487 (about sqrt(2) sqrt(T_12 T_21) = sqrt(2) 0.349): every step
+    # converges, in at most 16 sweeps, and the run is the one recorded before to rounding.
     from frictobs.model.multi import load_multi_plant
 
     plant = load_multi_plant(TWO_MASS.parent / "two_joint_stage.toml")
     design = synthesize_multi(plant, decay_fraction=0.5)
     fb = place_multi(plant, POLES)
     r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=10.0, dt=1.0 / 5000, rate=5000, quantize=COUNTS)
-    assert r.kappa_plant == pytest.approx(0.9999520023038894, rel=1e-9)
-    assert r.kappa_observer == pytest.approx(0.9890314899115741, rel=1e-9)
-    assert (sweep_cap(r.kappa_plant), sweep_cap(r.kappa_observer)) == (2787674, 10655)
-    assert max(r.max_sweeps_plant, r.max_sweeps_observer) <= 25  # measured 18 and 19
-    assert r.solver_failures == 2  # the two stalls (regression pin)
+    assert 0.349 < r.kappa_plant < 0.494 and 0.347 < r.kappa_observer < 0.491  # [rho(T), sqrt(2) rho(T)]
+    assert (sweep_cap(r.kappa_plant), sweep_cap(r.kappa_observer)) == (149, 149)  # regression pins
+    assert max(r.max_sweeps_plant, r.max_sweeps_observer) <= 25 and r.solver_failures == 0  # measured 16
     x, usum, ulast = PIN_STAGE_5K
-    assert _same(r.x[-1], x) and _same(r.sample_u[-1], ulast)
+    assert _near(r.x[-1], x) and _near(r.sample_u[-1], ulast)
     assert float(r.sample_u.sum()) == pytest.approx(usum, rel=1e-12)

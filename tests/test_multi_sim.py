@@ -19,6 +19,7 @@ What is proven, re-derived and pinned here:
 from __future__ import annotations
 
 import itertools
+import math
 import re
 import subprocess
 import sys
@@ -119,7 +120,7 @@ def test_issue22_item3_gauss_seidel_equals_pattern_enumeration():
         f, v = np.zeros(3), np.zeros(3)
         icr = 1.0 / (1.0 + np.diag(W)[:, None] * np.stack([lam, lam], axis=1))
         kf, cap = kappa / (1 - kappa), sweep_cap(kappa)
-        _, ok = solve_coupled(fr, a, W, 1.0 / np.diag(W), icr, kf, kappa, cap, f, v)
+        _, ok = solve_coupled(fr, a, W, 1.0 / np.diag(W), icr, np.ones(3), kf, kappa, cap, f, v)
         assert ok
         _, fref, pattern = ref.solve_inclusion(a, W, laws, (0, 0, 0))
         kinds.add(pattern)
@@ -301,7 +302,7 @@ def test_issue22_item3_coupled_step_refused_when_not_contracting():
     with pytest.raises(InputError, match=r"coupled too strongly.*smaller dt"):
         _inclusion_constants(W, models, "plant")
     _, _, W2 = step_matrices(np.zeros((2, 2)), np.eye(2), np.eye(2), 1e-3)
-    assert _inclusion_constants(W2, models, "plant")[2] == 0.0
+    assert _inclusion_constants(W2, models, "plant")[3] == 0.0
 
 
 # -- item 5 / 7: the figure and the example ----------------------------------------------------------
@@ -375,7 +376,8 @@ def test_sweep_cap_edges_and_refusals():
             sweep_cap(bad)
     # kappa = 1 - 1e-7 needs about 1.3e9 sweeps: refused with kappa and the remedy in one line
     models = tuple(FrictionModel.stribeck(Fs=Fs, Fc=Fc, vs=vs) for Fs, Fc, vs in FRICTIONS)
-    W = np.array([[0.01, -0.01 * (1.0 - 1e-7)], [0.0, 0.01]])  # l_i = 1 / W_ii = 100 here
+    c = -0.01 * (1.0 - 1e-7)  # symmetric: no weights lower kappa (sweep_weights)
+    W = np.array([[0.01, c], [c, 0.01]])  # l_i = 1 / W_ii = 100 here
     with pytest.raises(InputError, match=r"may need \d+ sweeps at kappa = 0\.9999999 .*smaller dt") as exc:
         inclusion_constants(W, models, "plant")
     assert "\n" not in str(exc.value)
@@ -392,15 +394,55 @@ def test_gauss_seidel_dyadic_2x2_sweeps_in_closed_form():
 
     coulomb = FrictionModel.stribeck(Fs=100.0, Fc=100.0, vs=1.0)
     W = np.array([[1.0, -0.5], [-0.5, 1.0]])
-    iwd, icr, kappa, cap = inclusion_constants(W, (coulomb, coulomb), "plant")
-    assert kappa == 0.5 and cap == sweep_cap(0.5)
+    iwd, icr, wt, kappa, cap = inclusion_constants(W, (coulomb, coulomb), "plant")
+    assert kappa == 0.5 and cap == sweep_cap(0.5) and wt.tolist() == [1.0, 1.0]
     fr = np.stack([friction_rows(coulomb)] * 2)
     k_closed = next(k for k in range(1, 100) if 3 * 2.0 ** (1 - 2 * k) <= 8 * 2.0**-52)
     assert k_closed == 26
     for k in (1, 2, 10, 25, 26):
         f, v = np.array([0.0, 1.0]), np.zeros(2)
-        it, ok = solve_coupled(fr, np.zeros(2), W, iwd, icr, 1.0, kappa, k, f, v)  # cap k: stop there
+        it, ok = solve_coupled(fr, np.zeros(2), W, iwd, icr, wt, 1.0, kappa, k, f, v)  # cap k: stop there
         assert it == k and ok == (k == 26)
         assert f.tolist() == [2.0 ** (1 - 2 * k), 2.0 ** (-2 * k)] and v.tolist() == [0.0, 0.0]
     f = np.array([0.0, 1.0])
-    assert solve_coupled(fr, np.zeros(2), W, iwd, icr, 1.0, kappa, cap, f, v) == (26, True) and cap > 26
+    assert solve_coupled(fr, np.zeros(2), W, iwd, icr, wt, 1.0, kappa, cap, f, v) == (26, True) and cap > 26
+
+
+def test_sweep_weights_closed_form_for_two_elements():
+    # p = 2: with weights (1, 2^-k) or (2^-k, 1), the factor is max(T_12 2^k, T_21 2^-k) (rows
+    # l_i |W_ij| wt_i / wt_j); the best over integers k, computed here, and never worse than wt = 1
+    from frictobs.controller.multi import sweep_weights
+
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        d = rng.uniform(0.001, 0.1, 2)
+        W = np.diag(d) + np.array([[0.0, 1.0], [1.0, 0.0]]) * rng.uniform(-1, 1, (2, 2)) * d.max()
+        slopes = -rng.uniform(0.0, 0.9, 2) / d  # 1 + W_ii lambda_i > 0
+        lip = np.maximum(1.0 / d, -slopes / (1.0 + d * slopes))
+        t12, t21 = lip[0] * abs(W[0, 1]), lip[1] * abs(W[1, 0])
+        best = min(max(t12 * 2.0**k, t21 * 2.0**-k) for k in range(-80, 81))
+        wt, kappa = sweep_weights(W, slopes)
+        assert kappa == pytest.approx(best, rel=1e-12) and kappa <= coupling_factor(W, slopes)
+        assert math.sqrt(t12 * t21) * (1 - 1e-12) <= kappa <= math.sqrt(2 * t12 * t21) * (1 + 1e-12)
+        assert wt.max() == 1.0 and all(math.log2(w) == round(math.log2(w)) for w in wt)  # powers of two
+        # the factor is what the weights give: max_i sum_j T_ij wt_i / wt_j
+        assert kappa == pytest.approx(max(t12 * wt[0] / wt[1], t21 * wt[1] / wt[0]), rel=1e-12)
+
+
+def test_sweep_weights_do_not_help_a_symmetric_coupling_and_a_stall_is_said():
+    # T_12 = T_21: wt = 1 is optimal, kappa stays 0.99957 and the stopping test asks for a change
+    # below an ulp; this start stalls in rounding after 13 sweeps (regression pin of the stall
+    # rule: unconverged, long before its cap)
+    from frictobs.controller.compensation import friction_rows
+    from frictobs.controller.multi import inclusion_constants
+
+    models = (FrictionModel.stribeck(Fs=0.5, Fc=0.3, vs=0.1), FrictionModel.stribeck(Fs=0.4, Fc=0.3, vs=0.05))
+    d, c = 0.0072653451047524535, -0.007262196362245392
+    W = np.array([[d, c], [c, d]])
+    iwd, icr, wt, kappa, cap = inclusion_constants(W, models, "plant")
+    assert wt.tolist() == [1.0, 1.0] and kappa == pytest.approx(0.9995666079915458, rel=1e-12)
+    fr = np.stack([friction_rows(m) for m in models])
+    f, v = np.array([0.015343438973659047, 0.10830617630346218]), np.zeros(2)
+    a = np.array([0.012718195744787138, -0.0050264796423801095])
+    it, ok = solve_coupled(fr, a, W, iwd, icr, wt, kappa / (1 - kappa), kappa, cap, f, v)
+    assert (it, ok) == (13, False) and cap > 10**5

@@ -32,9 +32,10 @@ friction estimate fh = 0 (the Gauss-Seidel start) and the held torque u = 0, as 
 controller's held torque does.
 
 **Unique solvability at Ts.** The inclusion has exactly one solution, and the sweeps converge
-to it, when ``Wo_ii > 0``, ``1 + Wo_ii lambda_i > 0`` and ``kappa = max_i l_i sum_{j != i}
-|Wo_ij| < 1`` (``l_i = max(1 / Wo_ii, max(0, -lambda_i) / (1 + Wo_ii lambda_i))``): the
-contraction argument of :mod:`frictobs.simulation.multi`, at h = Ts. The builder checks it and
+to it, when ``Wo_ii > 0``, ``1 + Wo_ii lambda_i > 0`` and ``kappa = max_i sum_{j != i} l_i
+|Wo_ij| wt_i / wt_j < 1`` (``l_i = max(1 / Wo_ii, max(0, -lambda_i) / (1 + Wo_ii lambda_i))``,
+the weights of :func:`sweep_weights`): the contraction argument of :mod:`frictobs.simulation.multi`,
+at h = Ts. The builder checks it and
 refuses a rate at which it fails (:func:`inclusion_constants`).
 
 **One implementation.** :func:`solve_coupled`, :func:`multi_observer`, :func:`multi_output` and
@@ -80,6 +81,7 @@ __all__ = [
     "solve_coupled",
     "step_matrices",
     "sweep_cap",
+    "sweep_weights",
 ]
 
 #: The largest sweep cap (:func:`sweep_cap`) a step may need; a step needing more is refused.
@@ -120,6 +122,52 @@ def coupling_factor(W: np.ndarray, slopes: np.ndarray) -> float:
     lip = np.maximum(1.0 / d, np.maximum(0.0, -slopes) / (1.0 + d * slopes))
     off = np.sum(np.abs(W), axis=1) - np.abs(d)
     return float(np.max(lip * off))
+
+
+def sweep_weights(W: np.ndarray, slopes: np.ndarray) -> tuple[np.ndarray, float]:
+    """Weights ``wt`` (powers of two, the largest 1) and the contraction factor kappa of the
+    Gauss-Seidel sweep in the weighted max-norm ``|e|_wt = max_i wt_i |e_i|``.
+
+    Each element's solution map is Lipschitz with ``l_i`` (:func:`coupling_factor`), so a sweep
+    maps errors as ``wt_i |e_i+| <= sum_{j != i} T_ij (wt_i / wt_j) wt_j |e_j|`` with
+    ``T_ij = l_i |W_ij|`` (the elements before i already swept contract too), and
+    ``kappa = max_i sum_{j != i} T_ij wt_i / wt_j``; with ``wt = 1`` it is
+    :func:`coupling_factor`. The best weights are ``1 / d`` for the Perron vector d of T, where kappa is
+    its spectral radius: for p = 2, ``sqrt(T_12 T_21)`` instead of ``max(T_12, T_21)`` (a strongly
+    coupled stage: 0.35 against 0.99995). The weights are rounded to powers of two, so that the
+    solver's weighted changes are exact scalings (the proof of :func:`sweep_cap` holds unchanged in
+    the weighted norm), each up or down as it lowers kappa (for p <= 6; nearest otherwise), and
+    kept only where they beat ``wt = 1``. Requires W_ii > 0 and 1 + W_ii lambda_i > 0.
+    """
+    d = np.diag(W)
+    p = d.shape[0]
+    lip = np.maximum(1.0 / d, np.maximum(0.0, -slopes) / (1.0 + d * slopes))
+    T = lip[:, None] * np.abs(W)
+    np.fill_diagonal(T, 0.0)
+
+    def factor(wt: np.ndarray) -> float:
+        return float(np.max((T * (wt[:, None] / wt[None, :])).sum(axis=1)))
+
+    best, kappa = np.ones(p), coupling_factor(W, slopes)  # wt = 1: the unweighted factor, as it was
+    top = float(np.max(T))
+    if p < 2 or not (top > 0.0 and math.isfinite(top)):
+        return best, kappa
+    off = 1.0 - np.eye(p)
+    ev, vec = np.linalg.eig(T / top + 1e-9 * off)  # irreducible: a positive Perron vector
+    perron = np.abs(vec[:, int(np.argmax(ev.real))].real)
+    if not np.all(perron > 0.0):
+        return best, kappa
+    e = -np.log2(perron)  # wt = 1 / perron, as exponents of two
+    lo = np.floor(e)
+    trials = (
+        [lo + np.array([(b >> i) & 1 for i in range(p)]) for b in range(2**p)] if p <= 6 else [np.round(e)]
+    )
+    for t in trials:
+        wt = np.exp2(t - np.max(t))
+        k = factor(wt)
+        if k < kappa:
+            best, kappa = wt, k
+    return best, kappa
 
 
 def sweep_cap(kappa: float) -> int:
@@ -174,10 +222,11 @@ def inclusion_constants(
     *,
     step: str = "dt",
     limit: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray, float, int]:
-    """(1 / W_ii, 1 / (1 + W_ii lambda_b) per element and branch, kappa, the sweep cap) of the
-    inclusion ``v = a - W f``, checked: W_ii > 0, 1 + W_ii lambda_b > 0, kappa < 1 (module
-    docstring) and a sweep cap (:func:`sweep_cap`) of at most :data:`SWEEP_CEILING`.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int]:
+    """(1 / W_ii, 1 / (1 + W_ii lambda_b) per element and branch, the sweep's weights, kappa, the
+    sweep cap) of the inclusion ``v = a - W f``, checked: W_ii > 0, 1 + W_ii lambda_b > 0, kappa < 1
+    in the weighted norm (:func:`sweep_weights`) and a sweep cap (:func:`sweep_cap`) of at most
+    :data:`SWEEP_CEILING`.
 
     ``which`` names the inclusion ("plant", "observer") and ``step`` the step it belongs to
     ("dt", or "the sample period" of a controller) in the refusal; ``limit`` is W / h as h -> 0
@@ -206,13 +255,12 @@ def inclusion_constants(
             f"1 + W_ii lambda_i = {margin.min():.4g} <= 0 in the {which}'s step: the friction force is "
             f"not unique at this {step}; {smaller}"
         )
-    kappa = coupling_factor(W, lam.min(axis=1))
+    wt, kappa = sweep_weights(W, lam.min(axis=1))
     cap = sweep_cap(kappa) if kappa < 1.0 else 0
     if kappa < 1.0 and cap <= SWEEP_CEILING:
-        return 1.0 / d, 1.0 / margin, kappa, cap
+        return 1.0 / d, 1.0 / margin, wt, kappa, cap
     S = W if limit is None else np.asarray(limit, dtype=float)
-    ds = np.diag(S)
-    toward = float(np.max((np.sum(np.abs(S), axis=1) - np.abs(ds)) / ds))  # ~ kappa as h -> 0
+    toward = sweep_weights(S, np.zeros(d.shape[0]))[1]  # ~ kappa as h -> 0 (l_i -> 1 / W_ii)
     shorter, what, where = (
         ("a smaller dt", "dt", "") if step == "dt" else ("a higher rate", "rate", f" at this {step}")
     )
@@ -265,19 +313,21 @@ def element_limits(value: Any, p: int) -> tuple[tuple[float, float], ...] | None
 
 
 # -- the step (scalar code: numba compiles it unchanged) ------------------------------------------
-def solve_coupled(fr, a, W, iwd, icr, kfac, kappa, cap, f, v):
+def solve_coupled(fr, a, W, iwd, icr, wt, kfac, kappa, cap, f, v):
     """Nonlinear Gauss-Seidel for ``v = a - W f``, ``f_i in F_i(v_i)`` (module docstring of
     :mod:`frictobs.simulation.multi`), started from ``f``; ``f`` and ``v`` are overwritten.
-    ``kappa`` is the contraction factor, ``kfac = kappa / (1 - kappa)`` and ``cap`` its
-    :func:`sweep_cap`. Converged when ``kfac`` times the last change (a bound on the remaining
-    error in exact arithmetic) is at most ``8 eps`` times the largest |f_i| of the start and the
-    sweeps; stalled (unconverged) when the changes stop contracting beyond rounding (the rules of
-    :func:`sweep_cap`, which proves ``cap`` is never reached). Returns (sweeps, converged)."""
+    ``kappa`` is the contraction factor in the max-norm weighted by ``wt`` (powers of two,
+    :func:`sweep_weights`), ``kfac = kappa / (1 - kappa)`` and ``cap`` its :func:`sweep_cap`; every
+    change and scale below is weighted (``wt_i |.|``). Converged when ``kfac`` times the last change
+    (a bound on the remaining error in exact arithmetic) is at most ``8 eps`` times the largest
+    ``wt_i |f_i|`` of the start and the sweeps; stalled (unconverged) when the changes stop
+    contracting beyond rounding (the rules of :func:`sweep_cap`, which proves ``cap`` is never
+    reached). Returns (sweeps, converged)."""
     p = a.shape[0]
     scale = 1e-300
     for i in range(p):
-        if abs(f[i]) > scale:
-            scale = abs(f[i])
+        if wt[i] * abs(f[i]) > scale:
+            scale = wt[i] * abs(f[i])
     prev = 0.0
     noisy = 0
     for it in range(1, cap + 1):
@@ -288,11 +338,11 @@ def solve_coupled(fr, a, W, iwd, icr, kfac, kappa, cap, f, v):
                 if j != i:
                     ai -= W[i, j] * f[j]
             vi, fi = inclusion(fr[i], ai, W[i, i], iwd[i], icr[i, 0], icr[i, 1])
-            d = abs(fi - f[i])
+            d = wt[i] * abs(fi - f[i])
             if d > delta:
                 delta = d
-            if abs(fi) > scale:
-                scale = abs(fi)
+            if wt[i] * abs(fi) > scale:
+                scale = wt[i] * abs(fi)
             f[i] = fi
             v[i] = vi
         if kfac * delta <= 8.0 * 2.220446049250313e-16 * scale:
@@ -305,12 +355,12 @@ def solve_coupled(fr, a, W, iwd, icr, kfac, kappa, cap, f, v):
     return cap, False
 
 
-def multi_observer(Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, kao, capo, fr, xh, fh, z, u, y, ro, ao):
+def multi_observer(Go, GBo, GLo, H, Kz, Wo, iwo, icro, wto, kfo, kao, capo, fr, xh, fh, z, u, y, ro, ao):
     """The observer's backward-Euler step (module docstring, step 2) in place: ``xh`` (n) to
     the new state, ``fh`` (p, also the Gauss-Seidel start) and ``z`` (p) to the friction estimate
     and argument, from the held torque ``u`` (p) and the measurement ``y`` (m); ``ro`` (n) and
-    ``ao`` (p) are work arrays; ``kfo``, ``kao``, ``capo`` the inclusion's ``kfac``, kappa and
-    sweep cap (:func:`solve_coupled`). Returns (sweeps, converged)."""
+    ``ao`` (p) are work arrays; ``wto``, ``kfo``, ``kao``, ``capo`` the inclusion's weights, ``kfac``,
+    kappa and sweep cap (:func:`solve_coupled`). Returns (sweeps, converged)."""
     n = xh.shape[0]
     p = fh.shape[0]
     m = y.shape[0]
@@ -330,7 +380,7 @@ def multi_observer(Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, kao, capo, fr, xh, f
         for io in range(m):
             acc += Kz[i, io] * y[io]
         ao[i] = acc
-    it, ok = solve_coupled(fr, ao, Wo, iwo, icro, kfo, kao, capo, fh, z)
+    it, ok = solve_coupled(fr, ao, Wo, iwo, icro, wto, kfo, kao, capo, fh, z)
     for j in range(n):
         acc = ro[j]
         for i in range(p):
@@ -371,14 +421,16 @@ def multi_output(N, fr, comp, theta, lo, hi, act, xh, fh, z, w, ud, u, track, rh
 
 
 def multi_step(
-    Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, kao, capo, fr, N, comp, theta, lo, hi, act, xh, fh, z, w, u, y,
-    ud, ro, ao, track, rho,
+    Go, GBo, GLo, H, Kz, Wo, iwo, icro, wto, kfo, kao, capo, fr, N, comp, theta, lo, hi, act, xh, fh, z, w, u,
+    y, ud, ro, ao, track, rho,
 ):  # fmt: skip
     """One sample (module docstring): :func:`multi_observer` with the held torque ``u`` and the
     measurement ``y``, then :func:`multi_output` (with the reference torque ``rho`` when
     ``track``), which overwrites ``u`` with the torque to hold over the next period. Returns
     (sweeps, converged) of the observer's inclusion."""
-    it, ok = multi_observer(Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, kao, capo, fr, xh, fh, z, u, y, ro, ao)
+    it, ok = multi_observer(
+        Go, GBo, GLo, H, Kz, Wo, iwo, icro, wto, kfo, kao, capo, fr, xh, fh, z, u, y, ro, ao
+    )
     multi_output(N, fr, comp, theta, lo, hi, act, xh, fh, z, w, ud, u, track, rho)
     return it, ok
 
@@ -524,7 +576,7 @@ class MultiDiscreteController:
             raise InputError(f"name must be a string, received {self.name!r}")
         act = _actuated(self.actuated, p, self.N)
         set_(self, "actuated", act)
-        iwo, icro, kappa, cap = inclusion_constants(self.Wo, frs, "observer", step="sample period")
+        iwo, icro, wto, kappa, cap = inclusion_constants(self.Wo, frs, "observer", step="sample period")
         fr = np.stack([friction_rows(f) for f in frs])
         if self.max_torque is None:
             lo, hi = np.full(p, -math.inf), np.full(p, math.inf)
@@ -532,9 +584,9 @@ class MultiDiscreteController:
             lo = np.array([a for a, _ in self.max_torque])
             hi = np.array([b for _, b in self.max_torque])
         mask = np.array(act, dtype=np.bool_)
-        for a in (iwo, icro, fr, lo, hi, mask):
+        for a in (iwo, icro, wto, fr, lo, hi, mask):
             a.setflags(write=False)
-        set_(self, "_consts", (iwo, icro, kappa / (1.0 - kappa), fr, lo, hi, kappa, mask, cap))
+        set_(self, "_consts", (iwo, icro, kappa / (1.0 - kappa), fr, lo, hi, kappa, mask, cap, wto))
         set_(self, "_state", [self.initial_state()])
 
     # -- views ---------------------------------------------------------------------------
@@ -562,13 +614,19 @@ class MultiDiscreteController:
 
     @property
     def kappa(self) -> float:
-        """The Gauss-Seidel contraction factor of the observer's inclusion at Ts (< 1, checked)."""
+        """The Gauss-Seidel contraction factor of the observer's inclusion at Ts (< 1, checked), in
+        the max-norm weighted by :attr:`sweep_weights`."""
         return float(self._consts[6])
 
     @property
     def sweep_cap(self) -> int:
         """The Gauss-Seidel sweeps at most of the observer's inclusion (:func:`sweep_cap` of kappa)."""
         return int(self._consts[8])
+
+    @property
+    def sweep_weights(self) -> np.ndarray:
+        """The weights of the norm in which the observer's sweep contracts (:func:`sweep_weights`)."""
+        return self._consts[9]
 
     @property
     def state(self) -> MultiControllerState:
@@ -583,8 +641,8 @@ class MultiDiscreteController:
 
     def kernel_arguments(self) -> tuple[Any, ...]:
         """The step's constants in the order of :func:`multi_step` (``Go`` to ``act``)."""
-        iwo, icro, kfo, fr, lo, hi, kappa, mask, cap = self._consts
-        return (self.Go, self.GBo, self.GLo, self.H, self.K, self.Wo, iwo, icro, kfo, kappa, cap, fr,
+        iwo, icro, kfo, fr, lo, hi, kappa, mask, cap, wto = self._consts
+        return (self.Go, self.GBo, self.GLo, self.H, self.K, self.Wo, iwo, icro, wto, kfo, kappa, cap, fr,
                 self.N, self.compensation, self.theta, lo, hi, mask)  # fmt: skip
 
     # -- stepping ------------------------------------------------------------------------

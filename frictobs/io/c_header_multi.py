@@ -154,14 +154,15 @@ def _functions() -> list[str]:
         "    return -s;",
         "}",
         "",
-        "/* z = a - Wo f, f_i in F_i(z_i): nonlinear Gauss-Seidel from f (multi.solve_coupled); returns",
-        " * the sweeps, negated when unconverged (the changes stopped contracting: rounding). */",
+        "/* z = a - Wo f, f_i in F_i(z_i): nonlinear Gauss-Seidel from f (multi.solve_coupled), its",
+        " * changes weighted by FROBS_WTO; returns the sweeps, negated when unconverged (the changes",
+        " * stopped contracting: rounding). */",
         "static inline int frictobs_solve_(const double a[FROBS_P], double f[FROBS_P], double v[FROBS_P])",
         "{",
         "    double scale = 1e-300, prev = 0.0;",
         "    int it, i, j, noisy = 0;",
         "    for (i = 0; i < FROBS_P; ++i)",
-        "        if (fabs(f[i]) > scale) scale = fabs(f[i]);",
+        "        if (FROBS_WTO[i] * fabs(f[i]) > scale) scale = FROBS_WTO[i] * fabs(f[i]);",
         "    for (it = 1; it <= FROBS_MAXSWEEPS; ++it) {",
         "        double delta = 0.0;",
         "        for (i = 0; i < FROBS_P; ++i) {",
@@ -170,9 +171,9 @@ def _functions() -> list[str]:
         "                if (j != i) ai -= FROBS_WO[i][j] * f[j];",
         "            vi = frictobs_inclusion_(FROBS_FR[i], ai, FROBS_WO[i][i], FROBS_IWO[i],",
         "                                     FROBS_ICRO[i][0], FROBS_ICRO[i][1], &fi);",
-        "            d = fabs(fi - f[i]);",
+        "            d = FROBS_WTO[i] * fabs(fi - f[i]);",
         "            if (d > delta) delta = d;",
-        "            if (fabs(fi) > scale) scale = fabs(fi);",
+        "            if (FROBS_WTO[i] * fabs(fi) > scale) scale = FROBS_WTO[i] * fabs(fi);",
         "            f[i] = fi;",
         "            v[i] = vi;",
         "        }",
@@ -323,7 +324,7 @@ def multi_c_header(
             f"the C prefix must be a letter followed by up to 30 letters, digits or '_', received "
             f"{prefix!r} (e.g. axis1)"
         )
-    iwo, icro, kfac = ctl.kernel_arguments()[6:9]
+    iwo, icro, wto, kfac = ctl.kernel_arguments()[6:10]
     units = tuple(units) if units is not None else (ROTARY,) * ctl.p
     if len(units) != ctl.p:
         raise InputError(f"units must hold one Units per element ({ctl.p}), received {len(units)}")
@@ -391,6 +392,7 @@ def multi_c_header(
         *mask,
         f"static const double FROBS_IWO[{p}] = {_vec(iwo)};  /* 1 / Wo_ii */",
         f"static const double FROBS_ICRO[{p}][2] = {_mat(icro.tolist())};  /* 1 / (1 + Wo_ii lambda_b) */",
+        f"static const double FROBS_WTO[{p}] = {_vec(wto)};  /* the sweep's norm weights (powers of 2) */",
         *limits,
         "",
         "typedef struct {",

@@ -29,20 +29,25 @@ lies within W_ii times the stiction band, else Newton on its branch;
 branch slope) the scalar solution f_i is a Lipschitz function of its right side a', with constant
 ``l_i = max(1 / W_ii, max(0, -lambda_i) / (1 + W_ii lambda_i))`` (slope 1 / W_ii while stuck,
 ``g' / (1 + W_ii g')`` while sliding, continuous at the switch). One Gauss-Seidel sweep is then a
-contraction of the max-norm with factor at most ``kappa = max_i l_i sum_{j != i} |W_ij|`` (the
-diagonal structure of F makes the elements interact only through W's off-diagonal entries), so for
-kappa < 1 the inclusion has exactly one solution and the sweeps converge to it linearly; the
-sweeps stop when ``kappa / (1 - kappa)`` times the last change (a bound on the remaining error) is
-at the rounding level of the largest |f_i| met (start included), or, unconverged, when the
+contraction of the weighted max-norm ``max_i wt_i |e_i|`` with factor at most
+``kappa = max_i sum_{j != i} l_i |W_ij| wt_i / wt_j`` (the diagonal structure of F makes the
+elements interact only through W's off-diagonal entries; the weights, powers of two near the
+inverse Perron vector of ``l_i |W_ij|``, are those of
+:func:`~frictobs.controller.multi.sweep_weights`: for two elements ``kappa`` is then within
+sqrt(2) of ``sqrt(T_12 T_21)``, where the unweighted ``max_i l_i sum_{j != i} |W_ij|`` is
+``max(T_12, T_21)``), so for kappa < 1 the inclusion has exactly one solution and the sweeps
+converge to it linearly; the sweeps stop when ``kappa / (1 - kappa)`` times the last weighted
+change (a bound on the remaining error) is at the rounding level of the largest ``wt_i |f_i|``
+met (start included), or, unconverged, when the
 changes stop contracting beyond what rounding explains (a stall at the last bits, counted in
 ``solver_failures``). The cap on the sweeps is derived from kappa
 (:func:`~frictobs.controller.multi.sweep_cap`: proven never to be reached); kappa and the cap
 are computed before the run for both inclusions, and a step with kappa >= 1 or a cap above
 :data:`~frictobs.controller.multi.SWEEP_CEILING` is refused. As h -> 0, W = h S + O(h^2) with
-S = E B (plant) or H B (observer), so kappa tends to ``max_i sum_{j != i} |S_ij| / S_ii``: a
+S = E B (plant) or H B (observer), so kappa tends to the weighted factor of ``|S_ij| / S_ii``: a
 smaller dt helps where S is diagonal (the two-mass drive: kappa = O(h)), not where the elements
-share inertia (a coupled stage keeps kappa near that limit at every dt). For p = 1, kappa = 0
-and one sweep is exact.
+share inertia (a coupled stage keeps kappa near that limit at every dt: the two-joint stage,
+0.488 weighted, 0.99995 unweighted). For p = 1, kappa = 0 and one sweep is exact.
 
 **The envelope, proven for the scheme.** With ``V = e'Pe`` of a certified design (B'P = Theta H,
 ``PM + M'P + 2 beta P <= 0``) the error map is ``e = e+ - h (M e+ - B phi)`` with
@@ -164,8 +169,8 @@ _inclusion_constants = inclusion_constants
 
 
 def run_loop(
-    G, GB, E, Wp, iwp, icrp, kp, kap, capp,
-    Go, GBo, GLo, H, Kz, Wo, iwo, icro, ko, kao, capo,
+    G, GB, E, Wp, iwp, icrp, wtp, kp, kap, capp,
+    Go, GBo, GLo, H, Kz, Wo, iwo, icro, wto, ko, kao, capo,
     C, N, fr, comp, theta, lo, hi, act, x, xh, fh, z, w, u, nsteps, h, sub, sampled, quantum, stride, q,
     alpha, alpha_e0, beta, atol, floor, zmax, t_window, t_half,
     rt, rx, rxh, ru, rf, rfh, rz, sy, su, stuck, stuck_time, stick_events, slip_events,
@@ -229,7 +234,7 @@ def run_loop(
                         acc = quantum * math.floor(acc / quantum + 0.5)
                     y[io] = acc
                 it, ok = multi_observer(
-                    Go, GBo, GLo, H, Kz, Wo, iwo, icro, ko, kao, capo, fr, xh, fh, z, u, y, ro, ao
+                    Go, GBo, GLo, H, Kz, Wo, iwo, icro, wto, ko, kao, capo, fr, xh, fh, z, u, y, ro, ao
                 )
                 if it > stats[1]:
                     stats[1] = it
@@ -338,7 +343,7 @@ def run_loop(
             for j in range(n):
                 acc += E[i, j] * r[j]
             a[i] = acc
-        it, ok = solve_coupled(fr, a, Wp, iwp, icrp, kp, kap, capp, f, v)
+        it, ok = solve_coupled(fr, a, Wp, iwp, icrp, wtp, kp, kap, capp, f, v)
         if it > stats[0]:
             stats[0] = it
         if not ok:
@@ -775,13 +780,13 @@ def simulate_multi(
     L, K = design.L, design.K
     frictions = plant.frictions
     G, GB, Wp = step_matrices(A, B, E, h)
-    iwp, icrp, kp, capp = _inclusion_constants(Wp, frictions, "plant")
+    iwp, icrp, wtp, kp, capp = _inclusion_constants(Wp, frictions, "plant")
     fr = np.stack([friction_rows(f) for f in frictions])
     alpha, beta = design.alpha, design.beta
     if sampled:
         ctl = multi_discrete_controller(design, N, rate, xh0=xh, max_torque=limits, compensation=compensation)
         args = (np.array(a) if isinstance(a, np.ndarray) else a for a in ctl.kernel_arguments())
-        Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, ko, capo, _, _, _, theta, lo, hi, act = args  # writable
+        Go, GBo, GLo, H, Kz, Wo, iwo, icro, wto, kfo, ko, capo, _, _, _, theta, lo, hi, act = args  # writable
         st = ctl.initial_state()
         fh, z, w, u = (np.array(a) for a in st[1:])
         q = 1.0 / math.sqrt(1.0 + 2.0 * beta * ctl.Ts)
@@ -791,7 +796,7 @@ def simulate_multi(
         Go, GBo, Wo = step_matrices(A - L @ C, B, H, h)
         GLo = h * (Go @ L)
         Kz = K
-        iwo, icro, ko, capo = _inclusion_constants(Wo, frictions, "observer")
+        iwo, icro, wto, ko, capo = _inclusion_constants(Wo, frictions, "observer")
         kfo = ko / (1.0 - ko)
         rho = float(np.max(np.abs(np.linalg.eigvals(A - L @ C))))
         theta = min(1.0, h * STUCK_BANDWIDTH * rho)
@@ -839,7 +844,8 @@ def simulate_multi(
     zmax = DIVERGENCE * max(float(np.max(np.abs(x))), float(np.max(np.abs(xh))), 1.0)
     run = _kernel(backend)
     run(
-        G, GB, E, Wp, iwp, icrp, kp / (1.0 - kp), kp, capp, Go, GBo, GLo, H, Kz, Wo, iwo, icro, kfo, ko, capo,
+        G, GB, E, Wp, iwp, icrp, wtp, kp / (1.0 - kp), kp, capp,
+        Go, GBo, GLo, H, Kz, Wo, iwo, icro, wto, kfo, ko, capo,
         C, N, fr, compensation, theta, lo, hi, act, x, xh, fh, z, w, u, nsteps, h, sub, sampled, quantum,
         record_every, q, alpha, alpha_e0, beta, atol, ENVELOPE_FLOOR, zmax, T_run - win, T_run - 0.5 * win,
         *rec, sy, su, stuck, stuck_time, stick_events, slip_events, *per, stats,
