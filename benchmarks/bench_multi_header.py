@@ -11,8 +11,9 @@ in C with ``clock_gettime``, side by side in one run:
 * p = 2: the two-mass drive (``two_mass_drive()``, synthesised at half its maximal decay rate,
   poles -10 ... -16) at 5 kHz with 2^14 counts per revolution, 10 s from the start of
   ``tests/test_multi_export.py`` (it settles: stuck and sliding samples of both elements);
-* p = 2, strongly coupled: the two-joint stage (``examples/two_joint_stage.toml``, kappa = 0.99
-  at 5 kHz: many Gauss-Seidel sweeps per sample), the same start and encoder.
+* p = 2, strongly coupled: the two-joint stage (``examples/two_joint_stage.toml``, E B far from
+  diagonal: kappa = 0.99 unweighted, 0.49 in the sweep's weighted norm at 5 kHz; more Gauss-Seidel
+  sweeps per sample than the drive), the same start and encoder.
 
 Each header's torques are summed in C and compared with the Python controller's
 (``MultiDiscreteController.run``; for p = 1 ``DiscreteController.step``): the sums must be equal
