@@ -14,14 +14,18 @@ from typing import Any
 
 __all__ = [
     "MULTI_SWEEP_OPTIONS",
+    "SINGLE_ONLY",
     "add_multi_sweep_arguments",
+    "element_runs",
     "format_sweep_multi",
+    "position_unit_of",
     "refuse_multi_sweep_options",
     "run_sweep_multi",
+    "sweep_what",
 ]
 
 #: (flag, argparse dest, default): the sweep options a p-element plant does not take.
-_SINGLE_ONLY = (
+SINGLE_ONLY = (
     ("--design", "design", None),
     ("--k", "k", None),
     ("--L", "L", None),
@@ -88,7 +92,7 @@ def _refuse_single_only(args: argparse.Namespace, plant: Any) -> None:
     from frictobs.controller.discrete import DEFAULT_SCHEME
     from frictobs.errors import InputError
 
-    options = (*_SINGLE_ONLY, ("--scheme", "scheme", DEFAULT_SCHEME))
+    options = (*SINGLE_ONLY, ("--scheme", "scheme", DEFAULT_SCHEME))
     given = [flag for flag, dest, default in options if getattr(args, dest, default) != default]
     if given:
         raise InputError(
@@ -96,11 +100,11 @@ def _refuse_single_only(args: argparse.Namespace, plant: Any) -> None:
             f"p = {plant.p} (its sweep takes --vary NAME[i]=LO:HI:N or --monte-carlo N --spread NAME[i]=REL "
             "--seed, --max-pole-radius, --max-k, --multiplier, --decay-fraction, --poles, --x0, --xhat0, "
             "--T, --dt, --rate, --quantize, --scheduler, --workers, --chunk, --tolerance, --max-runs, "
-            "--out, --plot, --json, --quiet and --progress)"
+            "--out, --plot, --json, --quiet and --progress; a design of it: --design D.json without --plant)"
         )
 
 
-def _runs(plant: Any, args: argparse.Namespace) -> dict[str, Any]:
+def element_runs(plant: Any, args: argparse.Namespace) -> dict[str, Any]:
     """The grid (``axes``) or the Monte Carlo draws (``monte_carlo``, ``spreads``, ``seed``) of
     the command line."""
     from frictobs.errors import InputError
@@ -144,8 +148,14 @@ def run_sweep_multi(plant: Any, args: argparse.Namespace) -> int:
     from frictobs.sweep.multi import sweep_multi
     from frictobs.sweep.table import check_output_path, write_table
 
+    if args.design is not None:
+        raise InputError(
+            f"--design {args.design}: a design for one friction element; {plant.name!r} has p = "
+            f"{plant.p}: sweep a design of it alone (frictobs synthesize --plant FILE --out D.json, then "
+            "frictobs sweep --design D.json), or drop --design to design every run"
+        )
     _refuse_single_only(args, plant)
-    runs = _runs(plant, args)
+    runs = element_runs(plant, args)
     if args.x0 is None or args.xhat0 is None:
         raise InputError(
             f"a sweep of {plant.name!r} simulates every run: give its start --x0 and --xhat0 ({plant.n} "
@@ -186,12 +196,12 @@ def run_sweep_multi(plant: Any, args: argparse.Namespace) -> int:
 MAX_ROWS = 40
 
 
-def _position_unit(plant: Any) -> str:
+def position_unit_of(plant: Any) -> str:
     units = {u.position for u in plant.element_units}
     return units.pop() if len(units) == 1 else "units of y"
 
 
-def _what(result: Any) -> str:
+def sweep_what(result: Any) -> str:
     """``grid ...`` or ``Monte Carlo ...``: the runs of a sweep, with the law of the draws."""
     if result.draws is None:
         return "grid " + " x ".join(f"{a.label} {a.low:g}..{a.high:g} ({a.count})" for a in result.axes)
@@ -209,7 +219,7 @@ def format_sweep_multi(result: Any, *, out: str | None = None, plot: str | None 
     from frictobs.cli._multi import frequency_unit
 
     plant, s, o, cols = result.plant, result.summary, result.options, result.columns
-    pos = _position_unit(plant)
+    pos = position_unit_of(plant)
     R, K = o["max_pole_radius"], o["max_k"]
     lim = "no pole limit" if R is None else f"|s| < {R:g} {frequency_unit(plant)}"
     lim += ", " + ("no K limit" if K is None else f"|K_ij| <= {K:g}")
@@ -224,7 +234,7 @@ def format_sweep_multi(result: Any, *, out: str | None = None, plot: str | None 
             + f"; plant steps <= {o['dt']:g} s)"
         )
     lines = [
-        f"frictobs sweep: {len(result)} runs, {_what(result)}, on {plant.name} (p = {plant.p} friction "
+        f"frictobs sweep: {len(result)} runs, {sweep_what(result)}, on {plant.name} (p = {plant.p} friction "
         "elements)",
         f"  each run     a certified design ({lim}, {o['multiplier']} multiplier, decay fraction "
         f"{o['decay_fraction']:g}), N placed at {poles}, the closed loop with compensation from --x0, "

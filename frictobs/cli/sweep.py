@@ -161,6 +161,7 @@ def run(args: argparse.Namespace) -> int:
     from frictobs.cli._load import plant_with_load
     from frictobs.cli._multi import multi_plant_of
     from frictobs.cli._multi_sweep import refuse_multi_sweep_options, run_sweep_multi
+    from frictobs.cli._multi_sweep_design import multi_design_data, run_sweep_multi_design
     from frictobs.cli._torque import plant_with_limit
     from frictobs.cli.simulate import parse_reference
     from frictobs.errors import InputError
@@ -171,6 +172,9 @@ def run(args: argparse.Namespace) -> int:
     from frictobs.sweep.table import check_output_path, write_table
     from frictobs.synthesis.design import load_design
 
+    given = multi_design_data(args.design)  # a p-element design file: its gains on every run
+    if given is not None:
+        return run_sweep_multi_design(given, args)
     multi = multi_plant_of(args.plant)  # a plant file with p friction elements: a design per run
     if multi is not None:
         return run_sweep_multi(multi, args)

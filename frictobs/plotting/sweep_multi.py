@@ -1,9 +1,12 @@
-"""Figure of a sweep of a plant with p friction elements (:func:`frictobs.sweep.multi.sweep_multi`).
+"""Figure of a sweep of a plant with p friction elements (:func:`frictobs.sweep.multi.sweep_multi`,
+or of a given design, :func:`frictobs.sweep.multi_design.sweep_multi_design`).
 
 Four panels against the first varied (grid) or drawn (Monte Carlo) parameter ``NAME[i]``, in
 its element's units: the final |y_j(T)| of every output on a log scale with the tolerance
 (simulated; a diverged run is not drawn), the certified decay rate beta of every run (proven;
-the runs without a certified design marked at 0), and the stick and the slip events of every
+the runs without a certified design marked at 0; for a given design, the beta of the
+certificate that holds for each run: the design's where it covers the run, a re-certified one
+otherwise), and the stick and the slip events of every
 element (simulated). The quantities are labelled in the plant's units
 (:mod:`frictobs.model.multi_units`)."""
 
@@ -19,6 +22,8 @@ from frictobs.plotting.figures import new_figure, save_figure
 __all__ = ["parameter_unit", "plot_sweep_multi"]
 
 _FLOOR = 1e-12  # the smallest |y| drawn on the log axis
+#: The statuses of a run with a certificate (re-checked in numpy).
+_CERTIFIED = ("designed", "covered", "re-certified")
 
 
 def parameter_unit(plant: Any, label: str) -> str:
@@ -44,7 +49,8 @@ def plot_sweep_multi(result: Any, *, path: str | Path, title: str = "") -> Path:
     x_label = labels[0]
     x = np.asarray(cols[x_label], dtype=float)
     order = np.argsort(x, kind="stable")
-    designed = cols["status"] == "designed"
+    designed = np.isin(cols["status"].astype(str), _CERTIFIED)
+    simulated = int(np.sum(np.isfinite(np.asarray(cols["final_position_error"], dtype=float))))
     line = "-" if result.draws is None and len(labels) == 1 else "none"
     fig = new_figure(7.5, 9.5)
     ax_y = fig.add_subplot(4, 1, 1)
@@ -63,11 +69,14 @@ def plot_sweep_multi(result: Any, *, path: str | Path, title: str = "") -> Path:
     ax_y.axhline(s.tolerance, color="tab:green", ls="--", label=f"tolerance {s.tolerance:.3g} {tol_unit}")
     ax_y.set_ylabel(f"final |y_j(T)| [{tol_unit}]\n(simulated)")
     beta = np.asarray(cols["beta"], dtype=float)
+    certified = f"certified beta (proven), {int(np.sum(designed))} of {len(designed)} runs"
     ax_b.plot(x[order][designed[order]], beta[order][designed[order]], marker="o", ls=line, ms=4, lw=1,
-              color="tab:blue", label=f"certified beta (proven), {s.designed} of {s.runs} runs")  # fmt: skip
+              color="tab:blue", label=certified)  # fmt: skip
     if (~designed).any():
+        proven = all(str(r).startswith("proven") for r in np.asarray(cols["reason"])[~designed])
+        why = "proven: none exists" if proven else "the solver's answer, not a proof"
         ax_b.plot(x[~designed], np.zeros(int(np.sum(~designed))), "rx", ms=8, clip_on=False,
-                  label="no certified design (solver's answer, not a proof)")  # fmt: skip
+                  label=f"no certificate ({why})")  # fmt: skip
     top = float(np.nanmax(beta, initial=0.0)) if designed.any() else 1.0
     ax_b.set_ylim(0.0, 1.12 * top if top > 0 else 1.0)
     ax_b.set_ylabel("decay rate beta [1/s]")
@@ -92,6 +101,6 @@ def plot_sweep_multi(result: Any, *, path: str | Path, title: str = "") -> Path:
     ax_sl.set_xlabel(xlab)
     kind = "grid" if result.draws is None else f"Monte Carlo (seed {result.draws.seed})"
     head = title or f"frictobs sweep of {plant.name} (p = {plant.p}), {kind}"
-    within = f"{s.within} of {s.designed} designed runs within {s.tolerance:.3g} {tol_unit}"
+    within = f"{s.within} of {simulated} simulated runs within {s.tolerance:.3g} {tol_unit}"
     fig.suptitle(f"{head}\n{within}", fontsize=10)
     return save_figure(fig, path)

@@ -12,7 +12,14 @@ import numpy as np
 
 from frictobs.model.multi import MultiPlant
 
-__all__ = ["ElementSummary", "MultiSweepResult", "MultiSweepSummary", "columns_of", "summarize_multi"]
+__all__ = [
+    "ElementSummary",
+    "MultiSweepResult",
+    "MultiSweepSummary",
+    "columns_of",
+    "element_summaries",
+    "summarize_multi",
+]
 
 
 @dataclass(frozen=True)
@@ -179,28 +186,37 @@ def summarize_multi(plant: MultiPlant, cols: dict[str, np.ndarray], tolerance: f
     hunting = int(np.sum(np.any(hunt, axis=0))) if sampled and designed.any() else 0
     proven = bool(np.all(cols["envelope_proven"][designed] == 1.0)) if sampled else True
     beta = cols["beta"][designed]
+    elements = element_summaries(plant, cols, designed)
+    return MultiSweepSummary(
+        runs=len(cols["run"]), designed=int(np.sum(designed)), no_design=int(np.sum(~designed)),
+        beta_min=float(np.min(beta)) if beta.size else math.nan,
+        beta_max=float(np.max(beta)) if beta.size else math.nan,
+        within=int(np.sum(cols["within"][designed] == 1.0)), tolerance=tolerance,
+        envelope_respected=bool(np.all(cols["envelope_ratio"][designed] <= 1.0)), elements=elements,
+        hunting=hunting, envelope_proven=proven,
+    )  # fmt: skip
+
+
+def element_summaries(
+    plant: MultiPlant, cols: dict[str, np.ndarray], simulated: np.ndarray
+) -> tuple[ElementSummary, ...]:
+    """One :class:`ElementSummary` per element: lambda over all runs, stick and slip over the
+    ``simulated`` runs (a boolean mask)."""
     elements = []
     for i in range(plant.p):
         k = f"[{i + 1}]"
         lam = cols["lambda" + k]
-        stuck = cols["stuck_time" + k][designed]
+        stuck = cols["stuck_time" + k][simulated]
         elements.append(
             ElementSummary(
                 element=i + 1,
                 units=plant.units[i],
                 lambda_min=float(np.min(lam)),
                 lambda_max=float(np.max(lam)),
-                stuck_at_end=int(np.sum(cols["final_stuck" + k][designed] == 1.0)),
+                stuck_at_end=int(np.sum(cols["final_stuck" + k][simulated] == 1.0)),
                 stuck_time_max=float(np.max(stuck)) if stuck.size else math.nan,
-                stick_events_max=int(np.max(cols["stick_events" + k][designed], initial=0)),
-                slip_events_max=int(np.max(cols["slip_events" + k][designed], initial=0)),
+                stick_events_max=int(np.max(cols["stick_events" + k][simulated], initial=0)),
+                slip_events_max=int(np.max(cols["slip_events" + k][simulated], initial=0)),
             )
         )
-    return MultiSweepSummary(
-        runs=len(cols["run"]), designed=int(np.sum(designed)), no_design=int(np.sum(~designed)),
-        beta_min=float(np.min(beta)) if beta.size else math.nan,
-        beta_max=float(np.max(beta)) if beta.size else math.nan,
-        within=int(np.sum(cols["within"][designed] == 1.0)), tolerance=tolerance,
-        envelope_respected=bool(np.all(cols["envelope_ratio"][designed] <= 1.0)), elements=tuple(elements),
-        hunting=hunting, envelope_proven=proven,
-    )  # fmt: skip
+    return tuple(elements)
