@@ -5,7 +5,8 @@ and the set-valued simulation with compensation (continuous time, or with ``--ra
 [--quantize Q]`` the sampled controller with the encoders); the summary per element,
 ``--plot`` its figure, ``--chunk`` the runs per task of ``--scheduler``, ``--progress`` a bar of
 runs on stderr. The sweep options for one friction element only are refused with one line, and
-the design options of this sweep are refused for a p = 1 plant."""
+the design options of this sweep are refused for a p = 1 plant. A given p-element design
+(``--design D.json``) is swept by :mod:`frictobs.cli._multi_sweep_design`."""
 
 from __future__ import annotations
 
@@ -72,8 +73,8 @@ def add_multi_sweep_arguments(parser: argparse.ArgumentParser) -> None:
         help="with a plant file of p friction elements: eig(A + B N) of every run [rad/s] (default "
         "-R/5 * (1, 1.2, 1.4, ...))")  # fmt: skip
     add("--dt", type=finite_float, metavar="SECONDS", default=None,
-        help=f"with a plant file of p friction elements: the backward-Euler step of every run [s] "
-        f"(default {DEFAULT_DT:g})")  # fmt: skip
+        help=f"with a plant file or a design of p friction elements: the backward-Euler step of every "
+        f"run [s] (default {DEFAULT_DT:g})")  # fmt: skip
 
 
 def refuse_multi_sweep_options(args: argparse.Namespace) -> None:

@@ -8,7 +8,10 @@ design's closed loop (--rate, --quantize, --T) and reports its steady-state erro
 time, verdict (at rest, limit cycle, hunting: amplitude, frequency) and peak torque; the
 summary gives the fraction within --tolerance, the worst runs and, for a grid, the robustness
 margin. A plant file with p friction elements takes --vary 'NAME[i]=LO:HI:N' or --monte-carlo N
---spread 'NAME[i]=REL' (a parameter of element i) and designs every run. Runs are cut into
+--spread 'NAME[i]=REL' (a parameter of element i) and designs every run; --design D.json of such
+a plant (`synthesize --plant FILE --out D.json`, without --plant) runs that design's L, K and N on
+every run instead: each run covered by the design's certificate, re-certified, or not certified,
+and simulated. Runs are cut into
 --chunk runs per task for --scheduler inline (default), threads,
 processes (a Dask LocalCluster) or tcp://HOST:PORT (a running Dask cluster); the table is the
 same bit for bit whatever the scheduler. Exit code 0; 1 when the design fails its re-check;
@@ -30,7 +33,9 @@ __all__ = ["add_arguments", "run"]
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add = parser.add_argument
     add("--design", metavar="FILE", default=None,
-        help="design JSON of `frictobs synthesize --json` (re-checked); or --k, --L, --N")  # fmt: skip
+        help="design JSON of `frictobs synthesize --json` (re-checked); or --k, --L, --N; a design of p "
+        "friction elements (`synthesize --plant FILE --out`, without --plant): its gains on every run "
+        "about its plant, each run's certificate said")  # fmt: skip
     for flag, text in (("--k", "k of eq. (10), one per output"), ("--L", "L of eq. (12), row by row"),
                        ("--N", "N, n numbers")):  # fmt: skip
         add(
