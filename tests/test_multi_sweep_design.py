@@ -182,9 +182,9 @@ def test_the_table_does_not_depend_on_the_chunk_or_the_scheduler(given):
 
 
 def test_cli_prints_the_certificates_and_writes_the_table(design_file, capsys, tmp_path):
-    csv = tmp_path / "runs.csv"
+    csv, png = tmp_path / "runs.csv", tmp_path / "runs.png"
     code, out, err = run(capsys, "sweep", "--design", str(design_file), "--vary", "Fs[2]=0.5:0.63:2",
-                         *START, "--T", "0.05", "--out", str(csv))  # fmt: skip
+                         *START, "--T", "0.05", "--out", str(csv), "--plot", str(png))  # fmt: skip
     assert code == 0, err
     lines = out.splitlines()
     assert lines[0].startswith(
@@ -197,6 +197,7 @@ def test_cli_prints_the_certificates_and_writes_the_table(design_file, capsys, t
     assert "  not certified 0 of 2" in lines
     head = csv.read_text(encoding="utf-8").splitlines()[0].split(",")
     assert head[:4] == ["run", "Fs[2]", "status", "reason"] and "envelope_proven" in head
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     code, out, err = run(capsys, "sweep", "--design", str(design_file), "--vary", "Fs[2]=1.5:1.5:1",
                          *START, "--T", "0.05", "--json", "--rate", "5000")  # fmt: skip
     assert code == 0, err
@@ -260,3 +261,25 @@ def test_refusals_are_one_line_with_a_nonzero_exit(design_file, tmp_path, capsys
     got, out, err = run(capsys, "sweep", *argv)
     assert got == code and out == "" and len(err.strip().splitlines()) == 1, err
     assert words in err
+
+
+def test_an_inertia_run_is_never_covered_and_its_certificate_is_checked_here(given):
+    """J[2] = 0.06 (the load inertia 0.05 raised): A and B change, so the design's certificate
+    says nothing of it even at the design's lambdas; the re-certified (P, Theta) passes the
+    eigenvalue check here with A and B written from the drive's stated parameters."""
+    design, N = given
+    result = sweep_multi_design(design, [parse_element_axis("J[2]=0.06:0.06:1")], N=N, **SHORT)
+    assert result.columns["status"][0] != "covered"
+    Jl, ks, ds, bl = 0.06, 20.0, 0.02, 0.02
+    A = design.plant.A.copy()
+    A[3] = [ks / Jl, ds / Jl, -ks / Jl, -(ds + bl) / Jl]
+    B = design.plant.B.copy()
+    B[3, 1] = 1.0 / Jl
+    plant = vary_elements(design.plant, {"J[2]": 0.06})
+    np.testing.assert_allclose(plant.A, A, rtol=1e-14)
+    np.testing.assert_allclose(plant.B, B, rtol=1e-14)
+    cert = run_certificate(design, plant)
+    assert cert.status == result.columns["status"][0] == "re-certified"
+    _own_check(plant, design.plant.lambdas, design.L, design.K, cert.design.P, cert.design.theta,
+               cert.design.beta)  # fmt: skip
+    assert result.columns["beta"][0] == cert.design.beta

@@ -8,11 +8,13 @@ the designed sweep (:mod:`frictobs.sweep.multi`, :func:`~frictobs.sweep.multi_pa
 For each run:
 
 1. **Its certificate** (:func:`run_certificate`). With F_i = lambda_i v + phi_i (phi_i monotone,
-   eq. 5), a run whose every lambda_i is at or above the design's has F_i = lambda_i^d v +
-   ((lambda_i - lambda_i^d) v + phi_i), the bracket monotone again: the design's (P, Theta)
-   certifies the run at the design's beta (proven; the design was re-checked in numpy on load),
-   status ``covered``. Otherwise :func:`~frictobs.synthesis.multi.verify_multi` searches a
-   (P, Theta) of the given L, K at the run's lambdas and re-checks it in numpy: status
+   eq. 5), a run with the design's A, B, C, E (only frictions varied) whose every lambda_i is at
+   or above the design's has F_i = lambda_i^d v + ((lambda_i - lambda_i^d) v + phi_i), the
+   bracket monotone again: the design's (P, Theta) certifies the run at the design's beta
+   (proven; the design was re-checked in numpy on load), status ``covered``. Otherwise (also
+   for every run of an inertia axis ``J[i]``, which changes A and B)
+   :func:`~frictobs.synthesis.multi.verify_multi` searches a (P, Theta) of the given L, K at the
+   run's (A, B and) lambdas and re-checks it in numpy: status
    ``re-certified`` with its beta (proven); when it finds none, the design's own (P, Theta) is
    re-checked at the run's lambdas, and if that fails too the run is ``not certified``: the
    solver's answer, not a proof of failure, unless M = A - L C - B Lambda H of the run is not
@@ -69,7 +71,8 @@ class RunCertificate:
         (module docstring).
     design : MultiDesign
         The run's plant with the design's L, K and the certificate that holds: the design's
-        (P, Theta, beta) when covered or not certified, the re-certified one otherwise; no limits
+        (P, Theta, beta) when covered or not certified, the re-certified one otherwise; no upper
+        bound and no limits
         (``max_pole_radius``, ``max_k`` None: the limits were the design's, not the
         certificate's).
     reason : str
@@ -90,15 +93,18 @@ def run_certificate(design: Any, plant: MultiPlant, *, rtol: float = 1e-3) -> Ru
     design : MultiDesign
         The design (re-checked by the caller); its plant is the nominal one.
     plant : MultiPlant
-        The run's plant: the same A, B, C, E and p, other frictions.
+        The run's plant: the design's p, C and E; other frictions (or A and B, an inertia axis).
     rtol : float
         Relative tolerance of :func:`~frictobs.synthesis.multi.verify_multi`'s bisection.
     """
     from frictobs.checks.multi import error_matrices
     from frictobs.synthesis.multi import verify_multi
 
-    own = replace(design, plant=plant, max_pole_radius=None, max_k=None)
-    if np.all(plant.lambdas >= design.plant.lambdas):
+    own = replace(
+        design, plant=plant, max_pole_radius=None, max_k=None, upper_bound=None, upper_bound_source=""
+    )
+    same = all(np.array_equal(getattr(plant, k), getattr(design.plant, k)) for k in ("A", "B", "C", "E"))
+    if same and np.all(plant.lambdas >= design.plant.lambdas):
         return RunCertificate(COVERED, own)
     try:
         found = verify_multi(plant, design.L, design.K, multiplier=design.multiplier, rtol=rtol)

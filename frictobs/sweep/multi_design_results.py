@@ -1,8 +1,9 @@
 """The table and summary of a sweep of a given p-element design (:mod:`frictobs.sweep.multi_design`):
 :class:`DesignSweepResult` and its :class:`DesignSweepSummary`.
 
-A run's ``status`` says which certificate holds for its frictions: ``covered`` (every lambda_i
-of the run at or above the design's: the design's own (P, Theta) and beta, proven),
+A run's ``status`` says which certificate holds for its frictions: ``covered`` (the design's A,
+B, C, E and every lambda_i of the run at or above the design's: the design's own (P, Theta) and
+beta, proven),
 ``re-certified`` (a (P, Theta) of the given gains found at the run's lambdas and re-checked in
 numpy: its beta, proven) or ``not certified`` (no certificate found: the solver's answer, not a
 proof of failure, unless ``reason`` says it is proven).
