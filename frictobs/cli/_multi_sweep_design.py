@@ -160,8 +160,8 @@ def _certificate_lines(result: Any) -> list[str]:
     ]
     if s.recertified:
         lines.append(
-            f"  re-certified {s.recertified} of {s.runs}: a lambda_i below the design's; a (P, Theta) of the "
-            f"given L, K at the run's lambdas, re-checked in numpy (proven): beta "
+            f"  re-certified {s.recertified} of {s.runs}: a lambda_i below the design's (or A, B varied); "
+            f"a (P, Theta) of the given L, K for the run, re-checked in numpy (proven): beta "
             f"{s.beta_min:.6g}..{s.beta_max:.6g} 1/s"
         )
     else:
