@@ -446,3 +446,28 @@ def test_sweep_weights_do_not_help_a_symmetric_coupling_and_a_stall_is_said():
     a = np.array([0.012718195744787138, -0.0050264796423801095])
     it, ok = solve_coupled(fr, a, W, iwd, icr, wt, kappa / (1 - kappa), kappa, cap, f, v)
     assert (it, ok) == (13, False) and cap > 10**5
+
+
+def test_simulate_multi_plant_runs_the_designs_controller_against_another_plant(drive):
+    # plant=: the simulated machine; the observer and compensation stay the design's. The design's
+    # own plant (another object, equal) gives the default run bit for bit, its envelope proven
+    plant, design, fb = drive
+    base = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=0.3, dt=1e-4)
+    twin = MultiPlant(A=plant.A, B=plant.B, C=plant.C, E=plant.E, lambdas=plant.lambdas, name="twin",
+                      frictions=plant.frictions)  # fmt: skip
+    same = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=0.3, dt=1e-4, plant=twin)
+    assert np.array_equal(same.x, base.x) and np.array_equal(same.xh, base.xh) and same.envelope_proven
+    # a heavier load friction: the plant's friction f changes, the observer's model does not; the
+    # observer's step is the design's (its first estimate fh(0) is F(z(0)) of the design's models)
+    heavy = two_mass_drive(load_friction=FrictionModel.stribeck(Fs=0.66, Fc=0.44, vs=0.1))
+    other = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=0.3, dt=1e-4, plant=heavy)
+    assert not other.envelope_proven and other.certified and not np.array_equal(other.x, base.x)
+    assert np.array_equal(other.fh[0], base.fh[0]) and np.array_equal(other.xh[0], base.xh[0])
+    for bad, words in (
+        ("plant", "must be a MultiPlant"),
+        (two_mass_drive(actuated="motor"), "does not fit the design's controller"),
+        (two_mass_drive(encoders="motor"), "does not fit the design's controller"),
+    ):
+        with pytest.raises(InputError, match=words) as exc:
+            simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=0.1, dt=1e-4, plant=bad)
+        assert "\n" not in str(exc.value)

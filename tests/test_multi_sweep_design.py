@@ -102,7 +102,9 @@ def test_a_run_at_or_above_the_designs_lambdas_is_covered_with_its_beta_exactly(
         _own_check(design.plant, lam, design.L, design.K, design.P, design.theta, design.beta)
     s = result.summary
     assert (s.covered, s.recertified, s.not_certified, s.design_beta) == (2, 0, 0, design.beta)
-    assert s.envelope_proven == 2 and s.theorem2
+    # the envelope is proven for the nominal run only: the other runs the design's controller (its
+    # friction models) against another plant, a mismatch no certificate covers
+    assert s.envelope_proven == 1 and list(cols["envelope_proven"]) == [0.0, 1.0] and s.theorem2
 
 
 def test_a_run_below_the_designs_lambda_gets_a_certificate_checked_here(given):
@@ -156,8 +158,8 @@ def test_a_drawn_run_equals_its_plant_simulated_alone_bit_for_bit(given, tmp_pat
         plant = load_multi_plant(path)
         assert plant.frictions[0].positive.Fs == fs1 and plant.frictions[1].positive.Fs == fs2
         cert = run_certificate(design, plant)
-        alone = simulate_multi(cert.design, N, x0=SHORT["x0"], xh0=SHORT["xh0"], t_end=SHORT["T"], dt=1e-4,
-                               record_every=1)  # fmt: skip
+        alone = simulate_multi(design, N, x0=SHORT["x0"], xh0=SHORT["xh0"], t_end=SHORT["T"], dt=1e-4,
+                               record_every=1, plant=plant)  # fmt: skip
         assert [cols[f"final_y[{i + 1}]"][j] for i in range(2)] == alone.final_output.tolist()
         assert cols["final_position_error"][j] == alone.final_position_error
         assert cols["envelope_ratio"][j] == alone.envelope_ratio
@@ -165,10 +167,12 @@ def test_a_drawn_run_equals_its_plant_simulated_alone_bit_for_bit(given, tmp_pat
             got = [cols[f"{k}[{i + 1}]"][j] for k in ("stuck_time", "stick_events", "slip_events",
                                                       "final_velocity")]  # fmt: skip
             assert got == [el.stuck_time, el.stick_events, el.slip_events, el.final_velocity]
-        # the trajectory does not depend on which certificate is reported
-        same = simulate_multi(replace(design, plant=plant), N, x0=SHORT["x0"], xh0=SHORT["xh0"],
-                              t_end=SHORT["T"], dt=1e-4, record_every=1)  # fmt: skip
-        np.testing.assert_array_equal(same.x, alone.x)
+        assert cert.status in ("covered", "re-certified") and not alone.envelope_proven
+        # the controller keeps the design's friction models: a controller given the run's own
+        # (the design re-based on the run's plant) estimates another friction and moves otherwise
+        matched = simulate_multi(replace(design, plant=plant), N, x0=SHORT["x0"], xh0=SHORT["xh0"],
+                                 t_end=SHORT["T"], dt=1e-4, record_every=1)  # fmt: skip
+        assert not np.array_equal(matched.fh, alone.fh)
 
 
 def test_the_table_does_not_depend_on_the_chunk_or_the_scheduler(given):

@@ -155,8 +155,10 @@ def _how(o: dict) -> str:
 def _certificate_lines(result: Any) -> list[str]:
     s, d = result.summary, result.design
     lines = [
+        "  certificate  of the design's L, K with each run's friction models in the observer (re-identified "
+        "frictions, the gains kept); the runs below simulate the design's controller as it is",
         f"  covered      {s.covered} of {s.runs}: every lambda_i at or above the design's: covered by the "
-        f"design's certificate (proven), beta {s.design_beta:.6g} 1/s"
+        f"design's certificate (proven), beta {s.design_beta:.6g} 1/s",
     ]
     if s.recertified:
         lines.append(
@@ -196,19 +198,16 @@ def _summary_lines(result: Any) -> list[str]:
     if s.envelope_proven:
         ratio = float(np.max(cols["envelope_ratio"][proven]))
         held = "every one within it" if s.envelope_respected else "NOT every one within it"
-        lines.append(f"  envelope     proven for {s.envelope_proven} of {s.runs} runs (each against its own "
-                     f"certificate's alpha, beta): {held} (max |e_k| / bound = {ratio:.3g})")  # fmt: skip
+        lines.append(f"  envelope     proven for {s.envelope_proven} of {s.runs} runs (the design's own "
+                     f"plant): {held} (max |e_k| / bound = {ratio:.3g})")  # fmt: skip
     if s.envelope_proven < s.runs:
         ratio = float(np.max(cols["envelope_ratio"][~proven]))
-        why = []
-        if s.not_certified:
-            why.append(f"{s.not_certified} without a certificate")
-        sampled = s.runs - s.envelope_proven - s.not_certified
-        if sampled:
-            why.append(f"{sampled} sampled with quantised samples or plant steps dt < Ts")
-        why = "; ".join(why)
+        why = (
+            "the controller's friction models and plant are the design's, the run's plant is another: no "
+            "certificate covers the mismatch; or sampled with quantised samples or plant steps dt < Ts"
+        )
         lines.append(f"  envelope     not proven for {s.runs - s.envelope_proven} run(s) ({why}); max "
-                     f"|e_k| / bound = {ratio:.3g} (simulated)")  # fmt: skip
+                     f"|e_k| / (the design's bound) = {ratio:.3g} (simulated)")  # fmt: skip
     if result.options["rate"] is not None:
         lines.append(f"  hunting      {s.hunting} of {s.runs} sampled runs hunt (simulated)")
     worst = ", ".join(f"{j} ({cols['final_position_error'][j]:.3e} {pos})" for j in s.worst)
@@ -264,7 +263,8 @@ def format_sweep_multi_design(
         f"  design       lambdas {_vec(d.plant.lambdas)} {_viscous(plant)}, beta = "
         f"{d.beta:.6g} 1/s, alpha = {d.alpha:.4g} (re-checked in numpy); its L, K and N in every run",
         f"  each run     the run's certificate for the given gains, and the closed loop with compensation "
-        f"(the run's friction models in plant and observer) from --x0, --xhat0 {_how(o)}, T = {o['T']:g} s",
+        f"(the design's controller and friction models, the run's plant) from --x0, --xhat0 {_how(o)}, "
+        f"T = {o['T']:g} s",
         *_summary_lines(result),
         *_table_lines(result),
     ]

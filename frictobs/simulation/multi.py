@@ -169,7 +169,7 @@ _inclusion_constants = inclusion_constants
 
 
 def run_loop(
-    G, GB, E, Wp, iwp, icrp, wtp, kp, kap, capp,
+    G, GB, E, Wp, frp, iwp, icrp, wtp, kp, kap, capp,
     Go, GBo, GLo, H, Kz, Wo, iwo, icro, wto, ko, kao, capo,
     C, N, fr, comp, theta, lo, hi, act, x, xh, fh, z, w, u, nsteps, h, sub, sampled, quantum, stride, q,
     alpha, alpha_e0, beta, atol, floor, zmax, t_window, t_half,
@@ -343,7 +343,7 @@ def run_loop(
             for j in range(n):
                 acc += E[i, j] * r[j]
             a[i] = acc
-        it, ok = solve_coupled(fr, a, Wp, iwp, icrp, wtp, kp, kap, capp, f, v)
+        it, ok = solve_coupled(frp, a, Wp, iwp, icrp, wtp, kp, kap, capp, f, v)
         if it > stats[0]:
             stats[0] = it
         if not ok:
@@ -658,6 +658,7 @@ def simulate_multi(
     max_torque: Any = None,
     window: float | None = None,
     reference: Any = None,
+    plant: Any = None,
 ) -> MultiSimResult:
     """Simulate the closed loop of a p-element design (module docstring).
 
@@ -701,6 +702,12 @@ def simulate_multi(
         torques rho at each controller sample, and the tracking metrics in ``tracking``. The
         observer error, and so the envelope, is unchanged by it. Start x0, xh0 on x_r(0) to
         follow from rest on the reference.
+    plant : MultiPlant, optional
+        The simulated plant (default: the design's own). Another plant of the same shape (n, p, m,
+        the same actuated elements and units), e.g. with other frictions or inertias, runs the
+        design's controller, its observer and compensation built on the design's plant and
+        friction models, against it: the machine whose friction is not what the controller
+        assumes. The envelope is then not proven (the certificate is the design plant's).
 
     Raises
     ------
@@ -716,8 +723,9 @@ def simulate_multi(
 
     if not isinstance(design, MultiDesign):
         raise InputError(f"design must be a MultiDesign (synthesize_multi), received {type(design).__name__}")
-    plant = design.plant
-    if plant.frictions is None:
+    model = design.plant  # the controller's
+    plant = _simulated_plant(model, plant)
+    if model.frictions is None or plant.frictions is None:
         raise InputError(
             f"the plant {plant.name!r} has no friction models: build it with frictions=(F_1, ..., F_p) "
             "to simulate it"
@@ -778,9 +786,10 @@ def simulate_multi(
     win = T_run / 5.0 if window is None else as_positive("window", window)
     A, B, C, E = plant.A, plant.B, plant.C, plant.E
     L, K = design.L, design.K
-    frictions = plant.frictions
     G, GB, Wp = step_matrices(A, B, E, h)
-    iwp, icrp, wtp, kp, capp = _inclusion_constants(Wp, frictions, "plant")
+    iwp, icrp, wtp, kp, capp = _inclusion_constants(Wp, plant.frictions, "plant")
+    frp = np.stack([friction_rows(f) for f in plant.frictions])
+    frictions = model.frictions  # the observer's and the compensation's
     fr = np.stack([friction_rows(f) for f in frictions])
     alpha, beta = design.alpha, design.beta
     if sampled:
@@ -792,13 +801,14 @@ def simulate_multi(
         q = 1.0 / math.sqrt(1.0 + 2.0 * beta * ctl.Ts)
         alpha_e0 = atol = 0.0
     else:
-        H = E - K @ C
-        Go, GBo, Wo = step_matrices(A - L @ C, B, H, h)
+        Ac, Bc, Cc = model.A, model.B, model.C
+        H = model.E - K @ Cc
+        Go, GBo, Wo = step_matrices(Ac - L @ Cc, Bc, H, h)
         GLo = h * (Go @ L)
         Kz = K
         iwo, icro, wto, ko, capo = _inclusion_constants(Wo, frictions, "observer")
         kfo = ko / (1.0 - ko)
-        rho = float(np.max(np.abs(np.linalg.eigvals(A - L @ C))))
+        rho = float(np.max(np.abs(np.linalg.eigvals(Ac - L @ Cc))))
         theta = min(1.0, h * STUCK_BANDWIDTH * rho)
         # the observer's friction argument and estimate at t = 0 (F_i(z_i), 0 where z_i = 0)
         z = H @ xh + K @ (C @ x)
@@ -809,7 +819,7 @@ def simulate_multi(
             lo, hi = np.full(p, -math.inf), np.full(p, math.inf)
         else:
             lo, hi = np.array([v[0] for v in limits]), np.array([v[1] for v in limits])
-        act = np.array(plant.actuated, dtype=np.bool_)
+        act = np.array(model.actuated, dtype=np.bool_)
         w[~act] = 0.0
         e0 = float(np.linalg.norm(x - xh))
         atol = ENVELOPE_FLOOR * max(e0, float(np.max(np.abs(x))), float(np.max(np.abs(xh))), 1e-300)
@@ -819,7 +829,7 @@ def simulate_multi(
     n_ctl = nsteps // sub + 1
     if track:
         t_ctl = np.arange(n_ctl) / rate if sampled else np.arange(n_ctl) * h  # the samples t_j = j Ts
-        smp = sample_multi_reference(reference, plant, N, t_ctl)
+        smp = sample_multi_reference(reference, model, N, t_ctl)
         rseq, yrs, aft, mov = smp.rho, smp.yr, smp.after_reversal, smp.moving
     else:
         rseq, yrs = np.zeros((1, p)), np.zeros((1, plant.m))
@@ -844,7 +854,7 @@ def simulate_multi(
     zmax = DIVERGENCE * max(float(np.max(np.abs(x))), float(np.max(np.abs(xh))), 1.0)
     run = _kernel(backend)
     run(
-        G, GB, E, Wp, iwp, icrp, wtp, kp / (1.0 - kp), kp, capp,
+        G, GB, E, Wp, frp, iwp, icrp, wtp, kp / (1.0 - kp), kp, capp,
         Go, GBo, GLo, H, Kz, Wo, iwo, icro, wto, kfo, ko, capo,
         C, N, fr, compensation, theta, lo, hi, act, x, xh, fh, z, w, u, nsteps, h, sub, sampled, quantum,
         record_every, q, alpha, alpha_e0, beta, atol, ENVELOPE_FLOOR, zmax, T_run - win, T_run - 0.5 * win,
@@ -879,9 +889,10 @@ def simulate_multi(
     for a in (*rec, *(s for s in samples if s is not None)):
         a.setflags(write=False)
     y.setflags(write=False)
+    own = plant is model or _same_plant(plant, model)
     certified = design.recheck().passed
     tracking = _tracking_metrics(smp, terr, tstuck, nsteps // sub, sub * h, C @ x) if track else None
-    y_ref = sample_multi_reference(smp.references, plant, N, rec[0]).yr if track else None
+    y_ref = sample_multi_reference(smp.references, model, N, rec[0]).yr if track else None
     if y_ref is not None:
         y_ref.setflags(write=False)
     return MultiSimResult(
@@ -895,9 +906,38 @@ def simulate_multi(
         solver_failures=int(stats[2]), backend=backend, C=C, E=E,
         diverged_at=None if stats[7] < 0 else float(stats[7]), rate=rate, quantum=quantum,
         sample_y=samples[0], sample_u=samples[1], max_torque=limits,
-        envelope_proven=certified and (not sampled or (quantum == 0.0 and sub == 1)),
+        envelope_proven=certified and own and (not sampled or (quantum == 0.0 and sub == 1)),
         tracking=tracking, y_ref=y_ref,
     )  # fmt: skip
+
+
+def _simulated_plant(model: Any, plant: Any) -> Any:
+    """``plant`` checked against the design's ``model`` (same n, p, m, actuated elements and
+    units: the controller's signals must fit it), or ``model`` when None."""
+    from frictobs.model.multi import MultiPlant
+
+    if plant is None:
+        return model
+    if not isinstance(plant, MultiPlant):
+        raise InputError(
+            f"plant must be a MultiPlant (the simulated machine), received {type(plant).__name__}"
+        )
+    shape, want = (plant.n, plant.p, plant.m), (model.n, model.p, model.m)
+    if shape != want or plant.actuated != model.actuated or plant.units != model.units:
+        raise InputError(
+            f"the simulated plant {plant.name!r} (n, p, m = {shape}, actuated {plant.actuated}, units "
+            f"{plant.units}) does not fit the design's controller for {model.name!r} (n, p, m = {want}, "
+            f"actuated {model.actuated}, units {model.units})"
+        )
+    return plant
+
+
+def _same_plant(a: Any, b: Any) -> bool:
+    """Whether two plants are the same machine (matrices, frictions and lambdas equal)."""
+    return (
+        all(np.array_equal(getattr(a, k), getattr(b, k)) for k in ("A", "B", "C", "E", "lambdas"))
+        and a.frictions == b.frictions
+    )
 
 
 def _tracking_metrics(

@@ -21,19 +21,20 @@ For each run:
    Hurwitz (proven: no certificate exists, the LMI needs M + beta I Hurwitz). Theorem 2
    (:func:`~frictobs.checks.multi.theorem2_multi`) is checked for the run's plant with the
    same N.
-2. **Its simulation** (:func:`~frictobs.simulation.multi.simulate_multi`) of the run's plant
-   with the design's L, K and N, as the designed sweep simulates (continuous time, or with
-   ``rate`` / ``quantize`` the sampled controller): the observer and the compensation use the
-   run's friction models, as in every p-element simulation. The discrete eq. (15) envelope is
-   compared with the run's certificate (alpha and beta of the design, or of the re-certified
-   (P, Theta)) and is proven only where a certificate holds (and, sampled, with exact samples
-   and one plant step per period); without one the ratio is a measurement against the design's
-   alpha and beta, not a bound.
+   The certificate is that of the gains with the run's friction models in the observer: what the
+   design's L, K give when the frictions are re-identified and the observer's models updated,
+   without new gains.
+2. **Its simulation** (:func:`~frictobs.simulation.multi.simulate_multi` with ``plant=``): the
+   design's controller as it is, its observer and compensation on the design's plant and friction
+   models, against the run's plant (continuous time, or with ``rate`` / ``quantize`` the sampled
+   controller): the machine whose friction is not what the controller assumes. No certificate
+   covers that mismatch, so the discrete eq. (15) envelope is a measurement against the design's
+   alpha and beta (proven only for a run whose plant is the design's own).
 
-A drawn run is the same computation as the plant of its values simulated alone:
-``simulate_multi(replace(design, plant=run_plant), N, ...)`` gives its trajectory bit for bit
-(the certificate changes only the envelope's alpha and beta). The runs go to the scheduler in
-``chunk`` runs per task, as the designed sweep's; the table does not depend on the scheduler.
+A drawn run is the same computation as its plant simulated alone:
+``simulate_multi(design, N, plant=run_plant, ...)`` gives its trajectory bit for bit. The runs go
+to the scheduler in ``chunk`` runs per task, as the designed sweep's; the table does not depend on
+the scheduler.
 """
 
 from __future__ import annotations
@@ -137,13 +138,22 @@ def _run(plant: MultiPlant, design: Any, N: np.ndarray, opts: dict, tolerance: f
     rate, quantize, dt = opts["rate"], opts["quantize"], opts["dt"]
     if rate is not None:  # the largest plant step <= dt that makes the period whole
         dt = (1.0 / rate) / math.ceil((1.0 / rate) / dt * (1.0 - 1e-12))
-    sim = simulate_multi(d, N, x0=opts["x0"], xh0=opts["xh0"], t_end=opts["T"], dt=dt,
-                         record_every=max(1, round(opts["T"] / dt / 1000)), rate=rate,
-                         quantize=quantize)  # fmt: skip
+    sim = simulate_multi(
+        design,
+        N,
+        x0=opts["x0"],
+        xh0=opts["xh0"],
+        t_end=opts["T"],
+        dt=dt,
+        record_every=max(1, round(opts["T"] / dt / 1000)),
+        rate=rate,
+        quantize=quantize,
+        plant=plant,
+    )  # the design's controller on the run's plant
     diverged = sim.diverged_at is not None
     row.update(
         theorem2=bool(sim.theorem2), final_position_error=sim.final_position_error,
-        envelope_ratio=sim.envelope_ratio, envelope_proven=bool(certified and sim.envelope_proven),
+        envelope_ratio=sim.envelope_ratio, envelope_proven=bool(sim.envelope_proven),
         diverged=diverged, within=bool(not diverged and sim.final_position_error <= tolerance),
     )  # fmt: skip
     for i, el in enumerate(sim.elements):
