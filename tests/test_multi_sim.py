@@ -471,3 +471,24 @@ def test_simulate_multi_plant_runs_the_designs_controller_against_another_plant(
         with pytest.raises(InputError, match=words) as exc:
             simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=0.1, dt=1e-4, plant=bad)
         assert "\n" not in str(exc.value)
+
+
+def test_a_knife_edge_creep_is_not_counted_as_stick_slip():
+    # the compensated drive with faster feedback: at a torque equal to stiction the motor creeps at
+    # |v| ~ 1e-18 rad/s between exactly stuck steps; counted against 1e-9 vs (VELOCITY_FLOOR) it
+    # sticks once at every dt (an exact-zero rule gave 3316 and 1924 events at 2e-4 and 1e-4 s),
+    # and the time stuck converges with dt (first order: the differences halve)
+    from frictobs.simulation.multi import VELOCITY_FLOOR
+
+    plant = two_mass_drive()
+    design = synthesize_multi(plant, decay_fraction=0.5)
+    fb = place_multi(plant, [-20.0, -24.0, -28.0, -32.0])
+    stuck = []
+    for dt in (2e-4, 1e-4, 5e-5):
+        r = simulate_multi(design, fb, x0=X0, xh0=XH0, t_end=10.0, dt=dt, record_every=round(1e-3 / dt))
+        motor = r.elements[0]
+        assert (motor.stick_events, motor.slip_events) == (1, 1) and motor.final_stuck
+        assert abs(r.x[-1, 1]) <= VELOCITY_FLOOR * 0.05  # still creeping at the rounding level
+        stuck.append(motor.stuck_time)
+    d1, d2 = stuck[1] - stuck[0], stuck[2] - stuck[1]
+    assert 0 < d2 < d1 < 0.1 and 1.4 < d1 / d2 < 2.6  # measured 0.0325, 0.0187

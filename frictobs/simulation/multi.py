@@ -137,6 +137,7 @@ __all__ = [
     "ENVELOPE_FLOOR",
     "MAX_RECORDS",
     "MIN_REVERSALS",
+    "VELOCITY_FLOOR",
     "ElementMetrics",
     "MultiSimResult",
     "coupling_factor",
@@ -153,6 +154,11 @@ __all__ = [
 #: that reaches 1e-11-1e-9 of the state, so a floor of 1e-12 called a rounding-level error a
 #: violation (a torque-limited two-mass run: |e| = 2.7e-12 at t = 0.69 s against a bound of 1.6e-12).
 ENVELOPE_FLOOR = 1e-9
+#: A slip (and a sliding direction, for the reversals) is counted beyond this times the element's
+#: Stribeck velocity vs: stuck, the step's velocity is exactly 0, but at an applied torque equal to
+#: the stiction level the element can creep at |v| ~ 1e-18 rad/s (a knife edge of the step, of no
+#: physical meaning, that flipped between stick and slip thousands of times per run).
+VELOCITY_FLOOR = 1e-9
 #: The run stops as diverged when a state exceeds this times max(|x_0|, |xh_0|, 1).
 DIVERGENCE = 1e6
 #: Hunting: at least this many reversals in the final window, half as many in each half.
@@ -173,7 +179,7 @@ def run_loop(
     Go, GBo, GLo, H, Kz, Wo, iwo, icro, wto, ko, kao, capo,
     C, N, fr, comp, theta, lo, hi, act, x, xh, fh, z, w, u, nsteps, h, sub, sampled, quantum, stride, q,
     alpha, alpha_e0, beta, atol, floor, zmax, t_window, t_half,
-    rt, rx, rxh, ru, rf, rfh, rz, sy, su, stuck, stuck_time, stick_events, slip_events,
+    rt, rx, rxh, ru, rf, rfh, rz, sy, su, vmin, stuck, stuck_time, stick_events, slip_events,
     peak, t_sat, rev, rev2, urev, urev2, stats,
     track, rseq, yrs, aft, mov, terr, tstuck,
 ):  # fmt: skip
@@ -215,7 +221,7 @@ def run_loop(
         vi = 0.0
         for j in range(n):
             vi += E[i, j] * x[j]
-        sv[i] = 1.0 if vi > 0.0 else (-1.0 if vi < 0.0 else 0.0)
+        sv[i] = 0.0 if abs(vi) <= vmin[i] else (1.0 if vi > 0.0 else -1.0)
     bound = alpha_e0
     ir = 0
     isamp = 0
@@ -355,15 +361,15 @@ def run_loop(
             x[j] = acc
         tn = (k + 1) * h
         for i in range(p):
-            now = v[i] == 0.0
-            if now:
+            moving = abs(v[i]) > vmin[i]  # beyond the rounding-level creep of a knife edge
+            if not moving:
                 stuck_time[i] += h
-            if now and not stuck[i]:
-                stick_events[i] += 1
-            if stuck[i] and not now:
+            if stuck[i] and moving:
                 slip_events[i] += 1
-            stuck[i] = now
-            s = 1.0 if v[i] > 0.0 else (-1.0 if v[i] < 0.0 else 0.0)
+            elif not stuck[i] and not moving:
+                stick_events[i] += 1
+            stuck[i] = not moving
+            s = 0.0 if not moving else (1.0 if v[i] > 0.0 else -1.0)
             if s != 0.0:
                 if sv[i] != 0.0 and s != sv[i] and tn >= t_window:
                     rev[i] += 1
@@ -435,20 +441,21 @@ class ElementMetrics:
     Attributes
     ----------
     stuck_time : float
-        Total time the element's velocity was exactly zero [s].
+        Total time the element was stuck: |v_i| within ``VELOCITY_FLOOR`` times its Stribeck
+        velocity (exactly 0 but at a knife edge of the step) [s].
     stick_events, slip_events : int
-        Transitions slip -> stick and stick -> slip.
+        Transitions slip -> stick and stick -> slip (stuck as in ``stuck_time``).
     final_velocity : float
         (E x)_i at the end [rad/s].
     final_stuck : bool
-        The element is stuck at the end.
+        The element is stuck at the end (as in ``stuck_time``).
     peak_torque : float
         max |u_i| applied [N m] (0 for an element without an actuator: see ``actuated``).
     time_saturated : float
         Time u_i was held at its torque limit [s] (0 without a limit).
     reversals : int
-        Reversals of the sliding direction (the sign of v_i = (E x)_i, stuck steps skipped) in
-        the final window.
+        Reversals of the sliding direction (the sign of v_i = (E x)_i, steps with |v_i| within the
+        slip threshold skipped) in the final window.
     torque_reversals : int
         Sign reversals of u_i in the final window.
     window : float
@@ -845,7 +852,10 @@ def simulate_multi(
     rec = [np.zeros(R), np.zeros((R, n)), np.zeros((R, n))] + [np.zeros((R, p)) for _ in range(4)]
     S = nsteps // sub + 1 if sampled else 1
     sy, su = np.zeros((S, plant.m)), np.zeros((S, p))
-    stuck = E @ x == 0.0
+    # an element slips (and its direction counts) only beyond VELOCITY_FLOOR times its Stribeck
+    # velocity: at a torque equal to stiction the backward-Euler step can leave |v| ~ 1e-18
+    vmin = np.array([VELOCITY_FLOOR * min(fm.positive.vs, fm.negative.vs) for fm in plant.frictions])
+    stuck = np.abs(E @ x) <= vmin
     per = [np.zeros(p), np.zeros(p)] + [np.zeros(p, dtype=np.int64) for _ in range(4)]
     stuck_time = np.zeros(p)
     stick_events = np.zeros(p, dtype=np.int64)
@@ -858,7 +868,7 @@ def simulate_multi(
         Go, GBo, GLo, H, Kz, Wo, iwo, icro, wto, kfo, ko, capo,
         C, N, fr, compensation, theta, lo, hi, act, x, xh, fh, z, w, u, nsteps, h, sub, sampled, quantum,
         record_every, q, alpha, alpha_e0, beta, atol, ENVELOPE_FLOOR, zmax, T_run - win, T_run - 0.5 * win,
-        *rec, sy, su, stuck, stuck_time, stick_events, slip_events, *per, stats,
+        *rec, sy, su, vmin, stuck, stuck_time, stick_events, slip_events, *per, stats,
         track, rseq, yrs, aft, mov, terr, tstuck,
     )  # fmt: skip
     if sampled:
