@@ -62,17 +62,25 @@ from frictobs._validate import as_count, as_finite, as_positive, as_vector
 from frictobs.errors import FrictobsError, InfeasibleError, InputError
 from frictobs.model.multi import MultiPlant
 from frictobs.sweep.multi_draws import ElementSpread, MultiDraws, monte_carlo_draws, parse_element_spread
-from frictobs.sweep.multi_params import ELEMENT_NAMES, ElementAxis, parse_element_axis, vary_elements
+from frictobs.sweep.multi_params import (
+    ELEMENT_NAMES,
+    ElementAxis,
+    check_axes,
+    parse_element_axis,
+    vary_elements,
+)
 from frictobs.sweep.multi_results import (
     ElementSummary,
     MultiSweepResult,
     MultiSweepSummary,
     columns_of,
     summarize_multi,
+    table_of,
 )
 
 __all__ = [
     "ELEMENT_NAMES",
+    "ChunkOfRuns",
     "ElementAxis",
     "ElementSpread",
     "ElementSummary",
@@ -85,24 +93,6 @@ __all__ = [
     "sweep_multi",
     "vary_elements",
 ]
-
-
-def _check_axes(plant: MultiPlant, axes: Any) -> tuple[ElementAxis, ...]:
-    axes = tuple(axes)
-    if not axes:
-        raise InputError("`axes`: nothing to sweep: give at least one axis NAME[i]=LO:HI:N")
-    for a in axes:
-        if not isinstance(a, ElementAxis):
-            raise InputError(f"`axes` must be ElementAxis objects (parse_element_axis), received {a!r}")
-        if a.element > plant.p:
-            raise InputError(
-                f"{a.label}: {plant.name!r} has no element {a.element}: it has p = {plant.p} friction "
-                f"elements (indices 1..{plant.p}, in the order of B's columns)"
-            )
-    labels = [a.label for a in axes]
-    if len(set(labels)) != len(labels):
-        raise InputError(f"`axes`: a parameter is varied twice: {labels}; give each NAME[i] once")
-    return axes
 
 
 def _run(plant: MultiPlant, opts: dict, tolerance: float) -> dict[str, Any]:
@@ -156,8 +146,41 @@ def _run(plant: MultiPlant, opts: dict, tolerance: float) -> dict[str, Any]:
     return row
 
 
+class ChunkOfRuns:
+    """The runs of a sweep task by index: :meth:`point` (the values of run j) and
+    :meth:`run_chunk` (the rows of a range), for a task with ``labels``, ``grids``, ``draws`` and
+    a :meth:`row` of one run's values."""
+
+    labels: tuple[str, ...]
+    grids: tuple[tuple[float, ...], ...]
+    draws: MultiDraws | None
+
+    def row(self, values: dict[str, float]) -> dict[str, Any]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def point(self, j: int) -> dict[str, float]:
+        """The values of run j: its drawn values, or its grid point (C order, the last axis
+        fastest)."""
+        if self.draws is not None:
+            return self.draws.point(j)
+        index = np.unravel_index(j, tuple(len(g) for g in self.grids))
+        return {n: float(g[i]) for n, g, i in zip(self.labels, self.grids, index, strict=True)}
+
+    def run_chunk(self, start: int, stop: int, *, cancel: Any = None) -> dict[str, list]:
+        """``{"rows": [...]}``: the row of each run ``start..stop-1`` (:meth:`row`)."""
+        from frictobs.sweep.task import CancelledError
+
+        rows = []
+        for j in range(start, stop):
+            if cancel is not None and cancel.is_set():
+                raise CancelledError("sweep cancelled")
+            values = self.point(j)
+            rows.append({"run": j, **values, **self.row(values)})
+        return {"rows": rows}
+
+
 @dataclass(frozen=True, eq=False)
-class MultiSweepTask:
+class MultiSweepTask(ChunkOfRuns):
     """Everything a worker needs to run some runs of a p-element sweep: the nominal plant, the
     axes' labels and values (a grid) or the draws (Monte Carlo), the options of every run and the
     tolerance (plain data: it pickles, so a chunk is a self-contained task for any scheduler of
@@ -170,26 +193,9 @@ class MultiSweepTask:
     tolerance: float
     draws: MultiDraws | None = None
 
-    def point(self, j: int) -> dict[str, float]:
-        """The values of run j: its drawn values, or its grid point (C order, the last axis
-        fastest)."""
-        if self.draws is not None:
-            return self.draws.point(j)
-        index = np.unravel_index(j, tuple(len(g) for g in self.grids))
-        return {n: float(g[i]) for n, g, i in zip(self.labels, self.grids, index, strict=True)}
-
-    def run_chunk(self, start: int, stop: int, *, cancel: Any = None) -> dict[str, list]:
-        """``{"rows": [...]}``: the row of each run ``start..stop-1`` (:func:`_run`)."""
-        from frictobs.sweep.task import CancelledError
-
-        rows = []
-        for j in range(start, stop):
-            if cancel is not None and cancel.is_set():
-                raise CancelledError("sweep cancelled")
-            values = self.point(j)
-            row = _run(vary_elements(self.plant, values), self.opts, self.tolerance)
-            rows.append({"run": j, **values, **row})
-        return {"rows": rows}
+    def row(self, values: dict[str, float]) -> dict[str, Any]:
+        """The columns of the run of these values (:func:`_run`)."""
+        return _run(vary_elements(self.plant, values), self.opts, self.tolerance)
 
 
 def _runs(plant: MultiPlant, axes: Any, monte_carlo: int, spreads: Any, seed: int) -> tuple:
@@ -202,7 +208,7 @@ def _runs(plant: MultiPlant, axes: Any, monte_carlo: int, spreads: Any, seed: in
     if not monte_carlo:
         if spreads:
             raise InputError("`spreads` apply to `monte_carlo` = N draws, not to a grid (`axes`)")
-        axes = _check_axes(plant, axes)
+        axes = check_axes(plant, axes)
         return axes, None, tuple(a.label for a in axes), math.prod(a.count for a in axes)
     draws = monte_carlo_draws(plant, spreads, runs=monte_carlo, seed=seed)
     return (), draws, draws.labels, draws.runs
@@ -250,19 +256,7 @@ def _check_plants(plant: MultiPlant, axes: tuple, draws: MultiDraws | None, labe
 
 
 def _table(rows: list, p: int, m: int, labels: tuple, sampled: tuple | None) -> dict[str, np.ndarray]:
-    cols = columns_of(p, list(labels), m, sampled)
-    for row in rows:
-        for name, col in cols.items():
-            col.append(row.get(name, "" if name == "reason" else math.nan))
-    columns = {}
-    for name, col in cols.items():
-        if name in ("status", "reason"):
-            columns[name] = np.array(col, dtype=object)
-        elif name == "run":
-            columns[name] = np.array(col, dtype=np.int64)
-        else:
-            columns[name] = np.array(col, dtype=float)
-    return columns
+    return table_of(rows, columns_of(p, list(labels), m, sampled))
 
 
 def sweep_multi(

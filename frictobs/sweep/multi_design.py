@@ -48,7 +48,7 @@ import numpy as np
 from frictobs._validate import as_count, as_positive, as_vector
 from frictobs.errors import InfeasibleError, InputError, NumericalError
 from frictobs.model.multi import MultiPlant
-from frictobs.sweep.multi import MultiDraws, _check_plants, _runs
+from frictobs.sweep.multi import ChunkOfRuns, MultiDraws, _check_plants, _runs
 from frictobs.sweep.multi_design_results import (
     COVERED,
     NOT_CERTIFIED,
@@ -58,6 +58,7 @@ from frictobs.sweep.multi_design_results import (
     summarize_design_sweep,
 )
 from frictobs.sweep.multi_params import vary_elements
+from frictobs.sweep.multi_results import table_of
 
 __all__ = ["DesignSweepTask", "RunCertificate", "run_certificate", "sweep_multi_design"]
 
@@ -170,7 +171,7 @@ def _run(plant: MultiPlant, design: Any, N: np.ndarray, opts: dict, tolerance: f
 
 
 @dataclass(frozen=True, eq=False)
-class DesignSweepTask:
+class DesignSweepTask(ChunkOfRuns):
     """Everything a worker needs to run some runs of a design sweep: the design, N, the axes'
     labels and values (a grid) or the draws, the options and the tolerance (plain data: it
     pickles, so a chunk is a self-contained task for any scheduler)."""
@@ -183,42 +184,9 @@ class DesignSweepTask:
     tolerance: float
     draws: MultiDraws | None = None
 
-    def point(self, j: int) -> dict[str, float]:
-        """The values of run j: its drawn values, or its grid point (C order, the last axis
-        fastest)."""
-        if self.draws is not None:
-            return self.draws.point(j)
-        index = np.unravel_index(j, tuple(len(g) for g in self.grids))
-        return {n: float(g[i]) for n, g, i in zip(self.labels, self.grids, index, strict=True)}
-
-    def run_chunk(self, start: int, stop: int, *, cancel: Any = None) -> dict[str, list]:
-        """``{"rows": [...]}``: the row of each run ``start..stop-1``."""
-        from frictobs.sweep.task import CancelledError
-
-        rows = []
-        for j in range(start, stop):
-            if cancel is not None and cancel.is_set():
-                raise CancelledError("sweep cancelled")
-            values = self.point(j)
-            plant = vary_elements(self.design.plant, values)
-            row = _run(plant, self.design, self.N, self.opts, self.tolerance)
-            rows.append({"run": j, **values, **row})
-        return {"rows": rows}
-
-
-def _table(rows: list, cols: dict[str, list]) -> dict[str, np.ndarray]:
-    for row in rows:
-        for name, col in cols.items():
-            col.append(row.get(name, "" if name == "reason" else math.nan))
-    out = {}
-    for name, col in cols.items():
-        if name in ("status", "reason"):
-            out[name] = np.array(col, dtype=object)
-        elif name == "run":
-            out[name] = np.array(col, dtype=np.int64)
-        else:
-            out[name] = np.array(col, dtype=float)
-    return out
+    def row(self, values: dict[str, float]) -> dict[str, Any]:
+        """The columns of the run of these values (:func:`_run`): the design on its varied plant."""
+        return _run(vary_elements(self.design.plant, values), self.design, self.N, self.opts, self.tolerance)
 
 
 def _checked(design: Any, N: Any) -> tuple[Any, np.ndarray]:
@@ -348,7 +316,7 @@ def sweep_multi_design(
     parts = run_chunks(task, spans, scheduler=scheduler, workers=workers, progress=progress)
     rows = [row for a, _ in spans for row in parts[a]["rows"]]
     sampled = None if rate is None else (opts["rate"], opts["quantize"])
-    columns = _table(rows, design_columns_of(plant.p, list(labels), plant.m, sampled))
+    columns = table_of(rows, design_columns_of(plant.p, list(labels), plant.m, sampled))
     summary = summarize_design_sweep(plant, columns, tolerance, design.beta)
     return DesignSweepResult(design=design, N=N, axes=axes, columns=columns, summary=summary, options=opts,
                              draws=draws, scheduler=scheduler, chunk=spans.chunk)  # fmt: skip

@@ -28,6 +28,7 @@ __all__ = [
     "ELEMENT_NAMES",
     "NAMES_TEXT",
     "ElementAxis",
+    "check_axes",
     "nominal_element_value",
     "parse_element_axis",
     "split_label",
@@ -121,7 +122,8 @@ def parse_element_axis(text: str) -> ElementAxis:
     return ElementAxis(name, int(index), low, high, int(count))
 
 
-def _check_axes(plant: MultiPlant, axes: Any) -> tuple[ElementAxis, ...]:
+def check_axes(plant: MultiPlant, axes: Any) -> tuple[ElementAxis, ...]:
+    """The axes of a grid, checked: ElementAxis objects, elements of the plant, each NAME[i] once."""
     axes = tuple(axes)
     if not axes:
         raise InputError("`axes`: nothing to sweep: give at least one axis NAME[i]=LO:HI:N")

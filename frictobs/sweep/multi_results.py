@@ -19,6 +19,7 @@ __all__ = [
     "columns_of",
     "element_summaries",
     "summarize_multi",
+    "table_of",
 ]
 
 
@@ -160,6 +161,24 @@ class MultiSweepResult:
         if runs:
             out["runs"] = {n: c.tolist() for n, c in self.columns.items()}
         return out
+
+
+def table_of(rows: list, cols: dict[str, list]) -> dict[str, np.ndarray]:
+    """The columns ``cols`` (names, empty lists) filled from the runs' rows: ``status`` and
+    ``reason`` as text, ``run`` as integers, the rest as floats (NaN, or "" for a reason, where a
+    row lacks the column)."""
+    for row in rows:
+        for name, col in cols.items():
+            col.append(row.get(name, "" if name == "reason" else math.nan))
+    out = {}
+    for name, col in cols.items():
+        if name in ("status", "reason"):
+            out[name] = np.array(col, dtype=object)
+        elif name == "run":
+            out[name] = np.array(col, dtype=np.int64)
+        else:
+            out[name] = np.array(col, dtype=float)
+    return out
 
 
 def columns_of(p: int, labels: list[str], m: int = 0, sampled: tuple | None = None) -> dict[str, list]:
