@@ -149,14 +149,11 @@ def _run(plant: MultiPlant, opts: dict, tolerance: float) -> dict[str, Any]:
 class ChunkOfRuns:
     """The runs of a sweep task by index: :meth:`point` (the values of run j) and
     :meth:`run_chunk` (the rows of a range), for a task with ``labels``, ``grids``, ``draws`` and
-    a :meth:`row` of one run's values."""
+    a method ``row(values)`` giving the columns of one run (each task defines its own)."""
 
     labels: tuple[str, ...]
     grids: tuple[tuple[float, ...], ...]
     draws: MultiDraws | None
-
-    def row(self, values: dict[str, float]) -> dict[str, Any]:  # pragma: no cover - abstract
-        raise NotImplementedError
 
     def point(self, j: int) -> dict[str, float]:
         """The values of run j: its drawn values, or its grid point (C order, the last axis
