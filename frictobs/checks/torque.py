@@ -36,19 +36,9 @@ import numpy as np
 __all__ = ["MultiRegionCheck", "RegionCheck", "check_region", "check_region_multi"]
 
 
-@dataclass(frozen=True)
-class RegionCheck:
-    """What numpy re-derives of a no-saturation certificate (module docstring)."""
-
-    decay: float  # the a the Lyapunov inequality certifies [1/s] (> 0: invariant and decaying)
-    q_min_eig: float  # lambda_min(Q) (> 0 needed)
-    s_min_eig: float  # lambda_min(S) (> 0 needed)
-    equality_residual: float  # |S B - t H'| / (|S| |B|) (<= 1e-10 needed)
-    start_level: float  # r0
-    unit_sup: float  # G: sup of the torque's linear part over {V <= 1} [N m]
-    peak_bound: float  # sqrt(r0) S + c Fs [N m]
-    scale: float  # the largest certified multiple of the start (>= 1: the start is inside)
-    hurwitz: bool  # A + B N Hurwitz
+class _RegionVerdict:
+    """``passed`` and ``valid`` of a region check (the fields ``decay``, ``q_min_eig``,
+    ``s_min_eig``, ``hurwitz``, ``equality_residual`` and ``scale`` of the dataclasses below)."""
 
     @property
     def passed(self) -> bool:
@@ -60,6 +50,21 @@ class RegionCheck:
         """The ellipsoid is a certificate (for the start scaled by ``scale``)."""
         return (self.decay >= 0.0 and self.q_min_eig > 0.0 and self.s_min_eig > 0.0 and self.hurwitz
                 and self.equality_residual <= 1e-10)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class RegionCheck(_RegionVerdict):
+    """What numpy re-derives of a no-saturation certificate (module docstring)."""
+
+    decay: float  # the a the Lyapunov inequality certifies [1/s] (> 0: invariant and decaying)
+    q_min_eig: float  # lambda_min(Q) (> 0 needed)
+    s_min_eig: float  # lambda_min(S) (> 0 needed)
+    equality_residual: float  # |S B - t H'| / (|S| |B|) (<= 1e-10 needed)
+    start_level: float  # r0
+    unit_sup: float  # G: sup of the torque's linear part over {V <= 1} [N m]
+    peak_bound: float  # sqrt(r0) S + c Fs [N m]
+    scale: float  # the largest certified multiple of the start (>= 1: the start is inside)
+    hurwitz: bool  # A + B N Hurwitz
 
 
 def check_region(
@@ -111,7 +116,7 @@ def check_region(
 
 
 @dataclass(frozen=True)
-class MultiRegionCheck:
+class MultiRegionCheck(_RegionVerdict):
     """What numpy re-derives of a p-element no-saturation certificate (module docstring).
 
     Attributes
@@ -151,17 +156,6 @@ class MultiRegionCheck:
     element_scale: tuple[float, ...]
     scale: float
     hurwitz: bool
-
-    @property
-    def passed(self) -> bool:
-        """The certificate holds for the requested start."""
-        return self.valid and self.scale >= 1.0
-
-    @property
-    def valid(self) -> bool:
-        """The ellipsoid is a certificate (for the start scaled by ``scale``)."""
-        return (self.decay >= 0.0 and self.q_min_eig > 0.0 and self.s_min_eig > 0.0 and self.hurwitz
-                and self.equality_residual <= 1e-10)  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         return {"decay": self.decay, "q_min_eig": self.q_min_eig, "s_min_eig": self.s_min_eig,
